@@ -1,0 +1,181 @@
+//! Little-endian byte writer and bounds-checked reader, zigzag LEB128 varints, and the
+//! bzip2 wrappers. Every read checks the remaining length first; nothing read sizes an
+//! allocation that the input has not paid for.
+
+use crate::error::{Error, Result};
+use std::io::{Read, Write};
+
+/// Appends little-endian values to a byte vector.
+#[derive(Default)]
+pub(crate) struct Writer {
+    pub(crate) buf: Vec<u8>,
+}
+
+impl Writer {
+    pub(crate) fn u8(&mut self, v: u8) {
+        self.buf.push(v);
+    }
+    pub(crate) fn u16(&mut self, v: u16) {
+        self.buf.extend_from_slice(&v.to_le_bytes());
+    }
+    pub(crate) fn u32(&mut self, v: u32) {
+        self.buf.extend_from_slice(&v.to_le_bytes());
+    }
+    pub(crate) fn f64(&mut self, v: f64) {
+        self.buf.extend_from_slice(&v.to_le_bytes());
+    }
+    pub(crate) fn bytes(&mut self, b: &[u8]) {
+        self.buf.extend_from_slice(b);
+    }
+    /// Unsigned LEB128.
+    pub(crate) fn varint(&mut self, mut v: u64) {
+        loop {
+            let byte = (v & 0x7f) as u8;
+            v >>= 7;
+            if v == 0 {
+                self.buf.push(byte);
+                return;
+            }
+            self.buf.push(byte | 0x80);
+        }
+    }
+    /// Zigzag then LEB128.
+    pub(crate) fn svarint(&mut self, v: i64) {
+        self.varint(((v << 1) ^ (v >> 63)) as u64);
+    }
+}
+
+/// Reads little-endian values from a slice; every read fails cleanly past the end.
+pub(crate) struct Reader<'a> {
+    data: &'a [u8],
+    pos: usize,
+    what: &'static str,
+}
+
+impl<'a> Reader<'a> {
+    pub(crate) fn new(data: &'a [u8], what: &'static str) -> Self {
+        Self { data, pos: 0, what }
+    }
+    pub(crate) fn remaining(&self) -> usize {
+        self.data.len() - self.pos
+    }
+    pub(crate) fn take(&mut self, n: usize) -> Result<&'a [u8]> {
+        if self.remaining() < n {
+            return Err(Error::Truncated(format!(
+                "{} needs {n} more bytes at offset {}, {} left",
+                self.what,
+                self.pos,
+                self.remaining()
+            )));
+        }
+        let s = &self.data[self.pos..self.pos + n];
+        self.pos += n;
+        Ok(s)
+    }
+    pub(crate) fn u8(&mut self) -> Result<u8> {
+        Ok(self.take(1)?[0])
+    }
+    pub(crate) fn u16(&mut self) -> Result<u16> {
+        Ok(u16::from_le_bytes(self.take(2)?.try_into().unwrap()))
+    }
+    pub(crate) fn u32(&mut self) -> Result<u32> {
+        Ok(u32::from_le_bytes(self.take(4)?.try_into().unwrap()))
+    }
+    pub(crate) fn f64(&mut self) -> Result<f64> {
+        Ok(f64::from_le_bytes(self.take(8)?.try_into().unwrap()))
+    }
+    pub(crate) fn varint(&mut self) -> Result<u64> {
+        let mut v: u64 = 0;
+        for shift in (0..64).step_by(7) {
+            let b = self.u8()?;
+            if shift == 63 && b > 1 {
+                break;
+            }
+            v |= ((b & 0x7f) as u64) << shift;
+            if b & 0x80 == 0 {
+                return Ok(v);
+            }
+        }
+        Err(Error::corrupt(format!(
+            "{}: varint longer than 64 bits",
+            self.what
+        )))
+    }
+    pub(crate) fn svarint(&mut self) -> Result<i64> {
+        let u = self.varint()?;
+        Ok(((u >> 1) as i64) ^ -((u & 1) as i64))
+    }
+}
+
+/// bzip2 at level 9.
+pub(crate) fn bzip2(data: &[u8]) -> Vec<u8> {
+    let mut enc = bzip2::write::BzEncoder::new(Vec::new(), bzip2::Compression::best());
+    enc.write_all(data).expect("writing to a Vec cannot fail");
+    enc.finish().expect("writing to a Vec cannot fail")
+}
+
+/// Inflates a bzip2 stream, refusing output longer than `max_len` bytes.
+pub(crate) fn bunzip2(data: &[u8], max_len: usize, what: &str) -> Result<Vec<u8>> {
+    let mut out = Vec::new();
+    let dec = bzip2::read::BzDecoder::new(data);
+    dec.take(max_len as u64 + 1)
+        .read_to_end(&mut out)
+        .map_err(|e| Error::corrupt(format!("{what}: bad bzip2 stream ({e})")))?;
+    if out.len() > max_len {
+        return Err(Error::corrupt(format!(
+            "{what}: bzip2 stream inflates beyond the {max_len} bytes it can hold"
+        )));
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn varints_round_trip() {
+        let vals = [
+            0i64,
+            1,
+            -1,
+            63,
+            -64,
+            64,
+            300,
+            -300,
+            i32::MAX as i64,
+            i64::MIN,
+            i64::MAX,
+        ];
+        let mut w = Writer::default();
+        for &v in &vals {
+            w.svarint(v);
+        }
+        w.varint(u64::MAX);
+        let mut r = Reader::new(&w.buf, "test");
+        for &v in &vals {
+            assert_eq!(r.svarint().unwrap(), v);
+        }
+        assert_eq!(r.varint().unwrap(), u64::MAX);
+        assert!(matches!(r.u8(), Err(Error::Truncated(_))));
+    }
+
+    #[test]
+    fn overlong_varint_is_corrupt() {
+        let bytes = [0xffu8; 11];
+        assert!(matches!(
+            Reader::new(&bytes, "t").varint(),
+            Err(Error::Corrupt(_))
+        ));
+    }
+
+    #[test]
+    fn bzip2_round_trip_and_limit() {
+        let data: Vec<u8> = (0..5000u32).map(|i| (i % 7) as u8).collect();
+        let z = bzip2(&data);
+        assert_eq!(bunzip2(&z, 5000, "t").unwrap(), data);
+        assert!(bunzip2(&z, 4999, "t").is_err());
+        assert!(bunzip2(&z[..z.len() / 2], 5000, "t").is_err());
+    }
+}

@@ -1,0 +1,304 @@
+//! The `.odtl` container, format version 1 (byte layout in `docs/format.md`).
+//!
+//! A fixed 52-byte header, a list of tagged sections (`GEOR` georeferencing, `MASK` void
+//! mask, `PTXY` point positions, `PTZZ` point values) and a CRC32 of everything before it.
+//! New versions add sections or header fields; the reader dispatches on the version so
+//! every older file keeps decoding.
+
+mod bytes;
+mod georef;
+mod mask;
+mod scheme;
+
+pub use scheme::PointScheme;
+
+use crate::error::{Error, Result};
+use crate::meta::{GeoTag, RasterMeta, SampleType};
+use crate::points::PointSet;
+use bytes::{Reader, Writer};
+
+/// The first 8 bytes of every `.odtl` file.
+pub const MAGIC: [u8; 8] = *b"\x89ODTL\r\n\x1a";
+/// The format version this release writes.
+pub const VERSION: u16 = 1;
+/// Versions this release reads.
+const READS: &str = "1";
+/// Size of the fixed header in bytes.
+const HEADER_LEN: usize = 52;
+/// Header flag: the raster has a nodata value.
+const FLAG_NODATA: u16 = 1;
+
+const TAG_GEOREF: [u8; 4] = *b"GEOR";
+const TAG_MASK: [u8; 4] = *b"MASK";
+const TAG_XY: [u8; 4] = *b"PTXY";
+const TAG_Z: [u8; 4] = *b"PTZZ";
+
+/// Limits the decoder enforces before it allocates anything sized by the file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct DecodeLimits {
+    /// Largest grid, in cells, the decoder accepts. Default: 2^28 (2 GiB as f64).
+    pub max_cells: u64,
+}
+
+impl Default for DecodeLimits {
+    fn default() -> Self {
+        Self { max_cells: 1 << 28 }
+    }
+}
+
+/// The fixed header of a file.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Header {
+    /// Format version.
+    pub version: u16,
+    /// Grid rows.
+    pub rows: usize,
+    /// Grid columns.
+    pub cols: usize,
+    /// Smoothness weight R the decoder solves with.
+    pub r: f64,
+    /// Quantisation step of the stored elevations.
+    pub z_step: f64,
+    /// Sample type of the original raster.
+    pub sample_type: SampleType,
+    /// Nodata value of the original raster.
+    pub nodata: Option<f64>,
+    /// Number of stored points.
+    pub points: usize,
+    /// Point-coding scheme.
+    pub scheme: PointScheme,
+}
+
+/// What `odetlap info` shows: the header and the size of every part.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FileInfo {
+    /// The header.
+    pub header: Header,
+    /// Each section's tag and payload size in bytes, in file order.
+    pub sections: Vec<(String, usize)>,
+    /// Number of georeferencing tags.
+    pub georef_tags: usize,
+    /// Total file size in bytes.
+    pub total_bytes: usize,
+}
+
+/// A decoded file before the solve.
+pub(crate) struct Parts {
+    pub header: Header,
+    pub georef: Vec<GeoTag>,
+    pub mask: Option<Vec<bool>>,
+    pub points: PointSet,
+}
+
+/// Writes a version-1 file.
+pub(crate) fn write(
+    rows: usize,
+    cols: usize,
+    r: f64,
+    meta: &RasterMeta,
+    mask: Option<&[bool]>,
+    points: &PointSet,
+    scheme: PointScheme,
+) -> Vec<u8> {
+    let mut sections: Vec<([u8; 4], Vec<u8>)> = Vec::new();
+    if !meta.georef.is_empty() {
+        sections.push((TAG_GEOREF, georef::encode_georef(&meta.georef)));
+    }
+    if let Some(m) = mask {
+        sections.push((TAG_MASK, mask::encode_mask(m)));
+    }
+    let (xy, z) = scheme::encode_points(points, cols, scheme);
+    sections.push((TAG_XY, xy));
+    sections.push((TAG_Z, z));
+
+    let mut w = Writer::default();
+    w.bytes(&MAGIC);
+    w.u16(VERSION);
+    w.u16(if meta.nodata.is_some() {
+        FLAG_NODATA
+    } else {
+        0
+    });
+    w.u32(rows as u32);
+    w.u32(cols as u32);
+    w.f64(r);
+    w.f64(points.z_step());
+    w.f64(meta.nodata.unwrap_or(0.0));
+    w.u32(points.len() as u32);
+    w.u8(meta.sample_type.code());
+    w.u8(scheme.number());
+    w.u16(sections.len() as u16);
+    debug_assert_eq!(w.buf.len(), HEADER_LEN);
+    for (tag, payload) in &sections {
+        w.bytes(tag);
+        w.u32(payload.len() as u32);
+        w.bytes(payload);
+    }
+    let crc = crc32fast::hash(&w.buf);
+    w.u32(crc);
+    w.buf
+}
+
+/// Checks magic, version and checksum, then parses the header and the section table.
+fn open<'a>(bytes: &'a [u8], limits: &DecodeLimits) -> Result<(Header, Vec<([u8; 4], &'a [u8])>)> {
+    if bytes.len() < MAGIC.len() || bytes[..MAGIC.len()] != MAGIC {
+        if bytes.len() < MAGIC.len() && MAGIC.starts_with(bytes) && !bytes.is_empty() {
+            return Err(Error::Truncated(format!("only {} bytes", bytes.len())));
+        }
+        return Err(Error::BadMagic);
+    }
+    let mut r = Reader::new(&bytes[MAGIC.len()..], "header");
+    let version = r.u16()?;
+    if version != 1 {
+        return Err(Error::UnsupportedVersion {
+            found: version,
+            supported: READS,
+        });
+    }
+    if bytes.len() < HEADER_LEN + 4 {
+        return Err(Error::Truncated(format!(
+            "{} bytes, a version-1 file has at least {}",
+            bytes.len(),
+            HEADER_LEN + 4
+        )));
+    }
+    let (body, tail) = bytes.split_at(bytes.len() - 4);
+    let stored = u32::from_le_bytes(tail.try_into().unwrap());
+    let computed = crc32fast::hash(body);
+    if stored != computed {
+        return Err(Error::Checksum { stored, computed });
+    }
+    let flags = r.u16()?;
+    let rows = r.u32()? as usize;
+    let cols = r.u32()? as usize;
+    let rr = r.f64()?;
+    let z_step = r.f64()?;
+    let nodata = r.f64()?;
+    let points = r.u32()? as usize;
+    let sample = r.u8()?;
+    let scheme = r.u8()?;
+    let n_sections = r.u16()?;
+    if flags & !FLAG_NODATA != 0 {
+        return Err(Error::corrupt(format!("unknown header flags {flags:#06x}")));
+    }
+    let cells = rows as u64 * cols as u64;
+    if rows < 2 || cols < 2 {
+        return Err(Error::corrupt(format!("grid {rows}x{cols} is under 2x2")));
+    }
+    if cells > limits.max_cells {
+        return Err(Error::LimitExceeded(format!(
+            "grid {rows}x{cols} has {cells} cells, the limit is {}",
+            limits.max_cells
+        )));
+    }
+    if !(rr.is_finite() && rr > 0.0) {
+        return Err(Error::corrupt(format!("r = {rr}")));
+    }
+    if !(z_step.is_finite() && z_step > 0.0) {
+        return Err(Error::corrupt(format!("z_step = {z_step}")));
+    }
+    if points == 0 || points as u64 > cells {
+        return Err(Error::corrupt(format!("{points} points in {cells} cells")));
+    }
+    let sample_type = SampleType::from_code(sample)
+        .ok_or_else(|| Error::corrupt(format!("sample type code {sample} unknown")))?;
+    let scheme = PointScheme::from_number(scheme)
+        .ok_or_else(|| Error::corrupt(format!("point scheme {scheme} unknown")))?;
+    let header = Header {
+        version,
+        rows,
+        cols,
+        r: rr,
+        z_step,
+        sample_type,
+        nodata: (flags & FLAG_NODATA != 0).then_some(nodata),
+        points,
+        scheme,
+    };
+    let mut r = Reader::new(&body[HEADER_LEN..], "section table");
+    let mut sections = Vec::new();
+    for _ in 0..n_sections {
+        let tag: [u8; 4] = r.take(4)?.try_into().unwrap();
+        let len = r.u32()? as usize;
+        let payload = r.take(len)?;
+        if sections.iter().any(|(t, _)| *t == tag) {
+            return Err(Error::corrupt(format!(
+                "section {} appears twice",
+                String::from_utf8_lossy(&tag)
+            )));
+        }
+        sections.push((tag, payload));
+    }
+    if r.remaining() != 0 {
+        return Err(Error::corrupt("bytes after the last section"));
+    }
+    Ok((header, sections))
+}
+
+/// Parses a file into its parts (no solve).
+pub(crate) fn read(bytes: &[u8], limits: &DecodeLimits) -> Result<Parts> {
+    let (header, sections) = open(bytes, limits)?;
+    let find = |tag: [u8; 4]| sections.iter().find(|(t, _)| *t == tag).map(|(_, p)| *p);
+    for (tag, _) in &sections {
+        if ![TAG_GEOREF, TAG_MASK, TAG_XY, TAG_Z].contains(tag) {
+            return Err(Error::corrupt(format!(
+                "unknown section {}",
+                String::from_utf8_lossy(tag)
+            )));
+        }
+    }
+    let georef = match find(TAG_GEOREF) {
+        Some(p) => georef::decode_georef(p)?,
+        None => Vec::new(),
+    };
+    let cells = header.rows * header.cols;
+    let mask = match find(TAG_MASK) {
+        Some(p) => Some(mask::decode_mask(p, cells)?),
+        None => None,
+    };
+    let xy = find(TAG_XY).ok_or_else(|| Error::corrupt("no PTXY section"))?;
+    let z = find(TAG_Z).ok_or_else(|| Error::corrupt("no PTZZ section"))?;
+    let points = scheme::decode_points(
+        xy,
+        z,
+        header.points,
+        header.rows,
+        header.cols,
+        header.scheme,
+        header.z_step,
+    )?;
+    if let Some(m) = &mask {
+        if points.cells().iter().any(|&c| m[c]) {
+            return Err(Error::corrupt("a point lies on a void cell"));
+        }
+    }
+    Ok(Parts {
+        header,
+        georef,
+        mask,
+        points,
+    })
+}
+
+/// Reads the header and section sizes of a file without decoding the points.
+pub fn inspect(bytes: &[u8]) -> Result<FileInfo> {
+    let (header, sections) = open(
+        bytes,
+        &DecodeLimits {
+            max_cells: u64::MAX,
+        },
+    )?;
+    let georef_tags = match sections.iter().find(|(t, _)| *t == TAG_GEOREF) {
+        Some((_, p)) => georef::decode_georef(p)?.len(),
+        None => 0,
+    };
+    Ok(FileInfo {
+        header,
+        sections: sections
+            .iter()
+            .map(|(t, p)| (String::from_utf8_lossy(t).into_owned(), p.len()))
+            .collect(),
+        georef_tags,
+        total_bytes: bytes.len(),
+    })
+}

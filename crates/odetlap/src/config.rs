@@ -1,0 +1,180 @@
+//! Compression settings: plain data with documented defaults and a `validate()` that runs
+//! before any work.
+
+use crate::codec::PointScheme;
+use crate::error::{Error, Result};
+
+/// How the initial point set is chosen.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum InitialSelection {
+    /// Cells drawn uniformly at random (without repetition) from the valid cells, with a
+    /// seeded generator so a run is reproducible (paper 4.1.1).
+    Random,
+}
+
+/// When the refinement loop stops. The loop stops at the first rule that holds; when no
+/// rule is set, [`StopRules::DEFAULT_POINTS`] points is the budget.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct StopRules {
+    /// Stop once the RMS error is at most this (grid units). Default: unset.
+    pub max_rms: Option<f64>,
+    /// Stop once the RMS error divided by the first approximation's is at most this.
+    /// Default: unset.
+    pub rel_rms: Option<f64>,
+    /// Stop once this many points are stored (the total, initial points included).
+    /// Default: unset, or 1000 when no rule is set.
+    pub points: Option<usize>,
+    /// Stop after this many refinement iterations (0: keep the initial set only).
+    /// Default: unset.
+    pub iterations: Option<usize>,
+}
+
+impl StopRules {
+    /// The point budget when no stopping rule is given (the paper's Table 2).
+    pub const DEFAULT_POINTS: usize = 1000;
+
+    /// The rules in force: these, or a budget of [`Self::DEFAULT_POINTS`] when none is set.
+    pub fn effective(&self) -> StopRules {
+        if self.max_rms.is_none()
+            && self.rel_rms.is_none()
+            && self.points.is_none()
+            && self.iterations.is_none()
+        {
+            StopRules {
+                points: Some(Self::DEFAULT_POINTS),
+                ..*self
+            }
+        } else {
+            *self
+        }
+    }
+}
+
+/// Settings of [`crate::compress`]. Defaults follow the paper's Table 2, with a random
+/// initial set.
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub struct CompressConfig {
+    /// Smoothness weight R of the Laplacian equations against the point equations.
+    /// Default: 0.01.
+    pub r: f64,
+    /// How the initial points are chosen. Default: [`InitialSelection::Random`].
+    pub initial: InitialSelection,
+    /// Number of initial points. Default: 100. Capped at the point budget.
+    pub initial_points: usize,
+    /// Points added per refinement iteration (k). Default: 10.
+    pub per_iteration: usize,
+    /// Forbidden zone F: a candidate within Chebyshev distance F of a point added in the
+    /// same iteration is skipped. 0 turns the zone off. Default: 5.
+    pub forbidden_zone: usize,
+    /// Seed of the random generator. Default: 1.
+    pub seed: u64,
+    /// When to stop. Default: 1000 points.
+    pub stop: StopRules,
+    /// Quantisation step of the stored elevations. `None`: 1 for integer rasters (exact),
+    /// 0.01 for float rasters. Default: `None`.
+    pub z_step: Option<f64>,
+    /// How the point set is sorted and predicted before bzip2 (paper section 5).
+    /// Default: scheme 3.
+    pub scheme: PointScheme,
+}
+
+impl Default for CompressConfig {
+    fn default() -> Self {
+        Self {
+            r: 0.01,
+            initial: InitialSelection::Random,
+            initial_points: 100,
+            per_iteration: 10,
+            forbidden_zone: 5,
+            seed: 1,
+            stop: StopRules::default(),
+            z_step: None,
+            scheme: PointScheme::default(),
+        }
+    }
+}
+
+impl CompressConfig {
+    /// Default step for float rasters (metres for DEMs).
+    pub const DEFAULT_FLOAT_Z_STEP: f64 = 0.01;
+
+    /// Sets the point budget.
+    pub fn with_points(mut self, n: usize) -> Self {
+        self.stop.points = Some(n);
+        self
+    }
+    /// Sets the number of refinement iterations.
+    pub fn with_iterations(mut self, n: usize) -> Self {
+        self.stop.iterations = Some(n);
+        self
+    }
+    /// Sets the absolute RMS target.
+    pub fn with_max_rms(mut self, rms: f64) -> Self {
+        self.stop.max_rms = Some(rms);
+        self
+    }
+    /// Sets the number of initial points.
+    pub fn with_initial_points(mut self, n: usize) -> Self {
+        self.initial_points = n;
+        self
+    }
+    /// Sets the points added per iteration.
+    pub fn with_per_iteration(mut self, k: usize) -> Self {
+        self.per_iteration = k;
+        self
+    }
+    /// Sets the forbidden zone.
+    pub fn with_forbidden_zone(mut self, f: usize) -> Self {
+        self.forbidden_zone = f;
+        self
+    }
+    /// Sets R.
+    pub fn with_r(mut self, r: f64) -> Self {
+        self.r = r;
+        self
+    }
+    /// Sets the seed.
+    pub fn with_seed(mut self, seed: u64) -> Self {
+        self.seed = seed;
+        self
+    }
+
+    /// Checks every field against its allowed range.
+    pub fn validate(&self) -> Result<()> {
+        let positive = |name: &str, v: f64| -> Result<()> {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(Error::config(format!(
+                    "{name} must be finite and > 0 (was {v})"
+                )))
+            }
+        };
+        positive("r", self.r)?;
+        if let Some(m) = self.stop.max_rms {
+            if !(m.is_finite() && m >= 0.0) {
+                return Err(Error::config(format!(
+                    "max_rms must be finite and >= 0 (was {m})"
+                )));
+            }
+        }
+        if let Some(r) = self.stop.rel_rms {
+            positive("rel_rms", r)?;
+        }
+        if let Some(z) = self.z_step {
+            positive("z_step", z)?;
+        }
+        if self.initial_points == 0 {
+            return Err(Error::config("initial_points must be >= 1 (was 0)"));
+        }
+        if self.per_iteration == 0 {
+            return Err(Error::config("per_iteration must be >= 1 (was 0)"));
+        }
+        if self.stop.points == Some(0) {
+            return Err(Error::config("points must be >= 1 (was 0)"));
+        }
+        Ok(())
+    }
+}

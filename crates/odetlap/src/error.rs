@@ -1,0 +1,61 @@
+//! Errors of the `odetlap` library: one enum, lowercase messages that carry the bad value.
+
+use std::fmt;
+
+/// Result alias of this crate.
+pub type Result<T> = std::result::Result<T, Error>;
+
+/// Everything that can go wrong in the library.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum Error {
+    /// A configuration value is out of its allowed range.
+    #[error("invalid configuration: {0}")]
+    InvalidConfig(String),
+    /// The input grid cannot be compressed (too small, all void, ...).
+    #[error("invalid input: {0}")]
+    InvalidInput(String),
+    /// The bytes do not start with the `.odtl` magic.
+    #[error("not an odetlap file (bad magic bytes)")]
+    BadMagic,
+    /// The file's format version is not one this release decodes.
+    #[error("unsupported odetlap format version {found} (this release reads {supported})")]
+    UnsupportedVersion {
+        /// Version read from the file.
+        found: u16,
+        /// Versions this release reads.
+        supported: &'static str,
+    },
+    /// The file ends before a structure it announces.
+    #[error("truncated file: {0}")]
+    Truncated(String),
+    /// The CRC32 stored in the file does not match its contents.
+    #[error("checksum mismatch: stored {stored:08x}, computed {computed:08x} (file is corrupt)")]
+    Checksum {
+        /// CRC32 stored in the file.
+        stored: u32,
+        /// CRC32 computed over the file.
+        computed: u32,
+    },
+    /// The file is structurally invalid.
+    #[error("corrupt file: {0}")]
+    Corrupt(String),
+    /// A limit from [`crate::DecodeLimits`] would be exceeded.
+    #[error("limit exceeded: {0}")]
+    LimitExceeded(String),
+    /// The linear solver failed.
+    #[error("solver failed: {0}")]
+    Solver(String),
+}
+
+impl Error {
+    pub(crate) fn config(msg: impl fmt::Display) -> Self {
+        Error::InvalidConfig(msg.to_string())
+    }
+    pub(crate) fn input(msg: impl fmt::Display) -> Self {
+        Error::InvalidInput(msg.to_string())
+    }
+    pub(crate) fn corrupt(msg: impl fmt::Display) -> Self {
+        Error::Corrupt(msg.to_string())
+    }
+}

@@ -1,0 +1,61 @@
+//! # odetlap
+//!
+//! Lossy compression of terrain elevation grids (DEMs) with ODETLAP, the Over-determined
+//! Laplacian approximation (Xie, Franklin, Cutler, Andrade, Inanc and Tracy, SPIE 2007).
+//!
+//! A grid is represented by a small set of stored points; the decoder rebuilds every
+//! cell as the least-squares solution of "each cell is the mean of its neighbours" (weight
+//! R) and "each stored point keeps its elevation". The encoder picks the points: an
+//! initial set, then repeatedly the cells of largest error.
+//!
+//! ```
+//! use odetlap::{compress, decompress, CompressConfig, DecodeLimits, Grid, RasterMeta, SampleType};
+//!
+//! let grid = Grid::from_fn(40, 50, |r, c| (100.0 + 30.0 * (r as f64 / 7.0).sin() * (c as f64 / 9.0).cos()).round());
+//! let meta = RasterMeta::new(SampleType::I16);
+//! let config = CompressConfig::default().with_points(200);
+//! let out = compress(&grid, &meta, &config, &mut |_| {}).unwrap();
+//! assert_eq!(out.points, 200);
+//! let back = decompress(&out.bytes, &DecodeLimits::default()).unwrap();
+//! assert_eq!((back.grid.rows(), back.grid.cols()), (40, 50));
+//! ```
+//!
+//! The library never prints and never touches a file: it takes and returns grids and
+//! bytes. File formats live in `odetlap-raster`, the command line in `odetlap-cli`.
+
+#![deny(missing_docs)]
+
+/// The `.odtl` container: header, sections, point schemes, limits.
+pub mod codec;
+/// `compress` / `decompress` glue.
+mod compress;
+/// Compression settings.
+pub mod config;
+/// The library's error type.
+pub mod error;
+/// The elevation grid.
+pub mod grid;
+/// Sample type, nodata and georeferencing carried through compression.
+pub mod meta;
+/// Error figures between grids.
+pub mod metrics;
+/// The stored point set.
+pub mod points;
+/// The refinement loop.
+pub mod refine;
+/// Point selection strategies.
+mod select;
+/// The ODETLAP least-squares solver.
+pub mod solver;
+
+pub use codec::{inspect, DecodeLimits, FileInfo, Header, PointScheme};
+pub use compress::{compress, decompress, represent, Compressed, Decompressed};
+pub use config::{CompressConfig, InitialSelection, StopRules};
+pub use error::{Error, Result};
+pub use grid::Grid;
+pub use meta::{GeoTag, RasterMeta, SampleType, TagValue};
+pub use metrics::{compare, ErrorStats};
+pub use refine::{IterationStats, StopReason};
+
+#[cfg(test)]
+mod tests;

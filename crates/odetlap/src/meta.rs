@@ -1,0 +1,183 @@
+//! Raster metadata carried through compression untouched: sample type, nodata and
+//! georeferencing. The core defines it; the raster crate fills it in from a file.
+
+use crate::error::{Error, Result};
+
+/// The numeric type of the cells of the original raster. Decompression writes this type
+/// unless told otherwise.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[non_exhaustive]
+pub enum SampleType {
+    /// Signed 16-bit integer (SRTM, most DEMs).
+    I16,
+    /// Unsigned 16-bit integer.
+    U16,
+    /// Signed 32-bit integer.
+    I32,
+    /// 32-bit IEEE float.
+    F32,
+    /// 64-bit IEEE float.
+    F64,
+}
+
+impl SampleType {
+    /// All sample types, in code order.
+    pub const ALL: [SampleType; 5] = [
+        SampleType::I16,
+        SampleType::U16,
+        SampleType::I32,
+        SampleType::F32,
+        SampleType::F64,
+    ];
+
+    /// The byte code of this type in the `.odtl` header.
+    pub fn code(self) -> u8 {
+        match self {
+            SampleType::I16 => 1,
+            SampleType::U16 => 2,
+            SampleType::I32 => 3,
+            SampleType::F32 => 4,
+            SampleType::F64 => 5,
+        }
+    }
+
+    /// The type with header code `code`.
+    pub fn from_code(code: u8) -> Option<Self> {
+        Self::ALL.into_iter().find(|t| t.code() == code)
+    }
+
+    /// Lowercase name (`int16`, `uint16`, `int32`, `float32`, `float64`).
+    pub fn name(self) -> &'static str {
+        match self {
+            SampleType::I16 => "int16",
+            SampleType::U16 => "uint16",
+            SampleType::I32 => "int32",
+            SampleType::F32 => "float32",
+            SampleType::F64 => "float64",
+        }
+    }
+
+    /// Parses a name as given by [`SampleType::name`].
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|t| t.name() == name)
+    }
+
+    /// True for the integer types.
+    pub fn is_integer(self) -> bool {
+        matches!(self, SampleType::I16 | SampleType::U16 | SampleType::I32)
+    }
+
+    /// Smallest and largest value the type holds.
+    pub fn bounds(self) -> (f64, f64) {
+        match self {
+            SampleType::I16 => (i16::MIN as f64, i16::MAX as f64),
+            SampleType::U16 => (0.0, u16::MAX as f64),
+            SampleType::I32 => (i32::MIN as f64, i32::MAX as f64),
+            SampleType::F32 => (-(f32::MAX as f64), f32::MAX as f64),
+            SampleType::F64 => (f64::MIN, f64::MAX),
+        }
+    }
+
+    /// The value a cell holding `v` gets when written in this type: rounded to the
+    /// nearest integer (ties away from zero) and clamped for integer types, rounded to
+    /// the nearest `f32` for `F32`. NaN stays NaN.
+    pub fn represent(self, v: f64) -> f64 {
+        if v.is_nan() {
+            return v;
+        }
+        let (lo, hi) = self.bounds();
+        match self {
+            SampleType::F32 => (v.clamp(lo, hi) as f32) as f64,
+            SampleType::F64 => v,
+            _ => v.round().clamp(lo, hi),
+        }
+    }
+
+    /// True when `v` is exactly representable in this type.
+    pub fn holds(self, v: f64) -> bool {
+        self.represent(v) == v
+    }
+}
+
+/// One GeoTIFF-style metadata tag. The raster crate maps `.hgt` and `.asc`
+/// georeferencing onto the same tags, so one model covers every input format.
+#[derive(Debug, Clone, PartialEq)]
+pub enum TagValue {
+    /// A list of unsigned 16-bit values (GeoKeyDirectory).
+    Shorts(Vec<u16>),
+    /// A list of doubles (ModelPixelScale, ModelTiepoint, ModelTransformation, GeoDoubleParams).
+    Doubles(Vec<f64>),
+    /// An ASCII string (GeoAsciiParams), without the terminating NUL.
+    Ascii(String),
+}
+
+/// A georeferencing tag: TIFF tag number and value.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GeoTag {
+    /// TIFF tag number, for example 33550 (ModelPixelScale).
+    pub code: u16,
+    /// The tag's value.
+    pub value: TagValue,
+}
+
+/// TIFF tag numbers of the GeoTIFF georeferencing tags.
+pub mod tags {
+    /// ModelPixelScaleTag.
+    pub const MODEL_PIXEL_SCALE: u16 = 33550;
+    /// ModelTiepointTag.
+    pub const MODEL_TIEPOINT: u16 = 33922;
+    /// ModelTransformationTag.
+    pub const MODEL_TRANSFORMATION: u16 = 34264;
+    /// GeoKeyDirectoryTag.
+    pub const GEO_KEY_DIRECTORY: u16 = 34735;
+    /// GeoDoubleParamsTag.
+    pub const GEO_DOUBLE_PARAMS: u16 = 34736;
+    /// GeoAsciiParamsTag.
+    pub const GEO_ASCII_PARAMS: u16 = 34737;
+    /// GDAL_NODATA (ASCII); kept in [`super::RasterMeta::nodata`] instead of here.
+    pub const GDAL_NODATA: u16 = 42113;
+}
+
+/// Everything about a raster except its cell values.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RasterMeta {
+    /// Cell type of the original.
+    pub sample_type: SampleType,
+    /// The nodata value written into void cells, if the original had one. Float rasters
+    /// without one mark voids with NaN.
+    pub nodata: Option<f64>,
+    /// Georeferencing tags, in the order they are written back.
+    pub georef: Vec<GeoTag>,
+}
+
+impl RasterMeta {
+    /// Metadata for a raster of `sample_type` without nodata or georeferencing.
+    pub fn new(sample_type: SampleType) -> Self {
+        Self {
+            sample_type,
+            nodata: None,
+            georef: Vec::new(),
+        }
+    }
+
+    /// The tag with number `code`, if present.
+    pub fn tag(&self, code: u16) -> Option<&TagValue> {
+        self.georef
+            .iter()
+            .find(|t| t.code == code)
+            .map(|t| &t.value)
+    }
+
+    /// Checks that the nodata value fits the sample type.
+    pub fn validate(&self) -> Result<()> {
+        if let Some(nd) = self.nodata {
+            if !nd.is_nan() && !self.sample_type.holds(nd) {
+                return Err(Error::input(format!(
+                    "nodata value {nd} is not representable as {}",
+                    self.sample_type.name()
+                )));
+            }
+        }
+        Ok(())
+    }
+}

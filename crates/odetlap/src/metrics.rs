@@ -1,0 +1,88 @@
+//! Error figures between an original grid and its reconstruction, over valid cells only.
+
+use crate::grid::Grid;
+
+/// Vertical error of a reconstruction, in the grid's units (metres for DEMs).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ErrorStats {
+    /// Root-mean-square error.
+    pub rms: f64,
+    /// Mean absolute error.
+    pub mean_abs: f64,
+    /// Largest absolute error.
+    pub max_abs: f64,
+    /// Number of cells compared (cells valid in the original).
+    pub cells: usize,
+}
+
+/// Compares `recon` with `original` over the cells valid in `original`.
+///
+/// A cell valid in the original but void in the reconstruction counts as an infinite
+/// error: the reconstruction lost data.
+///
+/// # Panics
+/// When the two grids differ in shape.
+#[track_caller]
+pub fn compare(original: &Grid, recon: &Grid) -> ErrorStats {
+    assert!(
+        original.rows() == recon.rows() && original.cols() == recon.cols(),
+        "grids differ in shape"
+    );
+    compare_values(original.values(), recon.values())
+}
+
+/// [`compare`] on raw row-major slices of equal length.
+#[track_caller]
+pub fn compare_values(original: &[f64], recon: &[f64]) -> ErrorStats {
+    assert_eq!(original.len(), recon.len(), "grids differ in size");
+    let mut sum_sq = 0.0;
+    let mut sum_abs = 0.0;
+    let mut max_abs: f64 = 0.0;
+    let mut cells = 0usize;
+    for (&o, &r) in original.iter().zip(recon) {
+        if o.is_nan() {
+            continue;
+        }
+        let e = if r.is_nan() {
+            f64::INFINITY
+        } else {
+            (r - o).abs()
+        };
+        sum_sq += e * e;
+        sum_abs += e;
+        max_abs = max_abs.max(e);
+        cells += 1;
+    }
+    if cells == 0 {
+        return ErrorStats::default();
+    }
+    ErrorStats {
+        rms: (sum_sq / cells as f64).sqrt(),
+        mean_abs: sum_abs / cells as f64,
+        max_abs,
+        cells,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn figures_on_a_known_difference() {
+        let a = Grid::new(2, 2, vec![0.0, 1.0, f64::NAN, 3.0]).unwrap();
+        let b = Grid::new(2, 2, vec![1.0, 1.0, 100.0, 0.0]).unwrap();
+        let s = compare(&a, &b);
+        assert_eq!(s.cells, 3);
+        assert!((s.rms - (10.0f64 / 3.0).sqrt()).abs() < 1e-12);
+        assert!((s.mean_abs - 4.0 / 3.0).abs() < 1e-12);
+        assert_eq!(s.max_abs, 3.0);
+    }
+
+    #[test]
+    fn a_lost_cell_is_an_infinite_error() {
+        let a = Grid::new(1, 2, vec![0.0, 1.0]).unwrap();
+        let b = Grid::new(1, 2, vec![0.0, f64::NAN]).unwrap();
+        assert!(compare(&a, &b).max_abs.is_infinite());
+    }
+}

@@ -1,0 +1,318 @@
+//! The refinement loop (paper 3.2): solve, add the worst cells, solve again, until a
+//! stopping rule holds.
+
+use crate::config::{CompressConfig, StopRules};
+use crate::error::{Error, Result};
+use crate::grid::Grid;
+use crate::meta::SampleType;
+use crate::metrics::{compare_values, ErrorStats};
+use crate::points::PointSet;
+use crate::select;
+use crate::solver::Solver;
+
+/// Error figures after one solve of the loop.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct IterationStats {
+    /// Refinement iteration (0 = the first approximation, from the initial points).
+    pub iteration: usize,
+    /// Points stored at this solve.
+    pub points: usize,
+    /// Error of this approximation, as the decoder would write it (rounded to the
+    /// raster's sample type), over valid cells.
+    pub stats: ErrorStats,
+}
+
+/// Why the loop ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum StopReason {
+    /// The RMS fell to the absolute target.
+    MaxRms,
+    /// The RMS fell to the target relative to the first approximation.
+    RelRms,
+    /// The point budget was reached.
+    Points,
+    /// The iteration count was reached.
+    Iterations,
+    /// Every valid cell is stored, or the approximation is exact.
+    Exhausted,
+}
+
+/// The outcome of the loop.
+#[derive(Debug, Clone)]
+pub struct Refinement {
+    /// The chosen points with their quantised values.
+    pub points: PointSet,
+    /// The last approximation (row-major, every cell, voids included).
+    pub approx: Vec<f64>,
+    /// One entry per solve, the first approximation first.
+    pub history: Vec<IterationStats>,
+    /// The rule that ended the loop.
+    pub stop: StopReason,
+}
+
+/// Checks that `grid` can be compressed with `config` and returns the effective rules.
+pub(crate) fn check_input(grid: &Grid, config: &CompressConfig) -> Result<StopRules> {
+    config.validate()?;
+    if grid.rows() < 2 || grid.cols() < 2 {
+        return Err(Error::input(format!(
+            "grid is {}x{}; at least 2x2 cells are needed",
+            grid.rows(),
+            grid.cols()
+        )));
+    }
+    if grid.rows() > u32::MAX as usize || grid.cols() > u32::MAX as usize {
+        return Err(Error::input("grid dimensions must fit in 32 bits"));
+    }
+    let valid = grid.valid_count();
+    if valid == 0 {
+        return Err(Error::input("every cell is void (nodata)"));
+    }
+    let stop = config.stop.effective();
+    if let Some(n) = stop.points {
+        if n > valid {
+            return Err(Error::config(format!(
+                "points ({n}) exceeds the {valid} valid cells of the grid"
+            )));
+        }
+    }
+    let initial = config.initial_points.min(stop.points.unwrap_or(usize::MAX));
+    if initial > valid {
+        return Err(Error::config(format!(
+            "initial_points ({initial}) exceeds the {valid} valid cells of the grid"
+        )));
+    }
+    Ok(stop)
+}
+
+/// Runs the loop on `grid`, whose cells are of type `sample_type`, storing elevations in
+/// steps of `z_step`. `progress` is called after every solve.
+pub fn refine(
+    grid: &Grid,
+    sample_type: SampleType,
+    config: &CompressConfig,
+    z_step: f64,
+    progress: &mut dyn FnMut(&IterationStats),
+) -> Result<Refinement> {
+    let stop = check_input(grid, config)?;
+    let valid = grid.valid_count();
+    let initial = config.initial_points.min(stop.points.unwrap_or(usize::MAX));
+    let mut cells = select::initial(grid, config.initial, initial, config.seed);
+    let mut taken = vec![false; grid.len()];
+    for &i in &cells {
+        taken[i] = true;
+    }
+    let mut solver = Solver::new(grid.rows(), grid.cols(), config.r)?;
+    let mut history: Vec<IterationStats> = Vec::new();
+    let mut represented = vec![0.0; grid.len()];
+    for iteration in 0.. {
+        let points = PointSet::quantise(grid, cells.clone(), z_step)?;
+        let approx = solver.solve(&points.solver_input())?;
+        for (d, &a) in represented.iter_mut().zip(&approx) {
+            *d = sample_type.represent(a);
+        }
+        let stats = compare_values(grid.values(), &represented);
+        let entry = IterationStats {
+            iteration,
+            points: cells.len(),
+            stats,
+        };
+        history.push(entry);
+        progress(&entry);
+        let first_rms = history[0].stats.rms;
+        let reason = if stop.max_rms.is_some_and(|m| stats.rms <= m) {
+            Some(StopReason::MaxRms)
+        } else if stop.rel_rms.is_some_and(|r| stats.rms <= r * first_rms) {
+            Some(StopReason::RelRms)
+        } else if stop.points.is_some_and(|n| cells.len() >= n) {
+            Some(StopReason::Points)
+        } else if stop.iterations.is_some_and(|n| iteration >= n) {
+            Some(StopReason::Iterations)
+        } else if cells.len() == valid || stats.max_abs == 0.0 {
+            Some(StopReason::Exhausted)
+        } else {
+            None
+        };
+        let k = match stop.points {
+            Some(n) => config.per_iteration.min(n - cells.len().min(n)),
+            None => config.per_iteration,
+        };
+        let new = match reason {
+            Some(_) => Vec::new(),
+            None => select::worst_cells(grid, &approx, &taken, k, config.forbidden_zone),
+        };
+        if new.is_empty() {
+            return Ok(Refinement {
+                points,
+                approx,
+                history,
+                stop: reason.unwrap_or(StopReason::Exhausted),
+            });
+        }
+        for &i in &new {
+            taken[i] = true;
+        }
+        cells.extend(new);
+        cells.sort_unstable();
+    }
+    unreachable!("the loop returns")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn hills(rows: usize, cols: usize) -> Grid {
+        Grid::from_fn(rows, cols, |r, c| {
+            let (x, y) = (c as f64 / cols as f64, r as f64 / rows as f64);
+            (300.0 * (6.0 * x).sin() * (4.0 * y).cos() + 200.0 * (x * y * 9.0).sin() + 500.0)
+                .round()
+        })
+    }
+
+    fn run(grid: &Grid, config: &CompressConfig) -> Refinement {
+        refine(grid, SampleType::I16, config, 1.0, &mut |_| {}).unwrap()
+    }
+
+    #[test]
+    fn default_budget_is_1000_points_in_91_solves() {
+        let g = hills(60, 70);
+        let r = run(&g, &CompressConfig::default());
+        assert_eq!(r.points.len(), 1000);
+        assert_eq!(r.history.len(), 91);
+        assert_eq!(r.stop, StopReason::Points);
+        assert_eq!(r.history[0].points, 100);
+    }
+
+    #[test]
+    fn error_falls_as_points_are_added() {
+        let g = hills(50, 50);
+        let r = run(&g, &CompressConfig::default().with_points(400));
+        let first = r.history.first().unwrap().stats;
+        let last = r.history.last().unwrap().stats;
+        assert!(last.rms < 0.5 * first.rms, "{first:?} -> {last:?}");
+        assert!(last.max_abs < first.max_abs);
+    }
+
+    #[test]
+    fn iterations_zero_keeps_the_initial_set() {
+        let g = hills(30, 30);
+        let r = run(&g, &CompressConfig::default().with_iterations(0));
+        assert_eq!(r.points.len(), 100);
+        assert_eq!(r.history.len(), 1);
+        assert_eq!(r.stop, StopReason::Iterations);
+    }
+
+    #[test]
+    fn stops_at_rms_targets() {
+        let g = hills(40, 40);
+        let target = 5.0;
+        let r = run(&g, &CompressConfig::default().with_max_rms(target));
+        assert_eq!(r.stop, StopReason::MaxRms);
+        assert!(r.history.last().unwrap().stats.rms <= target);
+        assert!(r.history[r.history.len() - 2].stats.rms > target);
+
+        let mut c = CompressConfig::default();
+        c.stop.rel_rms = Some(0.25);
+        let r = run(&g, &c);
+        assert_eq!(r.stop, StopReason::RelRms);
+        let first = r.history[0].stats.rms;
+        assert!(r.history.last().unwrap().stats.rms <= 0.25 * first);
+    }
+
+    #[test]
+    fn last_iteration_fills_the_budget_exactly() {
+        let g = hills(30, 30);
+        let r = run(&g, &CompressConfig::default().with_points(125));
+        assert_eq!(r.points.len(), 125);
+        assert_eq!(r.history.len(), 4);
+    }
+
+    #[test]
+    fn same_seed_same_points_other_seed_other_points() {
+        let g = hills(30, 30);
+        let c = CompressConfig::default().with_points(200);
+        assert_eq!(run(&g, &c).points, run(&g, &c).points);
+        assert_ne!(run(&g, &c).points, run(&g, &c.clone().with_seed(99)).points);
+    }
+
+    #[test]
+    fn voids_are_never_selected_and_not_measured() {
+        let mut g = hills(30, 30);
+        for r in 10..20 {
+            for c in 5..25 {
+                g.values_mut()[r * 30 + c] = f64::NAN;
+            }
+        }
+        let r = run(&g, &CompressConfig::default().with_points(300));
+        assert!(r.points.cells().iter().all(|&i| g.is_valid(i)));
+        assert_eq!(r.history[0].stats.cells, 900 - 200);
+    }
+
+    #[test]
+    fn forbidden_zone_spreads_each_round() {
+        let g = hills(40, 40);
+        let c = CompressConfig::default()
+            .with_initial_points(20)
+            .with_per_iteration(8)
+            .with_forbidden_zone(4)
+            .with_iterations(1);
+        let r = run(&g, &c);
+        let initial = crate::select::random_cells(&g, 20, c.seed);
+        let added: Vec<usize> = r
+            .points
+            .cells()
+            .iter()
+            .copied()
+            .filter(|i| !initial.contains(i))
+            .collect();
+        assert_eq!(added.len(), 8);
+        for (a, &i) in added.iter().enumerate() {
+            for &j in &added[a + 1..] {
+                let d = (i / 40).abs_diff(j / 40).max((i % 40).abs_diff(j % 40));
+                assert!(d > 4, "cells {i} and {j} added together are {d} apart");
+            }
+        }
+    }
+
+    #[test]
+    fn rejects_impossible_requests() {
+        let g = hills(10, 10);
+        let err =
+            |c: CompressConfig| refine(&g, SampleType::I16, &c, 1.0, &mut |_| {}).unwrap_err();
+        assert!(matches!(
+            err(CompressConfig::default().with_points(101)),
+            Error::InvalidConfig(_)
+        ));
+        assert!(matches!(
+            err(CompressConfig::default().with_r(-1.0)),
+            Error::InvalidConfig(_)
+        ));
+        assert!(matches!(
+            err(CompressConfig::default().with_max_rms(f64::NAN)),
+            Error::InvalidConfig(_)
+        ));
+        let tiny = Grid::from_fn(1, 5, |_, c| c as f64);
+        assert!(matches!(
+            refine(
+                &tiny,
+                SampleType::I16,
+                &CompressConfig::default(),
+                1.0,
+                &mut |_| {}
+            ),
+            Err(Error::InvalidInput(_))
+        ));
+        let void = Grid::from_fn(3, 3, |_, _| f64::NAN);
+        assert!(matches!(
+            refine(
+                &void,
+                SampleType::I16,
+                &CompressConfig::default(),
+                1.0,
+                &mut |_| {}
+            ),
+            Err(Error::InvalidInput(_))
+        ));
+    }
+}

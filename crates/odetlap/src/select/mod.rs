@@ -1,0 +1,17 @@
+//! Point selection: the initial set (paper 4.1) and the greedy refinement (4.2, 4.3).
+
+mod greedy;
+mod random;
+
+pub(crate) use greedy::worst_cells;
+pub(crate) use random::random_cells;
+
+use crate::config::InitialSelection;
+use crate::grid::Grid;
+
+/// Chooses `count` distinct valid cells of `grid` as the initial point set.
+pub(crate) fn initial(grid: &Grid, how: InitialSelection, count: usize, seed: u64) -> Vec<usize> {
+    match how {
+        InitialSelection::Random => random_cells(grid, count, seed),
+    }
+}

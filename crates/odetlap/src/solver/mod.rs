@@ -1,0 +1,157 @@
+//! The ODETLAP reconstruction: least-squares solution of the over-determined system
+//!
+//! ```text
+//!   R · (deg(c)·z_c − Σ_{n ∈ N(c)} z_n) = 0      for every cell c (N = existing 4-neighbours)
+//!                                   z_p = h_p    for every stored point p
+//! ```
+//!
+//! through its normal equations `(R²·LᵀL + PᵀP) z = Pᵀh`, which are sparse and SPD once at
+//! least one point is stored. The sparsity pattern of the normal matrix depends only on the
+//! grid shape (PᵀP is diagonal and LᵀL has a full diagonal), so [`Solver::new`] does the
+//! symbolic analysis once and every [`Solver::solve`] redoes only the numeric factorization.
+//!
+//! Everything runs sequentially (`Par::Seq`): the result is bit-for-bit the same on every
+//! machine with the same build, whatever the thread count.
+
+mod system;
+
+use crate::error::{Error, Result};
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::linalg::cholesky::llt::factor::LltRegularization;
+use faer::sparse::linalg::cholesky::{factorize_symbolic_cholesky, SymbolicCholesky};
+use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
+use faer::{Conj, MatMut, Par, Side};
+
+#[cfg(test)]
+use system::neighbours;
+
+/// Reconstructs grids of one shape and smoothness from point sets.
+///
+/// Holds the symbolic Cholesky analysis of the normal matrix, so build one per grid shape
+/// and reuse it for every solve of a refinement loop.
+pub struct Solver {
+    rows: usize,
+    cols: usize,
+    r: f64,
+    pattern: SymbolicSparseColMat<usize>,
+    /// Values of `R²·LᵀL`, lower triangle, in `pattern` order.
+    base: Vec<f64>,
+    /// Position in `base` of each diagonal entry.
+    diag: Vec<usize>,
+    symbolic: SymbolicCholesky<usize>,
+    factor: Vec<f64>,
+    scratch: MemBuffer,
+}
+
+impl Solver {
+    /// Analyses the normal matrix of a `rows` x `cols` grid with smoothness weight `r`.
+    ///
+    /// # Errors
+    /// [`Error::InvalidConfig`] when `r` is not finite and positive or the grid is smaller
+    /// than 1x2; [`Error::Solver`] when memory runs out.
+    pub fn new(rows: usize, cols: usize, r: f64) -> Result<Self> {
+        if !(r.is_finite() && r > 0.0) {
+            return Err(Error::config(format!("r must be finite and > 0 (was {r})")));
+        }
+        if rows * cols < 2 {
+            return Err(Error::config(format!(
+                "the grid must have at least 2 cells (was {rows}x{cols})"
+            )));
+        }
+        let (pattern, mut base, diag) = system::laplacian_normal_lower(rows, cols);
+        let r2 = r * r;
+        base.iter_mut().for_each(|v| *v *= r2);
+        let symbolic = factorize_symbolic_cholesky(
+            pattern.as_ref(),
+            Side::Lower,
+            Default::default(),
+            Default::default(),
+        )
+        .map_err(|e| Error::Solver(format!("symbolic analysis: {e:?}")))?;
+        let factor_req =
+            symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default());
+        let solve_req = symbolic.solve_in_place_scratch::<f64>(1, Par::Seq);
+        let scratch = MemBuffer::try_new(factor_req.or(solve_req))
+            .map_err(|_| Error::Solver("out of memory for the factorization".into()))?;
+        let factor = vec![0.0; symbolic.len_val()];
+        Ok(Self {
+            rows,
+            cols,
+            r,
+            pattern,
+            base,
+            diag,
+            symbolic,
+            factor,
+            scratch,
+        })
+    }
+
+    /// Grid rows.
+    pub fn rows(&self) -> usize {
+        self.rows
+    }
+    /// Grid columns.
+    pub fn cols(&self) -> usize {
+        self.cols
+    }
+    /// Smoothness weight R.
+    pub fn r(&self) -> f64 {
+        self.r
+    }
+
+    /// Solves for the grid given stored points `(row-major index, value)`.
+    ///
+    /// Returns one value for every cell, row-major. Each index must appear at most once.
+    ///
+    /// # Errors
+    /// [`Error::InvalidInput`] when no point is given or an index is outside the grid or
+    /// repeated; [`Error::Solver`] when the factorization fails.
+    pub fn solve(&mut self, points: &[(usize, f64)]) -> Result<Vec<f64>> {
+        let n = self.rows * self.cols;
+        if points.is_empty() {
+            return Err(Error::input("at least one point is needed to reconstruct"));
+        }
+        let mut values = self.base.clone();
+        let mut rhs = vec![0.0; n];
+        let mut seen = vec![false; n];
+        for &(i, h) in points {
+            if i >= n || seen[i] {
+                return Err(Error::input(format!(
+                    "point index {i} is outside the grid or repeated"
+                )));
+            }
+            if !h.is_finite() {
+                return Err(Error::input(format!("point {i} has value {h}")));
+            }
+            seen[i] = true;
+            values[self.diag[i]] += 1.0;
+            rhs[i] = h;
+        }
+        let a = SparseColMatRef::new(self.pattern.as_ref(), &values);
+        let stack = MemStack::new(&mut self.scratch);
+        let llt = self
+            .symbolic
+            .factorize_numeric_llt(
+                &mut self.factor,
+                a,
+                Side::Lower,
+                LltRegularization::default(),
+                Par::Seq,
+                stack,
+                Default::default(),
+            )
+            .map_err(|e| Error::Solver(format!("numeric factorization: {e:?}")))?;
+        let stack = MemStack::new(&mut self.scratch);
+        llt.solve_in_place_with_conj(
+            Conj::No,
+            MatMut::from_column_major_slice_mut(&mut rhs, n, 1),
+            Par::Seq,
+            stack,
+        );
+        Ok(rhs)
+    }
+}
+
+#[cfg(test)]
+mod tests;
