@@ -1,0 +1,181 @@
+//! GeoTIFF: single-band int16, uint16, int32, float32 and float64 rasters, striped or
+//! tiled, uncompressed, deflate or LZW, with the georeferencing tags and GDAL_NODATA.
+
+use crate::error::{RasterError, Result};
+use crate::samples::{apply_nodata, format_nodata, output_nodata, parse_nodata, to_cells};
+use crate::Raster;
+use odetlap::meta::tags;
+use odetlap::{GeoTag, Grid, RasterMeta, SampleType, TagValue};
+use std::io::Cursor;
+use tiff::decoder::{Decoder, DecodingResult};
+use tiff::encoder::{colortype, compression::DeflateLevel, Compression, TiffEncoder};
+use tiff::tags::{Predictor, Tag};
+
+const FMT: &str = "GeoTIFF";
+
+/// The tags carried from input to output, in the order they are written.
+const GEO_TAGS: [u16; 6] = [
+    tags::MODEL_PIXEL_SCALE,
+    tags::MODEL_TIEPOINT,
+    tags::MODEL_TRANSFORMATION,
+    tags::GEO_KEY_DIRECTORY,
+    tags::GEO_DOUBLE_PARAMS,
+    tags::GEO_ASCII_PARAMS,
+];
+
+pub(crate) fn read(bytes: &[u8]) -> Result<Raster> {
+    let mut dec = Decoder::new(Cursor::new(bytes))?;
+    let (width, height) = dec.dimensions()?;
+    match dec.colortype()? {
+        tiff::ColorType::Gray(_) => {}
+        other => {
+            return Err(RasterError::unsupported(
+                FMT,
+                format!("{other:?} images; only single-band elevation rasters are read"),
+            ))
+        }
+    }
+    let mut georef = Vec::new();
+    for code in GEO_TAGS {
+        let Some(v) = dec.find_tag(Tag::Unknown(code))? else {
+            continue;
+        };
+        let value = match code {
+            tags::GEO_KEY_DIRECTORY => TagValue::Shorts(v.into_u16_vec()?),
+            tags::GEO_ASCII_PARAMS => {
+                TagValue::Ascii(v.into_string()?.trim_end_matches('\0').to_string())
+            }
+            _ => TagValue::Doubles(v.into_f64_vec()?),
+        };
+        georef.push(GeoTag { code, value });
+    }
+    let nodata = match dec.find_tag(Tag::Unknown(tags::GDAL_NODATA))? {
+        Some(v) => {
+            let s = v.into_string()?;
+            Some(parse_nodata(&s).ok_or_else(|| {
+                RasterError::format(FMT, format!("GDAL_NODATA {s:?} is not a number"))
+            })?)
+        }
+        None => None,
+    };
+    let image = dec.read_image()?;
+    let (sample_type, mut values): (SampleType, Vec<f64>) = match image {
+        DecodingResult::I16(v) => (SampleType::I16, v.into_iter().map(f64::from).collect()),
+        DecodingResult::U16(v) => (SampleType::U16, v.into_iter().map(f64::from).collect()),
+        DecodingResult::I32(v) => (SampleType::I32, v.into_iter().map(f64::from).collect()),
+        DecodingResult::F32(v) => (SampleType::F32, v.into_iter().map(f64::from).collect()),
+        DecodingResult::F64(v) => (SampleType::F64, v),
+        other => {
+            return Err(RasterError::unsupported(
+                FMT,
+                format!(
+                    "sample type {}; supported: int16, uint16, int32, float32, float64",
+                    result_type_name(&other)
+                ),
+            ))
+        }
+    };
+    let (rows, cols) = (height as usize, width as usize);
+    if values.len() != rows * cols {
+        return Err(RasterError::unsupported(
+            FMT,
+            format!(
+                "{} samples for {rows}x{cols} cells; only one band is read",
+                values.len()
+            ),
+        ));
+    }
+    // Infinite floats are not elevations: treat them as voids like NaN.
+    for v in values.iter_mut() {
+        if v.is_infinite() {
+            *v = f64::NAN;
+        }
+    }
+    let nodata = nodata.filter(|nd| !nd.is_nan() || !sample_type.is_integer());
+    apply_nodata(&mut values, sample_type, nodata);
+    let meta = RasterMeta {
+        sample_type,
+        nodata,
+        georef,
+    };
+    meta.validate()?;
+    Ok(Raster {
+        grid: Grid::new(rows, cols, values)?,
+        meta,
+    })
+}
+
+fn result_type_name(r: &DecodingResult) -> &'static str {
+    match r {
+        DecodingResult::U8(_) => "uint8",
+        DecodingResult::I8(_) => "int8",
+        DecodingResult::U32(_) => "uint32",
+        DecodingResult::U64(_) => "uint64",
+        DecodingResult::I64(_) => "int64",
+        DecodingResult::F16(_) => "float16",
+        _ => "unknown",
+    }
+}
+
+pub(crate) fn write(raster: &Raster, out: &mut Vec<u8>) -> Result<()> {
+    let grid = &raster.grid;
+    let meta = &raster.meta;
+    let t = meta.sample_type;
+    let has_voids = grid.values().iter().any(|v| v.is_nan());
+    let nodata = output_nodata(meta, has_voids);
+    let cells = to_cells(grid.values(), t, nodata);
+    let (w, h) = (grid.cols() as u32, grid.rows() as u32);
+    let mut cursor = Cursor::new(std::mem::take(out));
+    {
+        let predictor = if t.is_integer() {
+            Predictor::Horizontal
+        } else {
+            Predictor::None
+        };
+        let mut enc = TiffEncoder::new(&mut cursor)?
+            .with_compression(Compression::Deflate(DeflateLevel::Balanced))
+            .with_predictor(predictor);
+        macro_rules! image {
+            ($color:ty, $conv:expr) => {{
+                let data: Vec<_> = cells.iter().map($conv).collect();
+                let mut img = enc.new_image::<$color>(w, h)?;
+                write_tags(img.encoder(), meta, nodata)?;
+                img.write_data(&data)?;
+            }};
+        }
+        match t {
+            SampleType::I16 => image!(colortype::GrayI16, |&v| v as i16),
+            SampleType::U16 => image!(colortype::Gray16, |&v| v as u16),
+            SampleType::I32 => image!(colortype::GrayI32, |&v| v as i32),
+            SampleType::F32 => image!(colortype::Gray32Float, |&v| v as f32),
+            SampleType::F64 => image!(colortype::Gray64Float, |&v| v),
+            _ => {
+                return Err(RasterError::unsupported(
+                    FMT,
+                    format!("writing {}", t.name()),
+                ))
+            }
+        }
+    }
+    *out = cursor.into_inner();
+    Ok(())
+}
+
+fn write_tags<W: std::io::Write + std::io::Seek, K: tiff::encoder::TiffKind>(
+    dir: &mut tiff::encoder::DirectoryEncoder<'_, W, K>,
+    meta: &RasterMeta,
+    nodata: Option<f64>,
+) -> Result<()> {
+    for tag in &meta.georef {
+        let t = Tag::Unknown(tag.code);
+        match &tag.value {
+            TagValue::Shorts(v) => dir.write_tag(t, &v[..])?,
+            TagValue::Doubles(v) => dir.write_tag(t, &v[..])?,
+            TagValue::Ascii(s) => dir.write_tag(t, s.as_str())?,
+        }
+    }
+    if let Some(nd) = nodata {
+        dir.write_tag(Tag::Unknown(tags::GDAL_NODATA), format_nodata(nd).as_str())?;
+    }
+    Ok(())
+}

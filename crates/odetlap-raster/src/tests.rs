@@ -1,0 +1,194 @@
+//! Write/read round trips of every format on small synthetic rasters, and bad input.
+
+use super::*;
+use odetlap::meta::tags;
+use odetlap::{GeoTag, SampleType, TagValue};
+
+fn utm_georef() -> Vec<GeoTag> {
+    vec![
+        GeoTag {
+            code: tags::MODEL_PIXEL_SCALE,
+            value: TagValue::Doubles(vec![30.0, 30.0, 0.0]),
+        },
+        GeoTag {
+            code: tags::MODEL_TIEPOINT,
+            value: TagValue::Doubles(vec![0.0, 0.0, 0.0, 380000.0, 3800000.0, 0.0]),
+        },
+        GeoTag {
+            code: tags::GEO_KEY_DIRECTORY,
+            value: TagValue::Shorts(vec![
+                1, 1, 0, 3, 1024, 0, 1, 1, 1025, 0, 1, 1, 3072, 0, 1, 32611,
+            ]),
+        },
+        GeoTag {
+            code: tags::GEO_ASCII_PARAMS,
+            value: TagValue::Ascii("WGS 84 / UTM zone 11N|".into()),
+        },
+    ]
+}
+
+fn grid_with_voids(rows: usize, cols: usize, t: SampleType) -> Grid {
+    Grid::from_fn(rows, cols, |r, c| {
+        if (r * cols + c) % 17 == 3 {
+            f64::NAN
+        } else {
+            let v = 1000.0 + 37.25 * r as f64 - 11.5 * c as f64;
+            t.represent(v)
+        }
+    })
+}
+
+fn same(a: &Grid, b: &Grid) -> bool {
+    a.rows() == b.rows()
+        && a.cols() == b.cols()
+        && a.values()
+            .iter()
+            .zip(b.values())
+            .all(|(x, y)| x == y || (x.is_nan() && y.is_nan()))
+}
+
+#[test]
+fn geotiff_round_trips_every_type_with_tags_and_nodata() {
+    for t in SampleType::ALL {
+        let nodata = match t {
+            SampleType::U16 => Some(0.0),
+            SampleType::F32 | SampleType::F64 => None,
+            _ => Some(-9999.0),
+        };
+        let raster = Raster {
+            grid: grid_with_voids(23, 31, t),
+            meta: RasterMeta {
+                sample_type: t,
+                nodata,
+                georef: utm_georef(),
+            },
+        };
+        let mut bytes = Vec::new();
+        write(&raster, Format::GeoTiff, &mut bytes).unwrap();
+        let back = read(&bytes, "x.tif").unwrap();
+        assert!(same(&back.grid, &raster.grid), "{t:?}");
+        assert_eq!(back.meta, raster.meta, "{t:?}");
+    }
+}
+
+#[test]
+fn geotransform_reads_from_tags() {
+    let meta = RasterMeta {
+        georef: utm_georef(),
+        ..RasterMeta::new(SampleType::I16)
+    };
+    let gt = GeoTransform::from_meta(&meta).unwrap();
+    assert_eq!(
+        (gt.x0, gt.dx, gt.y0, gt.dy),
+        (380000.0, 30.0, 3800000.0, -30.0)
+    );
+}
+
+#[test]
+fn hgt_round_trips_and_is_georeferenced_from_its_name() {
+    let n = 1201;
+    let grid = Grid::from_fn(n, n, |r, c| {
+        if r == 5 && c == 7 {
+            f64::NAN
+        } else {
+            (r as f64 - c as f64) * 0.5
+        }
+    });
+    let grid = odetlap::represent(&grid, SampleType::I16);
+    let raster = Raster {
+        grid,
+        meta: RasterMeta {
+            nodata: Some(-32768.0),
+            ..RasterMeta::new(SampleType::I16)
+        },
+    };
+    let mut bytes = Vec::new();
+    write(&raster, Format::Hgt, &mut bytes).unwrap();
+    assert_eq!(bytes.len(), n * n * 2);
+    let back = read(&bytes, "dir/S12E034.hgt").unwrap();
+    assert!(same(&back.grid, &raster.grid));
+    let gt = GeoTransform::from_meta(&back.meta).unwrap();
+    let cell = 1.0 / 1200.0;
+    assert!((gt.x0 - (34.0 - cell / 2.0)).abs() < 1e-12);
+    assert!((gt.y0 - (-11.0 + cell / 2.0)).abs() < 1e-12);
+    assert!(read(&bytes[..100], "N00E000.hgt").is_err());
+    let small = Raster {
+        grid: Grid::from_fn(3, 3, |_, _| 0.0),
+        meta: RasterMeta::new(SampleType::I16),
+    };
+    assert!(write(&small, Format::Hgt, &mut Vec::new()).is_err());
+}
+
+#[test]
+fn ascii_grid_round_trips_ints_and_floats() {
+    for t in [SampleType::I32, SampleType::F32] {
+        let raster = Raster {
+            grid: grid_with_voids(9, 14, t),
+            meta: RasterMeta {
+                sample_type: t,
+                nodata: Some(-9999.0),
+                georef: GeoTransform {
+                    x0: -105.8,
+                    dx: 0.25,
+                    rx: 0.0,
+                    y0: 40.5,
+                    ry: 0.0,
+                    dy: -0.25,
+                }
+                .to_tags(&[]),
+            },
+        };
+        let mut bytes = Vec::new();
+        write(&raster, Format::AsciiGrid, &mut bytes).unwrap();
+        let back = read(&bytes, "a.asc").unwrap();
+        assert!(same(&back.grid, &raster.grid), "{t:?}");
+        assert_eq!(back.meta.sample_type, t);
+        assert_eq!(back.meta.nodata, Some(-9999.0));
+        let gt = GeoTransform::from_meta(&back.meta).unwrap();
+        assert!((gt.x0 + 105.8).abs() < 1e-9 && (gt.y0 - 40.5).abs() < 1e-9 && gt.dx == 0.25);
+    }
+}
+
+#[test]
+fn ascii_grid_centre_registration_and_errors() {
+    let ok = "ncols 2\nnrows 2\nxllcenter 10\nyllcenter 20\ncellsize 2\n1 2\n3 4\n";
+    let r = read(ok.as_bytes(), "c.asc").unwrap();
+    let gt = GeoTransform::from_meta(&r.meta).unwrap();
+    assert_eq!((gt.x0, gt.y0), (9.0, 23.0));
+    assert_eq!(r.grid.values(), &[1.0, 2.0, 3.0, 4.0]);
+    let missing_row = "ncols 2\nnrows 3\nxllcorner 0\nyllcorner 0\ncellsize 1\n1 2\n3 4\n";
+    let e = read(missing_row.as_bytes(), "m.asc")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("4 values for 3x2"), "{e}");
+    let bad = "ncols 2\nnrows 1\nxllcorner 0\nyllcorner 0\ncellsize 1\n1 x\n";
+    assert!(read(bad.as_bytes(), "b.asc").is_err());
+    let no_size = "ncols 2\nnrows 1\nxllcorner 0\nyllcorner 0\n1 2\n";
+    assert!(read(no_size.as_bytes(), "b.asc").is_err());
+}
+
+#[test]
+fn unknown_and_broken_files_are_errors() {
+    assert!(matches!(
+        read(b"hello", "x.png"),
+        Err(RasterError::UnknownFormat(_))
+    ));
+    let raster = Raster {
+        grid: grid_with_voids(8, 8, SampleType::I16),
+        meta: RasterMeta::new(SampleType::I16),
+    };
+    let mut bytes = Vec::new();
+    write(&raster, Format::GeoTiff, &mut bytes).unwrap();
+    for cut in [4, 8, 20, bytes.len() / 2] {
+        assert!(read(&bytes[..cut], "t.tif").is_err(), "cut at {cut}");
+    }
+}
+
+#[test]
+fn format_from_names_and_magic() {
+    assert_eq!(Format::from_file_name("a/B.TIF"), Some(Format::GeoTiff));
+    assert_eq!(Format::from_file_name("n44w072.hgt"), Some(Format::Hgt));
+    assert_eq!(Format::from_file_name("x.asc"), Some(Format::AsciiGrid));
+    assert_eq!(Format::from_file_name("x.bil"), None);
+    assert_eq!(Format::detect("x.dat", b"II*\0...."), Some(Format::GeoTiff));
+}
