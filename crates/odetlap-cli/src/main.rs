@@ -1,1 +1,59 @@
-fn main() {}
+//! `odetlap`: compress and decompress terrain elevation grids with ODETLAP.
+//!
+//! A thin layer: parse flags, read and write files, print. The work is in the `odetlap`
+//! and `odetlap-raster` crates.
+
+mod compress;
+mod config_opt;
+mod decompress;
+mod demo;
+mod eval;
+mod files;
+mod info;
+
+use clap::{Parser, Subcommand};
+
+/// Lossy terrain (DEM) compression with the Over-determined Laplacian approximation.
+#[derive(Parser)]
+#[command(name = "odetlap", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Compress a GeoTIFF, SRTM .hgt or ESRI ASCII grid into an .odtl file.
+    Compress(compress::CompressOpt),
+    /// Rebuild a raster from an .odtl file (format from the output's extension).
+    Decompress(decompress::DecompressOpt),
+    /// Error of a reconstruction against its original, over the original's valid cells.
+    Eval(eval::EvalOpt),
+    /// Header, parameters and stream sizes of an .odtl file.
+    Info(info::InfoOpt),
+    /// Compress and decompress a built-in synthetic terrain and print the error table.
+    Demo(demo::DemoOpt),
+}
+
+fn main() {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Compress(o) => compress::run(o),
+        Command::Decompress(o) => decompress::run(o),
+        Command::Eval(o) => eval::run(o),
+        Command::Info(o) => info::run(o),
+        Command::Demo(o) => demo::run(o),
+    };
+    if let Err(err) = result {
+        // A closed pipe (`odetlap info x | head`) is not a failure.
+        if err
+            .chain()
+            .filter_map(|e| e.downcast_ref::<std::io::Error>())
+            .any(|e| e.kind() == std::io::ErrorKind::BrokenPipe)
+        {
+            std::process::exit(0);
+        }
+        eprintln!("odetlap: error: {err:#}");
+        std::process::exit(2);
+    }
+}

@@ -47,6 +47,8 @@ pub mod refine;
 mod select;
 /// The ODETLAP least-squares solver.
 pub mod solver;
+/// Synthetic terrains for demos and tests.
+pub mod synthetic;
 
 pub use codec::{inspect, DecodeLimits, FileInfo, Header, PointScheme};
 pub use compress::{compress, decompress, represent, Compressed, Decompressed};

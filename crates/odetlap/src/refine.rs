@@ -8,7 +8,7 @@ use crate::meta::SampleType;
 use crate::metrics::{compare_values, ErrorStats};
 use crate::points::PointSet;
 use crate::select;
-use crate::solver::Solver;
+use crate::solver::IncrementalSolver;
 
 /// Error figures after one solve of the loop.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -102,12 +102,13 @@ pub fn refine(
     for &i in &cells {
         taken[i] = true;
     }
-    let mut solver = Solver::new(grid.rows(), grid.cols(), config.r)?;
+    let mut solver = IncrementalSolver::new(grid.rows(), grid.cols(), config.r)?;
     let mut history: Vec<IterationStats> = Vec::new();
     let mut represented = vec![0.0; grid.len()];
+    let mut new = cells.clone();
     for iteration in 0.. {
-        let points = PointSet::quantise(grid, cells.clone(), z_step)?;
-        let approx = solver.solve(&points.solver_input())?;
+        let quantised = PointSet::quantise(grid, new, z_step)?;
+        let approx = solver.add(&quantised.solver_input())?;
         for (d, &a) in represented.iter_mut().zip(&approx) {
             *d = sample_type.represent(a);
         }
@@ -137,13 +138,13 @@ pub fn refine(
             Some(n) => config.per_iteration.min(n - cells.len().min(n)),
             None => config.per_iteration,
         };
-        let new = match reason {
+        new = match reason {
             Some(_) => Vec::new(),
             None => select::worst_cells(grid, &approx, &taken, k, config.forbidden_zone),
         };
         if new.is_empty() {
             return Ok(Refinement {
-                points,
+                points: PointSet::quantise(grid, cells, z_step)?,
                 approx,
                 history,
                 stop: reason.unwrap_or(StopReason::Exhausted),
@@ -152,8 +153,9 @@ pub fn refine(
         for &i in &new {
             taken[i] = true;
         }
-        cells.extend(new);
+        cells.extend_from_slice(&new);
         cells.sort_unstable();
+        new.sort_unstable();
     }
     unreachable!("the loop returns")
 }

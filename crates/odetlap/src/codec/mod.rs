@@ -139,8 +139,11 @@ pub(crate) fn write(
     w.buf
 }
 
+/// The sections of a file: tag and payload, in file order.
+type Sections<'a> = Vec<([u8; 4], &'a [u8])>;
+
 /// Checks magic, version and checksum, then parses the header and the section table.
-fn open<'a>(bytes: &'a [u8], limits: &DecodeLimits) -> Result<(Header, Vec<([u8; 4], &'a [u8])>)> {
+fn open<'a>(bytes: &'a [u8], limits: &DecodeLimits) -> Result<(Header, Sections<'a>)> {
     if bytes.len() < MAGIC.len() || bytes[..MAGIC.len()] != MAGIC {
         if bytes.len() < MAGIC.len() && MAGIC.starts_with(bytes) && !bytes.is_empty() {
             return Err(Error::Truncated(format!("only {} bytes", bytes.len())));

@@ -13,12 +13,15 @@
 //! Everything runs sequentially (`Par::Seq`): the result is bit-for-bit the same on every
 //! machine with the same build, whatever the thread count.
 
+mod incremental;
 mod system;
 
+pub use incremental::IncrementalSolver;
+
 use crate::error::{Error, Result};
-use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::cholesky::llt::factor::LltRegularization;
-use faer::sparse::linalg::cholesky::{factorize_symbolic_cholesky, SymbolicCholesky};
+use faer::sparse::linalg::cholesky::{factorize_symbolic_cholesky, LltRef, SymbolicCholesky};
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 use faer::{Conj, MatMut, Par, Side};
 
@@ -109,29 +112,25 @@ impl Solver {
     /// repeated; [`Error::Solver`] when the factorization fails.
     pub fn solve(&mut self, points: &[(usize, f64)]) -> Result<Vec<f64>> {
         let n = self.rows * self.cols;
-        if points.is_empty() {
-            return Err(Error::input("at least one point is needed to reconstruct"));
-        }
-        let mut values = self.base.clone();
+        check_points(n, points)?;
+        self.factor(points.iter().map(|p| p.0))?;
         let mut rhs = vec![0.0; n];
-        let mut seen = vec![false; n];
         for &(i, h) in points {
-            if i >= n || seen[i] {
-                return Err(Error::input(format!(
-                    "point index {i} is outside the grid or repeated"
-                )));
-            }
-            if !h.is_finite() {
-                return Err(Error::input(format!("point {i} has value {h}")));
-            }
-            seen[i] = true;
-            values[self.diag[i]] += 1.0;
             rhs[i] = h;
+        }
+        self.solve_factored(&mut rhs, 1)?;
+        Ok(rhs)
+    }
+
+    /// Factorizes the normal matrix for points at `cells` (distinct, in the grid).
+    pub(crate) fn factor(&mut self, cells: impl Iterator<Item = usize>) -> Result<()> {
+        let mut values = self.base.clone();
+        for i in cells {
+            values[self.diag[i]] += 1.0;
         }
         let a = SparseColMatRef::new(self.pattern.as_ref(), &values);
         let stack = MemStack::new(&mut self.scratch);
-        let llt = self
-            .symbolic
+        self.symbolic
             .factorize_numeric_llt(
                 &mut self.factor,
                 a,
@@ -142,15 +141,57 @@ impl Solver {
                 Default::default(),
             )
             .map_err(|e| Error::Solver(format!("numeric factorization: {e:?}")))?;
-        let stack = MemStack::new(&mut self.scratch);
+        Ok(())
+    }
+
+    /// Solves with the last factorization for `ncols` right-hand sides stored
+    /// column-major in `rhs`, in place.
+    pub(crate) fn solve_factored(&mut self, rhs: &mut [f64], ncols: usize) -> Result<()> {
+        let n = self.rows * self.cols;
+        debug_assert_eq!(rhs.len(), n * ncols);
+        let req = self.symbolic.solve_in_place_scratch::<f64>(ncols, Par::Seq);
+        if ncols > 1 {
+            let mut buf = MemBuffer::try_new(req)
+                .map_err(|_| Error::Solver("out of memory for the solve".into()))?;
+            self.solve_with(rhs, ncols, &mut buf);
+        } else {
+            let mut buf = std::mem::replace(&mut self.scratch, MemBuffer::new(StackReq::EMPTY));
+            self.solve_with(rhs, ncols, &mut buf);
+            self.scratch = buf;
+        }
+        Ok(())
+    }
+
+    fn solve_with(&self, rhs: &mut [f64], ncols: usize, buf: &mut MemBuffer) {
+        let n = self.rows * self.cols;
+        let llt = LltRef::new(&self.symbolic, &self.factor);
         llt.solve_in_place_with_conj(
             Conj::No,
-            MatMut::from_column_major_slice_mut(&mut rhs, n, 1),
+            MatMut::from_column_major_slice_mut(rhs, n, ncols),
             Par::Seq,
-            stack,
+            MemStack::new(buf),
         );
-        Ok(rhs)
     }
+}
+
+/// Checks that `points` are in a grid of `n` cells, distinct and finite.
+pub(crate) fn check_points(n: usize, points: &[(usize, f64)]) -> Result<()> {
+    if points.is_empty() {
+        return Err(Error::input("at least one point is needed to reconstruct"));
+    }
+    let mut seen = vec![false; n];
+    for &(i, h) in points {
+        if i >= n || seen[i] {
+            return Err(Error::input(format!(
+                "point index {i} is outside the grid or repeated"
+            )));
+        }
+        if !h.is_finite() {
+            return Err(Error::input(format!("point {i} has value {h}")));
+        }
+        seen[i] = true;
+    }
+    Ok(())
 }
 
 #[cfg(test)]

@@ -1,0 +1,120 @@
+//! `odetlap compress IN -o OUT.odtl`.
+
+use crate::config_opt::ConfigOpt;
+use crate::files;
+use anyhow::{Context, Result};
+use clap::Args;
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use odetlap::{Compressed, ErrorStats, Grid, IterationStats, StopReason};
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// Flags of `compress`.
+#[derive(Args, Debug)]
+pub struct CompressOpt {
+    /// Input raster (.tif, .hgt, .asc).
+    pub input: PathBuf,
+    /// Output .odtl file.
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Overwrite the output if it exists.
+    #[arg(long)]
+    pub force: bool,
+    /// No progress bar.
+    #[arg(short, long)]
+    pub quiet: bool,
+    #[command(flatten)]
+    pub config: ConfigOpt,
+}
+
+pub fn run(opt: CompressOpt) -> Result<()> {
+    files::check_output(&opt.output, &opt.input, opt.force)?;
+    let raster = files::read_raster(&opt.input)?;
+    let config = opt.config.to_config();
+    let label = opt.input.display().to_string();
+    let start = Instant::now();
+    let out = compress_with_progress(&raster.grid, &raster.meta, &config, opt.quiet)
+        .with_context(|| format!("compressing {label}"))?;
+    let seconds = start.elapsed().as_secs_f64();
+    files::write_atomic(&opt.output, &out.bytes, opt.force)?;
+    println!(
+        "{label}: {}x{} {}, {} valid cells",
+        raster.grid.rows(),
+        raster.grid.cols(),
+        raster.meta.sample_type.name(),
+        raster.grid.valid_count()
+    );
+    print_summary(&raster.grid, &out, seconds);
+    println!("wrote {}", opt.output.display());
+    Ok(())
+}
+
+/// Runs the library's compress with an indicatif bar on a terminal.
+pub fn compress_with_progress(
+    grid: &Grid,
+    meta: &odetlap::RasterMeta,
+    config: &odetlap::CompressConfig,
+    quiet: bool,
+) -> odetlap::Result<Compressed> {
+    let budget = config.stop.effective().points;
+    let bar = match budget {
+        Some(n) => ProgressBar::new(n as u64),
+        None => ProgressBar::new_spinner(),
+    };
+    bar.set_draw_target(if quiet {
+        ProgressDrawTarget::hidden()
+    } else {
+        ProgressDrawTarget::stderr()
+    });
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{spinner} [{elapsed_precise}] {bar:30} {pos}/{len} points  {msg}  eta {eta}",
+        )
+        .expect("valid template"),
+    );
+    let mut progress = |s: &IterationStats| {
+        bar.set_position(s.points as u64);
+        bar.set_message(format!("iteration {}  RMS {:.3}", s.iteration, s.stats.rms));
+    };
+    let out = odetlap::compress(grid, meta, config, &mut progress);
+    bar.finish_and_clear();
+    out
+}
+
+fn stop_text(s: StopReason) -> &'static str {
+    match s {
+        StopReason::MaxRms => "RMS target reached",
+        StopReason::RelRms => "relative RMS target reached",
+        StopReason::Points => "point budget reached",
+        StopReason::Iterations => "iteration count reached",
+        StopReason::Exhausted => "no cell left to add",
+        _ => "stopped",
+    }
+}
+
+/// The lines `compress` and `demo` print after compressing.
+pub fn print_summary(grid: &Grid, out: &Compressed, seconds: f64) {
+    let raw = grid.len() * 2;
+    let iterations = out.history.len().saturating_sub(1);
+    println!(
+        "points {} after {iterations} iterations ({})",
+        out.points,
+        stop_text(out.stop)
+    );
+    println!(
+        "bytes  {} (ratio {:.1}:1 against 2 bytes a cell)",
+        out.bytes.len(),
+        raw as f64 / out.bytes.len() as f64
+    );
+    print_errors(grid, &out.stats);
+    println!("time   {seconds:.2} s");
+}
+
+/// RMS / mean / max line with the elevation range.
+pub fn print_errors(grid: &Grid, s: &ErrorStats) {
+    let range = grid.range().map(|(lo, hi)| hi - lo).unwrap_or(0.0);
+    println!(
+        "error  RMS {:.4}  mean {:.4}  max {:.4}  (elevation range {range}, {} cells)",
+        s.rms, s.mean_abs, s.max_abs, s.cells
+    );
+}

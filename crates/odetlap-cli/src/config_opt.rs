@@ -1,0 +1,61 @@
+//! The compression flags and their one translation into a library `CompressConfig`.
+
+use clap::Args;
+use odetlap::{CompressConfig, PointScheme};
+
+/// Flags that shape the compression (defaults: the paper's Table 2).
+#[derive(Args, Debug, Clone)]
+pub struct ConfigOpt {
+    /// Stop once this many points are stored [default: 1000 when no other stopping rule is given].
+    #[arg(long, value_name = "N")]
+    pub points: Option<usize>,
+    /// Stop once the RMS error is at most M (grid units, metres for DEMs).
+    #[arg(long, value_name = "M")]
+    pub max_rms: Option<f64>,
+    /// Stop once RMS / (RMS of the first approximation) is at most r.
+    #[arg(long, value_name = "r")]
+    pub rel_rms: Option<f64>,
+    /// Stop after N refinement iterations (0: the first approximation only).
+    #[arg(long, value_name = "N")]
+    pub iters: Option<usize>,
+    /// Number of initial (random) points.
+    #[arg(long, value_name = "N", default_value_t = 100)]
+    pub initial: usize,
+    /// Points added per refinement iteration.
+    #[arg(long, value_name = "K", default_value_t = 10)]
+    pub per_iter: usize,
+    /// Forbidden zone: Chebyshev radius around points added in the same iteration (0: off).
+    #[arg(long, value_name = "F", default_value_t = 5)]
+    pub forbidden: usize,
+    /// Smoothness weight R of the Laplacian equations.
+    #[arg(long = "r", value_name = "R", default_value_t = 0.01)]
+    pub r: f64,
+    /// Seed of the random initial selection.
+    #[arg(long, value_name = "S", default_value_t = 1)]
+    pub seed: u64,
+    /// Quantisation step of the stored elevations [default: 1 for integer rasters, 0.01 for float].
+    #[arg(long, value_name = "STEP")]
+    pub z_step: Option<f64>,
+    /// Point coding scheme of the paper's section 5 (1 to 5).
+    #[arg(long, value_name = "N", default_value_t = 3, value_parser = clap::value_parser!(u8).range(1..=5))]
+    pub scheme: u8,
+}
+
+impl ConfigOpt {
+    /// The library configuration these flags ask for (validated by the library).
+    pub fn to_config(&self) -> CompressConfig {
+        let mut c = CompressConfig::default()
+            .with_initial_points(self.initial)
+            .with_per_iteration(self.per_iter)
+            .with_forbidden_zone(self.forbidden)
+            .with_r(self.r)
+            .with_seed(self.seed);
+        c.stop.points = self.points;
+        c.stop.max_rms = self.max_rms;
+        c.stop.rel_rms = self.rel_rms;
+        c.stop.iterations = self.iters;
+        c.z_step = self.z_step;
+        c.scheme = PointScheme::from_number(self.scheme).expect("clap checks the range");
+        c
+    }
+}

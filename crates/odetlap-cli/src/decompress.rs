@@ -1,0 +1,75 @@
+//! `odetlap decompress IN.odtl -o OUT`.
+
+use crate::files;
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use odetlap::{DecodeLimits, SampleType};
+use odetlap_raster::{Format, Raster};
+use std::path::PathBuf;
+
+/// Flags of `decompress`.
+#[derive(Args, Debug)]
+pub struct DecompressOpt {
+    /// Input .odtl file.
+    pub input: PathBuf,
+    /// Output raster; the format follows the extension (.tif, .hgt, .asc).
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Cell type of the output (int16, uint16, int32, float32, float64) [default: the original's].
+    #[arg(long = "type", value_name = "TYPE")]
+    pub sample_type: Option<String>,
+    /// Overwrite the output if it exists.
+    #[arg(long)]
+    pub force: bool,
+}
+
+pub fn run(opt: DecompressOpt) -> Result<()> {
+    let format = files::output_format(&opt.output)?;
+    files::check_output(&opt.output, &opt.input, opt.force)?;
+    let override_type = match &opt.sample_type {
+        Some(name) => Some(SampleType::from_name(name).with_context(|| {
+            format!("--type {name:?}: expected int16, uint16, int32, float32 or float64")
+        })?),
+        None => None,
+    };
+    let bytes = files::read_bytes(&opt.input)?;
+    let label = opt.input.display().to_string();
+    let decoded = odetlap::decompress(&bytes, &DecodeLimits::default())
+        .with_context(|| format!("decoding {label}"))?;
+    let mut meta = decoded.meta;
+    if let Some(t) = override_type {
+        meta.sample_type = t;
+        if let Some(nd) = meta.nodata {
+            if !t.holds(nd) {
+                bail!(
+                    "--type {}: the nodata value {nd} does not fit that type",
+                    t.name()
+                );
+            }
+        }
+    }
+    if format == Format::Hgt && meta.sample_type != SampleType::I16 {
+        if override_type.is_some() {
+            bail!("{}: .hgt files hold int16 only", opt.output.display());
+        }
+        meta.sample_type = SampleType::I16;
+        meta.nodata = Some(-32768.0);
+    }
+    let raster = Raster {
+        grid: decoded.grid,
+        meta,
+    };
+    let mut out = Vec::new();
+    odetlap_raster::write(&raster, format, &mut out)
+        .with_context(|| format!("writing {}", opt.output.display()))?;
+    files::write_atomic(&opt.output, &out, opt.force)?;
+    println!(
+        "wrote {} ({}x{} {}, {})",
+        opt.output.display(),
+        raster.grid.rows(),
+        raster.grid.cols(),
+        raster.meta.sample_type.name(),
+        format.name()
+    );
+    Ok(())
+}

@@ -1,0 +1,81 @@
+//! File access for the subcommands: reading rasters and `.odtl` files with the path in
+//! every error, and atomic writes that never clobber without `--force`.
+
+use anyhow::{bail, Context, Result};
+use odetlap_raster::{Format, Raster};
+use std::io::Write;
+use std::path::Path;
+
+/// Reads the whole file.
+pub fn read_bytes(path: &Path) -> Result<Vec<u8>> {
+    std::fs::read(path).with_context(|| format!("reading {}", path.display()))
+}
+
+/// Reads a raster in any supported format.
+pub fn read_raster(path: &Path) -> Result<Raster> {
+    let bytes = read_bytes(path)?;
+    let name = path.to_string_lossy();
+    odetlap_raster::read(&bytes, &name).with_context(|| format!("reading {}", path.display()))
+}
+
+/// The raster format for an output path, from its extension.
+pub fn output_format(path: &Path) -> Result<Format> {
+    Format::from_file_name(&path.to_string_lossy()).with_context(|| {
+        format!(
+            "{}: cannot tell the output format from the extension (use .tif, .hgt or .asc)",
+            path.display()
+        )
+    })
+}
+
+/// Fails early when `output` exists (without `force`) or is the input itself.
+pub fn check_output(output: &Path, input: &Path, force: bool) -> Result<()> {
+    if let (Ok(a), Ok(b)) = (output.canonicalize(), input.canonicalize()) {
+        if a == b {
+            bail!("{}: the output would overwrite the input", output.display());
+        }
+    }
+    if !force && output.exists() {
+        bail!(
+            "{}: already exists (use --force to overwrite)",
+            output.display()
+        );
+    }
+    Ok(())
+}
+
+/// Writes `bytes` to `path` through a temporary file in the same folder and a rename, so
+/// an interrupted run leaves either no file or the whole file.
+pub fn write_atomic(path: &Path, bytes: &[u8], force: bool) -> Result<()> {
+    let dir = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let mut tmp = tempfile::Builder::new()
+        .prefix(&format!(".{name}."))
+        .suffix(".tmp")
+        .tempfile_in(dir)
+        .with_context(|| format!("creating a temporary file in {}", dir.display()))?;
+    tmp.write_all(bytes)
+        .and_then(|_| tmp.as_file().sync_all())
+        .with_context(|| format!("writing {}", path.display()))?;
+    if force {
+        tmp.persist(path)
+            .map_err(|e| e.error)
+            .with_context(|| format!("writing {}", path.display()))?;
+    } else {
+        tmp.persist_noclobber(path)
+            .map_err(|e| e.error)
+            .with_context(|| {
+                format!(
+                    "writing {} (does it already exist? use --force)",
+                    path.display()
+                )
+            })?;
+    }
+    Ok(())
+}

@@ -1,0 +1,73 @@
+//! `odetlap info FILE.odtl`.
+
+use crate::files;
+use anyhow::{Context, Result};
+use clap::Args;
+use std::path::PathBuf;
+
+/// Flags of `info`.
+#[derive(Args, Debug)]
+pub struct InfoOpt {
+    /// The .odtl file.
+    pub input: PathBuf,
+    /// Print JSON instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run(opt: InfoOpt) -> Result<()> {
+    let bytes = files::read_bytes(&opt.input)?;
+    let info =
+        odetlap::inspect(&bytes).with_context(|| format!("reading {}", opt.input.display()))?;
+    let h = &info.header;
+    let cells = h.rows * h.cols;
+    if opt.json {
+        let sections: serde_json::Map<String, serde_json::Value> = info
+            .sections
+            .iter()
+            .map(|(t, n)| (t.clone(), serde_json::json!(n)))
+            .collect();
+        let v = serde_json::json!({
+            "file": opt.input.display().to_string(),
+            "format_version": h.version,
+            "rows": h.rows,
+            "cols": h.cols,
+            "sample_type": h.sample_type.name(),
+            "nodata": h.nodata,
+            "points": h.points,
+            "r": h.r,
+            "z_step": h.z_step,
+            "scheme": h.scheme.number(),
+            "georef_tags": info.georef_tags,
+            "section_bytes": sections,
+            "total_bytes": info.total_bytes,
+            "ratio": (cells * 2) as f64 / info.total_bytes as f64,
+        });
+        println!("{}", serde_json::to_string_pretty(&v)?);
+    } else {
+        println!("file        {}", opt.input.display());
+        println!("format      .odtl version {}", h.version);
+        println!("grid        {}x{} {}", h.rows, h.cols, h.sample_type.name());
+        match h.nodata {
+            Some(nd) => println!("nodata      {nd}"),
+            None => println!("nodata      none"),
+        }
+        println!("points      {}", h.points);
+        println!(
+            "parameters  R = {}, z step = {}, point scheme {}",
+            h.r,
+            h.z_step,
+            h.scheme.number()
+        );
+        println!("georef      {} tags", info.georef_tags);
+        for (tag, n) in &info.sections {
+            println!("section     {tag}  {n} bytes");
+        }
+        println!(
+            "total       {} bytes (ratio {:.1}:1 against 2 bytes a cell)",
+            info.total_bytes,
+            (cells * 2) as f64 / info.total_bytes as f64
+        );
+    }
+    Ok(())
+}

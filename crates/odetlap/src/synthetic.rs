@@ -1,0 +1,57 @@
+//! Synthetic terrains made in code, for the demo and for tests that must run without
+//! data files. Deterministic for a given seed.
+
+use crate::grid::Grid;
+
+/// A rugged terrain: a sum of octaves of smoothly interpolated value noise (fBm) plus a
+/// regional tilt, scaled to roughly `relief` metres above 200 m and rounded to whole
+/// metres like an integer DEM.
+pub fn fractal_terrain(rows: usize, cols: usize, relief: f64, seed: u64) -> Grid {
+    let hash = |x: i64, y: i64, o: u64| -> f64 {
+        let mut h = (x as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15)
+            ^ (y as u64).wrapping_mul(0xC2B2_AE3D_27D4_EB4F)
+            ^ seed.wrapping_mul(0x1656_67B1_9E37_79F9)
+            ^ o.wrapping_mul(0xD6E8_FEB8_6659_FD93);
+        h ^= h >> 33;
+        h = h.wrapping_mul(0xFF51_AFD7_ED55_8CCD);
+        h ^= h >> 33;
+        (h >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let smooth = |t: f64| t * t * (3.0 - 2.0 * t);
+    let noise = |x: f64, y: f64, o: u64| -> f64 {
+        let (xi, yi) = (x.floor() as i64, y.floor() as i64);
+        let (tx, ty) = (smooth(x - xi as f64), smooth(y - yi as f64));
+        let a = hash(xi, yi, o) * (1.0 - tx) + hash(xi + 1, yi, o) * tx;
+        let b = hash(xi, yi + 1, o) * (1.0 - tx) + hash(xi + 1, yi + 1, o) * tx;
+        a * (1.0 - ty) + b * ty
+    };
+    let base = 64.0;
+    Grid::from_fn(rows, cols, |r, c| {
+        let (x, y) = (c as f64 / base, r as f64 / base);
+        let mut v = 0.0;
+        let mut amp = 1.0;
+        let mut freq = 1.0;
+        for o in 0..6 {
+            v += amp * noise(x * freq, y * freq, o);
+            amp *= 0.5;
+            freq *= 2.0;
+        }
+        let tilt = 0.3 * (c as f64 / cols.max(1) as f64) - 0.2 * (r as f64 / rows.max(1) as f64);
+        (200.0 + relief * (v / 1.97 + tilt)).round()
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn deterministic_rugged_and_integral() {
+        let a = fractal_terrain(64, 80, 800.0, 3);
+        assert_eq!(a, fractal_terrain(64, 80, 800.0, 3));
+        assert_ne!(a, fractal_terrain(64, 80, 800.0, 4));
+        let (lo, hi) = a.range().unwrap();
+        assert!(hi - lo > 200.0, "relief {lo}..{hi}");
+        assert!(a.values().iter().all(|v| v.fract() == 0.0));
+    }
+}
