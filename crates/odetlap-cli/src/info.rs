@@ -40,6 +40,8 @@ pub fn run(opt: InfoOpt) -> Result<()> {
             "scheme": h.scheme.number(),
             "georef_tags": info.georef_tags,
             "section_bytes": sections,
+            "xy_bytes_alone": info.point_split.0,
+            "z_bytes_alone": info.point_split.1,
             "total_bytes": info.total_bytes,
             "ratio": (cells * 2) as f64 / info.total_bytes as f64,
         });
@@ -63,6 +65,10 @@ pub fn run(opt: InfoOpt) -> Result<()> {
         for (tag, n) in &info.sections {
             println!("section     {tag}  {n} bytes");
         }
+        println!(
+            "points      positions {} bytes, values {} bytes (each compressed alone)",
+            info.point_split.0, info.point_split.1
+        );
         println!(
             "total       {} bytes (ratio {:.1}:1 against 2 bytes a cell)",
             info.total_bytes,

@@ -1,4 +1,4 @@
-//! Little-endian byte writer and bounds-checked reader, zigzag LEB128 varints, and the
+//! Little-endian byte writer and bounds-checked reader, LEB128 varints, and the
 //! bzip2 wrappers. Every read checks the remaining length first; nothing read sizes an
 //! allocation that the input has not paid for.
 
@@ -38,10 +38,6 @@ impl Writer {
             }
             self.buf.push(byte | 0x80);
         }
-    }
-    /// Zigzag then LEB128.
-    pub(crate) fn svarint(&mut self, v: i64) {
-        self.varint(((v << 1) ^ (v >> 63)) as u64);
     }
 }
 
@@ -101,10 +97,6 @@ impl<'a> Reader<'a> {
             self.what
         )))
     }
-    pub(crate) fn svarint(&mut self) -> Result<i64> {
-        let u = self.varint()?;
-        Ok(((u >> 1) as i64) ^ -((u & 1) as i64))
-    }
 }
 
 /// bzip2 at level 9.
@@ -136,28 +128,24 @@ mod tests {
     #[test]
     fn varints_round_trip() {
         let vals = [
-            0i64,
+            0u64,
             1,
-            -1,
-            63,
-            -64,
-            64,
+            127,
+            128,
             300,
-            -300,
-            i32::MAX as i64,
-            i64::MIN,
-            i64::MAX,
+            16_383,
+            16_384,
+            u32::MAX as u64,
+            u64::MAX,
         ];
         let mut w = Writer::default();
         for &v in &vals {
-            w.svarint(v);
+            w.varint(v);
         }
-        w.varint(u64::MAX);
         let mut r = Reader::new(&w.buf, "test");
         for &v in &vals {
-            assert_eq!(r.svarint().unwrap(), v);
+            assert_eq!(r.varint().unwrap(), v);
         }
-        assert_eq!(r.varint().unwrap(), u64::MAX);
         assert!(matches!(r.u8(), Err(Error::Truncated(_))));
     }
 

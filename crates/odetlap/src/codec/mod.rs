@@ -1,7 +1,7 @@
 //! The `.odtl` container, format version 1 (byte layout in `docs/format.md`).
 //!
 //! A fixed 52-byte header, a list of tagged sections (`GEOR` georeferencing, `MASK` void
-//! mask, `PTXY` point positions, `PTZZ` point values) and a CRC32 of everything before it.
+//! mask, `PNTS` the point set) and a CRC32 of everything before it.
 //! New versions add sections or header fields; the reader dispatches on the version so
 //! every older file keeps decoding.
 
@@ -30,8 +30,7 @@ const FLAG_NODATA: u16 = 1;
 
 const TAG_GEOREF: [u8; 4] = *b"GEOR";
 const TAG_MASK: [u8; 4] = *b"MASK";
-const TAG_XY: [u8; 4] = *b"PTXY";
-const TAG_Z: [u8; 4] = *b"PTZZ";
+const TAG_POINTS: [u8; 4] = *b"PNTS";
 
 /// Limits the decoder enforces before it allocates anything sized by the file.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -78,6 +77,9 @@ pub struct FileInfo {
     pub sections: Vec<(String, usize)>,
     /// Number of georeferencing tags.
     pub georef_tags: usize,
+    /// Bytes the point positions and the point values would take compressed each on its
+    /// own (the paper's "XY size" and "Z size"; the file holds them in one stream).
+    pub point_split: (usize, usize),
     /// Total file size in bytes.
     pub total_bytes: usize,
 }
@@ -107,9 +109,7 @@ pub(crate) fn write(
     if let Some(m) = mask {
         sections.push((TAG_MASK, mask::encode_mask(m)));
     }
-    let (xy, z) = scheme::encode_points(points, cols, scheme);
-    sections.push((TAG_XY, xy));
-    sections.push((TAG_Z, z));
+    sections.push((TAG_POINTS, scheme::encode_points(points, cols, scheme)));
 
     let mut w = Writer::default();
     w.bytes(&MAGIC);
@@ -243,7 +243,7 @@ pub(crate) fn read(bytes: &[u8], limits: &DecodeLimits) -> Result<Parts> {
     let (header, sections) = open(bytes, limits)?;
     let find = |tag: [u8; 4]| sections.iter().find(|(t, _)| *t == tag).map(|(_, p)| *p);
     for (tag, _) in &sections {
-        if ![TAG_GEOREF, TAG_MASK, TAG_XY, TAG_Z].contains(tag) {
+        if ![TAG_GEOREF, TAG_MASK, TAG_POINTS].contains(tag) {
             return Err(Error::corrupt(format!(
                 "unknown section {}",
                 String::from_utf8_lossy(tag)
@@ -259,11 +259,9 @@ pub(crate) fn read(bytes: &[u8], limits: &DecodeLimits) -> Result<Parts> {
         Some(p) => Some(mask::decode_mask(p, cells)?),
         None => None,
     };
-    let xy = find(TAG_XY).ok_or_else(|| Error::corrupt("no PTXY section"))?;
-    let z = find(TAG_Z).ok_or_else(|| Error::corrupt("no PTZZ section"))?;
+    let data = find(TAG_POINTS).ok_or_else(|| Error::corrupt("no PNTS section"))?;
     let points = scheme::decode_points(
-        xy,
-        z,
+        data,
         header.points,
         header.rows,
         header.cols,
@@ -283,25 +281,19 @@ pub(crate) fn read(bytes: &[u8], limits: &DecodeLimits) -> Result<Parts> {
     })
 }
 
-/// Reads the header and section sizes of a file without decoding the points.
+/// Reads the header, section sizes and point-stream split of a file (no solve).
 pub fn inspect(bytes: &[u8]) -> Result<FileInfo> {
-    let (header, sections) = open(
-        bytes,
-        &DecodeLimits {
-            max_cells: u64::MAX,
-        },
-    )?;
-    let georef_tags = match sections.iter().find(|(t, _)| *t == TAG_GEOREF) {
-        Some((_, p)) => georef::decode_georef(p)?.len(),
-        None => 0,
-    };
+    let limits = DecodeLimits::default();
+    let (header, sections) = open(bytes, &limits)?;
+    let parts = read(bytes, &limits)?;
     Ok(FileInfo {
+        point_split: scheme::split_sizes(&parts.points, header.cols, header.scheme),
         header,
         sections: sections
             .iter()
             .map(|(t, p)| (String::from_utf8_lossy(t).into_owned(), p.len()))
             .collect(),
-        georef_tags,
+        georef_tags: parts.georef.len(),
         total_bytes: bytes.len(),
     })
 }

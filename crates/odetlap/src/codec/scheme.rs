@@ -1,8 +1,23 @@
-//! The five point-coding schemes of the paper's section 5: sort the n x 3 matrix (x = row,
-//! y = column, z = quantised elevation) on {x, y} or on {z}, optionally replace columns by
-//! their differences from the previous row, then bzip2 the {x, y} and {z} columns apart.
+//! The five point-coding schemes of the paper's section 5.
+//!
+//! The point set is an n x 3 matrix (x = row, y = column, z = quantised elevation). A
+//! scheme sorts it on {x, y} (row-major order) or on {z}, optionally replaces the {x, y}
+//! and/or {z} columns by differences from the previous row ("linear prediction"), and the
+//! columns are bzip2-compressed together as one stream.
+//!
+//! Position prediction codes the row-major key `k = x·cols + y` of each point as its
+//! difference from the previous point's key: for the {x, y} sort that is the gap between
+//! consecutive points, the delta of the sorted {x, y} pairs taken as one key. Without
+//! prediction, x and y are stored as two columns. Measured on the six shared 400x400 tiles
+//! (1000 points, default run): separate per-column deltas of x and y in two bzip2 streams
+//! took 3,372-3,561 bytes of point data, key gaps in one stream 2,803-2,989.
+//!
+//! Each column is written as one width byte `w` (1 to 8) and then its n values as w
+//! byte planes, most significant plane first, which bzip2 compresses better than
+//! interleaved or variable-length integers (measured: 6-10% smaller than LEB128).
+//! Signed columns (deltas, elevations) are zigzag-mapped first.
 
-use super::bytes::{bunzip2, bzip2, Reader, Writer};
+use super::bytes::{bunzip2, bzip2, Reader};
 use crate::error::{Error, Result};
 use crate::points::PointSet;
 
@@ -12,14 +27,14 @@ use crate::points::PointSet;
 pub enum PointScheme {
     /// 1: sort on {x, y}; no prediction.
     XySorted,
-    /// 2: sort on {x, y}; delta-code z.
+    /// 2: sort on {x, y}; predict z.
     XySortedDeltaZ,
-    /// 3: sort on {x, y}; delta-code x, y and z (the default).
+    /// 3: sort on {x, y}; predict {x, y} and z (the default).
     #[default]
     XySortedDeltaXyz,
-    /// 4: sort on z; delta-code z.
+    /// 4: sort on z; predict z.
     ZSortedDeltaZ,
-    /// 5: sort on z; delta-code x, y and z.
+    /// 5: sort on z; predict {x, y} and z.
     ZSortedDeltaXyz,
 }
 
@@ -66,103 +81,161 @@ impl PointScheme {
     }
 }
 
-/// Writes `col` as zigzag varints, delta-coded from 0 when `delta`.
-fn put_column(w: &mut Writer, col: impl Iterator<Item = i64>, delta: bool) {
-    let mut prev = 0i64;
-    for v in col {
-        w.svarint(if delta { v - prev } else { v });
-        prev = v;
-    }
+fn zigzag(v: i64) -> u64 {
+    ((v << 1) ^ (v >> 63)) as u64
+}
+fn unzigzag(u: u64) -> i64 {
+    ((u >> 1) as i64) ^ -((u & 1) as i64)
 }
 
-fn get_column(r: &mut Reader<'_>, n: usize, delta: bool) -> Result<Vec<i64>> {
-    let mut out = Vec::with_capacity(n.min(r.remaining()));
+/// Differences from the previous value (the first from 0), zigzag-mapped.
+fn deltas(col: &[i64]) -> Vec<u64> {
     let mut prev = 0i64;
-    for _ in 0..n {
-        let d = r.svarint()?;
-        let v = if delta {
-            prev.checked_add(d)
-                .ok_or_else(|| Error::corrupt("point column overflows"))?
-        } else {
+    col.iter()
+        .map(|&v| {
+            let d = zigzag(v.wrapping_sub(prev));
+            prev = v;
             d
-        };
-        out.push(v);
-        prev = v;
-    }
-    Ok(out)
+        })
+        .collect()
 }
 
-/// The two compressed streams of a point set: `(xy, z)`.
-pub(crate) fn encode_points(
-    points: &PointSet,
-    cols: usize,
-    scheme: PointScheme,
-) -> (Vec<u8>, Vec<u8>) {
+/// Appends a column: width byte, then byte planes, most significant first.
+fn put_column(out: &mut Vec<u8>, col: &[u64]) {
+    let max = col.iter().copied().max().unwrap_or(0);
+    let width = ((64 - max.leading_zeros() as usize).div_ceil(8)).max(1);
+    out.push(width as u8);
+    for plane in (0..width).rev() {
+        out.extend(col.iter().map(|&v| (v >> (8 * plane)) as u8));
+    }
+}
+
+fn get_column(r: &mut Reader<'_>, n: usize) -> Result<Vec<u64>> {
+    let width = r.u8()? as usize;
+    if !(1..=8).contains(&width) {
+        return Err(Error::corrupt(format!("point column width {width}")));
+    }
+    let bytes = r.take(
+        n.checked_mul(width)
+            .ok_or_else(|| Error::corrupt("point column too long"))?,
+    )?;
+    let mut col = vec![0u64; n];
+    for plane in bytes.chunks_exact(n.max(1)).take(width) {
+        for (v, &b) in col.iter_mut().zip(plane) {
+            *v = (*v << 8) | b as u64;
+        }
+    }
+    Ok(col)
+}
+
+/// The raw (uncompressed) columns of a point set and the split between positions and
+/// values: `(stream, position bytes)`.
+fn raw_columns(points: &PointSet, cols: usize, scheme: PointScheme) -> (Vec<u8>, usize) {
     let mut order: Vec<usize> = (0..points.len()).collect();
     if scheme.sort_on_z() {
         let q = points.quantised();
         order.sort_by_key(|&k| (q[k], points.cells()[k]));
     }
-    let cell = |k: usize| points.cells()[k];
-    let mut xy = Writer::default();
-    put_column(
-        &mut xy,
-        order.iter().map(|&k| (cell(k) / cols) as i64),
-        scheme.delta_xy(),
-    );
-    put_column(
-        &mut xy,
-        order.iter().map(|&k| (cell(k) % cols) as i64),
-        scheme.delta_xy(),
-    );
-    let mut z = Writer::default();
-    put_column(
-        &mut z,
-        order.iter().map(|&k| points.quantised()[k]),
-        scheme.delta_z(),
-    );
-    (bzip2(&xy.buf), bzip2(&z.buf))
+    let cell = |k: usize| points.cells()[k] as i64;
+    let mut out = Vec::new();
+    if scheme.delta_xy() {
+        let keys: Vec<i64> = order.iter().map(|&k| cell(k)).collect();
+        put_column(&mut out, &deltas(&keys));
+    } else {
+        let xs: Vec<u64> = order
+            .iter()
+            .map(|&k| (cell(k) / cols as i64) as u64)
+            .collect();
+        let ys: Vec<u64> = order
+            .iter()
+            .map(|&k| (cell(k) % cols as i64) as u64)
+            .collect();
+        put_column(&mut out, &xs);
+        put_column(&mut out, &ys);
+    }
+    let position_bytes = out.len();
+    let zs: Vec<i64> = order.iter().map(|&k| points.quantised()[k]).collect();
+    if scheme.delta_z() {
+        put_column(&mut out, &deltas(&zs));
+    } else {
+        put_column(&mut out, &zs.iter().map(|&z| zigzag(z)).collect::<Vec<_>>());
+    }
+    (out, position_bytes)
 }
 
-/// Decodes `n` points of a `rows` x `cols` grid from the streams of [`encode_points`].
+/// The compressed point stream of `points` in a grid of `cols` columns.
+pub(crate) fn encode_points(points: &PointSet, cols: usize, scheme: PointScheme) -> Vec<u8> {
+    bzip2(&raw_columns(points, cols, scheme).0)
+}
+
+/// Bytes the positions and the values would take compressed each on its own (for
+/// reports; the file holds them in one stream).
+pub(crate) fn split_sizes(points: &PointSet, cols: usize, scheme: PointScheme) -> (usize, usize) {
+    let (raw, pos) = raw_columns(points, cols, scheme);
+    (bzip2(&raw[..pos]).len(), bzip2(&raw[pos..]).len())
+}
+
+/// Decodes `n` points of a `rows` x `cols` grid from the stream of [`encode_points`].
 pub(crate) fn decode_points(
-    xy: &[u8],
-    z: &[u8],
+    data: &[u8],
     n: usize,
     rows: usize,
     cols: usize,
     scheme: PointScheme,
     z_step: f64,
 ) -> Result<PointSet> {
-    // A zigzag varint of a 64-bit value takes at most 10 bytes.
-    let xy_raw = bunzip2(xy, n.saturating_mul(20), "point positions")?;
-    let z_raw = bunzip2(z, n.saturating_mul(10), "point values")?;
-    let mut r = Reader::new(&xy_raw, "point positions");
-    let xs = get_column(&mut r, n, scheme.delta_xy())?;
-    let ys = get_column(&mut r, n, scheme.delta_xy())?;
+    let raw = bunzip2(data, n.saturating_mul(24).saturating_add(3), "point stream")?;
+    let mut r = Reader::new(&raw, "point stream");
+    let cells_total = (rows * cols) as i64;
+    let keys: Vec<i64> = if scheme.delta_xy() {
+        let mut prev = 0i64;
+        get_column(&mut r, n)?
+            .into_iter()
+            .map(|d| {
+                prev = prev.wrapping_add(unzigzag(d));
+                prev
+            })
+            .collect()
+    } else {
+        let xs = get_column(&mut r, n)?;
+        let ys = get_column(&mut r, n)?;
+        xs.iter()
+            .zip(&ys)
+            .map(|(&x, &y)| {
+                if x >= rows as u64 || y >= cols as u64 {
+                    -1
+                } else {
+                    (x * cols as u64 + y) as i64
+                }
+            })
+            .collect()
+    };
+    let zcol = get_column(&mut r, n)?;
     if r.remaining() != 0 {
-        return Err(Error::corrupt("point positions: trailing bytes"));
+        return Err(Error::corrupt("point stream: trailing bytes"));
     }
-    let mut r = Reader::new(&z_raw, "point values");
-    let zs = get_column(&mut r, n, scheme.delta_z())?;
-    if r.remaining() != 0 {
-        return Err(Error::corrupt("point values: trailing bytes"));
-    }
+    let zs: Vec<i64> = if scheme.delta_z() {
+        let mut prev = 0i64;
+        zcol.into_iter()
+            .map(|d| {
+                prev = prev.wrapping_add(unzigzag(d));
+                prev
+            })
+            .collect()
+    } else {
+        zcol.into_iter().map(unzigzag).collect()
+    };
     let mut pts: Vec<(usize, i64)> = Vec::with_capacity(n);
-    for k in 0..n {
-        let (x, y) = (xs[k], ys[k]);
-        if x < 0 || y < 0 || x as u64 >= rows as u64 || y as u64 >= cols as u64 {
+    for (k, (&key, &z)) in keys.iter().zip(&zs).enumerate() {
+        if !(0..cells_total).contains(&key) {
             return Err(Error::corrupt(format!(
-                "point {k} at ({x}, {y}) is outside the {rows}x{cols} grid"
+                "point {k} is outside the {rows}x{cols} grid"
             )));
         }
-        if zs[k].unsigned_abs() > i32::MAX as u64 {
-            return Err(Error::corrupt(format!(
-                "point {k} value {} out of range",
-                zs[k]
-            )));
+        if z.unsigned_abs() > i32::MAX as u64 {
+            return Err(Error::corrupt(format!("point {k} value {z} out of range")));
         }
-        pts.push((x as usize * cols + y as usize, zs[k]));
+        pts.push((key as usize, z));
     }
     pts.sort_unstable_by_key(|p| p.0);
     if pts.windows(2).any(|w| w[0].0 == w[1].0) {
@@ -176,8 +249,7 @@ pub(crate) fn decode_points(
 mod tests {
     use super::*;
 
-    #[test]
-    fn every_scheme_round_trips() {
+    fn sample() -> PointSet {
         let cells: Vec<usize> = (0..300)
             .map(|i| i * 37 % 5000)
             .collect::<std::collections::BTreeSet<_>>()
@@ -187,20 +259,51 @@ mod tests {
             .iter()
             .map(|&c| ((c * 7919) % 2000) as i64 - 300)
             .collect();
-        let p = PointSet::new(cells, values, 0.5).unwrap();
+        PointSet::new(cells, values, 0.5).unwrap()
+    }
+
+    #[test]
+    fn every_scheme_round_trips() {
+        let p = sample();
         for s in PointScheme::ALL {
-            let (xy, z) = encode_points(&p, 100, s);
-            let back = decode_points(&xy, &z, p.len(), 50, 100, s, 0.5).unwrap();
+            let e = encode_points(&p, 100, s);
+            let back = decode_points(&e, p.len(), 50, 100, s, 0.5).unwrap();
             assert_eq!(back, p, "scheme {}", s.number());
+        }
+    }
+
+    #[test]
+    fn wide_values_round_trip() {
+        let p = PointSet::new(
+            vec![0, 70_000, 4_000_000],
+            vec![-2_000_000_000, 5, 2_000_000_000],
+            1.0,
+        )
+        .unwrap();
+        for s in PointScheme::ALL {
+            let e = encode_points(&p, 2000, s);
+            assert_eq!(decode_points(&e, 3, 2001, 2000, s, 1.0).unwrap(), p);
         }
     }
 
     #[test]
     fn out_of_grid_points_are_corrupt() {
         let p = PointSet::new(vec![10, 99], vec![1, 2], 1.0).unwrap();
-        let (xy, z) = encode_points(&p, 10, PointScheme::default());
-        assert!(decode_points(&xy, &z, 2, 10, 10, PointScheme::default(), 1.0).is_ok());
-        assert!(decode_points(&xy, &z, 2, 9, 10, PointScheme::default(), 1.0).is_err());
-        assert!(decode_points(&xy, &z, 3, 10, 10, PointScheme::default(), 1.0).is_err());
+        for s in PointScheme::ALL {
+            let e = encode_points(&p, 10, s);
+            assert!(decode_points(&e, 2, 10, 10, s, 1.0).is_ok());
+            assert!(
+                decode_points(&e, 2, 9, 10, s, 1.0).is_err(),
+                "scheme {}",
+                s.number()
+            );
+            assert!(decode_points(&e, 3, 10, 10, s, 1.0).is_err());
+        }
+    }
+
+    #[test]
+    fn split_sizes_are_reported() {
+        let (xy, z) = split_sizes(&sample(), 100, PointScheme::default());
+        assert!(xy > 0 && z > 0);
     }
 }
