@@ -10,10 +10,10 @@ pub struct ConfigOpt {
     #[arg(long, value_name = "N")]
     pub points: Option<usize>,
     /// Stop once the RMS error is at most M (grid units, metres for DEMs).
-    #[arg(long, value_name = "M")]
+    #[arg(long, value_name = "M", allow_negative_numbers = true)]
     pub max_rms: Option<f64>,
     /// Stop once RMS / (RMS of the first approximation) is at most r.
-    #[arg(long, value_name = "r")]
+    #[arg(long, value_name = "r", allow_negative_numbers = true)]
     pub rel_rms: Option<f64>,
     /// Stop after N refinement iterations (0: the first approximation only).
     #[arg(long, value_name = "N")]
@@ -28,13 +28,18 @@ pub struct ConfigOpt {
     #[arg(long, value_name = "F", default_value_t = 5)]
     pub forbidden: usize,
     /// Smoothness weight R of the Laplacian equations.
-    #[arg(long = "r", value_name = "R", default_value_t = 0.01)]
+    #[arg(
+        long = "r",
+        value_name = "R",
+        default_value_t = 0.01,
+        allow_negative_numbers = true
+    )]
     pub r: f64,
     /// Seed of the random initial selection.
     #[arg(long, value_name = "S", default_value_t = 1)]
     pub seed: u64,
     /// Quantisation step of the stored elevations [default: 1 for integer rasters, 0.01 for float].
-    #[arg(long, value_name = "STEP")]
+    #[arg(long, value_name = "STEP", allow_negative_numbers = true)]
     pub z_step: Option<f64>,
     /// Point coding scheme of the paper's section 5 (1 to 5).
     #[arg(long, value_name = "N", default_value_t = 3, value_parser = clap::value_parser!(u8).range(1..=5))]

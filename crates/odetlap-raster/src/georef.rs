@@ -72,17 +72,11 @@ impl GeoTransform {
         self.rx == 0.0 && self.ry == 0.0
     }
 
-    /// GeoTIFF tags for this transform with PixelIsArea, plus `geo_keys` after the
-    /// raster-type key (each key: id, location 0, count 1, value).
+    /// GeoTIFF tags for this transform and, when `geo_keys` (id, value) are given, a
+    /// GeoKeyDirectory with those and PixelIsArea. Without keys no directory is written:
+    /// the CRS is unknown, and an empty directory would make GDAL invent a local one.
     pub(crate) fn to_tags(self, geo_keys: &[(u16, u16)]) -> Vec<GeoTag> {
-        let mut keys: Vec<(u16, u16)> = vec![(GT_RASTER_TYPE, 1)];
-        keys.extend_from_slice(geo_keys);
-        keys.sort_unstable();
-        let mut dir = vec![1, 1, 0, keys.len() as u16];
-        for (id, v) in keys {
-            dir.extend_from_slice(&[id, 0, 1, v]);
-        }
-        vec![
+        let mut out = vec![
             GeoTag {
                 code: tags::MODEL_PIXEL_SCALE,
                 value: TagValue::Doubles(vec![self.dx, -self.dy, 0.0]),
@@ -91,11 +85,21 @@ impl GeoTransform {
                 code: tags::MODEL_TIEPOINT,
                 value: TagValue::Doubles(vec![0.0, 0.0, 0.0, self.x0, self.y0, 0.0]),
             },
-            GeoTag {
+        ];
+        if !geo_keys.is_empty() {
+            let mut keys: Vec<(u16, u16)> = vec![(GT_RASTER_TYPE, 1)];
+            keys.extend_from_slice(geo_keys);
+            keys.sort_unstable();
+            let mut dir = vec![1, 1, 0, keys.len() as u16];
+            for (id, v) in keys {
+                dir.extend_from_slice(&[id, 0, 1, v]);
+            }
+            out.push(GeoTag {
                 code: tags::GEO_KEY_DIRECTORY,
                 value: TagValue::Shorts(dir),
-            },
-        ]
+            });
+        }
+        out
     }
 }
 

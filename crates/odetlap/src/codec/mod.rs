@@ -1,6 +1,6 @@
 //! The `.odtl` container, format version 1 (byte layout in `docs/format.md`).
 //!
-//! A fixed 52-byte header, a list of tagged sections (`GEOR` georeferencing, `MASK` void
+//! A fixed 60-byte header, a list of tagged sections (`GEOR` georeferencing, `MASK` void
 //! mask, `PNTS` the point set) and a CRC32 of everything before it.
 //! New versions add sections or header fields; the reader dispatches on the version so
 //! every older file keeps decoding.
@@ -24,7 +24,7 @@ pub const VERSION: u16 = 1;
 /// Versions this release reads.
 const READS: &str = "1";
 /// Size of the fixed header in bytes.
-const HEADER_LEN: usize = 52;
+const HEADER_LEN: usize = 60;
 /// Header flag: the raster has a nodata value.
 const FLAG_NODATA: u16 = 1;
 
@@ -111,6 +111,7 @@ pub(crate) fn write(
     }
     sections.push((TAG_POINTS, scheme::encode_points(points, cols, scheme)));
 
+    let total = HEADER_LEN + sections.iter().map(|(_, p)| 8 + p.len()).sum::<usize>() + 4;
     let mut w = Writer::default();
     w.bytes(&MAGIC);
     w.u16(VERSION);
@@ -119,6 +120,7 @@ pub(crate) fn write(
     } else {
         0
     });
+    w.u64(total as u64);
     w.u32(rows as u32);
     w.u32(cols as u32);
     w.f64(r);
@@ -136,6 +138,7 @@ pub(crate) fn write(
     }
     let crc = crc32fast::hash(&w.buf);
     w.u32(crc);
+    debug_assert_eq!(w.buf.len(), total);
     w.buf
 }
 
@@ -158,11 +161,18 @@ fn open<'a>(bytes: &'a [u8], limits: &DecodeLimits) -> Result<(Header, Sections<
             supported: READS,
         });
     }
-    if bytes.len() < HEADER_LEN + 4 {
+    let flags = r.u16()?;
+    let stated = r.u64()?;
+    if (bytes.len() as u64) < stated {
         return Err(Error::Truncated(format!(
-            "{} bytes, a version-1 file has at least {}",
-            bytes.len(),
-            HEADER_LEN + 4
+            "the file has {} of its {stated} bytes",
+            bytes.len()
+        )));
+    }
+    if stated < (HEADER_LEN + 4) as u64 || bytes.len() as u64 > stated {
+        return Err(Error::corrupt(format!(
+            "the header gives a length of {stated} bytes, the file has {}",
+            bytes.len()
         )));
     }
     let (body, tail) = bytes.split_at(bytes.len() - 4);
@@ -171,7 +181,6 @@ fn open<'a>(bytes: &'a [u8], limits: &DecodeLimits) -> Result<(Header, Sections<
     if stored != computed {
         return Err(Error::Checksum { stored, computed });
     }
-    let flags = r.u16()?;
     let rows = r.u32()? as usize;
     let cols = r.u32()? as usize;
     let rr = r.f64()?;

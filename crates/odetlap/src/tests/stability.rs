@@ -30,7 +30,19 @@ fn every_truncated_prefix_is_an_error() {
     for n in 0..bytes.len() {
         let r = decompress(&bytes[..n], &DecodeLimits::default());
         assert!(r.is_err(), "prefix of {n} bytes decoded");
+        if n >= 18 {
+            assert!(
+                matches!(r, Err(Error::Truncated(_))),
+                "prefix of {n}: {r:?}"
+            );
+        }
     }
+    let mut longer = bytes.clone();
+    longer.push(0);
+    assert!(matches!(
+        decompress(&longer, &DecodeLimits::default()),
+        Err(Error::Corrupt(_))
+    ));
 }
 
 #[test]

@@ -1,0 +1,215 @@
+//! Bad input gets a one-line error naming the file and the problem, exit status 2, no
+//! panic; failed runs leave no output or temporary file; inputs are never touched.
+
+use crate::util::*;
+use odetlap::{Grid, RasterMeta, SampleType};
+use odetlap_raster::Raster;
+
+fn small_dem(dir: &Dir) -> std::path::PathBuf {
+    let grid = odetlap::synthetic::fractal_terrain(24, 24, 300.0, 5);
+    dir.write_raster(
+        "dem.tif",
+        &Raster {
+            grid,
+            meta: RasterMeta::new(SampleType::I16),
+        },
+    )
+}
+
+fn small_odtl(dir: &Dir) -> std::path::PathBuf {
+    let input = small_dem(dir);
+    let out = dir.path("dem.odtl");
+    ok(&args!["compress", input, "-o", out, "--points", "60", "-q"]);
+    out
+}
+
+#[test]
+fn missing_and_unknown_inputs() {
+    let dir = Dir::new();
+    let missing = dir.path("nothere.tif");
+    fails(
+        &args!["compress", missing, "-o", dir.path("x.odtl")],
+        &["nothere.tif", "reading"],
+    );
+    let png = dir.path("picture.png");
+    std::fs::write(&png, b"\x89PNG\r\n\x1a\n....").unwrap();
+    fails(
+        &args!["compress", png, "-o", dir.path("x.odtl")],
+        &["picture.png", "unknown raster format"],
+    );
+    fails(
+        &args!["decompress", dir.path("none.odtl"), "-o", dir.path("x.tif")],
+        &["none.odtl"],
+    );
+    assert_eq!(dir.files(), ["picture.png"], "nothing written");
+}
+
+#[test]
+fn truncated_or_corrupt_tiff() {
+    let dir = Dir::new();
+    let good = std::fs::read(small_dem(&dir)).unwrap();
+    let cut = dir.path("cut.tif");
+    std::fs::write(&cut, &good[..good.len() / 2]).unwrap();
+    fails(
+        &args!["compress", cut, "-o", dir.path("x.odtl")],
+        &["cut.tif"],
+    );
+    let junk = dir.path("junk.tif");
+    let mut bytes = good.clone();
+    for b in bytes.iter_mut().skip(8).take(64) {
+        *b = 0xff;
+    }
+    std::fs::write(&junk, &bytes).unwrap();
+    fails(
+        &args!["compress", junk, "-o", dir.path("x.odtl")],
+        &["junk.tif"],
+    );
+    assert!(!dir.path("x.odtl").exists());
+}
+
+#[test]
+fn damaged_odtl_files() {
+    let dir = Dir::new();
+    let odtl = small_odtl(&dir);
+    let good = std::fs::read(&odtl).unwrap();
+    let out = dir.path("out.tif");
+
+    let trunc = dir.path("trunc.odtl");
+    std::fs::write(&trunc, &good[..good.len() - 7]).unwrap();
+    fails(
+        &args!["decompress", trunc, "-o", out],
+        &["trunc.odtl", "truncated"],
+    );
+
+    let flip = dir.path("flip.odtl");
+    let mut b = good.clone();
+    let mid = b.len() - 20;
+    b[mid] ^= 0x10;
+    std::fs::write(&flip, &b).unwrap();
+    fails(
+        &args!["decompress", flip, "-o", out],
+        &["flip.odtl", "checksum mismatch"],
+    );
+
+    let magic = dir.path("magic.odtl");
+    std::fs::write(&magic, b"this is not an odetlap file at all, no").unwrap();
+    fails(
+        &args!["decompress", magic, "-o", out],
+        &["magic.odtl", "not an odetlap file"],
+    );
+    fails(
+        &args!["info", magic],
+        &["magic.odtl", "not an odetlap file"],
+    );
+
+    let version = dir.path("version.odtl");
+    let mut b = good.clone();
+    b[8] = 7;
+    std::fs::write(&version, &b).unwrap();
+    fails(
+        &args!["decompress", version, "-o", out],
+        &["version.odtl", "unsupported odetlap format version 7"],
+    );
+    assert!(!out.exists());
+}
+
+#[test]
+fn impossible_grids() {
+    let dir = Dir::new();
+    let void = Raster {
+        grid: Grid::from_fn(8, 8, |_, _| f64::NAN),
+        meta: RasterMeta::new(SampleType::F32),
+    };
+    let v = dir.write_raster("void.tif", &void);
+    fails(
+        &args!["compress", v, "-o", dir.path("v.odtl")],
+        &["void.tif", "every cell is void"],
+    );
+    let thin = Raster {
+        grid: Grid::from_fn(1, 9, |_, c| c as f64),
+        meta: RasterMeta::new(SampleType::I16),
+    };
+    let t = dir.write_raster("thin.tif", &thin);
+    fails(
+        &args!["compress", t, "-o", dir.path("t.odtl")],
+        &["thin.tif", "at least 2x2"],
+    );
+    let dem = small_dem(&dir);
+    fails(
+        &args!["compress", dem, "-o", dir.path("p.odtl"), "--points", "577"],
+        &["dem.tif", "exceeds the 576 valid cells"],
+    );
+}
+
+#[test]
+fn negative_or_nan_options() {
+    let dir = Dir::new();
+    let dem = small_dem(&dir);
+    let out = dir.path("o.odtl");
+    for (flag, value, says) in [
+        ("--r", "-1", "r must be"),
+        ("--r", "NaN", "r must be"),
+        ("--max-rms", "nan", "max_rms must be"),
+        ("--max-rms", "-3", "max_rms must be"),
+        ("--rel-rms", "-0.5", "rel_rms must be"),
+        ("--z-step", "0", "z_step must be"),
+        ("--per-iter", "0", "per_iteration must be"),
+        ("--initial", "0", "initial_points must be"),
+    ] {
+        fails(&args!["compress", dem, "-o", out, flag, value], &[says]);
+    }
+    // clap rejects what does not parse, with its usage message and status 2.
+    let o = odetlap(&args!["compress", dem, "-o", out, "--points", "-5"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(!out.exists());
+}
+
+#[test]
+fn outputs_are_never_clobbered_and_inputs_never_touched() {
+    let dir = Dir::new();
+    let dem = small_dem(&dir);
+    let before = std::fs::read(&dem).unwrap();
+    let out = dir.path("o.odtl");
+    std::fs::write(&out, b"keep me").unwrap();
+    fails(
+        &args!["compress", dem, "-o", out, "--points", "50"],
+        &["o.odtl", "already exists", "--force"],
+    );
+    assert_eq!(std::fs::read(&out).unwrap(), b"keep me");
+    ok(&args![
+        "compress", dem, "-o", out, "--points", "50", "--force", "-q"
+    ]);
+    assert_ne!(std::fs::read(&out).unwrap(), b"keep me");
+    fails(
+        &args!["compress", dem, "-o", dem, "--force"],
+        &["overwrite the input"],
+    );
+    let decoded = dir.path("d.tif");
+    ok(&args!["decompress", out, "-o", decoded]);
+    fails(
+        &args!["decompress", out, "-o", decoded],
+        &["d.tif", "already exists"],
+    );
+    fails(
+        &args!["decompress", out, "-o", dir.path("d.png")],
+        &["d.png", "output format"],
+    );
+    fails(
+        &args!["decompress", out, "-o", dir.path("e.tif"), "--type", "int8"],
+        &["--type"],
+    );
+    fails(
+        &args!["decompress", out, "-o", dir.path("e.hgt")],
+        &["e.hgt", "1201x1201"],
+    );
+    assert_eq!(
+        std::fs::read(&dem).unwrap(),
+        before,
+        "the input is untouched"
+    );
+    assert_eq!(
+        dir.files(),
+        ["d.tif", "dem.tif", "o.odtl"],
+        "no temporary files left"
+    );
+}

@@ -1,0 +1,132 @@
+//! The shared DEM corpus through the CLI (skipped without `ODETLAP_DATA`): round trips
+//! keep shape, georeferencing and nodata cells; figures are recomputed from the decoded
+//! file; the default run on the six 400x400 tiles stays within 3,400 bytes.
+
+use crate::util::*;
+use odetlap::SampleType;
+use std::path::Path;
+
+/// Compresses `input` with `flags`, decompresses to `ext`, and checks the round trip.
+/// Returns (bytes, RMS).
+fn round_trip(input: &Path, flags: &[&str], ext: &str) -> (u64, f64) {
+    let dir = Dir::new();
+    let odtl = dir.path("x.odtl");
+    let mut args = args!["compress", input, "-o", odtl, "-q"];
+    args.extend(flags.iter().map(std::ffi::OsString::from));
+    let out = ok(&args);
+    let decoded = dir.path(&format!("x.{ext}"));
+    ok(&args!["decompress", odtl, "-o", decoded]);
+    let original = read_raster(input);
+    let back = read_raster(&decoded);
+    let name = input.display();
+    assert_eq!(
+        (back.grid.rows(), back.grid.cols()),
+        (original.grid.rows(), original.grid.cols()),
+        "{name}"
+    );
+    assert_eq!(
+        back.grid.void_mask(),
+        original.grid.void_mask(),
+        "{name}: void cells"
+    );
+    if ext != "asc" || original.meta.sample_type == back.meta.sample_type {
+        assert_eq!(
+            back.meta, original.meta,
+            "{name}: type, nodata, georeferencing"
+        );
+    }
+    let (rms, mean, max) = errors(&original, &back);
+    assert_eq!(format!("{rms:.4}"), field(&out, "error", "RMS"), "{name}");
+    assert_eq!(format!("{mean:.4}"), field(&out, "error", "mean"), "{name}");
+    assert_eq!(format!("{max:.4}"), field(&out, "error", "max"), "{name}");
+    let eval = ok(&args!["eval", input, decoded]);
+    assert_eq!(
+        field(&eval, "RMS", "RMS"),
+        field(&out, "error", "RMS"),
+        "{name}: eval agrees"
+    );
+    (std::fs::metadata(&odtl).unwrap().len(), rms)
+}
+
+/// The default run (1000 points) on one of the six shared 400x400 tiles.
+fn default_tile(tile: &str) {
+    let Some(data) = data_dir(&format!("tile_{tile}_default_run")) else {
+        return;
+    };
+    let (bytes, rms) = round_trip(&data.join(format!("tiles400/{tile}.tif")), &[], "tif");
+    assert!(bytes <= 3400, "{tile}: {bytes} bytes");
+    assert!(rms < 30.0, "{tile}: RMS {rms}");
+}
+
+#[test]
+fn tile_hill1_default_run() {
+    default_tile("hill1");
+}
+#[test]
+fn tile_hill2_default_run() {
+    default_tile("hill2");
+}
+#[test]
+fn tile_hill3_default_run() {
+    default_tile("hill3");
+}
+#[test]
+fn tile_mtn1_default_run() {
+    default_tile("mtn1");
+}
+#[test]
+fn tile_mtn2_default_run() {
+    default_tile("mtn2");
+}
+#[test]
+fn tile_mtn3_default_run() {
+    default_tile("mtn3");
+}
+
+#[test]
+fn srtm_hgt_native() {
+    let Some(data) = data_dir("srtm_hgt_native") else {
+        return;
+    };
+    round_trip(
+        &data.join("native/N44W072.hgt"),
+        &["--points", "300", "--per-iter", "200"],
+        "hgt",
+    );
+}
+
+#[test]
+fn esri_ascii_grid() {
+    let Some(data) = data_dir("esri_ascii_grid") else {
+        return;
+    };
+    round_trip(
+        &data.join("native/srtmgl3_boulder_co.asc"),
+        &["--points", "400", "--per-iter", "300"],
+        "asc",
+    );
+}
+
+#[test]
+fn voids_geotiff() {
+    let Some(data) = data_dir("voids_geotiff") else {
+        return;
+    };
+    let input = data.join("voids/N22W160.tif");
+    assert!(
+        read_raster(&input).grid.valid_count() < 1201 * 1201,
+        "the file has voids"
+    );
+    round_trip(&input, &["--points", "300", "--per-iter", "200"], "tif");
+}
+
+#[test]
+fn float_lidar() {
+    let Some(data) = data_dir("float_lidar") else {
+        return;
+    };
+    let input = data.join("float/lidar_dem_1m.tif");
+    assert_eq!(read_raster(&input).meta.sample_type, SampleType::F32);
+    let (_, rms) = round_trip(&input, &["--points", "600", "--per-iter", "50"], "tif");
+    assert!(rms < 0.5, "RMS {rms} m on a 31 m relief");
+}

@@ -1,0 +1,181 @@
+//! compress → decompress → eval on synthetic rasters written by the test: the numbers
+//! printed agree with each other and with errors recomputed here.
+
+use crate::util::*;
+use odetlap::meta::tags;
+use odetlap::{GeoTag, Grid, RasterMeta, SampleType, TagValue};
+use odetlap_raster::Raster;
+
+fn synthetic(rows: usize, cols: usize, voids: bool) -> Raster {
+    let mut grid = odetlap::synthetic::fractal_terrain(rows, cols, 600.0, 11);
+    if voids {
+        for i in 0..grid.len() {
+            let (r, c) = (i / cols, i % cols);
+            if (r as i64 - 20).pow(2) + (c as i64 - 30).pow(2) < 50 {
+                grid.values_mut()[i] = f64::NAN;
+            }
+        }
+    }
+    let georef = vec![
+        GeoTag {
+            code: tags::MODEL_PIXEL_SCALE,
+            value: TagValue::Doubles(vec![30.0, 30.0, 0.0]),
+        },
+        GeoTag {
+            code: tags::MODEL_TIEPOINT,
+            value: TagValue::Doubles(vec![0.0, 0.0, 0.0, 397_313.5, 3_803_417.5, 0.0]),
+        },
+        GeoTag {
+            code: tags::GEO_KEY_DIRECTORY,
+            value: TagValue::Shorts(vec![
+                1, 1, 0, 3, 1024, 0, 1, 1, 1025, 0, 1, 1, 3072, 0, 1, 32611,
+            ]),
+        },
+    ];
+    Raster {
+        grid,
+        meta: RasterMeta {
+            sample_type: SampleType::I16,
+            nodata: voids.then_some(-32768.0),
+            georef,
+        },
+    }
+}
+
+#[test]
+fn printed_figures_agree_with_the_decoded_file() {
+    let dir = Dir::new();
+    let original = synthetic(60, 80, true);
+    let input = dir.write_raster("in.tif", &original);
+    let odtl = dir.path("in.odtl");
+    let out = ok(&args!["compress", input, "-o", odtl, "--points", "400",]);
+    assert_eq!(field(&out, "points", "points"), "400");
+    let bytes = std::fs::metadata(&odtl).unwrap().len();
+    assert_eq!(field(&out, "bytes", "bytes"), bytes.to_string());
+    let printed_rms = field(&out, "error", "RMS");
+
+    let decoded = dir.path("out.tif");
+    ok(&args!["decompress", odtl, "-o", decoded]);
+    let back = read_raster(&decoded);
+    assert_eq!(
+        back.meta, original.meta,
+        "type, nodata and georeferencing come back"
+    );
+    assert_eq!(
+        back.grid.void_mask(),
+        original.grid.void_mask(),
+        "voids in the same cells"
+    );
+
+    let (rms, mean, max) = errors(&original, &back);
+    assert_eq!(format!("{rms:.4}"), printed_rms);
+    assert_eq!(format!("{mean:.4}"), field(&out, "error", "mean"));
+    assert_eq!(format!("{max:.4}"), field(&out, "error", "max"));
+
+    let eval = ok(&args!["eval", input, decoded]);
+    assert_eq!(field(&eval, "RMS", "RMS"), printed_rms);
+    let json: serde_json::Value =
+        serde_json::from_str(&ok(&args!["eval", input, decoded, "--json"])).unwrap();
+    assert!((json["rms"].as_f64().unwrap() - rms).abs() < 1e-9);
+    assert_eq!(
+        json["valid_cells"].as_u64().unwrap() as usize,
+        original.grid.valid_count()
+    );
+    assert_eq!(json["voids_lost"].as_u64(), Some(0));
+
+    let info: serde_json::Value =
+        serde_json::from_str(&ok(&args!["info", odtl, "--json"])).unwrap();
+    assert_eq!(info["points"].as_u64(), Some(400));
+    assert_eq!(info["rows"].as_u64(), Some(60));
+    assert_eq!(info["total_bytes"].as_u64(), Some(bytes));
+    assert_eq!(info["sample_type"], "int16");
+    assert_eq!(info["nodata"].as_f64(), Some(-32768.0));
+    assert!(info["section_bytes"]["MASK"].as_u64().unwrap() > 0);
+}
+
+#[test]
+fn ascii_output_and_type_override() {
+    let dir = Dir::new();
+    let original = synthetic(30, 40, false);
+    let input = dir.write_raster("in.tif", &original);
+    let odtl = dir.path("a.odtl");
+    ok(&args![
+        "compress", input, "-o", odtl, "--points", "200", "-q"
+    ]);
+    let asc = dir.path("a.asc");
+    ok(&args!["decompress", odtl, "-o", asc]);
+    let a = read_raster(&asc);
+    assert_eq!((a.grid.rows(), a.grid.cols()), (30, 40));
+    let f = dir.path("f.tif");
+    ok(&args!["decompress", odtl, "-o", f, "--type", "float32"]);
+    let fr = read_raster(&f);
+    assert_eq!(fr.meta.sample_type, SampleType::F32);
+    assert!(
+        fr.grid.values().iter().any(|v| v.fract() != 0.0),
+        "float output keeps fractions"
+    );
+    // The ASCII grid holds the int16 values exactly.
+    let t = read_raster(&{
+        let p = dir.path("i.tif");
+        ok(&args!["decompress", odtl, "-o", p]);
+        p
+    });
+    assert_eq!(a.grid.values(), t.grid.values());
+}
+
+#[test]
+fn iters_zero_and_reproducible_output() {
+    let dir = Dir::new();
+    let input = dir.write_raster("in.tif", &synthetic(30, 30, false));
+    let a = dir.path("a.odtl");
+    let b = dir.path("b.odtl");
+    for p in [&a, &b] {
+        let out = ok(&args!["compress", input, "-o", p, "--iters", "0"]);
+        assert_eq!(field(&out, "points", "points"), "100");
+    }
+    assert_eq!(
+        std::fs::read(&a).unwrap(),
+        std::fs::read(&b).unwrap(),
+        "same input, same bytes"
+    );
+}
+
+#[test]
+fn demo_prints_the_error_table() {
+    let out = ok(&args!["demo", "--size", "48", "--points", "150", "-q"]);
+    assert!(
+        out.contains("compress") && out.contains("decompress"),
+        "{out}"
+    );
+    // The decoded RMS equals the one compress reported.
+    let rms: Vec<&str> = out
+        .lines()
+        .filter(|l| l.starts_with("error"))
+        .map(|l| l.split_whitespace().nth(2).unwrap())
+        .collect();
+    assert_eq!(rms.len(), 2, "{out}");
+    assert_eq!(rms[0], rms[1]);
+    assert!(out.contains("points 150"), "{out}");
+}
+
+#[test]
+fn float_rasters_round_trip() {
+    let dir = Dir::new();
+    let grid = Grid::from_fn(40, 40, |r, c| {
+        380.0 + (r as f64 * 0.21).sin() * 3.0 + c as f64 * 0.05
+    });
+    let original = Raster {
+        grid,
+        meta: RasterMeta::new(SampleType::F32),
+    };
+    let input = dir.write_raster("f.tif", &original);
+    let odtl = dir.path("f.odtl");
+    let out = ok(&args!["compress", input, "-o", odtl, "--points", "300"]);
+    let decoded = dir.path("g.tif");
+    ok(&args!["decompress", odtl, "-o", decoded]);
+    let back = read_raster(&decoded);
+    assert_eq!(back.meta.sample_type, SampleType::F32);
+    let (rms, _, _) = errors(&original, &back);
+    assert_eq!(format!("{rms:.4}"), field(&out, "error", "RMS"));
+    assert!(rms < 0.05, "{rms}");
+}
