@@ -19,7 +19,7 @@ fn small_dem(dir: &Dir) -> std::path::PathBuf {
 fn small_odtl(dir: &Dir) -> std::path::PathBuf {
     let input = small_dem(dir);
     let out = dir.path("dem.odtl");
-    ok(&args!["compress", input, "-o", out, "--points", "60", "-q"]);
+    ok(args!["compress", input, "-o", out, "--points", "60", "-q"]);
     out
 }
 
@@ -28,17 +28,17 @@ fn missing_and_unknown_inputs() {
     let dir = Dir::new();
     let missing = dir.path("nothere.tif");
     fails(
-        &args!["compress", missing, "-o", dir.path("x.odtl")],
+        args!["compress", missing, "-o", dir.path("x.odtl")],
         &["nothere.tif", "reading"],
     );
     let png = dir.path("picture.png");
     std::fs::write(&png, b"\x89PNG\r\n\x1a\n....").unwrap();
     fails(
-        &args!["compress", png, "-o", dir.path("x.odtl")],
+        args!["compress", png, "-o", dir.path("x.odtl")],
         &["picture.png", "unknown raster format"],
     );
     fails(
-        &args!["decompress", dir.path("none.odtl"), "-o", dir.path("x.tif")],
+        args!["decompress", dir.path("none.odtl"), "-o", dir.path("x.tif")],
         &["none.odtl"],
     );
     assert_eq!(dir.files(), ["picture.png"], "nothing written");
@@ -51,7 +51,7 @@ fn truncated_or_corrupt_tiff() {
     let cut = dir.path("cut.tif");
     std::fs::write(&cut, &good[..good.len() / 2]).unwrap();
     fails(
-        &args!["compress", cut, "-o", dir.path("x.odtl")],
+        args!["compress", cut, "-o", dir.path("x.odtl")],
         &["cut.tif"],
     );
     let junk = dir.path("junk.tif");
@@ -61,7 +61,7 @@ fn truncated_or_corrupt_tiff() {
     }
     std::fs::write(&junk, &bytes).unwrap();
     fails(
-        &args!["compress", junk, "-o", dir.path("x.odtl")],
+        args!["compress", junk, "-o", dir.path("x.odtl")],
         &["junk.tif"],
     );
     assert!(!dir.path("x.odtl").exists());
@@ -77,7 +77,7 @@ fn damaged_odtl_files() {
     let trunc = dir.path("trunc.odtl");
     std::fs::write(&trunc, &good[..good.len() - 7]).unwrap();
     fails(
-        &args!["decompress", trunc, "-o", out],
+        args!["decompress", trunc, "-o", out],
         &["trunc.odtl", "truncated"],
     );
 
@@ -87,27 +87,24 @@ fn damaged_odtl_files() {
     b[mid] ^= 0x10;
     std::fs::write(&flip, &b).unwrap();
     fails(
-        &args!["decompress", flip, "-o", out],
+        args!["decompress", flip, "-o", out],
         &["flip.odtl", "checksum mismatch"],
     );
 
     let magic = dir.path("magic.odtl");
     std::fs::write(&magic, b"this is not an odetlap file at all, no").unwrap();
     fails(
-        &args!["decompress", magic, "-o", out],
+        args!["decompress", magic, "-o", out],
         &["magic.odtl", "not an odetlap file"],
     );
-    fails(
-        &args!["info", magic],
-        &["magic.odtl", "not an odetlap file"],
-    );
+    fails(args!["info", magic], &["magic.odtl", "not an odetlap file"]);
 
     let version = dir.path("version.odtl");
     let mut b = good.clone();
     b[8] = 7;
     std::fs::write(&version, &b).unwrap();
     fails(
-        &args!["decompress", version, "-o", out],
+        args!["decompress", version, "-o", out],
         &["version.odtl", "unsupported odetlap format version 7"],
     );
     assert!(!out.exists());
@@ -122,7 +119,7 @@ fn impossible_grids() {
     };
     let v = dir.write_raster("void.tif", &void);
     fails(
-        &args!["compress", v, "-o", dir.path("v.odtl")],
+        args!["compress", v, "-o", dir.path("v.odtl")],
         &["void.tif", "every cell is void"],
     );
     let thin = Raster {
@@ -131,12 +128,12 @@ fn impossible_grids() {
     };
     let t = dir.write_raster("thin.tif", &thin);
     fails(
-        &args!["compress", t, "-o", dir.path("t.odtl")],
+        args!["compress", t, "-o", dir.path("t.odtl")],
         &["thin.tif", "at least 2x2"],
     );
     let dem = small_dem(&dir);
     fails(
-        &args!["compress", dem, "-o", dir.path("p.odtl"), "--points", "577"],
+        args!["compress", dem, "-o", dir.path("p.odtl"), "--points", "577"],
         &["dem.tif", "exceeds the 576 valid cells"],
     );
 }
@@ -156,10 +153,10 @@ fn negative_or_nan_options() {
         ("--per-iter", "0", "per_iteration must be"),
         ("--initial", "0", "initial_points must be"),
     ] {
-        fails(&args!["compress", dem, "-o", out, flag, value], &[says]);
+        fails(args!["compress", dem, "-o", out, flag, value], &[says]);
     }
     // clap rejects what does not parse, with its usage message and status 2.
-    let o = odetlap(&args!["compress", dem, "-o", out, "--points", "-5"]);
+    let o = odetlap(args!["compress", dem, "-o", out, "--points", "-5"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(!out.exists());
 }
@@ -172,34 +169,34 @@ fn outputs_are_never_clobbered_and_inputs_never_touched() {
     let out = dir.path("o.odtl");
     std::fs::write(&out, b"keep me").unwrap();
     fails(
-        &args!["compress", dem, "-o", out, "--points", "50"],
+        args!["compress", dem, "-o", out, "--points", "50"],
         &["o.odtl", "already exists", "--force"],
     );
     assert_eq!(std::fs::read(&out).unwrap(), b"keep me");
-    ok(&args![
+    ok(args![
         "compress", dem, "-o", out, "--points", "50", "--force", "-q"
     ]);
     assert_ne!(std::fs::read(&out).unwrap(), b"keep me");
     fails(
-        &args!["compress", dem, "-o", dem, "--force"],
+        args!["compress", dem, "-o", dem, "--force"],
         &["overwrite the input"],
     );
     let decoded = dir.path("d.tif");
-    ok(&args!["decompress", out, "-o", decoded]);
+    ok(args!["decompress", out, "-o", decoded]);
     fails(
-        &args!["decompress", out, "-o", decoded],
+        args!["decompress", out, "-o", decoded],
         &["d.tif", "already exists"],
     );
     fails(
-        &args!["decompress", out, "-o", dir.path("d.png")],
+        args!["decompress", out, "-o", dir.path("d.png")],
         &["d.png", "output format"],
     );
     fails(
-        &args!["decompress", out, "-o", dir.path("e.tif"), "--type", "int8"],
+        args!["decompress", out, "-o", dir.path("e.tif"), "--type", "int8"],
         &["--type"],
     );
     fails(
-        &args!["decompress", out, "-o", dir.path("e.hgt")],
+        args!["decompress", out, "-o", dir.path("e.hgt")],
         &["e.hgt", "1201x1201"],
     );
     assert_eq!(

@@ -13,9 +13,9 @@ fn round_trip(input: &Path, flags: &[&str], ext: &str) -> (u64, f64) {
     let odtl = dir.path("x.odtl");
     let mut args = args!["compress", input, "-o", odtl, "-q"];
     args.extend(flags.iter().map(std::ffi::OsString::from));
-    let out = ok(&args);
+    let out = ok(args);
     let decoded = dir.path(&format!("x.{ext}"));
-    ok(&args!["decompress", odtl, "-o", decoded]);
+    ok(args!["decompress", odtl, "-o", decoded]);
     let original = read_raster(input);
     let back = read_raster(&decoded);
     let name = input.display();
@@ -39,7 +39,7 @@ fn round_trip(input: &Path, flags: &[&str], ext: &str) -> (u64, f64) {
     assert_eq!(format!("{rms:.4}"), field(&out, "error", "RMS"), "{name}");
     assert_eq!(format!("{mean:.4}"), field(&out, "error", "mean"), "{name}");
     assert_eq!(format!("{max:.4}"), field(&out, "error", "max"), "{name}");
-    let eval = ok(&args!["eval", input, decoded]);
+    let eval = ok(args!["eval", input, decoded]);
     assert_eq!(
         field(&eval, "RMS", "RMS"),
         field(&out, "error", "RMS"),

@@ -48,14 +48,14 @@ fn printed_figures_agree_with_the_decoded_file() {
     let original = synthetic(60, 80, true);
     let input = dir.write_raster("in.tif", &original);
     let odtl = dir.path("in.odtl");
-    let out = ok(&args!["compress", input, "-o", odtl, "--points", "400",]);
+    let out = ok(args!["compress", input, "-o", odtl, "--points", "400",]);
     assert_eq!(field(&out, "points", "points"), "400");
     let bytes = std::fs::metadata(&odtl).unwrap().len();
     assert_eq!(field(&out, "bytes", "bytes"), bytes.to_string());
     let printed_rms = field(&out, "error", "RMS");
 
     let decoded = dir.path("out.tif");
-    ok(&args!["decompress", odtl, "-o", decoded]);
+    ok(args!["decompress", odtl, "-o", decoded]);
     let back = read_raster(&decoded);
     assert_eq!(
         back.meta, original.meta,
@@ -72,10 +72,10 @@ fn printed_figures_agree_with_the_decoded_file() {
     assert_eq!(format!("{mean:.4}"), field(&out, "error", "mean"));
     assert_eq!(format!("{max:.4}"), field(&out, "error", "max"));
 
-    let eval = ok(&args!["eval", input, decoded]);
+    let eval = ok(args!["eval", input, decoded]);
     assert_eq!(field(&eval, "RMS", "RMS"), printed_rms);
     let json: serde_json::Value =
-        serde_json::from_str(&ok(&args!["eval", input, decoded, "--json"])).unwrap();
+        serde_json::from_str(&ok(args!["eval", input, decoded, "--json"])).unwrap();
     assert!((json["rms"].as_f64().unwrap() - rms).abs() < 1e-9);
     assert_eq!(
         json["valid_cells"].as_u64().unwrap() as usize,
@@ -83,8 +83,7 @@ fn printed_figures_agree_with_the_decoded_file() {
     );
     assert_eq!(json["voids_lost"].as_u64(), Some(0));
 
-    let info: serde_json::Value =
-        serde_json::from_str(&ok(&args!["info", odtl, "--json"])).unwrap();
+    let info: serde_json::Value = serde_json::from_str(&ok(args!["info", odtl, "--json"])).unwrap();
     assert_eq!(info["points"].as_u64(), Some(400));
     assert_eq!(info["rows"].as_u64(), Some(60));
     assert_eq!(info["total_bytes"].as_u64(), Some(bytes));
@@ -99,15 +98,15 @@ fn ascii_output_and_type_override() {
     let original = synthetic(30, 40, false);
     let input = dir.write_raster("in.tif", &original);
     let odtl = dir.path("a.odtl");
-    ok(&args![
+    ok(args![
         "compress", input, "-o", odtl, "--points", "200", "-q"
     ]);
     let asc = dir.path("a.asc");
-    ok(&args!["decompress", odtl, "-o", asc]);
+    ok(args!["decompress", odtl, "-o", asc]);
     let a = read_raster(&asc);
     assert_eq!((a.grid.rows(), a.grid.cols()), (30, 40));
     let f = dir.path("f.tif");
-    ok(&args!["decompress", odtl, "-o", f, "--type", "float32"]);
+    ok(args!["decompress", odtl, "-o", f, "--type", "float32"]);
     let fr = read_raster(&f);
     assert_eq!(fr.meta.sample_type, SampleType::F32);
     assert!(
@@ -117,7 +116,7 @@ fn ascii_output_and_type_override() {
     // The ASCII grid holds the int16 values exactly.
     let t = read_raster(&{
         let p = dir.path("i.tif");
-        ok(&args!["decompress", odtl, "-o", p]);
+        ok(args!["decompress", odtl, "-o", p]);
         p
     });
     assert_eq!(a.grid.values(), t.grid.values());
@@ -130,7 +129,7 @@ fn iters_zero_and_reproducible_output() {
     let a = dir.path("a.odtl");
     let b = dir.path("b.odtl");
     for p in [&a, &b] {
-        let out = ok(&args!["compress", input, "-o", p, "--iters", "0"]);
+        let out = ok(args!["compress", input, "-o", p, "--iters", "0"]);
         assert_eq!(field(&out, "points", "points"), "100");
     }
     assert_eq!(
@@ -142,7 +141,7 @@ fn iters_zero_and_reproducible_output() {
 
 #[test]
 fn demo_prints_the_error_table() {
-    let out = ok(&args!["demo", "--size", "48", "--points", "150", "-q"]);
+    let out = ok(args!["demo", "--size", "48", "--points", "150", "-q"]);
     assert!(
         out.contains("compress") && out.contains("decompress"),
         "{out}"
@@ -170,9 +169,9 @@ fn float_rasters_round_trip() {
     };
     let input = dir.write_raster("f.tif", &original);
     let odtl = dir.path("f.odtl");
-    let out = ok(&args!["compress", input, "-o", odtl, "--points", "300"]);
+    let out = ok(args!["compress", input, "-o", odtl, "--points", "300"]);
     let decoded = dir.path("g.tif");
-    ok(&args!["decompress", odtl, "-o", decoded]);
+    ok(args!["decompress", odtl, "-o", decoded]);
     let back = read_raster(&decoded);
     assert_eq!(back.meta.sample_type, SampleType::F32);
     let (rms, _, _) = errors(&original, &back);

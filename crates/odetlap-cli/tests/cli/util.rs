@@ -1,6 +1,7 @@
 //! Test harness: a scratch folder, the binary, and helpers to read what it wrote.
 
 use odetlap_raster::{Format, Raster};
+use std::ffi::OsString;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -47,23 +48,21 @@ macro_rules! args {
 }
 
 /// Runs `odetlap` with `args`.
-pub fn odetlap<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> Output {
+pub fn odetlap(args: Vec<OsString>) -> Output {
     Command::new(env!("CARGO_BIN_EXE_odetlap"))
-        .args(args)
+        .args(&args)
         .output()
         .expect("run odetlap")
 }
 
 /// Runs `odetlap` and insists on success; returns stdout.
 #[track_caller]
-pub fn ok<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> String {
+pub fn ok(args: Vec<OsString>) -> String {
+    let shown = format!("{args:?}");
     let out = odetlap(args);
     assert!(
         out.status.success(),
-        "odetlap {:?} failed: {}",
-        args.iter()
-            .map(|a| a.as_ref().to_string_lossy().into_owned())
-            .collect::<Vec<_>>(),
+        "odetlap {shown} failed: {}",
         String::from_utf8_lossy(&out.stderr)
     );
     String::from_utf8(out.stdout).unwrap()
@@ -72,7 +71,7 @@ pub fn ok<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> String {
 /// Runs `odetlap`, insists on exit status 2 and a one-line message containing every
 /// `needles`; returns the message.
 #[track_caller]
-pub fn fails<S: AsRef<std::ffi::OsStr>>(args: &[S], needles: &[&str]) -> String {
+pub fn fails(args: Vec<OsString>, needles: &[&str]) -> String {
     let out = odetlap(args);
     let err = String::from_utf8_lossy(&out.stderr).into_owned();
     assert_eq!(out.status.code(), Some(2), "exit status; stderr: {err}");
