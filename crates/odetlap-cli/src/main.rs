@@ -3,6 +3,7 @@
 //! A thin layer: parse flags, read and write files, print. The work is in the `odetlap`
 //! and `odetlap-raster` crates.
 
+mod bench;
 mod compress;
 mod config_opt;
 mod decompress;
@@ -33,6 +34,8 @@ enum Command {
     Info(info::InfoOpt),
     /// Compress and decompress a built-in synthetic terrain and print the error table.
     Demo(demo::DemoOpt),
+    /// Time compression and decompression (build with --release) and print a table.
+    Bench(bench::BenchOpt),
 }
 
 fn main() {
@@ -43,6 +46,7 @@ fn main() {
         Command::Eval(o) => eval::run(o),
         Command::Info(o) => info::run(o),
         Command::Demo(o) => demo::run(o),
+        Command::Bench(o) => bench::run(o),
     };
     if let Err(err) = result {
         // A closed pipe (`odetlap info x | head`) is not a failure.

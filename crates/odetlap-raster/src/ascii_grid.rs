@@ -159,7 +159,7 @@ pub(crate) fn read(bytes: &[u8]) -> Result<Raster> {
     let meta = RasterMeta {
         sample_type,
         nodata,
-        georef: gt.to_tags(&[]),
+        georef: gt.to_tags(&[], false),
     };
     meta.validate()?;
     Ok(Raster {

@@ -73,9 +73,19 @@ impl GeoTransform {
     }
 
     /// GeoTIFF tags for this transform and, when `geo_keys` (id, value) are given, a
-    /// GeoKeyDirectory with those and PixelIsArea. Without keys no directory is written:
-    /// the CRS is unknown, and an empty directory would make GDAL invent a local one.
-    pub(crate) fn to_tags(self, geo_keys: &[(u16, u16)]) -> Vec<GeoTag> {
+    /// GeoKeyDirectory with those and the raster type: PixelIsPoint (tiepoint at the
+    /// centre of the top-left cell, as GDAL writes SRTM) when `point`, else PixelIsArea.
+    /// Without keys no directory is written: the CRS is unknown, and a directory without
+    /// one would make GDAL invent a local CRS.
+    pub(crate) fn to_tags(self, geo_keys: &[(u16, u16)], point: bool) -> Vec<GeoTag> {
+        let (tx, ty) = if point && !geo_keys.is_empty() {
+            (
+                self.x0 + 0.5 * (self.dx + self.rx),
+                self.y0 + 0.5 * (self.ry + self.dy),
+            )
+        } else {
+            (self.x0, self.y0)
+        };
         let mut out = vec![
             GeoTag {
                 code: tags::MODEL_PIXEL_SCALE,
@@ -83,11 +93,11 @@ impl GeoTransform {
             },
             GeoTag {
                 code: tags::MODEL_TIEPOINT,
-                value: TagValue::Doubles(vec![0.0, 0.0, 0.0, self.x0, self.y0, 0.0]),
+                value: TagValue::Doubles(vec![0.0, 0.0, 0.0, tx, ty, 0.0]),
             },
         ];
         if !geo_keys.is_empty() {
-            let mut keys: Vec<(u16, u16)> = vec![(GT_RASTER_TYPE, 1)];
+            let mut keys: Vec<(u16, u16)> = vec![(GT_RASTER_TYPE, if point { 2 } else { 1 })];
             keys.extend_from_slice(geo_keys);
             keys.sort_unstable();
             let mut dir = vec![1, 1, 0, keys.len() as u16];

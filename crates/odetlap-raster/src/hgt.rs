@@ -42,6 +42,29 @@ pub(crate) fn parse_name(name: &str) -> Option<(i32, i32)> {
     Some((lat_sign * lat, lon_sign * lon))
 }
 
+/// The file name (`N44W072.hgt`) an SRTM tile with this georeferencing must have, or
+/// `None` when the georeferencing is not that of a 1° SRTM tile.
+pub fn tile_name(meta: &RasterMeta, rows: usize, cols: usize) -> Option<String> {
+    let gt = GeoTransform::from_meta(meta)?;
+    if rows != cols || side(rows * cols * 2).is_none() || !gt.is_north_up() {
+        return None;
+    }
+    // South-west cell centre.
+    let lon = gt.x0 + 0.5 * gt.dx;
+    let lat = gt.y0 + (rows as f64 - 0.5) * gt.dy;
+    let (la, lo) = (lat.round(), lon.round());
+    if (lat - la).abs() > 1e-6 || (lon - lo).abs() > 1e-6 || la.abs() > 90.0 || lo.abs() > 180.0 {
+        return None;
+    }
+    let ns = if la < 0.0 { 'S' } else { 'N' };
+    let ew = if lo < 0.0 { 'W' } else { 'E' };
+    Some(format!(
+        "{ns}{:02}{ew}{:03}.hgt",
+        la.abs() as i32,
+        lo.abs() as i32
+    ))
+}
+
 pub(crate) fn read(bytes: &[u8], name: &str) -> Result<Raster> {
     let n = side(bytes.len()).ok_or_else(|| {
         RasterError::format(
@@ -70,7 +93,7 @@ pub(crate) fn read(bytes: &[u8], name: &str) -> Result<Raster> {
                 ry: 0.0,
                 dy: -cell,
             }
-            .to_tags(&WGS84_KEYS)
+            .to_tags(&WGS84_KEYS, true)
         }
         None => Vec::new(),
     };

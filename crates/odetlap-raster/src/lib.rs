@@ -16,6 +16,7 @@ mod samples;
 
 pub use error::{RasterError, Result};
 pub use georef::GeoTransform;
+pub use hgt::tile_name as hgt_tile_name;
 
 use odetlap::{Grid, RasterMeta};
 

@@ -106,6 +106,15 @@ fn hgt_round_trips_and_is_georeferenced_from_its_name() {
     write(&raster, Format::Hgt, &mut bytes).unwrap();
     assert_eq!(bytes.len(), n * n * 2);
     let back = read(&bytes, "dir/S12E034.hgt").unwrap();
+    assert_eq!(
+        hgt_tile_name(&back.meta, n, n).as_deref(),
+        Some("S12E034.hgt")
+    );
+    let west = read(&bytes, "N44W072.hgt").unwrap();
+    assert_eq!(
+        hgt_tile_name(&west.meta, n, n).as_deref(),
+        Some("N44W072.hgt")
+    );
     assert!(same(&back.grid, &raster.grid));
     let gt = GeoTransform::from_meta(&back.meta).unwrap();
     let cell = 1.0 / 1200.0;
@@ -135,7 +144,7 @@ fn ascii_grid_round_trips_ints_and_floats() {
                     ry: 0.0,
                     dy: -0.25,
                 }
-                .to_tags(&[]),
+                .to_tags(&[], false),
             },
         };
         let mut bytes = Vec::new();

@@ -14,7 +14,9 @@ fn round_trip(input: &Path, flags: &[&str], ext: &str) -> (u64, f64) {
     let mut args = args!["compress", input, "-o", odtl, "-q"];
     args.extend(flags.iter().map(std::ffi::OsString::from));
     let out = ok(args);
-    let decoded = dir.path(&format!("x.{ext}"));
+    // Keep the input's name: an .hgt file is georeferenced by it.
+    let stem = input.file_stem().unwrap().to_string_lossy();
+    let decoded = dir.path(&format!("{stem}.{ext}"));
     ok(args!["decompress", odtl, "-o", decoded]);
     let original = read_raster(input);
     let back = read_raster(&decoded);

@@ -1,0 +1,114 @@
+//! `odetlap bench [DEM...]`: seconds and peak memory of compression and decompression,
+//! one thread, printed as a table. Without files, a built-in 400x400 synthetic terrain.
+//! Build with `--release`: debug timings mean nothing.
+
+use crate::config_opt::ConfigOpt;
+use crate::files;
+use anyhow::{Context, Result};
+use clap::Args;
+use odetlap::{DecodeLimits, RasterMeta, SampleType};
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// Flags of `bench`.
+#[derive(Args, Debug)]
+pub struct BenchOpt {
+    /// Rasters to measure [default: a built-in 400x400 synthetic terrain].
+    pub inputs: Vec<PathBuf>,
+    /// Decompressions to time per file (the fastest is reported).
+    #[arg(long, default_value_t = 3)]
+    pub repeat: usize,
+    /// Also write the table as CSV to this file.
+    #[arg(long, value_name = "FILE")]
+    pub csv: Option<PathBuf>,
+    #[command(flatten)]
+    pub config: ConfigOpt,
+}
+
+/// Peak resident memory of this process so far, in MiB (Linux; `None` elsewhere).
+fn peak_rss_mib() -> Option<f64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb / 1024.0)
+}
+
+pub fn run(opt: BenchOpt) -> Result<()> {
+    let config = opt.config.to_config();
+    let mut cases = Vec::new();
+    if opt.inputs.is_empty() {
+        let grid = odetlap::synthetic::fractal_terrain(400, 400, 800.0, 7);
+        cases.push((
+            "synthetic 400x400".to_string(),
+            grid,
+            RasterMeta::new(SampleType::I16),
+        ));
+    }
+    for p in &opt.inputs {
+        let r = files::read_raster(p)?;
+        cases.push((p.display().to_string(), r.grid, r.meta));
+    }
+    println!(
+        "{:<40} {:>9} {:>6} {:>7} {:>7} {:>8} {:>8} {:>8} {:>10} {:>10} {:>9}",
+        "input",
+        "cells",
+        "points",
+        "bytes",
+        "ratio",
+        "RMS",
+        "mean",
+        "max",
+        "compress s",
+        "decomp. s",
+        "peak MiB"
+    );
+    let mut csv = String::from(
+        "input,cells,points,bytes,ratio,rms,mean_abs,max_abs,compress_s,decompress_s\n",
+    );
+    for (name, grid, meta) in cases {
+        let t = Instant::now();
+        let out = odetlap::compress(&grid, &meta, &config, &mut |_| {})
+            .with_context(|| format!("compressing {name}"))?;
+        let compress_s = t.elapsed().as_secs_f64();
+        let mut decompress_s = f64::INFINITY;
+        for _ in 0..opt.repeat.max(1) {
+            let t = Instant::now();
+            let d = odetlap::decompress(&out.bytes, &DecodeLimits::default())?;
+            decompress_s = decompress_s.min(t.elapsed().as_secs_f64());
+            std::hint::black_box(d);
+        }
+        let ratio = (grid.len() * 2) as f64 / out.bytes.len() as f64;
+        let s = &out.stats;
+        println!(
+            "{:<40} {:>9} {:>6} {:>7} {:>7.1} {:>8.3} {:>8.3} {:>8.3} {:>10.2} {:>10.3} {:>9}",
+            name,
+            grid.len(),
+            out.points,
+            out.bytes.len(),
+            ratio,
+            s.rms,
+            s.mean_abs,
+            s.max_abs,
+            compress_s,
+            decompress_s,
+            peak_rss_mib().map_or("-".into(), |m| format!("{m:.0}"))
+        );
+        csv.push_str(&format!(
+            "{name},{},{},{},{ratio:.2},{:.4},{:.4},{:.4},{compress_s:.3},{decompress_s:.4}\n",
+            grid.len(),
+            out.points,
+            out.bytes.len(),
+            s.rms,
+            s.mean_abs,
+            s.max_abs
+        ));
+    }
+    if let Some(path) = &opt.csv {
+        files::write_atomic(path, csv.as_bytes(), true)?;
+    }
+    println!(
+        "(one thread; decompression: fastest of {}; peak memory: of the whole process so far)",
+        opt.repeat.max(1)
+    );
+    Ok(())
+}
