@@ -12,6 +12,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
+import matplotlib.ticker
 
 ours_csv, peers_csv, out_png = sys.argv[1:4]
 tiles = ["hill1", "hill2", "hill3", "mtn1", "mtn2", "mtn3"]
@@ -41,6 +42,11 @@ for col, t in enumerate(tiles):
                     label="odetlap (paper's method, 1000 points)")
         ax.set_xscale("log")
         ax.set_yscale("log")
+        ax.set_xticks([1500, 3000, 5000, 10000, 20000])
+        ax.set_xticklabels(["1.5k", "3k", "5k", "10k", "20k"])
+        ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+        ax.yaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+        ax.yaxis.set_major_formatter(matplotlib.ticker.FormatStrFormatter("%g"))
         ax.grid(True, which="both", alpha=0.3)
         if row == 0:
             ax.set_title(t)
@@ -48,8 +54,9 @@ for col, t in enumerate(tiles):
             ax.set_xlabel("file size (bytes)")
         if col == 0:
             ax.set_ylabel(label)
-axes[0][0].legend(fontsize=7, loc="upper right")
+handles, labels = axes[0][0].get_legend_handles_labels()
+fig.legend(handles, labels, loc="lower center", ncol=len(labels), fontsize=10)
 fig.suptitle("Six 400x400 DEM tiles: error against file size (lower is better)")
-fig.tight_layout()
+fig.tight_layout(rect=(0, 0.05, 1, 1))
 fig.savefig(out_png, dpi=90)
 print("wrote", out_png)

@@ -46,7 +46,11 @@ pub fn run(opt: BenchOpt) -> Result<()> {
     }
     for p in &opt.inputs {
         let r = files::read_raster(p)?;
-        cases.push((p.display().to_string(), r.grid, r.meta));
+        let name = p.file_name().map_or_else(
+            || p.display().to_string(),
+            |n| n.to_string_lossy().into_owned(),
+        );
+        cases.push((name, r.grid, r.meta));
     }
     println!(
         "{:<40} {:>9} {:>6} {:>7} {:>7} {:>8} {:>8} {:>8} {:>10} {:>10} {:>9}",
