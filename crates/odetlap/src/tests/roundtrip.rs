@@ -26,6 +26,17 @@ fn georef() -> Vec<GeoTag> {
     ]
 }
 
+/// The default configuration with a budget of `points`.
+fn squeeze(grid: &Grid, meta: &RasterMeta, points: usize) -> Compressed {
+    compress(
+        grid,
+        meta,
+        &CompressConfig::default().with_points(points),
+        &mut |_| {},
+    )
+    .unwrap()
+}
+
 #[test]
 fn decoded_error_equals_the_reported_error() {
     let grid = terrain(48, 64);
@@ -33,13 +44,7 @@ fn decoded_error_equals_the_reported_error() {
         georef: georef(),
         ..RasterMeta::new(SampleType::I16)
     };
-    let out = compress(
-        &grid,
-        &meta,
-        &CompressConfig::default().with_points(300),
-        &mut |_| {},
-    )
-    .unwrap();
+    let out = squeeze(&grid, &meta, 300);
     let back = decompress(&out.bytes, &DecodeLimits::default()).unwrap();
     assert_eq!(back.meta, meta);
     let stats = compare(&grid, &represent(&back.grid, SampleType::I16));
@@ -61,13 +66,7 @@ fn voids_come_back_in_the_same_cells() {
         nodata: Some(-32768.0),
         ..RasterMeta::new(SampleType::I16)
     };
-    let out = compress(
-        &grid,
-        &meta,
-        &CompressConfig::default().with_points(200),
-        &mut |_| {},
-    )
-    .unwrap();
+    let out = squeeze(&grid, &meta, 200);
     let back = decompress(&out.bytes, &DecodeLimits::default()).unwrap();
     assert_eq!(back.grid.void_mask(), grid.void_mask());
     assert_eq!(back.meta.nodata, Some(-32768.0));
@@ -81,13 +80,7 @@ fn float_rasters_use_a_fine_step() {
         380.0 + (r as f64 * 0.37).sin() + c as f64 * 0.013
     });
     let meta = RasterMeta::new(SampleType::F32);
-    let out = compress(
-        &grid,
-        &meta,
-        &CompressConfig::default().with_points(150),
-        &mut |_| {},
-    )
-    .unwrap();
+    let out = squeeze(&grid, &meta, 150);
     let info = inspect(&out.bytes).unwrap();
     assert_eq!(info.header.z_step, CompressConfig::DEFAULT_FLOAT_Z_STEP);
     assert_eq!(info.header.sample_type, SampleType::F32);
@@ -130,13 +123,7 @@ fn info_lists_the_sections() {
         georef: georef(),
         ..RasterMeta::new(SampleType::I16)
     };
-    let out = compress(
-        &grid,
-        &meta,
-        &CompressConfig::default().with_points(50),
-        &mut |_| {},
-    )
-    .unwrap();
+    let out = squeeze(&grid, &meta, 50);
     let info = inspect(&out.bytes).unwrap();
     let tags: Vec<&str> = info.sections.iter().map(|(t, _)| t.as_str()).collect();
     assert_eq!(tags, ["GEOR", "PNTS"]);
