@@ -1,7 +1,7 @@
 //! The compression flags and their one translation into a library `CompressConfig`.
 
 use clap::Args;
-use odetlap::{CompressConfig, PointScheme};
+use odetlap::{CompressConfig, InitialSelection, PointScheme};
 
 /// Flags that shape the compression (defaults: the paper's Table 2).
 #[derive(Args, Debug, Clone)]
@@ -18,7 +18,10 @@ pub struct ConfigOpt {
     /// Stop after N refinement iterations (0: the first approximation only).
     #[arg(long, value_name = "N")]
     pub iters: Option<usize>,
-    /// Number of initial (random) points.
+    /// How the initial points are chosen.
+    #[arg(long, value_enum, default_value_t = Init::Random)]
+    pub init: Init,
+    /// Number of initial points.
     #[arg(long, value_name = "N", default_value_t = 100)]
     pub initial: usize,
     /// Points added per refinement iteration.
@@ -46,6 +49,15 @@ pub struct ConfigOpt {
     pub scheme: u8,
 }
 
+/// Initial point selection strategies (paper 4.1).
+#[derive(clap::ValueEnum, Clone, Copy, Debug)]
+pub enum Init {
+    /// Uniformly random valid cells (seeded).
+    Random,
+    /// Greedy TIN insertion: corners, then breadth first the worst cell of each triangle.
+    Tin,
+}
+
 impl ConfigOpt {
     /// The library configuration these flags ask for (validated by the library).
     pub fn to_config(&self) -> CompressConfig {
@@ -55,6 +67,10 @@ impl ConfigOpt {
             .with_forbidden_zone(self.forbidden)
             .with_r(self.r)
             .with_seed(self.seed);
+        c.initial = match self.init {
+            Init::Random => InitialSelection::Random,
+            Init::Tin => InitialSelection::Tin,
+        };
         c.stop.points = self.points;
         c.stop.max_rms = self.max_rms;
         c.stop.rel_rms = self.rel_rms;

@@ -55,6 +55,9 @@ pub fn run(opt: DecompressOpt) -> Result<()> {
         meta.sample_type = SampleType::I16;
         meta.nodata = Some(-32768.0);
     }
+    if format == Format::Hgt {
+        warn_hgt_name(&opt.output, &meta, decoded.grid.rows(), decoded.grid.cols());
+    }
     let raster = Raster {
         grid: decoded.grid,
         meta,
@@ -72,4 +75,24 @@ pub fn run(opt: DecompressOpt) -> Result<()> {
         format.name()
     );
     Ok(())
+}
+
+/// An `.hgt` file is georeferenced by its name alone: say so when the name will not carry
+/// the grid's georeferencing.
+fn warn_hgt_name(output: &std::path::Path, meta: &odetlap::RasterMeta, rows: usize, cols: usize) {
+    let name = output
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    match odetlap_raster::hgt_tile_name(meta, rows, cols) {
+        Some(want) if !want.eq_ignore_ascii_case(&name) => eprintln!(
+            "odetlap: warning: {}: an .hgt file is georeferenced by its name; this tile should be named {want}",
+            output.display()
+        ),
+        None if !meta.georef.is_empty() => eprintln!(
+            "odetlap: warning: {}: the georeferencing is not that of a 1-degree SRTM tile; .hgt cannot keep it",
+            output.display()
+        ),
+        _ => {}
+    }
 }

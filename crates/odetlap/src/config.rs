@@ -11,6 +11,9 @@ pub enum InitialSelection {
     /// Cells drawn uniformly at random (without repetition) from the valid cells, with a
     /// seeded generator so a run is reproducible (paper 4.1.1).
     Random,
+    /// The first vertices of Franklin's greedy TIN insertion (paper 4.1.2): the four
+    /// corners, then breadth first the cell farthest from its triangle's plane.
+    Tin,
 }
 
 /// When the refinement loop stops. The loop stops at the first rule that holds; when no

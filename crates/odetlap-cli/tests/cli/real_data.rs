@@ -90,11 +90,16 @@ fn srtm_hgt_native() {
     let Some(data) = data_dir("srtm_hgt_native") else {
         return;
     };
-    round_trip(
-        &data.join("native/N44W072.hgt"),
-        &["--points", "300", "--per-iter", "200"],
-        "hgt",
-    );
+    let input = data.join("native/N44W072.hgt");
+    round_trip(&input, &["--points", "300", "--per-iter", "200"], "hgt");
+    // A name that does not match the georeferencing is written, with a warning.
+    let dir = Dir::new();
+    let odtl = dir.path("n.odtl");
+    ok(args!["compress", input, "-o", odtl, "--iters", "0", "-q"]);
+    let out = odetlap(args!["decompress", odtl, "-o", dir.path("tile.hgt")]);
+    assert!(out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("should be named N44W072.hgt"), "{err}");
 }
 
 #[test]

@@ -2,9 +2,11 @@
 
 mod greedy;
 mod random;
+mod tin;
 
 pub(crate) use greedy::worst_cells;
 pub(crate) use random::random_cells;
+pub(crate) use tin::tin_cells;
 
 use crate::config::InitialSelection;
 use crate::grid::Grid;
@@ -13,5 +15,10 @@ use crate::grid::Grid;
 pub(crate) fn initial(grid: &Grid, how: InitialSelection, count: usize, seed: u64) -> Vec<usize> {
     match how {
         InitialSelection::Random => random_cells(grid, count, seed),
+        InitialSelection::Tin => {
+            let mut cells = tin_cells(grid, count);
+            cells.sort_unstable();
+            cells
+        }
     }
 }
