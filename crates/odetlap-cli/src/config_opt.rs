@@ -21,6 +21,9 @@ pub struct ConfigOpt {
     /// How the initial points are chosen.
     #[arg(long, value_enum, default_value_t = Init::Random)]
     pub init: Init,
+    /// Slice height of --init lsc (grid units) [default: a twentieth of the elevation range].
+    #[arg(long, value_name = "H")]
+    pub lsc_slice: Option<f64>,
     /// Number of initial points.
     #[arg(long, value_name = "N", default_value_t = 100)]
     pub initial: usize,
@@ -56,6 +59,12 @@ pub enum Init {
     Random,
     /// Greedy TIN insertion: corners, then breadth first the worst cell of each triangle.
     Tin,
+    /// Visibility index: cells that see little of their neighbourhood are likelier.
+    Vix,
+    /// Level-set components: elevation slices, favouring the extremes and every component.
+    Lsc,
+    /// A regular lattice reaching the borders.
+    Grid,
 }
 
 impl ConfigOpt {
@@ -70,6 +79,11 @@ impl ConfigOpt {
         c.initial = match self.init {
             Init::Random => InitialSelection::Random,
             Init::Tin => InitialSelection::Tin,
+            Init::Vix => InitialSelection::Visibility,
+            Init::Lsc => InitialSelection::LevelSets {
+                slice: self.lsc_slice,
+            },
+            Init::Grid => InitialSelection::Lattice,
         };
         c.stop.points = self.points;
         c.stop.max_rms = self.max_rms;

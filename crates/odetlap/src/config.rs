@@ -5,7 +5,7 @@ use crate::codec::PointScheme;
 use crate::error::{Error, Result};
 
 /// How the initial point set is chosen.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 #[non_exhaustive]
 pub enum InitialSelection {
     /// Cells drawn uniformly at random (without repetition) from the valid cells, with a
@@ -14,6 +14,17 @@ pub enum InitialSelection {
     /// The first vertices of Franklin's greedy TIN insertion (paper 4.1.2): the four
     /// corners, then breadth first the cell farthest from its triangle's plane.
     Tin,
+    /// Visibility index (paper 4.1.3): cells that see little of their 25-cell neighbourhood
+    /// are likelier.
+    Visibility,
+    /// Level-set components (paper 4.1.4): elevation slices `slice` high (`None`: a
+    /// twentieth of the range), the extreme slices and every component favoured.
+    LevelSets {
+        /// Slice height in grid units.
+        slice: Option<f64>,
+    },
+    /// A regular lattice reaching the borders, topped up at random to the count.
+    Lattice,
 }
 
 /// When the refinement loop stops. The loop stops at the first rule that holds; when no
@@ -171,6 +182,9 @@ impl CompressConfig {
         }
         if self.initial_points == 0 {
             return Err(Error::config("initial_points must be >= 1 (was 0)"));
+        }
+        if let InitialSelection::LevelSets { slice: Some(h) } = self.initial {
+            positive("lsc slice", h)?;
         }
         if self.per_iteration == 0 {
             return Err(Error::config("per_iteration must be >= 1 (was 0)"));
