@@ -22,7 +22,7 @@ pub struct ConfigOpt {
     #[arg(long, value_enum, default_value_t = Init::Random)]
     pub init: Init,
     /// Slice height of --init lsc (grid units) [default: a twentieth of the elevation range].
-    #[arg(long, value_name = "H")]
+    #[arg(long, value_name = "H", allow_negative_numbers = true)]
     pub lsc_slice: Option<f64>,
     /// Number of initial points.
     #[arg(long, value_name = "N", default_value_t = 100)]

@@ -178,3 +178,47 @@ fn float_rasters_round_trip() {
     assert_eq!(format!("{rms:.4}"), field(&out, "error", "RMS"));
     assert!(rms < 0.05, "{rms}");
 }
+
+#[test]
+fn every_initial_selection_gives_the_asked_count() {
+    let dir = Dir::new();
+    let input = dir.write_raster("in.tif", &synthetic(40, 50, true));
+    for init in ["random", "tin", "vix", "lsc", "grid"] {
+        let out_path = dir.path(&format!("{init}.odtl"));
+        let out = ok(args![
+            "compress",
+            input,
+            "-o",
+            out_path,
+            "--init",
+            init,
+            "--initial",
+            "120",
+            "--iters",
+            "0",
+            "-q"
+        ]);
+        assert_eq!(field(&out, "points", "points"), "120", "--init {init}");
+        let decoded = dir.path(&format!("{init}.tif"));
+        ok(args!["decompress", out_path, "-o", decoded]);
+        let back = read_raster(&decoded);
+        assert_eq!(
+            back.grid.void_mask(),
+            synthetic(40, 50, true).grid.void_mask(),
+            "--init {init}"
+        );
+    }
+    fails(
+        args![
+            "compress",
+            input,
+            "-o",
+            dir.path("x.odtl"),
+            "--init",
+            "lsc",
+            "--lsc-slice",
+            "-2"
+        ],
+        &["lsc slice must be"],
+    );
+}
