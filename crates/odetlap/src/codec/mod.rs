@@ -87,6 +87,8 @@ pub struct FileInfo {
 /// A decoded file before the solve.
 pub(crate) struct Parts {
     pub header: Header,
+    /// Each section's tag and payload size, in file order.
+    pub sections: Vec<(String, usize)>,
     pub georef: Vec<GeoTag>,
     pub mask: Option<Vec<bool>>,
     pub points: PointSet,
@@ -283,6 +285,10 @@ pub(crate) fn read(bytes: &[u8], limits: &DecodeLimits) -> Result<Parts> {
         }
     }
     Ok(Parts {
+        sections: sections
+            .iter()
+            .map(|(t, p)| (String::from_utf8_lossy(t).into_owned(), p.len()))
+            .collect(),
         header,
         georef,
         mask,
@@ -292,17 +298,12 @@ pub(crate) fn read(bytes: &[u8], limits: &DecodeLimits) -> Result<Parts> {
 
 /// Reads the header, section sizes and point-stream split of a file (no solve).
 pub fn inspect(bytes: &[u8]) -> Result<FileInfo> {
-    let limits = DecodeLimits::default();
-    let (header, sections) = open(bytes, &limits)?;
-    let parts = read(bytes, &limits)?;
+    let parts = read(bytes, &DecodeLimits::default())?;
     Ok(FileInfo {
-        point_split: scheme::split_sizes(&parts.points, header.cols, header.scheme),
-        header,
-        sections: sections
-            .iter()
-            .map(|(t, p)| (String::from_utf8_lossy(t).into_owned(), p.len()))
-            .collect(),
+        point_split: scheme::split_sizes(&parts.points, parts.header.cols, parts.header.scheme),
         georef_tags: parts.georef.len(),
         total_bytes: bytes.len(),
+        header: parts.header,
+        sections: parts.sections,
     })
 }
