@@ -7,8 +7,8 @@
 //!
 //! through its normal equations `(R²·LᵀL + PᵀP) z = Pᵀh`, which are sparse and SPD once at
 //! least one point is stored. The sparsity pattern of the normal matrix depends only on the
-//! grid shape (PᵀP is diagonal and LᵀL has a full diagonal), so [`Solver::new`] does the
-//! symbolic analysis once and every [`Solver::solve`] redoes only the numeric factorization.
+//! grid shape (PᵀP is diagonal and LᵀL has a full diagonal), so [`Solver::new`](crate::solver::Solver::new) does the
+//! symbolic analysis once and every [`Solver::solve`](crate::solver::Solver::solve) redoes only the numeric factorization.
 //!
 //! Everything runs sequentially (`Par::Seq`): the result is bit-for-bit the same on every
 //! machine with the same build, whatever the thread count.
