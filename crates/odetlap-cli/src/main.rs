@@ -9,6 +9,7 @@ mod config_opt;
 mod decompress;
 mod demo;
 mod eval;
+mod experiment;
 mod files;
 mod info;
 
@@ -36,6 +37,8 @@ enum Command {
     Demo(demo::DemoOpt),
     /// Time compression and decompression (build with --release) and print a table.
     Bench(bench::BenchOpt),
+    /// The paper's experiments (Tables 1-3, Figures 7 and 9) on any DEMs, as tables and CSV.
+    Experiment(experiment::ExperimentOpt),
 }
 
 fn main() {
@@ -47,6 +50,7 @@ fn main() {
         Command::Info(o) => info::run(o),
         Command::Demo(o) => demo::run(o),
         Command::Bench(o) => bench::run(o),
+        Command::Experiment(o) => experiment::run_experiment(o),
     };
     if let Err(err) = result {
         // A closed pipe (`odetlap info x | head`) is not a failure.

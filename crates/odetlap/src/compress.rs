@@ -60,11 +60,7 @@ pub fn compress(
     if let Some(i) = grid.values().iter().position(|v| v.is_infinite()) {
         return Err(Error::input(format!("cell {i} is infinite")));
     }
-    let z_step = config.z_step.unwrap_or(if meta.sample_type.is_integer() {
-        1.0
-    } else {
-        CompressConfig::DEFAULT_FLOAT_Z_STEP
-    });
+    let z_step = config.z_step_for(meta.sample_type);
     let refinement = refine(grid, meta.sample_type, config, z_step, progress)?;
     let void = grid.void_mask();
     let mask = void.iter().any(|&v| v).then_some(&void[..]);

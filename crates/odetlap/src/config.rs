@@ -114,6 +114,16 @@ impl CompressConfig {
     /// Default step for float rasters (metres for DEMs).
     pub const DEFAULT_FLOAT_Z_STEP: f64 = 0.01;
 
+    /// The quantisation step for a raster of `sample_type`: [`Self::z_step`], or 1 for
+    /// integer types and [`Self::DEFAULT_FLOAT_Z_STEP`] for floats.
+    pub fn z_step_for(&self, sample_type: crate::meta::SampleType) -> f64 {
+        self.z_step.unwrap_or(if sample_type.is_integer() {
+            1.0
+        } else {
+            Self::DEFAULT_FLOAT_Z_STEP
+        })
+    }
+
     /// Sets the point budget.
     pub fn with_points(mut self, n: usize) -> Self {
         self.stop.points = Some(n);

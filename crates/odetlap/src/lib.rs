@@ -57,6 +57,7 @@ pub use error::{Error, Result};
 pub use grid::Grid;
 pub use meta::{GeoTag, RasterMeta, SampleType, TagValue};
 pub use metrics::{compare, ErrorStats};
+pub use refine::{refine, Refinement};
 pub use refine::{IterationStats, StopReason};
 
 #[cfg(test)]

@@ -43,6 +43,9 @@ pub enum StopReason {
 pub struct Refinement {
     /// The chosen points with their quantised values.
     pub points: PointSet,
+    /// The same cells in the order they were chosen: the initial set first (ascending),
+    /// then each iteration's cells from worst to least bad.
+    pub order: Vec<usize>,
     /// The last approximation (row-major, every cell, voids included).
     pub approx: Vec<f64>,
     /// One entry per solve, the first approximation first.
@@ -98,6 +101,7 @@ pub fn refine(
     let valid = grid.valid_count();
     let initial = config.initial_points.min(stop.points.unwrap_or(usize::MAX));
     let mut cells = select::initial(grid, config.initial, initial, config.seed);
+    let mut order = cells.clone();
     let mut taken = vec![false; grid.len()];
     for &i in &cells {
         taken[i] = true;
@@ -145,6 +149,7 @@ pub fn refine(
         if new.is_empty() {
             return Ok(Refinement {
                 points: PointSet::quantise(grid, cells, z_step)?,
+                order,
                 approx,
                 history,
                 stop: reason.unwrap_or(StopReason::Exhausted),
@@ -154,6 +159,7 @@ pub fn refine(
             taken[i] = true;
         }
         cells.extend_from_slice(&new);
+        order.extend_from_slice(&new);
         cells.sort_unstable();
         new.sort_unstable();
     }
@@ -194,6 +200,23 @@ mod tests {
         let last = r.history.last().unwrap().stats;
         assert!(last.rms < 0.5 * first.rms, "{first:?} -> {last:?}");
         assert!(last.max_abs < first.max_abs);
+    }
+
+    #[test]
+    fn order_lists_the_cells_as_they_were_chosen() {
+        let g = hills(30, 30);
+        let r = run(&g, &CompressConfig::default().with_points(140));
+        assert_eq!(r.order.len(), 140);
+        assert!(
+            r.order[..100].windows(2).all(|w| w[0] < w[1]),
+            "initial set ascending"
+        );
+        let mut sorted = r.order.clone();
+        sorted.sort_unstable();
+        assert_eq!(sorted, r.points.cells());
+        let raw = crate::codec::raw_matrix_bytes(&r.points, &r.order, 30);
+        let coded = crate::codec::point_stream_bytes(&r.points, 30, Default::default());
+        assert!(raw > 0 && coded > 0);
     }
 
     #[test]

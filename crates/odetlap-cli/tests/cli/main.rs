@@ -6,5 +6,6 @@
 mod util;
 
 mod bad_input;
+mod experiment;
 mod real_data;
 mod roundtrip;

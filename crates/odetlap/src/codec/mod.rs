@@ -296,6 +296,31 @@ pub(crate) fn read(bytes: &[u8], limits: &DecodeLimits) -> Result<Parts> {
     })
 }
 
+/// Bytes of the compressed point stream of `points` (a grid of `cols` columns) under
+/// `scheme`: the `PNTS` section's payload.
+pub fn point_stream_bytes(points: &PointSet, cols: usize, scheme: PointScheme) -> usize {
+    scheme::encode_points(points, cols, scheme).len()
+}
+
+/// Bytes of bzip2 on the raw n x 3 point matrix, the paper's section 5 baseline: one row
+/// per point in `order`, columns row, column and quantised elevation as little-endian
+/// `i32`, row after row.
+pub fn raw_matrix_bytes(points: &PointSet, order: &[usize], cols: usize) -> usize {
+    let value: std::collections::HashMap<usize, i64> = points
+        .cells()
+        .iter()
+        .copied()
+        .zip(points.quantised().iter().copied())
+        .collect();
+    let mut raw = Vec::with_capacity(order.len() * 12);
+    for &k in order {
+        for v in [(k / cols) as i32, (k % cols) as i32, value[&k] as i32] {
+            raw.extend_from_slice(&v.to_le_bytes());
+        }
+    }
+    bytes::bzip2(&raw).len()
+}
+
 /// Reads the header, section sizes and point-stream split of a file (no solve).
 pub fn inspect(bytes: &[u8]) -> Result<FileInfo> {
     let parts = read(bytes, &DecodeLimits::default())?;
