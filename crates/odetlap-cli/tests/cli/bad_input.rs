@@ -210,3 +210,21 @@ fn outputs_are_never_clobbered_and_inputs_never_touched() {
         "no temporary files left"
     );
 }
+
+/// Outputs are ordinary files: the umask decides their mode, not the temporary file's 0600.
+#[cfg(unix)]
+#[test]
+fn outputs_get_ordinary_permissions() {
+    use std::os::unix::fs::PermissionsExt;
+    let dir = Dir::new();
+    let dem = small_dem(&dir);
+    let reference = dir.path("reference");
+    std::fs::write(&reference, b"x").unwrap();
+    let mode = |p: &std::path::Path| std::fs::metadata(p).unwrap().permissions().mode() & 0o777;
+    let out = dir.path("o.odtl");
+    ok(args!["compress", dem, "-o", out, "--points", "40", "-q"]);
+    assert_eq!(mode(&out), mode(&reference));
+    let tif = dir.path("o.tif");
+    ok(args!["decompress", out, "-o", tif]);
+    assert_eq!(mode(&tif), mode(&reference));
+}
