@@ -57,8 +57,10 @@ pub struct ConfigOpt {
 pub enum Init {
     /// Uniformly random valid cells (seeded).
     Random,
-    /// Greedy TIN insertion: corners, then breadth first the worst cell of each triangle.
+    /// Greedy TIN insertion: corners, then the worst cell of all triangles.
     Tin,
+    /// TIN insertion breadth first: the oldest triangle's worst cell.
+    TinBfs,
     /// Visibility index: cells that see little of their neighbourhood are likelier.
     Vix,
     /// Level-set components: elevation slices, favouring the extremes and every component.
@@ -79,6 +81,7 @@ impl ConfigOpt {
         c.initial = match self.init {
             Init::Random => InitialSelection::Random,
             Init::Tin => InitialSelection::Tin,
+            Init::TinBfs => InitialSelection::TinBreadthFirst,
             Init::Vix => InitialSelection::Visibility,
             Init::Lsc => InitialSelection::LevelSets {
                 slice: self.lsc_slice,

@@ -116,10 +116,11 @@ fn run(grid: &Grid, meta: &RasterMeta, config: &CompressConfig) -> Result<odetla
     )?)
 }
 
-fn strategies() -> [(&'static str, InitialSelection); 5] {
+fn strategies() -> [(&'static str, InitialSelection); 6] {
     [
         ("random", InitialSelection::Random),
         ("tin", InitialSelection::Tin),
+        ("tin-bfs", InitialSelection::TinBreadthFirst),
         ("vix", InitialSelection::Visibility),
         ("lsc", InitialSelection::LevelSets { slice: None }),
         ("grid", InitialSelection::Lattice),

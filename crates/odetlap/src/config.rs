@@ -11,9 +11,12 @@ pub enum InitialSelection {
     /// Cells drawn uniformly at random (without repetition) from the valid cells, with a
     /// seeded generator so a run is reproducible (paper 4.1.1).
     Random,
-    /// The first vertices of Franklin's greedy TIN insertion (paper 4.1.2): the four
-    /// corners, then breadth first the cell farthest from its triangle's plane.
+    /// The first vertices of Franklin's greedy TIN insertion (paper 2.2, 4.1.2): the four
+    /// corners, then the cell farthest from its triangle's plane, worst first.
     Tin,
+    /// The same TIN split breadth first: no triangle before an older one (paper 4.1.2
+    /// read literally).
+    TinBreadthFirst,
     /// Visibility index (paper 4.1.3): cells that see little of their 25-cell neighbourhood
     /// are likelier.
     Visibility,

@@ -44,7 +44,7 @@ fn each_experiment_writes_its_table() {
         "-q"
     ]);
     let rows = csv_rows(&csv);
-    assert_eq!(rows.len(), 5 * 2, "five strategies, two counts");
+    assert_eq!(rows.len(), 6 * 2, "six strategies, two counts");
     assert!(rows.iter().any(|r| r[1] == "tin" && r[2] == "64"));
 
     ok(args!["experiment", "fig7", dem, "--csv", csv, "-q"]);

@@ -183,7 +183,7 @@ fn float_rasters_round_trip() {
 fn every_initial_selection_gives_the_asked_count() {
     let dir = Dir::new();
     let input = dir.write_raster("in.tif", &synthetic(40, 50, true));
-    for init in ["random", "tin", "vix", "lsc", "grid"] {
+    for init in ["random", "tin", "tin-bfs", "vix", "lsc", "grid"] {
         let out_path = dir.path(&format!("{init}.odtl"));
         let out = ok(args![
             "compress",

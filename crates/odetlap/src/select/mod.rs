@@ -21,8 +21,9 @@ pub(crate) fn initial(grid: &Grid, how: InitialSelection, count: usize, seed: u6
         InitialSelection::Lattice => lattice::lattice_cells(grid, count, seed),
         InitialSelection::LevelSets { slice } => lsc::lsc_cells(grid, count, slice, seed),
         InitialSelection::Visibility => vix::vix_cells(grid, count, seed),
-        InitialSelection::Tin => {
-            let mut cells = tin_cells(grid, count);
+        InitialSelection::Tin | InitialSelection::TinBreadthFirst => {
+            let bfs = how == InitialSelection::TinBreadthFirst;
+            let mut cells = tin_cells(grid, count, bfs);
             cells.sort_unstable();
             cells
         }

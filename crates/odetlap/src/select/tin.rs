@@ -3,15 +3,19 @@
 //! The grid's bounding rectangle is split along its diagonal into two triangles whose
 //! vertices are the four corner cells. Each triangle owns the cells inside it and on its
 //! edges (each cell belongs to exactly one triangle) and knows its worst cell, the one
-//! farthest (vertically) from the triangle's plane. Triangles are split breadth first, so
-//! no triangle is split while an older undivided one exists: the worst cell becomes a
-//! vertex and splits its triangle into three, or, when it lies on an edge, splits the
-//! triangle and its neighbour across that edge into two each. The vertices, in insertion
-//! order, are the selection.
+//! farthest (vertically) from the triangle's plane. The next triangle split is the one
+//! with the worst cell of all (greedy, the paper's section 2.2) or, breadth first (its
+//! section 4.1.2), the oldest one: the worst cell becomes a vertex and splits its triangle
+//! into three, or, when it lies on an edge, splits the triangle and its neighbour across
+//! that edge into two each. The vertices, in insertion order, are the selection.
+//!
+//! The two readings differ a lot on the shared tiles (first approximation from 2400
+//! points on mtn3: greedy RMS 12.8 m, close to the paper's Table 3 TIN value of 13.2;
+//! breadth first 47 m, worse than random): the greedy one is the default.
 //!
 //! Choices the paper leaves open (also in `docs/algorithm.md`):
-//! - a triangle's age is the insertion that created it; among triangles of the same age
-//!   the one with the larger error goes first (ties: the lower cell index);
+//! - breadth first, a triangle's age is the insertion that created it; among triangles of
+//!   the same age the one with the larger error goes first (ties: the lower cell index);
 //! - a triangle whose cells all lie on its plane (error 0) is split only when no triangle
 //!   with a positive error is left: splitting it cannot improve the surface;
 //! - after each insertion the triangulation is made Delaunay again by Lawson edge flips,
@@ -81,6 +85,8 @@ struct Tin<'a> {
     flat: VecDeque<usize>,
     /// Insertions so far: the age of the triangles they create.
     age: usize,
+    /// Split the oldest triangle first (else the worst).
+    breadth_first: bool,
 }
 
 /// Twice the signed area of (a, b, p).
@@ -240,7 +246,9 @@ impl<'a> Tin<'a> {
 
     /// Inserts cell `p` of triangle `t` as a new vertex.
     fn insert(&mut self, t: usize, p: usize) {
-        self.age += 1;
+        if self.breadth_first {
+            self.age += 1;
+        }
         let cols = self.grid.cols();
         let (r, c) = ((p / cols) as i64, (p % cols) as i64);
         let pv = self.verts.len();
@@ -278,10 +286,11 @@ impl<'a> Tin<'a> {
 }
 
 /// The first `count` vertices of a greedy TIN of `grid`, in insertion order: the valid
-/// corners first, then the inserted cells. Void cells are never returned.
+/// corners first, then the inserted cells, worst first or (`breadth_first`) oldest
+/// triangle first. Void cells are never returned.
 ///
 /// The caller guarantees `count <= grid.valid_count()`.
-pub(crate) fn tin_cells(grid: &Grid, count: usize) -> Vec<usize> {
+pub(crate) fn tin_cells(grid: &Grid, count: usize, breadth_first: bool) -> Vec<usize> {
     let (rows, cols) = (grid.rows(), grid.cols());
     let mean = {
         let (s, n) = grid
@@ -300,6 +309,7 @@ pub(crate) fn tin_cells(grid: &Grid, count: usize) -> Vec<usize> {
         queue: BinaryHeap::new(),
         flat: VecDeque::new(),
         age: 0,
+        breadth_first,
     };
     for &i in &corners {
         let z = if grid.is_valid(i) {
@@ -368,28 +378,32 @@ mod tests {
 
     #[test]
     fn starts_at_the_corners_then_takes_a_peak() {
-        let g = Grid::from_fn(21, 31, |r, c| if (r, c) == (7, 19) { 500.0 } else { 100.0 });
-        let cells = tin_cells(&g, 6);
-        assert_eq!(&cells[..4], &[0, 30, 20 * 31 + 30, 20 * 31]);
-        assert_eq!(cells[4], 7 * 31 + 19, "the peak is inserted next");
-        assert_eq!(cells.len(), 6);
+        for bfs in [false, true] {
+            let g = Grid::from_fn(21, 31, |r, c| if (r, c) == (7, 19) { 500.0 } else { 100.0 });
+            let cells = tin_cells(&g, 6, bfs);
+            assert_eq!(&cells[..4], &[0, 30, 20 * 31 + 30, 20 * 31]);
+            assert_eq!(cells[4], 7 * 31 + 19, "the peak is inserted next");
+            assert_eq!(cells.len(), 6);
+        }
     }
 
     #[test]
     fn distinct_valid_and_complete() {
-        let mut g = Grid::from_fn(17, 23, |r, c| {
-            ((r * 7 + c * 3) % 13) as f64 + (r as f64 * 0.3).sin()
-        });
-        g.values_mut()[0] = f64::NAN; // a void corner
-        g.values_mut()[100] = f64::NAN;
-        let n = g.valid_count();
-        let cells = tin_cells(&g, n);
-        assert_eq!(cells.len(), n, "every valid cell can be inserted");
-        let mut sorted = cells.clone();
-        sorted.sort_unstable();
-        sorted.dedup();
-        assert_eq!(sorted.len(), n, "no cell twice");
-        assert!(cells.iter().all(|&i| g.is_valid(i)));
+        for bfs in [false, true] {
+            let mut g = Grid::from_fn(17, 23, |r, c| {
+                ((r * 7 + c * 3) % 13) as f64 + (r as f64 * 0.3).sin()
+            });
+            g.values_mut()[0] = f64::NAN; // a void corner
+            g.values_mut()[100] = f64::NAN;
+            let n = g.valid_count();
+            let cells = tin_cells(&g, n, bfs);
+            assert_eq!(cells.len(), n, "every valid cell can be inserted");
+            let mut sorted = cells.clone();
+            sorted.sort_unstable();
+            sorted.dedup();
+            assert_eq!(sorted.len(), n, "no cell twice");
+            assert!(cells.iter().all(|&i| g.is_valid(i)));
+        }
     }
 
     #[test]
@@ -397,6 +411,8 @@ mod tests {
         // On a plane every cell is on the triangles' planes: the insertions after the
         // corners have zero error but still come breadth first, so any count works.
         let g = Grid::from_fn(10, 12, |r, c| 3.0 * r as f64 - 2.0 * c as f64);
-        assert_eq!(tin_cells(&g, 10).len(), 10);
+        for bfs in [false, true] {
+            assert_eq!(tin_cells(&g, 10, bfs).len(), 10);
+        }
     }
 }
