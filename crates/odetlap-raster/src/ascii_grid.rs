@@ -59,26 +59,22 @@ pub(crate) fn read(bytes: &[u8]) -> Result<Raster> {
             format!("cell size {dx} x {dy} is not positive"),
         ));
     }
-    let (x, x_centre) = match (num("xllcorner")?, num("xllcenter")?) {
-        (Some(x), _) => (x, false),
-        (None, Some(x)) => (x, true),
-        _ => {
-            return Err(RasterError::format(
+    // The lower-left origin, given as a cell corner or a cell centre.
+    let origin = |axis: &str| -> Result<(f64, bool)> {
+        match (
+            num(&format!("{axis}llcorner"))?,
+            num(&format!("{axis}llcenter"))?,
+        ) {
+            (Some(v), _) => Ok((v, false)),
+            (None, Some(v)) => Ok((v, true)),
+            _ => Err(RasterError::format(
                 FMT,
-                "header has no xllcorner or xllcenter",
-            ))
+                format!("header has no {axis}llcorner or {axis}llcenter"),
+            )),
         }
     };
-    let (y, y_centre) = match (num("yllcorner")?, num("yllcenter")?) {
-        (Some(y), _) => (y, false),
-        (None, Some(y)) => (y, true),
-        _ => {
-            return Err(RasterError::format(
-                FMT,
-                "header has no yllcorner or yllcenter",
-            ))
-        }
-    };
+    let (x, x_centre) = origin("x")?;
+    let (y, y_centre) = origin("y")?;
     let nodata = match get("nodata_value") {
         Some(s) => Some(parse_nodata(s).ok_or_else(|| {
             RasterError::format(FMT, format!("NODATA_value {s:?} is not a number"))

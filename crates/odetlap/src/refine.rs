@@ -54,8 +54,9 @@ pub struct Refinement {
     pub stop: StopReason,
 }
 
-/// Checks that `grid` can be compressed with `config` and returns the effective rules.
-pub(crate) fn check_input(grid: &Grid, config: &CompressConfig) -> Result<StopRules> {
+/// Checks that `grid` can be compressed with `config`; returns the effective rules and
+/// the number of initial points (capped at the point budget).
+pub(crate) fn check_input(grid: &Grid, config: &CompressConfig) -> Result<(StopRules, usize)> {
     config.validate()?;
     if grid.rows() < 2 || grid.cols() < 2 {
         return Err(Error::input(format!(
@@ -85,7 +86,7 @@ pub(crate) fn check_input(grid: &Grid, config: &CompressConfig) -> Result<StopRu
             "initial_points ({initial}) exceeds the {valid} valid cells of the grid"
         )));
     }
-    Ok(stop)
+    Ok((stop, initial))
 }
 
 /// Runs the loop on `grid`, whose cells are of type `sample_type`, storing elevations in
@@ -97,9 +98,8 @@ pub fn refine(
     z_step: f64,
     progress: &mut dyn FnMut(&IterationStats),
 ) -> Result<Refinement> {
-    let stop = check_input(grid, config)?;
+    let (stop, initial) = check_input(grid, config)?;
     let valid = grid.valid_count();
-    let initial = config.initial_points.min(stop.points.unwrap_or(usize::MAX));
     let mut cells = select::initial(grid, config.initial, initial, config.seed);
     let mut order = cells.clone();
     let mut taken = vec![false; grid.len()];

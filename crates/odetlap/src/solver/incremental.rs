@@ -70,7 +70,9 @@ impl IncrementalSolver {
     /// # Errors
     /// As [`Solver::solve`], when a point repeats one already added or is invalid.
     pub fn add(&mut self, new: &[(usize, f64)]) -> Result<Vec<f64>> {
-        check_points(self.n, new).or_else(|e| if new.is_empty() { Ok(()) } else { Err(e) })?;
+        if !new.is_empty() {
+            check_points(self.n, new)?;
+        }
         if let Some(&(i, _)) = new.iter().find(|p| self.in_set[p.0]) {
             return Err(Error::input(format!("point {i} is already in the set")));
         }
