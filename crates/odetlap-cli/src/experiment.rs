@@ -1,5 +1,5 @@
 //! `odetlap experiment WHAT DEM...`: the paper's experiments on any set of DEMs, printed as
-//! a table and written as CSV (`--csv`). Plots are not drawn yet.
+//! a table, written as CSV (`--csv`) and drawn as a PNG chart (`--png`).
 //!
 //! - `table1`: forbidden zone on and off (300 initial points, 50 per iteration, 14
 //!   iterations, zone 5).
@@ -12,6 +12,7 @@
 //! - `fig9`: mean and max error against total points (10 TIN points, then 1 per iteration).
 
 use crate::files;
+use crate::render::{self, Panel, Series};
 use anyhow::{Context, Result};
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
@@ -40,11 +41,20 @@ pub struct ExperimentOpt {
     #[arg(value_enum)]
     pub what: What,
     /// The DEMs.
-    #[arg(required = true)]
+    #[arg(required_unless_present = "from_csv")]
     pub inputs: Vec<PathBuf>,
+    /// Do not run: read the table from a CSV this experiment wrote (to draw it with --png).
+    #[arg(long, value_name = "FILE", conflicts_with = "inputs")]
+    pub from_csv: Option<PathBuf>,
     /// Also write the table as CSV to this file.
     #[arg(long, value_name = "FILE")]
     pub csv: Option<PathBuf>,
+    /// Also draw the results as a PNG chart in this file.
+    #[arg(long, value_name = "FILE")]
+    pub png: Option<PathBuf>,
+    /// Overwrite existing --csv and --png files.
+    #[arg(short, long)]
+    pub force: bool,
     /// Point counts of table3.
     #[arg(
         long,
@@ -91,6 +101,30 @@ impl Table {
             line(r.iter().map(String::as_str).collect());
         }
     }
+    /// A table this tool wrote as CSV for `what` (the header must match).
+    fn parse(text: &str, what: What) -> Result<Table> {
+        let mut lines = text.lines();
+        let first = lines.next().unwrap_or_default();
+        let header = header_of(what);
+        if first != header.join(",") {
+            anyhow::bail!(
+                "not a {what:?} table: the header should be {}",
+                header.join(",")
+            );
+        }
+        let rows: Vec<Vec<String>> = lines
+            .filter(|l| !l.trim().is_empty())
+            .map(|l| l.split(',').map(str::to_string).collect())
+            .collect();
+        if let Some((i, r)) = rows
+            .iter()
+            .enumerate()
+            .find(|(_, r)| r.len() != header.len())
+        {
+            anyhow::bail!("row {} has {} fields, not {}", i + 2, r.len(), header.len());
+        }
+        Ok(Table { header, rows })
+    }
     fn csv(&self) -> String {
         let mut s = self.header.join(",") + "\n";
         for r in &self.rows {
@@ -128,6 +162,19 @@ fn strategies() -> [(&'static str, InitialSelection); 6] {
 }
 
 pub fn run_experiment(opt: ExperimentOpt) -> Result<()> {
+    // Refuse before the (long) runs, not after.
+    for out in opt.csv.iter().chain(&opt.png) {
+        for input in &opt.inputs {
+            files::check_output(out, input, opt.force)?;
+        }
+    }
+    if let Some(csv) = &opt.from_csv {
+        let text =
+            std::fs::read_to_string(csv).with_context(|| format!("reading {}", csv.display()))?;
+        let table =
+            Table::parse(&text, opt.what).with_context(|| format!("reading {}", csv.display()))?;
+        return finish(&opt, table);
+    }
     let dems: Vec<(String, odetlap_raster::Raster)> = opt
         .inputs
         .iter()
@@ -158,7 +205,7 @@ pub fn run_experiment(opt: ExperimentOpt) -> Result<()> {
         .expect("valid template"),
     );
     let mut table = Table {
-        header: Vec::new(),
+        header: header_of(opt.what),
         rows: Vec::new(),
     };
     for (name, raster) in &dems {
@@ -167,14 +214,6 @@ pub fn run_experiment(opt: ExperimentOpt) -> Result<()> {
         let ctx = || name.to_string();
         match opt.what {
             What::Table1 => {
-                table.header = vec![
-                    "dem",
-                    "forbidden_zone",
-                    "points",
-                    "rms",
-                    "mean_abs",
-                    "max_abs",
-                ];
                 for zone in [5, 0] {
                     let c = CompressConfig::default()
                         .with_initial_points(300)
@@ -195,17 +234,6 @@ pub fn run_experiment(opt: ExperimentOpt) -> Result<()> {
                 }
             }
             What::Table2 => {
-                table.header = vec![
-                    "dem",
-                    "range",
-                    "rms",
-                    "mean_abs",
-                    "max_abs",
-                    "xy_bytes",
-                    "z_bytes",
-                    "total_bytes",
-                    "ratio",
-                ];
                 let mut c = CompressConfig::default();
                 c.initial = InitialSelection::Tin;
                 let out = odetlap::compress(grid, meta, &c, &mut |_| {}).with_context(ctx)?;
@@ -226,7 +254,6 @@ pub fn run_experiment(opt: ExperimentOpt) -> Result<()> {
                 bar.inc(1);
             }
             What::Table3 => {
-                table.header = vec!["dem", "strategy", "points", "rms", "mean_abs", "max_abs"];
                 for (label, how) in strategies() {
                     for &n in &opt.counts {
                         if n > grid.valid_count() {
@@ -252,16 +279,6 @@ pub fn run_experiment(opt: ExperimentOpt) -> Result<()> {
                 }
             }
             What::Fig7 => {
-                table.header = vec![
-                    "dem",
-                    "points",
-                    "raw_bzip2",
-                    "scheme1",
-                    "scheme2",
-                    "scheme3",
-                    "scheme4",
-                    "scheme5",
-                ];
                 let r = run(grid, meta, &CompressConfig::default()).with_context(ctx)?;
                 let mut row = vec![
                     name.clone(),
@@ -277,7 +294,6 @@ pub fn run_experiment(opt: ExperimentOpt) -> Result<()> {
                 bar.inc(1);
             }
             What::Fig9 => {
-                table.header = vec!["dem", "points", "rms", "mean_abs", "max_abs"];
                 let mut c = CompressConfig::default()
                     .with_initial_points(10)
                     .with_per_iteration(1)
@@ -298,6 +314,11 @@ pub fn run_experiment(opt: ExperimentOpt) -> Result<()> {
         }
     }
     bar.finish_and_clear();
+    finish(&opt, table)
+}
+
+/// Prints the table and writes the files asked for.
+fn finish(opt: &ExperimentOpt, table: Table) -> Result<()> {
     if opt.what == What::Fig9 && table.rows.len() > 40 {
         // The whole curve goes to the CSV; print every 50th point.
         let shown = Table {
@@ -314,8 +335,213 @@ pub fn run_experiment(opt: ExperimentOpt) -> Result<()> {
         table.print();
     }
     if let Some(path) = &opt.csv {
-        files::write_atomic(path, table.csv().as_bytes(), true)?;
+        files::write_atomic(path, table.csv().as_bytes(), opt.force)?;
+        println!("wrote {}", path.display());
+    }
+    if let Some(path) = &opt.png {
+        let (title, panels) = chart(opt.what, &table);
+        files::write_atomic(path, &render::chart_png(&title, &panels)?, opt.force)?;
         println!("wrote {}", path.display());
     }
     Ok(())
+}
+
+/// The chart of an experiment, from its table.
+fn chart(what: What, table: &Table) -> (String, Vec<Panel>) {
+    let num = |s: &str| s.parse::<f64>().unwrap_or(f64::NAN);
+    // The DEMs in the order of the table.
+    let mut dems: Vec<(String, ())> = Vec::new();
+    for r in &table.rows {
+        if !dems.iter().any(|(d, _)| *d == r[0]) {
+            dems.push((r[0].clone(), ()));
+        }
+    }
+    let names: Vec<String> = dems.iter().map(|(n, _)| short_name(n)).collect();
+    // One value per DEM, from the rows that `pick` accepts.
+    let per_dem = |col: usize, pick: &dyn Fn(&Vec<String>) -> bool| -> Vec<(f64, f64)> {
+        dems.iter()
+            .enumerate()
+            .filter_map(|(i, (d, _))| {
+                rows_of(table, d)
+                    .find(|r| pick(r))
+                    .map(|r| (i as f64, num(&r[col])))
+            })
+            .collect()
+    };
+    let series = |name: &str, points: Vec<(f64, f64)>| Series {
+        name: name.into(),
+        points,
+    };
+    let panel =
+        |title: &str, x: &str, y: &str, series: Vec<Series>, cats: Option<Vec<String>>| Panel {
+            title: title.into(),
+            x_label: x.into(),
+            y_label: y.into(),
+            series,
+            categories: cats,
+        };
+    match what {
+        What::Table1 => {
+            let zone = |z: &'static str| move |r: &Vec<String>| r[1] == z;
+            let p = |col: usize, what: &str| {
+                panel(
+                    &format!("{what} error after 14 iterations"),
+                    "DEM",
+                    "metres",
+                    vec![
+                        series("forbidden zone 5", per_dem(col, &zone("5"))),
+                        series("no forbidden zone", per_dem(col, &zone("0"))),
+                    ],
+                    Some(names.clone()),
+                )
+            };
+            (
+                "Table 1: forbidden zone on and off (300 + 14 x 50 points)".into(),
+                vec![p(4, "mean"), p(5, "max")],
+            )
+        }
+        What::Table2 => {
+            let all = |_: &Vec<String>| true;
+            (
+                "Table 2: default configuration, TIN start, 1000 points".into(),
+                vec![
+                    panel(
+                        "error",
+                        "DEM",
+                        "metres",
+                        vec![
+                            series("RMS", per_dem(2, &all)),
+                            series("mean", per_dem(3, &all)),
+                            series("max", per_dem(4, &all)),
+                        ],
+                        Some(names.clone()),
+                    ),
+                    panel(
+                        "size",
+                        "DEM",
+                        "bytes",
+                        vec![
+                            series("XY", per_dem(5, &all)),
+                            series("Z", per_dem(6, &all)),
+                            series("file", per_dem(7, &all)),
+                        ],
+                        Some(names.clone()),
+                    ),
+                ],
+            )
+        }
+        What::Table3 => {
+            let panels = dems
+                .iter()
+                .map(|(d, _)| {
+                    let lines = strategies()
+                        .iter()
+                        .map(|(label, _)| {
+                            let pts = rows_of(table, d)
+                                .filter(|r| r[1] == *label)
+                                .map(|r| (num(&r[2]), num(&r[3])))
+                                .collect();
+                            series(label, pts)
+                        })
+                        .collect();
+                    panel(&short_name(d), "points", "RMS error (m)", lines, None)
+                })
+                .collect();
+            (
+                "Table 3 / Figure 8: first approximation of each initial strategy".into(),
+                panels,
+            )
+        }
+        What::Fig7 => {
+            let cats: Vec<String> = ["raw bzip2", "1", "2", "3", "4", "5"]
+                .map(String::from)
+                .to_vec();
+            let lines = dems
+                .iter()
+                .map(|(d, _)| {
+                    let pts = rows_of(table, d)
+                        .next()
+                        .map(|r| (0..6).map(|k| (k as f64, num(&r[2 + k]))).collect())
+                        .unwrap_or_default();
+                    series(&short_name(d), pts)
+                })
+                .collect();
+            (
+                "Figure 7: bytes of the 1000-point set by encoding scheme".into(),
+                vec![panel("", "scheme", "bytes", lines, Some(cats))],
+            )
+        }
+        What::Fig9 => {
+            let panels = dems
+                .iter()
+                .map(|(d, _)| {
+                    let col = |k: usize| {
+                        rows_of(table, d)
+                            .map(|r| (num(&r[1]), num(&r[k])))
+                            .collect::<Vec<_>>()
+                    };
+                    panel(
+                        &short_name(d),
+                        "points",
+                        "error (m)",
+                        vec![series("mean", col(3)), series("max", col(4))],
+                        None,
+                    )
+                })
+                .collect();
+            (
+                "Figure 9: error against points (10 TIN points, then 1 per iteration)".into(),
+                panels,
+            )
+        }
+    }
+}
+
+/// The CSV columns of each experiment.
+fn header_of(what: What) -> Vec<&'static str> {
+    match what {
+        What::Table1 => vec![
+            "dem",
+            "forbidden_zone",
+            "points",
+            "rms",
+            "mean_abs",
+            "max_abs",
+        ],
+        What::Table2 => vec![
+            "dem",
+            "range",
+            "rms",
+            "mean_abs",
+            "max_abs",
+            "xy_bytes",
+            "z_bytes",
+            "total_bytes",
+            "ratio",
+        ],
+        What::Table3 => vec!["dem", "strategy", "points", "rms", "mean_abs", "max_abs"],
+        What::Fig7 => vec![
+            "dem",
+            "points",
+            "raw_bzip2",
+            "scheme1",
+            "scheme2",
+            "scheme3",
+            "scheme4",
+            "scheme5",
+        ],
+        What::Fig9 => vec!["dem", "points", "rms", "mean_abs", "max_abs"],
+    }
+}
+
+/// The rows of one DEM.
+fn rows_of<'a>(table: &'a Table, dem: &'a str) -> impl Iterator<Item = &'a Vec<String>> + 'a {
+    table.rows.iter().filter(move |r| r[0] == dem)
+}
+
+/// A file name without its extension, for legends.
+fn short_name(name: &str) -> String {
+    name.rsplit_once('.')
+        .map_or(name, |(stem, _)| stem)
+        .to_string()
 }

@@ -12,6 +12,7 @@ mod eval;
 mod experiment;
 mod files;
 mod info;
+mod render;
 
 use clap::{Parser, Subcommand};
 

@@ -118,11 +118,127 @@ pub(crate) const WGS84_KEYS: [(u16, u16); 2] = [(GT_MODEL_TYPE, 2), (GEOGRAPHIC_
 
 /// The GTRasterTypeGeoKey value (1 = PixelIsArea, 2 = PixelIsPoint), if present.
 fn raster_type(meta: &RasterMeta) -> Option<u16> {
+    geo_key(meta, GT_RASTER_TYPE)
+}
+
+/// A short GeoKey stored in the directory itself, if present.
+fn geo_key(meta: &RasterMeta, id: u16) -> Option<u16> {
     let Some(TagValue::Shorts(dir)) = meta.tag(tags::GEO_KEY_DIRECTORY) else {
         return None;
     };
     dir.get(4..)?
         .chunks_exact(4)
-        .find(|k| k[0] == GT_RASTER_TYPE && k[1] == 0)
+        .find(|k| k[0] == id && k[1] == 0)
         .map(|k| k[3])
+}
+
+/// GeoKey ProjectedCSTypeGeoKey.
+const PROJECTED_CS_TYPE: u16 = 3072;
+/// GeoKey ProjLinearUnitsGeoKey.
+const PROJ_LINEAR_UNITS: u16 = 3076;
+
+/// Where the ground spacing of [`ground_spacing`] came from.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum SpacingSource {
+    /// A projected CRS; its linear unit, in metres.
+    Projected {
+        /// Metres per unit of the CRS.
+        unit_metres: f64,
+    },
+    /// A geographic CRS: degrees converted to metres on the WGS 84 ellipsoid, row by row.
+    Geographic,
+    /// No CRS in the file, but a cell size and extent that only make sense in degrees of
+    /// a geographic grid (cell < 0.1, the extent within ±180, ±90): read as degrees.
+    AssumedGeographic,
+    /// No CRS in the file: the cell size is taken to be in metres.
+    AssumedMetres,
+}
+
+impl SpacingSource {
+    /// A phrase for messages.
+    pub fn describe(self) -> String {
+        match self {
+            SpacingSource::Projected { unit_metres: 1.0 } => "projected CRS, metres".into(),
+            SpacingSource::Projected { unit_metres } => {
+                format!("projected CRS, unit {unit_metres} m")
+            }
+            SpacingSource::Geographic => "geographic CRS, degrees converted to metres".into(),
+            SpacingSource::AssumedGeographic => {
+                "no CRS; cell size read as degrees (it fits only a geographic grid)".into()
+            }
+            SpacingSource::AssumedMetres => "no CRS; cell size read as metres".into(),
+        }
+    }
+}
+
+/// Metres per degree of latitude and of longitude at latitude `lat` (degrees), on the
+/// WGS 84 ellipsoid (series for the meridian and parallel arc lengths).
+pub fn metres_per_degree(lat: f64) -> (f64, f64) {
+    let p = lat.to_radians();
+    let lat_m =
+        111_132.92 - 559.82 * (2.0 * p).cos() + 1.175 * (4.0 * p).cos() - 0.0023 * (6.0 * p).cos();
+    let lon_m = 111_412.84 * p.cos() - 93.5 * (3.0 * p).cos() + 0.118 * (5.0 * p).cos();
+    (lat_m, lon_m)
+}
+
+/// The ground distance between cell centres of a north-up raster, for slopes and
+/// hillshades, and how it was found; `None` without a geotransform or when the grid is
+/// rotated.
+pub fn ground_spacing(
+    meta: &RasterMeta,
+    rows: usize,
+) -> Option<(odetlap::terrain::Spacing, SpacingSource)> {
+    let gt = GeoTransform::from_meta(meta)?;
+    if !gt.is_north_up() || gt.dx == 0.0 || gt.dy == 0.0 {
+        return None;
+    }
+    let model = geo_key(meta, GT_MODEL_TYPE);
+    let geographic =
+        model == Some(2) || (model.is_none() && geo_key(meta, GEOGRAPHIC_TYPE).is_some());
+    let projected =
+        model == Some(1) || (model.is_none() && geo_key(meta, PROJECTED_CS_TYPE).is_some());
+    let source = if geographic {
+        SpacingSource::Geographic
+    } else if projected {
+        let unit_metres = match geo_key(meta, PROJ_LINEAR_UNITS) {
+            Some(9002) => 0.3048,
+            Some(9003) => 1200.0 / 3937.0,
+            _ => 1.0,
+        };
+        SpacingSource::Projected { unit_metres }
+    } else {
+        let y_end = gt.y0 + gt.dy * rows as f64;
+        let fits = gt.dx.abs() < 0.1
+            && gt.dy.abs() < 0.1
+            && gt.x0.abs() <= 360.0
+            && gt.y0.abs() <= 90.0
+            && y_end.abs() <= 90.0;
+        if fits {
+            SpacingSource::AssumedGeographic
+        } else {
+            SpacingSource::AssumedMetres
+        }
+    };
+    let spacing = match source {
+        SpacingSource::Projected { unit_metres } => odetlap::terrain::Spacing::uniform(
+            rows,
+            gt.dx.abs() * unit_metres,
+            gt.dy.abs() * unit_metres,
+        ),
+        SpacingSource::AssumedMetres => {
+            odetlap::terrain::Spacing::uniform(rows, gt.dx.abs(), gt.dy.abs())
+        }
+        SpacingSource::Geographic | SpacingSource::AssumedGeographic => {
+            let mid = gt.y0 + gt.dy * rows as f64 / 2.0;
+            let dy = gt.dy.abs() * metres_per_degree(mid).0;
+            let dx = (0..rows)
+                .map(|r| {
+                    let lat = gt.y0 + gt.dy * (r as f64 + 0.5);
+                    gt.dx.abs() * metres_per_degree(lat).1
+                })
+                .collect();
+            odetlap::terrain::Spacing { dx, dy }
+        }
+    };
+    Some((spacing, source))
 }

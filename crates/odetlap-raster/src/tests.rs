@@ -201,3 +201,61 @@ fn format_from_names_and_magic() {
     assert_eq!(Format::from_file_name("x.bil"), None);
     assert_eq!(Format::detect("x.dat", b"II*\0...."), Some(Format::GeoTiff));
 }
+
+#[test]
+fn metres_per_degree_matches_the_wgs84_tables() {
+    let (lat, lon) = metres_per_degree(0.0);
+    assert!((lat - 110_574.0).abs() < 2.0 && (lon - 111_320.0).abs() < 2.0);
+    let (lat, lon) = metres_per_degree(45.0);
+    assert!((lat - 111_132.0).abs() < 2.0 && (lon - 78_847.0).abs() < 2.0);
+}
+
+#[test]
+fn ground_spacing_from_projected_geographic_and_bare_grids() {
+    let utm = RasterMeta {
+        georef: utm_georef(),
+        ..RasterMeta::new(SampleType::I16)
+    };
+    let (sp, src) = ground_spacing(&utm, 4).unwrap();
+    assert_eq!(src, SpacingSource::Projected { unit_metres: 1.0 });
+    assert_eq!((sp.dx, sp.dy), (vec![30.0; 4], 30.0));
+
+    // An SRTM tile: geographic keys from the .hgt reader, 3 arc-seconds.
+    let n = 1201;
+    let mut bytes = Vec::new();
+    let hgt = Raster {
+        grid: Grid::from_fn(n, n, |_, _| 1.0),
+        meta: RasterMeta::new(SampleType::I16),
+    };
+    write(&hgt, Format::Hgt, &mut bytes).unwrap();
+    let back = read(&bytes, "N60E010.hgt").unwrap();
+    let (sp, src) = ground_spacing(&back.meta, n).unwrap();
+    assert_eq!(src, SpacingSource::Geographic);
+    let (lat_m, lon_m) = metres_per_degree(60.5);
+    assert!((sp.dy - lat_m / 1200.0).abs() < 0.01, "{}", sp.dy);
+    // Row 0 is the north edge (61 N), the last row the south edge (60 N).
+    assert!((sp.dx[0] - metres_per_degree(61.0).1 / 1200.0).abs() < 0.01);
+    assert!((sp.dx[n - 1] - metres_per_degree(60.0).1 / 1200.0).abs() < 0.01);
+    assert!(sp.dx[0] < lon_m / 1200.0 && lon_m / 1200.0 < sp.dx[n - 1]);
+
+    // No CRS: a 1 m grid stays metres, a 3 arc-second one at 40 N reads as degrees.
+    let bare = |cell: f64, x0: f64, y0: f64| RasterMeta {
+        georef: GeoTransform {
+            x0,
+            dx: cell,
+            rx: 0.0,
+            y0,
+            ry: 0.0,
+            dy: -cell,
+        }
+        .to_tags(&[], false),
+        ..RasterMeta::new(SampleType::F32)
+    };
+    let (sp, src) = ground_spacing(&bare(1.0, 500_000.0, 4_000_000.0), 3).unwrap();
+    assert_eq!(src, SpacingSource::AssumedMetres);
+    assert_eq!(sp.dy, 1.0);
+    let (sp, src) = ground_spacing(&bare(1.0 / 1200.0, -105.5, 40.2), 3).unwrap();
+    assert_eq!(src, SpacingSource::AssumedGeographic);
+    assert!((sp.dy - 92.5).abs() < 1.0, "{}", sp.dy);
+    assert!(ground_spacing(&RasterMeta::new(SampleType::F32), 3).is_none());
+}

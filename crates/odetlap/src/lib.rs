@@ -49,8 +49,10 @@ mod select;
 pub mod solver;
 /// Synthetic terrains for demos and tests.
 pub mod synthetic;
+/// Slope, hillshade and slope error.
+pub mod terrain;
 
-pub use codec::{inspect, DecodeLimits, FileInfo, Header, PointScheme};
+pub use codec::{decode_points, inspect, DecodeLimits, FileInfo, Header, PointScheme};
 pub use compress::{compress, decompress, represent, Compressed, Decompressed};
 pub use config::{CompressConfig, InitialSelection, StopRules};
 pub use error::{Error, Result};

@@ -222,3 +222,80 @@ fn every_initial_selection_gives_the_asked_count() {
         &["lsc slice must be"],
     );
 }
+
+#[test]
+fn eval_reports_slope_error_and_draws_pictures() {
+    let dir = Dir::new();
+    let original = synthetic(50, 60, true);
+    let input = dir.write_raster("in.tif", &original);
+    let odtl = dir.path("in.odtl");
+    ok(args!["compress", input, "-o", odtl, "--points", "200"]);
+    let decoded = dir.path("out.tif");
+    ok(args!["decompress", odtl, "-o", decoded]);
+    let back = read_raster(&decoded);
+
+    // Slope error against the core's, with the 30 m cells of the georeferencing.
+    let json: serde_json::Value =
+        serde_json::from_str(&ok(args!["eval", input, decoded, "--json"])).unwrap();
+    let sp = odetlap::terrain::Spacing::uniform(50, 30.0, 30.0);
+    let want = odetlap::terrain::compare_slope(&original.grid, &back.grid, &sp);
+    assert!(want.rms > 0.0);
+    assert!((json["slope_rms_deg"].as_f64().unwrap() - want.rms).abs() < 1e-9);
+    assert!((json["slope_max_abs_deg"].as_f64().unwrap() - want.max_abs).abs() < 1e-9);
+    assert_eq!(json["cell_size_m"]["dy"].as_f64(), Some(30.0));
+    // Cells twice as far apart halve the gradients: a smaller slope error.
+    let wide: serde_json::Value = serde_json::from_str(&ok(args![
+        "eval",
+        input,
+        decoded,
+        "--json",
+        "--cell-size",
+        "60"
+    ]))
+    .unwrap();
+    assert!(wide["slope_rms_deg"].as_f64().unwrap() < want.rms);
+    fails(
+        args!["eval", input, decoded, "--cell-size", "-3"],
+        &["--cell-size", "positive"],
+    );
+
+    let pics = dir.path("pics");
+    ok(args!["eval", input, decoded, "--png", pics, "--odtl", odtl]);
+    let mut names: Vec<String> = std::fs::read_dir(&pics)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    assert_eq!(
+        names,
+        [
+            "error.png",
+            "original-hillshade.png",
+            "points.png",
+            "reconstructed-hillshade.png"
+        ]
+    );
+    for n in &names {
+        let img = image::open(pics.join(n)).unwrap();
+        // 50x60 cells drawn 6 pixels a cell, plus title band and margins.
+        assert!(img.width() >= 360 && img.height() >= 300, "{n}");
+    }
+    // Pictures are not overwritten without --force.
+    fails(
+        args!["eval", input, decoded, "--png", pics],
+        &["already exists"],
+    );
+    ok(args!["eval", input, decoded, "--png", pics, "--force"]);
+
+    // Without georeferencing there is no slope, and the output says why.
+    let bare = Raster {
+        grid: original.grid.clone(),
+        meta: RasterMeta {
+            georef: Vec::new(),
+            ..original.meta.clone()
+        },
+    };
+    let bare_in = dir.write_raster("bare.tif", &bare);
+    let text = ok(args!["eval", bare_in, bare_in]);
+    assert!(text.contains("slope      not measured"), "{text}");
+}

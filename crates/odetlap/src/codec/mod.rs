@@ -321,6 +321,13 @@ pub fn raw_matrix_bytes(points: &PointSet, order: &[usize], cols: usize) -> usiz
     bytes::bzip2(&raw).len()
 }
 
+/// Reads the header and the stored points of a file (no solve): for pictures of where
+/// the points are, or to rebuild with other tools.
+pub fn decode_points(bytes: &[u8], limits: &DecodeLimits) -> Result<(Header, PointSet)> {
+    let parts = read(bytes, limits)?;
+    Ok((parts.header, parts.points))
+}
+
 /// Reads the header, section sizes and point-stream split of a file (no solve).
 pub fn inspect(bytes: &[u8]) -> Result<FileInfo> {
     let parts = read(bytes, &DecodeLimits::default())?;

@@ -133,3 +133,23 @@ fn info_lists_the_sections() {
     assert_eq!((info.header.rows, info.header.cols), (20, 20));
     assert_eq!(info.total_bytes, out.bytes.len());
 }
+
+#[test]
+fn decoded_points_are_the_stored_points_and_agree_with_the_decoded_grid() {
+    let grid = terrain(30, 40);
+    let meta = RasterMeta::new(SampleType::I16);
+    let out = squeeze(&grid, &meta, 150);
+    let (header, points) = crate::decode_points(&out.bytes, &DecodeLimits::default()).unwrap();
+    assert_eq!((header.rows, header.cols), (30, 40));
+    assert_eq!(points.len(), out.points);
+    // Every stored cell keeps (almost exactly) its stored value after the solve.
+    let back = decompress(&out.bytes, &DecodeLimits::default()).unwrap();
+    for (&cell, &(_, h)) in points.cells().iter().zip(&points.solver_input()) {
+        assert!((back.grid.values()[cell] - h).abs() < 0.5, "cell {cell}");
+        assert_eq!(
+            h,
+            grid.values()[cell],
+            "cell {cell} stores its original height"
+        );
+    }
+}

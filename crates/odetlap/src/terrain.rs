@@ -1,0 +1,213 @@
+//! Slope and hillshade of an elevation grid, and the slope error of a reconstruction.
+//!
+//! Derivatives use Horn's 3x3 weighted differences (as `gdaldem slope` and `hillshade`
+//! do). At the grid border the window is clamped to the grid and each difference divided
+//! by the distance it spans, so every valid cell away from voids gets a value; a cell
+//! with a void anywhere in its (clamped) 3x3 window has none (NaN).
+
+use crate::grid::Grid;
+use crate::metrics::ErrorStats;
+
+/// Ground distance between cell centres, in the units of the elevations (metres).
+///
+/// Geographic grids have a column spacing that shrinks with latitude, so it is given per
+/// row.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Spacing {
+    /// Distance between the centres of neighbouring columns, one value per row.
+    pub dx: Vec<f64>,
+    /// Distance between the centres of neighbouring rows.
+    pub dy: f64,
+}
+
+impl Spacing {
+    /// The same spacing on every row.
+    pub fn uniform(rows: usize, dx: f64, dy: f64) -> Spacing {
+        Spacing {
+            dx: vec![dx; rows],
+            dy,
+        }
+    }
+
+    fn check(&self, grid: &Grid) {
+        assert_eq!(self.dx.len(), grid.rows(), "one column spacing per row");
+    }
+}
+
+/// The east and north gradients (dz/dx, dz/dy, with y pointing north, row 0 the north
+/// edge) at cell `(r, c)`, or `None` when the 3x3 window touches a void.
+///
+/// At a border the window is clamped to the grid and the difference divided by the
+/// distance it actually spans (one cell instead of two), so a plane has its exact slope
+/// on every cell.
+fn gradient(grid: &Grid, spacing: &Spacing, r: usize, c: usize) -> Option<(f64, f64)> {
+    let (rows, cols) = (grid.rows(), grid.cols());
+    let (rn, rs) = (r.saturating_sub(1), (r + 1).min(rows - 1));
+    let (cw, ce) = (c.saturating_sub(1), (c + 1).min(cols - 1));
+    let mut w = [[0.0; 3]; 3];
+    for (i, rr) in [rn, r, rs].into_iter().enumerate() {
+        for (j, cc) in [cw, c, ce].into_iter().enumerate() {
+            let v = grid.get(rr, cc);
+            if v.is_nan() {
+                return None;
+            }
+            w[i][j] = v;
+        }
+    }
+    let x_span = (ce - cw) as f64;
+    let y_span = (rs - rn) as f64;
+    let dzdx = if x_span > 0.0 {
+        ((w[0][2] + 2.0 * w[1][2] + w[2][2]) - (w[0][0] + 2.0 * w[1][0] + w[2][0]))
+            / (4.0 * x_span * spacing.dx[r])
+    } else {
+        0.0
+    };
+    // Row 0 is north: north minus south.
+    let dzdy = if y_span > 0.0 {
+        ((w[0][0] + 2.0 * w[0][1] + w[0][2]) - (w[2][0] + 2.0 * w[2][1] + w[2][2]))
+            / (4.0 * y_span * spacing.dy)
+    } else {
+        0.0
+    };
+    Some((dzdx, dzdy))
+}
+
+/// Slope in degrees of every cell (NaN where undefined).
+///
+/// # Panics
+/// When `spacing` does not have one column spacing per row.
+pub fn slope_degrees(grid: &Grid, spacing: &Spacing) -> Grid {
+    spacing.check(grid);
+    let mut out = vec![f64::NAN; grid.len()];
+    for r in 0..grid.rows() {
+        for c in 0..grid.cols() {
+            if let Some((gx, gy)) = gradient(grid, spacing, r, c) {
+                out[r * grid.cols() + c] = gx.hypot(gy).atan().to_degrees();
+            }
+        }
+    }
+    Grid::new(grid.rows(), grid.cols(), out).expect("same shape")
+}
+
+/// Hillshade in `[0, 1]` (1 = facing the light), lit from `azimuth` degrees clockwise from
+/// north at `altitude` degrees above the horizon, elevations multiplied by `z_factor`.
+/// NaN where undefined.
+///
+/// # Panics
+/// When `spacing` does not have one column spacing per row.
+pub fn hillshade(
+    grid: &Grid,
+    spacing: &Spacing,
+    azimuth: f64,
+    altitude: f64,
+    z_factor: f64,
+) -> Grid {
+    spacing.check(grid);
+    let (az, alt) = (azimuth.to_radians(), altitude.to_radians());
+    // Unit vector towards the light: east, north, up.
+    let light = (az.sin() * alt.cos(), az.cos() * alt.cos(), alt.sin());
+    let mut out = vec![f64::NAN; grid.len()];
+    for r in 0..grid.rows() {
+        for c in 0..grid.cols() {
+            if let Some((gx, gy)) = gradient(grid, spacing, r, c) {
+                let (gx, gy) = (gx * z_factor, gy * z_factor);
+                // Surface normal (-gx, -gy, 1), normalised.
+                let n = (gx * gx + gy * gy + 1.0).sqrt();
+                let dot = (-gx * light.0 - gy * light.1 + light.2) / n;
+                out[r * grid.cols() + c] = dot.clamp(0.0, 1.0);
+            }
+        }
+    }
+    Grid::new(grid.rows(), grid.cols(), out).expect("same shape")
+}
+
+/// Slope error of `recon` against `original`, in degrees, over the cells whose slope is
+/// defined in the original. A cell whose slope the reconstruction lost counts as an
+/// infinite error.
+///
+/// # Panics
+/// When the grids differ in shape or `spacing` does not fit them.
+#[track_caller]
+pub fn compare_slope(original: &Grid, recon: &Grid, spacing: &Spacing) -> ErrorStats {
+    assert!(
+        original.rows() == recon.rows() && original.cols() == recon.cols(),
+        "grids differ in shape"
+    );
+    let a = slope_degrees(original, spacing);
+    let b = slope_degrees(recon, spacing);
+    crate::metrics::compare_values(a.values(), b.values())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn plane(rows: usize, cols: usize, gx: f64, gy: f64, cell: f64) -> Grid {
+        // z rises by gx per metre east and gy per metre north (row 0 is north).
+        let v = (0..rows * cols)
+            .map(|i| {
+                let (r, c) = ((i / cols) as f64, (i % cols) as f64);
+                gx * c * cell + gy * (rows as f64 - 1.0 - r) * cell
+            })
+            .collect();
+        Grid::new(rows, cols, v).unwrap()
+    }
+
+    #[test]
+    fn slope_of_a_plane_is_its_angle_on_every_cell_including_borders() {
+        // 3 m per 4 m east and 0 north: tan = 0.75.
+        let g = plane(6, 7, 0.75, 0.0, 30.0);
+        let s = slope_degrees(&g, &Spacing::uniform(6, 30.0, 30.0));
+        let want = 0.75f64.atan().to_degrees();
+        for (i, &v) in s.values().iter().enumerate() {
+            assert!((v - want).abs() < 1e-9, "cell {i}: {v}");
+        }
+    }
+
+    #[test]
+    fn slope_uses_the_cell_spacing_of_each_axis() {
+        // Rising 10 m per row to the north with rows 10 m apart: 45 degrees, whatever dx.
+        let g = plane(5, 5, 0.0, 1.0, 10.0);
+        let s = slope_degrees(&g, &Spacing::uniform(5, 3.0, 10.0));
+        assert!((s.get(2, 2) - 45.0).abs() < 1e-9);
+        // The same numbers read with rows 20 m apart: half the gradient.
+        let s = slope_degrees(&g, &Spacing::uniform(5, 3.0, 20.0));
+        assert!((s.get(2, 2) - 0.5f64.atan().to_degrees()).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_void_in_the_window_leaves_no_slope() {
+        let mut v = vec![1.0; 25];
+        v[12] = f64::NAN;
+        let g = Grid::new(5, 5, v).unwrap();
+        let s = slope_degrees(&g, &Spacing::uniform(5, 1.0, 1.0));
+        for r in 0..5usize {
+            for c in 0..5usize {
+                let near = r.abs_diff(2) <= 1 && c.abs_diff(2) <= 1;
+                assert_eq!(s.get(r, c).is_nan(), near, "{r},{c}");
+            }
+        }
+    }
+
+    #[test]
+    fn hillshade_is_brightest_on_the_slope_facing_the_light() {
+        // A slope falling to the north-west faces a light from 315 degrees.
+        let facing = plane(5, 5, 0.5, -0.5, 1.0); // rises to the south-east
+        let away = plane(5, 5, -0.5, 0.5, 1.0);
+        let flat = plane(5, 5, 0.0, 0.0, 1.0);
+        let sp = Spacing::uniform(5, 1.0, 1.0);
+        let h = |g: &Grid| hillshade(g, &sp, 315.0, 45.0, 1.0).get(2, 2);
+        assert!(h(&facing) > h(&flat) && h(&flat) > h(&away));
+        assert!((h(&flat) - 45f64.to_radians().sin()).abs() < 1e-12);
+    }
+
+    #[test]
+    fn slope_error_is_zero_for_an_exact_copy_and_positive_otherwise() {
+        let g = plane(8, 8, 0.2, 0.1, 1.0);
+        let sp = Spacing::uniform(8, 1.0, 1.0);
+        assert_eq!(compare_slope(&g, &g, &sp).max_abs, 0.0);
+        let flat = plane(8, 8, 0.0, 0.0, 1.0);
+        let e = compare_slope(&g, &flat, &sp);
+        assert!(e.rms > 0.0 && e.cells == 64);
+    }
+}
