@@ -11,6 +11,7 @@ mod demo;
 mod eval;
 mod experiment;
 mod files;
+mod grid;
 mod info;
 mod render;
 
@@ -36,6 +37,8 @@ enum Command {
     Info(info::InfoOpt),
     /// Compress and decompress a built-in synthetic terrain and print the error table.
     Demo(demo::DemoOpt),
+    /// Build a raster from scattered XYZ points and contour lines (or the paper's Figure 2).
+    Grid(grid::GridOpt),
     /// Time compression and decompression (build with --release) and print a table.
     Bench(bench::BenchOpt),
     /// The paper's experiments (Tables 1-3, Figures 7 and 9) on any DEMs, as tables and CSV.
@@ -51,6 +54,7 @@ fn main() {
         Command::Info(o) => info::run(o),
         Command::Demo(o) => demo::run(o),
         Command::Bench(o) => bench::run(o),
+        Command::Grid(o) => grid::run(o),
         Command::Experiment(o) => experiment::run_experiment(o),
     };
     if let Err(err) = result {

@@ -137,7 +137,7 @@ struct ColourBar {
     colour: fn(f64, f64, f64) -> [u8; 3],
 }
 
-const TITLE_H: u32 = 34;
+const TITLE_H: u32 = 46;
 const BAR_W: u32 = 110;
 const PAD: u32 = 8;
 
@@ -154,9 +154,16 @@ impl Canvas {
         }
         {
             let root = BitMapBackend::with_buffer(&mut buf, (width, height)).into_drawing_area();
-            root.draw(&Text::new(self.title.clone(), (PAD as i32, 8), font(17)))
+            root.draw(&Text::new(self.title.clone(), (PAD as i32, 6), font(17)))
                 .map_err(plot_err)?;
-            let dot = (self.scale.f * 0.8).clamp(1.5, 4.0) as i32;
+            // Dense point sets (contours) get small dots, so the map shows between them.
+            let (w, h) = (self.scale.cols as f64, self.scale.rows as f64);
+            let dense = self.dots.len() as f64 > 0.02 * w * h;
+            let dot = if dense {
+                (self.scale.f * 0.3).clamp(1.0, 2.0) as i32
+            } else {
+                (self.scale.f * 0.8).clamp(1.5, 4.0) as i32
+            };
             for &(r, c) in &self.dots {
                 let (x, y) = self.scale.pixel(r, c);
                 let centre = (x + PAD as i32, y + TITLE_H as i32);
@@ -189,7 +196,7 @@ impl Canvas {
                     root.draw(&Text::new(format_tick(v), (x0 + 26, y - 6), font(12)))
                         .map_err(plot_err)?;
                 }
-                root.draw(&Text::new(bar.label.clone(), (x0 - 4, 18), font(12)))
+                root.draw(&Text::new(bar.label.clone(), (x0 - 4, 28), font(12)))
                     .map_err(plot_err)?;
             }
             root.present().map_err(plot_err)?;
@@ -253,6 +260,80 @@ pub fn error_png(original: &Grid, recon: &Grid, title: &str, unit: &str) -> Resu
         dots: Vec::new(),
     }
     .png()
+}
+
+/// Viridis-like ramp, `t` in `[0, 1]`.
+fn ramp(t: f64) -> [u8; 3] {
+    const STOPS: [[f64; 3]; 5] = [
+        [68.0, 1.0, 84.0],
+        [59.0, 82.0, 139.0],
+        [33.0, 145.0, 140.0],
+        [94.0, 201.0, 98.0],
+        [253.0, 231.0, 37.0],
+    ];
+    let t = t.clamp(0.0, 1.0) * (STOPS.len() - 1) as f64;
+    let i = (t.floor() as usize).min(STOPS.len() - 2);
+    let s = t - i as f64;
+    [0, 1, 2].map(|k| (STOPS[i][k] + (STOPS[i + 1][k] - STOPS[i][k]) * s).round() as u8)
+}
+
+/// A contour plot: elevation in colour with a colour bar, dark isolines every `step`
+/// (about a dozen over the range when `None`), and dots at `points`.
+pub fn elevation_png(
+    grid: &Grid,
+    title: &str,
+    step: Option<f64>,
+    points: &[(usize, usize)],
+) -> Result<Vec<u8>> {
+    let (lo, hi) = grid.range().unwrap_or((0.0, 1.0));
+    let span = (hi - lo).max(f64::MIN_POSITIVE);
+    let step = step.unwrap_or_else(|| nice_step(span / 12.0));
+    let scale = MapScale::for_grid(grid.rows(), grid.cols());
+    let mut map = paint(grid, scale, |v| ramp((v - lo) / span));
+    // Isolines: a pixel whose cell is in another band than the cell right or below it.
+    let (w, h) = scale.size();
+    let band = |x: u32, y: u32| {
+        let (r, c) = scale.cell(x, y);
+        (grid.get(r, c) / step).floor()
+    };
+    for y in 0..h {
+        for x in 0..w {
+            let b = band(x, y);
+            let edge = (x + 1 < w && band(x + 1, y) != b) || (y + 1 < h && band(x, y + 1) != b);
+            if edge && !b.is_nan() {
+                let at = ((y * w + x) * 3) as usize;
+                map[at..at + 3].copy_from_slice(&[25, 25, 25]);
+            }
+        }
+    }
+    Canvas {
+        map,
+        scale,
+        title: format!("{title} (lines every {})", format_tick(step)),
+        bar: Some(ColourBar {
+            lo,
+            hi,
+            label: "elevation".into(),
+            colour: |v, lo, hi| ramp((v - lo) / (hi - lo).max(f64::MIN_POSITIVE)),
+        }),
+        dots: points.to_vec(),
+    }
+    .png()
+}
+
+/// 1, 2 or 5 times a power of ten, near `x`.
+fn nice_step(x: f64) -> f64 {
+    let p = 10f64.powf(x.log10().floor());
+    let m = x / p;
+    p * if m < 1.5 {
+        1.0
+    } else if m < 3.5 {
+        2.0
+    } else if m < 7.5 {
+        5.0
+    } else {
+        10.0
+    }
 }
 
 /// One line of a chart.

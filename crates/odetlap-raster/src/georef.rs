@@ -67,6 +67,18 @@ impl GeoTransform {
         Some(gt)
     }
 
+    /// GeoTIFF tags (pixel scale and tiepoint, PixelIsArea) for this transform, with no
+    /// CRS: for rasters made from coordinates alone.
+    pub fn to_plain_tags(self) -> Vec<GeoTag> {
+        self.to_tags(&[], false)
+    }
+
+    /// Cell coordinates (column, row; `(0, 0)` the centre of the top-left cell) of the
+    /// map point `(x, y)` on a north-up grid.
+    pub fn to_cell(&self, x: f64, y: f64) -> (f64, f64) {
+        ((x - self.x0) / self.dx - 0.5, (y - self.y0) / self.dy - 0.5)
+    }
+
     /// True when the grid is north-up (no rotation terms).
     pub fn is_north_up(&self) -> bool {
         self.rx == 0.0 && self.ry == 0.0

@@ -47,6 +47,8 @@ pub mod refine;
 mod select;
 /// The ODETLAP least-squares solver.
 pub mod solver;
+/// Surfaces from scattered points and contours.
+pub mod surface;
 /// Synthetic terrains for demos and tests.
 pub mod synthetic;
 /// Slope, hillshade and slope error.

@@ -7,5 +7,6 @@ mod util;
 
 mod bad_input;
 mod experiment;
+mod grid;
 mod real_data;
 mod roundtrip;
