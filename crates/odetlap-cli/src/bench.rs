@@ -21,6 +21,10 @@ pub struct BenchOpt {
     /// Also write the table as CSV to this file.
     #[arg(long, value_name = "FILE")]
     pub csv: Option<PathBuf>,
+    /// Time the initial selections alone instead (every strategy, --initial points each;
+    /// fastest of --repeat runs).
+    #[arg(long)]
+    pub select: bool,
     #[command(flatten)]
     pub config: ConfigOpt,
 }
@@ -51,6 +55,9 @@ pub fn run(opt: BenchOpt) -> Result<()> {
             |n| n.to_string_lossy().into_owned(),
         );
         cases.push((name, r.grid, r.meta));
+    }
+    if opt.select {
+        return select(&opt, &config, cases);
     }
     println!(
         "{:<40} {:>9} {:>6} {:>7} {:>7} {:>8} {:>8} {:>8} {:>10} {:>10} {:>9}",
@@ -114,5 +121,47 @@ pub fn run(opt: BenchOpt) -> Result<()> {
         "(one thread; decompression: fastest of {}; peak memory: of the whole process so far)",
         opt.repeat.max(1)
     );
+    Ok(())
+}
+
+/// `bench --select`: seconds of each initial selection.
+fn select(
+    opt: &BenchOpt,
+    config: &odetlap::CompressConfig,
+    cases: Vec<(String, odetlap::Grid, RasterMeta)>,
+) -> Result<()> {
+    use odetlap::InitialSelection as I;
+    let strategies = [
+        ("random", I::Random),
+        ("tin", I::Tin),
+        ("tin-bfs", I::TinBreadthFirst),
+        ("vix", I::Visibility),
+        ("lsc", I::LevelSets { slice: None }),
+        ("grid", I::Lattice),
+    ];
+    println!(
+        "{:<40} {:<8} {:>7} {:>10}",
+        "input", "strategy", "points", "seconds"
+    );
+    let mut csv = String::from("input,strategy,points,seconds\n");
+    for (name, grid, _) in &cases {
+        for (label, how) in strategies {
+            let mut best = f64::INFINITY;
+            let mut n = 0;
+            for _ in 0..opt.repeat.max(1) {
+                let t = Instant::now();
+                let cells = odetlap::initial_points(grid, how, config.initial_points, config.seed);
+                best = best.min(t.elapsed().as_secs_f64());
+                n = cells.len();
+                std::hint::black_box(cells);
+            }
+            println!("{name:<40} {label:<8} {n:>7} {best:>10.4}");
+            csv.push_str(&format!("{name},{label},{n},{best:.5}\n"));
+        }
+    }
+    if let Some(path) = &opt.csv {
+        files::write_atomic(path, csv.as_bytes(), true)?;
+    }
+    println!("(one thread; fastest of {} runs)", opt.repeat.max(1));
     Ok(())
 }

@@ -62,6 +62,15 @@ pub use grid::Grid;
 pub use meta::{GeoTag, RasterMeta, SampleType, TagValue};
 pub use metrics::{compare, ErrorStats};
 pub use refine::{refine, Refinement};
+
+/// The initial point set of a strategy alone (paper 4.1): `count` distinct valid cells of
+/// `grid` (row-major indices, sorted), as the refinement loop would start from with the
+/// same `seed`. For timing and inspecting the strategies.
+pub fn initial_points(grid: &Grid, how: InitialSelection, count: usize, seed: u64) -> Vec<usize> {
+    let mut cells = select::initial(grid, how, count.min(grid.valid_count()), seed);
+    cells.sort_unstable();
+    cells
+}
 pub use refine::{IterationStats, StopReason};
 
 #[cfg(test)]
