@@ -1,7 +1,7 @@
 //! The compression flags and their one translation into a library `CompressConfig`.
 
 use clap::Args;
-use odetlap::{CompressConfig, InitialSelection, PointScheme};
+use odetlap::{CompressConfig, InitialSelection, LoopSolves, PointScheme};
 
 /// Flags that shape the compression (defaults: the paper's Table 2).
 #[derive(Args, Debug, Clone)]
@@ -50,6 +50,25 @@ pub struct ConfigOpt {
     /// Point coding scheme of the paper's section 5 (1 to 5).
     #[arg(long, value_name = "N", default_value_t = 3, value_parser = clap::value_parser!(u8).range(1..=5))]
     pub scheme: u8,
+    /// Solves between refinement iterations: exact global solves, or re-solves of a
+    /// --window around each new point with an exact solve every --exact-every iterations.
+    #[arg(long, value_enum, default_value_t = Solves::Exact)]
+    pub solves: Solves,
+    /// Window side of --solves windowed, in cells.
+    #[arg(long, value_name = "CELLS", default_value_t = 41)]
+    pub window: usize,
+    /// Exact solve every N iterations with --solves windowed.
+    #[arg(long, value_name = "N", default_value_t = 10)]
+    pub exact_every: usize,
+}
+
+/// How the refinement loop solves.
+#[derive(clap::ValueEnum, Clone, Copy, Debug)]
+pub enum Solves {
+    /// An exact global solve after every iteration.
+    Exact,
+    /// Local re-solves around the new points, exact every few iterations.
+    Windowed,
 }
 
 /// Initial point selection strategies (paper 4.1).
@@ -94,6 +113,13 @@ impl ConfigOpt {
         c.stop.iterations = self.iters;
         c.z_step = self.z_step;
         c.scheme = PointScheme::from_number(self.scheme).expect("clap checks the range");
+        c = c.with_solves(match self.solves {
+            Solves::Exact => LoopSolves::Exact,
+            Solves::Windowed => LoopSolves::Windowed {
+                window: self.window,
+                exact_every: self.exact_every,
+            },
+        });
         c
     }
 }

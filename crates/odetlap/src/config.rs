@@ -30,6 +30,24 @@ pub enum InitialSelection {
     Lattice,
 }
 
+/// How the refinement loop solves between iterations. The decoder always solves
+/// exactly; this only changes which points the loop picks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum LoopSolves {
+    /// An exact global solve after every iteration.
+    Exact,
+    /// After each iteration, re-solve `window` x `window` cells around each new point
+    /// (the rest held fixed); an exact global solve every `exact_every` iterations, and
+    /// before a stopping rule on the error is trusted.
+    Windowed {
+        /// Side of the square window, in cells (at least 5).
+        window: usize,
+        /// Exact solve every this many iterations (at least 1).
+        exact_every: usize,
+    },
+}
+
 /// When the refinement loop stops. The loop stops at the first rule that holds; when no
 /// rule is set, [`StopRules::DEFAULT_POINTS`] points is the budget.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -95,6 +113,8 @@ pub struct CompressConfig {
     /// How the point set is sorted and predicted before bzip2 (paper section 5).
     /// Default: scheme 3.
     pub scheme: PointScheme,
+    /// How the loop solves between iterations. Default: [`LoopSolves::Exact`].
+    pub solves: LoopSolves,
 }
 
 impl Default for CompressConfig {
@@ -109,6 +129,7 @@ impl Default for CompressConfig {
             stop: StopRules::default(),
             z_step: None,
             scheme: PointScheme::default(),
+            solves: LoopSolves::Exact,
         }
     }
 }
@@ -162,6 +183,11 @@ impl CompressConfig {
         self.r = r;
         self
     }
+    /// Sets how the loop solves.
+    pub fn with_solves(mut self, solves: LoopSolves) -> Self {
+        self.solves = solves;
+        self
+    }
     /// Sets the seed.
     pub fn with_seed(mut self, seed: u64) -> Self {
         self.seed = seed;
@@ -201,6 +227,17 @@ impl CompressConfig {
         }
         if self.per_iteration == 0 {
             return Err(Error::config("per_iteration must be >= 1 (was 0)"));
+        }
+        if let LoopSolves::Windowed {
+            window,
+            exact_every,
+        } = self.solves
+        {
+            if window < 5 || exact_every == 0 {
+                return Err(Error::config(format!(
+                    "windowed solves need window >= 5 and exact_every >= 1 (were {window}, {exact_every})"
+                )));
+            }
         }
         if self.stop.points == Some(0) {
             return Err(Error::config("points must be >= 1 (was 0)"));

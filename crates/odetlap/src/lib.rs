@@ -56,7 +56,7 @@ pub mod terrain;
 
 pub use codec::{decode_points, inspect, DecodeLimits, FileInfo, Header, PointScheme};
 pub use compress::{compress, decompress, represent, Compressed, Decompressed};
-pub use config::{CompressConfig, InitialSelection, StopRules};
+pub use config::{CompressConfig, InitialSelection, LoopSolves, StopRules};
 pub use error::{Error, Result};
 pub use grid::Grid;
 pub use meta::{GeoTag, RasterMeta, SampleType, TagValue};

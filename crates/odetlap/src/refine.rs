@@ -1,6 +1,7 @@
 //! The refinement loop (paper 3.2): solve, add the worst cells, solve again, until a
 //! stopping rule holds.
 
+use crate::config::LoopSolves;
 use crate::config::{CompressConfig, StopRules};
 use crate::error::{Error, Result};
 use crate::grid::Grid;
@@ -8,7 +9,7 @@ use crate::meta::SampleType;
 use crate::metrics::{compare_values, ErrorStats};
 use crate::points::PointSet;
 use crate::select;
-use crate::solver::IncrementalSolver;
+use crate::solver::{IncrementalSolver, WindowedSolver};
 
 /// Error figures after one solve of the loop.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -106,37 +107,48 @@ pub fn refine(
     for &i in &cells {
         taken[i] = true;
     }
-    let mut solver = IncrementalSolver::new(grid.rows(), grid.cols(), config.r)?;
+    let mut solver = LoopSolver::new(grid.rows(), grid.cols(), config)?;
     let mut history: Vec<IterationStats> = Vec::new();
     let mut represented = vec![0.0; grid.len()];
     let mut new = cells.clone();
     for iteration in 0.. {
         let quantised = PointSet::quantise(grid, new, z_step)?;
-        let approx = solver.add(&quantised.solver_input())?;
-        for (d, &a) in represented.iter_mut().zip(&approx) {
-            *d = sample_type.represent(a);
-        }
-        let stats = compare_values(grid.values(), &represented);
-        let entry = IterationStats {
-            iteration,
-            points: cells.len(),
-            stats,
-        };
-        history.push(entry);
-        progress(&entry);
-        let first_rms = history[0].stats.rms;
-        let reason = if stop.max_rms.is_some_and(|m| stats.rms <= m) {
-            Some(StopReason::MaxRms)
-        } else if stop.rel_rms.is_some_and(|r| stats.rms <= r * first_rms) {
-            Some(StopReason::RelRms)
-        } else if stop.points.is_some_and(|n| cells.len() >= n) {
-            Some(StopReason::Points)
-        } else if stop.iterations.is_some_and(|n| iteration >= n) {
-            Some(StopReason::Iterations)
-        } else if cells.len() == valid || stats.max_abs == 0.0 {
-            Some(StopReason::Exhausted)
-        } else {
-            None
+        let mut exact = solver.add(iteration, &quantised.solver_input())?;
+        let (approx, reason) = loop {
+            let approx = solver.surface().to_vec();
+            for (d, &a) in represented.iter_mut().zip(&approx) {
+                *d = sample_type.represent(a);
+            }
+            let stats = compare_values(grid.values(), &represented);
+            let first_rms = history.first().map_or(stats.rms, |h| h.stats.rms);
+            let reason = if stop.max_rms.is_some_and(|m| stats.rms <= m) {
+                Some(StopReason::MaxRms)
+            } else if stop.rel_rms.is_some_and(|r| stats.rms <= r * first_rms) {
+                Some(StopReason::RelRms)
+            } else if stop.points.is_some_and(|n| cells.len() >= n) {
+                Some(StopReason::Points)
+            } else if stop.iterations.is_some_and(|n| iteration >= n) {
+                Some(StopReason::Iterations)
+            } else if cells.len() == valid || stats.max_abs == 0.0 {
+                Some(StopReason::Exhausted)
+            } else {
+                None
+            };
+            // The loop ends on an exact surface: an approximate one may have met an
+            // error target it does not meet, and the last approximation is returned.
+            if reason.is_some() && !exact {
+                solver.exact()?;
+                exact = true;
+                continue;
+            }
+            let entry = IterationStats {
+                iteration,
+                points: cells.len(),
+                stats,
+            };
+            history.push(entry);
+            progress(&entry);
+            break (approx, reason);
         };
         let k = match stop.points {
             Some(n) => config.per_iteration.min(n - cells.len().min(n)),
@@ -164,6 +176,63 @@ pub fn refine(
         new.sort_unstable();
     }
     unreachable!("the loop returns")
+}
+
+/// The loop's solver: exact every iteration, or windowed between exact solves.
+enum LoopSolver {
+    Exact(Box<IncrementalSolver>, Vec<f64>),
+    Windowed(Box<WindowedSolver>, usize),
+}
+
+impl LoopSolver {
+    fn new(rows: usize, cols: usize, config: &CompressConfig) -> Result<Self> {
+        Ok(match config.solves {
+            LoopSolves::Exact => LoopSolver::Exact(
+                Box::new(IncrementalSolver::new(rows, cols, config.r)?),
+                Vec::new(),
+            ),
+            LoopSolves::Windowed {
+                window,
+                exact_every,
+            } => LoopSolver::Windowed(
+                Box::new(WindowedSolver::new(rows, cols, config.r, window)?),
+                exact_every,
+            ),
+        })
+    }
+
+    /// Adds the points of `iteration`; true when the surface is now exact.
+    fn add(&mut self, iteration: usize, new: &[(usize, f64)]) -> Result<bool> {
+        match self {
+            LoopSolver::Exact(s, z) => {
+                *z = s.add(new)?;
+                Ok(true)
+            }
+            LoopSolver::Windowed(s, every) => {
+                if iteration % *every == 0 {
+                    s.add_exact(new)?;
+                    Ok(true)
+                } else {
+                    s.add_local(new)?;
+                    Ok(false)
+                }
+            }
+        }
+    }
+
+    fn exact(&mut self) -> Result<()> {
+        if let LoopSolver::Windowed(s, _) = self {
+            s.exact()?;
+        }
+        Ok(())
+    }
+
+    fn surface(&self) -> &[f64] {
+        match self {
+            LoopSolver::Exact(_, z) => z,
+            LoopSolver::Windowed(s, _) => s.surface(),
+        }
+    }
 }
 
 #[cfg(test)]
@@ -200,6 +269,61 @@ mod tests {
         let last = r.history.last().unwrap().stats;
         assert!(last.rms < 0.5 * first.rms, "{first:?} -> {last:?}");
         assert!(last.max_abs < first.max_abs);
+    }
+
+    fn windowed(window: usize, exact_every: usize) -> CompressConfig {
+        CompressConfig::default().with_solves(LoopSolves::Windowed {
+            window,
+            exact_every,
+        })
+    }
+
+    #[test]
+    fn a_windowed_loop_ends_on_the_exact_surface_of_its_points() {
+        let g = hills(60, 64);
+        let r = run(&g, &windowed(15, 7).with_points(500));
+        assert_eq!(r.points.len(), 500);
+        let exact = crate::solver::Solver::new(60, 64, 0.01)
+            .unwrap()
+            .solve(&r.points.solver_input())
+            .unwrap();
+        assert_eq!(r.approx, exact, "the last surface is a fresh exact solve");
+        // And it refines about as well as the exact loop.
+        let e = run(&g, &CompressConfig::default().with_points(500));
+        let (w_rms, e_rms) = (
+            r.history.last().unwrap().stats.rms,
+            e.history.last().unwrap().stats.rms,
+        );
+        assert!(w_rms < 1.25 * e_rms, "windowed {w_rms} vs exact {e_rms}");
+    }
+
+    #[test]
+    fn a_windowed_loop_trusts_an_error_target_only_on_an_exact_surface() {
+        let g = hills(60, 64);
+        // Find an RMS the loop reaches partway, then ask for it.
+        let full = run(&g, &windowed(15, 1000).with_points(600));
+        let target = full.history[30].stats.rms;
+        let r = run(&g, &windowed(15, 1000).with_max_rms(target));
+        assert_eq!(r.stop, StopReason::MaxRms);
+        let exact = crate::solver::Solver::new(60, 64, 0.01)
+            .unwrap()
+            .solve(&r.points.solver_input())
+            .unwrap();
+        let represented: Vec<f64> = exact
+            .iter()
+            .map(|&v| SampleType::I16.represent(v))
+            .collect();
+        let stats = compare_values(g.values(), &represented);
+        assert!(stats.rms <= target, "{} > {target}", stats.rms);
+        assert_eq!(r.history.last().unwrap().stats, stats);
+    }
+
+    #[test]
+    fn windowed_settings_are_checked() {
+        let g = hills(20, 20);
+        for c in [windowed(4, 10), windowed(15, 0)] {
+            assert!(refine(&g, SampleType::I16, &c, 1.0, &mut |_| {}).is_err());
+        }
     }
 
     #[test]

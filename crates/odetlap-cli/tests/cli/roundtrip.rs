@@ -299,3 +299,43 @@ fn eval_reports_slope_error_and_draws_pictures() {
     let text = ok(args!["eval", bare_in, bare_in]);
     assert!(text.contains("slope      not measured"), "{text}");
 }
+
+#[test]
+fn windowed_loop_solves_from_the_command_line() {
+    let dir = Dir::new();
+    let original = synthetic(60, 70, false);
+    let input = dir.write_raster("in.tif", &original);
+    let odtl = dir.path("w.odtl");
+    let out = ok(args![
+        "compress",
+        input,
+        "-o",
+        odtl,
+        "--points",
+        "300",
+        "--solves",
+        "windowed",
+        "--window",
+        "15",
+        "--exact-every",
+        "4",
+        "-q"
+    ]);
+    let decoded = dir.path("w.tif");
+    ok(args!["decompress", odtl, "-o", decoded]);
+    let eval = ok(args!["eval", input, decoded]);
+    assert_eq!(field(&eval, "RMS", "RMS"), field(&out, "error", "RMS"));
+    fails(
+        args![
+            "compress",
+            input,
+            "-o",
+            dir.path("x.odtl"),
+            "--solves",
+            "windowed",
+            "--window",
+            "3"
+        ],
+        &["window >= 5"],
+    );
+}

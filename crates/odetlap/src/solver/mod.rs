@@ -15,8 +15,10 @@
 
 mod incremental;
 mod system;
+mod window;
 
 pub use incremental::IncrementalSolver;
+pub use window::WindowedSolver;
 
 use crate::error::{Error, Result};
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
@@ -128,7 +130,13 @@ impl Solver {
         for i in cells {
             values[self.diag[i]] += 1.0;
         }
-        let a = SparseColMatRef::new(self.pattern.as_ref(), &values);
+        self.factor_values(&values)
+    }
+
+    /// Factorizes the matrix with this solver's pattern and the given lower-triangle
+    /// values (in pattern order).
+    pub(crate) fn factor_values(&mut self, values: &[f64]) -> Result<()> {
+        let a = SparseColMatRef::new(self.pattern.as_ref(), values);
         let stack = MemStack::new(&mut self.scratch);
         self.symbolic
             .factorize_numeric_llt(
