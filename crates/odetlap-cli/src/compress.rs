@@ -57,10 +57,15 @@ pub fn compress_with_progress(
     quiet: bool,
 ) -> odetlap::Result<Compressed> {
     let budget = config.stop.effective().points;
-    let bar = match budget {
-        Some(n) => ProgressBar::new(n as u64),
-        None => ProgressBar::new_spinner(),
+    let tiles = config
+        .tiles
+        .for_grid(grid.rows(), grid.cols())
+        .map(|t| odetlap::tiles::Layout::new(grid.rows(), grid.cols(), t).count());
+    let bar = match (tiles, budget) {
+        (Some(n), _) | (None, Some(n)) => ProgressBar::new(n as u64),
+        (None, None) => ProgressBar::new_spinner(),
     };
+    let unit = if tiles.is_some() { "tiles" } else { "points" };
     bar.set_draw_target(if quiet {
         ProgressDrawTarget::hidden()
     } else {
@@ -68,13 +73,22 @@ pub fn compress_with_progress(
     });
     bar.set_style(
         ProgressStyle::with_template(
-            "{spinner} [{elapsed_precise}] {bar:30} {pos}/{len} points  {msg}  eta {eta}",
+            &format!("{{spinner}} [{{elapsed_precise}}] {{bar:30}} {{pos}}/{{len}} {unit}  {{msg}}  eta {{eta}}"),
         )
         .expect("valid template"),
     );
     let mut progress = |s: &IterationStats| {
-        bar.set_position(s.points as u64);
-        bar.set_message(format!("iteration {}  RMS {:.3}", s.iteration, s.stats.rms));
+        if tiles.is_some() {
+            // Tiled runs report once per finished tile.
+            bar.set_position(s.iteration as u64);
+            bar.set_message(format!(
+                "{} points  last tile RMS {:.3}",
+                s.points, s.stats.rms
+            ));
+        } else {
+            bar.set_position(s.points as u64);
+            bar.set_message(format!("iteration {}  RMS {:.3}", s.iteration, s.stats.rms));
+        }
     };
     let out = odetlap::compress(grid, meta, config, &mut progress);
     bar.finish_and_clear();

@@ -1,7 +1,7 @@
 //! The compression flags and their one translation into a library `CompressConfig`.
 
 use clap::Args;
-use odetlap::{CompressConfig, InitialSelection, LoopSolves, PointScheme};
+use odetlap::{CompressConfig, InitialSelection, LoopSolves, PointScheme, Tiles, Tiling};
 
 /// Flags that shape the compression (defaults: the paper's Table 2).
 #[derive(Args, Debug, Clone)]
@@ -60,6 +60,33 @@ pub struct ConfigOpt {
     /// Exact solve every N iterations with --solves windowed.
     #[arg(long, value_name = "N", default_value_t = 10)]
     pub exact_every: usize,
+    /// Tiles: `auto` (256-cell tiles with 32-cell margins for grids over 512 cells a
+    /// side), `off`, or `SIZE[,MARGIN]` (margin default SIZE/8).
+    #[arg(long, value_name = "auto|off|SIZE[,MARGIN]", default_value = "auto", value_parser = parse_tiles)]
+    pub tiles: Tiles,
+}
+
+fn parse_tiles(s: &str) -> Result<Tiles, String> {
+    match s {
+        "auto" => return Ok(Tiles::Auto),
+        "off" => return Ok(Tiles::Never),
+        _ => {}
+    }
+    let bad = || format!("expected auto, off or SIZE[,MARGIN], got {s:?}");
+    let mut parts = s.split(',');
+    let size: usize = parts
+        .next()
+        .and_then(|v| v.trim().parse().ok())
+        .ok_or_else(bad)?;
+    let margin: usize = match parts.next() {
+        Some(m) => m.trim().parse().map_err(|_| bad())?,
+        None => size / 8,
+    };
+    if parts.next().is_some() {
+        return Err(bad());
+    }
+    // The library checks the sizes, with a one-line error.
+    Ok(Tiles::Always(Tiling { size, margin }))
 }
 
 /// How the refinement loop solves.
@@ -113,6 +140,7 @@ impl ConfigOpt {
         c.stop.iterations = self.iters;
         c.z_step = self.z_step;
         c.scheme = PointScheme::from_number(self.scheme).expect("clap checks the range");
+        c = c.with_tiles(self.tiles);
         c = c.with_solves(match self.solves {
             Solves::Exact => LoopSolves::Exact,
             Solves::Windowed => LoopSolves::Windowed {

@@ -18,6 +18,10 @@ pub struct DecompressOpt {
     /// Cell type of the output (int16, uint16, int32, float32, float64) [default: the original's].
     #[arg(long = "type", value_name = "TYPE")]
     pub sample_type: Option<String>,
+    /// Decode only this window: first row, first column, rows, columns (tiled files
+    /// solve only the tiles that reach it; the values equal a full decode's).
+    #[arg(long, value_name = "ROW,COL,ROWS,COLS", value_delimiter = ',')]
+    pub window: Option<Vec<usize>>,
     /// Overwrite the output if it exists.
     #[arg(long)]
     pub force: bool,
@@ -34,9 +38,26 @@ pub fn run(opt: DecompressOpt) -> Result<()> {
     };
     let bytes = files::read_bytes(&opt.input)?;
     let label = opt.input.display().to_string();
-    let decoded = odetlap::decompress(&bytes, &DecodeLimits::default())
-        .with_context(|| format!("decoding {label}"))?;
+    let decoded = match &opt.window {
+        None => odetlap::decompress(&bytes, &DecodeLimits::default()),
+        Some(w) => {
+            let &[row, col, rows, cols] = w.as_slice() else {
+                bail!("--window: expected ROW,COL,ROWS,COLS (four numbers)");
+            };
+            let rect = odetlap::Rect {
+                r0: row,
+                r1: row.saturating_add(rows),
+                c0: col,
+                c1: col.saturating_add(cols),
+            };
+            odetlap::decompress_window(&bytes, &DecodeLimits::default(), rect)
+        }
+    }
+    .with_context(|| format!("decoding {label}"))?;
     let mut meta = decoded.meta;
+    if let Some(w) = &opt.window {
+        meta.georef = odetlap_raster::shift_georef(&meta, w[0], w[1]);
+    }
     if let Some(t) = override_type {
         meta.sample_type = t;
         if let Some(nd) = meta.nodata {

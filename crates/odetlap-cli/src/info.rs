@@ -43,6 +43,7 @@ pub fn run(opt: InfoOpt) -> Result<()> {
             "xy_bytes_alone": info.point_split.0,
             "z_bytes_alone": info.point_split.1,
             "total_bytes": info.total_bytes,
+            "tiles": info.tiles.map(|(t, n)| serde_json::json!({"count": n, "size": t.size, "margin": t.margin})),
             "ratio": (cells * 2) as f64 / info.total_bytes as f64,
         });
         println!("{}", serde_json::to_string_pretty(&v)?);
@@ -62,6 +63,12 @@ pub fn run(opt: InfoOpt) -> Result<()> {
             h.scheme.number()
         );
         println!("georef      {} tags", info.georef_tags);
+        if let Some((t, n)) = info.tiles {
+            println!(
+                "tiles       {n}, cores of about {} cells a side, margin {}",
+                t.size, t.margin
+            );
+        }
         for (tag, n) in &info.sections {
             println!("section     {tag}  {n} bytes");
         }

@@ -21,6 +21,9 @@ use clap::{Parser, Subcommand};
 #[derive(Parser)]
 #[command(name = "odetlap", version, about, long_about = None)]
 struct Cli {
+    /// Worker threads for tiled grids [default: all cores]. Results do not depend on it.
+    #[arg(long, global = true, value_name = "N")]
+    threads: Option<usize>,
     #[command(subcommand)]
     command: Command,
 }
@@ -47,7 +50,26 @@ enum Command {
 
 fn main() {
     let cli = Cli::parse();
-    let result = match cli.command {
+    let mut pool = rayon::ThreadPoolBuilder::new();
+    if let Some(n) = cli.threads {
+        if n == 0 {
+            eprintln!("odetlap: error: --threads must be at least 1");
+            std::process::exit(2);
+        }
+        pool = pool.num_threads(n);
+    }
+    let result = match pool.build() {
+        Ok(pool) => pool.install(|| run(cli.command)),
+        Err(e) => Err(anyhow::anyhow!(
+            "starting {} threads: {e}",
+            cli.threads.unwrap_or(0)
+        )),
+    };
+    finish(result)
+}
+
+fn run(command: Command) -> anyhow::Result<()> {
+    match command {
         Command::Compress(o) => compress::run(o),
         Command::Decompress(o) => decompress::run(o),
         Command::Eval(o) => eval::run(o),
@@ -56,7 +78,10 @@ fn main() {
         Command::Bench(o) => bench::run(o),
         Command::Grid(o) => grid::run(o),
         Command::Experiment(o) => experiment::run_experiment(o),
-    };
+    }
+}
+
+fn finish(result: anyhow::Result<()>) {
     if let Err(err) = result {
         // A closed pipe (`odetlap info x | head`) is not a failure.
         if err

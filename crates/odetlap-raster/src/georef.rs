@@ -254,3 +254,40 @@ pub fn ground_spacing(
     };
     Some((spacing, source))
 }
+
+/// The georeferencing tags of `meta` for the window of the raster whose top-left cell is
+/// `(row, col)`: the tiepoint or transformation moved to that cell, every other tag kept.
+pub fn shift_georef(meta: &RasterMeta, row: usize, col: usize) -> Vec<GeoTag> {
+    let (r, c) = (row as f64, col as f64);
+    let scale = match meta.tag(tags::MODEL_PIXEL_SCALE) {
+        Some(TagValue::Doubles(s)) if s.len() >= 2 => Some((s[0], s[1])),
+        _ => None,
+    };
+    meta.georef
+        .iter()
+        .map(|t| {
+            let value = match (&t.value, t.code) {
+                (TagValue::Doubles(m), tags::MODEL_TRANSFORMATION) if m.len() >= 16 => {
+                    let mut m = m.clone();
+                    m[3] += m[0] * c + m[1] * r;
+                    m[7] += m[4] * c + m[5] * r;
+                    TagValue::Doubles(m)
+                }
+                (TagValue::Doubles(tp), tags::MODEL_TIEPOINT) if tp.len() >= 6 => match scale {
+                    Some((sx, sy)) => {
+                        let mut tp = tp.clone();
+                        tp[3] += c * sx;
+                        tp[4] -= r * sy;
+                        TagValue::Doubles(tp)
+                    }
+                    None => t.value.clone(),
+                },
+                _ => t.value.clone(),
+            };
+            GeoTag {
+                code: t.code,
+                value,
+            }
+        })
+        .collect()
+}

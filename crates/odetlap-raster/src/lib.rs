@@ -15,7 +15,7 @@ mod hgt;
 mod samples;
 
 pub use error::{RasterError, Result};
-pub use georef::{ground_spacing, metres_per_degree, GeoTransform, SpacingSource};
+pub use georef::{ground_spacing, metres_per_degree, shift_georef, GeoTransform, SpacingSource};
 pub use hgt::tile_name as hgt_tile_name;
 
 use odetlap::{Grid, RasterMeta};

@@ -1,7 +1,7 @@
 //! `compress` and `decompress`: the refinement loop, the container and the final solve
 //! glued together.
 
-use crate::codec::{self, DecodeLimits, Header};
+use crate::codec::{self, Content, DecodeLimits, Header};
 use crate::config::CompressConfig;
 use crate::error::{Error, Result};
 use crate::grid::Grid;
@@ -9,6 +9,7 @@ use crate::meta::{RasterMeta, SampleType};
 use crate::metrics::{compare, ErrorStats};
 use crate::refine::{refine, IterationStats, StopReason};
 use crate::solver::Solver;
+use crate::tiles::{self, Layout, Rect};
 
 /// A compressed grid and what it cost.
 #[derive(Debug, Clone)]
@@ -61,43 +62,113 @@ pub fn compress(
         return Err(Error::input(format!("cell {i} is infinite")));
     }
     let z_step = config.z_step_for(meta.sample_type);
-    let refinement = refine(grid, meta.sample_type, config, z_step, progress)?;
     let void = grid.void_mask();
     let mask = void.iter().any(|&v| v).then_some(&void[..]);
-    let bytes = codec::write(
-        grid.rows(),
-        grid.cols(),
-        config.r,
-        meta,
-        mask,
-        &refinement.points,
-        config.scheme,
-    );
+    let (bytes, points, history, stop) = match config.tiles.for_grid(grid.rows(), grid.cols()) {
+        None => {
+            let refinement = refine(grid, meta.sample_type, config, z_step, progress)?;
+            let bytes = codec::write(
+                (grid.rows(), grid.cols()),
+                config.r,
+                meta,
+                mask,
+                Content::Whole(&refinement.points),
+                config.scheme,
+                z_step,
+            );
+            let n = refinement.points.len();
+            (bytes, n, refinement.history, refinement.stop)
+        }
+        Some(tiling) => {
+            tiling.validate()?;
+            let layout = Layout::new(grid.rows(), grid.cols(), tiling);
+            let tiled =
+                tiles::refine_tiles(grid, meta.sample_type, config, z_step, &layout, progress)?;
+            let bytes = codec::write(
+                (grid.rows(), grid.cols()),
+                config.r,
+                meta,
+                mask,
+                Content::Tiled(&layout, &tiled.points),
+                config.scheme,
+                z_step,
+            );
+            let n = tiled.points.iter().map(|p| p.len()).sum();
+            (bytes, n, tiled.history, tiled.stop)
+        }
+    };
     let decoded = decompress(&bytes, &DecodeLimits::default())?;
     let stats = compare(grid, &represent(&decoded.grid, meta.sample_type));
     Ok(Compressed {
         bytes,
-        points: refinement.points.len(),
-        history: refinement.history,
-        stop: refinement.stop,
+        points,
+        history,
+        stop,
         stats,
     })
 }
 
-/// Decodes a `.odtl` file: reads the points and solves once.
+/// Decodes a `.odtl` file: reads the points and solves once (tile by tile for tiled
+/// files, tiles in parallel on the current rayon pool; the result does not depend on the
+/// number of threads).
 pub fn decompress(bytes: &[u8], limits: &DecodeLimits) -> Result<Decompressed> {
+    decode(bytes, limits, None)
+}
+
+/// Decodes the cells of `window` only: the same values as the same cells of
+/// [`decompress`], computed from the tiles that reach the window (for files that are not
+/// tiled, the whole grid is solved and cut). The returned metadata is the file's; shift
+/// its georeferencing to the window's origin before writing it.
+///
+/// # Errors
+/// As [`decompress`]; [`Error::InvalidInput`] when the window is empty or leaves the grid.
+pub fn decompress_window(
+    bytes: &[u8],
+    limits: &DecodeLimits,
+    window: Rect,
+) -> Result<Decompressed> {
+    decode(bytes, limits, Some(window))
+}
+
+fn decode(bytes: &[u8], limits: &DecodeLimits, window: Option<Rect>) -> Result<Decompressed> {
     let parts = codec::read(bytes, limits)?;
     let h = &parts.header;
-    let mut solver = Solver::new(h.rows, h.cols, h.r)?;
-    let mut values = solver.solve(&parts.points.solver_input())?;
+    let full = Rect {
+        r0: 0,
+        r1: h.rows,
+        c0: 0,
+        c1: h.cols,
+    };
+    let win = window.unwrap_or(full);
+    if win.r0 >= win.r1 || win.c0 >= win.c1 || win.r1 > h.rows || win.c1 > h.cols {
+        return Err(Error::input(format!(
+            "window rows {}..{}, columns {}..{} is empty or leaves the {}x{} grid",
+            win.r0, win.r1, win.c0, win.c1, h.rows, h.cols
+        )));
+    }
+    let mut values = match &parts.tiles {
+        Some((layout, tiles)) => tiles::solve_tiles(layout, h.r, tiles, win)?,
+        None => {
+            let mut solver = Solver::new(h.rows, h.cols, h.r)?;
+            let all = solver.solve(&parts.points.solver_input())?;
+            if win == full {
+                all
+            } else {
+                (win.r0..win.r1)
+                    .flat_map(|r| all[r * h.cols + win.c0..r * h.cols + win.c1].to_vec())
+                    .collect()
+            }
+        }
+    };
     if let Some(mask) = &parts.mask {
-        for (v, &void) in values.iter_mut().zip(mask) {
-            if void {
+        for (k, v) in values.iter_mut().enumerate() {
+            let (r, c) = (win.r0 + k / win.cols(), win.c0 + k % win.cols());
+            if mask[r * h.cols + c] {
                 *v = f64::NAN;
             }
         }
     }
-    let grid = Grid::new(h.rows, h.cols, values)?;
+    let grid = Grid::new(win.rows(), win.cols(), values)?;
     Ok(Decompressed {
         grid,
         meta: RasterMeta {

@@ -3,6 +3,7 @@
 
 use crate::codec::PointScheme;
 use crate::error::{Error, Result};
+use crate::tiles::Tiling;
 
 /// How the initial point set is chosen.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -46,6 +47,33 @@ pub enum LoopSolves {
         /// Exact solve every this many iterations (at least 1).
         exact_every: usize,
     },
+}
+
+/// Whether a grid is cut into tiles (see [`crate::tiles`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum Tiles {
+    /// [`Tiling::DEFAULT`] for grids with more than [`Tiles::AUTO_ABOVE`] cells on a side;
+    /// smaller grids are one solve.
+    Auto,
+    /// Never: one solve over the whole grid, however large.
+    Never,
+    /// Always these tiles.
+    Always(Tiling),
+}
+
+impl Tiles {
+    /// Side above which [`Tiles::Auto`] cuts a grid.
+    pub const AUTO_ABOVE: usize = 512;
+
+    /// The tiling for a `rows` x `cols` grid, if any.
+    pub fn for_grid(&self, rows: usize, cols: usize) -> Option<Tiling> {
+        match *self {
+            Tiles::Auto if rows.max(cols) > Self::AUTO_ABOVE => Some(Tiling::DEFAULT),
+            Tiles::Auto | Tiles::Never => None,
+            Tiles::Always(t) => Some(t),
+        }
+    }
 }
 
 /// When the refinement loop stops. The loop stops at the first rule that holds; when no
@@ -115,6 +143,8 @@ pub struct CompressConfig {
     pub scheme: PointScheme,
     /// How the loop solves between iterations. Default: [`LoopSolves::Exact`].
     pub solves: LoopSolves,
+    /// Whether the grid is cut into tiles. Default: [`Tiles::Auto`].
+    pub tiles: Tiles,
 }
 
 impl Default for CompressConfig {
@@ -130,6 +160,7 @@ impl Default for CompressConfig {
             z_step: None,
             scheme: PointScheme::default(),
             solves: LoopSolves::Exact,
+            tiles: Tiles::Auto,
         }
     }
 }
@@ -188,6 +219,11 @@ impl CompressConfig {
         self.solves = solves;
         self
     }
+    /// Sets the tiling.
+    pub fn with_tiles(mut self, tiles: Tiles) -> Self {
+        self.tiles = tiles;
+        self
+    }
     /// Sets the seed.
     pub fn with_seed(mut self, seed: u64) -> Self {
         self.seed = seed;
@@ -238,6 +274,9 @@ impl CompressConfig {
                     "windowed solves need window >= 5 and exact_every >= 1 (were {window}, {exact_every})"
                 )));
             }
+        }
+        if let Tiles::Always(t) = self.tiles {
+            t.validate()?;
         }
         if self.stop.points == Some(0) {
             return Err(Error::config("points must be >= 1 (was 0)"));

@@ -53,15 +53,18 @@ pub mod surface;
 pub mod synthetic;
 /// Slope, hillshade and slope error.
 pub mod terrain;
+/// Tiled compression of large grids.
+pub mod tiles;
 
 pub use codec::{decode_points, inspect, DecodeLimits, FileInfo, Header, PointScheme};
-pub use compress::{compress, decompress, represent, Compressed, Decompressed};
-pub use config::{CompressConfig, InitialSelection, LoopSolves, StopRules};
+pub use compress::{compress, decompress, decompress_window, represent, Compressed, Decompressed};
+pub use config::{CompressConfig, InitialSelection, LoopSolves, StopRules, Tiles};
 pub use error::{Error, Result};
 pub use grid::Grid;
 pub use meta::{GeoTag, RasterMeta, SampleType, TagValue};
 pub use metrics::{compare, ErrorStats};
 pub use refine::{refine, Refinement};
+pub use tiles::{Rect, Tiling};
 
 /// The initial point set of a strategy alone (paper 4.1): `count` distinct valid cells of
 /// `grid` (row-major indices, sorted), as the refinement loop would start from with the

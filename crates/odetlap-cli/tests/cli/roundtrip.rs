@@ -339,3 +339,66 @@ fn windowed_loop_solves_from_the_command_line() {
         &["window >= 5"],
     );
 }
+
+#[test]
+fn tiled_files_decode_by_window_with_shifted_georeferencing_and_any_threads() {
+    let dir = Dir::new();
+    let original = synthetic(90, 110, true);
+    let input = dir.write_raster("in.tif", &original);
+    let (a, b) = (dir.path("one.odtl"), dir.path("two.odtl"));
+    let tiles = ["--tiles", "40,8", "--points", "500", "-q"];
+    ok(args!["compress", input, "-o", a, "--threads", "1"]
+        .into_iter()
+        .chain(args![tiles[0], tiles[1], tiles[2], tiles[3], tiles[4]])
+        .collect());
+    ok(args!["compress", input, "-o", b, "--threads", "2"]
+        .into_iter()
+        .chain(args![tiles[0], tiles[1], tiles[2], tiles[3], tiles[4]])
+        .collect());
+    assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
+    let info: serde_json::Value = serde_json::from_str(&ok(args!["info", a, "--json"])).unwrap();
+    assert_eq!(info["format_version"].as_u64(), Some(2));
+    assert_eq!(info["tiles"]["count"].as_u64(), Some(9));
+
+    let full = dir.path("full.tif");
+    ok(args!["decompress", a, "-o", full]);
+    let win = dir.path("win.tif");
+    ok(args![
+        "decompress",
+        a,
+        "-o",
+        win,
+        "--window",
+        "30,45,20,50",
+        "--threads",
+        "2"
+    ]);
+    let (f, w) = (read_raster(&full), read_raster(&win));
+    assert_eq!((w.grid.rows(), w.grid.cols()), (20, 50));
+    for r in 0..20 {
+        for c in 0..50 {
+            let (x, y) = (w.grid.get(r, c), f.grid.get(30 + r, 45 + c));
+            assert!(x == y || (x.is_nan() && y.is_nan()), "{r},{c}: {x} vs {y}");
+        }
+    }
+    // The window's top-left cell sits where cell (30, 45) of the whole grid does.
+    let gf = odetlap_raster::GeoTransform::from_meta(&f.meta).unwrap();
+    let gw = odetlap_raster::GeoTransform::from_meta(&w.meta).unwrap();
+    assert_eq!(gw.x0, gf.x0 + 45.0 * gf.dx);
+    assert_eq!(gw.y0, gf.y0 + 30.0 * gf.dy);
+    fails(
+        args![
+            "decompress",
+            a,
+            "-o",
+            dir.path("x.tif"),
+            "--window",
+            "80,0,20,10"
+        ],
+        &["window"],
+    );
+    fails(
+        args!["compress", input, "-o", dir.path("y.odtl"), "--tiles", "8"],
+        &["tiles need size >= 16"],
+    );
+}

@@ -15,14 +15,17 @@ pub use scheme::PointScheme;
 use crate::error::{Error, Result};
 use crate::meta::{GeoTag, RasterMeta, SampleType};
 use crate::points::PointSet;
+use crate::tiles::{Layout, Tiling};
 use bytes::{Reader, Writer};
 
 /// The first 8 bytes of every `.odtl` file.
 pub const MAGIC: [u8; 8] = *b"\x89ODTL\r\n\x1a";
-/// The format version this release writes.
+/// The format version this release writes for grids solved in one piece.
 pub const VERSION: u16 = 1;
+/// The format version this release writes for tiled grids.
+pub const VERSION_TILED: u16 = 2;
 /// Versions this release reads.
-const READS: &str = "1";
+const READS: &str = "1, 2";
 /// Size of the fixed header in bytes.
 const HEADER_LEN: usize = 60;
 /// Header flag: the raster has a nodata value.
@@ -31,6 +34,8 @@ const FLAG_NODATA: u16 = 1;
 const TAG_GEOREF: [u8; 4] = *b"GEOR";
 const TAG_MASK: [u8; 4] = *b"MASK";
 const TAG_POINTS: [u8; 4] = *b"PNTS";
+const TAG_TILES: [u8; 4] = *b"TILE";
+const TAG_TILE_POINTS: [u8; 4] = *b"TPTS";
 
 /// Limits the decoder enforces before it allocates anything sized by the file.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -82,6 +87,8 @@ pub struct FileInfo {
     pub point_split: (usize, usize),
     /// Total file size in bytes.
     pub total_bytes: usize,
+    /// For a tiled file: the tiling and the number of tiles.
+    pub tiles: Option<(Tiling, usize)>,
 }
 
 /// A decoded file before the solve.
@@ -91,18 +98,27 @@ pub(crate) struct Parts {
     pub sections: Vec<(String, usize)>,
     pub georef: Vec<GeoTag>,
     pub mask: Option<Vec<bool>>,
+    /// Every point, in global cells.
     pub points: PointSet,
+    /// For a tiled file: the layout and each tile's points (global cells).
+    pub tiles: Option<(Layout, Vec<PointSet>)>,
 }
 
-/// Writes a version-1 file.
+/// What a file stores: one point set, or one per tile.
+pub(crate) enum Content<'a> {
+    Whole(&'a PointSet),
+    Tiled(&'a Layout, &'a [PointSet]),
+}
+
+/// Writes a version-1 file (whole) or a version-2 file (tiled).
 pub(crate) fn write(
-    rows: usize,
-    cols: usize,
+    (rows, cols): (usize, usize),
     r: f64,
     meta: &RasterMeta,
     mask: Option<&[bool]>,
-    points: &PointSet,
+    content: Content<'_>,
     scheme: PointScheme,
+    z_step: f64,
 ) -> Vec<u8> {
     let mut sections: Vec<([u8; 4], Vec<u8>)> = Vec::new();
     if !meta.georef.is_empty() {
@@ -111,12 +127,23 @@ pub(crate) fn write(
     if let Some(m) = mask {
         sections.push((TAG_MASK, mask::encode_mask(m)));
     }
-    sections.push((TAG_POINTS, scheme::encode_points(points, cols, scheme)));
+    let (version, n_points) = match content {
+        Content::Whole(points) => {
+            sections.push((TAG_POINTS, scheme::encode_points(points, cols, scheme)));
+            (VERSION, points.len())
+        }
+        Content::Tiled(layout, tiles) => {
+            let (dir, data) = encode_tiles(layout, tiles, cols, scheme, z_step);
+            sections.push((TAG_TILES, dir));
+            sections.push((TAG_TILE_POINTS, data));
+            (VERSION_TILED, tiles.iter().map(PointSet::len).sum())
+        }
+    };
 
     let total = HEADER_LEN + sections.iter().map(|(_, p)| 8 + p.len()).sum::<usize>() + 4;
     let mut w = Writer::default();
     w.bytes(&MAGIC);
-    w.u16(VERSION);
+    w.u16(version);
     w.u16(if meta.nodata.is_some() {
         FLAG_NODATA
     } else {
@@ -126,9 +153,9 @@ pub(crate) fn write(
     w.u32(rows as u32);
     w.u32(cols as u32);
     w.f64(r);
-    w.f64(points.z_step());
+    w.f64(z_step);
     w.f64(meta.nodata.unwrap_or(0.0));
-    w.u32(points.len() as u32);
+    w.u32(n_points as u32);
     w.u8(meta.sample_type.code());
     w.u8(scheme.number());
     w.u16(sections.len() as u16);
@@ -157,7 +184,7 @@ fn open<'a>(bytes: &'a [u8], limits: &DecodeLimits) -> Result<(Header, Sections<
     }
     let mut r = Reader::new(&bytes[MAGIC.len()..], "header");
     let version = r.u16()?;
-    if version != 1 {
+    if version != VERSION && version != VERSION_TILED {
         return Err(Error::UnsupportedVersion {
             found: version,
             supported: READS,
@@ -253,8 +280,13 @@ fn open<'a>(bytes: &'a [u8], limits: &DecodeLimits) -> Result<(Header, Sections<
 pub(crate) fn read(bytes: &[u8], limits: &DecodeLimits) -> Result<Parts> {
     let (header, sections) = open(bytes, limits)?;
     let find = |tag: [u8; 4]| sections.iter().find(|(t, _)| *t == tag).map(|(_, p)| *p);
+    let known: &[[u8; 4]] = if header.version == VERSION_TILED {
+        &[TAG_GEOREF, TAG_MASK, TAG_TILES, TAG_TILE_POINTS]
+    } else {
+        &[TAG_GEOREF, TAG_MASK, TAG_POINTS]
+    };
     for (tag, _) in &sections {
-        if ![TAG_GEOREF, TAG_MASK, TAG_POINTS].contains(tag) {
+        if !known.contains(tag) {
             return Err(Error::corrupt(format!(
                 "unknown section {}",
                 String::from_utf8_lossy(tag)
@@ -270,15 +302,32 @@ pub(crate) fn read(bytes: &[u8], limits: &DecodeLimits) -> Result<Parts> {
         Some(p) => Some(mask::decode_mask(p, cells)?),
         None => None,
     };
-    let data = find(TAG_POINTS).ok_or_else(|| Error::corrupt("no PNTS section"))?;
-    let points = scheme::decode_points(
-        data,
-        header.points,
-        header.rows,
-        header.cols,
-        header.scheme,
-        header.z_step,
-    )?;
+    let (points, tiles) = if header.version == VERSION_TILED {
+        let dir = find(TAG_TILES).ok_or_else(|| Error::corrupt("no TILE section"))?;
+        let data = find(TAG_TILE_POINTS).ok_or_else(|| Error::corrupt("no TPTS section"))?;
+        let (layout, tiles) = decode_tiles(&header, dir, data)?;
+        let mut all: Vec<(usize, i64)> = tiles
+            .iter()
+            .flat_map(|t| t.cells().iter().copied().zip(t.quantised().iter().copied()))
+            .collect();
+        all.sort_unstable_by_key(|p| p.0);
+        let (cells, values) = all.into_iter().unzip();
+        (
+            PointSet::new(cells, values, header.z_step)?,
+            Some((layout, tiles)),
+        )
+    } else {
+        let data = find(TAG_POINTS).ok_or_else(|| Error::corrupt("no PNTS section"))?;
+        let points = scheme::decode_points(
+            data,
+            header.points,
+            header.rows,
+            header.cols,
+            header.scheme,
+            header.z_step,
+        )?;
+        (points, None)
+    };
     if let Some(m) = &mask {
         if points.cells().iter().any(|&c| m[c]) {
             return Err(Error::corrupt("a point lies on a void cell"));
@@ -293,7 +342,107 @@ pub(crate) fn read(bytes: &[u8], limits: &DecodeLimits) -> Result<Parts> {
         georef,
         mask,
         points,
+        tiles,
     })
+}
+
+/// The `TILE` directory and the `TPTS` streams of a tiled file: each tile's points in
+/// core-local cells, coded with `scheme`.
+fn encode_tiles(
+    layout: &Layout,
+    tiles: &[PointSet],
+    cols: usize,
+    scheme: PointScheme,
+    z_step: f64,
+) -> (Vec<u8>, Vec<u8>) {
+    let t = layout.tiling();
+    let mut dir = Writer::default();
+    dir.u32(t.size as u32);
+    dir.u32(t.margin as u32);
+    dir.u32(tiles.len() as u32);
+    let mut data = Vec::new();
+    for (i, set) in tiles.iter().enumerate() {
+        let core = layout.core(i);
+        let local: Vec<usize> = set
+            .cells()
+            .iter()
+            .map(|&c| (c / cols - core.r0) * core.cols() + c % cols - core.c0)
+            .collect();
+        let stream = if set.is_empty() {
+            Vec::new()
+        } else {
+            let local = PointSet::new(local, set.quantised().to_vec(), z_step)
+                .expect("a tile's cells stay ascending in its core");
+            scheme::encode_points(&local, core.cols(), scheme)
+        };
+        dir.u32(set.len() as u32);
+        dir.u32(stream.len() as u32);
+        data.extend_from_slice(&stream);
+    }
+    (dir.buf, data)
+}
+
+fn decode_tiles(header: &Header, dir: &[u8], data: &[u8]) -> Result<(Layout, Vec<PointSet>)> {
+    let mut r = Reader::new(dir, "tile directory");
+    let tiling = Tiling {
+        size: r.u32()? as usize,
+        margin: r.u32()? as usize,
+    };
+    tiling
+        .validate()
+        .map_err(|e| Error::corrupt(format!("tile directory: {e}")))?;
+    let layout = Layout::new(header.rows, header.cols, tiling);
+    let count = r.u32()? as usize;
+    if count != layout.count() {
+        return Err(Error::corrupt(format!(
+            "tile directory lists {count} tiles, the layout has {}",
+            layout.count()
+        )));
+    }
+    let mut tiles = Vec::with_capacity(count);
+    let (mut at, mut total) = (0usize, 0usize);
+    for t in 0..count {
+        let n = r.u32()? as usize;
+        let len = r.u32()? as usize;
+        let core = layout.core(t);
+        if n > core.rows() * core.cols() || (n == 0) != (len == 0) {
+            return Err(Error::corrupt(format!(
+                "tile {t}: {n} points in {len} bytes"
+            )));
+        }
+        let stream = data
+            .get(at..at.saturating_add(len))
+            .ok_or_else(|| Error::corrupt(format!("tile {t}: stream past the end")))?;
+        at += len;
+        total += n;
+        if total > header.points {
+            return Err(Error::corrupt("tiles hold more points than the header"));
+        }
+        let set = if n == 0 {
+            PointSet::new(Vec::new(), Vec::new(), header.z_step)?
+        } else {
+            let local = scheme::decode_points(
+                stream,
+                n,
+                core.rows(),
+                core.cols(),
+                header.scheme,
+                header.z_step,
+            )
+            .map_err(|e| Error::corrupt(format!("tile {t}: {e}")))?;
+            let cells = local
+                .cells()
+                .iter()
+                .map(|&i| (core.r0 + i / core.cols()) * header.cols + core.c0 + i % core.cols())
+                .collect();
+            PointSet::new(cells, local.quantised().to_vec(), header.z_step)?
+        };
+        tiles.push(set);
+    }
+    if r.remaining() != 0 || at != data.len() || total != header.points {
+        return Err(Error::corrupt("tile directory and streams disagree"));
+    }
+    Ok((layout, tiles))
 }
 
 /// Bytes of the compressed point stream of `points` (a grid of `cols` columns) under
@@ -335,6 +484,7 @@ pub fn inspect(bytes: &[u8]) -> Result<FileInfo> {
         point_split: scheme::split_sizes(&parts.points, parts.header.cols, parts.header.scheme),
         georef_tags: parts.georef.len(),
         total_bytes: bytes.len(),
+        tiles: parts.tiles.as_ref().map(|(l, _)| (l.tiling(), l.count())),
         header: parts.header,
         sections: parts.sections,
     })

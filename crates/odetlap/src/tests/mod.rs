@@ -2,3 +2,4 @@
 
 mod roundtrip;
 mod stability;
+mod tiles;

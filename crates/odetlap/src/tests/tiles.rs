@@ -1,0 +1,220 @@
+//! Tiled files: round trips, thread-count independence, window decodes, damage.
+
+use crate::*;
+
+fn terrain(rows: usize, cols: usize) -> Grid {
+    represent(
+        &synthetic::fractal_terrain(rows, cols, 600.0, 5),
+        SampleType::I16,
+    )
+}
+
+fn tiled(size: usize, margin: usize) -> CompressConfig {
+    CompressConfig::default().with_tiles(Tiles::Always(Tiling { size, margin }))
+}
+
+fn in_pool<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> T {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap()
+        .install(f)
+}
+
+#[test]
+fn tiled_files_are_the_same_for_any_thread_count() {
+    let grid = terrain(150, 170);
+    let meta = RasterMeta::new(SampleType::I16);
+    let c = tiled(64, 12).with_points(900);
+    let one = in_pool(1, || compress(&grid, &meta, &c, &mut |_| {}).unwrap());
+    let two = in_pool(2, || compress(&grid, &meta, &c, &mut |_| {}).unwrap());
+    assert_eq!(one.bytes, two.bytes);
+    assert_eq!(one.points, 900);
+    let info = inspect(&one.bytes).unwrap();
+    assert_eq!(info.header.version, codec::VERSION_TILED);
+    assert_eq!(info.header.points, 900);
+    let d1 = in_pool(1, || {
+        decompress(&one.bytes, &DecodeLimits::default()).unwrap()
+    });
+    let d2 = in_pool(2, || {
+        decompress(&one.bytes, &DecodeLimits::default()).unwrap()
+    });
+    assert_eq!(d1.grid, d2.grid);
+    // What compress reported is what the decoder gives.
+    assert_eq!(
+        compare(&grid, &represent(&d1.grid, SampleType::I16)),
+        one.stats
+    );
+}
+
+#[test]
+fn a_window_decodes_to_the_same_cells_as_the_full_grid() {
+    let grid = terrain(150, 170);
+    let meta = RasterMeta::new(SampleType::I16);
+    let bytes = compress(&grid, &meta, &tiled(64, 12).with_points(700), &mut |_| {})
+        .unwrap()
+        .bytes;
+    let full = decompress(&bytes, &DecodeLimits::default()).unwrap().grid;
+    for w in [
+        Rect {
+            r0: 0,
+            r1: 150,
+            c0: 0,
+            c1: 170,
+        },
+        Rect {
+            r0: 10,
+            r1: 20,
+            c0: 100,
+            c1: 101,
+        },
+        Rect {
+            r0: 40,
+            r1: 110,
+            c0: 50,
+            c1: 140,
+        },
+        Rect {
+            r0: 149,
+            r1: 150,
+            c0: 0,
+            c1: 170,
+        },
+    ] {
+        let part = decompress_window(&bytes, &DecodeLimits::default(), w)
+            .unwrap()
+            .grid;
+        assert_eq!((part.rows(), part.cols()), (w.rows(), w.cols()));
+        for r in 0..w.rows() {
+            for c in 0..w.cols() {
+                assert_eq!(
+                    part.get(r, c),
+                    full.get(w.r0 + r, w.c0 + c),
+                    "{w:?} {r},{c}"
+                );
+            }
+        }
+    }
+    let bad = Rect {
+        r0: 10,
+        r1: 10,
+        c0: 0,
+        c1: 5,
+    };
+    assert!(decompress_window(&bytes, &DecodeLimits::default(), bad).is_err());
+    let outside = Rect {
+        r0: 0,
+        r1: 151,
+        c0: 0,
+        c1: 5,
+    };
+    assert!(decompress_window(&bytes, &DecodeLimits::default(), outside).is_err());
+}
+
+#[test]
+fn tiles_keep_voids_and_cope_with_a_tile_that_is_all_void() {
+    let mut grid = terrain(130, 130);
+    for r in 0..64 {
+        for c in 0..64 {
+            grid.values_mut()[r * 130 + c] = f64::NAN;
+        }
+    }
+    let meta = RasterMeta {
+        nodata: Some(-32768.0),
+        ..RasterMeta::new(SampleType::I16)
+    };
+    let out = compress(&grid, &meta, &tiled(64, 16).with_points(500), &mut |_| {}).unwrap();
+    let back = decompress(&out.bytes, &DecodeLimits::default()).unwrap();
+    assert_eq!(back.grid.void_mask(), grid.void_mask());
+    assert!(out.stats.max_abs.is_finite());
+    assert_eq!(inspect(&out.bytes).unwrap().header.points, 500);
+}
+
+#[test]
+fn tiled_reconstruction_is_close_to_the_whole_one_and_has_no_seams() {
+    let grid = terrain(200, 200);
+    let meta = RasterMeta::new(SampleType::I16);
+    let whole = compress(
+        &grid,
+        &meta,
+        &CompressConfig::default().with_points(1200),
+        &mut |_| {},
+    )
+    .unwrap();
+    let tiled = compress(&grid, &meta, &tiled(100, 24).with_points(1200), &mut |_| {}).unwrap();
+    assert!(
+        tiled.stats.rms < 1.15 * whole.stats.rms,
+        "tiled {:?} vs whole {:?}",
+        tiled.stats,
+        whole.stats
+    );
+    // Max error on the cells next to the tile border (rows and columns 98..102) against
+    // the rest.
+    let back = decompress(&tiled.bytes, &DecodeLimits::default())
+        .unwrap()
+        .grid;
+    let (mut border, mut inner) = (0.0f64, 0.0f64);
+    for r in 0..200 {
+        for c in 0..200 {
+            let e = (SampleType::I16.represent(back.get(r, c)) - grid.get(r, c)).abs();
+            if (98..102).contains(&r) || (98..102).contains(&c) {
+                border = border.max(e);
+            } else {
+                inner = inner.max(e);
+            }
+        }
+    }
+    assert!(
+        border <= 1.5 * inner,
+        "border {border} vs elsewhere {inner}"
+    );
+}
+
+/// Recomputes the CRC of an edited file.
+fn reseal(b: &mut [u8]) {
+    let n = b.len();
+    let crc = crc32fast::hash(&b[..n - 4]);
+    b[n - 4..].copy_from_slice(&crc.to_le_bytes());
+}
+
+#[test]
+fn damaged_tiled_files_are_errors() {
+    let grid = terrain(70, 80);
+    let meta = RasterMeta::new(SampleType::I16);
+    let bytes = compress(&grid, &meta, &tiled(32, 8).with_points(200), &mut |_| {})
+        .unwrap()
+        .bytes;
+    for n in 0..bytes.len() {
+        assert!(decompress(&bytes[..n], &DecodeLimits::default()).is_err());
+    }
+    for i in 0..bytes.len() {
+        let mut b = bytes.clone();
+        b[i] ^= 0x10;
+        assert!(
+            decompress(&b, &DecodeLimits::default()).is_err(),
+            "byte {i}"
+        );
+    }
+    // Consistent checksums over inconsistent contents: every edit of the tile
+    // directory's fields is refused or decodes, never panics.
+    let dir = bytes
+        .windows(4)
+        .position(|w| w == b"TILE")
+        .expect("a TILE section")
+        + 8;
+    for i in dir..dir + 12 + 8 * 9 {
+        for v in [0u8, 1, 0xff] {
+            let mut b = bytes.clone();
+            b[i] = v;
+            reseal(&mut b);
+            let _ = decompress(&b, &DecodeLimits::default());
+        }
+    }
+    let mut b = bytes.clone();
+    b[dir] = 8; // tile size 8: below the minimum
+    reseal(&mut b);
+    assert!(matches!(
+        decompress(&b, &DecodeLimits::default()),
+        Err(Error::Corrupt(_))
+    ));
+}

@@ -1,0 +1,91 @@
+//! Committed files of every format version keep decoding to the values they decoded to
+//! when they were written (to 1e-6, the format's promise).
+//!
+//! `ODETLAP_BLESS=1 cargo test -p odetlap --test golden` rewrites the files; do that only
+//! when adding a format version, never to make a failure pass.
+
+use odetlap::*;
+use std::path::PathBuf;
+
+fn dir() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/golden")
+}
+
+fn grid(rows: usize, cols: usize) -> Grid {
+    let mut g = represent(
+        &synthetic::fractal_terrain(rows, cols, 300.0, 3),
+        SampleType::I16,
+    );
+    g.values_mut()[cols + 2] = f64::NAN;
+    g
+}
+
+fn check(name: &str, make: impl FnOnce() -> Vec<u8>) {
+    let (file, expected) = (
+        dir().join(format!("{name}.odtl")),
+        dir().join(format!("{name}.txt")),
+    );
+    if std::env::var_os("ODETLAP_BLESS").is_some() {
+        let bytes = make();
+        let d = decompress(&bytes, &DecodeLimits::default()).unwrap();
+        let text: String = d.grid.values().iter().map(|v| format!("{v:e}\n")).collect();
+        std::fs::write(&file, &bytes).unwrap();
+        std::fs::write(&expected, text).unwrap();
+    }
+    let bytes = std::fs::read(&file).unwrap_or_else(|e| panic!("{}: {e}", file.display()));
+    let want: Vec<f64> = std::fs::read_to_string(&expected)
+        .unwrap()
+        .lines()
+        .map(|l| l.parse().unwrap())
+        .collect();
+    let got = decompress(&bytes, &DecodeLimits::default()).unwrap();
+    assert_eq!(got.grid.len(), want.len());
+    for (i, (a, b)) in got.grid.values().iter().zip(&want).enumerate() {
+        assert!(
+            (a.is_nan() && b.is_nan()) || (a - b).abs() <= 1e-6,
+            "{name} cell {i}: {a} against {b}"
+        );
+    }
+}
+
+#[test]
+fn version_1_file_decodes_as_written() {
+    check("v1", || {
+        let meta = RasterMeta {
+            nodata: Some(-32768.0),
+            ..RasterMeta::new(SampleType::I16)
+        };
+        compress(
+            &grid(24, 30),
+            &meta,
+            &CompressConfig::default().with_points(80),
+            &mut |_| {},
+        )
+        .unwrap()
+        .bytes
+    });
+    let info = inspect(&std::fs::read(dir().join("v1.odtl")).unwrap()).unwrap();
+    assert_eq!(info.header.version, 1);
+}
+
+#[test]
+fn version_2_tiled_file_decodes_as_written() {
+    check("v2-tiled", || {
+        let meta = RasterMeta {
+            nodata: Some(-32768.0),
+            ..RasterMeta::new(SampleType::I16)
+        };
+        let c = CompressConfig::default()
+            .with_points(200)
+            .with_tiles(Tiles::Always(Tiling {
+                size: 16,
+                margin: 4,
+            }));
+        compress(&grid(40, 50), &meta, &c, &mut |_| {})
+            .unwrap()
+            .bytes
+    });
+    let info = inspect(&std::fs::read(dir().join("v2-tiled.odtl")).unwrap()).unwrap();
+    assert_eq!(info.header.version, 2);
+    assert_eq!(info.tiles.map(|t| t.1), Some(12));
+}
