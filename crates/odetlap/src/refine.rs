@@ -99,6 +99,20 @@ pub fn refine(
     z_step: f64,
     progress: &mut dyn FnMut(&IterationStats),
 ) -> Result<Refinement> {
+    refine_with_fixed(grid, sample_type, config, z_step, &[], progress)
+}
+
+/// [`refine`] with `fixed` points (cell, value) that take part in every solve but are not
+/// chosen or stored: the points of already compressed neighbouring tiles. Their cells must
+/// be void in `grid`.
+pub(crate) fn refine_with_fixed(
+    grid: &Grid,
+    sample_type: SampleType,
+    config: &CompressConfig,
+    z_step: f64,
+    fixed: &[(usize, f64)],
+    progress: &mut dyn FnMut(&IterationStats),
+) -> Result<Refinement> {
     let (stop, initial) = check_input(grid, config)?;
     let valid = grid.valid_count();
     let mut cells = select::initial(grid, config.initial, initial, config.seed);
@@ -113,7 +127,11 @@ pub fn refine(
     let mut new = cells.clone();
     for iteration in 0.. {
         let quantised = PointSet::quantise(grid, new, z_step)?;
-        let mut exact = solver.add(iteration, &quantised.solver_input())?;
+        let mut pins = quantised.solver_input();
+        if iteration == 0 {
+            pins.extend_from_slice(fixed);
+        }
+        let mut exact = solver.add(iteration, &pins)?;
         let (approx, reason) = loop {
             let approx = solver.surface().to_vec();
             for (d, &a) in represented.iter_mut().zip(&approx) {

@@ -23,7 +23,7 @@ use crate::error::{Error, Result};
 use crate::grid::Grid;
 use crate::meta::SampleType;
 use crate::points::PointSet;
-use crate::refine::{refine, IterationStats, Refinement, StopReason};
+use crate::refine::{refine_with_fixed, IterationStats, Refinement, StopReason};
 use crate::solver::Solver;
 use rayon::prelude::*;
 use std::cell::RefCell;
@@ -169,6 +169,21 @@ impl Layout {
         ramp(r, k.r0, k.r1, self.margin) * ramp(c, k.c0, k.c1, self.margin)
     }
 
+    /// The tile whose core holds cell `(r, c)`.
+    fn tile_of(&self, r: usize, c: usize) -> usize {
+        let find = |x: usize, len: usize, n: usize| {
+            let mut i = (x * n / len).min(n - 1);
+            while split(len, n, i).0 > x {
+                i -= 1;
+            }
+            while split(len, n, i).1 <= x {
+                i += 1;
+            }
+            i
+        };
+        find(r, self.rows, self.tr) * self.tc + find(c, self.cols, self.tc)
+    }
+
     /// Tiles whose cores meet domain of `t` (itself and its neighbours), in tile order.
     fn neighbours(&self, t: usize) -> impl Iterator<Item = usize> + '_ {
         let (i, j) = (t / self.tc, t % self.tc);
@@ -268,7 +283,11 @@ pub(crate) fn refine_tiles(
         }
     }
     let initial_shares = shares(initial, &valid);
-    let run_tile = |t: usize| -> Result<Option<Refinement>> {
+    // Tiles run in four phases by the parity of their row and column; a tile sees, as
+    // fixed points of its solves, the points of the neighbours of earlier phases, so it
+    // need not spend points of its own on the border it shares with them.
+    let mut done: Vec<Option<PointSet>> = vec![None; n];
+    let run_tile = |t: usize, done: &[Option<PointSet>]| -> Result<Option<Refinement>> {
         if valid[t] == 0 {
             return Ok(None);
         }
@@ -286,19 +305,37 @@ pub(crate) fn refine_tiles(
         c.stop.points = point_shares.as_ref().map(|s| s[t]);
         let cap = c.stop.points.unwrap_or(usize::MAX);
         c.initial_points = initial_shares[t].clamp(1, cap);
-        refine(&sub, sample_type, &c, z_step, &mut |_| {}).map(Some)
+        let mut fixed = Vec::new();
+        for u in layout.neighbours(t) {
+            let Some(set) = &done[u] else { continue };
+            for (&cell, &q) in set.cells().iter().zip(set.quantised()) {
+                let (gr, gc) = (cell / layout.cols, cell % layout.cols);
+                if dom.holds(gr, gc) && !core.holds(gr, gc) {
+                    let i = (gr - dom.r0) * dom.cols() + gc - dom.c0;
+                    fixed.push((i, q as f64 * set.z_step()));
+                }
+            }
+        }
+        fixed.sort_unstable_by_key(|p| p.0);
+        refine_with_fixed(&sub, sample_type, &c, z_step, &fixed, &mut |_| {}).map(Some)
     };
     let batch = rayon::current_num_threads().max(1);
-    let mut points = Vec::with_capacity(n);
     let mut history = Vec::new();
     let mut stop_reason = StopReason::Exhausted;
     let mut chosen = 0;
-    for start in (0..n).step_by(batch) {
-        let results: Vec<Result<Option<Refinement>>> = (start..(start + batch).min(n))
-            .into_par_iter()
-            .map(run_tile)
-            .collect();
-        for (t, res) in (start..).zip(results) {
+    let phases: Vec<Vec<usize>> = [(0, 0), (0, 1), (1, 0), (1, 1)]
+        .iter()
+        .map(|&(a, b)| {
+            (0..n)
+                .filter(|&t| (t / layout.tc) % 2 == a && (t % layout.tc) % 2 == b)
+                .collect()
+        })
+        .collect();
+    let mut finished = 0;
+    for chunk in phases.iter().flat_map(|p| p.chunks(batch)) {
+        let results: Vec<Result<Option<Refinement>>> =
+            chunk.par_iter().map(|&t| run_tile(t, &done)).collect();
+        for (&t, res) in chunk.iter().zip(results) {
             let dom = layout.domain(t);
             let set = match res? {
                 None => PointSet::new(Vec::new(), Vec::new(), z_step)?,
@@ -316,7 +353,7 @@ pub(crate) fn refine_tiles(
                     chosen += set.len();
                     if let Some(h) = last {
                         progress(&IterationStats {
-                            iteration: t + 1,
+                            iteration: finished + 1,
                             points: chosen,
                             stats: h.stats,
                         });
@@ -324,9 +361,14 @@ pub(crate) fn refine_tiles(
                     set
                 }
             };
-            points.push(set);
+            finished += 1;
+            done[t] = Some(set);
         }
     }
+    let points = done
+        .into_iter()
+        .map(|s| s.expect("every tile ran"))
+        .collect();
     Ok(TiledRefinement {
         points,
         history,
@@ -405,8 +447,9 @@ pub(crate) fn solve_tiles(
     // Divide by the weights of the solved tiles over each cell, summed in tile order.
     for gr in window.r0..window.r1 {
         for gc in window.c0..window.c1 {
+            // Only the cell's own tile and its neighbours reach it.
             let mut wsum = 0.0;
-            for &t in &needed {
+            for t in layout.neighbours(layout.tile_of(gr, gc)) {
                 if solved[t] && layout.domain(t).holds(gr, gc) {
                     wsum += layout.weight(t, gr, gc);
                 }
@@ -447,6 +490,11 @@ mod tests {
             assert!(d.r1 <= 1000 && d.c1 <= 530);
         }
         assert!(seen.iter().all(|&s| s == 1));
+        for r in 0..1000 {
+            for c in (0..530).step_by(7) {
+                assert!(l.core(l.tile_of(r, c)).holds(r, c), "{r},{c}");
+            }
+        }
     }
 
     #[test]
