@@ -6,7 +6,7 @@ use crate::config::CompressConfig;
 use crate::error::{Error, Result};
 use crate::grid::Grid;
 use crate::meta::{RasterMeta, SampleType};
-use crate::metrics::{compare, ErrorStats};
+use crate::metrics::{compare, ErrorStats, StatsAccumulator};
 use crate::refine::{refine, IterationStats, StopReason};
 use crate::solver::Solver;
 use crate::tiles::{self, Layout, Rect};
@@ -97,8 +97,7 @@ pub fn compress(
             (bytes, n, tiled.history, tiled.stop)
         }
     };
-    let decoded = decompress(&bytes, &DecodeLimits::default())?;
-    let stats = compare(grid, &represent(&decoded.grid, meta.sample_type));
+    let stats = decoded_stats(&bytes, grid, meta.sample_type)?;
     Ok(Compressed {
         bytes,
         points,
@@ -106,6 +105,38 @@ pub fn compress(
         stop,
         stats,
     })
+}
+
+/// The error figures of the file's decoding against `grid`, as written in `sample_type`:
+/// tiled files are decoded band by band, so no second full-size grid is held.
+fn decoded_stats(bytes: &[u8], grid: &Grid, sample_type: SampleType) -> Result<ErrorStats> {
+    let parts = codec::read(bytes, &DecodeLimits::default())?;
+    let Some((layout, tiles)) = &parts.tiles else {
+        let decoded = decompress(bytes, &DecodeLimits::default())?;
+        return Ok(compare(grid, &represent(&decoded.grid, sample_type)));
+    };
+    let h = &parts.header;
+    let full = Rect {
+        r0: 0,
+        r1: h.rows,
+        c0: 0,
+        c1: h.cols,
+    };
+    let mut acc = StatsAccumulator::default();
+    tiles::solve_tile_rows(layout, h.r, tiles, full, &mut |gr, row| {
+        for (c, &v) in row.iter().enumerate() {
+            let i = gr * h.cols + c;
+            let void = parts.mask.as_ref().is_some_and(|m| m[i]);
+            let v = if void {
+                f64::NAN
+            } else {
+                sample_type.represent(v)
+            };
+            acc.add(grid.values()[i], v);
+        }
+        Ok(())
+    })?;
+    Ok(acc.finish())
 }
 
 /// Decodes a `.odtl` file: reads the points and solves once (tile by tile for tiled

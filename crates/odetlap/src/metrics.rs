@@ -35,32 +35,52 @@ pub fn compare(original: &Grid, recon: &Grid) -> ErrorStats {
 #[track_caller]
 pub fn compare_values(original: &[f64], recon: &[f64]) -> ErrorStats {
     assert_eq!(original.len(), recon.len(), "grids differ in size");
-    let mut sum_sq = 0.0;
-    let mut sum_abs = 0.0;
-    let mut max_abs: f64 = 0.0;
-    let mut cells = 0usize;
+    let mut acc = StatsAccumulator::default();
     for (&o, &r) in original.iter().zip(recon) {
+        acc.add(o, r);
+    }
+    acc.finish()
+}
+
+/// [`ErrorStats`] gathered cell by cell, in the order the cells are given (row-major for
+/// the same figures as [`compare`]).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct StatsAccumulator {
+    sum_sq: f64,
+    sum_abs: f64,
+    max_abs: f64,
+    cells: usize,
+}
+
+impl StatsAccumulator {
+    /// Adds one cell: `o` original (NaN: void, skipped), `r` reconstruction (NaN where
+    /// the original is valid: an infinite error).
+    pub fn add(&mut self, o: f64, r: f64) {
         if o.is_nan() {
-            continue;
+            return;
         }
         let e = if r.is_nan() {
             f64::INFINITY
         } else {
             (r - o).abs()
         };
-        sum_sq += e * e;
-        sum_abs += e;
-        max_abs = max_abs.max(e);
-        cells += 1;
+        self.sum_sq += e * e;
+        self.sum_abs += e;
+        self.max_abs = self.max_abs.max(e);
+        self.cells += 1;
     }
-    if cells == 0 {
-        return ErrorStats::default();
-    }
-    ErrorStats {
-        rms: (sum_sq / cells as f64).sqrt(),
-        mean_abs: sum_abs / cells as f64,
-        max_abs,
-        cells,
+
+    /// The figures so far.
+    pub fn finish(&self) -> ErrorStats {
+        if self.cells == 0 {
+            return ErrorStats::default();
+        }
+        ErrorStats {
+            rms: (self.sum_sq / self.cells as f64).sqrt(),
+            mean_abs: self.sum_abs / self.cells as f64,
+            max_abs: self.max_abs,
+            cells: self.cells,
+        }
     }
 }
 

@@ -197,18 +197,25 @@ impl Layout {
 /// Shares `total` among tiles in proportion to `weights` (largest remainders, ties to
 /// the lower tile), at least one for every tile of positive weight when `total` allows.
 fn shares(total: usize, weights: &[usize]) -> Vec<usize> {
-    let sum: usize = weights.iter().sum();
+    let w: Vec<u64> = weights.iter().map(|&v| v as u64).collect();
+    shares_capped(total, &w, weights)
+}
+
+/// [`shares`] with weights apart from the caps (a tile's valid cells).
+fn shares_capped(total: usize, weights: &[u64], caps: &[usize]) -> Vec<usize> {
+    let sum: u128 = weights.iter().map(|&w| w as u128).sum();
+    let room: usize = caps.iter().sum();
     if sum == 0 {
         return vec![0; weights.len()];
     }
     let mut out: Vec<usize> = weights
         .iter()
-        .map(|&w| (total as u128 * w as u128 / sum as u128) as usize)
+        .map(|&w| (total as u128 * w as u128 / sum) as usize)
         .collect();
     let mut rest: Vec<(u128, usize)> = weights
         .iter()
         .enumerate()
-        .map(|(i, &w)| ((total as u128 * w as u128) % sum as u128, i))
+        .map(|(i, &w)| ((total as u128 * w as u128) % sum, i))
         .collect();
     rest.sort_by(|a, b| b.0.cmp(&a.0).then(a.1.cmp(&b.1)));
     let mut left = total - out.iter().sum::<usize>();
@@ -221,7 +228,7 @@ fn shares(total: usize, weights: &[usize]) -> Vec<usize> {
     }
     // Every tile with cells gets a point, taken from the largest shares.
     for i in 0..out.len() {
-        if weights[i] > 0 && out[i] == 0 {
+        if caps[i] > 0 && out[i] == 0 {
             if let Some(j) = (0..out.len())
                 .filter(|&j| out[j] > 1)
                 .max_by_key(|&j| (out[j], std::cmp::Reverse(j)))
@@ -230,16 +237,80 @@ fn shares(total: usize, weights: &[usize]) -> Vec<usize> {
                 out[i] = 1;
             }
         }
-        out[i] = out[i].min(weights[i]);
+        out[i] = out[i].min(caps[i]);
     }
     // What the caps took goes to the tiles with room, in tile order.
-    let mut left = total.min(sum).saturating_sub(out.iter().sum::<usize>());
+    let mut left = total.min(room).saturating_sub(out.iter().sum::<usize>());
     for i in 0..out.len() {
-        let add = (weights[i] - out[i]).min(left);
+        let add = (caps[i] - out[i]).min(left);
         out[i] += add;
         left -= add;
     }
     out
+}
+
+/// The tile's core alone as a grid of its domain (cells outside the core void).
+fn core_grid(grid: &Grid, layout: &Layout, t: usize) -> Grid {
+    let (core, dom) = (layout.core(t), layout.domain(t));
+    Grid::from_fn(dom.rows(), dom.cols(), |r, c| {
+        let (gr, gc) = (dom.r0 + r, dom.c0 + c);
+        if core.holds(gr, gc) {
+            grid.get(gr, gc)
+        } else {
+            f64::NAN
+        }
+    })
+}
+
+/// Exponent of the pilot error in [`adaptive_shares`]. 1 is what an `n^(-1/2)` fall of
+/// each tile's RMS would call for. Measured with 128-cell tiles (RMS of hill1 and mtn2 at
+/// 1000 points, of a 1024x1024 GEBCO window at 6000): exponent 0 (shares by area) 18.84,
+/// 30.28, 257.2; 0.5: 18.74, 27.51, 199.0; 0.75: 18.97, 27.77, 190.2; 1: 20.59, –, 192.8;
+/// 1.5: 19.91, 28.36, 214.0.
+const SHARE_EXPONENT: f64 = 0.75;
+
+/// Shares a point budget among tiles by how hard they are: a pilot solve of each tile from
+/// a lattice of its area share gives its error `e_t`, and tile `t` gets a share in
+/// proportion to `valid_t · e_t^0.75` (see [`SHARE_EXPONENT`]).
+fn adaptive_shares(
+    grid: &Grid,
+    sample_type: SampleType,
+    config: &CompressConfig,
+    z_step: f64,
+    layout: &Layout,
+    valid: &[usize],
+    total: usize,
+) -> Result<Vec<usize>> {
+    let flat = shares(total, valid);
+    let pilot: Vec<Result<f64>> = (0..layout.count())
+        .into_par_iter()
+        .map(|t| {
+            if valid[t] == 0 {
+                return Ok(0.0);
+            }
+            let mut c = config.clone();
+            c.initial = crate::config::InitialSelection::Lattice;
+            c.initial_points = flat[t].max(1);
+            c.stop = Default::default();
+            c.stop.iterations = Some(0);
+            let r = refine_with_fixed(
+                &core_grid(grid, layout, t),
+                sample_type,
+                &c,
+                z_step,
+                &[],
+                &mut |_| {},
+            )?;
+            Ok(r.history[0].stats.rms)
+        })
+        .collect();
+    let mut weights = Vec::with_capacity(valid.len());
+    for (t, e) in pilot.into_iter().enumerate() {
+        // A tile its lattice fits exactly still needs its share's worth of attention.
+        let e = e?.max(z_step);
+        weights.push((valid[t] as f64 * e.powf(SHARE_EXPONENT) * 1024.0).round() as u64);
+    }
+    Ok(shares_capped(total, &weights, valid))
 }
 
 /// The result of compressing every tile.
@@ -272,7 +343,18 @@ pub(crate) fn refine_tiles(
         })
         .collect();
     let (stop, initial) = crate::refine::check_input(grid, config)?;
-    let point_shares = stop.points.map(|p| shares(p, &valid));
+    let point_shares = match stop.points {
+        None => None,
+        Some(p) => Some(adaptive_shares(
+            grid,
+            sample_type,
+            config,
+            z_step,
+            layout,
+            &valid,
+            p,
+        )?),
+    };
     if let Some(s) = &point_shares {
         if (0..n).any(|t| valid[t] > 0 && s[t] == 0) {
             return Err(Error::config(format!(
@@ -292,14 +374,7 @@ pub(crate) fn refine_tiles(
             return Ok(None);
         }
         let (core, dom) = (layout.core(t), layout.domain(t));
-        let sub = Grid::from_fn(dom.rows(), dom.cols(), |r, c| {
-            let (gr, gc) = (dom.r0 + r, dom.c0 + c);
-            if core.holds(gr, gc) {
-                grid.get(gr, gc)
-            } else {
-                f64::NAN
-            }
-        });
+        let sub = core_grid(grid, layout, t);
         let mut c = config.clone();
         c.stop = stop;
         c.stop.points = point_shares.as_ref().map(|s| s[t]);
@@ -418,47 +493,91 @@ pub(crate) fn solve_tiles(
     points: &[PointSet],
     window: Rect,
 ) -> Result<Vec<f64>> {
-    let needed: Vec<usize> = (0..layout.count())
-        .filter(|&t| layout.domain(t).meets(&window))
-        .collect();
-    let mut acc = vec![0.0; window.rows() * window.cols()];
+    let mut out = Vec::with_capacity(window.rows() * window.cols());
+    solve_tile_rows(layout, r, points, window, &mut |_, row| {
+        out.extend_from_slice(row);
+        Ok(())
+    })?;
+    Ok(out)
+}
+
+/// Reconstructs `window` row by row, calling `emit(row, values)` for each grid row of the
+/// window in order, as soon as no later tile can change it: memory is a band of tile rows,
+/// not the window.
+pub(crate) fn solve_tile_rows(
+    layout: &Layout,
+    r: f64,
+    points: &[PointSet],
+    window: Rect,
+    emit: &mut dyn FnMut(usize, &[f64]) -> Result<()>,
+) -> Result<()> {
+    let wc = window.cols();
     let mut solved = vec![false; layout.count()];
     let batch = rayon::current_num_threads().max(1);
-    for chunk in needed.chunks(batch) {
-        let results: Vec<Result<Option<Vec<f64>>>> = chunk
-            .par_iter()
-            .map(|&t| solve_tile(layout, r, points, t))
+    // Accumulated weighted values of rows buf_r0.. of the window.
+    let mut buf: Vec<f64> = Vec::new();
+    let mut buf_r0 = window.r0;
+    for i in 0..layout.tr {
+        let needed: Vec<usize> = (i * layout.tc..(i + 1) * layout.tc)
+            .filter(|&t| layout.domain(t).meets(&window))
             .collect();
-        for (&t, res) in chunk.iter().zip(results) {
-            let Some(z) = res? else { continue };
-            solved[t] = true;
-            let dom = layout.domain(t);
-            for gr in dom.r0.max(window.r0)..dom.r1.min(window.r1) {
-                for gc in dom.c0.max(window.c0)..dom.c1.min(window.c1) {
-                    let w = layout.weight(t, gr, gc);
-                    if w > 0.0 {
-                        let v = z[(gr - dom.r0) * dom.cols() + gc - dom.c0];
-                        acc[(gr - window.r0) * window.cols() + gc - window.c0] += w * v;
+        for chunk in needed.chunks(batch) {
+            let results: Vec<Result<Option<Vec<f64>>>> = chunk
+                .par_iter()
+                .map(|&t| solve_tile(layout, r, points, t))
+                .collect();
+            for (&t, res) in chunk.iter().zip(results) {
+                let Some(z) = res? else { continue };
+                solved[t] = true;
+                let dom = layout.domain(t);
+                let (r0, r1) = (dom.r0.max(window.r0), dom.r1.min(window.r1));
+                let need = (r1.max(buf_r0) - buf_r0) * wc;
+                if buf.len() < need {
+                    buf.resize(need, 0.0);
+                }
+                for gr in r0.max(buf_r0)..r1 {
+                    for gc in dom.c0.max(window.c0)..dom.c1.min(window.c1) {
+                        let w = layout.weight(t, gr, gc);
+                        if w > 0.0 {
+                            let v = z[(gr - dom.r0) * dom.cols() + gc - dom.c0];
+                            buf[(gr - buf_r0) * wc + gc - window.c0] += w * v;
+                        }
                     }
                 }
             }
         }
-    }
-    // Divide by the weights of the solved tiles over each cell, summed in tile order.
-    for gr in window.r0..window.r1 {
-        for gc in window.c0..window.c1 {
-            // Only the cell's own tile and its neighbours reach it.
-            let mut wsum = 0.0;
-            for t in layout.neighbours(layout.tile_of(gr, gc)) {
-                if solved[t] && layout.domain(t).holds(gr, gc) {
-                    wsum += layout.weight(t, gr, gc);
-                }
-            }
-            let a = &mut acc[(gr - window.r0) * window.cols() + gc - window.c0];
-            *a = if wsum > 0.0 { *a / wsum } else { f64::NAN };
+        // Rows above the next tile row's domain are final.
+        let done = if i + 1 < layout.tr {
+            layout
+                .core((i + 1) * layout.tc)
+                .r0
+                .saturating_sub(layout.margin)
+        } else {
+            window.r1
         }
+        .clamp(buf_r0, window.r1);
+        if buf.len() < (done - buf_r0) * wc {
+            buf.resize((done - buf_r0) * wc, 0.0);
+        }
+        for gr in buf_r0..done {
+            let row = &mut buf[(gr - buf_r0) * wc..(gr - buf_r0 + 1) * wc];
+            for (k, a) in row.iter_mut().enumerate() {
+                let gc = window.c0 + k;
+                // Only the cell's own tile and its neighbours reach it, summed in tile order.
+                let mut wsum = 0.0;
+                for t in layout.neighbours(layout.tile_of(gr, gc)) {
+                    if solved[t] && layout.domain(t).holds(gr, gc) {
+                        wsum += layout.weight(t, gr, gc);
+                    }
+                }
+                *a = if wsum > 0.0 { *a / wsum } else { f64::NAN };
+            }
+            emit(gr, row)?;
+        }
+        buf.drain(..(done - buf_r0) * wc);
+        buf_r0 = done;
     }
-    Ok(acc)
+    Ok(())
 }
 
 #[cfg(test)]
