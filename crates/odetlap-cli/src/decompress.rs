@@ -3,6 +3,7 @@
 use crate::files;
 use anyhow::{bail, Context, Result};
 use clap::Args;
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use odetlap::{DecodeLimits, SampleType};
 use odetlap_raster::{Format, Raster};
 use std::path::PathBuf;
@@ -25,6 +26,9 @@ pub struct DecompressOpt {
     /// Overwrite the output if it exists.
     #[arg(long)]
     pub force: bool,
+    /// No progress bar.
+    #[arg(short, long)]
+    pub quiet: bool,
 }
 
 pub fn run(opt: DecompressOpt) -> Result<()> {
@@ -38,22 +42,41 @@ pub fn run(opt: DecompressOpt) -> Result<()> {
     };
     let bytes = files::read_bytes(&opt.input)?;
     let label = opt.input.display().to_string();
-    let decoded = match &opt.window {
-        None => odetlap::decompress(&bytes, &DecodeLimits::default()),
+    let window = match &opt.window {
+        None => None,
         Some(w) => {
             let &[row, col, rows, cols] = w.as_slice() else {
                 bail!("--window: expected ROW,COL,ROWS,COLS (four numbers)");
             };
-            let rect = odetlap::Rect {
+            Some(odetlap::Rect {
                 r0: row,
                 r1: row.saturating_add(rows),
                 c0: col,
                 c1: col.saturating_add(cols),
-            };
-            odetlap::decompress_window(&bytes, &DecodeLimits::default(), rect)
+            })
         }
-    }
-    .with_context(|| format!("decoding {label}"))?;
+    };
+    let bar = ProgressBar::new(0);
+    bar.set_draw_target(if opt.quiet {
+        ProgressDrawTarget::hidden()
+    } else {
+        ProgressDrawTarget::stderr()
+    });
+    bar.set_style(
+        ProgressStyle::with_template("[{elapsed_precise}] {bar:30} {pos}/{len} tiles  eta {eta}")
+            .expect("valid template"),
+    );
+    let decoded = odetlap::decompress_with_progress(
+        &bytes,
+        &DecodeLimits::default(),
+        window,
+        &mut |done, total| {
+            bar.set_length(total as u64);
+            bar.set_position(done as u64);
+        },
+    );
+    bar.finish_and_clear();
+    let decoded = decoded.with_context(|| format!("decoding {label}"))?;
     let mut meta = decoded.meta;
     if let Some(w) = &opt.window {
         meta.georef = odetlap_raster::shift_georef(&meta, w[0], w[1]);

@@ -123,19 +123,26 @@ fn decoded_stats(bytes: &[u8], grid: &Grid, sample_type: SampleType) -> Result<E
         c1: h.cols,
     };
     let mut acc = StatsAccumulator::default();
-    tiles::solve_tile_rows(layout, h.r, tiles, full, &mut |gr, row| {
-        for (c, &v) in row.iter().enumerate() {
-            let i = gr * h.cols + c;
-            let void = parts.mask.as_ref().is_some_and(|m| m[i]);
-            let v = if void {
-                f64::NAN
-            } else {
-                sample_type.represent(v)
-            };
-            acc.add(grid.values()[i], v);
-        }
-        Ok(())
-    })?;
+    tiles::solve_tile_rows(
+        layout,
+        h.r,
+        tiles,
+        full,
+        &mut |gr, row| {
+            for (c, &v) in row.iter().enumerate() {
+                let i = gr * h.cols + c;
+                let void = parts.mask.as_ref().is_some_and(|m| m[i]);
+                let v = if void {
+                    f64::NAN
+                } else {
+                    sample_type.represent(v)
+                };
+                acc.add(grid.values()[i], v);
+            }
+            Ok(())
+        },
+        &mut |_, _| {},
+    )?;
     Ok(acc.finish())
 }
 
@@ -143,7 +150,18 @@ fn decoded_stats(bytes: &[u8], grid: &Grid, sample_type: SampleType) -> Result<E
 /// files, tiles in parallel on the current rayon pool; the result does not depend on the
 /// number of threads).
 pub fn decompress(bytes: &[u8], limits: &DecodeLimits) -> Result<Decompressed> {
-    decode(bytes, limits, None)
+    decode(bytes, limits, None, &mut |_, _| {})
+}
+
+/// [`decompress`] of the whole grid (`window` `None`) or of a window, calling
+/// `progress(tiles solved, tiles to solve)` as tile rows finish (tiled files only).
+pub fn decompress_with_progress(
+    bytes: &[u8],
+    limits: &DecodeLimits,
+    window: Option<Rect>,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Result<Decompressed> {
+    decode(bytes, limits, window, progress)
 }
 
 /// Decodes the cells of `window` only: the same values as the same cells of
@@ -158,10 +176,15 @@ pub fn decompress_window(
     limits: &DecodeLimits,
     window: Rect,
 ) -> Result<Decompressed> {
-    decode(bytes, limits, Some(window))
+    decode(bytes, limits, Some(window), &mut |_, _| {})
 }
 
-fn decode(bytes: &[u8], limits: &DecodeLimits, window: Option<Rect>) -> Result<Decompressed> {
+fn decode(
+    bytes: &[u8],
+    limits: &DecodeLimits,
+    window: Option<Rect>,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Result<Decompressed> {
     let parts = codec::read(bytes, limits)?;
     let h = &parts.header;
     let full = Rect {
@@ -178,7 +201,7 @@ fn decode(bytes: &[u8], limits: &DecodeLimits, window: Option<Rect>) -> Result<D
         )));
     }
     let mut values = match &parts.tiles {
-        Some((layout, tiles)) => tiles::solve_tiles(layout, h.r, tiles, win)?,
+        Some((layout, tiles)) => tiles::solve_tiles_progress(layout, h.r, tiles, win, progress)?,
         None => {
             let mut solver = Solver::new(h.rows, h.cols, h.r)?;
             let all = solver.solve(&parts.points.solver_input())?;

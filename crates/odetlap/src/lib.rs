@@ -57,7 +57,10 @@ pub mod terrain;
 pub mod tiles;
 
 pub use codec::{decode_points, inspect, DecodeLimits, FileInfo, Header, PointScheme};
-pub use compress::{compress, decompress, decompress_window, represent, Compressed, Decompressed};
+pub use compress::{
+    compress, decompress, decompress_window, decompress_with_progress, represent, Compressed,
+    Decompressed,
+};
 pub use config::{CompressConfig, InitialSelection, LoopSolves, StopRules, Tiles};
 pub use error::{Error, Result};
 pub use grid::Grid;

@@ -487,17 +487,36 @@ fn solve_tile(layout: &Layout, r: f64, points: &[PointSet], t: usize) -> Result<
 }
 
 /// Reconstructs `window` of a tiled grid from each tile's points (global cells).
+#[cfg(test)]
 pub(crate) fn solve_tiles(
     layout: &Layout,
     r: f64,
     points: &[PointSet],
     window: Rect,
 ) -> Result<Vec<f64>> {
+    solve_tiles_progress(layout, r, points, window, &mut |_, _| {})
+}
+
+/// [`solve_tiles`] calling `progress(tiles solved, tiles to solve)` after each tile row.
+pub(crate) fn solve_tiles_progress(
+    layout: &Layout,
+    r: f64,
+    points: &[PointSet],
+    window: Rect,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Result<Vec<f64>> {
     let mut out = Vec::with_capacity(window.rows() * window.cols());
-    solve_tile_rows(layout, r, points, window, &mut |_, row| {
-        out.extend_from_slice(row);
-        Ok(())
-    })?;
+    solve_tile_rows(
+        layout,
+        r,
+        points,
+        window,
+        &mut |_, row| {
+            out.extend_from_slice(row);
+            Ok(())
+        },
+        progress,
+    )?;
     Ok(out)
 }
 
@@ -510,8 +529,13 @@ pub(crate) fn solve_tile_rows(
     points: &[PointSet],
     window: Rect,
     emit: &mut dyn FnMut(usize, &[f64]) -> Result<()>,
+    progress: &mut dyn FnMut(usize, usize),
 ) -> Result<()> {
     let wc = window.cols();
+    let total = (0..layout.count())
+        .filter(|&t| layout.domain(t).meets(&window))
+        .count();
+    let mut finished = 0;
     let mut solved = vec![false; layout.count()];
     let batch = rayon::current_num_threads().max(1);
     // Accumulated weighted values of rows buf_r0.. of the window.
@@ -545,6 +569,10 @@ pub(crate) fn solve_tile_rows(
                     }
                 }
             }
+        }
+        finished += needed.len();
+        if !needed.is_empty() {
+            progress(finished, total);
         }
         // Rows above the next tile row's domain are final.
         let done = if i + 1 < layout.tr {

@@ -218,3 +218,36 @@ fn damaged_tiled_files_are_errors() {
         Err(Error::Corrupt(_))
     ));
 }
+
+#[test]
+fn decoding_reports_tile_progress_up_to_the_tiles_it_needs() {
+    let grid = terrain(100, 100);
+    let meta = RasterMeta::new(SampleType::I16);
+    let bytes = compress(&grid, &meta, &tiled(32, 8).with_points(300), &mut |_| {})
+        .unwrap()
+        .bytes;
+    let mut seen = Vec::new();
+    let d = decompress_with_progress(&bytes, &DecodeLimits::default(), None, &mut |a, b| {
+        seen.push((a, b))
+    })
+    .unwrap();
+    assert_eq!(seen.last(), Some(&(16, 16)), "4x4 tiles: {seen:?}");
+    assert!(seen.windows(2).all(|w| w[0].0 < w[1].0));
+    assert_eq!(
+        d.grid,
+        decompress(&bytes, &DecodeLimits::default()).unwrap().grid
+    );
+    // A window in one corner needs the corner tile and its neighbours only.
+    let w = Rect {
+        r0: 0,
+        r1: 5,
+        c0: 0,
+        c1: 5,
+    };
+    seen.clear();
+    decompress_with_progress(&bytes, &DecodeLimits::default(), Some(w), &mut |a, b| {
+        seen.push((a, b))
+    })
+    .unwrap();
+    assert_eq!(seen.last(), Some(&(1, 1)), "{seen:?}");
+}
