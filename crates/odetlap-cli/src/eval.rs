@@ -154,13 +154,7 @@ fn pictures(opt: &EvalOpt, dir: &Path, a: &Grid, b: &Grid, sp: &Spacing) -> Resu
     .into_iter()
     .chain(opt.odtl.as_ref().map(|_| "points.png"));
     for file in planned {
-        let path = dir.join(file);
-        if !opt.force && path.exists() {
-            bail!(
-                "{}: already exists (use --force to overwrite)",
-                path.display()
-            );
-        }
+        files::refuse_existing(&dir.join(file), opt.force)?;
     }
     let name = |p: &Path| {
         p.file_name().map_or_else(

@@ -350,18 +350,18 @@ fn finish(opt: &ExperimentOpt, table: Table) -> Result<()> {
 fn chart(what: What, table: &Table) -> (String, Vec<Panel>) {
     let num = |s: &str| s.parse::<f64>().unwrap_or(f64::NAN);
     // The DEMs in the order of the table.
-    let mut dems: Vec<(String, ())> = Vec::new();
+    let mut dems: Vec<String> = Vec::new();
     for r in &table.rows {
-        if !dems.iter().any(|(d, _)| *d == r[0]) {
-            dems.push((r[0].clone(), ()));
+        if !dems.contains(&r[0]) {
+            dems.push(r[0].clone());
         }
     }
-    let names: Vec<String> = dems.iter().map(|(n, _)| short_name(n)).collect();
+    let names: Vec<String> = dems.iter().map(|n| short_name(n)).collect();
     // One value per DEM, from the rows that `pick` accepts.
     let per_dem = |col: usize, pick: &dyn Fn(&Vec<String>) -> bool| -> Vec<(f64, f64)> {
         dems.iter()
             .enumerate()
-            .filter_map(|(i, (d, _))| {
+            .filter_map(|(i, d)| {
                 rows_of(table, d)
                     .find(|r| pick(r))
                     .map(|r| (i as f64, num(&r[col])))
@@ -433,7 +433,7 @@ fn chart(what: What, table: &Table) -> (String, Vec<Panel>) {
         What::Table3 => {
             let panels = dems
                 .iter()
-                .map(|(d, _)| {
+                .map(|d| {
                     let lines = strategies()
                         .iter()
                         .map(|(label, _)| {
@@ -458,7 +458,7 @@ fn chart(what: What, table: &Table) -> (String, Vec<Panel>) {
                 .to_vec();
             let lines = dems
                 .iter()
-                .map(|(d, _)| {
+                .map(|d| {
                     let pts = rows_of(table, d)
                         .next()
                         .map(|r| (0..6).map(|k| (k as f64, num(&r[2 + k]))).collect())
@@ -474,7 +474,7 @@ fn chart(what: What, table: &Table) -> (String, Vec<Panel>) {
         What::Fig9 => {
             let panels = dems
                 .iter()
-                .map(|(d, _)| {
+                .map(|d| {
                     let col = |k: usize| {
                         rows_of(table, d)
                             .map(|r| (num(&r[1]), num(&r[k])))

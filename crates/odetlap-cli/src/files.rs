@@ -35,6 +35,11 @@ pub fn check_output(output: &Path, input: &Path, force: bool) -> Result<()> {
             bail!("{}: the output would overwrite the input", output.display());
         }
     }
+    refuse_existing(output, force)
+}
+
+/// Fails early when `output` exists and `force` is not given.
+pub fn refuse_existing(output: &Path, force: bool) -> Result<()> {
     if !force && output.exists() {
         bail!(
             "{}: already exists (use --force to overwrite)",

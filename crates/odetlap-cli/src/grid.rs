@@ -315,9 +315,7 @@ fn figure2(dir: &Path, force: bool) -> Result<()> {
         outputs.push(dir.join(format!("figure2-r{r}.png")));
     }
     for p in &outputs {
-        if !force && p.exists() {
-            bail!("{}: already exists (use --force to overwrite)", p.display());
-        }
+        files::refuse_existing(p, force)?;
     }
     files::write_atomic(&outputs[0], csv.as_bytes(), force)?;
     let dots = dots(&known, N);

@@ -116,12 +116,7 @@ fn decoded_stats(bytes: &[u8], grid: &Grid, sample_type: SampleType) -> Result<E
         return Ok(compare(grid, &represent(&decoded.grid, sample_type)));
     };
     let h = &parts.header;
-    let full = Rect {
-        r0: 0,
-        r1: h.rows,
-        c0: 0,
-        c1: h.cols,
-    };
+    let full = Rect::whole(h.rows, h.cols);
     let mut acc = StatsAccumulator::default();
     tiles::solve_tile_rows(
         layout,
@@ -187,12 +182,7 @@ fn decode(
 ) -> Result<Decompressed> {
     let parts = codec::read(bytes, limits)?;
     let h = &parts.header;
-    let full = Rect {
-        r0: 0,
-        r1: h.rows,
-        c0: 0,
-        c1: h.cols,
-    };
+    let full = Rect::whole(h.rows, h.cols);
     let win = window.unwrap_or(full);
     if win.r0 >= win.r1 || win.c0 >= win.c1 || win.r1 > h.rows || win.c1 > h.cols {
         return Err(Error::input(format!(

@@ -82,6 +82,15 @@ impl Rect {
     pub fn meets(&self, o: &Rect) -> bool {
         self.r0 < o.r1 && o.r0 < self.r1 && self.c0 < o.c1 && o.c0 < self.c1
     }
+    /// The whole of a `rows` x `cols` grid.
+    pub fn whole(rows: usize, cols: usize) -> Rect {
+        Rect {
+            r0: 0,
+            r1: rows,
+            c0: 0,
+            c1: cols,
+        }
+    }
     /// Whether the cell is inside.
     pub fn holds(&self, r: usize, c: usize) -> bool {
         (self.r0..self.r1).contains(&r) && (self.c0..self.c1).contains(&c)
@@ -373,25 +382,14 @@ pub(crate) fn refine_tiles(
         if valid[t] == 0 {
             return Ok(None);
         }
-        let (core, dom) = (layout.core(t), layout.domain(t));
         let sub = core_grid(grid, layout, t);
         let mut c = config.clone();
         c.stop = stop;
         c.stop.points = point_shares.as_ref().map(|s| s[t]);
         let cap = c.stop.points.unwrap_or(usize::MAX);
         c.initial_points = initial_shares[t].clamp(1, cap);
-        let mut fixed = Vec::new();
-        for u in layout.neighbours(t) {
-            let Some(set) = &done[u] else { continue };
-            for (&cell, &q) in set.cells().iter().zip(set.quantised()) {
-                let (gr, gc) = (cell / layout.cols, cell % layout.cols);
-                if dom.holds(gr, gc) && !core.holds(gr, gc) {
-                    let i = (gr - dom.r0) * dom.cols() + gc - dom.c0;
-                    fixed.push((i, q as f64 * set.z_step()));
-                }
-            }
-        }
-        fixed.sort_unstable_by_key(|p| p.0);
+        // Tile t itself is not done yet: these are its earlier neighbours' points.
+        let fixed = domain_points(layout, t, |u| done[u].as_ref());
         refine_with_fixed(&sub, sample_type, &c, z_step, &fixed, &mut |_| {}).map(Some)
     };
     let batch = rayon::current_num_threads().max(1);
@@ -456,23 +454,35 @@ thread_local! {
     static SOLVER: RefCell<Option<Solver>> = const { RefCell::new(None) };
 }
 
-/// Solves the domain of tile `t` with every point inside it.
-fn solve_tile(layout: &Layout, r: f64, points: &[PointSet], t: usize) -> Result<Option<Vec<f64>>> {
+/// The points (domain-local cell, value) inside the domain of tile `t` of the sets that
+/// `set_of` gives for `t` and its neighbours, in cell order.
+fn domain_points<'a>(
+    layout: &Layout,
+    t: usize,
+    set_of: impl Fn(usize) -> Option<&'a PointSet>,
+) -> Vec<(usize, f64)> {
     let dom = layout.domain(t);
-    let mut local: Vec<(usize, f64)> = Vec::new();
-    for u in layout.neighbours(t) {
-        for (&cell, &q) in points[u].cells().iter().zip(points[u].quantised()) {
+    let mut local = Vec::new();
+    for set in layout.neighbours(t).filter_map(set_of) {
+        for (&cell, &q) in set.cells().iter().zip(set.quantised()) {
             let (gr, gc) = (cell / layout.cols, cell % layout.cols);
             if dom.holds(gr, gc) {
                 let i = (gr - dom.r0) * dom.cols() + gc - dom.c0;
-                local.push((i, q as f64 * points[u].z_step()));
+                local.push((i, q as f64 * set.z_step()));
             }
         }
     }
+    local.sort_unstable_by_key(|p| p.0);
+    local
+}
+
+/// Solves the domain of tile `t` with every point inside it.
+fn solve_tile(layout: &Layout, r: f64, points: &[PointSet], t: usize) -> Result<Option<Vec<f64>>> {
+    let dom = layout.domain(t);
+    let local = domain_points(layout, t, |u| Some(&points[u]));
     if local.is_empty() {
         return Ok(None);
     }
-    local.sort_unstable_by_key(|p| p.0);
     SOLVER.with(|cell| {
         let mut slot = cell.borrow_mut();
         let fits = slot
