@@ -1,5 +1,6 @@
 //! `odetlap bench [DEM...]`: seconds and peak memory of compression and decompression,
-//! one thread, printed as a table. Without files, a built-in 400x400 synthetic terrain.
+//! printed as a table (on `--threads` threads, all cores by default). Without files, a
+//! built-in 400x400 synthetic terrain; `--synthetic ROWSxCOLS` makes a larger one.
 //! Build with `--release`: debug timings mean nothing.
 
 use crate::config_opt::ConfigOpt;
@@ -12,9 +13,17 @@ use std::time::Instant;
 
 /// Flags of `bench`.
 #[derive(Args, Debug)]
+#[command(args_conflicts_with_subcommands = true)]
 pub struct BenchOpt {
+    /// `rd`: the rate-distortion sweep under byte budgets.
+    #[command(subcommand)]
+    pub mode: Option<BenchMode>,
     /// Rasters to measure [default: a built-in 400x400 synthetic terrain].
     pub inputs: Vec<PathBuf>,
+    /// Measure a synthetic terrain of this size (made in memory, for example
+    /// 10000x10000) instead of the built-in 400x400 one.
+    #[arg(long, value_name = "ROWSxCOLS")]
+    pub synthetic: Option<String>,
     /// Decompressions to time per file (the fastest is reported).
     #[arg(long, default_value_t = 3)]
     pub repeat: usize,
@@ -29,6 +38,10 @@ pub struct BenchOpt {
     pub config: ConfigOpt,
 }
 
+fn mib(m: Option<f64>) -> String {
+    m.map_or("-".into(), |m| format!("{m:.0}"))
+}
+
 /// Peak resident memory of this process so far, in MiB (Linux; `None` elsewhere).
 fn peak_rss_mib() -> Option<f64> {
     let status = std::fs::read_to_string("/proc/self/status").ok()?;
@@ -37,13 +50,27 @@ fn peak_rss_mib() -> Option<f64> {
     Some(kb / 1024.0)
 }
 
+/// Benchmarks other than the default table.
+#[derive(clap::Subcommand, Debug)]
+pub enum BenchMode {
+    /// Rate-distortion sweep of the fitted method under byte budgets, beside peer codecs.
+    Rd(crate::rd::RdOpt),
+}
+
 pub fn run(opt: BenchOpt) -> Result<()> {
+    if let Some(BenchMode::Rd(rd)) = opt.mode {
+        return crate::rd::run(rd);
+    }
     let config = opt.config.to_config();
     let mut cases = Vec::new();
-    if opt.inputs.is_empty() {
-        let grid = odetlap::synthetic::fractal_terrain(400, 400, 800.0, 7);
+    if opt.inputs.is_empty() || opt.synthetic.is_some() {
+        let (rows, cols) = match &opt.synthetic {
+            Some(s) => crate::grid::parse_size(s).context("--synthetic")?,
+            None => (400, 400),
+        };
+        let grid = odetlap::synthetic::fractal_terrain(rows, cols, 800.0, 7);
         cases.push((
-            "synthetic 400x400".to_string(),
+            format!("synthetic {rows}x{cols}"),
             grid,
             RasterMeta::new(SampleType::I16),
         ));
@@ -60,7 +87,7 @@ pub fn run(opt: BenchOpt) -> Result<()> {
         return select(&opt, &config, cases);
     }
     println!(
-        "{:<40} {:>9} {:>6} {:>7} {:>7} {:>8} {:>8} {:>8} {:>10} {:>10} {:>9}",
+        "{:<40} {:>9} {:>6} {:>7} {:>7} {:>8} {:>8} {:>8} {:>10} {:>10} {:>10} {:>9}",
         "input",
         "cells",
         "points",
@@ -71,16 +98,18 @@ pub fn run(opt: BenchOpt) -> Result<()> {
         "max",
         "compress s",
         "decomp. s",
+        "comp. MiB",
         "peak MiB"
     );
     let mut csv = String::from(
-        "input,cells,points,bytes,ratio,rms,mean_abs,max_abs,compress_s,decompress_s\n",
+        "input,cells,points,bytes,ratio,rms,mean_abs,max_abs,compress_s,decompress_s,compress_peak_mib,peak_mib\n",
     );
     for (name, grid, meta) in cases {
         let t = Instant::now();
         let out = odetlap::compress(&grid, &meta, &config, &mut |_| {})
             .with_context(|| format!("compressing {name}"))?;
         let compress_s = t.elapsed().as_secs_f64();
+        let compress_peak = peak_rss_mib();
         let mut decompress_s = f64::INFINITY;
         for _ in 0..opt.repeat.max(1) {
             let t = Instant::now();
@@ -91,7 +120,7 @@ pub fn run(opt: BenchOpt) -> Result<()> {
         let ratio = (grid.len() * 2) as f64 / out.bytes.len() as f64;
         let s = &out.stats;
         println!(
-            "{:<40} {:>9} {:>6} {:>7} {:>7.1} {:>8.3} {:>8.3} {:>8.3} {:>10.2} {:>10.3} {:>9}",
+            "{:<40} {:>9} {:>6} {:>7} {:>7.1} {:>8.3} {:>8.3} {:>8.3} {:>10.2} {:>10.3} {:>10} {:>9}",
             name,
             grid.len(),
             out.points,
@@ -102,23 +131,29 @@ pub fn run(opt: BenchOpt) -> Result<()> {
             s.max_abs,
             compress_s,
             decompress_s,
-            peak_rss_mib().map_or("-".into(), |m| format!("{m:.0}"))
+            mib(compress_peak),
+            mib(peak_rss_mib())
         );
         csv.push_str(&format!(
-            "{name},{},{},{},{ratio:.2},{:.4},{:.4},{:.4},{compress_s:.3},{decompress_s:.4}\n",
+            "{name},{},{},{},{ratio:.2},{:.4},{:.4},{:.4},{compress_s:.3},{decompress_s:.4},{},{}\n",
             grid.len(),
             out.points,
             out.bytes.len(),
             s.rms,
             s.mean_abs,
-            s.max_abs
+            s.max_abs,
+            mib(compress_peak),
+            mib(peak_rss_mib())
         ));
     }
     if let Some(path) = &opt.csv {
         files::write_atomic(path, csv.as_bytes(), true)?;
     }
     println!(
-        "(one thread; decompression: fastest of {}; peak memory: of the whole process so far)",
+        "({} thread(s); decompression: fastest of {}; comp. MiB: peak resident memory after \
+         compression, peak MiB: after decompression, both of the whole process so far, the \
+         input grid included)",
+        rayon::current_num_threads(),
         opt.repeat.max(1)
     );
     Ok(())

@@ -102,6 +102,7 @@ fn stop_text(s: StopReason) -> &'static str {
         StopReason::Points => "point budget reached",
         StopReason::Iterations => "iteration count reached",
         StopReason::Exhausted => "no cell left to add",
+        StopReason::Settings => "fitted points placed",
         _ => "stopped",
     }
 }

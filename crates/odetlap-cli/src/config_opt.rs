@@ -1,7 +1,9 @@
 //! The compression flags and their one translation into a library `CompressConfig`.
 
 use clap::Args;
-use odetlap::{CompressConfig, InitialSelection, LoopSolves, PointScheme, Tiles, Tiling};
+use odetlap::{
+    CompressConfig, FitParams, InitialSelection, LoopSolves, Method, PointScheme, Tiles, Tiling,
+};
 
 /// Flags that shape the compression (defaults: the paper's Table 2).
 #[derive(Args, Debug, Clone)]
@@ -64,6 +66,43 @@ pub struct ConfigOpt {
     /// side), `off`, or `SIZE[,MARGIN]` (margin default SIZE/8).
     #[arg(long, value_name = "auto|off|SIZE[,MARGIN]", default_value = "auto", value_parser = parse_tiles)]
     pub tiles: Tiles,
+    /// `paper`: the published method (format 1, or 2 tiled). `fitted`: a lattice plus
+    /// extra points with least-squares values, range coded (format 3; not tiled yet).
+    /// --max-error and --bytes imply fitted.
+    #[arg(long, value_enum, default_value_t = MethodOpt::Paper)]
+    pub method: MethodOpt,
+    /// Fitted method: cells between lattice lines [default: 6, or searched under --bytes
+    /// or --max-error, the extra points then scaled to a tenth of the lattice].
+    #[arg(long, value_name = "CELLS")]
+    pub lattice: Option<f64>,
+    /// Fitted method: extra points where the error is largest.
+    #[arg(long, value_name = "N", default_value_t = 400)]
+    pub extras: usize,
+    /// Fitted method: rounds in which the extra points are added.
+    #[arg(long, value_name = "N", default_value_t = 2)]
+    pub rounds: usize,
+    /// Fitted method: quantisation step of the fitted values (grid units) [default: twice
+    /// the RMS error of the fitted surface].
+    #[arg(long, value_name = "STEP", allow_negative_numbers = true)]
+    pub value_step: Option<f64>,
+    /// Largest file in bytes: the fitted method searches lattice, extra points and error
+    /// bound for the smallest RMS² x max error that fits (with --max-error: the smallest
+    /// RMS within the bound). Implies --method fitted.
+    #[arg(long, value_name = "N")]
+    pub bytes: Option<usize>,
+    /// Guarantee: every valid cell of the decoded grid within E of the original (a
+    /// correction layer is added and the file is decoded and checked before it is written).
+    #[arg(long, value_name = "E", allow_negative_numbers = true)]
+    pub max_error: Option<f64>,
+}
+
+/// How points are chosen and stored.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq)]
+pub enum MethodOpt {
+    /// The paper's method.
+    Paper,
+    /// Lattice plus extra points, fitted values, range coding.
+    Fitted,
 }
 
 fn parse_tiles(s: &str) -> Result<Tiles, String> {
@@ -141,6 +180,20 @@ impl ConfigOpt {
         c.z_step = self.z_step;
         c.scheme = PointScheme::from_number(self.scheme).expect("clap checks the range");
         c = c.with_tiles(self.tiles);
+        if self.method == MethodOpt::Fitted || self.max_error.is_some() || self.bytes.is_some() {
+            let mut f = FitParams::default()
+                .with_extras(self.extras)
+                .with_rounds(self.rounds);
+            if let Some(s) = self.lattice {
+                f = f.with_spacing(s);
+            }
+            if let Some(q) = self.value_step {
+                f = f.with_value_step(q);
+            }
+            c = c.with_method(Method::Fitted(f));
+        }
+        c.max_error = self.max_error;
+        c.bytes = self.bytes;
         c = c.with_solves(match self.solves {
             Solves::Exact => LoopSolves::Exact,
             Solves::Windowed => LoopSolves::Windowed {

@@ -238,6 +238,7 @@ pub fn run_experiment(opt: ExperimentOpt) -> Result<()> {
                 c.initial = InitialSelection::Tin;
                 let out = odetlap::compress(grid, meta, &c, &mut |_| {}).with_context(ctx)?;
                 let info = odetlap::inspect(&out.bytes)?;
+                let split = info.point_split.unwrap_or_default();
                 let (lo, hi) = grid.range().unwrap_or((0.0, 0.0));
                 let s = out.stats;
                 table.rows.push(vec![
@@ -246,8 +247,8 @@ pub fn run_experiment(opt: ExperimentOpt) -> Result<()> {
                     f(s.rms),
                     f(s.mean_abs),
                     f(s.max_abs),
-                    info.point_split.0.to_string(),
-                    info.point_split.1.to_string(),
+                    split.0.to_string(),
+                    split.1.to_string(),
                     out.bytes.len().to_string(),
                     format!("{:.1}", (grid.len() * 2) as f64 / out.bytes.len() as f64),
                 ]);

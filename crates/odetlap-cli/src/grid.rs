@@ -126,7 +126,7 @@ impl Target {
             });
         }
         if let Some(size) = &opt.size {
-            let (rows, cols) = parse_size(size)?;
+            let (rows, cols) = parse_size(size).context("--size")?;
             return Ok(Target {
                 rows,
                 cols,
@@ -145,7 +145,7 @@ impl Target {
     }
 }
 
-fn parse_size(s: &str) -> Result<(usize, usize)> {
+pub(crate) fn parse_size(s: &str) -> Result<(usize, usize)> {
     let parse = || -> Option<(usize, usize)> {
         let (r, c) = s.split_once(['x', 'X'])?;
         Some((r.trim().parse().ok()?, c.trim().parse().ok()?))
@@ -154,7 +154,7 @@ fn parse_size(s: &str) -> Result<(usize, usize)> {
         Some((r, c)) if r > 0 && c > 0 && r.checked_mul(c).is_some_and(|n| n <= 1 << 28) => {
             Ok((r, c))
         }
-        _ => bail!("--size {s:?}: expected ROWSxCOLS, for example 400x300"),
+        _ => bail!("{s:?}: expected ROWSxCOLS (at most 2^28 cells), for example 400x300"),
     }
 }
 

@@ -40,8 +40,8 @@ pub fn run(opt: InfoOpt) -> Result<()> {
             "scheme": h.scheme.number(),
             "georef_tags": info.georef_tags,
             "section_bytes": sections,
-            "xy_bytes_alone": info.point_split.0,
-            "z_bytes_alone": info.point_split.1,
+            "xy_bytes_alone": info.point_split.map(|s| s.0),
+            "z_bytes_alone": info.point_split.map(|s| s.1),
             "total_bytes": info.total_bytes,
             "tiles": info.tiles.map(|(t, n)| serde_json::json!({"count": n, "size": t.size, "margin": t.margin})),
             "ratio": (cells * 2) as f64 / info.total_bytes as f64,
@@ -56,12 +56,19 @@ pub fn run(opt: InfoOpt) -> Result<()> {
             None => println!("nodata      none"),
         }
         println!("points      {}", h.points);
-        println!(
-            "parameters  R = {}, z step = {}, point scheme {}",
-            h.r,
-            h.z_step,
-            h.scheme.number()
-        );
+        if info.point_split.is_some() {
+            println!(
+                "parameters  R = {}, z step = {}, point scheme {}",
+                h.r,
+                h.z_step,
+                h.scheme.number()
+            );
+        } else {
+            println!(
+                "parameters  R = {}, fitted values in steps of {}",
+                h.r, h.z_step
+            );
+        }
         println!("georef      {} tags", info.georef_tags);
         if let Some((t, n)) = info.tiles {
             println!(
@@ -72,10 +79,9 @@ pub fn run(opt: InfoOpt) -> Result<()> {
         for (tag, n) in &info.sections {
             println!("section     {tag}  {n} bytes");
         }
-        println!(
-            "points      positions {} bytes, values {} bytes (each compressed alone)",
-            info.point_split.0, info.point_split.1
-        );
+        if let Some((xy, z)) = info.point_split {
+            println!("points      positions {xy} bytes, values {z} bytes (each compressed alone)");
+        }
         println!(
             "total       {} bytes (ratio {:.1}:1 against 2 bytes a cell)",
             info.total_bytes,

@@ -13,6 +13,7 @@ mod experiment;
 mod files;
 mod grid;
 mod info;
+mod rd;
 mod render;
 
 use clap::{Parser, Subcommand};
@@ -43,7 +44,7 @@ enum Command {
     /// Build a raster from scattered XYZ points and contour lines (or the paper's Figure 2).
     Grid(grid::GridOpt),
     /// Time compression and decompression (build with --release) and print a table.
-    Bench(bench::BenchOpt),
+    Bench(Box<bench::BenchOpt>),
     /// The paper's experiments (Tables 1-3, Figures 7 and 9) on any DEMs, as tables and CSV.
     Experiment(experiment::ExperimentOpt),
 }
@@ -75,7 +76,7 @@ fn run(command: Command) -> anyhow::Result<()> {
         Command::Eval(o) => eval::run(o),
         Command::Info(o) => info::run(o),
         Command::Demo(o) => demo::run(o),
-        Command::Bench(o) => bench::run(o),
+        Command::Bench(o) => bench::run(*o),
         Command::Grid(o) => grid::run(o),
         Command::Experiment(o) => experiment::run_experiment(o),
     }

@@ -2,11 +2,13 @@
 //! glued together.
 
 use crate::codec::{self, Content, DecodeLimits, Header};
-use crate::config::CompressConfig;
+use crate::config::{CompressConfig, FitParams, Method};
 use crate::error::{Error, Result};
+use crate::fit;
 use crate::grid::Grid;
 use crate::meta::{RasterMeta, SampleType};
 use crate::metrics::{compare, ErrorStats, StatsAccumulator};
+use crate::points::PointSet;
 use crate::refine::{refine, IterationStats, StopReason};
 use crate::solver::Solver;
 use crate::tiles::{self, Layout, Rect};
@@ -64,7 +66,20 @@ pub fn compress(
     let z_step = config.z_step_for(meta.sample_type);
     let void = grid.void_mask();
     let mask = void.iter().any(|&v| v).then_some(&void[..]);
-    let (bytes, points, history, stop) = match config.tiles.for_grid(grid.rows(), grid.cols()) {
+    let tiling = config.tiles.for_grid(grid.rows(), grid.cols());
+    if let (Method::Fitted(params), None) = (config.method, tiling) {
+        return compress_fitted(grid, meta, config, &params, mask, progress);
+    }
+    if let (Some(e), Some(tiling)) = (config.max_error, tiling) {
+        return compress_tiled_bounded(grid, meta, config, e, tiling, mask, progress);
+    }
+    if config.bytes.is_some() {
+        return Err(Error::config(
+            "a byte budget needs the fitted method, which does not tile yet: \
+             grids over 512 cells a side need --tiles off",
+        ));
+    }
+    let (bytes, points, history, stop) = match tiling {
         None => {
             let refinement = refine(grid, meta.sample_type, config, z_step, progress)?;
             let bytes = codec::write(
@@ -107,6 +122,372 @@ pub fn compress(
     })
 }
 
+/// [`compress`] of a tiled grid within error `e`: the paper's tiled points (by default a
+/// lattice at the fitted method's spacing, no refinement: the correction layer does the
+/// rest) and a correction layer over the blended surface (format version 3).
+fn compress_tiled_bounded(
+    grid: &Grid,
+    meta: &RasterMeta,
+    config: &CompressConfig,
+    e: f64,
+    tiling: tiles::Tiling,
+    mask: Option<&[bool]>,
+    progress: &mut dyn FnMut(&IterationStats),
+) -> Result<Compressed> {
+    config.validate()?;
+    tiling.validate()?;
+    let spacing = match config.method {
+        Method::Fitted(p) => p.spacing,
+        Method::Paper => None,
+    }
+    .unwrap_or(FitParams::DEFAULT_SPACING);
+    let mut c = config.clone();
+    if c.stop == crate::config::StopRules::default() {
+        let nodes = fit::lattice_for(grid.rows(), grid.cols(), spacing)?;
+        c.initial = crate::config::InitialSelection::Lattice;
+        c.initial_points = (nodes.mr * nodes.mc).min(grid.valid_count()).max(1);
+        c.stop.iterations = Some(0);
+    }
+    let z_step = c.z_step_for(meta.sample_type);
+    let layout = Layout::new(grid.rows(), grid.cols(), tiling);
+    let tiled = tiles::refine_tiles(grid, meta.sample_type, &c, z_step, &layout, progress)?;
+    let full = Rect::whole(grid.rows(), grid.cols());
+    let surface = tiles::solve_tiles_progress(&layout, c.r, &tiled.points, full, &mut |_, _| {})?;
+    let max_abs = largest_magnitude(grid);
+    let step = fit::correction_step(e, meta.sample_type, max_abs)?;
+    let k = fit::corrections(grid, &surface, meta.sample_type, e, step)?;
+    drop(surface);
+    let bytes = codec::write(
+        (grid.rows(), grid.cols()),
+        c.r,
+        meta,
+        mask,
+        Content::TiledCorrected(&layout, &tiled.points, (step, &k)),
+        c.scheme,
+        z_step,
+    );
+    drop(k);
+    let stats = decoded_stats(&bytes, grid, meta.sample_type)?;
+    if stats.max_abs > e {
+        return Err(Error::Solver(format!(
+            "the decoded file is {} from the original, over the bound {e}: not written",
+            stats.max_abs
+        )));
+    }
+    Ok(Compressed {
+        bytes,
+        points: tiled.points.iter().map(PointSet::len).sum(),
+        history: tiled.history,
+        stop: tiled.stop,
+        stats,
+    })
+}
+
+/// The largest |value| of the valid cells (0 when there is none).
+fn largest_magnitude(grid: &Grid) -> f64 {
+    grid.values()
+        .iter()
+        .filter(|v| !v.is_nan())
+        .fold(0.0f64, |m, v| m.max(v.abs()))
+}
+
+/// One encoding of the fitted method: its file and its error, as decoded and written.
+struct Candidate {
+    bytes: Vec<u8>,
+    points: usize,
+    stats: ErrorStats,
+}
+
+/// A fitted point set, quantised, with the surface the decoder will solve from it.
+struct Base {
+    lattice: crate::codec::Lattice,
+    points: PointSet,
+    surface: Vec<f64>,
+}
+
+/// [`compress`] with [`Method::Fitted`] on a grid that is not tiled.
+fn compress_fitted(
+    grid: &Grid,
+    meta: &RasterMeta,
+    config: &CompressConfig,
+    params: &FitParams,
+    mask: Option<&[bool]>,
+    progress: &mut dyn FnMut(&IterationStats),
+) -> Result<Compressed> {
+    config.validate()?;
+    let mut solver = Solver::new(grid.rows(), grid.cols(), config.r)?;
+    let mut history = Vec::new();
+    let max_abs = largest_magnitude(grid);
+    let st = meta.sample_type;
+    let mut base_for = |spacing: f64, history: &mut Vec<IterationStats>| -> Result<Base> {
+        let mut p = *params;
+        if p.spacing.is_none() && (config.bytes.is_some() || config.max_error.is_some()) {
+            // Searches scale the extra points with the lattice.
+            let lat = fit::lattice_for(grid.rows(), grid.cols(), spacing)?;
+            p.extras = lat.mr * lat.mc / 10;
+        }
+        p.spacing = Some(spacing);
+        let set = fit::choose(grid, &mut solver, &p, &mut |s| {
+            history.push(*s);
+            progress(s);
+        })?;
+        let fitted_rms = history.last().map_or(0.0, |h| h.stats.rms);
+        let q = p
+            .value_step
+            .unwrap_or_else(|| (2.0 * fitted_rms).max(if st.is_integer() { 1.0 } else { 1e-3 }));
+        let values = set
+            .values
+            .iter()
+            .map(|v| {
+                let k = (v / q).round();
+                if k.abs() > i32::MAX as f64 {
+                    Err(Error::input(format!(
+                        "fitted value {v} does not fit in 32 bits at value step {q}"
+                    )))
+                } else {
+                    Ok(k as i64)
+                }
+            })
+            .collect::<Result<Vec<_>>>()?;
+        let points = PointSet::new(set.cells, values, q)?;
+        let surface = solver.solve(&points.solver_input())?;
+        Ok(Base {
+            lattice: set.lattice,
+            points,
+            surface,
+        })
+    };
+    let file = |base: &Base, corrections: Option<(f64, &[i64])>| {
+        codec::write(
+            (grid.rows(), grid.cols()),
+            config.r,
+            meta,
+            mask,
+            Content::Fitted(&base.lattice, &base.points, corrections),
+            config.scheme,
+            base.points.z_step(),
+        )
+    };
+    // The file of `base` with every cell brought within `e`, and its error.
+    let bounded = |base: &Base, e: Option<f64>| -> Result<Candidate> {
+        let corrections = match e {
+            None => None,
+            Some(e) => {
+                let step = fit::correction_step(e, st, max_abs)?;
+                Some((step, fit::corrections(grid, &base.surface, st, e, step)?))
+            }
+        };
+        let bytes = file(base, corrections.as_ref().map(|(s, k)| (*s, &k[..])));
+        let mut acc = StatsAccumulator::default();
+        for (i, (&t, &z)) in grid.values().iter().zip(&base.surface).enumerate() {
+            let z = match &corrections {
+                Some((step, k)) => z + step * k[i] as f64,
+                None => z,
+            };
+            acc.add(
+                t,
+                if t.is_nan() {
+                    f64::NAN
+                } else {
+                    st.represent(z)
+                },
+            );
+        }
+        Ok(Candidate {
+            bytes,
+            points: base.points.len(),
+            stats: acc.finish(),
+        })
+    };
+    let best = match (config.bytes, config.max_error) {
+        (None, None) => {
+            let s = params.spacing.unwrap_or(FitParams::DEFAULT_SPACING);
+            bounded(&base_for(s, &mut history)?, None)?
+        }
+        (None, Some(e)) => match params.spacing {
+            Some(s) => bounded(&base_for(s, &mut history)?, Some(e))?,
+            None => smallest_within(
+                e,
+                FitParams::DEFAULT_SPACING,
+                &mut base_for,
+                &bounded,
+                &mut history,
+            )?,
+        },
+        (Some(budget), e) => search_bytes(
+            grid,
+            budget,
+            e,
+            params.spacing,
+            st,
+            &mut base_for,
+            &bounded,
+            &mut history,
+        )?,
+    };
+    let stats = decoded_stats(&best.bytes, grid, st)?;
+    if stats != best.stats {
+        return Err(Error::Solver(format!(
+            "the decoded file differs from the encoder's surface (max error {} against {}): not written",
+            stats.max_abs, best.stats.max_abs
+        )));
+    }
+    if let Some(e) = config.max_error {
+        if stats.max_abs > e {
+            return Err(Error::Solver(format!(
+                "the decoded file is {} from the original, over the bound {e}: not written",
+                stats.max_abs
+            )));
+        }
+    }
+    Ok(Compressed {
+        bytes: best.bytes,
+        points: best.points,
+        history,
+        stop: StopReason::Settings,
+        stats,
+    })
+}
+
+/// The best file within `budget` bytes: lattices from coarse to fine (the spacing first
+/// guessed from the budget, or only `fixed`), each with the smallest error bound whose correction layer
+/// still fits (or the bound `e` when given); the best is the smallest RMS² · max (the
+/// smallest RMS under a given bound): RMS counts twice, the max once.
+#[allow(clippy::too_many_arguments)] // the search's inputs and the closures it shares
+fn search_bytes(
+    grid: &Grid,
+    budget: usize,
+    e: Option<f64>,
+    fixed: Option<f64>,
+    st: SampleType,
+    base_for: &mut dyn FnMut(f64, &mut Vec<IterationStats>) -> Result<Base>,
+    bounded: &dyn Fn(&Base, Option<f64>) -> Result<Candidate>,
+    history: &mut Vec<IterationStats>,
+) -> Result<Candidate> {
+    let side = grid.rows().max(grid.cols()) as f64;
+    // About 6 bits a lattice node (with its share of extra points) fill the budget.
+    let nodes = (budget as f64 * 8.0 / 6.0).max(4.0);
+    let mut spacing = fixed.unwrap_or(((grid.len() as f64 / nodes).sqrt() * 1.2).clamp(1.0, side));
+    let mut best: Option<(f64, Candidate)> = None;
+    let mut smallest = usize::MAX;
+    let mut went_coarser = false;
+    for _ in 0..8 {
+        let base = base_for(spacing, history)?;
+        let plain = bounded(&base, None)?;
+        smallest = smallest.min(plain.bytes.len());
+        if plain.bytes.len() > budget {
+            if best.is_none() && spacing < side && fixed.is_none() {
+                spacing = (spacing * 1.5).min(side);
+                went_coarser = true;
+                continue;
+            }
+            break;
+        }
+        let candidate = match e {
+            Some(e) => Some(bounded(&base, Some(e))?).filter(|c| c.bytes.len() <= budget),
+            None => Some(tightest(&base, budget, st, bounded, plain)?),
+        };
+        let mut worse = false;
+        if let Some(c) = candidate {
+            let score = match e {
+                Some(_) => c.stats.rms,
+                None => c.stats.rms * c.stats.rms * c.stats.max_abs,
+            };
+            match &best {
+                Some((b, _)) if score >= *b => worse = true,
+                _ => best = Some((score, c)),
+            }
+        }
+        // Finer lattices leave less room for the correction layer; past the best, stop.
+        if went_coarser || worse || spacing <= 1.0 || fixed.is_some() {
+            break;
+        }
+        spacing = (spacing / 1.15).max(1.0);
+    }
+    best.map(|b| b.1).ok_or_else(|| {
+        Error::config(format!(
+            "no file fits in {budget} bytes{}: the smallest tried takes {smallest}",
+            e.map_or(String::new(), |e| format!(" within error {e}"))
+        ))
+    })
+}
+
+/// The smallest file within error `e`: the lattice spacing is walked from `start`, coarser
+/// while files shrink, else finer while they shrink.
+fn smallest_within(
+    e: f64,
+    start: f64,
+    base_for: &mut dyn FnMut(f64, &mut Vec<IterationStats>) -> Result<Base>,
+    bounded: &dyn Fn(&Base, Option<f64>) -> Result<Candidate>,
+    history: &mut Vec<IterationStats>,
+) -> Result<Candidate> {
+    const STEP: f64 = 1.35;
+    let mut best = bounded(&base_for(start, history)?, Some(e))?;
+    for factor in [STEP, 1.0 / STEP] {
+        let mut spacing = start;
+        let mut moved = false;
+        for _ in 0..4 {
+            spacing *= factor;
+            if spacing < 1.0 {
+                break;
+            }
+            let c = bounded(&base_for(spacing, history)?, Some(e))?;
+            if c.bytes.len() >= best.bytes.len() {
+                break;
+            }
+            best = c;
+            moved = true;
+        }
+        if moved {
+            break;
+        }
+    }
+    Ok(best)
+}
+
+/// The file of `base` with the smallest error bound that fits in `budget` bytes
+/// (`plain`, the file without corrections, already fits).
+fn tightest(
+    base: &Base,
+    budget: usize,
+    st: SampleType,
+    bounded: &dyn Fn(&Base, Option<f64>) -> Result<Candidate>,
+    plain: Candidate,
+) -> Result<Candidate> {
+    let top = plain.stats.max_abs;
+    let (mut lo, mut hi) = (0.0f64, top);
+    let mut best: Option<Candidate> = None;
+    for _ in 0..14 {
+        let mid = if st.is_integer() {
+            ((lo + hi) / 2.0).floor()
+        } else {
+            (lo + hi) / 2.0
+        };
+        if mid >= hi || (st.is_integer() && hi - lo < 1.0) {
+            break;
+        }
+        let c = match bounded(base, Some(mid)) {
+            Ok(c) => c,
+            // A bound the written type cannot hold: tighter ones cannot either.
+            Err(Error::InvalidConfig(_)) => {
+                lo = mid;
+                continue;
+            }
+            Err(err) => return Err(err),
+        };
+        if c.bytes.len() <= budget {
+            hi = mid;
+            best = Some(c);
+        } else {
+            lo = mid;
+        }
+    }
+    Ok(match best {
+        Some(c) if c.stats.max_abs < top => c,
+        _ => plain,
+    })
+}
+
 /// The error figures of the file's decoding against `grid`, as written in `sample_type`:
 /// tiled files are decoded band by band, so no second full-size grid is held.
 fn decoded_stats(bytes: &[u8], grid: &Grid, sample_type: SampleType) -> Result<ErrorStats> {
@@ -127,6 +508,10 @@ fn decoded_stats(bytes: &[u8], grid: &Grid, sample_type: SampleType) -> Result<E
             for (c, &v) in row.iter().enumerate() {
                 let i = gr * h.cols + c;
                 let void = parts.mask.as_ref().is_some_and(|m| m[i]);
+                let v = match &parts.corrections {
+                    Some((step, k)) => v + step * k[i] as f64,
+                    None => v,
+                };
                 let v = if void {
                     f64::NAN
                 } else {
@@ -204,6 +589,12 @@ fn decode(
             }
         }
     };
+    if let Some((step, k)) = &parts.corrections {
+        for (i, v) in values.iter_mut().enumerate() {
+            let (r, c) = (win.r0 + i / win.cols(), win.c0 + i % win.cols());
+            *v += step * k[r * h.cols + c] as f64;
+        }
+    }
     if let Some(mask) = &parts.mask {
         for (k, v) in values.iter_mut().enumerate() {
             let (r, c) = (win.r0 + k / win.cols(), win.c0 + k % win.cols());

@@ -49,6 +49,101 @@ pub enum LoopSolves {
     },
 }
 
+/// How the points and their values are chosen and stored.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
+pub enum Method {
+    /// The paper: an initial set and greedy refinement, the original elevations stored,
+    /// point schemes and bzip2 (format version 1, or 2 when tiled).
+    Paper,
+    /// Beyond the paper: a lattice plus extra points where the error stays large, values
+    /// fitted by least squares over every valid cell, quantised and range coded (format
+    /// version 3; grids that are tiled fall back to [`Method::Paper`] for now).
+    Fitted(FitParams),
+}
+
+/// Settings of [`Method::Fitted`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
+pub struct FitParams {
+    /// Cells between lattice lines (the lines at the borders included), at least 1.
+    /// Default: `None`: [`FitParams::DEFAULT_SPACING`], or searched when a byte budget or
+    /// an error bound is set (and then the extra points scale with the lattice).
+    pub spacing: Option<f64>,
+    /// Extra points, in cells of the largest error. Default: 400.
+    pub extras: usize,
+    /// Rounds in which the extra points are added, values refitted after each. Default: 2.
+    pub rounds: usize,
+    /// Forbidden zone among the extra points of one round (Chebyshev cells). Default: 3.
+    pub zone: usize,
+    /// Quantisation step of the fitted values, in grid units. Default: `None`, twice the
+    /// RMS error of the fitted surface (so the quantisation adds little error).
+    pub value_step: Option<f64>,
+    /// Conjugate-gradient iterations per fit, at most. Default: 15.
+    pub fit_iterations: usize,
+}
+
+impl Default for FitParams {
+    fn default() -> Self {
+        Self {
+            spacing: None,
+            extras: 400,
+            rounds: 2,
+            zone: 3,
+            value_step: None,
+            fit_iterations: 15,
+        }
+    }
+}
+
+impl FitParams {
+    /// Lattice spacing when none is given and nothing is searched.
+    pub const DEFAULT_SPACING: f64 = 6.0;
+
+    /// Sets the lattice spacing (cells between lines).
+    pub fn with_spacing(mut self, cells: f64) -> Self {
+        self.spacing = Some(cells);
+        self
+    }
+    /// Sets the number of extra points.
+    pub fn with_extras(mut self, n: usize) -> Self {
+        self.extras = n;
+        self
+    }
+    /// Sets the rounds of extra points.
+    pub fn with_rounds(mut self, n: usize) -> Self {
+        self.rounds = n;
+        self
+    }
+    /// Sets the quantisation step of the values.
+    pub fn with_value_step(mut self, q: f64) -> Self {
+        self.value_step = Some(q);
+        self
+    }
+
+    /// Checks every field.
+    pub fn validate(&self) -> Result<()> {
+        if let Some(s) = self.spacing {
+            if !(s.is_finite() && s >= 1.0) {
+                return Err(Error::config(format!(
+                    "lattice spacing must be >= 1 cell (was {s})"
+                )));
+            }
+        }
+        if let Some(q) = self.value_step {
+            if !(q.is_finite() && q > 0.0) {
+                return Err(Error::config(format!(
+                    "value step must be finite and > 0 (was {q})"
+                )));
+            }
+        }
+        if self.extras > 0 && self.rounds == 0 {
+            return Err(Error::config("extra points need at least one round"));
+        }
+        Ok(())
+    }
+}
+
 /// Whether a grid is cut into tiles (see [`crate::tiles`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[non_exhaustive]
@@ -145,6 +240,16 @@ pub struct CompressConfig {
     pub solves: LoopSolves,
     /// Whether the grid is cut into tiles. Default: [`Tiles::Auto`].
     pub tiles: Tiles,
+    /// How points are chosen and stored. Default: [`Method::Paper`].
+    pub method: Method,
+    /// Largest error allowed on any valid cell ([`Method::Fitted`] only): a correction
+    /// layer brings every cell within it, checked by decoding. Default: unset.
+    pub max_error: Option<f64>,
+    /// Largest file in bytes ([`Method::Fitted`] only): the lattice spacing, the extra
+    /// points and the correction layer are searched for the smallest RMS² · max error
+    /// (with [`Self::max_error`]: the smallest RMS within that bound) that fits.
+    /// Default: unset.
+    pub bytes: Option<usize>,
 }
 
 impl Default for CompressConfig {
@@ -161,6 +266,9 @@ impl Default for CompressConfig {
             scheme: PointScheme::default(),
             solves: LoopSolves::Exact,
             tiles: Tiles::Auto,
+            method: Method::Paper,
+            max_error: None,
+            bytes: None,
         }
     }
 }
@@ -229,6 +337,29 @@ impl CompressConfig {
         self.seed = seed;
         self
     }
+    /// Sets the byte budget (switching a [`Method::Paper`] config to [`Method::Fitted`]
+    /// with default settings).
+    pub fn with_bytes(mut self, n: usize) -> Self {
+        self.bytes = Some(n);
+        if self.method == Method::Paper {
+            self.method = Method::Fitted(FitParams::default());
+        }
+        self
+    }
+    /// Sets the method.
+    pub fn with_method(mut self, method: Method) -> Self {
+        self.method = method;
+        self
+    }
+    /// Sets the error bound (switching a [`Method::Paper`] config to [`Method::Fitted`]
+    /// with default settings).
+    pub fn with_max_error(mut self, e: f64) -> Self {
+        self.max_error = Some(e);
+        if self.method == Method::Paper {
+            self.method = Method::Fitted(FitParams::default());
+        }
+        self
+    }
 
     /// Checks every field against its allowed range.
     pub fn validate(&self) -> Result<()> {
@@ -280,6 +411,29 @@ impl CompressConfig {
         }
         if self.stop.points == Some(0) {
             return Err(Error::config("points must be >= 1 (was 0)"));
+        }
+        if let Method::Fitted(f) = self.method {
+            f.validate()?;
+        }
+        if let Some(e) = self.max_error {
+            if !(e.is_finite() && e >= 0.0) {
+                return Err(Error::config(format!(
+                    "max_error must be finite and >= 0 (was {e})"
+                )));
+            }
+            if self.method == Method::Paper {
+                return Err(Error::config(
+                    "max_error needs the fitted method (the paper's format has no correction layer)",
+                ));
+            }
+        }
+        if let Some(n) = self.bytes {
+            if self.method == Method::Paper {
+                return Err(Error::config("a byte budget needs the fitted method"));
+            }
+            if n == 0 {
+                return Err(Error::config("the byte budget must be > 0"));
+            }
         }
         Ok(())
     }

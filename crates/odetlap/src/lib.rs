@@ -33,6 +33,8 @@ mod compress;
 pub mod config;
 /// The library's error type.
 pub mod error;
+/// Least-squares point values.
+pub mod fit;
 /// The elevation grid.
 pub mod grid;
 /// Sample type, nodata and georeferencing carried through compression.
@@ -61,7 +63,9 @@ pub use compress::{
     compress, decompress, decompress_window, decompress_with_progress, represent, Compressed,
     Decompressed,
 };
-pub use config::{CompressConfig, InitialSelection, LoopSolves, StopRules, Tiles};
+pub use config::{
+    CompressConfig, FitParams, InitialSelection, LoopSolves, Method, StopRules, Tiles,
+};
 pub use error::{Error, Result};
 pub use grid::Grid;
 pub use meta::{GeoTag, RasterMeta, SampleType, TagValue};

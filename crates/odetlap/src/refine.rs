@@ -37,6 +37,8 @@ pub enum StopReason {
     Iterations,
     /// Every valid cell is stored, or the approximation is exact.
     Exhausted,
+    /// The fitted method placed the points its settings ask for.
+    Settings,
 }
 
 /// The outcome of the loop.

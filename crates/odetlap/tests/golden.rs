@@ -1,8 +1,8 @@
 //! Committed files of every format version keep decoding to the values they decoded to
 //! when they were written (to 1e-6, the format's promise).
 //!
-//! `ODETLAP_BLESS=1 cargo test -p odetlap --test golden` rewrites the files; do that only
-//! when adding a format version, never to make a failure pass.
+//! `ODETLAP_BLESS=1 cargo test -p odetlap --test golden` writes the files that are
+//! missing (a new format version or kind); it never rewrites a committed one.
 
 use odetlap::*;
 use std::path::PathBuf;
@@ -25,7 +25,7 @@ fn check(name: &str, make: impl FnOnce() -> Vec<u8>) {
         dir().join(format!("{name}.odtl")),
         dir().join(format!("{name}.txt")),
     );
-    if std::env::var_os("ODETLAP_BLESS").is_some() {
+    if std::env::var_os("ODETLAP_BLESS").is_some() && !file.exists() {
         let bytes = make();
         let d = decompress(&bytes, &DecodeLimits::default()).unwrap();
         let text: String = d.grid.values().iter().map(|v| format!("{v:e}\n")).collect();
@@ -88,4 +88,47 @@ fn version_2_tiled_file_decodes_as_written() {
     let info = inspect(&std::fs::read(dir().join("v2-tiled.odtl")).unwrap()).unwrap();
     assert_eq!(info.header.version, 2);
     assert_eq!(info.tiles.map(|t| t.1), Some(12));
+}
+
+#[test]
+fn version_3_fitted_file_with_corrections_decodes_as_written() {
+    check("v3-fitted", || {
+        let meta = RasterMeta {
+            nodata: Some(-32768.0),
+            ..RasterMeta::new(SampleType::I16)
+        };
+        let p = FitParams::default().with_spacing(5.0).with_extras(12);
+        let c = CompressConfig::default()
+            .with_method(Method::Fitted(p))
+            .with_max_error(3.0);
+        compress(&grid(24, 30), &meta, &c, &mut |_| {})
+            .unwrap()
+            .bytes
+    });
+    let bytes = std::fs::read(dir().join("v3-fitted.odtl")).unwrap();
+    let info = inspect(&bytes).unwrap();
+    assert_eq!(info.header.version, 3);
+    assert!(info.sections.iter().any(|s| s.0 == "FITD"));
+    assert!(info.sections.iter().any(|s| s.0 == "CORR"));
+}
+
+#[test]
+fn version_3_tiled_file_with_corrections_decodes_as_written() {
+    check("v3-tiled", || {
+        let meta = RasterMeta::new(SampleType::I16);
+        let c = CompressConfig::default()
+            .with_tiles(Tiles::Always(Tiling {
+                size: 16,
+                margin: 4,
+            }))
+            .with_max_error(2.0);
+        compress(&grid(40, 50), &meta, &c, &mut |_| {})
+            .unwrap()
+            .bytes
+    });
+    let bytes = std::fs::read(dir().join("v3-tiled.odtl")).unwrap();
+    let info = inspect(&bytes).unwrap();
+    assert_eq!(info.header.version, 3);
+    assert_eq!(info.tiles.map(|t| t.1), Some(12));
+    assert!(info.sections.iter().any(|s| s.0 == "CORR"));
 }

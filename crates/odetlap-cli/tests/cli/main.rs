@@ -8,5 +8,6 @@ mod util;
 mod bad_input;
 mod experiment;
 mod grid;
+mod max_error;
 mod real_data;
 mod roundtrip;

@@ -6,6 +6,8 @@
 //! every older file keeps decoding.
 
 mod bytes;
+mod entropy;
+pub(crate) mod fitted;
 mod georef;
 mod mask;
 mod scheme;
@@ -17,6 +19,7 @@ use crate::meta::{GeoTag, RasterMeta, SampleType};
 use crate::points::PointSet;
 use crate::tiles::{Layout, Tiling};
 use bytes::{Reader, Writer};
+pub(crate) use fitted::Lattice;
 
 /// The first 8 bytes of every `.odtl` file.
 pub const MAGIC: [u8; 8] = *b"\x89ODTL\r\n\x1a";
@@ -24,8 +27,11 @@ pub const MAGIC: [u8; 8] = *b"\x89ODTL\r\n\x1a";
 pub const VERSION: u16 = 1;
 /// The format version this release writes for tiled grids.
 pub const VERSION_TILED: u16 = 2;
+/// Format version of files with fitted values on a lattice plus extra points, coded by
+/// context-adaptive range coding, and an optional error-bounding correction layer.
+pub const VERSION_FITTED: u16 = 3;
 /// Versions this release reads.
-const READS: &str = "1, 2";
+const READS: &str = "1, 2, 3";
 /// Size of the fixed header in bytes.
 const HEADER_LEN: usize = 60;
 /// Header flag: the raster has a nodata value.
@@ -36,6 +42,8 @@ const TAG_MASK: [u8; 4] = *b"MASK";
 const TAG_POINTS: [u8; 4] = *b"PNTS";
 const TAG_TILES: [u8; 4] = *b"TILE";
 const TAG_TILE_POINTS: [u8; 4] = *b"TPTS";
+const TAG_FITTED: [u8; 4] = *b"FITD";
+const TAG_CORRECTIONS: [u8; 4] = *b"CORR";
 
 /// Limits the decoder enforces before it allocates anything sized by the file.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -83,8 +91,9 @@ pub struct FileInfo {
     /// Number of georeferencing tags.
     pub georef_tags: usize,
     /// Bytes the point positions and the point values would take compressed each on its
-    /// own (the paper's "XY size" and "Z size"; the file holds them in one stream).
-    pub point_split: (usize, usize),
+    /// own under the point scheme (the paper's "XY size" and "Z size"; the file holds them
+    /// in one stream). `None` for fitted version-3 files, which do not use the schemes.
+    pub point_split: Option<(usize, usize)>,
     /// Total file size in bytes.
     pub total_bytes: usize,
     /// For a tiled file: the tiling and the number of tiles.
@@ -102,15 +111,23 @@ pub(crate) struct Parts {
     pub points: PointSet,
     /// For a tiled file: the layout and each tile's points (global cells).
     pub tiles: Option<(Layout, Vec<PointSet>)>,
+    /// For a version-3 file with a correction layer: the step and one multiple per cell.
+    pub corrections: Option<(f64, Vec<i64>)>,
 }
 
 /// What a file stores: one point set, or one per tile.
 pub(crate) enum Content<'a> {
     Whole(&'a PointSet),
     Tiled(&'a Layout, &'a [PointSet]),
+    /// Version 3: a lattice and its points, and optionally a correction step with one
+    /// multiple per cell.
+    Fitted(&'a Lattice, &'a PointSet, Option<(f64, &'a [i64])>),
+    /// Version 3: tiles of points as in version 2, and a correction step with one
+    /// multiple per cell.
+    TiledCorrected(&'a Layout, &'a [PointSet], (f64, &'a [i64])),
 }
 
-/// Writes a version-1 file (whole) or a version-2 file (tiled).
+/// Writes a version-1 file (whole), a version-2 file (tiled) or a version-3 file (fitted).
 pub(crate) fn write(
     (rows, cols): (usize, usize),
     r: f64,
@@ -137,6 +154,26 @@ pub(crate) fn write(
             sections.push((TAG_TILES, dir));
             sections.push((TAG_TILE_POINTS, data));
             (VERSION_TILED, tiles.iter().map(PointSet::len).sum())
+        }
+        Content::Fitted(lattice, points, corrections) => {
+            sections.push((TAG_FITTED, fitted::encode_fitted(lattice, mask, points)));
+            if let Some((step, k)) = corrections {
+                sections.push((
+                    TAG_CORRECTIONS,
+                    fitted::encode_corrections(step, k, cols, mask),
+                ));
+            }
+            (VERSION_FITTED, points.len())
+        }
+        Content::TiledCorrected(layout, tiles, (step, k)) => {
+            let (dir, data) = encode_tiles(layout, tiles, cols, scheme, z_step);
+            sections.push((TAG_TILES, dir));
+            sections.push((TAG_TILE_POINTS, data));
+            sections.push((
+                TAG_CORRECTIONS,
+                fitted::encode_corrections(step, k, cols, mask),
+            ));
+            (VERSION_FITTED, tiles.iter().map(PointSet::len).sum())
         }
     };
 
@@ -184,7 +221,7 @@ fn open<'a>(bytes: &'a [u8], limits: &DecodeLimits) -> Result<(Header, Sections<
     }
     let mut r = Reader::new(&bytes[MAGIC.len()..], "header");
     let version = r.u16()?;
-    if version != VERSION && version != VERSION_TILED {
+    if ![VERSION, VERSION_TILED, VERSION_FITTED].contains(&version) {
         return Err(Error::UnsupportedVersion {
             found: version,
             supported: READS,
@@ -280,10 +317,17 @@ fn open<'a>(bytes: &'a [u8], limits: &DecodeLimits) -> Result<(Header, Sections<
 pub(crate) fn read(bytes: &[u8], limits: &DecodeLimits) -> Result<Parts> {
     let (header, sections) = open(bytes, limits)?;
     let find = |tag: [u8; 4]| sections.iter().find(|(t, _)| *t == tag).map(|(_, p)| *p);
-    let known: &[[u8; 4]] = if header.version == VERSION_TILED {
-        &[TAG_GEOREF, TAG_MASK, TAG_TILES, TAG_TILE_POINTS]
-    } else {
-        &[TAG_GEOREF, TAG_MASK, TAG_POINTS]
+    let known: &[[u8; 4]] = match header.version {
+        VERSION_TILED => &[TAG_GEOREF, TAG_MASK, TAG_TILES, TAG_TILE_POINTS],
+        VERSION_FITTED => &[
+            TAG_GEOREF,
+            TAG_MASK,
+            TAG_FITTED,
+            TAG_TILES,
+            TAG_TILE_POINTS,
+            TAG_CORRECTIONS,
+        ],
+        _ => &[TAG_GEOREF, TAG_MASK, TAG_POINTS],
     };
     for (tag, _) in &sections {
         if !known.contains(tag) {
@@ -302,7 +346,9 @@ pub(crate) fn read(bytes: &[u8], limits: &DecodeLimits) -> Result<Parts> {
         Some(p) => Some(mask::decode_mask(p, cells)?),
         None => None,
     };
-    let (points, tiles) = if header.version == VERSION_TILED {
+    let tiled = header.version == VERSION_TILED
+        || (header.version == VERSION_FITTED && find(TAG_FITTED).is_none());
+    let (points, tiles) = if tiled {
         let dir = find(TAG_TILES).ok_or_else(|| Error::corrupt("no TILE section"))?;
         let data = find(TAG_TILE_POINTS).ok_or_else(|| Error::corrupt("no TPTS section"))?;
         let (layout, tiles) = decode_tiles(&header, dir, data)?;
@@ -316,6 +362,17 @@ pub(crate) fn read(bytes: &[u8], limits: &DecodeLimits) -> Result<Parts> {
             PointSet::new(cells, values, header.z_step)?,
             Some((layout, tiles)),
         )
+    } else if header.version == VERSION_FITTED {
+        let data = find(TAG_FITTED).ok_or_else(|| Error::corrupt("no FITD section"))?;
+        let points = fitted::decode_fitted(
+            data,
+            header.rows,
+            header.cols,
+            mask.as_deref(),
+            header.points,
+            header.z_step,
+        )?;
+        (points, None)
     } else {
         let data = find(TAG_POINTS).ok_or_else(|| Error::corrupt("no PNTS section"))?;
         let points = scheme::decode_points(
@@ -333,7 +390,17 @@ pub(crate) fn read(bytes: &[u8], limits: &DecodeLimits) -> Result<Parts> {
             return Err(Error::corrupt("a point lies on a void cell"));
         }
     }
+    let corrections = match find(TAG_CORRECTIONS) {
+        Some(p) => Some(fitted::decode_corrections(
+            p,
+            header.rows,
+            header.cols,
+            mask.as_deref(),
+        )?),
+        None => None,
+    };
     Ok(Parts {
+        corrections,
         sections: sections
             .iter()
             .map(|(t, p)| (String::from_utf8_lossy(t).into_owned(), p.len()))
@@ -481,7 +548,8 @@ pub fn decode_points(bytes: &[u8], limits: &DecodeLimits) -> Result<(Header, Poi
 pub fn inspect(bytes: &[u8]) -> Result<FileInfo> {
     let parts = read(bytes, &DecodeLimits::default())?;
     Ok(FileInfo {
-        point_split: scheme::split_sizes(&parts.points, parts.header.cols, parts.header.scheme),
+        point_split: (parts.tiles.is_some() || parts.header.version != VERSION_FITTED)
+            .then(|| scheme::split_sizes(&parts.points, parts.header.cols, parts.header.scheme)),
         georef_tags: parts.georef.len(),
         total_bytes: bytes.len(),
         tiles: parts.tiles.as_ref().map(|(l, _)| (l.tiling(), l.count())),

@@ -1,5 +1,6 @@
 //! Cross-module scenarios: round trips through the container, truncation and corruption.
 
+mod fitted;
 mod roundtrip;
 mod stability;
 mod tiles;

@@ -127,7 +127,8 @@ fn info_lists_the_sections() {
     let info = inspect(&out.bytes).unwrap();
     let tags: Vec<&str> = info.sections.iter().map(|(t, _)| t.as_str()).collect();
     assert_eq!(tags, ["GEOR", "PNTS"]);
-    assert!(info.point_split.0 > 0 && info.point_split.1 > 0);
+    let split = info.point_split.unwrap();
+    assert!(split.0 > 0 && split.1 > 0);
     assert_eq!(info.georef_tags, 3);
     assert_eq!(info.header.points, 50);
     assert_eq!((info.header.rows, info.header.cols), (20, 20));

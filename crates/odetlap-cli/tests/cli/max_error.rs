@@ -1,0 +1,122 @@
+//! `--max-error E` on the shared corpus (skipped without `ODETLAP_DATA`): every valid cell
+//! of the decoded file, read back from disk, is within E of the original, on the six
+//! 400x400 tiles, the DEM with voids and the float LIDAR DEM; and `--bytes N` never
+//! writes more than N bytes.
+
+use crate::util::*;
+use std::path::Path;
+
+/// Compresses `input` within each bound (a fixed lattice and no extra points, so the test
+/// stays short; the search itself is tested on synthetic terrain) and checks the decoded
+/// file.
+fn bounds_hold(input: &Path, bounds: &[f64], lattice: &str) {
+    let dir = Dir::new();
+    let original = read_raster(input);
+    let mut sizes = Vec::new();
+    for &e in bounds {
+        let odtl = dir.path(&format!("e{e}.odtl"));
+        let es = e.to_string();
+        ok(args![
+            "compress",
+            input,
+            "-o",
+            odtl,
+            "-q",
+            "--max-error",
+            &es,
+            "--lattice",
+            lattice,
+            "--extras",
+            "0",
+            "--force"
+        ]);
+        let decoded = dir.path(&format!("e{e}.tif"));
+        ok(args!["decompress", odtl, "-o", decoded, "--force"]);
+        let back = read_raster(&decoded);
+        assert_eq!(
+            back.grid.void_mask(),
+            original.grid.void_mask(),
+            "{}",
+            input.display()
+        );
+        let (_, _, max) = errors(&original, &back);
+        assert!(max <= e, "{} within {e}: max error {max}", input.display());
+        sizes.push(std::fs::metadata(&odtl).unwrap().len());
+    }
+    assert!(
+        sizes.windows(2).all(|w| w[0] >= w[1]),
+        "{}: sizes {sizes:?} for bounds {bounds:?}",
+        input.display()
+    );
+}
+
+const BOUNDS: [f64; 5] = [1.0, 2.0, 5.0, 10.0, 20.0];
+
+fn tile(name: &str) {
+    let Some(data) = data_dir(&format!("max_error_{name}")) else {
+        return;
+    };
+    bounds_hold(&data.join(format!("tiles400/{name}.tif")), &BOUNDS, "8");
+}
+
+#[test]
+fn max_error_hill1() {
+    tile("hill1");
+}
+#[test]
+fn max_error_hill2() {
+    tile("hill2");
+}
+#[test]
+fn max_error_hill3() {
+    tile("hill3");
+}
+#[test]
+fn max_error_mtn1() {
+    tile("mtn1");
+}
+#[test]
+fn max_error_mtn2() {
+    tile("mtn2");
+}
+#[test]
+fn max_error_mtn3() {
+    tile("mtn3");
+}
+
+#[test]
+fn max_error_on_the_void_dem() {
+    let Some(data) = data_dir("max_error_on_the_void_dem") else {
+        return;
+    };
+    // 1201x1201: tiled, lattice points and a correction layer.
+    bounds_hold(&data.join("voids/N22W160.tif"), &BOUNDS, "12");
+}
+
+#[test]
+fn max_error_on_the_float_lidar_dem() {
+    let Some(data) = data_dir("max_error_on_the_float_lidar_dem") else {
+        return;
+    };
+    let mut bounds = vec![0.05];
+    bounds.extend(BOUNDS);
+    bounds_hold(&data.join("float/lidar_dem_1m.tif"), &bounds, "8");
+}
+
+#[test]
+fn byte_budgets_are_kept_on_a_real_tile() {
+    let Some(data) = data_dir("byte_budgets_are_kept_on_a_real_tile") else {
+        return;
+    };
+    let dir = Dir::new();
+    let input = data.join("tiles400/mtn3.tif");
+    for n in ["2750", "5000"] {
+        let odtl = dir.path(&format!("b{n}.odtl"));
+        let out = ok(args![
+            "compress", &input, "-o", odtl, "-q", "--bytes", n, "--rounds", "1"
+        ]);
+        let size = std::fs::metadata(&odtl).unwrap().len();
+        assert!(size <= n.parse::<u64>().unwrap(), "{size} bytes over {n}");
+        assert_eq!(field(&out, "bytes", "bytes"), size.to_string());
+    }
+}

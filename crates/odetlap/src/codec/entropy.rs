@@ -1,0 +1,329 @@
+//! Context-adaptive binary range coding (format version 3).
+//!
+//! Integers are binarised (a zero flag, a sign, an Exp-Golomb magnitude) and every binary
+//! decision is coded with an adaptive probability by constriction's range coder. Each
+//! [`IntModel`] learns its own statistics, so callers pick one per context.
+
+use crate::error::{Error, Result};
+use constriction::stream::model::{DecoderModel, EncoderModel, EntropyModel};
+use constriction::stream::queue::{DefaultRangeDecoder, DefaultRangeEncoder};
+use constriction::stream::{Decode, Encode};
+use std::borrow::Borrow;
+use std::num::NonZeroU32;
+
+/// Bits of probability precision of the binary models.
+const PRECISION: usize = 16;
+const ONE: u32 = 1 << PRECISION;
+/// Adaptation speed: each coded bit moves the probability 1/2^SHIFT of the way.
+const SHIFT: u32 = 5;
+/// Largest Exp-Golomb prefix: magnitudes below 2^40 (far beyond any grid or value).
+const MAX_PREFIX: usize = 40;
+/// Suffix bits (from the top) that get adaptive models; lower ones are coded at 1/2.
+const MODELLED_SUFFIX: usize = 2;
+
+/// An adaptive probability of a 1 bit.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct BitModel {
+    p1: u32,
+}
+
+impl Default for BitModel {
+    fn default() -> Self {
+        Self { p1: ONE / 2 }
+    }
+}
+
+impl BitModel {
+    fn update(&mut self, bit: bool) {
+        if bit {
+            self.p1 += (ONE - self.p1) >> SHIFT;
+        } else {
+            self.p1 -= self.p1 >> SHIFT;
+        }
+        self.p1 = self.p1.clamp(1 << SHIFT, ONE - (1 << SHIFT));
+    }
+}
+
+/// The frozen distribution of one [`BitModel`] for one coding step.
+#[derive(Debug, Clone, Copy)]
+struct Binary(u32);
+
+impl EntropyModel<PRECISION> for Binary {
+    type Symbol = bool;
+    type Probability = u32;
+}
+
+impl EncoderModel<PRECISION> for Binary {
+    fn left_cumulative_and_probability(
+        &self,
+        symbol: impl Borrow<bool>,
+    ) -> Option<(u32, NonZeroU32)> {
+        let p0 = ONE - self.0;
+        if *symbol.borrow() {
+            Some((p0, NonZeroU32::new(self.0)?))
+        } else {
+            Some((0, NonZeroU32::new(p0)?))
+        }
+    }
+}
+
+impl DecoderModel<PRECISION> for Binary {
+    fn quantile_function(&self, quantile: u32) -> (bool, u32, NonZeroU32) {
+        let p0 = ONE - self.0;
+        // Both probabilities are kept within [2^SHIFT, ONE - 2^SHIFT], never zero.
+        if quantile < p0 {
+            (false, 0, NonZeroU32::new(p0).expect("p0 > 0"))
+        } else {
+            (true, p0, NonZeroU32::new(self.0).expect("p1 > 0"))
+        }
+    }
+}
+
+/// Adaptive models of one kind of non-negative integer (an Exp-Golomb code whose prefix
+/// and top suffix bits are modelled).
+#[derive(Debug, Clone)]
+pub(crate) struct UintModel {
+    prefix: [BitModel; MAX_PREFIX + 1],
+    suffix: [[BitModel; 1 << MODELLED_SUFFIX]; MAX_PREFIX + 1],
+}
+
+impl Default for UintModel {
+    fn default() -> Self {
+        Self {
+            prefix: [BitModel::default(); MAX_PREFIX + 1],
+            suffix: [[BitModel::default(); 1 << MODELLED_SUFFIX]; MAX_PREFIX + 1],
+        }
+    }
+}
+
+/// Adaptive models of one kind of signed integer.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct IntModel {
+    zero: BitModel,
+    sign: BitModel,
+    magnitude: UintModel,
+}
+
+/// Writes binary decisions and integers.
+pub(crate) struct Encoder {
+    coder: DefaultRangeEncoder,
+}
+
+impl Default for Encoder {
+    fn default() -> Self {
+        Self {
+            coder: DefaultRangeEncoder::new(),
+        }
+    }
+}
+
+impl Encoder {
+    /// Codes `bit` with `model` and adapts it.
+    pub(crate) fn bit(&mut self, model: &mut BitModel, bit: bool) {
+        self.coder
+            .encode_symbol(bit, Binary(model.p1))
+            .expect("a binary model never gives a symbol zero probability");
+        model.update(bit);
+    }
+
+    fn raw_bit(&mut self, bit: bool) {
+        self.coder
+            .encode_symbol(bit, Binary(ONE / 2))
+            .expect("probability 1/2 is never zero");
+    }
+
+    /// Codes `v` (below 2^40) with `model`.
+    pub(crate) fn uint(&mut self, model: &mut UintModel, v: u64) {
+        let x = v + 1;
+        let k = (63 - x.leading_zeros()) as usize;
+        assert!(k <= MAX_PREFIX, "integer {v} is too large to code");
+        for i in 0..k {
+            self.bit(&mut model.prefix[i], true);
+        }
+        if k < MAX_PREFIX {
+            self.bit(&mut model.prefix[k], false);
+        }
+        // The k bits of x below its leading one, top first; the first few modelled on the
+        // bits above them.
+        let mut ctx = 1usize;
+        for j in (0..k).rev() {
+            let b = (x >> j) & 1 == 1;
+            if ctx < 1 << MODELLED_SUFFIX {
+                self.bit(&mut model.suffix[k][ctx], b);
+                ctx = ctx * 2 + b as usize;
+            } else {
+                self.raw_bit(b);
+            }
+        }
+    }
+
+    /// Codes the signed `v` (magnitude below 2^40) with `model`.
+    pub(crate) fn int(&mut self, model: &mut IntModel, v: i64) {
+        self.bit(&mut model.zero, v == 0);
+        if v != 0 {
+            self.bit(&mut model.sign, v < 0);
+            self.uint(&mut model.magnitude, v.unsigned_abs() - 1);
+        }
+    }
+
+    /// The coded bytes.
+    pub(crate) fn finish(self) -> Vec<u8> {
+        let words = self
+            .coder
+            .into_compressed()
+            .expect("writing to a Vec cannot fail");
+        words.iter().flat_map(|w| w.to_le_bytes()).collect()
+    }
+}
+
+/// Reads what an [`Encoder`] wrote, with the same models in the same order.
+pub(crate) struct Decoder {
+    coder: DefaultRangeDecoder,
+    what: &'static str,
+}
+
+impl Decoder {
+    /// A decoder of `bytes` (a whole number of 32-bit words); `what` names the stream in
+    /// errors.
+    pub(crate) fn new(bytes: &[u8], what: &'static str) -> Result<Self> {
+        if bytes.len() % 4 != 0 {
+            return Err(Error::corrupt(format!(
+                "{what}: {} bytes is not a whole number of words",
+                bytes.len()
+            )));
+        }
+        let words: Vec<u32> = bytes
+            .chunks_exact(4)
+            .map(|c| u32::from_le_bytes(c.try_into().expect("chunks of 4")))
+            .collect();
+        let coder = DefaultRangeDecoder::from_compressed(words)
+            .map_err(|_| Error::corrupt(format!("{what}: unreadable stream")))?;
+        Ok(Self { coder, what })
+    }
+
+    fn corrupt(&self) -> Error {
+        Error::corrupt(format!("{}: invalid entropy-coded data", self.what))
+    }
+
+    /// Decodes one bit with `model` and adapts it.
+    pub(crate) fn bit(&mut self, model: &mut BitModel) -> Result<bool> {
+        let b = self
+            .coder
+            .decode_symbol(Binary(model.p1))
+            .map_err(|_| self.corrupt())?;
+        model.update(b);
+        Ok(b)
+    }
+
+    fn raw_bit(&mut self) -> Result<bool> {
+        self.coder
+            .decode_symbol(Binary(ONE / 2))
+            .map_err(|_| self.corrupt())
+    }
+
+    /// Decodes a non-negative integer.
+    pub(crate) fn uint(&mut self, model: &mut UintModel) -> Result<u64> {
+        let mut k = 0;
+        while k < MAX_PREFIX && self.bit(&mut model.prefix[k])? {
+            k += 1;
+        }
+        let mut x = 1u64;
+        let mut ctx = 1usize;
+        for _ in 0..k {
+            let b = if ctx < 1 << MODELLED_SUFFIX {
+                let b = self.bit(&mut model.suffix[k][ctx])?;
+                ctx = ctx * 2 + b as usize;
+                b
+            } else {
+                self.raw_bit()?
+            };
+            x = x * 2 + b as u64;
+        }
+        Ok(x - 1)
+    }
+
+    /// Decodes a signed integer.
+    pub(crate) fn int(&mut self, model: &mut IntModel) -> Result<i64> {
+        if self.bit(&mut model.zero)? {
+            return Ok(0);
+        }
+        let negative = self.bit(&mut model.sign)?;
+        let m = self.uint(&mut model.magnitude)? as i64 + 1;
+        Ok(if negative { -m } else { m })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn integers_round_trip_and_skewed_bits_cost_little() {
+        let values: Vec<i64> = (0..5000i64)
+            .map(|i| ((i * 7919) % 23) - 11 + if i % 97 == 0 { 1 << 30 } else { 0 })
+            .collect();
+        let mut enc = Encoder::default();
+        let mut models = [IntModel::default(), IntModel::default()];
+        let mut flags = BitModel::default();
+        for (i, &v) in values.iter().enumerate() {
+            enc.int(&mut models[i % 2], v);
+            enc.bit(&mut flags, i % 50 == 0);
+        }
+        let mut u = UintModel::default();
+        enc.uint(&mut u, (1 << 40) - 1);
+        let bytes = enc.finish();
+        let mut dec = Decoder::new(&bytes, "test").unwrap();
+        let mut models = [IntModel::default(), IntModel::default()];
+        let mut flags = BitModel::default();
+        for (i, &v) in values.iter().enumerate() {
+            assert_eq!(dec.int(&mut models[i % 2]).unwrap(), v);
+            assert_eq!(dec.bit(&mut flags).unwrap(), i % 50 == 0);
+        }
+        let mut u = UintModel::default();
+        assert_eq!(dec.uint(&mut u).unwrap(), (1 << 40) - 1);
+    }
+
+    #[test]
+    fn adaptive_coding_comes_close_to_the_entropy() {
+        // 23 equally likely values: log2(23) = 4.52 bits; flags at 2%: H = 0.14 bits.
+        let mut enc = Encoder::default();
+        let mut m = IntModel::default();
+        let mut flags = BitModel::default();
+        let n = 20_000i64;
+        for i in 0..n {
+            enc.int(&mut m, ((i * 7919) % 23) - 11);
+            enc.bit(&mut flags, i % 50 == 0);
+        }
+        let bits = enc.finish().len() as f64 * 8.0 / n as f64;
+        assert!(bits < (4.52 + 0.14) * 1.06, "{bits} bits per value");
+    }
+
+    #[test]
+    fn a_long_run_of_zeros_costs_almost_nothing() {
+        let mut enc = Encoder::default();
+        let mut m = IntModel::default();
+        for _ in 0..100_000 {
+            enc.int(&mut m, 0);
+        }
+        let bytes = enc.finish();
+        assert!(bytes.len() < 40, "{} bytes", bytes.len());
+        let mut dec = Decoder::new(&bytes, "zeros").unwrap();
+        let mut m = IntModel::default();
+        assert!((0..100_000).all(|_| dec.int(&mut m).unwrap() == 0));
+    }
+
+    #[test]
+    fn garbage_decodes_to_errors_or_values_without_panicking() {
+        let junk: Vec<u8> = (0..64u32)
+            .map(|i| (i.wrapping_mul(2_654_435_761) >> 7) as u8)
+            .collect();
+        let mut dec = Decoder::new(&junk, "junk").unwrap();
+        let mut m = IntModel::default();
+        for _ in 0..1000 {
+            if dec.int(&mut m).is_err() {
+                break;
+            }
+        }
+        assert!(Decoder::new(&junk[..7], "short").is_err());
+    }
+}
