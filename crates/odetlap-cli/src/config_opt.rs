@@ -68,19 +68,20 @@ pub struct ConfigOpt {
     pub tiles: Tiles,
     /// `paper`: the published method (format 1, or 2 tiled). `fitted`: a lattice plus
     /// extra points with least-squares values, range coded (format 3; not tiled yet).
-    /// --max-error and --bytes imply fitted.
+    /// --max-error, --bytes and the fitted method's own flags imply fitted.
     #[arg(long, value_enum, default_value_t = MethodOpt::Paper)]
     pub method: MethodOpt,
     /// Fitted method: cells between lattice lines [default: 6, or searched under --bytes
     /// or --max-error, the extra points then scaled to a tenth of the lattice].
     #[arg(long, value_name = "CELLS")]
     pub lattice: Option<f64>,
-    /// Fitted method: extra points where the error is largest.
-    #[arg(long, value_name = "N", default_value_t = 400)]
-    pub extras: usize,
-    /// Fitted method: rounds in which the extra points are added.
-    #[arg(long, value_name = "N", default_value_t = 2)]
-    pub rounds: usize,
+    /// Fitted method: extra points where the error is largest [default: 400, or a tenth
+    /// of the lattice when the spacing is searched].
+    #[arg(long, value_name = "N")]
+    pub extras: Option<usize>,
+    /// Fitted method: rounds in which the extra points are added [default: 2].
+    #[arg(long, value_name = "N")]
+    pub rounds: Option<usize>,
     /// Fitted method: quantisation step of the fitted values (grid units) [default: twice
     /// the RMS error of the fitted surface].
     #[arg(long, value_name = "STEP", allow_negative_numbers = true)]
@@ -180,10 +181,22 @@ impl ConfigOpt {
         c.z_step = self.z_step;
         c.scheme = PointScheme::from_number(self.scheme).expect("clap checks the range");
         c = c.with_tiles(self.tiles);
-        if self.method == MethodOpt::Fitted || self.max_error.is_some() || self.bytes.is_some() {
-            let mut f = FitParams::default()
-                .with_extras(self.extras)
-                .with_rounds(self.rounds);
+        let fitted_flags = self.lattice.is_some()
+            || self.extras.is_some()
+            || self.rounds.is_some()
+            || self.value_step.is_some();
+        if self.method == MethodOpt::Fitted
+            || self.max_error.is_some()
+            || self.bytes.is_some()
+            || fitted_flags
+        {
+            let mut f = FitParams::default();
+            if let Some(n) = self.extras {
+                f = f.with_extras(n);
+            }
+            if let Some(n) = self.rounds {
+                f = f.with_rounds(n);
+            }
             if let Some(s) = self.lattice {
                 f = f.with_spacing(s);
             }

@@ -368,35 +368,41 @@ fn search_bytes(
     // About 6 bits a lattice node (with its share of extra points) fill the budget.
     let nodes = (budget as f64 * 8.0 / 6.0).max(4.0);
     let mut spacing = fixed.unwrap_or(((grid.len() as f64 / nodes).sqrt() * 1.2).clamp(1.0, side));
-    let mut best: Option<(f64, Candidate)> = None;
     let mut smallest = usize::MAX;
-    let mut went_coarser = false;
-    for _ in 0..8 {
+    // The file at one spacing: `None` when even its plain file is over the budget.
+    let mut at = |spacing: f64, smallest: &mut usize| -> Result<Option<(f64, Candidate)>> {
         let base = base_for(spacing, history)?;
         let plain = bounded(&base, None)?;
-        smallest = smallest.min(plain.bytes.len());
+        *smallest = (*smallest).min(plain.bytes.len());
         if plain.bytes.len() > budget {
+            return Ok(None);
+        }
+        let candidate = match e {
+            Some(e) => Some(bounded(&base, Some(e))?).filter(|c| c.bytes.len() <= budget),
+            None => Some(tightest(&base, budget, st, bounded, plain)?),
+        };
+        Ok(candidate.map(|c| {
+            let score = match e {
+                Some(_) => c.stats.rms,
+                None => c.stats.rms * c.stats.rms * c.stats.max_abs,
+            };
+            (score, c)
+        }))
+    };
+    let mut best: Option<(f64, f64, Candidate)> = None;
+    let mut went_coarser = false;
+    for _ in 0..8 {
+        let Some((score, c)) = at(spacing, &mut smallest)? else {
             if best.is_none() && spacing < side && fixed.is_none() {
                 spacing = (spacing * 1.5).min(side);
                 went_coarser = true;
                 continue;
             }
             break;
-        }
-        let candidate = match e {
-            Some(e) => Some(bounded(&base, Some(e))?).filter(|c| c.bytes.len() <= budget),
-            None => Some(tightest(&base, budget, st, bounded, plain)?),
         };
-        let mut worse = false;
-        if let Some(c) = candidate {
-            let score = match e {
-                Some(_) => c.stats.rms,
-                None => c.stats.rms * c.stats.rms * c.stats.max_abs,
-            };
-            match &best {
-                Some((b, _)) if score >= *b => worse = true,
-                _ => best = Some((score, c)),
-            }
+        let worse = best.as_ref().is_some_and(|b| score >= b.0);
+        if !worse {
+            best = Some((score, spacing, c));
         }
         // Finer lattices leave less room for the correction layer; past the best, stop.
         if went_coarser || worse || spacing <= 1.0 || fixed.is_some() {
@@ -404,7 +410,21 @@ fn search_bytes(
         }
         spacing = (spacing / 1.15).max(1.0);
     }
-    best.map(|b| b.1).ok_or_else(|| {
+    // Between the best spacing and the next finer one tried, two more steps.
+    if let (Some((_, s, _)), None) = (&best, fixed) {
+        let s = *s;
+        for f in [1.05, 1.1] {
+            if s / f < 1.0 {
+                break;
+            }
+            if let Some((score, c)) = at(s / f, &mut smallest)? {
+                if best.as_ref().is_some_and(|b| score < b.0) {
+                    best = Some((score, s / f, c));
+                }
+            }
+        }
+    }
+    best.map(|b| b.2).ok_or_else(|| {
         Error::config(format!(
             "no file fits in {budget} bytes{}: the smallest tried takes {smallest}",
             e.map_or(String::new(), |e| format!(" within error {e}"))

@@ -14,8 +14,9 @@ use std::num::NonZeroU32;
 /// Bits of probability precision of the binary models.
 const PRECISION: usize = 16;
 const ONE: u32 = 1 << PRECISION;
-/// Adaptation speed: each coded bit moves the probability 1/2^SHIFT of the way.
-const SHIFT: u32 = 5;
+/// Adaptation: the k-th coded bit moves the probability 1/(k + 1) of the way to it (a
+/// running mean) until that rate falls to 1/2^SHIFT, which it keeps.
+const SHIFT: u32 = 7;
 /// Largest Exp-Golomb prefix: magnitudes below 2^40 (far beyond any grid or value).
 const MAX_PREFIX: usize = 40;
 /// Suffix bits (from the top) that get adaptive models; lower ones are coded at 1/2.
@@ -25,22 +26,31 @@ const MODELLED_SUFFIX: usize = 2;
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct BitModel {
     p1: u32,
+    seen: u32,
 }
 
 impl Default for BitModel {
     fn default() -> Self {
-        Self { p1: ONE / 2 }
+        Self {
+            p1: ONE / 2,
+            seen: 0,
+        }
     }
 }
 
+/// Smallest probability a model gives either bit, in units of 2^-PRECISION.
+const FLOOR: u32 = 16;
+
 impl BitModel {
     fn update(&mut self, bit: bool) {
+        let rate = (self.seen + 2).min(1 << SHIFT);
+        self.seen = self.seen.saturating_add(1);
         if bit {
-            self.p1 += (ONE - self.p1) >> SHIFT;
+            self.p1 += (ONE - self.p1) / rate;
         } else {
-            self.p1 -= self.p1 >> SHIFT;
+            self.p1 -= self.p1 / rate;
         }
-        self.p1 = self.p1.clamp(1 << SHIFT, ONE - (1 << SHIFT));
+        self.p1 = self.p1.clamp(FLOOR, ONE - FLOOR);
     }
 }
 
@@ -70,7 +80,7 @@ impl EncoderModel<PRECISION> for Binary {
 impl DecoderModel<PRECISION> for Binary {
     fn quantile_function(&self, quantile: u32) -> (bool, u32, NonZeroU32) {
         let p0 = ONE - self.0;
-        // Both probabilities are kept within [2^SHIFT, ONE - 2^SHIFT], never zero.
+        // Both probabilities are kept within [FLOOR, ONE - FLOOR], never zero.
         if quantile < p0 {
             (false, 0, NonZeroU32::new(p0).expect("p0 > 0"))
         } else {
