@@ -23,6 +23,11 @@ pub struct CompressOpt {
     /// No progress bar.
     #[arg(short, long)]
     pub quiet: bool,
+    /// Largest file in bytes: the fitted method searches lattice, extra points and error
+    /// bound for the smallest RMS² x max error that fits (with --max-error: the smallest
+    /// RMS within the bound). Implies --method fitted.
+    #[arg(long, value_name = "N")]
+    pub bytes: Option<usize>,
     #[command(flatten)]
     pub config: ConfigOpt,
 }
@@ -30,7 +35,10 @@ pub struct CompressOpt {
 pub fn run(opt: CompressOpt) -> Result<()> {
     files::check_output(&opt.output, &opt.input, opt.force)?;
     let raster = files::read_raster(&opt.input)?;
-    let config = opt.config.to_config();
+    let mut config = opt.config.to_config();
+    if let Some(n) = opt.bytes {
+        config = config.with_bytes(n);
+    }
     let label = opt.input.display().to_string();
     let start = Instant::now();
     let out = compress_with_progress(&raster.grid, &raster.meta, &config, opt.quiet)

@@ -86,11 +86,6 @@ pub struct ConfigOpt {
     /// the RMS error of the fitted surface].
     #[arg(long, value_name = "STEP", allow_negative_numbers = true)]
     pub value_step: Option<f64>,
-    /// Largest file in bytes: the fitted method searches lattice, extra points and error
-    /// bound for the smallest RMS² x max error that fits (with --max-error: the smallest
-    /// RMS within the bound). Implies --method fitted.
-    #[arg(long, value_name = "N")]
-    pub bytes: Option<usize>,
     /// Guarantee: every valid cell of the decoded grid within E of the original (a
     /// correction layer is added and the file is decoded and checked before it is written).
     #[arg(long, value_name = "E", allow_negative_numbers = true)]
@@ -185,11 +180,7 @@ impl ConfigOpt {
             || self.extras.is_some()
             || self.rounds.is_some()
             || self.value_step.is_some();
-        if self.method == MethodOpt::Fitted
-            || self.max_error.is_some()
-            || self.bytes.is_some()
-            || fitted_flags
-        {
+        if self.method == MethodOpt::Fitted || self.max_error.is_some() || fitted_flags {
             let mut f = FitParams::default();
             if let Some(n) = self.extras {
                 f = f.with_extras(n);
@@ -206,7 +197,6 @@ impl ConfigOpt {
             c = c.with_method(Method::Fitted(f));
         }
         c.max_error = self.max_error;
-        c.bytes = self.bytes;
         c = c.with_solves(match self.solves {
             Solves::Exact => LoopSolves::Exact,
             Solves::Windowed => LoopSolves::Windowed {

@@ -139,3 +139,54 @@ fn each_experiment_writes_its_table() {
         format!("{:.3}", field(&out, "error", "RMS").parse::<f64>().unwrap())
     );
 }
+
+#[test]
+fn bench_rd_sweeps_budgets_beside_the_peers() {
+    let dir = Dir::new();
+    let grid = odetlap::synthetic::fractal_terrain(80, 90, 500.0, 4);
+    let dem = dir.write_raster(
+        "t.tif",
+        &Raster {
+            grid,
+            meta: RasterMeta::new(SampleType::I16),
+        },
+    );
+    let peers = dir.path("peers.csv");
+    std::fs::write(
+        &peers,
+        "dem,rows,cols,mode,target,codec,knob,setting,bytes,ratio,bpp,rms,mae,max_abs,enc_ms,dec_ms,status,note\n\
+         t.tif,80,90,bytes,900,jpeg2k,psnr_db,70,890,16,0.9,9.5,7.0,40.0,1,1,ok,\"quoted, with a comma\"\n\
+         t.tif,80,90,bytes,1800,jpeg2k,psnr_db,75,1790,8,1.9,5.5,4.0,25.0,1,1,ok,\"x\"\n\
+         t.tif,80,90,bytes,1800,sz3,abs_eb,9,1700,8,1.9,6.5,4.5,20.0,1,1,ok,\"y\"\n",
+    )
+    .unwrap();
+    let (csv, png) = (dir.path("rd.csv"), dir.path("rd.png"));
+    let out = ok(args![
+        "bench", "rd", dem, "--bytes", "900,1800", "--peers", peers, "--csv", csv, "--png", png
+    ]);
+    let rows = csv_rows(&csv);
+    assert_eq!(rows.len(), 2);
+    for (row, budget) in rows.iter().zip([900usize, 1800]) {
+        assert_eq!(row[0], "t");
+        assert_eq!(row[1], budget.to_string());
+        let bytes: usize = row[2].parse().unwrap();
+        assert!(bytes <= budget, "{bytes} over {budget}");
+    }
+    // The best peer of each target is named with our error's ratio to it.
+    assert!(out.contains("9.50 jpeg2k (x"), "{out}");
+    assert!(out.contains("20.00 sz3 (x"), "{out}");
+    assert_png(&png);
+    // The chart comes back from the CSV without compressing.
+    let again = dir.path("again.png");
+    ok(args![
+        "bench",
+        "rd",
+        "--from-csv",
+        csv,
+        "--peers",
+        peers,
+        "--png",
+        again
+    ]);
+    assert_png(&again);
+}
