@@ -223,3 +223,32 @@ fn damaged_fitted_files_give_errors_not_panics() {
         }
     }
 }
+
+#[test]
+fn a_window_of_a_fitted_file_is_the_same_cells_of_the_whole() {
+    let grid = terrain(50, 64);
+    let meta = RasterMeta::new(SampleType::I16);
+    let out = compress(
+        &grid,
+        &meta,
+        &fitted(5.0, 20).with_max_error(2.0),
+        &mut |_| {},
+    )
+    .unwrap();
+    let full = decode(&out.bytes);
+    let w = Rect {
+        r0: 7,
+        r1: 31,
+        c0: 20,
+        c1: 63,
+    };
+    let win = decompress_window(&out.bytes, &DecodeLimits::default(), w).unwrap();
+    assert_eq!((win.grid.rows(), win.grid.cols()), (24, 43));
+    for r in w.r0..w.r1 {
+        for c in w.c0..w.c1 {
+            assert_eq!(win.grid.get(r - w.r0, c - w.c0), full.grid.get(r, c));
+        }
+    }
+    let back = represent(&full.grid, SampleType::I16);
+    assert!(compare(&grid, &back).max_abs <= 2.0);
+}
