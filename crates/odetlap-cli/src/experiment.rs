@@ -11,7 +11,7 @@
 //!   the raw point matrix.
 //! - `fig9`: mean and max error against total points (10 TIN points, then 1 per iteration).
 
-use crate::files;
+use crate::files::{self, stem as short_name};
 use crate::render::{self, Panel, Series};
 use anyhow::{Context, Result};
 use clap::{Args, ValueEnum};
@@ -538,11 +538,4 @@ fn header_of(what: What) -> Vec<&'static str> {
 /// The rows of one DEM.
 fn rows_of<'a>(table: &'a Table, dem: &'a str) -> impl Iterator<Item = &'a Vec<String>> + 'a {
     table.rows.iter().filter(move |r| r[0] == dem)
-}
-
-/// A file name without its extension, for legends.
-fn short_name(name: &str) -> String {
-    name.rsplit_once('.')
-        .map_or(name, |(stem, _)| stem)
-        .to_string()
 }

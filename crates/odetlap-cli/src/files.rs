@@ -92,3 +92,21 @@ pub fn write_atomic(path: &Path, bytes: &[u8], force: bool) -> Result<()> {
     }
     Ok(())
 }
+
+/// A file name without its folders and extension, for legends and tables.
+pub fn stem(name: &str) -> String {
+    let base = name.rsplit(['/', '\\']).next().unwrap_or(name);
+    base.rsplit_once('.').map_or(base, |(s, _)| s).to_string()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::stem;
+
+    #[test]
+    fn stems_drop_folders_and_extension() {
+        assert_eq!(stem("/a/b/hill1.tif"), "hill1");
+        assert_eq!(stem("N44W072.hgt"), "N44W072");
+        assert_eq!(stem("plain"), "plain");
+    }
+}

@@ -3,7 +3,7 @@
 //! `shared/tools/peers.py`, as a table, a CSV and a chart.
 
 use crate::config_opt::ConfigOpt;
-use crate::files;
+use crate::files::{self, stem};
 use crate::render::{self, Panel, Series};
 use anyhow::{bail, Context, Result};
 use clap::Args;
@@ -120,11 +120,6 @@ fn read_peers(path: &Path) -> Result<Vec<Peer>> {
         }
     }
     Ok(out)
-}
-
-fn stem(name: &str) -> String {
-    let base = name.rsplit(['/', '\\']).next().unwrap_or(name);
-    base.rsplit_once('.').map_or(base, |(s, _)| s).to_string()
 }
 
 pub fn run(opt: RdOpt) -> Result<()> {
@@ -342,6 +337,5 @@ mod tests {
             vec!["a".to_string(), "b, c".into(), "d".into()]
         );
         assert_eq!(split_csv(r#""x ""q""""#), vec![r#"x "q""#.to_string()]);
-        assert_eq!(stem("/a/b/hill1.tif"), "hill1");
     }
 }

@@ -235,21 +235,7 @@ fn compress_fitted(
         let q = p
             .value_step
             .unwrap_or_else(|| (2.0 * fitted_rms).max(if st.is_integer() { 1.0 } else { 1e-3 }));
-        let values = set
-            .values
-            .iter()
-            .map(|v| {
-                let k = (v / q).round();
-                if k.abs() > i32::MAX as f64 {
-                    Err(Error::input(format!(
-                        "fitted value {v} does not fit in 32 bits at value step {q}"
-                    )))
-                } else {
-                    Ok(k as i64)
-                }
-            })
-            .collect::<Result<Vec<_>>>()?;
-        let points = PointSet::new(set.cells, values, q)?;
+        let points = PointSet::from_values(set.cells, &set.values, q, "fitted value")?;
         let surface = solver.solve(&points.solver_input())?;
         Ok(Base {
             lattice: set.lattice,
@@ -475,7 +461,9 @@ fn tightest(
     plain: Candidate,
 ) -> Result<Candidate> {
     let top = plain.stats.max_abs;
+    // `hi` fits (or is the plain file's max); `lo` does not, once `lo_tried`.
     let (mut lo, mut hi) = (0.0f64, top);
+    let mut lo_tried = false;
     let mut best: Option<Candidate> = None;
     for _ in 0..14 {
         let mid = if st.is_integer() {
@@ -483,7 +471,8 @@ fn tightest(
         } else {
             (lo + hi) / 2.0
         };
-        if mid >= hi || (st.is_integer() && hi - lo < 1.0) {
+        // An integer bound already tried is not tried again.
+        if mid >= hi || (st.is_integer() && hi - lo < 1.0) || (lo_tried && mid <= lo) {
             break;
         }
         let c = match bounded(base, Some(mid)) {
@@ -491,6 +480,7 @@ fn tightest(
             // A bound the written type cannot hold: tighter ones cannot either.
             Err(Error::InvalidConfig(_)) => {
                 lo = mid;
+                lo_tried = true;
                 continue;
             }
             Err(err) => return Err(err),
@@ -500,6 +490,7 @@ fn tightest(
             best = Some(c);
         } else {
             lo = mid;
+            lo_tried = true;
         }
     }
     Ok(match best {

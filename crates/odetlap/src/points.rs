@@ -37,14 +37,25 @@ impl PointSet {
 
     /// The points at `cells` (ascending) of `grid`, values rounded to multiples of `z_step`.
     pub(crate) fn quantise(grid: &Grid, cells: Vec<usize>, z_step: f64) -> Result<Self> {
-        let values = cells
+        let values: Vec<f64> = cells.iter().map(|&i| grid.values()[i]).collect();
+        Self::from_values(cells, &values, z_step, "elevation")
+    }
+
+    /// The points at `cells` (ascending) with `values` rounded to multiples of `z_step`;
+    /// `what` names the values in the error when one does not fit in 32 bits.
+    pub(crate) fn from_values(
+        cells: Vec<usize>,
+        values: &[f64],
+        z_step: f64,
+        what: &str,
+    ) -> Result<Self> {
+        let values = values
             .iter()
-            .map(|&i| {
-                let q = (grid.values()[i] / z_step).round();
+            .map(|&v| {
+                let q = (v / z_step).round();
                 if q.abs() > i32::MAX as f64 {
                     Err(Error::input(format!(
-                        "elevation {} does not fit in 32 bits at z_step {z_step}",
-                        grid.values()[i]
+                        "{what} {v} does not fit in 32 bits at step {z_step}"
                     )))
                 } else {
                     Ok(q as i64)
