@@ -1,6 +1,6 @@
-//! Criterion benches on a 400x400 synthetic terrain (release, one thread):
-//! one direct solve, decompression of a 1000-point file, and the refinement loop with
-//! exact and with windowed solves.
+//! Criterion benches on a 400x400 synthetic terrain (release, one thread): one solve of
+//! 1000 points by each exact method (sparse factorization, point space), decompression of
+//! a 1000-point file, and the refinement loop with exact and with windowed solves.
 //!
 //! `cargo bench -p odetlap --bench solve` (the loop benches take a few minutes).
 
@@ -29,11 +29,18 @@ fn solve(c: &mut Criterion) {
     let pts = points(&grid);
     let mut g = c.benchmark_group("400x400");
     g.sample_size(10).measurement_time(Duration::from_secs(10));
-    g.bench_function("analysis (Solver::new)", |b| {
-        b.iter(|| black_box(Solver::new(N, N, 0.01).unwrap()))
+    g.bench_function("sparse: analysis + factor + solve, 1000 points", |b| {
+        b.iter(|| black_box(Solver::new(N, N, 0.01).unwrap().solve_sparse(&pts).unwrap()))
     });
     let mut solver = Solver::new(N, N, 0.01).unwrap();
-    g.bench_function("solve, 1000 points (factor + solve)", |b| {
+    g.bench_function("sparse: factor + solve, 1000 points", |b| {
+        b.iter(|| black_box(solver.solve_sparse(&pts).unwrap()))
+    });
+    g.bench_function("point space: setup + solve, 1000 points", |b| {
+        b.iter(|| black_box(Solver::new(N, N, 0.01).unwrap().solve(&pts).unwrap()))
+    });
+    let mut solver = Solver::new(N, N, 0.01).unwrap();
+    g.bench_function("point space: solve, 1000 points", |b| {
         b.iter(|| black_box(solver.solve(&pts).unwrap()))
     });
     let meta = RasterMeta::new(SampleType::I16);
@@ -56,7 +63,7 @@ fn solve(c: &mut Criterion) {
 fn refine(c: &mut Criterion) {
     let grid = terrain();
     let mut g = c.benchmark_group("400x400 loop, 1000 points");
-    g.sample_size(10).measurement_time(Duration::from_secs(120));
+    g.sample_size(10).measurement_time(Duration::from_secs(30));
     let exact = CompressConfig::default();
     let windowed = CompressConfig::default().with_solves(LoopSolves::Windowed {
         window: 41,

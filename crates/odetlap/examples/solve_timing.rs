@@ -1,4 +1,5 @@
-//! Times the parts of one ODETLAP solve on a synthetic grid: `cargo run --release --example solve_timing -- 400`.
+//! Times one ODETLAP solve of 1000 points on a synthetic grid by each exact method:
+//! `cargo run --release --example solve_timing -- 400`.
 use odetlap::solver::Solver;
 use std::time::Instant;
 
@@ -7,18 +8,28 @@ fn main() {
         .nth(1)
         .and_then(|s| s.parse().ok())
         .unwrap_or(400);
-    let t = Instant::now();
-    let mut s = Solver::new(n, n, 0.01).unwrap();
-    println!("analysis {:.3} s", t.elapsed().as_secs_f64());
     let points: Vec<(usize, f64)> = (0..1000)
         .map(|i| ((i * 7919) % (n * n), (i % 97) as f64))
         .collect();
     let mut pts = points.clone();
     pts.sort_unstable_by_key(|p| p.0);
     pts.dedup_by_key(|p| p.0);
-    for _ in 0..3 {
+    let mut s = Solver::new(n, n, 0.01).unwrap();
+    for round in 0..3 {
         let t = Instant::now();
-        let z = s.solve(&pts).unwrap();
-        println!("solve {:.3} s ({})", t.elapsed().as_secs_f64(), z[0]);
+        let a = s.solve(&pts).unwrap();
+        let point_space = t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        let b = s.solve_sparse(&pts).unwrap();
+        let sparse = t.elapsed().as_secs_f64();
+        let diff = a
+            .iter()
+            .zip(&b)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max);
+        println!(
+            "round {round}: point space {point_space:.3} s, sparse {sparse:.3} s \
+             (the first rounds include setup and analysis), largest difference {diff:e}"
+        );
     }
 }

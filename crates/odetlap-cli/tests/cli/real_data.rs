@@ -137,3 +137,31 @@ fn float_lidar() {
     let (_, rms) = round_trip(&input, &["--points", "600", "--per-iter", "50"], "tif");
     assert!(rms < 0.5, "RMS {rms} m on a 31 m relief");
 }
+
+/// The point-space solve the decoder uses for up to `Solver::spectral_limit` points gives
+/// the sparse direct solve's surface to 1e-6 m on a real tile, at 1,000 points (the
+/// default run's) and at the limit.
+#[test]
+fn point_space_solve_matches_the_direct_solve_on_a_tile() {
+    let Some(data) = data_dir("point_space_solve_matches_the_direct_solve_on_a_tile") else {
+        return;
+    };
+    let raster = read_raster(&data.join("tiles400/mtn1.tif"));
+    let grid = &raster.grid;
+    let (rows, cols) = (grid.rows(), grid.cols());
+    let limit = odetlap::solver::Solver::spectral_limit(rows, cols);
+    for count in [1000, limit] {
+        let cells = odetlap::initial_points(grid, odetlap::InitialSelection::Random, count, 3);
+        let points: Vec<(usize, f64)> = cells.iter().map(|&c| (c, grid.values()[c])).collect();
+        let mut solver = odetlap::solver::Solver::new(rows, cols, 0.01).unwrap();
+        let fast = solver.solve(&points).unwrap();
+        let direct = solver.solve_sparse(&points).unwrap();
+        let worst = fast
+            .iter()
+            .zip(&direct)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        eprintln!("{count} points: largest difference {worst:e} m");
+        assert!(worst <= 1e-6, "{count} points: {worst:e} m");
+    }
+}

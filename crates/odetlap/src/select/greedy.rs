@@ -24,28 +24,93 @@ pub(crate) fn worst_cells(
         .filter(|&(i, (o, _))| !o.is_nan() && !taken[i])
         .map(|(i, (o, a))| ((a - o).abs(), i))
         .collect();
-    candidates.sort_unstable_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
-    let mut chosen: Vec<usize> = Vec::with_capacity(k);
-    for &(_, i) in &candidates {
-        if chosen.len() == k {
-            break;
+    let order = |a: &(f64, usize), b: &(f64, usize)| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1));
+    // Only the head of the order is ever scanned: sort the worst `head` candidates, and
+    // widen the head (the choice is the same as with a full sort) if the zone rejects too
+    // many of them.
+    let mut head = (8 * k + 64).min(candidates.len());
+    loop {
+        if head < candidates.len() {
+            candidates.select_nth_unstable_by(head, order);
         }
-        let (r, c) = (i / cols, i % cols);
-        let clear = zone == 0
-            || chosen.iter().all(|&j| {
-                let (rj, cj) = (j / cols, j % cols);
-                r.abs_diff(rj).max(c.abs_diff(cj)) > zone
-            });
-        if clear {
-            chosen.push(i);
+        candidates[..head].sort_unstable_by(order);
+        let mut chosen: Vec<usize> = Vec::with_capacity(k);
+        for &(_, i) in &candidates[..head] {
+            if chosen.len() == k {
+                break;
+            }
+            let (r, c) = (i / cols, i % cols);
+            let clear = zone == 0
+                || chosen.iter().all(|&j| {
+                    let (rj, cj) = (j / cols, j % cols);
+                    r.abs_diff(rj).max(c.abs_diff(cj)) > zone
+                });
+            if clear {
+                chosen.push(i);
+            }
         }
+        if chosen.len() == k || head == candidates.len() {
+            return chosen;
+        }
+        head = (head * 4).min(candidates.len());
     }
-    chosen
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The definition: every candidate in order, no head.
+    fn by_full_sort(g: &Grid, approx: &[f64], taken: &[bool], k: usize, zone: usize) -> Vec<usize> {
+        let cols = g.cols();
+        let mut all: Vec<(f64, usize)> = (0..g.len())
+            .filter(|&i| !g.values()[i].is_nan() && !taken[i])
+            .map(|i| ((approx[i] - g.values()[i]).abs(), i))
+            .collect();
+        all.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+        let mut chosen: Vec<usize> = Vec::new();
+        for (_, i) in all {
+            let far = |&j: &usize| {
+                (i / cols)
+                    .abs_diff(j / cols)
+                    .max((i % cols).abs_diff(j % cols))
+                    > zone
+            };
+            if chosen.len() < k && (zone == 0 || chosen.iter().all(far)) {
+                chosen.push(i);
+            }
+        }
+        chosen
+    }
+
+    #[test]
+    fn the_head_chooses_what_a_full_sort_would() {
+        // Coarse errors (many ties), voids and taken cells; zones wide enough that the
+        // first head runs out.
+        let g = Grid::from_fn(
+            60,
+            70,
+            |r, c| if (r * 7 + c) % 23 == 0 { f64::NAN } else { 0.0 },
+        );
+        let approx: Vec<f64> = (0..g.len()).map(|i| ((i * 7919) % 97 / 5) as f64).collect();
+        let taken: Vec<bool> = (0..g.len()).map(|i| i % 31 == 0).collect();
+        for (k, zone) in [
+            (0, 0),
+            (1, 0),
+            (10, 0),
+            (10, 3),
+            (40, 6),
+            (200, 2),
+            (100, 9),
+            (5000, 0),
+        ] {
+            assert_eq!(
+                worst_cells(&g, &approx, &taken, k, zone),
+                by_full_sort(&g, &approx, &taken, k, zone),
+                "k {k}, zone {zone}"
+            );
+        }
+    }
 
     #[test]
     fn takes_the_worst_and_respects_the_zone() {

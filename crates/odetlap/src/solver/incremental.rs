@@ -14,7 +14,18 @@
 //! `W` holds up to [`IncrementalSolver::max_columns`] columns (64 MiB at most); past that
 //! the whole set is refactorized and `W` emptied. The result equals a fresh direct solve to
 //! rounding (tested to 1e-9 relative); the decoder always does the fresh direct solve.
+//!
+//! While the set has at most [`IncrementalSolver::spectral_limit`] points, none of this is
+//! needed: the point-space solve grows its factor by one row per point (see
+//! `spectral.rs`), which costs `O(m²)` per point and two transforms per round, against a
+//! k-column sparse solve per round here. So the limit is higher than a single solve's
+//! ([`Solver::spectral_limit`]): `26·√n`, at most 4096 points (a factor of at most
+//! 128 MiB). Measured on the tiles of the 2014x2199 GEBCO DEM (160x160 domains, up to
+//! 4,150 points with their neighbours' pins), one thread: the tile loops take 355 s with
+//! the limit at `8·√n`, 170 s at `16·√n` and 146 s at `26·√n`; 368 s with no point-space
+//! solves at all.
 
+use super::spectral::Growing;
 use super::{check_points, Solver};
 use crate::error::{Error, Result};
 use faer::linalg::solvers::Solve;
@@ -40,6 +51,9 @@ pub struct IncrementalSolver {
     /// The cells of those points.
     added: Vec<usize>,
     factored: bool,
+    /// Up to this many points, the set is solved in point space by `growing`.
+    spectral_limit: usize,
+    growing: Growing,
 }
 
 impl IncrementalSolver {
@@ -57,7 +71,14 @@ impl IncrementalSolver {
             w: Vec::new(),
             added: Vec::new(),
             factored: false,
+            spectral_limit: ((26.0 * (n as f64).sqrt()) as usize).min(4096),
+            growing: Growing::default(),
         })
+    }
+
+    /// Up to how many points the set is solved in point space.
+    pub fn spectral_limit(&self) -> usize {
+        self.spectral_limit
     }
 
     /// How many added points are absorbed by Woodbury updates before a refactorization.
@@ -82,6 +103,10 @@ impl IncrementalSolver {
         self.points.extend_from_slice(new);
         if self.points.is_empty() {
             return Err(Error::input("at least one point is needed to reconstruct"));
+        }
+        if self.points.len() <= self.spectral_limit {
+            let spec = self.solver.spectral()?;
+            return self.growing.add(spec, new);
         }
         if !self.factored || self.added.len() + new.len() > self.max_columns {
             return self.refactor();
@@ -142,6 +167,8 @@ mod tests {
         let n = rows * cols;
         let mut inc = IncrementalSolver::new(rows, cols, 0.01).unwrap();
         inc.max_columns = 25;
+        // Point space up to 50 points, then Woodbury updates and refactorizations.
+        inc.spectral_limit = 50;
         let mut all: Vec<(usize, f64)> = Vec::new();
         let mut next = 0usize;
         for round in 0..12 {

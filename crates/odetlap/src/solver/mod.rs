@@ -6,18 +6,22 @@
 //! ```
 //!
 //! through its normal equations `(R²·LᵀL + PᵀP) z = Pᵀh`, which are sparse and SPD once at
-//! least one point is stored. The sparsity pattern of the normal matrix depends only on the
-//! grid shape (PᵀP is diagonal and LᵀL has a full diagonal), so [`Solver::new`](crate::solver::Solver::new) does the
-//! symbolic analysis once and every [`Solver::solve`](crate::solver::Solver::solve) redoes only the numeric factorization.
+//! least one point is stored. Two exact methods solve them (see [`Solver`]): for few
+//! points, the point-space solve of [`Spectral`] through the discrete cosine transform;
+//! otherwise a sparse Cholesky factorization, whose sparsity pattern depends only on the
+//! grid shape (PᵀP is diagonal and LᵀL has a full diagonal), so the symbolic analysis is
+//! done once and each solve redoes only the numeric factorization.
 //!
 //! Everything runs sequentially (`Par::Seq`): the result is bit-for-bit the same on every
 //! machine with the same build, whatever the thread count.
 
 mod incremental;
+mod spectral;
 mod system;
 mod window;
 
 pub use incremental::IncrementalSolver;
+pub use spectral::Spectral;
 pub use window::WindowedSolver;
 
 use crate::error::{Error, Result};
@@ -32,12 +36,21 @@ use system::neighbours;
 
 /// Reconstructs grids of one shape and smoothness from point sets.
 ///
-/// Holds the symbolic Cholesky analysis of the normal matrix, so build one per grid shape
-/// and reuse it for every solve of a refinement loop.
+/// Two exact methods, chosen by the number of points `m` against the grid's `n` cells (a
+/// rule of the shape and `m` alone, so the encoder and every decoder take the same one):
+/// up to [`Solver::spectral_limit`] points the point-space solve of [`Spectral`] (cost
+/// `m³/3` plus two transforms), beyond it the sparse Cholesky factorization of the normal
+/// matrix, whose symbolic analysis is done once, on first use, and kept.
 pub struct Solver {
     rows: usize,
     cols: usize,
     r: f64,
+    sparse: Option<Sparse>,
+    spectral: Option<Spectral>,
+}
+
+/// The sparse direct solver's state: analysis, matrix values and factor.
+struct Sparse {
     pattern: SymbolicSparseColMat<usize>,
     /// Values of `R²·LᵀL`, lower triangle, in `pattern` order.
     base: Vec<f64>,
@@ -48,21 +61,8 @@ pub struct Solver {
     scratch: MemBuffer,
 }
 
-impl Solver {
-    /// Analyses the normal matrix of a `rows` x `cols` grid with smoothness weight `r`.
-    ///
-    /// # Errors
-    /// [`Error::InvalidConfig`] when `r` is not finite and positive or the grid is smaller
-    /// than 1x2; [`Error::Solver`] when memory runs out.
-    pub fn new(rows: usize, cols: usize, r: f64) -> Result<Self> {
-        if !(r.is_finite() && r > 0.0) {
-            return Err(Error::config(format!("r must be finite and > 0 (was {r})")));
-        }
-        if rows * cols < 2 {
-            return Err(Error::config(format!(
-                "the grid must have at least 2 cells (was {rows}x{cols})"
-            )));
-        }
+impl Sparse {
+    fn new(rows: usize, cols: usize, r: f64) -> Result<Self> {
         let (pattern, mut base, diag) = system::laplacian_normal_lower(rows, cols);
         let r2 = r * r;
         base.iter_mut().for_each(|v| *v *= r2);
@@ -80,15 +80,40 @@ impl Solver {
             .map_err(|_| Error::Solver("out of memory for the factorization".into()))?;
         let factor = vec![0.0; symbolic.len_val()];
         Ok(Self {
-            rows,
-            cols,
-            r,
             pattern,
             base,
             diag,
             symbolic,
             factor,
             scratch,
+        })
+    }
+}
+
+impl Solver {
+    /// Most points solved in point space: `7·√n`, at most 4096 (on 400x400, 2,800).
+    ///
+    /// Measured on 400x400 (release, one thread): the sparse solve takes 0.9 s whatever
+    /// the points; the point-space solve 0.07 s for 1,000 points, 0.26 s for 2,000 and
+    /// 1.56 s for 4,000. The cap keeps the dense point matrix within 128 MiB.
+    pub fn spectral_limit(rows: usize, cols: usize) -> usize {
+        ((7.0 * ((rows * cols) as f64).sqrt()) as usize).min(4096)
+    }
+
+    /// A solver for a `rows` x `cols` grid with smoothness weight `r`. Cheap: the work of
+    /// each method is done when it is first needed.
+    ///
+    /// # Errors
+    /// [`Error::InvalidConfig`] when `r` is not finite and positive or the grid is smaller
+    /// than 1x2.
+    pub fn new(rows: usize, cols: usize, r: f64) -> Result<Self> {
+        check_shape(rows, cols, r)?;
+        Ok(Self {
+            rows,
+            cols,
+            r,
+            sparse: None,
+            spectral: None,
         })
     }
 
@@ -115,6 +140,23 @@ impl Solver {
     pub fn solve(&mut self, points: &[(usize, f64)]) -> Result<Vec<f64>> {
         let n = self.rows * self.cols;
         check_points(n, points)?;
+        if points.len() <= Self::spectral_limit(self.rows, self.cols) {
+            return self.spectral()?.solve(points);
+        }
+        self.solve_sparse_checked(points)
+    }
+
+    /// As [`Solver::solve`], always by the sparse factorization (for comparisons).
+    ///
+    /// # Errors
+    /// As [`Solver::solve`].
+    pub fn solve_sparse(&mut self, points: &[(usize, f64)]) -> Result<Vec<f64>> {
+        check_points(self.rows * self.cols, points)?;
+        self.solve_sparse_checked(points)
+    }
+
+    fn solve_sparse_checked(&mut self, points: &[(usize, f64)]) -> Result<Vec<f64>> {
+        let n = self.rows * self.cols;
         self.factor(points.iter().map(|p| p.0))?;
         let mut rhs = vec![0.0; n];
         for &(i, h) in points {
@@ -124,11 +166,27 @@ impl Solver {
         Ok(rhs)
     }
 
+    /// The point-space solver of this shape, made on first use.
+    pub(crate) fn spectral(&mut self) -> Result<&mut Spectral> {
+        if self.spectral.is_none() {
+            self.spectral = Some(Spectral::new(self.rows, self.cols, self.r)?);
+        }
+        Ok(self.spectral.as_mut().expect("set above"))
+    }
+
+    fn sparse(&mut self) -> Result<&mut Sparse> {
+        if self.sparse.is_none() {
+            self.sparse = Some(Sparse::new(self.rows, self.cols, self.r)?);
+        }
+        Ok(self.sparse.as_mut().expect("set above"))
+    }
+
     /// Factorizes the normal matrix for points at `cells` (distinct, in the grid).
     pub(crate) fn factor(&mut self, cells: impl Iterator<Item = usize>) -> Result<()> {
-        let mut values = self.base.clone();
+        let sp = self.sparse()?;
+        let mut values = sp.base.clone();
         for i in cells {
-            values[self.diag[i]] += 1.0;
+            values[sp.diag[i]] += 1.0;
         }
         self.factor_values(&values)
     }
@@ -136,11 +194,12 @@ impl Solver {
     /// Factorizes the matrix with this solver's pattern and the given lower-triangle
     /// values (in pattern order).
     pub(crate) fn factor_values(&mut self, values: &[f64]) -> Result<()> {
-        let a = SparseColMatRef::new(self.pattern.as_ref(), values);
-        let stack = MemStack::new(&mut self.scratch);
-        self.symbolic
+        let sp = self.sparse()?;
+        let a = SparseColMatRef::new(sp.pattern.as_ref(), values);
+        let stack = MemStack::new(&mut sp.scratch);
+        sp.symbolic
             .factorize_numeric_llt(
-                &mut self.factor,
+                &mut sp.factor,
                 a,
                 Side::Lower,
                 LltRegularization::default(),
@@ -152,26 +211,29 @@ impl Solver {
         Ok(())
     }
 
-    /// Solves with the last factorization for `ncols` right-hand sides stored
-    /// column-major in `rhs`, in place.
+    /// Solves with the last factorization (of [`Solver::factor`] or
+    /// [`Solver::factor_values`]) for `ncols` right-hand sides stored column-major in
+    /// `rhs`, in place.
     pub(crate) fn solve_factored(&mut self, rhs: &mut [f64], ncols: usize) -> Result<()> {
         let n = self.rows * self.cols;
         debug_assert_eq!(rhs.len(), n * ncols);
-        let req = self.symbolic.solve_in_place_scratch::<f64>(ncols, Par::Seq);
+        let sp = self.sparse()?;
+        let req = sp.symbolic.solve_in_place_scratch::<f64>(ncols, Par::Seq);
         if ncols > 1 {
             let mut buf = MemBuffer::try_new(req)
                 .map_err(|_| Error::Solver("out of memory for the solve".into()))?;
-            self.solve_with(rhs, ncols, &mut buf);
+            sp.solve_with(rhs, n, ncols, &mut buf);
         } else {
-            let mut buf = std::mem::replace(&mut self.scratch, MemBuffer::new(StackReq::EMPTY));
-            self.solve_with(rhs, ncols, &mut buf);
-            self.scratch = buf;
+            let mut buf = std::mem::replace(&mut sp.scratch, MemBuffer::new(StackReq::EMPTY));
+            sp.solve_with(rhs, n, ncols, &mut buf);
+            sp.scratch = buf;
         }
         Ok(())
     }
+}
 
-    fn solve_with(&self, rhs: &mut [f64], ncols: usize, buf: &mut MemBuffer) {
-        let n = self.rows * self.cols;
+impl Sparse {
+    fn solve_with(&self, rhs: &mut [f64], n: usize, ncols: usize, buf: &mut MemBuffer) {
         let llt = LltRef::new(&self.symbolic, &self.factor);
         llt.solve_in_place_with_conj(
             Conj::No,
@@ -180,6 +242,19 @@ impl Solver {
             MemStack::new(buf),
         );
     }
+}
+
+/// Checks a smoothness weight and a grid shape: `r` finite and positive, 2 cells or more.
+pub(crate) fn check_shape(rows: usize, cols: usize, r: f64) -> Result<()> {
+    if !(r.is_finite() && r > 0.0) {
+        return Err(Error::config(format!("r must be finite and > 0 (was {r})")));
+    }
+    if rows * cols < 2 {
+        return Err(Error::config(format!(
+            "the grid must have at least 2 cells (was {rows}x{cols})"
+        )));
+    }
+    Ok(())
 }
 
 /// Checks that `points` are in a grid of `n` cells, distinct and finite.

@@ -1,0 +1,389 @@
+//! Solves through the discrete cosine transform: the cost grows with the number of points,
+//! not with the grid's bandwidth.
+//!
+//! The grid Laplacian `L` (one row per cell: `deg(c)·z_c − Σ z_n`) is the graph Laplacian of
+//! the grid with free borders, which the two-dimensional DCT-II diagonalizes exactly: with
+//! `φ_kl(x) = cos(πk(r + ½)/R)·cos(πl(c + ½)/C)` and `λ_kl = 4 − 2cos(πk/R) − 2cos(πl/C)`,
+//! `L·φ_kl = λ_kl·φ_kl`. So `M = LᵀL = L²` has the eigenvalues `λ²` and the pseudo-inverse
+//! `G = M⁺ = Σ_{kl≠00} φ_kl·φ_klᵀ / (‖φ_kl‖²·λ_kl²)`; its null space is the constants.
+//!
+//! The normal equations `(R²·M + PᵀP)·z = b` then reduce to the points: with `v = P·z` (the
+//! surface at the `m` points) and `K = I + PGPᵀ/R²` (SPD, `m` x `m`),
+//!
+//! ```text
+//!   z = G·(b − Pᵀv)/R² + c·1,     K·v − c·1 = P·G·b/R²,     1ᵀv = 1ᵀb,
+//! ```
+//!
+//! and for `b = Pᵀh` the simpler `K·w + c·1 = h`, `1ᵀw = 0`, `z = G·Pᵀw/R² + c·1` (`w` is
+//! `h − v`, the residual at the points). `G`'s entries come from one table of size
+//! `(R + 1) x (C + 1)` (the product of cosines folds into four lookups), and `G·Pᵀw` is one
+//! forward and one inverse transform. A solve costs `m³/3` for the Cholesky factor of `K`
+//! plus two transforms of the grid; a loop that adds points extends the factor by rows.
+//!
+//! The answer is the same least-squares solution as the sparse direct solver's, to
+//! rounding (tests compare the two); one step of iterative refinement against the sparse
+//! operator brings it to the direct solve's accuracy.
+
+use std::sync::Arc;
+
+use crate::error::{Error, Result};
+use faer::linalg::solvers::Solve;
+use faer::linalg::triangular_solve::{
+    solve_lower_triangular_in_place, solve_upper_triangular_in_place,
+};
+use faer::{Mat, Par, Side};
+use rustdct::{DctPlanner, TransformType2And3};
+
+/// The transforms, the spectral weights and the kernel table of one grid shape and `R`.
+pub struct Spectral {
+    rows: usize,
+    cols: usize,
+    along_rows: Arc<dyn TransformType2And3<f64>>,
+    along_cols: Arc<dyn TransformType2And3<f64>>,
+    /// Per coefficient, transposed layout (`l·rows + k`): the factor that turns the DCT-II
+    /// of a right-hand side into the DCT-III input of `G·b/R²`.
+    weight: Vec<f64>,
+    /// `T(u, v)/R²` for `u` in `0..=rows`, `v` in `0..=cols`, row-major.
+    table: Vec<f64>,
+    scratch: Vec<f64>,
+}
+
+impl Spectral {
+    /// Prepares a `rows` x `cols` grid with smoothness `r`.
+    ///
+    /// # Errors
+    /// [`Error::InvalidConfig`] when `r` is not finite and positive or the grid has fewer
+    /// than 2 cells.
+    pub fn new(rows: usize, cols: usize, r: f64) -> Result<Self> {
+        super::check_shape(rows, cols, r)?;
+        let r2 = r * r;
+        let mut planner = DctPlanner::new();
+        let along_rows = planner.plan_dct2(cols);
+        let along_cols = planner.plan_dct2(rows);
+        let mu =
+            |k: usize, n: usize| 2.0 - 2.0 * (std::f64::consts::PI * k as f64 / n as f64).cos();
+        let mu_r: Vec<f64> = (0..rows).map(|k| mu(k, rows)).collect();
+        let mu_c: Vec<f64> = (0..cols).map(|l| mu(l, cols)).collect();
+        // ‖φ_k‖² along one axis: n for k = 0, n/2 otherwise.
+        let norm = |k: usize, n: usize| if k == 0 { n as f64 } else { n as f64 / 2.0 };
+        // 1/(‖φ_kl‖²·λ²), zero for the constant.
+        let inv = |k: usize, l: usize| {
+            let lam = mu_r[k] + mu_c[l];
+            if k == 0 && l == 0 {
+                0.0
+            } else {
+                1.0 / (norm(k, rows) * norm(l, cols) * lam * lam)
+            }
+        };
+        // rustdct's DCT-III halves the k = 0 term; double it back.
+        let mut weight = vec![0.0; rows * cols];
+        for l in 0..cols {
+            for k in 0..rows {
+                let half = (if k == 0 { 2.0 } else { 1.0 }) * (if l == 0 { 2.0 } else { 1.0 });
+                weight[l * rows + k] = inv(k, l) * half / r2;
+            }
+        }
+        // T(u, v) = Σ_kl cos(πku/R)·cos(πlv/C)·inv(k, l): two dense products.
+        let cos_r = Mat::<f64>::from_fn(rows + 1, rows, |u, k| {
+            (std::f64::consts::PI * (k * u) as f64 / rows as f64).cos()
+        });
+        let cos_c = Mat::<f64>::from_fn(cols, cols + 1, |l, v| {
+            (std::f64::consts::PI * (l * v) as f64 / cols as f64).cos()
+        });
+        let a = Mat::<f64>::from_fn(rows, cols, |k, l| inv(k, l) / r2);
+        let t = &cos_r * &a * &cos_c;
+        let mut table = vec![0.0; (rows + 1) * (cols + 1)];
+        for u in 0..=rows {
+            for v in 0..=cols {
+                table[u * (cols + 1) + v] = t[(u, v)];
+            }
+        }
+        let scratch_len = along_rows
+            .get_scratch_len()
+            .max(along_cols.get_scratch_len());
+        Ok(Self {
+            rows,
+            cols,
+            along_rows,
+            along_cols,
+            weight,
+            table,
+            scratch: vec![0.0; scratch_len],
+        })
+    }
+
+    /// Grid rows.
+    pub fn rows(&self) -> usize {
+        self.rows
+    }
+    /// Grid columns.
+    pub fn cols(&self) -> usize {
+        self.cols
+    }
+
+    /// `G(a, b)/R²` for row-major cells `a` and `b`.
+    pub(crate) fn kernel(&self, a: usize, b: usize) -> f64 {
+        let (ra, ca) = (a / self.cols, a % self.cols);
+        let (rb, cb) = (b / self.cols, b % self.cols);
+        let fold = |u: usize, n: usize| if u > n { 2 * n - u } else { u };
+        let u1 = ra.abs_diff(rb);
+        let u2 = fold(ra + rb + 1, self.rows);
+        let v1 = ca.abs_diff(cb);
+        let v2 = fold(ca + cb + 1, self.cols);
+        let w = self.cols + 1;
+        let t = &self.table;
+        0.25 * (t[u1 * w + v1] + t[u1 * w + v2] + t[u2 * w + v1] + t[u2 * w + v2])
+    }
+
+    /// `G·b/R²` for a full right-hand side `b` (row-major), in place.
+    pub(crate) fn apply_g(&mut self, b: &mut [f64]) {
+        let (rows, cols) = (self.rows, self.cols);
+        debug_assert_eq!(b.len(), rows * cols);
+        for row in b.chunks_exact_mut(cols) {
+            self.along_rows
+                .process_dct2_with_scratch(row, &mut self.scratch);
+        }
+        let mut t = vec![0.0; rows * cols];
+        transpose(b, &mut t, rows, cols);
+        for col in t.chunks_exact_mut(rows) {
+            self.along_cols
+                .process_dct2_with_scratch(col, &mut self.scratch);
+        }
+        t.iter_mut().zip(&self.weight).for_each(|(x, w)| *x *= w);
+        for col in t.chunks_exact_mut(rows) {
+            self.along_cols
+                .process_dct3_with_scratch(col, &mut self.scratch);
+        }
+        transpose(&t, b, cols, rows);
+        for row in b.chunks_exact_mut(cols) {
+            self.along_rows
+                .process_dct3_with_scratch(row, &mut self.scratch);
+        }
+    }
+
+    /// The surface `G·Pᵀw/R² + c` for point weights `w` at distinct cells.
+    pub(crate) fn synthesize(&mut self, weights: &[(usize, f64)], c: f64) -> Vec<f64> {
+        let mut z = vec![0.0; self.rows * self.cols];
+        for &(i, w) in weights {
+            z[i] += w;
+        }
+        self.apply_g(&mut z);
+        z.iter_mut().for_each(|v| *v += c);
+        z
+    }
+
+    /// The least-squares surface of `points` (distinct cells, checked by the caller).
+    ///
+    /// The values are taken relative to their mean (the solution shifts with them, as
+    /// constants cost nothing), which keeps rounding relative to the relief, not to the
+    /// height above sea level.
+    pub fn solve(&mut self, points: &[(usize, f64)]) -> Result<Vec<f64>> {
+        let m = points.len();
+        let shift = mean(points);
+        let k = Mat::<f64>::from_fn(m, m, |a, b| {
+            self.kernel(points[a].0, points[b].0) + if a == b { 1.0 } else { 0.0 }
+        });
+        let llt = k
+            .llt(Side::Lower)
+            .map_err(|e| Error::Solver(format!("point system: {e:?}")))?;
+        let h = Mat::<f64>::from_fn(m, 1, |a, _| points[a].1 - shift);
+        let ones = Mat::<f64>::from_fn(m, 1, |_, _| 1.0);
+        let kh = llt.solve(&h);
+        let k1 = llt.solve(&ones);
+        let c = kh.col(0).iter().sum::<f64>() / k1.col(0).iter().sum::<f64>();
+        let w: Vec<(usize, f64)> = (0..m)
+            .map(|a| (points[a].0, kh[(a, 0)] - c * k1[(a, 0)]))
+            .collect();
+        Ok(self.synthesize(&w, c + shift))
+    }
+}
+
+fn mean(points: &[(usize, f64)]) -> f64 {
+    points.iter().map(|p| p.1).sum::<f64>() / points.len().max(1) as f64
+}
+
+/// The point-space solve for a point set that grows: the Cholesky factor `L` of `K` is
+/// extended by the new points' block rows (one triangular solve with `k` right-hand
+/// sides, `O(m²k)`, and a `k` x `k` factorization), and `L⁻¹h`, `L⁻¹1` with it. The factor
+/// lives in a square matrix whose side doubles as the set grows.
+pub(crate) struct Growing {
+    cells: Vec<usize>,
+    /// Lower factor of `K` in the leading `m` x `m` block.
+    l: Mat<f64>,
+    /// `L⁻¹(h − shift)` and `L⁻¹1` in columns 0 and 1 of the leading `m` rows.
+    y: Mat<f64>,
+    /// Subtracted from every value: the mean of the first points added.
+    shift: Option<f64>,
+}
+
+impl Default for Growing {
+    fn default() -> Self {
+        Self {
+            cells: Vec::new(),
+            l: Mat::zeros(0, 0),
+            y: Mat::zeros(0, 2),
+            shift: None,
+        }
+    }
+}
+
+impl Growing {
+    /// Points in the set.
+    #[cfg(test)]
+    pub(crate) fn len(&self) -> usize {
+        self.cells.len()
+    }
+
+    /// Adds `new` points (distinct, not yet in the set; checked by the caller) and returns
+    /// the surface of all points so far.
+    pub(crate) fn add(&mut self, spec: &mut Spectral, new: &[(usize, f64)]) -> Result<Vec<f64>> {
+        let shift = *self.shift.get_or_insert_with(|| mean(new));
+        let (m, k) = (self.cells.len(), new.len());
+        if m + k > self.l.nrows() {
+            let cap = (m + k).max(self.l.nrows() * 3 / 2).max(64);
+            let mut l = Mat::<f64>::zeros(cap, cap);
+            l.as_mut()
+                .submatrix_mut(0, 0, m, m)
+                .copy_from(self.l.as_ref().submatrix(0, 0, m, m));
+            let mut y = Mat::<f64>::zeros(cap, 2);
+            y.as_mut()
+                .submatrix_mut(0, 0, m, 2)
+                .copy_from(self.y.as_ref().submatrix(0, 0, m, 2));
+            self.l = l;
+            self.y = y;
+        }
+        // B = L⁻¹·K(old, new), then the Schur complement K(new, new) − BᵀB.
+        let mut b = Mat::<f64>::from_fn(m, k, |i, j| spec.kernel(self.cells[i], new[j].0));
+        let l11 = self.l.as_ref().submatrix(0, 0, m, m);
+        solve_lower_triangular_in_place(l11, b.as_mut(), Par::Seq);
+        let mut schur = Mat::<f64>::from_fn(k, k, |i, j| {
+            spec.kernel(new[i].0, new[j].0) + if i == j { 1.0 } else { 0.0 }
+        });
+        if m > 0 {
+            schur -= b.transpose() * &b;
+        }
+        let l22 = schur
+            .llt(Side::Lower)
+            .map_err(|e| Error::Solver(format!("point system at point {m}: {e:?}")))?
+            .L()
+            .to_owned();
+        // New rows of L⁻¹h and L⁻¹1: L22⁻¹·(rhs − Bᵀ·y_old).
+        let mut yn = Mat::<f64>::from_fn(k, 2, |i, j| if j == 0 { new[i].1 - shift } else { 1.0 });
+        if m > 0 {
+            yn -= b.transpose() * self.y.as_ref().submatrix(0, 0, m, 2);
+        }
+        solve_lower_triangular_in_place(l22.as_ref(), yn.as_mut(), Par::Seq);
+        self.l
+            .as_mut()
+            .submatrix_mut(m, 0, k, m)
+            .copy_from(b.transpose());
+        self.l.as_mut().submatrix_mut(m, m, k, k).copy_from(&l22);
+        self.y.as_mut().submatrix_mut(m, 0, k, 2).copy_from(&yn);
+        self.cells.extend(new.iter().map(|p| p.0));
+        let m = m + k;
+        // a = L⁻ᵀ·L⁻¹h, b = L⁻ᵀ·L⁻¹1.
+        let mut x = self.y.as_ref().submatrix(0, 0, m, 2).to_owned();
+        let l = self.l.as_ref().submatrix(0, 0, m, m);
+        solve_upper_triangular_in_place(l.transpose(), x.as_mut(), Par::Seq);
+        let c = x.col(0).iter().sum::<f64>() / x.col(1).iter().sum::<f64>();
+        let w: Vec<(usize, f64)> = (0..m)
+            .map(|j| (self.cells[j], x[(j, 0)] - c * x[(j, 1)]))
+            .collect();
+        Ok(spec.synthesize(&w, c + shift))
+    }
+}
+
+/// `dst[c·rows + r] = src[r·cols + c]`, in cache-sized blocks.
+fn transpose(src: &[f64], dst: &mut [f64], rows: usize, cols: usize) {
+    const B: usize = 32;
+    for r0 in (0..rows).step_by(B) {
+        for c0 in (0..cols).step_by(B) {
+            for r in r0..(r0 + B).min(rows) {
+                for c in c0..(c0 + B).min(cols) {
+                    dst[c * rows + r] = src[r * cols + c];
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::solver::Solver;
+
+    fn points(n: usize, m: usize, seed: usize) -> Vec<(usize, f64)> {
+        let mut seen = vec![false; n];
+        let mut out = Vec::new();
+        let mut x = seed;
+        while out.len() < m {
+            x = x
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            let i = (x >> 20) % n;
+            if !seen[i] {
+                seen[i] = true;
+                out.push((i, ((x >> 7) % 2000) as f64 * 0.5 - 300.0));
+            }
+        }
+        out
+    }
+
+    /// The sparse direct solve, whatever the number of points.
+    fn sparse(rows: usize, cols: usize, pts: &[(usize, f64)]) -> Vec<f64> {
+        let mut direct = Solver::new(rows, cols, 0.01).unwrap();
+        direct.factor(pts.iter().map(|p| p.0)).unwrap();
+        let mut want = vec![0.0; rows * cols];
+        for &(i, h) in pts {
+            want[i] = h;
+        }
+        direct.solve_factored(&mut want, 1).unwrap();
+        want
+    }
+
+    #[test]
+    fn matches_the_sparse_direct_solve() {
+        for (rows, cols, m) in [
+            (1, 7, 2),
+            (5, 1, 3),
+            (2, 2, 1),
+            (9, 13, 5),
+            (37, 41, 60),
+            (64, 50, 200),
+        ] {
+            let pts = points(rows * cols, m, rows * 31 + cols);
+            let direct = sparse(rows, cols, &pts);
+            let spectral = Spectral::new(rows, cols, 0.01)
+                .unwrap()
+                .solve(&pts)
+                .unwrap();
+            let worst = direct
+                .iter()
+                .zip(&spectral)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            assert!(worst < 1e-7, "{rows}x{cols}, {m} points: {worst:e}");
+        }
+    }
+
+    #[test]
+    fn a_growing_set_matches_fresh_solves() {
+        let (rows, cols) = (37, 41);
+        let pts = points(rows * cols, 150, 7);
+        let mut spec = Spectral::new(rows, cols, 0.01).unwrap();
+        let mut growing = Growing::default();
+        let mut done = 0;
+        for k in [40, 1, 9, 30, 70] {
+            let z = growing.add(&mut spec, &pts[done..done + k]).unwrap();
+            done += k;
+            assert_eq!(growing.len(), done);
+            let want = sparse(rows, cols, &pts[..done]);
+            let worst = want
+                .iter()
+                .zip(&z)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            assert!(worst < 1e-7, "{done} points: {worst:e}");
+        }
+    }
+}
