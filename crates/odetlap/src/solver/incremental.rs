@@ -61,6 +61,7 @@ impl IncrementalSolver {
     pub fn new(rows: usize, cols: usize, r: f64) -> Result<Self> {
         let solver = Solver::new(rows, cols, r)?;
         let n = rows * cols;
+        let spectral_limit = ((26.0 * (n as f64).sqrt()) as usize).min(4096);
         Ok(Self {
             solver,
             n,
@@ -71,8 +72,8 @@ impl IncrementalSolver {
             w: Vec::new(),
             added: Vec::new(),
             factored: false,
-            spectral_limit: ((26.0 * (n as f64).sqrt()) as usize).min(4096),
-            growing: Growing::default(),
+            spectral_limit,
+            growing: Growing::with_capacity_limit(spectral_limit),
         })
     }
 

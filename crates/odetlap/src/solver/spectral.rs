@@ -214,15 +214,20 @@ pub(crate) struct Growing {
     y: Mat<f64>,
     /// Subtracted from every value: the mean of the first points added.
     shift: Option<f64>,
+    /// The factor's side never grows past this (unless the set itself does).
+    most: usize,
 }
 
-impl Default for Growing {
-    fn default() -> Self {
+impl Growing {
+    /// An empty set whose factor is never allocated larger than `most` x `most` unless
+    /// more points than that are added.
+    pub(crate) fn with_capacity_limit(most: usize) -> Self {
         Self {
             cells: Vec::new(),
             l: Mat::zeros(0, 0),
             y: Mat::zeros(0, 2),
             shift: None,
+            most,
         }
     }
 }
@@ -240,7 +245,7 @@ impl Growing {
         let shift = *self.shift.get_or_insert_with(|| mean(new));
         let (m, k) = (self.cells.len(), new.len());
         if m + k > self.l.nrows() {
-            let cap = (m + k).max(self.l.nrows() * 3 / 2).max(64);
+            let cap = (self.l.nrows() * 3 / 2).max(64).min(self.most).max(m + k);
             let mut l = Mat::<f64>::zeros(cap, cap);
             l.as_mut()
                 .submatrix_mut(0, 0, m, m)
@@ -371,7 +376,7 @@ mod tests {
         let (rows, cols) = (37, 41);
         let pts = points(rows * cols, 150, 7);
         let mut spec = Spectral::new(rows, cols, 0.01).unwrap();
-        let mut growing = Growing::default();
+        let mut growing = Growing::with_capacity_limit(100);
         let mut done = 0;
         for k in [40, 1, 9, 30, 70] {
             let z = growing.add(&mut spec, &pts[done..done + k]).unwrap();
