@@ -405,7 +405,13 @@ pub(crate) fn refine_tiles(
         })
         .collect();
     let mut finished = 0;
-    for chunk in phases.iter().flat_map(|p| p.chunks(batch)) {
+    // Tiles of one phase never see each other's points, so a phase may run in any order:
+    // chunks of an eighth of it let the threads steal work across tiles of very
+    // different cost (0.02 to 5 s on the GEBCO DEM), with progress after each chunk.
+    let chunks = phases
+        .iter()
+        .flat_map(|p| p.chunks(batch.max(p.len().div_ceil(8)).max(1)));
+    for chunk in chunks {
         let results: Vec<Result<Option<Refinement>>> =
             chunk.par_iter().map(|&t| run_tile(t, &done)).collect();
         for (&t, res) in chunk.iter().zip(results) {
@@ -555,7 +561,10 @@ pub(crate) fn solve_tile_rows(
         let needed: Vec<usize> = (i * layout.tc..(i + 1) * layout.tc)
             .filter(|&t| layout.domain(t).meets(&window))
             .collect();
-        for chunk in needed.chunks(batch) {
+        // Half a tile row at a time (at least a tile per thread): threads steal work
+        // across tiles of different cost; results are blended in tile order whatever
+        // the chunks.
+        for chunk in needed.chunks(batch.max(needed.len().div_ceil(2)).max(1)) {
             let results: Vec<Result<Option<Vec<f64>>>> = chunk
                 .par_iter()
                 .map(|&t| solve_tile(layout, r, points, t))

@@ -6,8 +6,8 @@
 //! ```
 //!
 //! through its normal equations `(R²·LᵀL + PᵀP) z = Pᵀh`, which are sparse and SPD once at
-//! least one point is stored. Two exact methods solve them (see [`Solver`]): for few
-//! points, the point-space solve of [`Spectral`] through the discrete cosine transform;
+//! least one point is stored. Two exact methods solve them (see [`Solver`](crate::solver::Solver)): for few
+//! points, the point-space solve of [`Spectral`](crate::solver::Spectral) through the discrete cosine transform;
 //! otherwise a sparse Cholesky factorization, whose sparsity pattern depends only on the
 //! grid shape (PᵀP is diagonal and LᵀL has a full diagonal), so the symbolic analysis is
 //! done once and each solve redoes only the numeric factorization.
