@@ -23,6 +23,10 @@ pub struct DecompressOpt {
     /// solve only the tiles that reach it; the values equal a full decode's).
     #[arg(long, value_name = "ROW,COL,ROWS,COLS", value_delimiter = ',')]
     pub window: Option<Vec<usize>>,
+    /// Largest grid, in cells, to accept: a file claiming more is refused before
+    /// anything is allocated for it [default: 2^28, 2 GiB as float64].
+    #[arg(long, value_name = "N")]
+    pub max_cells: Option<u64>,
     /// Overwrite the output if it exists.
     #[arg(long)]
     pub force: bool,
@@ -66,15 +70,14 @@ pub fn run(opt: DecompressOpt) -> Result<()> {
         ProgressStyle::with_template("[{elapsed_precise}] {bar:30} {pos}/{len} tiles  eta {eta}")
             .expect("valid template"),
     );
-    let decoded = odetlap::decompress_with_progress(
-        &bytes,
-        &DecodeLimits::default(),
-        window,
-        &mut |done, total| {
-            bar.set_length(total as u64);
-            bar.set_position(done as u64);
-        },
-    );
+    let mut limits = DecodeLimits::default();
+    if let Some(n) = opt.max_cells {
+        limits.max_cells = n;
+    }
+    let decoded = odetlap::decompress_with_progress(&bytes, &limits, window, &mut |done, total| {
+        bar.set_length(total as u64);
+        bar.set_position(done as u64);
+    });
     bar.finish_and_clear();
     let decoded = decoded.with_context(|| format!("decoding {label}"))?;
     let mut meta = decoded.meta;

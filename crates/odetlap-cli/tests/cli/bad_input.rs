@@ -108,6 +108,23 @@ fn damaged_odtl_files() {
         &["version.odtl", "unsupported odetlap format version 7"],
     );
     assert!(!out.exists());
+
+    // A grid over --max-cells is refused before it is decoded; at the limit it decodes.
+    fails(
+        args!["decompress", odtl, "-o", out, "--max-cells", "575"],
+        &["dem.odtl", "24x24 has 576 cells, the limit is 575"],
+    );
+    assert!(!out.exists());
+    ok(args![
+        "decompress",
+        odtl,
+        "-o",
+        out,
+        "--max-cells",
+        "576",
+        "-q"
+    ]);
+    assert!(out.exists());
 }
 
 #[test]

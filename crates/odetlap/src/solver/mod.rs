@@ -146,6 +146,16 @@ impl Solver {
         self.solve_sparse_checked(points)
     }
 
+    /// As [`Solver::solve`], always in point space (for comparisons; its dense matrix
+    /// takes 8·m² bytes).
+    ///
+    /// # Errors
+    /// As [`Solver::solve`].
+    pub fn solve_point_space(&mut self, points: &[(usize, f64)]) -> Result<Vec<f64>> {
+        check_points(self.rows * self.cols, points)?;
+        self.spectral()?.solve(points)
+    }
+
     /// As [`Solver::solve`], always by the sparse factorization (for comparisons).
     ///
     /// # Errors
