@@ -20,7 +20,8 @@
 //! `spectral.rs`), which costs `O(m²)` per point and two transforms per round, against a
 //! k-column sparse solve per round here. So the limit is higher than a single solve's
 //! ([`Solver::spectral_limit`]): `26·√n`, at most 4096 points (a factor of at most
-//! 128 MiB). Measured on the tiles of the 2014x2199 GEBCO DEM (160x160 domains, up to
+//! 128 MiB) or `8·√n` on grids over 512x512 (8,192 on 1024x1024, 512 MiB, as much as
+//! the sparse factor of so large a grid). Measured on the tiles of the 2014x2199 GEBCO DEM (160x160 domains, up to
 //! 4,150 points with their neighbours' pins), one thread: the tile loops take 355 s with
 //! the limit at `8·√n`, 170 s at `16·√n` and 146 s at `26·√n`; 368 s with no point-space
 //! solves at all.
@@ -61,7 +62,10 @@ impl IncrementalSolver {
     pub fn new(rows: usize, cols: usize, r: f64) -> Result<Self> {
         let solver = Solver::new(rows, cols, r)?;
         let n = rows * cols;
-        let spectral_limit = ((26.0 * (n as f64).sqrt()) as usize).min(4096);
+        // 8·m² bytes of factor: at most 128 MiB, or 512 bytes a cell on large grids,
+        // where the sparse factor it replaces takes as much.
+        let root = (n as f64).sqrt();
+        let spectral_limit = ((26.0 * root) as usize).min(((8.0 * root) as usize).max(4096));
         Ok(Self {
             solver,
             n,
