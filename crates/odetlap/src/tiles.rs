@@ -179,6 +179,7 @@ impl Layout {
     }
 
     /// The tile whose core holds cell `(r, c)`.
+    #[cfg(test)]
     fn tile_of(&self, r: usize, c: usize) -> usize {
         let find = |x: usize, len: usize, n: usize| {
             let mut i = (x * n / len).min(n - 1);
@@ -552,77 +553,97 @@ pub(crate) fn solve_tile_rows(
         .filter(|&t| layout.domain(t).meets(&window))
         .count();
     let mut finished = 0;
-    let mut solved = vec![false; layout.count()];
-    let batch = rayon::current_num_threads().max(1);
-    // Accumulated weighted values of rows buf_r0.. of the window.
+    // Accumulated weighted values of rows buf_r0.. of the window, and their weights.
     let mut buf: Vec<f64> = Vec::new();
+    let mut wbuf: Vec<f64> = Vec::new();
     let mut buf_r0 = window.r0;
+    let rows: Vec<Vec<usize>> = (0..layout.tr)
+        .map(|i| {
+            (i * layout.tc..(i + 1) * layout.tc)
+                .filter(|&t| layout.domain(t).meets(&window))
+                .collect()
+        })
+        .collect();
+    type Solved = Option<Result<Option<Vec<f64>>>>;
+    let solve = |t: usize| Some(solve_tile(layout, r, points, t));
+    let mut current: Vec<Solved> = rows[0].par_iter().map(|&t| solve(t)).collect();
     for i in 0..layout.tr {
-        let needed: Vec<usize> = (i * layout.tc..(i + 1) * layout.tc)
-            .filter(|&t| layout.domain(t).meets(&window))
+        let needed = &rows[i];
+        // The next tile row is solved by the other threads while this one blends and
+        // emits its rows (then helps); results are blended in tile order whatever the
+        // order they come in, so nothing depends on the thread count.
+        let mut next: Vec<Solved> = (0..rows.get(i + 1).map_or(0, Vec::len))
+            .map(|_| None)
             .collect();
-        // Half a tile row at a time (at least a tile per thread): threads steal work
-        // across tiles of different cost; results are blended in tile order whatever
-        // the chunks.
-        for chunk in needed.chunks(batch.max(needed.len().div_ceil(2)).max(1)) {
-            let results: Vec<Result<Option<Vec<f64>>>> = chunk
-                .par_iter()
-                .map(|&t| solve_tile(layout, r, points, t))
-                .collect();
-            for (&t, res) in chunk.iter().zip(results) {
-                let Some(z) = res? else { continue };
-                solved[t] = true;
-                let dom = layout.domain(t);
+        rayon::in_place_scope(|scope| -> Result<()> {
+            if let Some(ts) = rows.get(i + 1) {
+                for (slot, &t) in next.iter_mut().zip(ts) {
+                    scope.spawn(move |_| *slot = solve(t));
+                }
+            }
+            for (&t, res) in needed.iter().zip(current.drain(..)) {
+                let Some(z) = res.expect("every tile of the row was solved")? else {
+                    continue;
+                };
+                let (dom, core) = (layout.domain(t), layout.core(t));
                 let (r0, r1) = (dom.r0.max(window.r0), dom.r1.min(window.r1));
+                let (c0, c1) = (dom.c0.max(window.c0), dom.c1.min(window.c1));
                 let need = (r1.max(buf_r0) - buf_r0) * wc;
                 if buf.len() < need {
                     buf.resize(need, 0.0);
+                    wbuf.resize(need, 0.0);
                 }
+                // The weight is a product of two ramps (as Layout::weight computes it).
+                let ramp_c: Vec<f64> = (c0..c1)
+                    .map(|gc| ramp(gc, core.c0, core.c1, layout.margin))
+                    .collect();
                 for gr in r0.max(buf_r0)..r1 {
-                    for gc in dom.c0.max(window.c0)..dom.c1.min(window.c1) {
-                        let w = layout.weight(t, gr, gc);
+                    let ramp_r = ramp(gr, core.r0, core.r1, layout.margin);
+                    let at = (gr - buf_r0) * wc + c0 - window.c0;
+                    let from = (gr - dom.r0) * dom.cols() + c0 - dom.c0;
+                    let (acc, wacc) = (&mut buf[at..at + c1 - c0], &mut wbuf[at..at + c1 - c0]);
+                    for (j, &rc) in ramp_c.iter().enumerate() {
+                        let w = ramp_r * rc;
                         if w > 0.0 {
-                            let v = z[(gr - dom.r0) * dom.cols() + gc - dom.c0];
-                            buf[(gr - buf_r0) * wc + gc - window.c0] += w * v;
+                            acc[j] += w * z[from + j];
+                            wacc[j] += w;
                         }
                     }
                 }
             }
-        }
-        finished += needed.len();
-        if !needed.is_empty() {
-            progress(finished, total);
-        }
-        // Rows above the next tile row's domain are final.
-        let done = if i + 1 < layout.tr {
-            layout
-                .core((i + 1) * layout.tc)
-                .r0
-                .saturating_sub(layout.margin)
-        } else {
-            window.r1
-        }
-        .clamp(buf_r0, window.r1);
-        if buf.len() < (done - buf_r0) * wc {
-            buf.resize((done - buf_r0) * wc, 0.0);
-        }
-        for gr in buf_r0..done {
-            let row = &mut buf[(gr - buf_r0) * wc..(gr - buf_r0 + 1) * wc];
-            for (k, a) in row.iter_mut().enumerate() {
-                let gc = window.c0 + k;
-                // Only the cell's own tile and its neighbours reach it, summed in tile order.
-                let mut wsum = 0.0;
-                for t in layout.neighbours(layout.tile_of(gr, gc)) {
-                    if solved[t] && layout.domain(t).holds(gr, gc) {
-                        wsum += layout.weight(t, gr, gc);
-                    }
-                }
-                *a = if wsum > 0.0 { *a / wsum } else { f64::NAN };
+            finished += needed.len();
+            if !needed.is_empty() {
+                progress(finished, total);
             }
-            emit(gr, row)?;
-        }
-        buf.drain(..(done - buf_r0) * wc);
-        buf_r0 = done;
+            // Rows above the next tile row's domain are final.
+            let done = if i + 1 < layout.tr {
+                layout
+                    .core((i + 1) * layout.tc)
+                    .r0
+                    .saturating_sub(layout.margin)
+            } else {
+                window.r1
+            }
+            .clamp(buf_r0, window.r1);
+            if buf.len() < (done - buf_r0) * wc {
+                buf.resize((done - buf_r0) * wc, 0.0);
+                wbuf.resize((done - buf_r0) * wc, 0.0);
+            }
+            for gr in buf_r0..done {
+                let span = (gr - buf_r0) * wc..(gr - buf_r0 + 1) * wc;
+                let row = &mut buf[span.clone()];
+                // Weights were summed in tile order, as the values were.
+                for (a, &wsum) in row.iter_mut().zip(&wbuf[span]) {
+                    *a = if wsum > 0.0 { *a / wsum } else { f64::NAN };
+                }
+                emit(gr, row)?;
+            }
+            buf.drain(..(done - buf_r0) * wc);
+            wbuf.drain(..(done - buf_r0) * wc);
+            buf_r0 = done;
+            Ok(())
+        })?;
+        current = next;
     }
     Ok(())
 }

@@ -30,6 +30,7 @@ use faer::linalg::cholesky::llt::factor::LltRegularization;
 use faer::sparse::linalg::cholesky::{factorize_symbolic_cholesky, LltRef, SymbolicCholesky};
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 use faer::{Conj, MatMut, Par, Side};
+use std::sync::Arc;
 
 #[cfg(test)]
 use system::neighbours;
@@ -49,30 +50,78 @@ pub struct Solver {
     spectral: Option<Spectral>,
 }
 
-/// The sparse direct solver's state: analysis, matrix values and factor.
-struct Sparse {
+/// What the sparse direct solver knows of a grid shape and `R` before any point: the
+/// pattern and values of `R²·LᵀL` and the symbolic analysis. It depends on nothing else,
+/// so solvers of one shape share it (see [`analysis`]).
+struct Analysis {
     pattern: SymbolicSparseColMat<usize>,
     /// Values of `R²·LᵀL`, lower triangle, in `pattern` order.
     base: Vec<f64>,
     /// Position in `base` of each diagonal entry.
     diag: Vec<usize>,
     symbolic: SymbolicCholesky<usize>,
+}
+
+/// Analyses kept for reuse: tiled grids have a few domain shapes, solved over and over by
+/// every thread (the analysis of a 160x160 domain takes 0.034 s, its numeric factorization
+/// 0.047 s). Bounded: the oldest goes when a new shape comes past this many.
+const KEPT_ANALYSES: usize = 12;
+
+type AnalysisKey = (usize, usize, u64);
+
+static ANALYSES: std::sync::Mutex<Vec<(AnalysisKey, Arc<Analysis>)>> =
+    std::sync::Mutex::new(Vec::new());
+
+/// The analysis of a `rows` x `cols` grid with weight `r`, made once and shared.
+fn analysis(rows: usize, cols: usize, r: f64) -> Result<Arc<Analysis>> {
+    let key = (rows, cols, r.to_bits());
+    let find = |kept: &[(AnalysisKey, Arc<Analysis>)]| {
+        kept.iter()
+            .find(|(k, _)| *k == key)
+            .map(|(_, a)| Arc::clone(a))
+    };
+    if let Some(a) = find(&ANALYSES.lock().unwrap_or_else(|e| e.into_inner())) {
+        return Ok(a);
+    }
+    // Made outside the lock: two threads may both make one; either copy is the same.
+    let (pattern, mut base, diag) = system::laplacian_normal_lower(rows, cols);
+    let r2 = r * r;
+    base.iter_mut().for_each(|v| *v *= r2);
+    let symbolic = factorize_symbolic_cholesky(
+        pattern.as_ref(),
+        Side::Lower,
+        Default::default(),
+        Default::default(),
+    )
+    .map_err(|e| Error::Solver(format!("symbolic analysis: {e:?}")))?;
+    let made = Arc::new(Analysis {
+        pattern,
+        base,
+        diag,
+        symbolic,
+    });
+    let mut kept = ANALYSES.lock().unwrap_or_else(|e| e.into_inner());
+    if let Some(a) = find(&kept) {
+        return Ok(a);
+    }
+    if kept.len() >= KEPT_ANALYSES {
+        kept.remove(0);
+    }
+    kept.push((key, Arc::clone(&made)));
+    Ok(made)
+}
+
+/// The sparse direct solver's state: the shared analysis, and this solver's factor.
+struct Sparse {
+    shape: Arc<Analysis>,
     factor: Vec<f64>,
     scratch: MemBuffer,
 }
 
 impl Sparse {
     fn new(rows: usize, cols: usize, r: f64) -> Result<Self> {
-        let (pattern, mut base, diag) = system::laplacian_normal_lower(rows, cols);
-        let r2 = r * r;
-        base.iter_mut().for_each(|v| *v *= r2);
-        let symbolic = factorize_symbolic_cholesky(
-            pattern.as_ref(),
-            Side::Lower,
-            Default::default(),
-            Default::default(),
-        )
-        .map_err(|e| Error::Solver(format!("symbolic analysis: {e:?}")))?;
+        let shape = analysis(rows, cols, r)?;
+        let symbolic = &shape.symbolic;
         let factor_req =
             symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default());
         let solve_req = symbolic.solve_in_place_scratch::<f64>(1, Par::Seq);
@@ -80,10 +129,7 @@ impl Sparse {
             .map_err(|_| Error::Solver("out of memory for the factorization".into()))?;
         let factor = vec![0.0; symbolic.len_val()];
         Ok(Self {
-            pattern,
-            base,
-            diag,
-            symbolic,
+            shape,
             factor,
             scratch,
         })
@@ -194,9 +240,9 @@ impl Solver {
     /// Factorizes the normal matrix for points at `cells` (distinct, in the grid).
     pub(crate) fn factor(&mut self, cells: impl Iterator<Item = usize>) -> Result<()> {
         let sp = self.sparse()?;
-        let mut values = sp.base.clone();
+        let mut values = sp.shape.base.clone();
         for i in cells {
-            values[sp.diag[i]] += 1.0;
+            values[sp.shape.diag[i]] += 1.0;
         }
         self.factor_values(&values)
     }
@@ -205,9 +251,10 @@ impl Solver {
     /// values (in pattern order).
     pub(crate) fn factor_values(&mut self, values: &[f64]) -> Result<()> {
         let sp = self.sparse()?;
-        let a = SparseColMatRef::new(sp.pattern.as_ref(), values);
+        let a = SparseColMatRef::new(sp.shape.pattern.as_ref(), values);
         let stack = MemStack::new(&mut sp.scratch);
-        sp.symbolic
+        sp.shape
+            .symbolic
             .factorize_numeric_llt(
                 &mut sp.factor,
                 a,
@@ -228,7 +275,10 @@ impl Solver {
         let n = self.rows * self.cols;
         debug_assert_eq!(rhs.len(), n * ncols);
         let sp = self.sparse()?;
-        let req = sp.symbolic.solve_in_place_scratch::<f64>(ncols, Par::Seq);
+        let req = sp
+            .shape
+            .symbolic
+            .solve_in_place_scratch::<f64>(ncols, Par::Seq);
         if ncols > 1 {
             let mut buf = MemBuffer::try_new(req)
                 .map_err(|_| Error::Solver("out of memory for the solve".into()))?;
@@ -244,7 +294,7 @@ impl Solver {
 
 impl Sparse {
     fn solve_with(&self, rhs: &mut [f64], n: usize, ncols: usize, buf: &mut MemBuffer) {
-        let llt = LltRef::new(&self.symbolic, &self.factor);
+        let llt = LltRef::new(&self.shape.symbolic, &self.factor);
         llt.solve_in_place_with_conj(
             Conj::No,
             MatMut::from_column_major_slice_mut(rhs, n, ncols),

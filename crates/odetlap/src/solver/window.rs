@@ -77,8 +77,8 @@ impl WindowedSolver {
         let (wr, wc) = (window.min(rows), window.min(cols));
         let mut win = Solver::new(wr, wc, r)?;
         let sp = win.sparse()?;
-        let mut entries = Vec::with_capacity(sp.base.len());
-        let (col_ptr, row_idx) = (sp.pattern.col_ptr(), sp.pattern.row_idx());
+        let mut entries = Vec::with_capacity(sp.shape.base.len());
+        let (col_ptr, row_idx) = (sp.shape.pattern.col_ptr(), sp.shape.pattern.row_idx());
         for j in 0..wr * wc {
             for &i in &row_idx[col_ptr[j]..col_ptr[j + 1]] {
                 entries.push((j as u32, i as u32));
