@@ -51,6 +51,10 @@ pub fn refuse_existing(output: &Path, force: bool) -> Result<()> {
 
 /// Writes `bytes` to `path` through a temporary file in the same folder and a rename, so
 /// an interrupted run leaves either no file or the whole file.
+///
+/// A run killed while writing leaves its temporary (`.NAME.XXXXXX.tmp`) behind; the next
+/// run writing the same output removes it first. (Two runs writing one output at the same
+/// time are not supported: the later removes the other's temporary, and the other fails.)
 pub fn write_atomic(path: &Path, bytes: &[u8], force: bool) -> Result<()> {
     let dir = match path.parent() {
         Some(p) if !p.as_os_str().is_empty() => p,
@@ -61,6 +65,7 @@ pub fn write_atomic(path: &Path, bytes: &[u8], force: bool) -> Result<()> {
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
     let prefix = format!(".{name}.");
+    remove_stale_temporaries(dir, &prefix);
     let mut builder = tempfile::Builder::new();
     builder.prefix(&prefix).suffix(".tmp");
     // A temporary file is private (0600) by default; the output is an ordinary file, so ask
@@ -91,6 +96,23 @@ pub fn write_atomic(path: &Path, bytes: &[u8], force: bool) -> Result<()> {
             })?;
     }
     Ok(())
+}
+
+/// Removes the temporaries an interrupted [`write_atomic`] of the same output left in
+/// `dir`. Best effort: a file that cannot be removed stays.
+fn remove_stale_temporaries(dir: &Path, prefix: &str) {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    for e in entries.flatten() {
+        let n = e.file_name();
+        let n = n.to_string_lossy();
+        // The random part tempfile adds is 6 characters.
+        let stale = n.len() == prefix.len() + 6 + 4 && n.starts_with(prefix) && n.ends_with(".tmp");
+        if stale && e.file_type().is_ok_and(|t| t.is_file()) {
+            let _ = std::fs::remove_file(e.path());
+        }
+    }
 }
 
 /// A file name without its folders and extension, for legends and tables.

@@ -23,9 +23,80 @@ const GEO_TAGS: [u16; 6] = [
     tags::GEO_ASCII_PARAMS,
 ];
 
+/// Most cells a GeoTIFF may have: 2^28, the largest grid the `.odtl` decoder accepts by
+/// default (2 GiB as f64). Checked before the image is read, so a header claiming
+/// 10^6 x 10^6 cells is refused at once.
+pub(crate) const MAX_CELLS: u64 = 1 << 28;
+
+/// Every strip or tile must lie inside the file, and uncompressed ones must hold all
+/// their cells: the TIFF decoder would otherwise read on past a short strip into
+/// whatever follows it, and return those bytes as elevations.
+fn check_chunks(dec: &mut Decoder<Cursor<&[u8]>>, file_len: u64, cells: u64) -> Result<()> {
+    let (offsets, counts) = if dec.find_tag(Tag::TileOffsets)?.is_some() {
+        (Tag::TileOffsets, Tag::TileByteCounts)
+    } else {
+        (Tag::StripOffsets, Tag::StripByteCounts)
+    };
+    let at = match dec.find_tag(offsets)? {
+        Some(v) => v.into_u64_vec()?,
+        None => return Err(RasterError::format(FMT, "no strip or tile offsets")),
+    };
+    let len = match dec.find_tag(counts)? {
+        Some(v) => v.into_u64_vec()?,
+        None => return Err(RasterError::format(FMT, "no strip or tile byte counts")),
+    };
+    if at.len() != len.len() {
+        return Err(RasterError::format(
+            FMT,
+            format!("{} chunk offsets for {} byte counts", at.len(), len.len()),
+        ));
+    }
+    for (i, (&a, &n)) in at.iter().zip(&len).enumerate() {
+        if a.checked_add(n).is_none_or(|end| end > file_len) {
+            return Err(RasterError::format(
+                FMT,
+                format!("chunk {i} ({n} bytes at {a}) ends past the file's {file_len} bytes"),
+            ));
+        }
+    }
+    let compression = match dec.find_tag(Tag::Compression)? {
+        Some(v) => v.into_u16()?,
+        None => 1,
+    };
+    let bits = match dec.find_tag(Tag::BitsPerSample)? {
+        Some(v) => v.into_u16()? as u64,
+        None => 1,
+    };
+    let stored: u64 = len.iter().sum();
+    if compression == 1 && stored < cells * bits / 8 {
+        return Err(RasterError::format(
+            FMT,
+            format!(
+                "uncompressed chunks hold {stored} bytes, {cells} cells of {bits} bits need {}",
+                cells * bits / 8
+            ),
+        ));
+    }
+    Ok(())
+}
+
 pub(crate) fn read(bytes: &[u8]) -> Result<Raster> {
-    let mut dec = Decoder::new(Cursor::new(bytes))?;
+    // The decoder's own limits sized for MAX_CELLS of the widest type (8 bytes a cell).
+    let mut limits = tiff::decoder::Limits::default();
+    limits.decoding_buffer_size = (MAX_CELLS * 8) as usize;
+    let mut dec = Decoder::new(Cursor::new(bytes))?.with_limits(limits);
     let (width, height) = dec.dimensions()?;
+    let cells = width as u64 * height as u64;
+    if cells > MAX_CELLS {
+        return Err(RasterError::unsupported(
+            FMT,
+            format!("{height}x{width} cells ({cells}); the most read is {MAX_CELLS}"),
+        ));
+    }
+    if cells == 0 {
+        return Err(RasterError::format(FMT, format!("{height}x{width} cells")));
+    }
+    check_chunks(&mut dec, bytes.len() as u64, cells)?;
     match dec.colortype()? {
         tiff::ColorType::Gray(_) => {}
         other => {

@@ -259,3 +259,102 @@ fn ground_spacing_from_projected_geographic_and_bare_grids() {
     assert!((sp.dy - 92.5).abs() < 1.0, "{}", sp.dy);
     assert!(ground_spacing(&RasterMeta::new(SampleType::F32), 3).is_none());
 }
+
+/// A little-endian classic TIFF of one strip of int16 samples, built by hand so that
+/// each field can lie: `width` x `height` claimed, `strip` bytes stored at `offset`
+/// (`None`: right after the header) with `count` claimed, compression `compression`.
+fn hand_tiff(
+    width: u32,
+    height: u32,
+    compression: u16,
+    strip: &[u8],
+    offset: Option<u32>,
+    count: u32,
+) -> Vec<u8> {
+    let entries: Vec<(u16, u16, u32)> = vec![
+        (256, 4, width),
+        (257, 4, height),
+        (258, 3, 16),
+        (259, 3, compression as u32),
+        (262, 3, 1),
+        (273, 4, offset.unwrap_or(8)),
+        (277, 3, 1),
+        (278, 4, height),
+        (279, 4, count),
+        (339, 3, 2),
+    ];
+    let mut b = Vec::new();
+    b.extend_from_slice(b"II*\0");
+    let ifd = 8 + strip.len() as u32;
+    b.extend_from_slice(&ifd.to_le_bytes());
+    b.extend_from_slice(strip);
+    b.extend_from_slice(&(entries.len() as u16).to_le_bytes());
+    for (tag, kind, value) in entries {
+        b.extend_from_slice(&tag.to_le_bytes());
+        b.extend_from_slice(&kind.to_le_bytes());
+        b.extend_from_slice(&1u32.to_le_bytes());
+        if kind == 3 {
+            b.extend_from_slice(&(value as u16).to_le_bytes());
+            b.extend_from_slice(&[0, 0]);
+        } else {
+            b.extend_from_slice(&value.to_le_bytes());
+        }
+    }
+    b.extend_from_slice(&0u32.to_le_bytes());
+    b
+}
+
+#[test]
+fn a_hand_built_tiff_reads() {
+    let strip: Vec<u8> = (0..12i16).flat_map(|v| (v * 10).to_le_bytes()).collect();
+    let r = read(&hand_tiff(4, 3, 1, &strip, None, 24), "h.tif").unwrap();
+    assert_eq!((r.grid.rows(), r.grid.cols()), (3, 4));
+    assert_eq!(r.grid.get(2, 3), 110.0);
+}
+
+#[test]
+fn hostile_tiffs_are_clear_errors() {
+    let strip = vec![0u8; 24];
+    let huge = read(
+        &hand_tiff(1_000_000, 1_000_000, 1, &strip, None, 24),
+        "h.tif",
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(huge.contains("1000000x1000000"), "{huge}");
+    let past_end = read(&hand_tiff(4, 3, 1, &strip, Some(1 << 20), 24), "h.tif");
+    assert!(past_end.is_err(), "a strip past the end of the file read");
+    let short = read(&hand_tiff(4, 3, 1, &strip[..10], None, 10), "h.tif");
+    assert!(short.is_err(), "a strip shorter than its cells read");
+    // 16 MiB of zeros deflated into a few kilobytes, for 12 cells.
+    use std::io::Write;
+    let mut z = flate2::write::ZlibEncoder::new(Vec::new(), flate2::Compression::best());
+    z.write_all(&vec![0u8; 16 << 20]).unwrap();
+    let bomb = z.finish().unwrap();
+    assert!(bomb.len() < 100_000);
+    let n = bomb.len() as u32;
+    match read(&hand_tiff(4, 3, 8, &bomb, None, n), "h.tif") {
+        // Only the 24 bytes the strip needs are inflated, not the 16 MiB.
+        Ok(r) => assert_eq!(r.grid.values(), &[0.0; 12]),
+        Err(e) => assert!(!e.to_string().is_empty()),
+    }
+    let none = read(&hand_tiff(0, 3, 1, &strip, None, 24), "h.tif");
+    assert!(none.is_err(), "a 0-column image read");
+}
+
+#[test]
+fn wrong_length_hgt_and_short_asc_are_clear_errors() {
+    for len in [0, 2, 1201 * 1201 * 2 - 2, 1201 * 1201 * 2 + 2, 3601 * 2] {
+        let e = read(&vec![0u8; len], "N10E010.hgt")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains(&len.to_string()), "{len} bytes: {e}");
+    }
+    let missing_row = "ncols 3\nnrows 3\nxllcorner 0\nyllcorner 0\ncellsize 1\n1 2 3\n4 5 6\n";
+    let e = read(missing_row.as_bytes(), "m.asc")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("6 values for 3x3"), "{e}");
+    let huge = "ncols 1000000\nnrows 1000000\nxllcorner 0\nyllcorner 0\ncellsize 1\n1 2\n";
+    assert!(read(huge.as_bytes(), "h.asc").is_err());
+}

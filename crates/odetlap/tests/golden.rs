@@ -132,3 +132,32 @@ fn version_3_tiled_file_with_corrections_decodes_as_written() {
     assert_eq!(info.tiles.map(|t| t.1), Some(12));
     assert!(info.sections.iter().any(|s| s.0 == "CORR"));
 }
+
+#[test]
+fn version_1_float_file_decodes_as_written() {
+    check("v1-float", || {
+        let grid = represent(
+            &synthetic::fractal_terrain(22, 27, 150.0, 8),
+            SampleType::F32,
+        );
+        let meta = RasterMeta {
+            georef: vec![GeoTag {
+                code: 33550,
+                value: TagValue::Doubles(vec![0.5, 0.5, 0.0]),
+            }],
+            ..RasterMeta::new(SampleType::F32)
+        };
+        compress(
+            &grid,
+            &meta,
+            &CompressConfig::default().with_points(70),
+            &mut |_| {},
+        )
+        .unwrap()
+        .bytes
+    });
+    let info = inspect(&std::fs::read(dir().join("v1-float.odtl")).unwrap()).unwrap();
+    assert_eq!(info.header.version, 1);
+    assert_eq!(info.header.sample_type, SampleType::F32);
+    assert_eq!(info.georef_tags, 1);
+}

@@ -245,3 +245,52 @@ fn outputs_get_ordinary_permissions() {
     ok(args!["decompress", out, "-o", tif]);
     assert_eq!(mode(&tif), mode(&reference));
 }
+
+/// A `compress` killed mid-run leaves no output; one killed while writing leaves only its
+/// temporary, which the next run writing that output removes.
+#[cfg(unix)]
+#[test]
+fn a_killed_compress_leaves_nothing_behind_after_the_next_run() {
+    use std::time::{Duration, Instant};
+    let dir = Dir::new();
+    let grid = odetlap::synthetic::fractal_terrain(300, 300, 300.0, 9);
+    let dem = dir.write_raster(
+        "big.tif",
+        &Raster {
+            grid,
+            meta: RasterMeta::new(SampleType::I16),
+        },
+    );
+    let out = dir.path("big.odtl");
+    // Thousands of points one by one: seconds of work, killed long before it ends.
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_odetlap"))
+        .args(args![
+            "compress",
+            dem,
+            "-o",
+            out,
+            "--points",
+            "6000",
+            "--per-iter",
+            "1",
+            "-q"
+        ])
+        .spawn()
+        .unwrap();
+    let start = Instant::now();
+    std::thread::sleep(Duration::from_millis(700));
+    assert!(
+        child.try_wait().unwrap().is_none(),
+        "compress ended before it could be killed"
+    );
+    child.kill().unwrap();
+    child.wait().unwrap();
+    assert!(start.elapsed() < Duration::from_secs(30));
+    assert_eq!(dir.files(), ["big.tif"], "a killed run left files");
+    // What a run killed between writing its temporary and the rename leaves.
+    let stale = dir.path(".big.odtl.Ab3dE9.tmp");
+    std::fs::write(&stale, b"half a file").unwrap();
+    ok(args!["compress", dem, "-o", out, "--points", "300", "-q"]);
+    assert_eq!(dir.files(), ["big.odtl", "big.tif"], "the temporary stayed");
+    ok(args!["decompress", out, "-o", dir.path("back.tif"), "-q"]);
+}

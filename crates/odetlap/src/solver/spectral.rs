@@ -84,21 +84,7 @@ impl Spectral {
                 weight[l * rows + k] = inv(k, l) * half / r2;
             }
         }
-        // T(u, v) = Σ_kl cos(πku/R)·cos(πlv/C)·inv(k, l): two dense products.
-        let cos_r = Mat::<f64>::from_fn(rows + 1, rows, |u, k| {
-            (std::f64::consts::PI * (k * u) as f64 / rows as f64).cos()
-        });
-        let cos_c = Mat::<f64>::from_fn(cols, cols + 1, |l, v| {
-            (std::f64::consts::PI * (l * v) as f64 / cols as f64).cos()
-        });
-        let a = Mat::<f64>::from_fn(rows, cols, |k, l| inv(k, l) / r2);
-        let t = &cos_r * &a * &cos_c;
-        let mut table = vec![0.0; (rows + 1) * (cols + 1)];
-        for u in 0..=rows {
-            for v in 0..=cols {
-                table[u * (cols + 1) + v] = t[(u, v)];
-            }
-        }
+        let table = kernel_table(rows, cols, |k, l| inv(k, l) / r2, &mut planner);
         let scratch_len = along_rows
             .get_scratch_len()
             .max(along_cols.get_scratch_len());
@@ -195,6 +181,48 @@ impl Spectral {
         let cells: Vec<usize> = points.iter().map(|p| p.0).collect();
         Ok(self.surface(&cells, x.as_ref(), shift))
     }
+}
+
+/// `T(u, v) = Σ_kl cos(πku/R)·cos(πlv/C)·a(k, l)` for `u` in `0..=R`, `v` in `0..=C`
+/// (row-major), by DCT-Is along both axes: `O(n log n)` time and `O(n)` memory whatever
+/// the shape (dense products would take `R²` and `C²`, hopeless for a 10⁶ x 20 grid).
+///
+/// rustdct's DCT-I of length `N + 1` gives `½x₀ + ½(−1)ᵘx_N + Σ_{1..N−1} x_k cos(πku/N)`,
+/// so `x₀` goes in doubled and `x_N` as zero.
+fn kernel_table(
+    rows: usize,
+    cols: usize,
+    a: impl Fn(usize, usize) -> f64,
+    planner: &mut DctPlanner<f64>,
+) -> Vec<f64> {
+    let w = cols + 1;
+    let mut t = vec![0.0; (rows + 1) * w];
+    for k in 0..rows {
+        for l in 0..cols {
+            let edge = if l == 0 { 2.0 } else { 1.0 };
+            t[k * w + l] = a(k, l) * edge;
+        }
+    }
+    let along_v = planner.plan_dct1(w);
+    let mut scratch = vec![0.0; along_v.get_scratch_len()];
+    for row in t.chunks_exact_mut(w).take(rows) {
+        along_v.process_dct1_with_scratch(row, &mut scratch);
+    }
+    let along_u = planner.plan_dct1(rows + 1);
+    let mut scratch = vec![0.0; along_u.get_scratch_len()];
+    let mut col = vec![0.0; rows + 1];
+    for v in 0..w {
+        for u in 0..=rows {
+            col[u] = t[u * w + v];
+        }
+        col[0] *= 2.0;
+        col[rows] = 0.0;
+        along_u.process_dct1_with_scratch(&mut col, &mut scratch);
+        for u in 0..=rows {
+            t[u * w + v] = col[u];
+        }
+    }
+    t
 }
 
 fn mean(points: &[(usize, f64)]) -> f64 {
@@ -340,6 +368,41 @@ mod tests {
         }
         direct.solve_factored(&mut want, 1).unwrap();
         want
+    }
+
+    #[test]
+    fn kernel_table_matches_the_dense_products() {
+        for (rows, cols) in [(1, 7), (2, 2), (9, 13), (40, 31)] {
+            let a = |k: usize, l: usize| 1.0 / (1.0 + (k * 3 + l) as f64);
+            let t = kernel_table(rows, cols, a, &mut DctPlanner::new());
+            for u in 0..=rows {
+                for v in 0..=cols {
+                    let mut want = 0.0;
+                    for k in 0..rows {
+                        for l in 0..cols {
+                            let pi = std::f64::consts::PI;
+                            want += (pi * (k * u) as f64 / rows as f64).cos()
+                                * (pi * (l * v) as f64 / cols as f64).cos()
+                                * a(k, l);
+                        }
+                    }
+                    let got = t[u * (cols + 1) + v];
+                    assert!(
+                        (got - want).abs() < 1e-12,
+                        "{rows}x{cols} ({u}, {v}): {got} {want}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_long_thin_grid_is_prepared_in_linear_memory() {
+        // Dense cosine products would need 8·10¹² bytes here.
+        let mut spec = Spectral::new(1_000_000, 2, 0.01).unwrap();
+        let z = spec.solve(&[(0, 1.0), (1_999_999, 3.0)]).unwrap();
+        assert_eq!(z.len(), 2_000_000);
+        assert!(z.iter().all(|v| v.is_finite()));
     }
 
     #[test]

@@ -24,40 +24,174 @@ fn sample_file() -> Vec<u8> {
     .bytes
 }
 
-#[test]
-fn every_truncated_prefix_is_an_error() {
-    let bytes = sample_file();
-    for n in 0..bytes.len() {
-        let r = decompress(&bytes[..n], &DecodeLimits::default());
-        assert!(r.is_err(), "prefix of {n} bytes decoded");
-        if n >= 18 {
-            assert!(
-                matches!(r, Err(Error::Truncated(_))),
-                "prefix of {n}: {r:?}"
-            );
+/// A small file of each kind the format has: int with a void, float, a void block (mask
+/// section), tiled, fitted with an error-bounding correction layer, tiled with one.
+fn kinds() -> Vec<(&'static str, Vec<u8>)> {
+    let terrain = |rows, cols| crate::synthetic::fractal_terrain(rows, cols, 200.0, 5);
+    let int = |g: &Grid| represent(g, SampleType::I16);
+    let meta_i16 = RasterMeta {
+        nodata: Some(-32768.0),
+        ..RasterMeta::new(SampleType::I16)
+    };
+    let run = |g: &Grid, meta: &RasterMeta, c: CompressConfig| {
+        compress(g, meta, &c, &mut |_| {}).unwrap().bytes
+    };
+    let tiled = Tiles::Always(Tiling {
+        size: 16,
+        margin: 4,
+    });
+    let mut block = int(&terrain(20, 24));
+    for r in 5..9 {
+        for c in 3..11 {
+            block.values_mut()[r * 24 + c] = f64::NAN;
         }
     }
-    let mut longer = bytes.clone();
-    longer.push(0);
-    assert!(matches!(
-        decompress(&longer, &DecodeLimits::default()),
-        Err(Error::Corrupt(_))
-    ));
+    let float = represent(&terrain(18, 21), SampleType::F32);
+    let meta_f32 = RasterMeta {
+        georef: vec![GeoTag {
+            code: 33922,
+            value: TagValue::Doubles(vec![0.0, 0.0, 0.0, 500.0, 4200.0, 0.0]),
+        }],
+        ..RasterMeta::new(SampleType::F32)
+    };
+    let fit = FitParams::default().with_spacing(5.0).with_extras(8);
+    vec![
+        ("int with a void", sample_file()),
+        (
+            "float",
+            run(&float, &meta_f32, CompressConfig::default().with_points(50)),
+        ),
+        (
+            "void block",
+            run(&block, &meta_i16, CompressConfig::default().with_points(45)),
+        ),
+        (
+            "tiled",
+            run(
+                &int(&terrain(36, 40)),
+                &meta_i16,
+                CompressConfig::default().with_points(120).with_tiles(tiled),
+            ),
+        ),
+        (
+            "max-error layer",
+            run(
+                &block,
+                &meta_i16,
+                CompressConfig::default()
+                    .with_method(Method::Fitted(fit))
+                    .with_max_error(2.0),
+            ),
+        ),
+        (
+            "tiled max-error layer",
+            run(
+                &int(&terrain(36, 40)),
+                &meta_i16,
+                CompressConfig::default()
+                    .with_tiles(tiled)
+                    .with_max_error(3.0),
+            ),
+        ),
+    ]
 }
 
 #[test]
-fn every_bit_flip_is_an_error() {
-    let bytes = sample_file();
-    for i in 0..bytes.len() {
-        for bit in 0..8 {
-            let mut b = bytes.clone();
-            b[i] ^= 1 << bit;
+fn the_kinds_are_what_they_claim() {
+    let sections = |b: &[u8]| -> Vec<String> {
+        inspect(b)
+            .unwrap()
+            .sections
+            .into_iter()
+            .map(|s| s.0)
+            .collect()
+    };
+    let k = kinds();
+    assert!(sections(&k[0].1).contains(&"MASK".to_string()));
+    assert_eq!(
+        inspect(&k[1].1).unwrap().header.sample_type,
+        SampleType::F32
+    );
+    assert!(sections(&k[2].1).contains(&"MASK".to_string()));
+    assert!(inspect(&k[3].1).unwrap().tiles.is_some());
+    assert!(sections(&k[4].1).contains(&"CORR".to_string()));
+    assert!(sections(&k[4].1).contains(&"FITD".to_string()));
+    assert!(sections(&k[5].1).contains(&"CORR".to_string()));
+    assert!(inspect(&k[5].1).unwrap().tiles.is_some());
+}
+
+#[test]
+fn every_truncated_prefix_of_every_kind_is_an_error() {
+    for (kind, bytes) in kinds() {
+        for n in 0..bytes.len() {
+            let r = decompress(&bytes[..n], &DecodeLimits::default());
             assert!(
-                decompress(&b, &DecodeLimits::default()).is_err(),
-                "flip of bit {bit} in byte {i} went unnoticed"
+                matches!(r, Err(Error::Truncated(_) | Error::BadMagic)),
+                "{kind}: prefix of {n} bytes: {:?}",
+                r.map(|d| d.grid.len())
             );
         }
+        let mut longer = bytes.clone();
+        longer.push(0);
+        assert!(matches!(
+            decompress(&longer, &DecodeLimits::default()),
+            Err(Error::Corrupt(_))
+        ));
     }
+}
+
+#[test]
+fn every_bit_flip_of_every_kind_is_an_error() {
+    for (kind, bytes) in kinds() {
+        for i in 0..bytes.len() {
+            for bit in 0..8 {
+                let mut b = bytes.clone();
+                b[i] ^= 1 << bit;
+                assert!(
+                    decompress(&b, &DecodeLimits::default()).is_err(),
+                    "{kind}: flip of bit {bit} in byte {i} went unnoticed"
+                );
+            }
+        }
+    }
+}
+
+/// The checksum catches every flip above; with the checksum made right again, a flip
+/// reaches the parsers, which must answer with an error or a grid of the (flipped)
+/// header's shape, without panicking and within the limits.
+#[test]
+fn bit_flips_behind_a_recomputed_checksum_give_errors_or_grids_of_the_right_shape() {
+    let limits = DecodeLimits { max_cells: 1 << 16 };
+    let mut decoded = 0;
+    let mut total = 0;
+    for (kind, bytes) in kinds() {
+        let n = bytes.len();
+        // Not the length field (12..20) or the checksum: those are rewritten.
+        for i in (0..12).chain(20..n - 4) {
+            for bit in 0..8 {
+                let mut b = bytes.clone();
+                b[i] ^= 1 << bit;
+                let crc = crc32fast::hash(&b[..n - 4]);
+                b[n - 4..].copy_from_slice(&crc.to_le_bytes());
+                total += 1;
+                if let Ok(d) = decompress(&b, &limits) {
+                    let h = inspect(&b).unwrap().header;
+                    assert_eq!(
+                        (d.grid.rows(), d.grid.cols()),
+                        (h.rows, h.cols),
+                        "{kind}: flip of bit {bit} in byte {i}"
+                    );
+                    decoded += 1;
+                }
+            }
+        }
+    }
+    // Flips of point values and of georeferencing decode to other grids of the shape;
+    // most flips of structure are refused.
+    assert!(
+        decoded > 0 && decoded < total,
+        "{decoded} of {total} decoded"
+    );
 }
 
 #[test]

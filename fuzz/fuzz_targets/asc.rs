@@ -1,0 +1,10 @@
+//! Any bytes read as an ESRI ASCII grid: an error or a raster whose grid has its stated
+//! cells.
+#![no_main]
+use libfuzzer_sys::fuzz_target;
+
+fuzz_target!(|data: &[u8]| {
+    if let Ok(r) = odetlap_raster::read(data, "fuzz.asc") {
+        assert_eq!(r.grid.values().len(), r.grid.rows() * r.grid.cols());
+    }
+});
