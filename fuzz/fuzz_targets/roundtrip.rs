@@ -38,7 +38,7 @@ fuzz_target!(|data: &[u8]| {
         ..RasterMeta::new(t)
     };
     let mut config = CompressConfig::default().with_points((valid / 3).max(1));
-    let max_error = (flags & 2 != 0).then(|| 0.5 + *bound as f64);
+    let max_error = (flags & 2 != 0).then_some(0.5 + *bound as f64);
     if let Some(e) = max_error {
         config = config.with_max_error(e);
     }

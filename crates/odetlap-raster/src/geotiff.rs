@@ -28,20 +28,45 @@ const GEO_TAGS: [u16; 6] = [
 /// 10^6 x 10^6 cells is refused at once.
 pub(crate) const MAX_CELLS: u64 = 1 << 28;
 
+/// A tag's value, refused when its count claims more values than the file has bytes: the
+/// TIFF decoder sizes its buffer from the count before reading (a 3 KB file claiming
+/// 67 million doubles would take 2 GiB; found by fuzzing).
+fn find_tag(
+    dec: &mut Decoder<Cursor<&[u8]>>,
+    tag: Tag,
+    file_len: u64,
+) -> Result<Option<tiff::decoder::ifd::Value>> {
+    if let Some(e) = dec.image_ifd().find_entry(tag) {
+        if e.count() > file_len {
+            return Err(RasterError::format(
+                FMT,
+                format!(
+                    "tag {} claims {} values in a file of {file_len} bytes",
+                    tag.to_u16(),
+                    e.count()
+                ),
+            ));
+        }
+    }
+    Ok(dec.find_tag(tag)?)
+}
+
 /// Every strip or tile must lie inside the file, and uncompressed ones must hold all
 /// their cells: the TIFF decoder would otherwise read on past a short strip into
 /// whatever follows it, and return those bytes as elevations.
-fn check_chunks(dec: &mut Decoder<Cursor<&[u8]>>, file_len: u64, cells: u64) -> Result<()> {
-    let (offsets, counts) = if dec.find_tag(Tag::TileOffsets)?.is_some() {
+fn check_chunks(dec: &mut Decoder<Cursor<&[u8]>>, file: &[u8], cells: u64) -> Result<()> {
+    let file_len = file.len() as u64;
+    let tiled = dec.image_ifd().find_entry(Tag::TileOffsets).is_some();
+    let (offsets, counts) = if tiled {
         (Tag::TileOffsets, Tag::TileByteCounts)
     } else {
         (Tag::StripOffsets, Tag::StripByteCounts)
     };
-    let at = match dec.find_tag(offsets)? {
+    let at = match find_tag(dec, offsets, file_len)? {
         Some(v) => v.into_u64_vec()?,
         None => return Err(RasterError::format(FMT, "no strip or tile offsets")),
     };
-    let len = match dec.find_tag(counts)? {
+    let len = match find_tag(dec, counts, file_len)? {
         Some(v) => v.into_u64_vec()?,
         None => return Err(RasterError::format(FMT, "no strip or tile byte counts")),
     };
@@ -59,11 +84,11 @@ fn check_chunks(dec: &mut Decoder<Cursor<&[u8]>>, file_len: u64, cells: u64) -> 
             ));
         }
     }
-    let compression = match dec.find_tag(Tag::Compression)? {
+    let compression = match find_tag(dec, Tag::Compression, file_len)? {
         Some(v) => v.into_u16()?,
         None => 1,
     };
-    let bits = match dec.find_tag(Tag::BitsPerSample)? {
+    let bits = match find_tag(dec, Tag::BitsPerSample, file_len)? {
         Some(v) => v.into_u16()? as u64,
         None => 1,
     };
@@ -76,6 +101,39 @@ fn check_chunks(dec: &mut Decoder<Cursor<&[u8]>>, file_len: u64, cells: u64) -> 
                 cells * bits / 8
             ),
         ));
+    }
+    // Deflate (8, or 32946 of old): a chunk must not inflate past its cells. The decoder
+    // would stop at what it needs, so this costs no memory, but such a file is damaged.
+    if compression == 8 || compression == 32946 {
+        let (width, height) = dec.dimensions()?;
+        let (cw, ch) = if tiled {
+            let w = find_tag(dec, Tag::TileWidth, file_len)?.map(|v| v.into_u64());
+            let h = find_tag(dec, Tag::TileLength, file_len)?.map(|v| v.into_u64());
+            match (w, h) {
+                (Some(w), Some(h)) => (w?, h?),
+                _ => return Err(RasterError::format(FMT, "tiles without a tile size")),
+            }
+        } else {
+            let rows = match find_tag(dec, Tag::RowsPerStrip, file_len)? {
+                Some(v) => v.into_u64()?.min(height as u64),
+                None => height as u64,
+            };
+            (width as u64, rows)
+        };
+        let chunk = cw.saturating_mul(ch).saturating_mul(bits).div_ceil(8);
+        for (i, (&a, &n)) in at.iter().zip(&len).enumerate() {
+            let data = &file[a as usize..(a + n) as usize];
+            let mut z = std::io::Read::take(flate2::read::ZlibDecoder::new(data), chunk + 1);
+            // A stream that breaks is the TIFF decoder's to report.
+            if let Ok(got) = std::io::copy(&mut z, &mut std::io::sink()) {
+                if got > chunk {
+                    return Err(RasterError::format(
+                        FMT,
+                        format!("chunk {i} inflates past the {chunk} bytes of its cells"),
+                    ));
+                }
+            }
+        }
     }
     Ok(())
 }
@@ -96,7 +154,8 @@ pub(crate) fn read(bytes: &[u8]) -> Result<Raster> {
     if cells == 0 {
         return Err(RasterError::format(FMT, format!("{height}x{width} cells")));
     }
-    check_chunks(&mut dec, bytes.len() as u64, cells)?;
+    let file_len = bytes.len() as u64;
+    check_chunks(&mut dec, bytes, cells)?;
     match dec.colortype()? {
         tiff::ColorType::Gray(_) => {}
         other => {
@@ -108,7 +167,7 @@ pub(crate) fn read(bytes: &[u8]) -> Result<Raster> {
     }
     let mut georef = Vec::new();
     for code in GEO_TAGS {
-        let Some(v) = dec.find_tag(Tag::Unknown(code))? else {
+        let Some(v) = find_tag(&mut dec, Tag::Unknown(code), file_len)? else {
             continue;
         };
         let value = match code {
@@ -120,7 +179,7 @@ pub(crate) fn read(bytes: &[u8]) -> Result<Raster> {
         };
         georef.push(GeoTag { code, value });
     }
-    let nodata = match dec.find_tag(Tag::Unknown(tags::GDAL_NODATA))? {
+    let nodata = match find_tag(&mut dec, Tag::Unknown(tags::GDAL_NODATA), file_len)? {
         Some(v) => {
             let s = v.into_string()?;
             Some(parse_nodata(&s).ok_or_else(|| {

@@ -271,29 +271,44 @@ fn hand_tiff(
     offset: Option<u32>,
     count: u32,
 ) -> Vec<u8> {
-    let entries: Vec<(u16, u16, u32)> = vec![
-        (256, 4, width),
-        (257, 4, height),
-        (258, 3, 16),
-        (259, 3, compression as u32),
-        (262, 3, 1),
-        (273, 4, offset.unwrap_or(8)),
-        (277, 3, 1),
-        (278, 4, height),
-        (279, 4, count),
-        (339, 3, 2),
+    hand_tiff_with(width, height, compression, strip, offset, count, None)
+}
+
+/// [`hand_tiff`] with one more entry `(tag, type, count, value or offset)`.
+fn hand_tiff_with(
+    width: u32,
+    height: u32,
+    compression: u16,
+    strip: &[u8],
+    offset: Option<u32>,
+    count: u32,
+    extra: Option<(u16, u16, u32, u32)>,
+) -> Vec<u8> {
+    let mut entries: Vec<(u16, u16, u32, u32)> = vec![
+        (256, 4, 1, width),
+        (257, 4, 1, height),
+        (258, 3, 1, 16),
+        (259, 3, 1, compression as u32),
+        (262, 3, 1, 1),
+        (273, 4, 1, offset.unwrap_or(8)),
+        (277, 3, 1, 1),
+        (278, 4, 1, height),
+        (279, 4, 1, count),
+        (339, 3, 1, 2),
     ];
+    entries.extend(extra);
+    entries.sort_by_key(|e| e.0);
     let mut b = Vec::new();
     b.extend_from_slice(b"II*\0");
     let ifd = 8 + strip.len() as u32;
     b.extend_from_slice(&ifd.to_le_bytes());
     b.extend_from_slice(strip);
     b.extend_from_slice(&(entries.len() as u16).to_le_bytes());
-    for (tag, kind, value) in entries {
+    for (tag, kind, n, value) in entries {
         b.extend_from_slice(&tag.to_le_bytes());
         b.extend_from_slice(&kind.to_le_bytes());
-        b.extend_from_slice(&1u32.to_le_bytes());
-        if kind == 3 {
+        b.extend_from_slice(&n.to_le_bytes());
+        if kind == 3 && n == 1 {
             b.extend_from_slice(&(value as u16).to_le_bytes());
             b.extend_from_slice(&[0, 0]);
         } else {
@@ -333,13 +348,16 @@ fn hostile_tiffs_are_clear_errors() {
     let bomb = z.finish().unwrap();
     assert!(bomb.len() < 100_000);
     let n = bomb.len() as u32;
-    match read(&hand_tiff(4, 3, 8, &bomb, None, n), "h.tif") {
-        // Only the 24 bytes the strip needs are inflated, not the 16 MiB.
-        Ok(r) => assert_eq!(r.grid.values(), &[0.0; 12]),
-        Err(e) => assert!(!e.to_string().is_empty()),
-    }
+    let e = read(&hand_tiff(4, 3, 8, &bomb, None, n), "h.tif")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("inflates past the 24 bytes"), "{e}");
     let none = read(&hand_tiff(0, 3, 1, &strip, None, 24), "h.tif");
     assert!(none.is_err(), "a 0-column image read");
+    // A tie-point tag claiming 2^26 doubles (2 GiB of decoder buffer) in a tiny file.
+    let lying = hand_tiff_with(4, 3, 1, &strip, None, 24, Some((33922, 12, 1 << 26, 8)));
+    let e = read(&lying, "h.tif").unwrap_err().to_string();
+    assert!(e.contains("claims 67108864 values"), "{e}");
 }
 
 #[test]

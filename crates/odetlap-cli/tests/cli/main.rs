@@ -7,6 +7,7 @@ mod util;
 
 mod bad_input;
 mod experiment;
+mod fuzz_regressions;
 mod grid;
 mod max_error;
 mod real_data;
