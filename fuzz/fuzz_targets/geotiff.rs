@@ -1,9 +1,11 @@
-//! Any bytes read as a GeoTIFF: an error or a raster whose grid has its stated cells.
+//! The GeoTIFF reader on any bytes (see `checks::raster`).
 #![no_main]
 use libfuzzer_sys::fuzz_target;
 
+#[path = "../checks.rs"]
+#[allow(dead_code)]
+mod checks;
+
 fuzz_target!(|data: &[u8]| {
-    if let Ok(r) = odetlap_raster::read(data, "fuzz.tif") {
-        assert_eq!(r.grid.values().len(), r.grid.rows() * r.grid.cols());
-    }
+    checks::raster(data, "fuzz.tif");
 });
