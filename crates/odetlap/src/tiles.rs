@@ -333,8 +333,9 @@ pub(crate) struct TiledRefinement {
     pub stop: StopReason,
 }
 
-/// Runs the loop on every tile. `progress` is called as tiles finish, in tile order, with
-/// `iteration` = tiles done and `points` = points chosen so far.
+/// Runs the loop on every tile. `progress` is called as tiles finish (in the order they
+/// finish, which may vary; the results do not), with `iteration` = tiles done and
+/// `points` = points chosen so far.
 pub(crate) fn refine_tiles(
     grid: &Grid,
     sample_type: SampleType,
@@ -393,7 +394,6 @@ pub(crate) fn refine_tiles(
         let fixed = domain_points(layout, t, |u| done[u].as_ref());
         refine_with_fixed(&sub, sample_type, &c, z_step, &fixed, &mut |_| {}).map(Some)
     };
-    let batch = rayon::current_num_threads().max(1);
     let mut history = Vec::new();
     let mut stop_reason = StopReason::Exhausted;
     let mut chosen = 0;
@@ -406,18 +406,55 @@ pub(crate) fn refine_tiles(
         })
         .collect();
     let mut finished = 0;
-    // Tiles of one phase never see each other's points, so a phase may run in any order:
-    // chunks of an eighth of it let the threads steal work across tiles of very
-    // different cost (0.02 to 5 s on the GEBCO DEM), with progress after each chunk.
-    let chunks = phases
-        .iter()
-        .flat_map(|p| p.chunks(batch.max(p.len().div_ceil(8)).max(1)));
-    for chunk in chunks {
-        let results: Vec<Result<Option<Refinement>>> =
-            chunk.par_iter().map(|&t| run_tile(t, &done)).collect();
-        for (&t, res) in chunk.iter().zip(results) {
+    for phase in &phases {
+        // Tiles of one phase never see each other's points, so they run in any order:
+        // all are spawned at once and the threads take them as they come free (tiles
+        // cost 0.02 to 5 s on the GEBCO DEM). This thread reports progress as they end
+        // and works on tiles between reports; the results are used in tile order.
+        let mut slots: Vec<Option<Result<Option<Refinement>>>> =
+            (0..phase.len()).map(|_| None).collect();
+        let (tx, rx) = std::sync::mpsc::channel::<Option<(usize, IterationStats)>>();
+        rayon::in_place_scope(|scope| {
+            for (slot, &t) in slots.iter_mut().zip(phase) {
+                let (tx, run_tile, done) = (tx.clone(), &run_tile, &done);
+                scope.spawn(move |_| {
+                    let res = run_tile(t, done);
+                    let report = match &res {
+                        Ok(Some(r)) => r.history.last().map(|h| (r.points.len(), *h)),
+                        _ => None,
+                    };
+                    *slot = Some(res);
+                    let _ = tx.send(report);
+                });
+            }
+            drop(tx);
+            let mut left = phase.len();
+            while left > 0 {
+                match rx.try_recv() {
+                    Ok(report) => {
+                        left -= 1;
+                        finished += 1;
+                        if let Some((points, h)) = report {
+                            chosen += points;
+                            progress(&IterationStats {
+                                iteration: finished,
+                                points: chosen,
+                                stats: h.stats,
+                            });
+                        }
+                    }
+                    Err(std::sync::mpsc::TryRecvError::Empty) => {
+                        if rayon::yield_now() != Some(rayon::Yield::Executed) {
+                            std::thread::sleep(std::time::Duration::from_millis(1));
+                        }
+                    }
+                    Err(std::sync::mpsc::TryRecvError::Disconnected) => break,
+                }
+            }
+        });
+        for (&t, res) in phase.iter().zip(slots) {
             let dom = layout.domain(t);
-            let set = match res? {
+            let set = match res.expect("every tile of the phase ran")? {
                 None => PointSet::new(Vec::new(), Vec::new(), z_step)?,
                 Some(r) => {
                     stop_reason = r.stop;
@@ -428,20 +465,9 @@ pub(crate) fn refine_tiles(
                         .map(|&i| (dom.r0 + i / dom.cols()) * layout.cols + dom.c0 + i % dom.cols())
                         .collect();
                     history.extend_from_slice(&r.history);
-                    let last = r.history.last().copied();
-                    let set = PointSet::new(cells, r.points.quantised().to_vec(), z_step)?;
-                    chosen += set.len();
-                    if let Some(h) = last {
-                        progress(&IterationStats {
-                            iteration: finished + 1,
-                            points: chosen,
-                            stats: h.stats,
-                        });
-                    }
-                    set
+                    PointSet::new(cells, r.points.quantised().to_vec(), z_step)?
                 }
             };
-            finished += 1;
             done[t] = Some(set);
         }
     }
