@@ -10,7 +10,8 @@
 //! points, the point-space solve of [`Spectral`](crate::solver::Spectral) through the discrete cosine transform;
 //! otherwise a sparse Cholesky factorization, whose sparsity pattern depends only on the
 //! grid shape (PᵀP is diagonal and LᵀL has a full diagonal), so the symbolic analysis is
-//! done once and each solve redoes only the numeric factorization.
+//! done once per shape (and shared between threads) and each solve redoes only the
+//! numeric factorization.
 //!
 //! Everything runs sequentially (`Par::Seq`): the result is bit-for-bit the same on every
 //! machine with the same build, whatever the thread count.
@@ -41,7 +42,8 @@ use system::neighbours;
 /// rule of the shape and `m` alone, so the encoder and every decoder take the same one):
 /// up to [`Solver::spectral_limit`] points the point-space solve of [`Spectral`] (cost
 /// `m³/3` plus two transforms), beyond it the sparse Cholesky factorization of the normal
-/// matrix, whose symbolic analysis is done once, on first use, and kept.
+/// matrix, whose symbolic analysis is done on first use and shared by every solver of the
+/// same shape and `R` (a process-wide cache of the last dozen shapes).
 pub struct Solver {
     rows: usize,
     cols: usize,
