@@ -9,7 +9,10 @@ use odetlap::{
 
 fn decode_once(data: &[u8]) {
     // Small grids keep each run fast; the limit itself is under test too.
-    let limits = DecodeLimits { max_cells: 1 << 16 };
+    let limits = DecodeLimits {
+        max_cells: 1 << 16,
+        ..Default::default()
+    };
     if let Ok(d) = decompress(data, &limits) {
         let info = inspect(data).expect("a file that decodes can be inspected");
         assert_eq!(d.grid.rows(), info.header.rows);

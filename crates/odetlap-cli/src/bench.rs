@@ -113,7 +113,7 @@ pub fn run(opt: BenchOpt) -> Result<()> {
         let mut decompress_s = f64::INFINITY;
         for _ in 0..opt.repeat.max(1) {
             let t = Instant::now();
-            let d = odetlap::decompress(&out.bytes, &DecodeLimits::default())?;
+            let d = odetlap::decompress(&out.bytes, &DecodeLimits::NONE)?;
             decompress_s = decompress_s.min(t.elapsed().as_secs_f64());
             std::hint::black_box(d);
         }

@@ -27,6 +27,10 @@ pub struct DecompressOpt {
     /// anything is allocated for it [default: 2^28, 2 GiB as float64].
     #[arg(long, value_name = "N")]
     pub max_cells: Option<u64>,
+    /// Largest untiled grid, in cells, to solve in one piece (its solve takes far more
+    /// memory than the grid; tiled files are not limited by it) [default: 2^22].
+    #[arg(long, value_name = "N")]
+    pub max_solve_cells: Option<u64>,
     /// Overwrite the output if it exists.
     #[arg(long)]
     pub force: bool,
@@ -71,6 +75,9 @@ pub fn run(opt: DecompressOpt) -> Result<()> {
             .expect("valid template"),
     );
     let mut limits = DecodeLimits::default();
+    if let Some(n) = opt.max_solve_cells {
+        limits.max_solve_cells = n;
+    }
     if let Some(n) = opt.max_cells {
         limits.max_cells = n;
     }

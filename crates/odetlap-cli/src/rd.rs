@@ -185,7 +185,7 @@ pub fn run(opt: RdOpt) -> Result<()> {
             let mut decode_s = f64::INFINITY;
             for _ in 0..opt.repeat.max(1) {
                 let t = Instant::now();
-                std::hint::black_box(odetlap::decompress(&out.bytes, &DecodeLimits::default())?);
+                std::hint::black_box(odetlap::decompress(&out.bytes, &DecodeLimits::NONE)?);
                 decode_s = decode_s.min(t.elapsed().as_secs_f64());
             }
             let s = &out.stats;

@@ -502,9 +502,11 @@ fn tightest(
 /// The error figures of the file's decoding against `grid`, as written in `sample_type`:
 /// tiled files are decoded band by band, so no second full-size grid is held.
 fn decoded_stats(bytes: &[u8], grid: &Grid, sample_type: SampleType) -> Result<ErrorStats> {
-    let parts = codec::read(bytes, &DecodeLimits::default())?;
+    // The encoder's own output, of a grid it has just solved in whatever size it had.
+    let limits = DecodeLimits::NONE;
+    let parts = codec::read(bytes, &limits)?;
     let Some((layout, tiles)) = &parts.tiles else {
-        let decoded = decompress(bytes, &DecodeLimits::default())?;
+        let decoded = decompress(bytes, &limits)?;
         return Ok(compare(grid, &represent(&decoded.grid, sample_type)));
     };
     let h = &parts.header;
@@ -589,6 +591,14 @@ fn decode(
     let mut values = match &parts.tiles {
         Some((layout, tiles)) => tiles::solve_tiles_progress(layout, h.r, tiles, win, progress)?,
         None => {
+            let cells = h.rows as u64 * h.cols as u64;
+            if cells > limits.max_solve_cells {
+                return Err(Error::LimitExceeded(format!(
+                    "the {}x{} grid is not tiled and would be solved in one piece of {cells} \
+                     cells; the limit for one piece is {}",
+                    h.rows, h.cols, limits.max_solve_cells
+                )));
+            }
             let mut solver = Solver::new(h.rows, h.cols, h.r)?;
             let all = solver.solve(&parts.points.solver_input())?;
             if win == full {

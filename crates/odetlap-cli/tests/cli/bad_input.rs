@@ -294,3 +294,29 @@ fn a_killed_compress_leaves_nothing_behind_after_the_next_run() {
     assert_eq!(dir.files(), ["big.odtl", "big.tif"], "the temporary stayed");
     ok(args!["decompress", out, "-o", dir.path("back.tif"), "-q"]);
 }
+
+#[test]
+fn an_untiled_grid_over_the_one_piece_limit_is_refused() {
+    let dir = Dir::new();
+    let odtl = small_odtl(&dir);
+    fails(
+        args![
+            "decompress",
+            odtl,
+            "-o",
+            dir.path("d.tif"),
+            "--max-solve-cells",
+            "500"
+        ],
+        &["dem.odtl", "one piece of 576 cells", "500"],
+    );
+    ok(args![
+        "decompress",
+        odtl,
+        "-o",
+        dir.path("d.tif"),
+        "--max-solve-cells",
+        "576",
+        "-q"
+    ]);
+}

@@ -50,11 +50,28 @@ const TAG_CORRECTIONS: [u8; 4] = *b"CORR";
 pub struct DecodeLimits {
     /// Largest grid, in cells, the decoder accepts. Default: 2^28 (2 GiB as f64).
     pub max_cells: u64,
+    /// Largest grid, in cells, solved in one piece (an untiled file; tiled files solve
+    /// tile by tile in bounded memory). One solve takes far more memory than its grid (the
+    /// sparse factor holds about 90 values a cell at 160x160, more on larger grids), so a
+    /// small file claiming a huge untiled grid is refused. Default: 2^22 (2048x2048); the
+    /// encoder tiles grids over 512 cells a side unless told not to.
+    pub max_solve_cells: u64,
+}
+
+impl DecodeLimits {
+    /// No limits: for a file this process has just written from a grid it holds.
+    pub const NONE: DecodeLimits = DecodeLimits {
+        max_cells: u64::MAX,
+        max_solve_cells: u64::MAX,
+    };
 }
 
 impl Default for DecodeLimits {
     fn default() -> Self {
-        Self { max_cells: 1 << 28 }
+        Self {
+            max_cells: 1 << 28,
+            max_solve_cells: 1 << 22,
+        }
     }
 }
 

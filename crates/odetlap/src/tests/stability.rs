@@ -161,7 +161,10 @@ fn every_bit_flip_of_every_kind_is_an_error() {
 /// header's shape, without panicking and within the limits.
 #[test]
 fn bit_flips_behind_a_recomputed_checksum_give_errors_or_grids_of_the_right_shape() {
-    let limits = DecodeLimits { max_cells: 1 << 16 };
+    let limits = DecodeLimits {
+        max_cells: 1 << 16,
+        ..Default::default()
+    };
     let mut decoded = 0;
     let mut total = 0;
     for (kind, bytes) in kinds() {
@@ -219,6 +222,27 @@ fn magic_version_and_checksum_are_named() {
 #[test]
 fn grid_limit_is_enforced() {
     let bytes = sample_file();
-    let r = decompress(&bytes, &DecodeLimits { max_cells: 100 });
+    let r = decompress(
+        &bytes,
+        &DecodeLimits {
+            max_cells: 100,
+            ..Default::default()
+        },
+    );
     assert!(matches!(r, Err(Error::LimitExceeded(_))));
+    // 16x20 untiled: one piece of 320 cells.
+    let one_piece = |n| DecodeLimits {
+        max_solve_cells: n,
+        ..Default::default()
+    };
+    let r = decompress(&bytes, &one_piece(319));
+    assert!(
+        matches!(&r, Err(Error::LimitExceeded(m)) if m.contains("one piece of 320 cells")),
+        "{:?}",
+        r.map(|d| d.grid.len())
+    );
+    assert!(decompress(&bytes, &one_piece(320)).is_ok());
+    // Tiled files are solved tile by tile, whatever the one-piece limit.
+    let tiled = &kinds()[3].1;
+    assert!(decompress(tiled, &one_piece(64)).is_ok());
 }
