@@ -67,7 +67,10 @@ pub fn write_atomic(path: &Path, bytes: &[u8], force: bool) -> Result<()> {
     let prefix = format!(".{name}.");
     remove_stale_temporaries(dir, &prefix);
     let mut builder = tempfile::Builder::new();
-    builder.prefix(&prefix).suffix(".tmp");
+    builder
+        .prefix(&prefix)
+        .suffix(".tmp")
+        .rand_bytes(RAND_CHARS);
     // A temporary file is private (0600) by default; the output is an ordinary file, so ask
     // for 0666 and let the umask decide, as any other program's output.
     #[cfg(unix)]
@@ -98,6 +101,9 @@ pub fn write_atomic(path: &Path, bytes: &[u8], force: bool) -> Result<()> {
     Ok(())
 }
 
+/// Random characters in a temporary's name (`.NAME.XXXXXX.tmp`).
+const RAND_CHARS: usize = 6;
+
 /// Removes the temporaries an interrupted [`write_atomic`] of the same output left in
 /// `dir`. Best effort: a file that cannot be removed stays.
 fn remove_stale_temporaries(dir: &Path, prefix: &str) {
@@ -107,8 +113,9 @@ fn remove_stale_temporaries(dir: &Path, prefix: &str) {
     for e in entries.flatten() {
         let n = e.file_name();
         let n = n.to_string_lossy();
-        // The random part tempfile adds is 6 characters.
-        let stale = n.len() == prefix.len() + 6 + 4 && n.starts_with(prefix) && n.ends_with(".tmp");
+        let stale = n.len() == prefix.len() + RAND_CHARS + 4
+            && n.starts_with(prefix)
+            && n.ends_with(".tmp");
         if stale && e.file_type().is_ok_and(|t| t.is_file()) {
             let _ = std::fs::remove_file(e.path());
         }

@@ -54,8 +54,13 @@ fn find_tag(
 /// Every strip or tile must lie inside the file, and uncompressed ones must hold all
 /// their cells: the TIFF decoder would otherwise read on past a short strip into
 /// whatever follows it, and return those bytes as elevations.
-fn check_chunks(dec: &mut Decoder<Cursor<&[u8]>>, file: &[u8], cells: u64) -> Result<()> {
+fn check_chunks(
+    dec: &mut Decoder<Cursor<&[u8]>>,
+    file: &[u8],
+    (width, height): (u32, u32),
+) -> Result<()> {
     let file_len = file.len() as u64;
+    let cells = width as u64 * height as u64;
     let tiled = dec.image_ifd().find_entry(Tag::TileOffsets).is_some();
     let (offsets, counts) = if tiled {
         (Tag::TileOffsets, Tag::TileByteCounts)
@@ -105,7 +110,6 @@ fn check_chunks(dec: &mut Decoder<Cursor<&[u8]>>, file: &[u8], cells: u64) -> Re
     // Deflate (8, or 32946 of old): a chunk must not inflate past its cells. The decoder
     // would stop at what it needs, so this costs no memory, but such a file is damaged.
     if compression == 8 || compression == 32946 {
-        let (width, height) = dec.dimensions()?;
         let (cw, ch) = if tiled {
             let w = find_tag(dec, Tag::TileWidth, file_len)?.map(|v| v.into_u64());
             let h = find_tag(dec, Tag::TileLength, file_len)?.map(|v| v.into_u64());
@@ -155,7 +159,7 @@ pub(crate) fn read(bytes: &[u8]) -> Result<Raster> {
         return Err(RasterError::format(FMT, format!("{height}x{width} cells")));
     }
     let file_len = bytes.len() as u64;
-    check_chunks(&mut dec, bytes, cells)?;
+    check_chunks(&mut dec, bytes, (width, height))?;
     match dec.colortype()? {
         tiff::ColorType::Gray(_) => {}
         other => {

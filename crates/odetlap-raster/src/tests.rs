@@ -361,18 +361,14 @@ fn hostile_tiffs_are_clear_errors() {
 }
 
 #[test]
-fn wrong_length_hgt_and_short_asc_are_clear_errors() {
+fn wrong_length_hgt_and_oversized_asc_are_clear_errors() {
     for len in [0, 2, 1201 * 1201 * 2 - 2, 1201 * 1201 * 2 + 2, 3601 * 2] {
         let e = read(&vec![0u8; len], "N10E010.hgt")
             .unwrap_err()
             .to_string();
         assert!(e.contains(&len.to_string()), "{len} bytes: {e}");
     }
-    let missing_row = "ncols 3\nnrows 3\nxllcorner 0\nyllcorner 0\ncellsize 1\n1 2 3\n4 5 6\n";
-    let e = read(missing_row.as_bytes(), "m.asc")
-        .unwrap_err()
-        .to_string();
-    assert!(e.contains("6 values for 3x3"), "{e}");
+    // A missing row: ascii_grid_centre_registration_and_errors.
     let huge = "ncols 1000000\nnrows 1000000\nxllcorner 0\nyllcorner 0\ncellsize 1\n1 2\n";
     assert!(read(huge.as_bytes(), "h.asc").is_err());
 }

@@ -172,7 +172,9 @@ impl Layout {
         }
     }
 
-    /// Blending weight of tile `t` at cell `(r, c)` (0 outside its domain).
+    /// Blending weight of tile `t` at cell `(r, c)` (0 outside its domain). The blend in
+    /// [`solve_tile_rows`] takes it as its two ramps, the column one computed once a tile.
+    #[cfg(test)]
     pub fn weight(&self, t: usize, r: usize, c: usize) -> f64 {
         let k = self.core(t);
         ramp(r, k.r0, k.r1, self.margin) * ramp(c, k.c0, k.c1, self.margin)
@@ -619,7 +621,7 @@ pub(crate) fn solve_tile_rows(
                     buf.resize(need, 0.0);
                     wbuf.resize(need, 0.0);
                 }
-                // The weight is a product of two ramps (as Layout::weight computes it).
+                // Layout::weight, a row ramp times a column ramp.
                 let ramp_c: Vec<f64> = (c0..c1)
                     .map(|gc| ramp(gc, core.c0, core.c1, layout.margin))
                     .collect();
