@@ -66,8 +66,7 @@ pub fn compress_with_progress(
 ) -> odetlap::Result<Compressed> {
     let budget = config.stop.effective().points;
     let tiles = config
-        .tiles
-        .for_grid(grid.rows(), grid.cols())
+        .tiling(grid.rows(), grid.cols())
         .map(|t| odetlap::tiles::Layout::new(grid.rows(), grid.cols(), t).count());
     let bar = match (tiles, budget) {
         (Some(n), _) | (None, Some(n)) => ProgressBar::new(n as u64),

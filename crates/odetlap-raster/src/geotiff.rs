@@ -8,7 +8,7 @@ use odetlap::meta::tags;
 use odetlap::{GeoTag, Grid, RasterMeta, SampleType, TagValue};
 use std::io::Cursor;
 use tiff::decoder::{Decoder, DecodingResult};
-use tiff::encoder::{colortype, compression::DeflateLevel, Compression, TiffEncoder};
+use tiff::encoder::TiffEncoder;
 use tiff::tags::{Predictor, Tag};
 
 const FMT: &str = "GeoTIFF";
@@ -251,48 +251,117 @@ fn result_type_name(r: &DecodingResult) -> &'static str {
     }
 }
 
+/// Bytes of samples a strip holds, about (at least one row): small enough that the
+/// strips of a large grid are deflated on all threads at once.
+const STRIP_BYTES: usize = 256 * 1024;
+
+/// Deflate level of the strips (6, the tiff crate's "balanced").
+const DEFLATE_LEVEL: u32 = 6;
+
+/// Writes a striped, deflated GeoTIFF in the machine's byte order (as the TIFF header
+/// says), with the horizontal predictor for integer samples; the strips are compressed in
+/// parallel.
 pub(crate) fn write(raster: &Raster, out: &mut Vec<u8>) -> Result<()> {
+    use rayon::prelude::*;
+    use std::io::Write;
     let grid = &raster.grid;
     let meta = &raster.meta;
     let t = meta.sample_type;
     let has_voids = grid.values().iter().any(|v| v.is_nan());
     let nodata = output_nodata(meta, has_voids);
     let cells = to_cells(grid.values(), t, nodata);
-    let (w, h) = (grid.cols() as u32, grid.rows() as u32);
+    let (rows, cols) = (grid.rows(), grid.cols());
+    let (bits, format): (u16, u16) = match t {
+        SampleType::I16 => (16, 2),
+        SampleType::U16 => (16, 1),
+        SampleType::I32 => (32, 2),
+        SampleType::F32 => (32, 3),
+        SampleType::F64 => (64, 3),
+        _ => {
+            return Err(RasterError::unsupported(
+                FMT,
+                format!("writing {}", t.name()),
+            ))
+        }
+    };
+    let row_bytes = cols * bits as usize / 8;
+    let strip_rows = STRIP_BYTES.div_ceil(row_bytes.max(1)).clamp(1, rows.max(1));
+    let strips: Vec<Vec<u8>> = cells
+        .par_chunks(strip_rows * cols)
+        .map(|chunk| {
+            let mut enc = flate2::write::ZlibEncoder::new(
+                Vec::new(),
+                flate2::Compression::new(DEFLATE_LEVEL),
+            );
+            let raw = strip_samples(chunk, cols, t);
+            enc.write_all(&raw).expect("writing to memory");
+            enc.finish().expect("writing to memory")
+        })
+        .collect();
     let mut cursor = Cursor::new(std::mem::take(out));
     {
+        let mut enc = TiffEncoder::new(&mut cursor)?;
+        let mut dir = enc.image_directory()?;
+        let mut offsets = Vec::with_capacity(strips.len());
+        let mut counts = Vec::with_capacity(strips.len());
+        for strip in &strips {
+            offsets.push(
+                u32::try_from(dir.write_data(&strip[..])?)
+                    .map_err(|_| RasterError::unsupported(FMT, "writing a GeoTIFF over 4 GiB"))?,
+            );
+            counts.push(strip.len() as u32);
+        }
+        dir.write_tag(Tag::ImageWidth, cols as u32)?;
+        dir.write_tag(Tag::ImageLength, rows as u32)?;
+        dir.write_tag(Tag::BitsPerSample, bits)?;
+        dir.write_tag(Tag::Compression, 8u16)?;
+        dir.write_tag(Tag::PhotometricInterpretation, 1u16)?;
+        dir.write_tag(Tag::StripOffsets, &offsets[..])?;
+        dir.write_tag(Tag::SamplesPerPixel, 1u16)?;
+        dir.write_tag(Tag::RowsPerStrip, strip_rows as u32)?;
+        dir.write_tag(Tag::StripByteCounts, &counts[..])?;
+        dir.write_tag(Tag::PlanarConfiguration, 1u16)?;
         let predictor = if t.is_integer() {
             Predictor::Horizontal
         } else {
             Predictor::None
         };
-        let mut enc = TiffEncoder::new(&mut cursor)?
-            .with_compression(Compression::Deflate(DeflateLevel::Balanced))
-            .with_predictor(predictor);
-        macro_rules! image {
-            ($color:ty, $conv:expr) => {{
-                let data: Vec<_> = cells.iter().map($conv).collect();
-                let mut img = enc.new_image::<$color>(w, h)?;
-                write_tags(img.encoder(), meta, nodata)?;
-                img.write_data(&data)?;
-            }};
-        }
-        match t {
-            SampleType::I16 => image!(colortype::GrayI16, |&v| v as i16),
-            SampleType::U16 => image!(colortype::Gray16, |&v| v as u16),
-            SampleType::I32 => image!(colortype::GrayI32, |&v| v as i32),
-            SampleType::F32 => image!(colortype::Gray32Float, |&v| v as f32),
-            SampleType::F64 => image!(colortype::Gray64Float, |&v| v),
-            _ => {
-                return Err(RasterError::unsupported(
-                    FMT,
-                    format!("writing {}", t.name()),
-                ))
-            }
-        }
+        dir.write_tag(Tag::Predictor, predictor.to_u16())?;
+        dir.write_tag(Tag::SampleFormat, format)?;
+        write_tags(&mut dir, meta, nodata)?;
+        dir.finish()?;
     }
     *out = cursor.into_inner();
     Ok(())
+}
+
+/// A strip's samples (whole rows of `cols` cells) in the machine's byte order, integers
+/// differenced along each row (TIFF predictor 2, wrapping).
+fn strip_samples(cells: &[f64], cols: usize, t: SampleType) -> Vec<u8> {
+    macro_rules! ints {
+        ($ty:ty) => {{
+            let mut out = Vec::with_capacity(cells.len() * std::mem::size_of::<$ty>());
+            for row in cells.chunks(cols) {
+                let mut prev: $ty = 0;
+                for &v in row {
+                    let x = v as $ty;
+                    out.extend_from_slice(&x.wrapping_sub(prev).to_ne_bytes());
+                    prev = x;
+                }
+            }
+            out
+        }};
+    }
+    match t {
+        SampleType::I16 => ints!(i16),
+        SampleType::U16 => ints!(u16),
+        SampleType::I32 => ints!(i32),
+        SampleType::F32 => cells
+            .iter()
+            .flat_map(|&v| (v as f32).to_ne_bytes())
+            .collect(),
+        _ => cells.iter().flat_map(|&v| v.to_ne_bytes()).collect(),
+    }
 }
 
 fn write_tags<W: std::io::Write + std::io::Seek, K: tiff::encoder::TiffKind>(

@@ -66,7 +66,7 @@ pub fn compress(
     let z_step = config.z_step_for(meta.sample_type);
     let void = grid.void_mask();
     let mask = void.iter().any(|&v| v).then_some(&void[..]);
-    let tiling = config.tiles.for_grid(grid.rows(), grid.cols());
+    let tiling = config.tiling(grid.rows(), grid.cols());
     if let (Method::Fitted(params), None) = (config.method, tiling) {
         return compress_fitted(grid, meta, config, &params, mask, progress);
     }

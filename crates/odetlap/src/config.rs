@@ -148,8 +148,9 @@ impl FitParams {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[non_exhaustive]
 pub enum Tiles {
-    /// [`Tiling::DEFAULT`] for grids with more than [`Tiles::AUTO_ABOVE`] cells on a side;
-    /// smaller grids are one solve.
+    /// Tiles for grids with more than [`Tiles::AUTO_ABOVE`] cells on a side (smaller grids
+    /// are one solve): [`Tiling::FOR_RMS_TARGET`] when the loop stops at an RMS target
+    /// and has no point budget, else [`Tiling::DEFAULT`] (see [`CompressConfig::tiling`]).
     Auto,
     /// Never: one solve over the whole grid, however large.
     Never,
@@ -161,10 +162,10 @@ impl Tiles {
     /// Side above which [`Tiles::Auto`] cuts a grid.
     pub const AUTO_ABOVE: usize = 512;
 
-    /// The tiling for a `rows` x `cols` grid, if any.
-    pub fn for_grid(&self, rows: usize, cols: usize) -> Option<Tiling> {
+    /// The tiling for a `rows` x `cols` grid, if any, when [`Tiles::Auto`] means `auto`.
+    pub fn for_grid_with(&self, rows: usize, cols: usize, auto: Tiling) -> Option<Tiling> {
         match *self {
-            Tiles::Auto if rows.max(cols) > Self::AUTO_ABOVE => Some(Tiling::DEFAULT),
+            Tiles::Auto if rows.max(cols) > Self::AUTO_ABOVE => Some(auto),
             Tiles::Auto | Tiles::Never => None,
             Tiles::Always(t) => Some(t),
         }
@@ -327,6 +328,29 @@ impl CompressConfig {
         self.solves = solves;
         self
     }
+    /// The tiling this configuration gives a `rows` x `cols` grid, if any. [`Tiles::Auto`]
+    /// takes [`Tiling::FOR_RMS_TARGET`] when the loop stops at an RMS target
+    /// ([`StopRules::max_rms`] or [`StopRules::rel_rms`]) with no point budget and no
+    /// [`Self::max_error`]: each tile then stops at the target on its own, and the loop's
+    /// cost grows with the cube of a tile's points, so small tiles are much faster (on the
+    /// 2014x2199 GEBCO DEM at RMS 40: 18 s against 100 s with 128-cell tiles, and a
+    /// smaller file). Otherwise [`Tiling::DEFAULT`]: a point budget is shared between
+    /// tiles by a pilot solve, and small tiles lose RMS at the same count (9.5% at 128
+    /// cells on a 1024x1024 GEBCO window, 1.6% at 256).
+    pub fn tiling(&self, rows: usize, cols: usize) -> Option<Tiling> {
+        let s = &self.stop;
+        let rms_target = (s.max_rms.is_some() || s.rel_rms.is_some())
+            && s.points.is_none()
+            && self.max_error.is_none()
+            && self.bytes.is_none();
+        let auto = if rms_target {
+            Tiling::FOR_RMS_TARGET
+        } else {
+            Tiling::DEFAULT
+        };
+        self.tiles.for_grid_with(rows, cols, auto)
+    }
+
     /// Sets the tiling.
     pub fn with_tiles(mut self, tiles: Tiles) -> Self {
         self.tiles = tiles;

@@ -44,6 +44,13 @@ impl Tiling {
         margin: 32,
     };
 
+    /// The default tiling of large grids compressed to an RMS target: 64-cell cores,
+    /// 8-cell margins (see [`CompressConfig::tiling`](crate::CompressConfig::tiling)).
+    pub const FOR_RMS_TARGET: Tiling = Tiling {
+        size: 64,
+        margin: 8,
+    };
+
     /// Checks the sizes.
     pub fn validate(&self) -> Result<()> {
         if self.size < 16 || self.margin > self.size / 2 {
@@ -147,6 +154,11 @@ impl Layout {
             size: self.size,
             margin: self.margin,
         }
+    }
+
+    /// Tiles down and across: `(tr, tc)`.
+    pub fn tile_grid(&self) -> (usize, usize) {
+        (self.tr, self.tc)
     }
 
     /// Number of tiles.

@@ -2,7 +2,9 @@
 //! when they were written (to 1e-6, the format's promise).
 //!
 //! `ODETLAP_BLESS=1 cargo test -p odetlap --test golden` writes the files that are
-//! missing (a new format version or kind); it never rewrites a committed one.
+//! missing (a new format version or kind); it never rewrites a committed one. The
+//! version-2 and version-3 tiled files were written before version 4 replaced them: their
+//! recipes now write version 4.
 
 use odetlap::*;
 use std::path::PathBuf;
@@ -129,6 +131,51 @@ fn version_3_tiled_file_with_corrections_decodes_as_written() {
     let bytes = std::fs::read(dir().join("v3-tiled.odtl")).unwrap();
     let info = inspect(&bytes).unwrap();
     assert_eq!(info.header.version, 3);
+    assert_eq!(info.tiles.map(|t| t.1), Some(12));
+    assert!(info.sections.iter().any(|s| s.0 == "CORR"));
+}
+
+#[test]
+fn version_4_tiled_file_decodes_as_written() {
+    // 530 rows of 16-cell tiles: two groups of streams down, two tiles across.
+    check("v4-tiled", || {
+        let meta = RasterMeta {
+            nodata: Some(-32768.0),
+            ..RasterMeta::new(SampleType::I16)
+        };
+        let c = CompressConfig::default()
+            .with_points(300)
+            .with_tiles(Tiles::Always(Tiling {
+                size: 16,
+                margin: 4,
+            }));
+        compress(&grid(530, 17), &meta, &c, &mut |_| {})
+            .unwrap()
+            .bytes
+    });
+    let info = inspect(&std::fs::read(dir().join("v4-tiled.odtl")).unwrap()).unwrap();
+    assert_eq!(info.header.version, 4);
+    assert_eq!(info.tiles.map(|t| t.1), Some(34 * 2));
+    assert!(info.sections.iter().any(|s| s.0 == "TGRP"));
+}
+
+#[test]
+fn version_4_tiled_file_with_corrections_decodes_as_written() {
+    check("v4-tiled-corrected", || {
+        let meta = RasterMeta::new(SampleType::I16);
+        let c = CompressConfig::default()
+            .with_tiles(Tiles::Always(Tiling {
+                size: 16,
+                margin: 4,
+            }))
+            .with_max_error(2.0);
+        compress(&grid(40, 50), &meta, &c, &mut |_| {})
+            .unwrap()
+            .bytes
+    });
+    let bytes = std::fs::read(dir().join("v4-tiled-corrected.odtl")).unwrap();
+    let info = inspect(&bytes).unwrap();
+    assert_eq!(info.header.version, 4);
     assert_eq!(info.tiles.map(|t| t.1), Some(12));
     assert!(info.sections.iter().any(|s| s.0 == "CORR"));
 }

@@ -25,13 +25,22 @@ pub(crate) use fitted::Lattice;
 pub const MAGIC: [u8; 8] = *b"\x89ODTL\r\n\x1a";
 /// The format version this release writes for grids solved in one piece.
 pub const VERSION: u16 = 1;
-/// The format version this release writes for tiled grids.
+/// Format version of tiled grids with one point stream a tile (written before version 4;
+/// still read).
 pub const VERSION_TILED: u16 = 2;
 /// Format version of files with fitted values on a lattice plus extra points, coded by
-/// context-adaptive range coding, and an optional error-bounding correction layer.
+/// context-adaptive range coding, and an optional error-bounding correction layer (and,
+/// before version 4, of tiled files with a correction layer).
 pub const VERSION_FITTED: u16 = 3;
+/// Format version this release writes for tiled grids: as versions 2 and 3, with the
+/// tiles' point streams grouped (several tiles to one compressed stream, `TGRP`).
+pub const VERSION_GROUPED: u16 = 4;
 /// Versions this release reads.
-const READS: &str = "1, 2, 3";
+const READS: &str = "1, 2, 3, 4";
+/// Version 4 puts the tiles of a square of about this many cells a side into one stream:
+/// each stream of its own costs about 200 bytes of bzip2 tables and headers, so 1,120
+/// 64-cell tiles of the GEBCO DEM took 221 KB more than their points alone.
+const GROUP_CELLS: usize = 512;
 /// Size of the fixed header in bytes.
 const HEADER_LEN: usize = 60;
 /// Header flag: the raster has a nodata value.
@@ -42,6 +51,7 @@ const TAG_MASK: [u8; 4] = *b"MASK";
 const TAG_POINTS: [u8; 4] = *b"PNTS";
 const TAG_TILES: [u8; 4] = *b"TILE";
 const TAG_TILE_POINTS: [u8; 4] = *b"TPTS";
+const TAG_TILE_GROUPS: [u8; 4] = *b"TGRP";
 const TAG_FITTED: [u8; 4] = *b"FITD";
 const TAG_CORRECTIONS: [u8; 4] = *b"CORR";
 
@@ -135,16 +145,17 @@ pub(crate) struct Parts {
 /// What a file stores: one point set, or one per tile.
 pub(crate) enum Content<'a> {
     Whole(&'a PointSet),
+    /// Version 4: tiles of points, grouped streams.
     Tiled(&'a Layout, &'a [PointSet]),
     /// Version 3: a lattice and its points, and optionally a correction step with one
     /// multiple per cell.
     Fitted(&'a Lattice, &'a PointSet, Option<(f64, &'a [i64])>),
-    /// Version 3: tiles of points as in version 2, and a correction step with one
+    /// Version 4: tiles of points, grouped streams, and a correction step with one
     /// multiple per cell.
     TiledCorrected(&'a Layout, &'a [PointSet], (f64, &'a [i64])),
 }
 
-/// Writes a version-1 file (whole), a version-2 file (tiled) or a version-3 file (fitted).
+/// Writes a version-1 file (whole), a version-3 file (fitted) or a version-4 file (tiled).
 pub(crate) fn write(
     (rows, cols): (usize, usize),
     r: f64,
@@ -167,10 +178,10 @@ pub(crate) fn write(
             (VERSION, points.len())
         }
         Content::Tiled(layout, tiles) => {
-            let (dir, data) = encode_tiles(layout, tiles, cols, scheme, z_step);
+            let (dir, data) = encode_tile_groups(layout, tiles, cols, scheme, z_step);
             sections.push((TAG_TILES, dir));
-            sections.push((TAG_TILE_POINTS, data));
-            (VERSION_TILED, tiles.iter().map(PointSet::len).sum())
+            sections.push((TAG_TILE_GROUPS, data));
+            (VERSION_GROUPED, tiles.iter().map(PointSet::len).sum())
         }
         Content::Fitted(lattice, points, corrections) => {
             sections.push((TAG_FITTED, fitted::encode_fitted(lattice, mask, points)));
@@ -183,14 +194,14 @@ pub(crate) fn write(
             (VERSION_FITTED, points.len())
         }
         Content::TiledCorrected(layout, tiles, (step, k)) => {
-            let (dir, data) = encode_tiles(layout, tiles, cols, scheme, z_step);
+            let (dir, data) = encode_tile_groups(layout, tiles, cols, scheme, z_step);
             sections.push((TAG_TILES, dir));
-            sections.push((TAG_TILE_POINTS, data));
+            sections.push((TAG_TILE_GROUPS, data));
             sections.push((
                 TAG_CORRECTIONS,
                 fitted::encode_corrections(step, k, cols, mask),
             ));
-            (VERSION_FITTED, tiles.iter().map(PointSet::len).sum())
+            (VERSION_GROUPED, tiles.iter().map(PointSet::len).sum())
         }
     };
 
@@ -238,7 +249,7 @@ fn open<'a>(bytes: &'a [u8], limits: &DecodeLimits) -> Result<(Header, Sections<
     }
     let mut r = Reader::new(&bytes[MAGIC.len()..], "header");
     let version = r.u16()?;
-    if ![VERSION, VERSION_TILED, VERSION_FITTED].contains(&version) {
+    if ![VERSION, VERSION_TILED, VERSION_FITTED, VERSION_GROUPED].contains(&version) {
         return Err(Error::UnsupportedVersion {
             found: version,
             supported: READS,
@@ -344,6 +355,13 @@ pub(crate) fn read(bytes: &[u8], limits: &DecodeLimits) -> Result<Parts> {
             TAG_TILE_POINTS,
             TAG_CORRECTIONS,
         ],
+        VERSION_GROUPED => &[
+            TAG_GEOREF,
+            TAG_MASK,
+            TAG_TILES,
+            TAG_TILE_GROUPS,
+            TAG_CORRECTIONS,
+        ],
         _ => &[TAG_GEOREF, TAG_MASK, TAG_POINTS],
     };
     for (tag, _) in &sections {
@@ -364,11 +382,17 @@ pub(crate) fn read(bytes: &[u8], limits: &DecodeLimits) -> Result<Parts> {
         None => None,
     };
     let tiled = header.version == VERSION_TILED
+        || header.version == VERSION_GROUPED
         || (header.version == VERSION_FITTED && find(TAG_FITTED).is_none());
     let (points, tiles) = if tiled {
         let dir = find(TAG_TILES).ok_or_else(|| Error::corrupt("no TILE section"))?;
-        let data = find(TAG_TILE_POINTS).ok_or_else(|| Error::corrupt("no TPTS section"))?;
-        let (layout, tiles) = decode_tiles(&header, dir, data)?;
+        let (layout, tiles) = if header.version == VERSION_GROUPED {
+            let data = find(TAG_TILE_GROUPS).ok_or_else(|| Error::corrupt("no TGRP section"))?;
+            decode_tile_groups(&header, dir, data)?
+        } else {
+            let data = find(TAG_TILE_POINTS).ok_or_else(|| Error::corrupt("no TPTS section"))?;
+            decode_tiles(&header, dir, data)?
+        };
         let mut all: Vec<(usize, i64)> = tiles
             .iter()
             .flat_map(|t| t.cells().iter().copied().zip(t.quantised().iter().copied()))
@@ -430,9 +454,11 @@ pub(crate) fn read(bytes: &[u8], limits: &DecodeLimits) -> Result<Parts> {
     })
 }
 
-/// The `TILE` directory and the `TPTS` streams of a tiled file: each tile's points in
-/// core-local cells, coded with `scheme`.
-fn encode_tiles(
+/// The version-2 `TILE` directory and `TPTS` streams: each tile's points in core-local
+/// cells, coded with `scheme`, one stream a tile. Releases since version 4 write grouped
+/// streams; this is kept to test that both decode alike.
+#[cfg(test)]
+pub(crate) fn encode_tiles(
     layout: &Layout,
     tiles: &[PointSet],
     cols: usize,
@@ -446,18 +472,11 @@ fn encode_tiles(
     dir.u32(tiles.len() as u32);
     let mut data = Vec::new();
     for (i, set) in tiles.iter().enumerate() {
-        let core = layout.core(i);
-        let local: Vec<usize> = set
-            .cells()
-            .iter()
-            .map(|&c| (c / cols - core.r0) * core.cols() + c % cols - core.c0)
-            .collect();
         let stream = if set.is_empty() {
             Vec::new()
         } else {
-            let local = PointSet::new(local, set.quantised().to_vec(), z_step)
-                .expect("a tile's cells stay ascending in its core");
-            scheme::encode_points(&local, core.cols(), scheme)
+            let local = core_local(layout, i, set, cols, z_step);
+            scheme::encode_points(&local, layout.core(i).cols(), scheme)
         };
         dir.u32(set.len() as u32);
         dir.u32(stream.len() as u32);
@@ -466,8 +485,92 @@ fn encode_tiles(
     (dir.buf, data)
 }
 
-fn decode_tiles(header: &Header, dir: &[u8], data: &[u8]) -> Result<(Layout, Vec<PointSet>)> {
-    let mut r = Reader::new(dir, "tile directory");
+/// A tile's points in its core's cells (row and column relative to the core's corner).
+fn core_local(layout: &Layout, t: usize, set: &PointSet, cols: usize, z_step: f64) -> PointSet {
+    let core = layout.core(t);
+    let local: Vec<usize> = set
+        .cells()
+        .iter()
+        .map(|&c| (c / cols - core.r0) * core.cols() + c % cols - core.c0)
+        .collect();
+    PointSet::new(local, set.quantised().to_vec(), z_step)
+        .expect("a tile's cells stay ascending in its core")
+}
+
+/// Tile `t`'s points in global cells from its core-local ones.
+fn from_core_local(
+    layout: &Layout,
+    t: usize,
+    local: &PointSet,
+    header: &Header,
+) -> Result<PointSet> {
+    let core = layout.core(t);
+    let cells = local
+        .cells()
+        .iter()
+        .map(|&i| (core.r0 + i / core.cols()) * header.cols + core.c0 + i % core.cols())
+        .collect();
+    PointSet::new(cells, local.quantised().to_vec(), header.z_step)
+}
+
+/// Tiles a side of a version-4 group of `size`-cell tiles, and the groups down and across.
+fn groups(layout: &Layout) -> (usize, usize, usize) {
+    let g = (GROUP_CELLS / layout.tiling().size).max(1);
+    let (tr, tc) = layout.tile_grid();
+    (g, tr.div_ceil(g), tc.div_ceil(g))
+}
+
+/// The tiles of group `(a, b)`, in tile order.
+fn group_tiles(layout: &Layout, g: usize, a: usize, b: usize) -> impl Iterator<Item = usize> {
+    let (tr, tc) = layout.tile_grid();
+    (a * g..((a + 1) * g).min(tr))
+        .flat_map(move |i| (b * g..((b + 1) * g).min(tc)).map(move |j| i * tc + j))
+}
+
+/// The version-4 `TILE` directory and `TGRP` streams: the tiles of each square group are
+/// coded as one bzip2 stream of their raw point columns, back to back in tile order.
+pub(crate) fn encode_tile_groups(
+    layout: &Layout,
+    tiles: &[PointSet],
+    cols: usize,
+    scheme: PointScheme,
+    z_step: f64,
+) -> (Vec<u8>, Vec<u8>) {
+    let t = layout.tiling();
+    let (g, gr, gc) = groups(layout);
+    let mut dir = Writer::default();
+    dir.u32(t.size as u32);
+    dir.u32(t.margin as u32);
+    dir.u32(tiles.len() as u32);
+    dir.u32(g as u32);
+    for set in tiles {
+        dir.u32(set.len() as u32);
+    }
+    let mut data = Vec::new();
+    for a in 0..gr {
+        for b in 0..gc {
+            let mut raw = Vec::new();
+            for i in group_tiles(layout, g, a, b).filter(|&i| !tiles[i].is_empty()) {
+                let local = core_local(layout, i, &tiles[i], cols, z_step);
+                raw.extend_from_slice(
+                    &scheme::raw_columns(&local, layout.core(i).cols(), scheme).0,
+                );
+            }
+            let stream = if raw.is_empty() {
+                Vec::new()
+            } else {
+                bytes::bzip2(&raw)
+            };
+            dir.u32(stream.len() as u32);
+            data.extend_from_slice(&stream);
+        }
+    }
+    (dir.buf, data)
+}
+
+/// The tiling at the head of a `TILE` directory and the tile count after it, checked
+/// against the grid's layout.
+fn read_layout(header: &Header, r: &mut Reader<'_>) -> Result<Layout> {
     let tiling = Tiling {
         size: r.u32()? as usize,
         margin: r.u32()? as usize,
@@ -483,6 +586,110 @@ fn decode_tiles(header: &Header, dir: &[u8], data: &[u8]) -> Result<(Layout, Vec
             layout.count()
         )));
     }
+    Ok(layout)
+}
+
+/// Reads the version-4 directory and streams of [`encode_tile_groups`].
+pub(crate) fn decode_tile_groups(
+    header: &Header,
+    dir: &[u8],
+    data: &[u8],
+) -> Result<(Layout, Vec<PointSet>)> {
+    let mut r = Reader::new(dir, "tile directory");
+    let layout = read_layout(header, &mut r)?;
+    let count = layout.count();
+    let (g, gr, gc) = groups(&layout);
+    if r.u32()? as usize != g {
+        return Err(Error::corrupt("tile directory: wrong group size"));
+    }
+    let mut counts = Vec::with_capacity(count);
+    let mut total = 0usize;
+    for t in 0..count {
+        let n = r.u32()? as usize;
+        let core = layout.core(t);
+        if n > core.rows() * core.cols() {
+            return Err(Error::corrupt(format!("tile {t}: {n} points")));
+        }
+        total += n;
+        if total > header.points {
+            return Err(Error::corrupt("tiles hold more points than the header"));
+        }
+        counts.push(n);
+    }
+    if total != header.points {
+        return Err(Error::corrupt(
+            "tile directory and header disagree on points",
+        ));
+    }
+    let mut tiles: Vec<Option<PointSet>> = (0..count).map(|_| None).collect();
+    let mut at = 0usize;
+    for a in 0..gr {
+        for b in 0..gc {
+            let len = r.u32()? as usize;
+            let members: Vec<usize> = group_tiles(&layout, g, a, b).collect();
+            let n: usize = members.iter().map(|&t| counts[t]).sum();
+            if (n == 0) != (len == 0) {
+                return Err(Error::corrupt(format!(
+                    "tile group ({a}, {b}): {n} points in {len} bytes"
+                )));
+            }
+            let stream = data
+                .get(at..at.saturating_add(len))
+                .ok_or_else(|| Error::corrupt(format!("tile group ({a}, {b}): past the end")))?;
+            at += len;
+            let raw = if n == 0 {
+                Vec::new()
+            } else {
+                bytes::bunzip2(
+                    stream,
+                    scheme::raw_bound(n).saturating_add(3 * members.len()),
+                    "tile group",
+                )?
+            };
+            let mut rd = Reader::new(&raw, "tile group");
+            for &t in &members {
+                let set = if counts[t] == 0 {
+                    PointSet::new(Vec::new(), Vec::new(), header.z_step)?
+                } else {
+                    let core = layout.core(t);
+                    let local = scheme::parse_points(
+                        &mut rd,
+                        counts[t],
+                        core.rows(),
+                        core.cols(),
+                        header.scheme,
+                        header.z_step,
+                    )
+                    .map_err(|e| Error::corrupt(format!("tile {t}: {e}")))?;
+                    from_core_local(&layout, t, &local, header)?
+                };
+                tiles[t] = Some(set);
+            }
+            if rd.remaining() != 0 {
+                return Err(Error::corrupt(format!(
+                    "tile group ({a}, {b}): trailing bytes"
+                )));
+            }
+        }
+    }
+    if r.remaining() != 0 || at != data.len() {
+        return Err(Error::corrupt("tile directory and streams disagree"));
+    }
+    let tiles = tiles
+        .into_iter()
+        .map(|t| t.expect("every tile is in one group"))
+        .collect();
+    Ok((layout, tiles))
+}
+
+pub(crate) fn decode_tiles(
+    header: &Header,
+    dir: &[u8],
+    data: &[u8],
+) -> Result<(Layout, Vec<PointSet>)> {
+    let mut r = Reader::new(dir, "tile directory");
+    let layout = read_layout(header, &mut r)?;
+    let count = layout.count();
     let mut tiles = Vec::with_capacity(count);
     let (mut at, mut total) = (0usize, 0usize);
     for t in 0..count {
@@ -514,12 +721,7 @@ fn decode_tiles(header: &Header, dir: &[u8], data: &[u8]) -> Result<(Layout, Vec
                 header.z_step,
             )
             .map_err(|e| Error::corrupt(format!("tile {t}: {e}")))?;
-            let cells = local
-                .cells()
-                .iter()
-                .map(|&i| (core.r0 + i / core.cols()) * header.cols + core.c0 + i % core.cols())
-                .collect();
-            PointSet::new(cells, local.quantised().to_vec(), header.z_step)?
+            from_core_local(&layout, t, &local, header)?
         };
         tiles.push(set);
     }

@@ -130,7 +130,7 @@ fn get_column(r: &mut Reader<'_>, n: usize) -> Result<Vec<u64>> {
 
 /// The raw (uncompressed) columns of a point set and the split between positions and
 /// values: `(stream, position bytes)`.
-fn raw_columns(points: &PointSet, cols: usize, scheme: PointScheme) -> (Vec<u8>, usize) {
+pub(crate) fn raw_columns(points: &PointSet, cols: usize, scheme: PointScheme) -> (Vec<u8>, usize) {
     let mut order: Vec<usize> = (0..points.len()).collect();
     if scheme.sort_on_z() {
         let q = points.quantised();
@@ -184,12 +184,35 @@ pub(crate) fn decode_points(
     scheme: PointScheme,
     z_step: f64,
 ) -> Result<PointSet> {
-    let raw = bunzip2(data, n.saturating_mul(24).saturating_add(3), "point stream")?;
+    let raw = bunzip2(data, raw_bound(n), "point stream")?;
     let mut r = Reader::new(&raw, "point stream");
+    let points = parse_points(&mut r, n, rows, cols, scheme, z_step)?;
+    if r.remaining() != 0 {
+        return Err(Error::corrupt("point stream: trailing bytes"));
+    }
+    Ok(points)
+}
+
+/// Most bytes the raw columns of `n` points take (three columns of at most 8 bytes a
+/// point, each with its width byte).
+pub(crate) fn raw_bound(n: usize) -> usize {
+    n.saturating_mul(24).saturating_add(3)
+}
+
+/// Parses `n` points of a `rows` x `cols` grid from raw columns (as [`raw_columns`] makes
+/// them) at the reader's position, leaving it after them.
+pub(crate) fn parse_points(
+    r: &mut Reader<'_>,
+    n: usize,
+    rows: usize,
+    cols: usize,
+    scheme: PointScheme,
+    z_step: f64,
+) -> Result<PointSet> {
     let cells_total = (rows * cols) as i64;
     let keys: Vec<i64> = if scheme.delta_xy() {
         let mut prev = 0i64;
-        get_column(&mut r, n)?
+        get_column(r, n)?
             .into_iter()
             .map(|d| {
                 prev = prev.wrapping_add(unzigzag(d));
@@ -197,8 +220,8 @@ pub(crate) fn decode_points(
             })
             .collect()
     } else {
-        let xs = get_column(&mut r, n)?;
-        let ys = get_column(&mut r, n)?;
+        let xs = get_column(r, n)?;
+        let ys = get_column(r, n)?;
         xs.iter()
             .zip(&ys)
             .map(|(&x, &y)| {
@@ -210,10 +233,7 @@ pub(crate) fn decode_points(
             })
             .collect()
     };
-    let zcol = get_column(&mut r, n)?;
-    if r.remaining() != 0 {
-        return Err(Error::corrupt("point stream: trailing bytes"));
-    }
+    let zcol = get_column(r, n)?;
     let zs: Vec<i64> = if scheme.delta_z() {
         let mut prev = 0i64;
         zcol.into_iter()

@@ -64,53 +64,88 @@ struct Analysis {
     symbolic: SymbolicCholesky<usize>,
 }
 
-/// Analyses kept for reuse: tiled grids have a few domain shapes, solved over and over by
-/// every thread (the analysis of a 160x160 domain takes 0.034 s, its numeric factorization
-/// 0.047 s). Bounded: the oldest goes when a new shape comes past this many.
-const KEPT_ANALYSES: usize = 12;
+/// Per-shape preparations kept for reuse: tiled grids have a few domain shapes, solved
+/// over and over by every thread (the analysis of a 160x160 domain takes 0.034 s, its
+/// numeric factorization 0.047 s; tile cores alternate between two sizes along a row, so
+/// one solver a thread would redo the work at every other tile). Bounded: the oldest goes
+/// when a new shape comes past this many.
+const KEPT_SHAPES: usize = 12;
 
-type AnalysisKey = (usize, usize, u64);
+/// Largest grid, in cells, whose preparations are kept: tile domains (at most 320x320 with
+/// the default tiles) are; a large grid solved in one piece is not, as its preparations
+/// take far more memory (its solver keeps them while it lives).
+const KEPT_CELLS: usize = 1 << 18;
 
-static ANALYSES: std::sync::Mutex<Vec<(AnalysisKey, Arc<Analysis>)>> =
-    std::sync::Mutex::new(Vec::new());
+/// A grid shape and the bits of `R`.
+type ShapeKey = (usize, usize, u64);
+
+/// What solvers of one grid shape and `R` share, made once and kept (see
+/// [`KEPT_SHAPES`]).
+pub(crate) struct ShapeCache<T> {
+    kept: std::sync::Mutex<Vec<(ShapeKey, Arc<T>)>>,
+}
+
+impl<T> ShapeCache<T> {
+    pub(crate) const fn new() -> Self {
+        Self {
+            kept: std::sync::Mutex::new(Vec::new()),
+        }
+    }
+
+    /// The kept value for `rows` x `cols` and `r`, or `make`'s, then kept.
+    pub(crate) fn get(
+        &self,
+        (rows, cols, r): (usize, usize, f64),
+        make: impl FnOnce() -> Result<T>,
+    ) -> Result<Arc<T>> {
+        if rows * cols > KEPT_CELLS {
+            return Ok(Arc::new(make()?));
+        }
+        let key = (rows, cols, r.to_bits());
+        let find = |kept: &[(ShapeKey, Arc<T>)]| {
+            kept.iter()
+                .find(|(k, _)| *k == key)
+                .map(|(_, a)| Arc::clone(a))
+        };
+        if let Some(a) = find(&self.kept.lock().unwrap_or_else(|e| e.into_inner())) {
+            return Ok(a);
+        }
+        // Made outside the lock: two threads may both make one; either copy is the same.
+        let made = Arc::new(make()?);
+        let mut kept = self.kept.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some(a) = find(&kept) {
+            return Ok(a);
+        }
+        if kept.len() >= KEPT_SHAPES {
+            kept.remove(0);
+        }
+        kept.push((key, Arc::clone(&made)));
+        Ok(made)
+    }
+}
+
+static ANALYSES: ShapeCache<Analysis> = ShapeCache::new();
 
 /// The analysis of a `rows` x `cols` grid with weight `r`, made once and shared.
 fn analysis(rows: usize, cols: usize, r: f64) -> Result<Arc<Analysis>> {
-    let key = (rows, cols, r.to_bits());
-    let find = |kept: &[(AnalysisKey, Arc<Analysis>)]| {
-        kept.iter()
-            .find(|(k, _)| *k == key)
-            .map(|(_, a)| Arc::clone(a))
-    };
-    if let Some(a) = find(&ANALYSES.lock().unwrap_or_else(|e| e.into_inner())) {
-        return Ok(a);
-    }
-    // Made outside the lock: two threads may both make one; either copy is the same.
-    let (pattern, mut base, diag) = system::laplacian_normal_lower(rows, cols);
-    let r2 = r * r;
-    base.iter_mut().for_each(|v| *v *= r2);
-    let symbolic = factorize_symbolic_cholesky(
-        pattern.as_ref(),
-        Side::Lower,
-        Default::default(),
-        Default::default(),
-    )
-    .map_err(|e| Error::Solver(format!("symbolic analysis: {e:?}")))?;
-    let made = Arc::new(Analysis {
-        pattern,
-        base,
-        diag,
-        symbolic,
-    });
-    let mut kept = ANALYSES.lock().unwrap_or_else(|e| e.into_inner());
-    if let Some(a) = find(&kept) {
-        return Ok(a);
-    }
-    if kept.len() >= KEPT_ANALYSES {
-        kept.remove(0);
-    }
-    kept.push((key, Arc::clone(&made)));
-    Ok(made)
+    ANALYSES.get((rows, cols, r), || {
+        let (pattern, mut base, diag) = system::laplacian_normal_lower(rows, cols);
+        let r2 = r * r;
+        base.iter_mut().for_each(|v| *v *= r2);
+        let symbolic = factorize_symbolic_cholesky(
+            pattern.as_ref(),
+            Side::Lower,
+            Default::default(),
+            Default::default(),
+        )
+        .map_err(|e| Error::Solver(format!("symbolic analysis: {e:?}")))?;
+        Ok(Analysis {
+            pattern,
+            base,
+            diag,
+            symbolic,
+        })
+    })
 }
 
 /// The sparse direct solver's state: the shared analysis, and this solver's factor.

@@ -33,10 +33,20 @@ use faer::linalg::triangular_solve::{
 use faer::{Mat, MatRef, Par, Side};
 use rustdct::{DctPlanner, TransformType2And3};
 
-/// The transforms, the spectral weights and the kernel table of one grid shape and `R`.
+/// The point-space solver of one grid shape and `R`: the shared [`Shape`] and this
+/// solver's buffers.
 pub struct Spectral {
     rows: usize,
     cols: usize,
+    shape: Arc<Shape>,
+    scratch: Vec<f64>,
+    /// The coefficients between the row and the column passes, `cols` x `rows`.
+    transposed: Vec<f64>,
+}
+
+/// The transforms, the spectral weights and the kernel table of one grid shape and `R`,
+/// made once and shared by every solver of that shape (see [`super::ShapeCache`]).
+struct Shape {
     along_rows: Arc<dyn TransformType2And3<f64>>,
     along_cols: Arc<dyn TransformType2And3<f64>>,
     /// Per coefficient, transposed layout (`l·rows + k`): the factor that turns the DCT-II
@@ -44,19 +54,37 @@ pub struct Spectral {
     weight: Vec<f64>,
     /// `T(u, v)/R²` for `u` in `0..=rows`, `v` in `0..=cols`, row-major.
     table: Vec<f64>,
-    scratch: Vec<f64>,
-    /// The coefficients between the row and the column passes, `cols` x `rows`.
-    transposed: Vec<f64>,
 }
 
+static SHAPES: super::ShapeCache<Shape> = super::ShapeCache::new();
+
 impl Spectral {
-    /// Prepares a `rows` x `cols` grid with smoothness `r`.
+    /// Prepares a `rows` x `cols` grid with smoothness `r` (the transforms and tables are
+    /// made once a shape and shared).
     ///
     /// # Errors
     /// [`Error::InvalidConfig`] when `r` is not finite and positive or the grid has fewer
     /// than 2 cells.
     pub fn new(rows: usize, cols: usize, r: f64) -> Result<Self> {
         super::check_shape(rows, cols, r)?;
+        let shape = SHAPES.get((rows, cols, r), || Ok(Shape::new(rows, cols, r)))?;
+        let scratch_len = shape
+            .along_rows
+            .get_scratch_len()
+            .max(shape.along_cols.get_scratch_len());
+        Ok(Self {
+            rows,
+            cols,
+            shape,
+            scratch: vec![0.0; scratch_len],
+            transposed: vec![0.0; rows * cols],
+        })
+    }
+}
+
+impl Shape {
+    /// Plans the transforms and makes the weights and the kernel table.
+    fn new(rows: usize, cols: usize, r: f64) -> Shape {
         let r2 = r * r;
         let mut planner = DctPlanner::new();
         let along_rows = planner.plan_dct2(cols);
@@ -85,21 +113,16 @@ impl Spectral {
             }
         }
         let table = kernel_table(rows, cols, |k, l| inv(k, l) / r2, &mut planner);
-        let scratch_len = along_rows
-            .get_scratch_len()
-            .max(along_cols.get_scratch_len());
-        Ok(Self {
-            rows,
-            cols,
+        Shape {
             along_rows,
             along_cols,
             weight,
             table,
-            scratch: vec![0.0; scratch_len],
-            transposed: vec![0.0; rows * cols],
-        })
+        }
     }
+}
 
+impl Spectral {
     /// Grid rows.
     pub fn rows(&self) -> usize {
         self.rows
@@ -119,7 +142,7 @@ impl Spectral {
         let v1 = ca.abs_diff(cb);
         let v2 = fold(ca + cb + 1, self.cols);
         let w = self.cols + 1;
-        let t = &self.table;
+        let t = &self.shape.table;
         0.25 * (t[u1 * w + v1] + t[u1 * w + v2] + t[u2 * w + v1] + t[u2 * w + v2])
     }
 
@@ -127,24 +150,29 @@ impl Spectral {
     pub(crate) fn apply_g(&mut self, b: &mut [f64]) {
         let (rows, cols) = (self.rows, self.cols);
         debug_assert_eq!(b.len(), rows * cols);
+        let shape = &*self.shape;
         for row in b.chunks_exact_mut(cols) {
-            self.along_rows
+            shape
+                .along_rows
                 .process_dct2_with_scratch(row, &mut self.scratch);
         }
         let t = &mut self.transposed;
         transpose(b, t, rows, cols);
         for col in t.chunks_exact_mut(rows) {
-            self.along_cols
+            shape
+                .along_cols
                 .process_dct2_with_scratch(col, &mut self.scratch);
         }
-        t.iter_mut().zip(&self.weight).for_each(|(x, w)| *x *= w);
+        t.iter_mut().zip(&shape.weight).for_each(|(x, w)| *x *= w);
         for col in t.chunks_exact_mut(rows) {
-            self.along_cols
+            shape
+                .along_cols
                 .process_dct3_with_scratch(col, &mut self.scratch);
         }
         transpose(t, b, cols, rows);
         for row in b.chunks_exact_mut(cols) {
-            self.along_rows
+            shape
+                .along_rows
                 .process_dct3_with_scratch(row, &mut self.scratch);
         }
     }

@@ -163,8 +163,9 @@ fn bounds_and_budgets_together_or_tiled() {
         .with_max_error(4.0);
     let out = compress(&grid, &meta, &c, &mut |_| {}).unwrap();
     let info = inspect(&out.bytes).unwrap();
-    assert_eq!(info.header.version, codec::VERSION_FITTED);
+    assert_eq!(info.header.version, codec::VERSION_GROUPED);
     assert!(info.tiles.is_some());
+    assert!(info.sections.iter().any(|s| s.0 == "CORR"));
     let full = decode(&out.bytes);
     assert!(compare(&grid, &represent(&full.grid, SampleType::I16)).max_abs <= 4.0);
     let win = decompress_window(

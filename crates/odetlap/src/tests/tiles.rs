@@ -31,7 +31,7 @@ fn tiled_files_are_the_same_for_any_thread_count() {
     assert_eq!(one.bytes, two.bytes);
     assert_eq!(one.points, 900);
     let info = inspect(&one.bytes).unwrap();
-    assert_eq!(info.header.version, codec::VERSION_TILED);
+    assert_eq!(info.header.version, codec::VERSION_GROUPED);
     assert_eq!(info.header.points, 900);
     let d1 = in_pool(1, || {
         decompress(&one.bytes, &DecodeLimits::default()).unwrap()
@@ -250,4 +250,35 @@ fn decoding_reports_tile_progress_up_to_the_tiles_it_needs() {
     })
     .unwrap();
     assert_eq!(seen.last(), Some(&(1, 1)), "{seen:?}");
+}
+
+#[test]
+fn grouped_streams_hold_the_same_points_as_one_stream_a_tile() {
+    // 600 rows of 16-cell tiles make two groups down (32 tiles a side each).
+    let grid = terrain(600, 40);
+    let meta = RasterMeta::new(SampleType::I16);
+    let bytes = compress(&grid, &meta, &tiled(16, 4).with_points(500), &mut |_| {})
+        .unwrap()
+        .bytes;
+    let info = inspect(&bytes).unwrap();
+    assert_eq!(info.header.version, codec::VERSION_GROUPED);
+    assert!(info.sections.iter().any(|s| s.0 == "TGRP"));
+    let parts = codec::read(&bytes, &DecodeLimits::default()).unwrap();
+    let (layout, tiles) = parts.tiles.expect("a tiled file");
+    assert_eq!(layout.tile_grid(), (38, 3));
+    assert!(tiles.iter().all(|t| !t.is_empty()));
+    let (h, cols) = (&parts.header, parts.header.cols);
+    let (dir, data) = codec::encode_tile_groups(&layout, &tiles, cols, h.scheme, h.z_step);
+    let (dir2, data2) = codec::encode_tiles(&layout, &tiles, cols, h.scheme, h.z_step);
+    let (_, grouped) = codec::decode_tile_groups(h, &dir, &data).unwrap();
+    let (_, single) = codec::decode_tiles(h, &dir2, &data2).unwrap();
+    assert_eq!(grouped, tiles);
+    assert_eq!(single, tiles);
+    // Two group streams (plus their tables) against 114 streams of one tile each.
+    assert!(
+        data.len() * 3 < data2.len(),
+        "grouped {} bytes, one stream a tile {}",
+        data.len(),
+        data2.len()
+    );
 }
