@@ -198,8 +198,11 @@ impl Spectral {
     pub fn solve(&mut self, points: &[(usize, f64)]) -> Result<Vec<f64>> {
         let m = points.len();
         let shift = mean(points);
-        let k = Mat::<f64>::from_fn(m, m, |a, b| {
-            self.kernel(points[a].0, points[b].0) + if a == b { 1.0 } else { 0.0 }
+        // The factorization reads the lower triangle only.
+        let k = Mat::<f64>::from_fn(m, m, |a, b| match a.cmp(&b) {
+            std::cmp::Ordering::Less => 0.0,
+            std::cmp::Ordering::Equal => self.kernel(points[a].0, points[b].0) + 1.0,
+            std::cmp::Ordering::Greater => self.kernel(points[a].0, points[b].0),
         });
         let llt = k
             .llt(Side::Lower)
