@@ -124,7 +124,7 @@ pub fn compress(
 
 /// [`compress`] of a tiled grid within error `e`: the paper's tiled points (by default a
 /// lattice at the fitted method's spacing, no refinement: the correction layer does the
-/// rest) and a correction layer over the blended surface (format version 3).
+/// rest) and a correction layer over the blended surface (format version 4).
 fn compress_tiled_bounded(
     grid: &Grid,
     meta: &RasterMeta,

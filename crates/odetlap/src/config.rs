@@ -54,7 +54,7 @@ pub enum LoopSolves {
 #[non_exhaustive]
 pub enum Method {
     /// The paper: an initial set and greedy refinement, the original elevations stored,
-    /// point schemes and bzip2 (format version 1, or 2 when tiled).
+    /// point schemes and bzip2 (format version 1, or 4 when tiled).
     Paper,
     /// Beyond the paper: a lattice plus extra points where the error stays large, values
     /// fitted by least squares over every valid cell, quantised and range coded (format

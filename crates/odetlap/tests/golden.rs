@@ -22,6 +22,12 @@ fn grid(rows: usize, cols: usize) -> Grid {
     g
 }
 
+/// The tiles of the tiled golden files: 16-cell cores, 4-cell margins.
+const TILES16: Tiles = Tiles::Always(Tiling {
+    size: 16,
+    margin: 4,
+});
+
 fn check(name: &str, make: impl FnOnce() -> Vec<u8>) {
     let (file, expected) = (
         dir().join(format!("{name}.odtl")),
@@ -79,10 +85,7 @@ fn version_2_tiled_file_decodes_as_written() {
         };
         let c = CompressConfig::default()
             .with_points(200)
-            .with_tiles(Tiles::Always(Tiling {
-                size: 16,
-                margin: 4,
-            }));
+            .with_tiles(TILES16);
         compress(&grid(40, 50), &meta, &c, &mut |_| {})
             .unwrap()
             .bytes
@@ -119,10 +122,7 @@ fn version_3_tiled_file_with_corrections_decodes_as_written() {
     check("v3-tiled", || {
         let meta = RasterMeta::new(SampleType::I16);
         let c = CompressConfig::default()
-            .with_tiles(Tiles::Always(Tiling {
-                size: 16,
-                margin: 4,
-            }))
+            .with_tiles(TILES16)
             .with_max_error(2.0);
         compress(&grid(40, 50), &meta, &c, &mut |_| {})
             .unwrap()
@@ -145,10 +145,7 @@ fn version_4_tiled_file_decodes_as_written() {
         };
         let c = CompressConfig::default()
             .with_points(300)
-            .with_tiles(Tiles::Always(Tiling {
-                size: 16,
-                margin: 4,
-            }));
+            .with_tiles(TILES16);
         compress(&grid(530, 17), &meta, &c, &mut |_| {})
             .unwrap()
             .bytes
@@ -164,10 +161,7 @@ fn version_4_tiled_file_with_corrections_decodes_as_written() {
     check("v4-tiled-corrected", || {
         let meta = RasterMeta::new(SampleType::I16);
         let c = CompressConfig::default()
-            .with_tiles(Tiles::Always(Tiling {
-                size: 16,
-                margin: 4,
-            }))
+            .with_tiles(TILES16)
             .with_max_error(2.0);
         compress(&grid(40, 50), &meta, &c, &mut |_| {})
             .unwrap()
