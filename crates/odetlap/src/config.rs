@@ -149,8 +149,8 @@ impl FitParams {
 #[non_exhaustive]
 pub enum Tiles {
     /// Tiles for grids with more than [`Tiles::AUTO_ABOVE`] cells on a side (smaller grids
-    /// are one solve): [`Tiling::FOR_RMS_TARGET`] when the loop stops at an RMS target
-    /// and has no point budget, else [`Tiling::DEFAULT`] (see [`CompressConfig::tiling`]).
+    /// are one solve): [`Tiling::SMALL`] when no point budget is shared between the tiles,
+    /// else [`Tiling::DEFAULT`] (see [`CompressConfig::tiling`]).
     Auto,
     /// Never: one solve over the whole grid, however large.
     Never,
@@ -329,24 +329,26 @@ impl CompressConfig {
         self
     }
     /// The tiling this configuration gives a `rows` x `cols` grid, if any. [`Tiles::Auto`]
-    /// takes [`Tiling::FOR_RMS_TARGET`] when the loop stops at an RMS target
-    /// ([`StopRules::max_rms`] or [`StopRules::rel_rms`]) with no point budget and no
-    /// [`Self::max_error`]: each tile then stops at the target on its own, and the loop's
-    /// cost grows with the cube of a tile's points, so small tiles are much faster (on the
-    /// 2014x2199 GEBCO DEM at RMS 40: 18 s against 100 s with 128-cell tiles, and a
-    /// smaller file). Otherwise [`Tiling::DEFAULT`]: a point budget is shared between
-    /// tiles by a pilot solve, and small tiles lose RMS at the same count (9.5% at 128
+    /// takes [`Tiling::SMALL`] when no point budget is shared between the tiles: an RMS
+    /// target ([`StopRules::max_rms`], [`StopRules::rel_rms`]) or an iteration count
+    /// without [`StopRules::points`], or [`Self::max_error`] with the default rules (a
+    /// lattice and a correction layer). Each tile then stops on its own, and the loop's
+    /// cost grows with the cube of a tile's points, so small tiles are much faster: on the
+    /// 2014x2199 GEBCO DEM at RMS 40, 17.9 s against 100 s with 128-cell tiles and a
+    /// smaller file; within 20 m, 2.6 s against 47 s with 256-cell tiles, 2% smaller, and
+    /// decoded in 1.3 s against 16.6 s. Otherwise [`Tiling::DEFAULT`]: a point budget is
+    /// shared by a pilot solve, and small tiles lose RMS at the same count (9.5% at 128
     /// cells on a 1024x1024 GEBCO window, 1.6% at 256).
     pub fn tiling(&self, rows: usize, cols: usize) -> Option<Tiling> {
-        let s = &self.stop;
-        let rms_target = (s.max_rms.is_some() || s.rel_rms.is_some())
-            && s.points.is_none()
-            && self.max_error.is_none()
-            && self.bytes.is_none();
-        let auto = if rms_target {
-            Tiling::FOR_RMS_TARGET
+        let budget = if self.max_error.is_some() && self.stop == StopRules::default() {
+            false
         } else {
+            self.stop.effective().points.is_some()
+        };
+        let auto = if budget || self.bytes.is_some() {
             Tiling::DEFAULT
+        } else {
+            Tiling::SMALL
         };
         self.tiles.for_grid_with(rows, cols, auto)
     }

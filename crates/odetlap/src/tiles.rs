@@ -44,9 +44,10 @@ impl Tiling {
         margin: 32,
     };
 
-    /// The default tiling of large grids compressed to an RMS target: 64-cell cores,
-    /// 8-cell margins (see [`CompressConfig::tiling`](crate::CompressConfig::tiling)).
-    pub const FOR_RMS_TARGET: Tiling = Tiling {
+    /// The default tiling of large grids whose tiles each stop on their own (an RMS
+    /// target, an iteration count, an error bound's lattice): 64-cell cores, 8-cell
+    /// margins (see [`CompressConfig::tiling`](crate::CompressConfig::tiling)).
+    pub const SMALL: Tiling = Tiling {
         size: 64,
         margin: 8,
     };

@@ -282,3 +282,36 @@ fn grouped_streams_hold_the_same_points_as_one_stream_a_tile() {
         data2.len()
     );
 }
+
+#[test]
+fn auto_tiles_are_small_when_every_tile_stops_on_its_own() {
+    let c = CompressConfig::default;
+    let (big, small) = ((600, 530), (512, 400));
+    let tiling = |c: CompressConfig, (r, k): (usize, usize)| c.tiling(r, k);
+    // A point budget (the default one included) is shared: large tiles.
+    assert_eq!(tiling(c(), big), Some(Tiling::DEFAULT));
+    assert_eq!(tiling(c().with_points(5000), big), Some(Tiling::DEFAULT));
+    assert_eq!(
+        tiling(c().with_max_rms(5.0).with_points(5000), big),
+        Some(Tiling::DEFAULT)
+    );
+    assert_eq!(
+        tiling(c().with_max_error(3.0).with_points(5000), big),
+        Some(Tiling::DEFAULT)
+    );
+    // Each tile stops on its own: small tiles.
+    assert_eq!(tiling(c().with_max_rms(5.0), big), Some(Tiling::SMALL));
+    assert_eq!(tiling(c().with_iterations(20), big), Some(Tiling::SMALL));
+    assert_eq!(tiling(c().with_max_error(3.0), big), Some(Tiling::SMALL));
+    // Small grids are one piece; explicit choices stand.
+    assert_eq!(tiling(c().with_max_rms(5.0), small), None);
+    assert_eq!(tiling(c().with_tiles(Tiles::Never), big), None);
+    let t = Tiling {
+        size: 40,
+        margin: 5,
+    };
+    assert_eq!(
+        tiling(c().with_max_rms(5.0).with_tiles(Tiles::Always(t)), small),
+        Some(t)
+    );
+}
