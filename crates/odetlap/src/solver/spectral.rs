@@ -33,8 +33,8 @@ use faer::linalg::triangular_solve::{
 use faer::{Mat, MatRef, Par, Side};
 use rustdct::{DctPlanner, TransformType2And3};
 
-/// The point-space solver of one grid shape and `R`: the shared [`Shape`] and this
-/// solver's buffers.
+/// The point-space solver of one grid shape and `R`: the transforms and tables shared by
+/// every solver of its shape, and this solver's buffers.
 pub struct Spectral {
     rows: usize,
     cols: usize,
