@@ -117,17 +117,20 @@ fn version_3_fitted_file_with_corrections_decodes_as_written() {
     assert!(info.sections.iter().any(|s| s.0 == "CORR"));
 }
 
+/// A tiled file with a correction layer (written as version 3 before version 4).
+fn tiled_with_corrections() -> Vec<u8> {
+    let meta = RasterMeta::new(SampleType::I16);
+    let c = CompressConfig::default()
+        .with_tiles(TILES16)
+        .with_max_error(2.0);
+    compress(&grid(40, 50), &meta, &c, &mut |_| {})
+        .unwrap()
+        .bytes
+}
+
 #[test]
 fn version_3_tiled_file_with_corrections_decodes_as_written() {
-    check("v3-tiled", || {
-        let meta = RasterMeta::new(SampleType::I16);
-        let c = CompressConfig::default()
-            .with_tiles(TILES16)
-            .with_max_error(2.0);
-        compress(&grid(40, 50), &meta, &c, &mut |_| {})
-            .unwrap()
-            .bytes
-    });
+    check("v3-tiled", tiled_with_corrections);
     let bytes = std::fs::read(dir().join("v3-tiled.odtl")).unwrap();
     let info = inspect(&bytes).unwrap();
     assert_eq!(info.header.version, 3);
@@ -158,15 +161,7 @@ fn version_4_tiled_file_decodes_as_written() {
 
 #[test]
 fn version_4_tiled_file_with_corrections_decodes_as_written() {
-    check("v4-tiled-corrected", || {
-        let meta = RasterMeta::new(SampleType::I16);
-        let c = CompressConfig::default()
-            .with_tiles(TILES16)
-            .with_max_error(2.0);
-        compress(&grid(40, 50), &meta, &c, &mut |_| {})
-            .unwrap()
-            .bytes
-    });
+    check("v4-tiled-corrected", tiled_with_corrections);
     let bytes = std::fs::read(dir().join("v4-tiled-corrected.odtl")).unwrap();
     let info = inspect(&bytes).unwrap();
     assert_eq!(info.header.version, 4);

@@ -569,8 +569,9 @@ pub(crate) fn encode_tile_groups(
 }
 
 /// The tiling at the head of a `TILE` directory and the tile count after it, checked
-/// against the grid's layout.
-fn read_layout(header: &Header, r: &mut Reader<'_>) -> Result<Layout> {
+/// against the grid's layout; the reader is left after them.
+fn read_layout<'a>(header: &Header, dir: &'a [u8]) -> Result<(Reader<'a>, Layout)> {
+    let mut r = Reader::new(dir, "tile directory");
     let tiling = Tiling {
         size: r.u32()? as usize,
         margin: r.u32()? as usize,
@@ -586,7 +587,7 @@ fn read_layout(header: &Header, r: &mut Reader<'_>) -> Result<Layout> {
             layout.count()
         )));
     }
-    Ok(layout)
+    Ok((r, layout))
 }
 
 /// Reads the version-4 directory and streams of [`encode_tile_groups`].
@@ -595,8 +596,7 @@ pub(crate) fn decode_tile_groups(
     dir: &[u8],
     data: &[u8],
 ) -> Result<(Layout, Vec<PointSet>)> {
-    let mut r = Reader::new(dir, "tile directory");
-    let layout = read_layout(header, &mut r)?;
+    let (mut r, layout) = read_layout(header, dir)?;
     let count = layout.count();
     let (g, gr, gc) = groups(&layout);
     if r.u32()? as usize != g {
@@ -687,8 +687,7 @@ pub(crate) fn decode_tiles(
     dir: &[u8],
     data: &[u8],
 ) -> Result<(Layout, Vec<PointSet>)> {
-    let mut r = Reader::new(dir, "tile directory");
-    let layout = read_layout(header, &mut r)?;
+    let (mut r, layout) = read_layout(header, dir)?;
     let count = layout.count();
     let mut tiles = Vec::with_capacity(count);
     let (mut at, mut total) = (0usize, 0usize);
