@@ -2,7 +2,8 @@
 
 use clap::Args;
 use odetlap::{
-    CompressConfig, FitParams, InitialSelection, LoopSolves, Method, PointScheme, Tiles, Tiling,
+    CompressConfig, FitParams, InitialSelection, LatticeParams, LoopSolves, Method, PointScheme,
+    Tiles, Tiling,
 };
 
 /// Flags that shape the compression (defaults: the paper's Table 2).
@@ -101,6 +102,9 @@ pub enum MethodOpt {
     Paper,
     /// Lattice plus extra points, fitted values, range coding.
     Fitted,
+    /// Block-centred lattice, values fitted and solved in the DCT domain (any grid in one
+    /// piece).
+    Lattice,
 }
 
 fn parse_tiles(s: &str) -> Result<Tiles, String> {
@@ -182,7 +186,21 @@ impl ConfigOpt {
             || self.extras.is_some()
             || self.rounds.is_some()
             || self.value_step.is_some();
-        if self.method == MethodOpt::Fitted || self.max_error.is_some() || fitted_flags {
+        if self.method == MethodOpt::Lattice {
+            let mut l = LatticeParams::default();
+            if let Some(s) = self.lattice {
+                // The library refuses even spacings; a fraction is refused here.
+                l = l.with_spacing(if s.fract() == 0.0 && s >= 0.0 {
+                    s as usize
+                } else {
+                    0
+                });
+            }
+            if let Some(q) = self.value_step {
+                l = l.with_value_step(q);
+            }
+            c = c.with_method(Method::Lattice(l));
+        } else if self.method == MethodOpt::Fitted || self.max_error.is_some() || fitted_flags {
             let mut f = FitParams::default();
             if let Some(n) = self.extras {
                 f = f.with_extras(n);

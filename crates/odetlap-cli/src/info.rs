@@ -43,6 +43,7 @@ pub fn run(opt: InfoOpt) -> Result<()> {
             "xy_bytes_alone": info.point_split.map(|s| s.0),
             "z_bytes_alone": info.point_split.map(|s| s.1),
             "total_bytes": info.total_bytes,
+            "lattice": info.lattice.map(|(sr, sc, step)| serde_json::json!({"spacing_rows": sr, "spacing_cols": sc, "value_step": step})),
             "tiles": info.tiles.map(|(t, n)| serde_json::json!({"count": n, "size": t.size, "margin": t.margin})),
             "ratio": (cells * 2) as f64 / info.total_bytes as f64,
         });
@@ -62,6 +63,11 @@ pub fn run(opt: InfoOpt) -> Result<()> {
                 h.r,
                 h.z_step,
                 h.scheme.number()
+            );
+        } else if let Some((sr, sc, step)) = info.lattice {
+            println!(
+                "parameters  R = {}, lattice every {sr}x{sc} cells, values in steps of {step}",
+                h.r
             );
         } else {
             println!(

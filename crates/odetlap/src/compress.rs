@@ -66,6 +66,9 @@ pub fn compress(
     let z_step = config.z_step_for(meta.sample_type);
     let void = grid.void_mask();
     let mask = void.iter().any(|&v| v).then_some(&void[..]);
+    if let Method::Lattice(params) = config.method {
+        return compress_lattice(grid, meta, config, &params, mask);
+    }
     let tiling = config.tiling(grid.rows(), grid.cols());
     if let (Method::Fitted(params), None) = (config.method, tiling) {
         return compress_fitted(grid, meta, config, &params, mask, progress);
@@ -138,7 +141,7 @@ fn compress_tiled_bounded(
     tiling.validate()?;
     let spacing = match config.method {
         Method::Fitted(p) => p.spacing,
-        Method::Paper => None,
+        Method::Paper | Method::Lattice(_) => None,
     }
     .unwrap_or(FitParams::DEFAULT_SPACING);
     let mut c = config.clone();
@@ -153,7 +156,7 @@ fn compress_tiled_bounded(
     let tiled = tiles::refine_tiles(grid, meta.sample_type, &c, z_step, &layout, progress)?;
     let full = Rect::whole(grid.rows(), grid.cols());
     let surface = tiles::solve_tiles_progress(&layout, c.r, &tiled.points, full, &mut |_, _| {})?;
-    let max_abs = largest_magnitude(grid);
+    let max_abs = fit::largest_magnitude(grid);
     let step = fit::correction_step(e, meta.sample_type, max_abs)?;
     let k = fit::corrections(grid, &surface, meta.sample_type, e, step)?;
     drop(surface);
@@ -183,12 +186,73 @@ fn compress_tiled_bounded(
     })
 }
 
-/// The largest |value| of the valid cells (0 when there is none).
-fn largest_magnitude(grid: &Grid) -> f64 {
-    grid.values()
-        .iter()
-        .filter(|v| !v.is_nan())
-        .fold(0.0f64, |m, v| m.max(v.abs()))
+/// [`compress`] with [`Method::Lattice`]: one piece, whatever the grid's size.
+fn compress_lattice(
+    grid: &Grid,
+    meta: &RasterMeta,
+    config: &CompressConfig,
+    params: &crate::config::LatticeParams,
+    mask: Option<&[bool]>,
+) -> Result<Compressed> {
+    config.validate()?;
+    if let crate::config::Tiles::Always(_) = config.tiles {
+        return Err(Error::config(
+            "the lattice method solves any grid in one piece: tiles are for the paper's method",
+        ));
+    }
+    if config.stop != crate::config::StopRules::default() {
+        return Err(Error::config(
+            "the lattice method stops on an error bound or a byte budget, not on points, RMS or iterations",
+        ));
+    }
+    let job = crate::lattice::search::Job {
+        grid,
+        meta,
+        mask,
+        r: config.r,
+    };
+    let best = job.run(params, config.max_error, config.bytes)?;
+    let stats = verified(
+        &best.bytes,
+        grid,
+        meta.sample_type,
+        &best.stats,
+        config.max_error,
+    )?;
+    Ok(Compressed {
+        bytes: best.bytes,
+        points: best.nodes,
+        history: Vec::new(),
+        stop: StopReason::Settings,
+        stats,
+    })
+}
+
+/// The error of `bytes` as decoded, checked to be the encoder's own figure `expected`
+/// and, when `bound` is given, within it: a file that fails is not returned.
+fn verified(
+    bytes: &[u8],
+    grid: &Grid,
+    sample_type: SampleType,
+    expected: &ErrorStats,
+    bound: Option<f64>,
+) -> Result<ErrorStats> {
+    let stats = decoded_stats(bytes, grid, sample_type)?;
+    if stats != *expected {
+        return Err(Error::Solver(format!(
+            "the decoded file differs from the encoder's surface (max error {} against {}): not written",
+            stats.max_abs, expected.max_abs
+        )));
+    }
+    if let Some(e) = bound {
+        if stats.max_abs > e {
+            return Err(Error::Solver(format!(
+                "the decoded file is {} from the original, over the bound {e}: not written",
+                stats.max_abs
+            )));
+        }
+    }
+    Ok(stats)
 }
 
 /// One encoding of the fitted method: its file and its error, as decoded and written.
@@ -217,7 +281,6 @@ fn compress_fitted(
     config.validate()?;
     let mut solver = Solver::new(grid.rows(), grid.cols(), config.r)?;
     let mut history = Vec::new();
-    let max_abs = largest_magnitude(grid);
     let st = meta.sample_type;
     let mut base_for = |spacing: f64, history: &mut Vec<IterationStats>| -> Result<Base> {
         let mut p = *params;
@@ -256,33 +319,12 @@ fn compress_fitted(
     };
     // The file of `base` with every cell brought within `e`, and its error.
     let bounded = |base: &Base, e: Option<f64>| -> Result<Candidate> {
-        let corrections = match e {
-            None => None,
-            Some(e) => {
-                let step = fit::correction_step(e, st, max_abs)?;
-                Some((step, fit::corrections(grid, &base.surface, st, e, step)?))
-            }
-        };
-        let bytes = file(base, corrections.as_ref().map(|(s, k)| (*s, &k[..])));
-        let mut acc = StatsAccumulator::default();
-        for (i, (&t, &z)) in grid.values().iter().zip(&base.surface).enumerate() {
-            let z = match &corrections {
-                Some((step, k)) => z + step * k[i] as f64,
-                None => z,
-            };
-            acc.add(
-                t,
-                if t.is_nan() {
-                    f64::NAN
-                } else {
-                    st.represent(z)
-                },
-            );
-        }
+        let (layer, stats) = fit::bounded_surface(grid, &base.surface, st, e)?;
+        let bytes = file(base, layer.as_ref().map(|(s, k)| (*s, &k[..])));
         Ok(Candidate {
             bytes,
             points: base.points.len(),
-            stats: acc.finish(),
+            stats,
         })
     };
     let best = match (config.bytes, config.max_error) {
@@ -311,21 +353,7 @@ fn compress_fitted(
             &mut history,
         )?,
     };
-    let stats = decoded_stats(&best.bytes, grid, st)?;
-    if stats != best.stats {
-        return Err(Error::Solver(format!(
-            "the decoded file differs from the encoder's surface (max error {} against {}): not written",
-            stats.max_abs, best.stats.max_abs
-        )));
-    }
-    if let Some(e) = config.max_error {
-        if stats.max_abs > e {
-            return Err(Error::Solver(format!(
-                "the decoded file is {} from the original, over the bound {e}: not written",
-                stats.max_abs
-            )));
-        }
-    }
+    let stats = verified(&best.bytes, grid, st, &best.stats, config.max_error)?;
     Ok(Compressed {
         bytes: best.bytes,
         points: best.points,
@@ -427,28 +455,14 @@ fn smallest_within(
     bounded: &dyn Fn(&Base, Option<f64>) -> Result<Candidate>,
     history: &mut Vec<IterationStats>,
 ) -> Result<Candidate> {
-    const STEP: f64 = 1.35;
-    let mut best = bounded(&base_for(start, history)?, Some(e))?;
-    for factor in [STEP, 1.0 / STEP] {
-        let mut spacing = start;
-        let mut moved = false;
-        for _ in 0..4 {
-            spacing *= factor;
-            if spacing < 1.0 {
-                break;
-            }
-            let c = bounded(&base_for(spacing, history)?, Some(e))?;
-            if c.bytes.len() >= best.bytes.len() {
-                break;
-            }
-            best = c;
-            moved = true;
-        }
-        if moved {
-            break;
-        }
-    }
-    Ok(best)
+    fit::walk_smallest(
+        start,
+        1.35,
+        4,
+        1.0,
+        |spacing| bounded(&base_for(spacing, history)?, Some(e)),
+        |c| c.bytes.len(),
+    )
 }
 
 /// The file of `base` with the smallest error bound that fits in `budget` bytes
@@ -572,6 +586,17 @@ pub fn decompress_window(
     decode(bytes, limits, Some(window), &mut |_, _| {})
 }
 
+/// The cells of `win` of a grid `cols` wide (`all`, row-major; itself when `win` is
+/// `full`).
+fn cut(all: Vec<f64>, cols: usize, win: Rect, full: Rect) -> Vec<f64> {
+    if win == full {
+        return all;
+    }
+    (win.r0..win.r1)
+        .flat_map(|r| all[r * cols + win.c0..r * cols + win.c1].to_vec())
+        .collect()
+}
+
 fn decode(
     bytes: &[u8],
     limits: &DecodeLimits,
@@ -588,9 +613,16 @@ fn decode(
             win.r0, win.r1, win.c0, win.c1, h.rows, h.cols
         )));
     }
-    let mut values = match &parts.tiles {
-        Some((layout, tiles)) => tiles::solve_tiles_progress(layout, h.r, tiles, win, progress)?,
-        None => {
+    let mut values = match (&parts.tiles, &parts.lattice) {
+        (_, Some(lattice)) => {
+            let solver = crate::solver::LatticeSolver::new(lattice.shape, h.r)?;
+            let all = crate::lattice::surface(&solver, lattice, h.rows, h.cols);
+            cut(all, h.cols, win, full)
+        }
+        (Some((layout, tiles)), None) => {
+            tiles::solve_tiles_progress(layout, h.r, tiles, win, progress)?
+        }
+        (None, None) => {
             let cells = h.rows as u64 * h.cols as u64;
             if cells > limits.max_solve_cells {
                 return Err(Error::LimitExceeded(format!(
@@ -601,13 +633,7 @@ fn decode(
             }
             let mut solver = Solver::new(h.rows, h.cols, h.r)?;
             let all = solver.solve(&parts.points.solver_input())?;
-            if win == full {
-                all
-            } else {
-                (win.r0..win.r1)
-                    .flat_map(|r| all[r * h.cols + win.c0..r * h.cols + win.c1].to_vec())
-                    .collect()
-            }
+            cut(all, h.cols, win, full)
         }
     };
     if let Some((step, k)) = &parts.corrections {

@@ -60,6 +60,53 @@ pub enum Method {
     /// fitted by least squares over every valid cell, quantised and range coded (format
     /// version 3; grids that are tiled fall back to [`Method::Paper`] for now).
     Fitted(FitParams),
+    /// Beyond the paper: a block-centred lattice whose values are fitted by least squares
+    /// over every valid cell, solved and fitted exactly in the DCT domain (cost linear in
+    /// the cells, whatever the number of points), quantised and range coded, with an
+    /// optional correction layer (format version 5). Runs on any grid in one piece.
+    Lattice(LatticeParams),
+}
+
+/// Settings of [`Method::Lattice`].
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[non_exhaustive]
+pub struct LatticeParams {
+    /// Cells between lattice nodes, odd, at least 1. Default: `None`: searched under an
+    /// error bound or a byte budget, else [`LatticeParams::DEFAULT_SPACING`].
+    pub spacing: Option<usize>,
+    /// Quantisation step of the node values (grid units). Default: `None`: searched
+    /// under an error bound or a byte budget, else twice the fitted surface's RMS error.
+    pub value_step: Option<f64>,
+}
+
+impl LatticeParams {
+    /// Spacing when none is given and nothing is searched.
+    pub const DEFAULT_SPACING: usize = 5;
+
+    /// Sets the spacing.
+    pub fn with_spacing(mut self, cells: usize) -> Self {
+        self.spacing = Some(cells);
+        self
+    }
+    /// Sets the value step.
+    pub fn with_value_step(mut self, q: f64) -> Self {
+        self.value_step = Some(q);
+        self
+    }
+
+    /// Checks every field.
+    pub fn validate(&self) -> Result<()> {
+        if let Some(s) = self.spacing {
+            if s % 2 == 0 || s > crate::codec::lattice::MAX_SPACING {
+                return Err(Error::config(format!(
+                    "lattice spacing must be odd and at most {} (was {s})",
+                    crate::codec::lattice::MAX_SPACING
+                )));
+            }
+        }
+        check_value_step(self.value_step)?;
+        Ok(())
+    }
 }
 
 /// Settings of [`Method::Fitted`].
@@ -130,17 +177,21 @@ impl FitParams {
                 )));
             }
         }
-        if let Some(q) = self.value_step {
-            if !(q.is_finite() && q > 0.0) {
-                return Err(Error::config(format!(
-                    "value step must be finite and > 0 (was {q})"
-                )));
-            }
-        }
+        check_value_step(self.value_step)?;
         if self.extras > 0 && self.rounds == 0 {
             return Err(Error::config("extra points need at least one round"));
         }
         Ok(())
+    }
+}
+
+/// Checks a value step: finite and > 0 when given.
+fn check_value_step(step: Option<f64>) -> Result<()> {
+    match step {
+        Some(q) if !(q.is_finite() && q > 0.0) => Err(Error::config(format!(
+            "value step must be finite and > 0 (was {q})"
+        ))),
+        _ => Ok(()),
     }
 }
 
@@ -438,8 +489,10 @@ impl CompressConfig {
         if self.stop.points == Some(0) {
             return Err(Error::config("points must be >= 1 (was 0)"));
         }
-        if let Method::Fitted(f) = self.method {
-            f.validate()?;
+        match self.method {
+            Method::Fitted(f) => f.validate()?,
+            Method::Lattice(l) => l.validate()?,
+            Method::Paper => {}
         }
         if let Some(e) = self.max_error {
             if !(e.is_finite() && e >= 0.0) {

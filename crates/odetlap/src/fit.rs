@@ -243,6 +243,84 @@ pub(crate) fn corrections(
     Ok(k)
 }
 
+/// The largest |value| of the valid cells (0 when there is none).
+pub(crate) fn largest_magnitude(grid: &Grid) -> f64 {
+    grid.values()
+        .iter()
+        .filter(|v| !v.is_nan())
+        .fold(0.0f64, |m, v| m.max(v.abs()))
+}
+
+/// The smallest of `eval(x)` (by `size`) along a walk from `start`: by `factor` while
+/// the results shrink, else by `1/factor` while they shrink, at most `steps` moves each
+/// way and never below `floor`.
+pub(crate) fn walk_smallest<T>(
+    start: f64,
+    factor: f64,
+    steps: usize,
+    floor: f64,
+    mut eval: impl FnMut(f64) -> Result<T>,
+    size: impl Fn(&T) -> usize,
+) -> Result<T> {
+    let mut best = eval(start)?;
+    for f in [factor, 1.0 / factor] {
+        let mut x = start;
+        let mut moved = false;
+        for _ in 0..steps {
+            x *= f;
+            if x < floor {
+                break;
+            }
+            let c = eval(x)?;
+            if size(&c) >= size(&best) {
+                break;
+            }
+            best = c;
+            moved = true;
+        }
+        if moved {
+            break;
+        }
+    }
+    Ok(best)
+}
+
+/// A correction layer: its step and one multiple per cell.
+pub(crate) type Layer = (f64, Vec<i64>);
+
+/// The correction layer bringing every valid cell of `surface` within `e` when `e` is
+/// given, and the error of `surface` with it, as written in `sample_type`.
+pub(crate) fn bounded_surface(
+    grid: &Grid,
+    surface: &[f64],
+    sample_type: SampleType,
+    e: Option<f64>,
+) -> Result<(Option<Layer>, crate::metrics::ErrorStats)> {
+    let layer = match e {
+        Some(e) => {
+            let step = correction_step(e, sample_type, largest_magnitude(grid))?;
+            Some((step, corrections(grid, surface, sample_type, e, step)?))
+        }
+        None => None,
+    };
+    let mut acc = crate::metrics::StatsAccumulator::default();
+    for (i, (&t, &z)) in grid.values().iter().zip(surface).enumerate() {
+        let z = match &layer {
+            Some((step, k)) => z + step * k[i] as f64,
+            None => z,
+        };
+        acc.add(
+            t,
+            if t.is_nan() {
+                f64::NAN
+            } else {
+                sample_type.represent(z)
+            },
+        );
+    }
+    Ok((layer, acc.finish()))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -37,6 +37,8 @@ pub mod error;
 pub mod fit;
 /// The elevation grid.
 pub mod grid;
+/// The lattice method's fit, quantisation and surface.
+mod lattice;
 /// Sample type, nodata and georeferencing carried through compression.
 pub mod meta;
 /// Error figures between grids.
@@ -64,7 +66,8 @@ pub use compress::{
     Decompressed,
 };
 pub use config::{
-    CompressConfig, FitParams, InitialSelection, LoopSolves, Method, StopRules, Tiles,
+    CompressConfig, FitParams, InitialSelection, LatticeParams, LoopSolves, Method, StopRules,
+    Tiles,
 };
 pub use error::{Error, Result};
 pub use grid::Grid;

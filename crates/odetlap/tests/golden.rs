@@ -197,3 +197,28 @@ fn version_1_float_file_decodes_as_written() {
     assert_eq!(info.header.sample_type, SampleType::F32);
     assert_eq!(info.georef_tags, 1);
 }
+
+#[test]
+fn version_5_lattice_file_with_corrections_decodes_as_written() {
+    check("v5-lattice", || {
+        let meta = RasterMeta {
+            nodata: Some(-32768.0),
+            ..RasterMeta::new(SampleType::I16)
+        };
+        let config = CompressConfig::default()
+            .with_method(Method::Lattice(
+                LatticeParams::default()
+                    .with_spacing(5)
+                    .with_value_step(4.0),
+            ))
+            .with_max_error(3.0);
+        compress(&grid(29, 33), &meta, &config, &mut |_| {})
+            .unwrap()
+            .bytes
+    });
+    let info = inspect(&std::fs::read(dir().join("v5-lattice.odtl")).unwrap()).unwrap();
+    assert_eq!(info.header.version, 5);
+    // 6 x 7 blocks of 5 cells cover 29 x 33.
+    assert_eq!(info.header.points, 42);
+    assert!(info.sections.iter().any(|s| s.0 == "CORR"));
+}

@@ -9,6 +9,7 @@ mod bad_input;
 mod experiment;
 mod fuzz_regressions;
 mod grid;
+mod lattice;
 mod max_error;
 mod real_data;
 mod roundtrip;

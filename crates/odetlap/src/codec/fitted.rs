@@ -18,9 +18,9 @@ use crate::error::{Error, Result};
 use crate::points::PointSet;
 
 /// Contexts of the roughness buckets.
-const BUCKETS: usize = 4;
+pub(crate) const BUCKETS: usize = 4;
 
-fn bucket(v: u64) -> usize {
+pub(crate) fn bucket(v: u64) -> usize {
     match v {
         0 => 0,
         1..=2 => 1,
@@ -107,7 +107,7 @@ struct NodeField {
 /// the nearest integer inside, `W + N − NW` on the last column, W on the first row, N on
 /// the first column, 0 at the corner. (On the shared tiles the inside rule codes the
 /// lattice 7–12% smaller than `W + N − NW` everywhere.)
-fn predict(values: &[i64], mc: usize, i: usize, j: usize) -> i64 {
+pub(crate) fn predict(values: &[i64], mc: usize, i: usize, j: usize) -> i64 {
     let v = |i: usize, j: usize| values[i * mc + j];
     match (i, j) {
         (0, 0) => 0,
@@ -335,19 +335,9 @@ pub(crate) fn encode_corrections(
     cols: usize,
     void: Option<&[bool]>,
 ) -> Vec<u8> {
-    let mut w = Writer::default();
-    w.f64(step);
-    let mut enc = Encoder::default();
-    let mut models = vec![IntModel::default(); BUCKETS];
-    for (i, &v) in k.iter().enumerate() {
-        if void.is_some_and(|m| m[i]) {
-            continue;
-        }
-        let ctx = correction_context(k, cols, i / cols, i % cols);
-        enc.int(&mut models[ctx], v);
-    }
-    w.bytes(&enc.finish());
-    w.buf
+    super::corrections::encode_with(step, k, cols, void, BUCKETS, |k, r, c| {
+        correction_context(k, cols, r, c)
+    })
 }
 
 /// Decodes a `CORR` payload: the step and one multiple per cell (0 on voids).
@@ -357,27 +347,10 @@ pub(crate) fn decode_corrections(
     cols: usize,
     void: Option<&[bool]>,
 ) -> Result<(f64, Vec<i64>)> {
-    let mut r = Reader::new(payload, "CORR section");
-    let step = r.f64()?;
-    if !(step.is_finite() && step > 0.0) {
-        return Err(Error::corrupt(format!("CORR: step {step}")));
-    }
-    let rest = r.take(r.remaining())?;
-    let mut dec = Decoder::new(rest, "CORR stream")?;
-    let mut models = vec![IntModel::default(); BUCKETS];
-    let mut k = vec![0i64; rows * cols];
-    let is_void = |i: usize| void.is_some_and(|m| m[i]);
-    for i in 0..rows * cols {
-        if is_void(i) {
-            continue;
-        }
-        let ctx = correction_context(&k, cols, i / cols, i % cols);
-        let v = dec.int(&mut models[ctx])?;
-        if v.unsigned_abs() > 1 << 40 {
-            return Err(Error::corrupt("CORR: a correction is out of range"));
-        }
-        k[i] = v;
-    }
+    let (step, stream) = super::corrections::read_step(payload)?;
+    let k = super::corrections::decode_with(stream, rows, cols, void, BUCKETS, |k, r, c| {
+        correction_context(k, cols, r, c)
+    })?;
     Ok((step, k))
 }
 

@@ -6,9 +6,11 @@
 //! every older file keeps decoding.
 
 mod bytes;
+mod corrections;
 mod entropy;
 pub(crate) mod fitted;
 mod georef;
+pub(crate) mod lattice;
 mod mask;
 mod scheme;
 
@@ -35,8 +37,17 @@ pub const VERSION_FITTED: u16 = 3;
 /// Format version this release writes for tiled grids: as versions 2 and 3, with the
 /// tiles' point streams grouped (several tiles to one compressed stream, `TGRP`).
 pub const VERSION_GROUPED: u16 = 4;
+/// Format version of files whose grid is held by tiles with typed payloads (a tile
+/// directory `TDIR` and the payloads `TDAT`); this release writes one tile, a
+/// block-centred lattice of fitted values (payload kind 1), and an optional correction
+/// layer.
+pub const VERSION_TILES: u16 = 5;
 /// Versions this release reads.
-const READS: &str = "1, 2, 3, 4";
+const READS: &str = "1, 2, 3, 4, 5";
+/// Version 5 tile directory: the layout kind of a grid held by one tile.
+const LAYOUT_WHOLE: u8 = 0;
+/// Version 5 payload kind: a block-centred lattice ([`lattice`]).
+const PAYLOAD_LATTICE: u8 = 1;
 /// Version 4 puts the tiles of a square of about this many cells a side into one stream:
 /// each stream of its own costs about 200 bytes of bzip2 tables and headers, so 1,120
 /// 64-cell tiles of the GEBCO DEM took 221 KB more than their points alone.
@@ -54,6 +65,8 @@ const TAG_TILE_POINTS: [u8; 4] = *b"TPTS";
 const TAG_TILE_GROUPS: [u8; 4] = *b"TGRP";
 const TAG_FITTED: [u8; 4] = *b"FITD";
 const TAG_CORRECTIONS: [u8; 4] = *b"CORR";
+const TAG_TILE_DIR: [u8; 4] = *b"TDIR";
+const TAG_TILE_DATA: [u8; 4] = *b"TDAT";
 
 /// Limits the decoder enforces before it allocates anything sized by the file.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -119,12 +132,15 @@ pub struct FileInfo {
     pub georef_tags: usize,
     /// Bytes the point positions and the point values would take compressed each on its
     /// own under the point scheme (the paper's "XY size" and "Z size"; the file holds them
-    /// in one stream). `None` for fitted version-3 files, which do not use the schemes.
+    /// in one stream). `None` for fitted version-3 and lattice version-5 files, which do not use the schemes.
     pub point_split: Option<(usize, usize)>,
     /// Total file size in bytes.
     pub total_bytes: usize,
     /// For a tiled file: the tiling and the number of tiles.
     pub tiles: Option<(Tiling, usize)>,
+    /// For a lattice file (version 5): cells between lattice rows and columns, and the
+    /// quantisation step of the node values.
+    pub lattice: Option<(usize, usize, f64)>,
 }
 
 /// A decoded file before the solve.
@@ -140,6 +156,8 @@ pub(crate) struct Parts {
     pub tiles: Option<(Layout, Vec<PointSet>)>,
     /// For a version-3 file with a correction layer: the step and one multiple per cell.
     pub corrections: Option<(f64, Vec<i64>)>,
+    /// For a version-5 file: the lattice of its one tile.
+    pub lattice: Option<lattice::LatticeValues>,
 }
 
 /// What a file stores: one point set, or one per tile.
@@ -153,6 +171,9 @@ pub(crate) enum Content<'a> {
     /// Version 4: tiles of points, grouped streams, and a correction step with one
     /// multiple per cell.
     TiledCorrected(&'a Layout, &'a [PointSet], (f64, &'a [i64])),
+    /// Version 5: one tile holding a lattice, and optionally a correction step with one
+    /// multiple per cell.
+    Lattice(&'a lattice::LatticeValues, Option<(f64, &'a [i64])>),
 }
 
 /// Writes a version-1 file (whole), a version-3 file (fitted) or a version-4 file (tiled).
@@ -203,6 +224,23 @@ pub(crate) fn write(
             ));
             (VERSION_GROUPED, tiles.iter().map(PointSet::len).sum())
         }
+        Content::Lattice(values, corrections) => {
+            let payload = lattice::encode_lattice(values);
+            let mut dir = Writer::default();
+            dir.u8(LAYOUT_WHOLE);
+            dir.varint(1);
+            dir.u8(PAYLOAD_LATTICE);
+            dir.varint(payload.len() as u64);
+            sections.push((TAG_TILE_DIR, dir.buf));
+            sections.push((TAG_TILE_DATA, payload));
+            if let Some((step, k)) = corrections {
+                sections.push((
+                    TAG_CORRECTIONS,
+                    corrections::encode(step, k, cols, mask, values),
+                ));
+            }
+            (VERSION_TILES, values.values.len())
+        }
     };
 
     let total = HEADER_LEN + sections.iter().map(|(_, p)| 8 + p.len()).sum::<usize>() + 4;
@@ -249,7 +287,15 @@ fn open<'a>(bytes: &'a [u8], limits: &DecodeLimits) -> Result<(Header, Sections<
     }
     let mut r = Reader::new(&bytes[MAGIC.len()..], "header");
     let version = r.u16()?;
-    if ![VERSION, VERSION_TILED, VERSION_FITTED, VERSION_GROUPED].contains(&version) {
+    if ![
+        VERSION,
+        VERSION_TILED,
+        VERSION_FITTED,
+        VERSION_GROUPED,
+        VERSION_TILES,
+    ]
+    .contains(&version)
+    {
         return Err(Error::UnsupportedVersion {
             found: version,
             supported: READS,
@@ -362,6 +408,13 @@ pub(crate) fn read(bytes: &[u8], limits: &DecodeLimits) -> Result<Parts> {
             TAG_TILE_GROUPS,
             TAG_CORRECTIONS,
         ],
+        VERSION_TILES => &[
+            TAG_GEOREF,
+            TAG_MASK,
+            TAG_TILE_DIR,
+            TAG_TILE_DATA,
+            TAG_CORRECTIONS,
+        ],
         _ => &[TAG_GEOREF, TAG_MASK, TAG_POINTS],
     };
     for (tag, _) in &sections {
@@ -384,7 +437,35 @@ pub(crate) fn read(bytes: &[u8], limits: &DecodeLimits) -> Result<Parts> {
     let tiled = header.version == VERSION_TILED
         || header.version == VERSION_GROUPED
         || (header.version == VERSION_FITTED && find(TAG_FITTED).is_none());
-    let (points, tiles) = if tiled {
+    let mut lattice = None;
+    let (points, tiles) = if header.version == VERSION_TILES {
+        let dir = find(TAG_TILE_DIR).ok_or_else(|| Error::corrupt("no TDIR section"))?;
+        let data = find(TAG_TILE_DATA).ok_or_else(|| Error::corrupt("no TDAT section"))?;
+        let values = decode_tile_directory(&header, dir, data)?;
+        if values.values.len() != header.points {
+            return Err(Error::corrupt(format!(
+                "the lattice has {} nodes, the header {} points",
+                values.values.len(),
+                header.points
+            )));
+        }
+        // The nodes inside the raster, as points (for pictures and `decode_points`).
+        let s = values.shape;
+        let mut cells = Vec::new();
+        let mut quantised = Vec::new();
+        for i in 0..s.mr {
+            for j in 0..s.mc {
+                let (r, c) = s.node_cell(i, j);
+                if r < header.rows && c < header.cols {
+                    cells.push(r * header.cols + c);
+                    quantised.push(values.values[i * s.mc + j]);
+                }
+            }
+        }
+        let points = PointSet::new(cells, quantised, values.step)?;
+        lattice = Some(values);
+        (points, None)
+    } else if tiled {
         let dir = find(TAG_TILES).ok_or_else(|| Error::corrupt("no TILE section"))?;
         let (layout, tiles) = if header.version == VERSION_GROUPED {
             let data = find(TAG_TILE_GROUPS).ok_or_else(|| Error::corrupt("no TGRP section"))?;
@@ -426,21 +507,30 @@ pub(crate) fn read(bytes: &[u8], limits: &DecodeLimits) -> Result<Parts> {
         )?;
         (points, None)
     };
-    if let Some(m) = &mask {
+    // (Version-5 lattices hold a node in every block, voids or not.)
+    if let (Some(m), None) = (&mask, &lattice) {
         if points.cells().iter().any(|&c| m[c]) {
             return Err(Error::corrupt("a point lies on a void cell"));
         }
     }
-    let corrections = match find(TAG_CORRECTIONS) {
-        Some(p) => Some(fitted::decode_corrections(
+    let corrections = match (find(TAG_CORRECTIONS), &lattice) {
+        (Some(p), Some(lattice)) => Some(corrections::decode(
+            p,
+            header.rows,
+            header.cols,
+            mask.as_deref(),
+            lattice,
+        )?),
+        (Some(p), None) => Some(fitted::decode_corrections(
             p,
             header.rows,
             header.cols,
             mask.as_deref(),
         )?),
-        None => None,
+        (None, _) => None,
     };
     Ok(Parts {
+        lattice,
         corrections,
         sections: sections
             .iter()
@@ -452,6 +542,38 @@ pub(crate) fn read(bytes: &[u8], limits: &DecodeLimits) -> Result<Parts> {
         points,
         tiles,
     })
+}
+
+/// The lattice of a version-5 file from its `TDIR` directory and `TDAT` payloads: this
+/// release reads the one-tile layout with a lattice payload.
+fn decode_tile_directory(
+    header: &Header,
+    dir: &[u8],
+    data: &[u8],
+) -> Result<lattice::LatticeValues> {
+    let mut r = Reader::new(dir, "TDIR section");
+    let layout = r.u8()?;
+    if layout != LAYOUT_WHOLE {
+        return Err(Error::corrupt(format!("tile layout kind {layout} unknown")));
+    }
+    let count = r.varint()?;
+    if count != 1 {
+        return Err(Error::corrupt(format!(
+            "a one-tile layout with {count} tiles"
+        )));
+    }
+    let kind = r.u8()?;
+    if kind != PAYLOAD_LATTICE {
+        return Err(Error::corrupt(format!("tile payload kind {kind} unknown")));
+    }
+    let len = r.varint()?;
+    if len != data.len() as u64 || r.remaining() != 0 {
+        return Err(Error::corrupt(format!(
+            "the tile directory gives {len} payload bytes, TDAT holds {}",
+            data.len()
+        )));
+    }
+    lattice::decode_lattice(data, header.rows, header.cols)
 }
 
 /// The version-2 `TILE` directory and `TPTS` streams: each tile's points in core-local
@@ -766,11 +888,16 @@ pub fn decode_points(bytes: &[u8], limits: &DecodeLimits) -> Result<(Header, Poi
 pub fn inspect(bytes: &[u8]) -> Result<FileInfo> {
     let parts = read(bytes, &DecodeLimits::default())?;
     Ok(FileInfo {
-        point_split: (parts.tiles.is_some() || parts.header.version != VERSION_FITTED)
-            .then(|| scheme::split_sizes(&parts.points, parts.header.cols, parts.header.scheme)),
+        point_split: (parts.tiles.is_some()
+            || ![VERSION_FITTED, VERSION_TILES].contains(&parts.header.version))
+        .then(|| scheme::split_sizes(&parts.points, parts.header.cols, parts.header.scheme)),
         georef_tags: parts.georef.len(),
         total_bytes: bytes.len(),
         tiles: parts.tiles.as_ref().map(|(l, _)| (l.tiling(), l.count())),
+        lattice: parts
+            .lattice
+            .as_ref()
+            .map(|l| (l.shape.sr, l.shape.sc, l.step)),
         header: parts.header,
         sections: parts.sections,
     })

@@ -17,11 +17,13 @@
 //! machine with the same build, whatever the thread count.
 
 mod incremental;
+mod lattice;
 mod spectral;
 mod system;
 mod window;
 
 pub use incremental::IncrementalSolver;
+pub use lattice::{LatticeShape, LatticeSolver};
 pub use spectral::Spectral;
 pub use window::WindowedSolver;
 

@@ -354,7 +354,7 @@ impl Growing {
 }
 
 /// `dst[c·rows + r] = src[r·cols + c]`, in cache-sized blocks.
-fn transpose(src: &[f64], dst: &mut [f64], rows: usize, cols: usize) {
+pub(super) fn transpose(src: &[f64], dst: &mut [f64], rows: usize, cols: usize) {
     const B: usize = 32;
     for r0 in (0..rows).step_by(B) {
         for c0 in (0..cols).step_by(B) {

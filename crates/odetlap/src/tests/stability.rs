@@ -93,6 +93,26 @@ fn kinds() -> Vec<(&'static str, Vec<u8>)> {
                     .with_max_error(3.0),
             ),
         ),
+        (
+            "lattice with a max-error layer",
+            run(
+                &block,
+                &meta_i16,
+                CompressConfig::default()
+                    .with_method(Method::Lattice(LatticeParams::default().with_spacing(3)))
+                    .with_max_error(2.0),
+            ),
+        ),
+        (
+            "float lattice",
+            run(
+                &float,
+                &meta_f32,
+                CompressConfig::default()
+                    .with_method(Method::Lattice(LatticeParams::default()))
+                    .with_max_error(0.5),
+            ),
+        ),
     ]
 }
 
@@ -118,6 +138,11 @@ fn the_kinds_are_what_they_claim() {
     assert!(sections(&k[4].1).contains(&"FITD".to_string()));
     assert!(sections(&k[5].1).contains(&"CORR".to_string()));
     assert!(inspect(&k[5].1).unwrap().tiles.is_some());
+    for lattice in &k[6..8] {
+        assert_eq!(inspect(&lattice.1).unwrap().header.version, 5);
+        assert!(sections(&lattice.1).contains(&"TDAT".to_string()));
+        assert!(sections(&lattice.1).contains(&"CORR".to_string()));
+    }
 }
 
 #[test]

@@ -1,0 +1,242 @@
+//! The lattice method's numerics: a block-centred lattice whose values are fitted by least
+//! squares over every valid cell, quantised, and decoded exactly by
+//! [`LatticeSolver`](crate::solver::LatticeSolver) (format version 5).
+//!
+//! The lattice's grid covers the raster and overhangs it by less than a block at the
+//! bottom and the right. The fit in the DCT domain is exact over every cell of that grid,
+//! so the cells it should not serve (voids and the overhang) get target values that cost
+//! the valid cells nothing: first a fill (voids interpolated along rows and columns, the
+//! overhang mirrored), then a few rounds in which those cells take the value the fitted
+//! surface gives them and the fit is redone. Each round can only lower the squared error
+//! over the valid cells (it is the EM iteration of the least-squares fit with missing
+//! data), and it costs four transforms of the grid.
+
+pub(crate) mod search;
+
+use crate::codec::lattice::LatticeValues;
+use crate::error::{Error, Result};
+use crate::grid::Grid;
+use crate::solver::{LatticeShape, LatticeSolver};
+
+/// A lattice fitted to a grid, before quantisation.
+pub(crate) struct Fitted {
+    pub solver: LatticeSolver,
+    /// Fitted node values, row-major.
+    pub values: Vec<f64>,
+}
+
+/// Rounds of re-filling the voids and the overhang before the last fit.
+pub(crate) const FILL_ROUNDS: usize = 3;
+
+/// The lattice of spacings `sr` x `sc` fitted to `grid` with smoothness `r`.
+pub(crate) fn fit(grid: &Grid, sr: usize, sc: usize, r: f64, rounds: usize) -> Result<Fitted> {
+    let (rows, cols) = (grid.rows(), grid.cols());
+    let shape = LatticeShape::covering(rows, cols, sr, sc)?;
+    let solver = LatticeSolver::new(shape, r)?;
+    let (nr, nc) = (shape.rows(), shape.cols());
+    let (mut target, known) = filled(grid, nr, nc)?;
+    let mut values = solver.fit(&target);
+    if known.iter().all(|&k| k) {
+        return Ok(Fitted { solver, values });
+    }
+    for _ in 0..rounds {
+        let z = solver.decode(&values);
+        for ((t, &k), &v) in target.iter_mut().zip(&known).zip(&z) {
+            if !k {
+                *t = v;
+            }
+        }
+        values = solver.fit(&target);
+    }
+    Ok(Fitted { solver, values })
+}
+
+/// The surface of `lattice` on the `rows` x `cols` raster (the overhang cut off).
+pub(crate) fn surface(
+    solver: &LatticeSolver,
+    lattice: &LatticeValues,
+    rows: usize,
+    cols: usize,
+) -> Vec<f64> {
+    let z = solver.decode(&lattice.levels());
+    let nc = solver.shape().cols();
+    let mut out = Vec::with_capacity(rows * cols);
+    for r in 0..rows {
+        out.extend_from_slice(&z[r * nc..r * nc + cols]);
+    }
+    out
+}
+
+/// The fitted values of `fitted` as multiples of `step`.
+///
+/// # Errors
+/// [`Error::InvalidInput`] when a value does not fit in 32 bits at that step.
+pub(crate) fn quantise(fitted: &Fitted, step: f64) -> Result<LatticeValues> {
+    let values = fitted
+        .values
+        .iter()
+        .map(|&v| {
+            let q = (v / step).round();
+            if q.abs() <= i32::MAX as f64 {
+                Ok(q as i64)
+            } else {
+                Err(Error::input(format!(
+                    "fitted value {v} does not fit in 32 bits at step {step}"
+                )))
+            }
+        })
+        .collect::<Result<Vec<_>>>()?;
+    Ok(LatticeValues {
+        shape: fitted.solver.shape(),
+        step,
+        values,
+    })
+}
+
+/// The grid padded to `nr` x `nc` with every unknown cell filled, and which cells are
+/// known (valid cells of the raster).
+fn filled(grid: &Grid, nr: usize, nc: usize) -> Result<(Vec<f64>, Vec<bool>)> {
+    let (rows, cols) = (grid.rows(), grid.cols());
+    let g = grid.values();
+    if grid.valid_count() == 0 {
+        return Err(Error::input("the grid has no valid cell"));
+    }
+    // Voids: the mean of linear interpolation along the row and along the column, each
+    // between the nearest valid cells (held constant past the last one).
+    let along = |len: usize, at: &dyn Fn(usize) -> f64, out: &mut [f64], hits: &mut [bool]| {
+        let mut prev: Option<usize> = None;
+        let mut i = 0;
+        while i < len {
+            if !at(i).is_nan() {
+                prev = Some(i);
+                i += 1;
+                continue;
+            }
+            let next = (i..len).find(|&k| !at(k).is_nan());
+            for k in i..next.unwrap_or(len) {
+                let v = match (prev, next) {
+                    (Some(a), Some(b)) => {
+                        let t = (k - a) as f64 / (b - a) as f64;
+                        at(a) * (1.0 - t) + at(b) * t
+                    }
+                    (Some(a), None) => at(a),
+                    (None, Some(b)) => at(b),
+                    (None, None) => continue,
+                };
+                out[k] += v;
+                hits[k] = true;
+            }
+            i = next.unwrap_or(len);
+        }
+    };
+    let mut sum = vec![0.0; rows * cols];
+    let mut count = vec![0u8; rows * cols];
+    let mut line = vec![0.0; rows.max(cols)];
+    let mut hits = vec![false; rows.max(cols)];
+    // Lines of `len` cells, the `a`-th holding cell `a·outer + b·inner` at position `b`.
+    let mut lines = |n: usize, len: usize, outer: usize, inner: usize| {
+        for a in 0..n {
+            line[..len].fill(0.0);
+            hits[..len].fill(false);
+            let at = |b: usize| g[a * outer + b * inner];
+            along(len, &at, &mut line[..len], &mut hits[..len]);
+            for b in 0..len {
+                if hits[b] {
+                    sum[a * outer + b * inner] += line[b];
+                    count[a * outer + b * inner] += 1;
+                }
+            }
+        }
+    };
+    lines(rows, cols, cols, 1);
+    lines(cols, rows, 1, cols);
+    let mean = g.iter().filter(|v| !v.is_nan()).sum::<f64>() / grid.valid_count() as f64;
+    let mirror = |x: usize, n: usize| {
+        // Symmetric extension past the end (as the DCT's own boundary), folded again for
+        // grids thinner than the overhang.
+        let period = 2 * n;
+        let y = x % period;
+        if y < n {
+            y
+        } else {
+            period - 1 - y
+        }
+    };
+    let mut target = vec![0.0; nr * nc];
+    let mut known = vec![false; nr * nc];
+    for r in 0..nr {
+        let sr = mirror(r, rows);
+        for c in 0..nc {
+            let sc = mirror(c, cols);
+            let i = sr * cols + sc;
+            let v = g[i];
+            let here = r * nc + c;
+            if v.is_nan() {
+                target[here] = if count[i] > 0 {
+                    sum[i] / count[i] as f64
+                } else {
+                    mean
+                };
+            } else {
+                target[here] = v;
+                known[here] = r < rows && c < cols;
+            }
+        }
+    }
+    Ok((target, known))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::metrics::compare_values;
+
+    fn hills(rows: usize, cols: usize) -> Grid {
+        crate::compress::represent(
+            &crate::synthetic::fractal_terrain(rows, cols, 120.0, 2),
+            crate::meta::SampleType::I16,
+        )
+    }
+
+    #[test]
+    fn refilling_the_unknown_cells_lowers_the_error_on_the_valid_ones() {
+        let mut g = hills(47, 53);
+        for r in 10..22 {
+            for c in 5..19 {
+                g.values_mut()[r * 53 + c] = f64::NAN;
+            }
+        }
+        let err = |rounds: usize| {
+            let f = fit(&g, 5, 5, 0.01, rounds).unwrap();
+            let z = f.solver.decode(&f.values);
+            let nc = f.solver.shape().cols();
+            let crop: Vec<f64> = (0..47 * 53).map(|i| z[(i / 53) * nc + i % 53]).collect();
+            compare_values(g.values(), &crop).rms
+        };
+        let (none, some) = (err(0), err(FILL_ROUNDS));
+        assert!(some < none, "{none} -> {some}");
+        assert!(some < 2.0, "{some}");
+    }
+
+    #[test]
+    fn quantised_lattice_decodes_within_the_step() {
+        let g = hills(40, 41);
+        let f = fit(&g, 3, 5, 0.01, FILL_ROUNDS).unwrap();
+        let exact = {
+            let z = f.solver.decode(&f.values);
+            let nc = f.solver.shape().cols();
+            (0..40 * 41)
+                .map(|i| z[(i / 41) * nc + i % 41])
+                .collect::<Vec<_>>()
+        };
+        let lat = quantise(&f, 2.0).unwrap();
+        let z = surface(&f.solver, &lat, 40, 41);
+        assert_eq!(z.len(), 40 * 41);
+        let d = z
+            .iter()
+            .zip(&exact)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(d > 0.0 && d < 2.0, "{d}");
+    }
+}

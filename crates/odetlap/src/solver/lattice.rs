@@ -1,0 +1,473 @@
+//! Exact solves and least-squares fits for a regular lattice at the block centres, in the
+//! discrete cosine transform domain: cost `O(cells · log cells)`, whatever the number of
+//! points.
+//!
+//! The grid is `mr·sr` x `mc·sc` cells (`sr`, `sc` odd), cut into blocks of `sr` x `sc`;
+//! the stored point of block `(i, j)` is its centre, cell `(i·sr + (sr−1)/2, j·sc +
+//! (sc−1)/2)`. A grid cosine `cos(πk(x + ½)/n)` sampled at those centres is
+//! `cos(πk·s(i + ½)/(m·s)) = cos(πk(i + ½)/m)`: the lattice cosine of frequency `k`,
+//! which folds (`k` modulo `2m`; past `m` it is `−cos(π(2m − k)(i + ½)/m)`; at `m` it
+//! vanishes). With `G = (LᵀL)⁺` (see [`super::spectral`]), `P·G·Pᵀ` and `P·G²·Pᵀ` are
+//! therefore diagonal in the lattice's own DCT-II basis, with eigenvalues `κ'` and `ν`
+//! that sum `1/λ²` and `1/λ⁴` (over the norms) across the grid frequencies folding onto
+//! each lattice frequency. So, with `K = I + P·G·Pᵀ/R²` (eigenvalues `κ = 1 + κ'/R²`):
+//!
+//! ```text
+//!   decode:  c = mean(h),  w = K⁻¹·(h − c),  z = G·Pᵀ·w/R² + c
+//!   fit:     the h minimising ‖z(h) − g‖² over every cell:
+//!            ĥ = R²·κ·(P·G·(g − ḡ))^/ν  (lattice DCT coefficients, constant term 0),
+//!            h = ĥ + ḡ
+//! ```
+//!
+//! each a few transforms of the grid and of the lattice. `decode` is the exact
+//! least-squares solution of the ODETLAP system `(R²·LᵀL + PᵀP)·z = Pᵀh` (tests compare it
+//! with the sparse direct solve), and `fit` is the exact minimiser over all cells (tests
+//! check that no step improves it). A lattice at offset 0 (nodes on the block corners) is
+//! not diagonal in any such basis, which is why the nodes sit at the centres.
+
+use std::sync::Arc;
+
+use super::spectral::transpose;
+use crate::error::{Error, Result};
+use rayon::prelude::*;
+use rustdct::{DctPlanner, TransformType2And3};
+
+/// Rows of the grid above which the row transforms run on the rayon pool.
+const PARALLEL_ABOVE: usize = 1 << 16;
+
+/// A lattice of `mr` x `mc` nodes with odd spacings `sr` x `sc` (see the module docs).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct LatticeShape {
+    /// Lattice rows.
+    pub mr: usize,
+    /// Lattice columns.
+    pub mc: usize,
+    /// Cells between lattice rows (odd).
+    pub sr: usize,
+    /// Cells between lattice columns (odd).
+    pub sc: usize,
+}
+
+impl LatticeShape {
+    /// The smallest lattice of spacings `sr` x `sc` whose grid covers `rows` x `cols`
+    /// cells (the grid is then padded at the bottom and the right).
+    ///
+    /// # Errors
+    /// [`Error::InvalidConfig`] when a spacing is even or zero, or the grid is empty.
+    pub fn covering(rows: usize, cols: usize, sr: usize, sc: usize) -> Result<Self> {
+        if sr % 2 == 0 || sc % 2 == 0 {
+            return Err(Error::config(format!(
+                "lattice spacings must be odd (were {sr} and {sc})"
+            )));
+        }
+        if rows == 0 || cols == 0 {
+            return Err(Error::config("the grid is empty"));
+        }
+        Ok(Self {
+            mr: rows.div_ceil(sr),
+            mc: cols.div_ceil(sc),
+            sr,
+            sc,
+        })
+    }
+    /// Rows of the lattice's grid.
+    pub fn rows(&self) -> usize {
+        self.mr * self.sr
+    }
+    /// Columns of the lattice's grid.
+    pub fn cols(&self) -> usize {
+        self.mc * self.sc
+    }
+    /// Nodes.
+    pub fn nodes(&self) -> usize {
+        self.mr * self.mc
+    }
+    /// The grid cell `(row, col)` of node `(i, j)`.
+    pub fn node_cell(&self, i: usize, j: usize) -> (usize, usize) {
+        (
+            i * self.sr + (self.sr - 1) / 2,
+            j * self.sc + (self.sc - 1) / 2,
+        )
+    }
+}
+
+/// A separable 2-D DCT-II / DCT-III pair of one shape (rustdct's unnormalised transforms).
+struct Dct2d {
+    rows: usize,
+    cols: usize,
+    along_rows: Arc<dyn TransformType2And3<f64>>,
+    along_cols: Arc<dyn TransformType2And3<f64>>,
+}
+
+impl Dct2d {
+    fn new(rows: usize, cols: usize, planner: &mut DctPlanner<f64>) -> Self {
+        Self {
+            rows,
+            cols,
+            along_rows: planner.plan_dct2(cols),
+            along_cols: planner.plan_dct2(rows),
+        }
+    }
+
+    /// One transform of every line of `data` (lines of `len`), on the pool when large.
+    fn lines(data: &mut [f64], len: usize, plan: &Arc<dyn TransformType2And3<f64>>, inverse: bool) {
+        let scratch = plan.get_scratch_len();
+        let run = |line: &mut [f64], s: &mut Vec<f64>| {
+            if inverse {
+                plan.process_dct3_with_scratch(line, s);
+            } else {
+                plan.process_dct2_with_scratch(line, s);
+            }
+        };
+        if data.len() > PARALLEL_ABOVE {
+            data.par_chunks_mut(len)
+                .for_each_init(|| vec![0.0; scratch], |s, line| run(line, s));
+        } else {
+            let mut s = vec![0.0; scratch];
+            data.chunks_exact_mut(len)
+                .for_each(|line| run(line, &mut s));
+        }
+    }
+
+    /// DCT-II of `data` (row-major, destroyed) into `coef` (transposed: `l·rows + k`).
+    fn forward(&self, data: &mut [f64], coef: &mut [f64]) {
+        Self::lines(data, self.cols, &self.along_rows, false);
+        transpose(data, coef, self.rows, self.cols);
+        Self::lines(coef, self.rows, &self.along_cols, false);
+    }
+
+    /// DCT-III of `coef` (transposed, destroyed) into `data` (row-major).
+    fn inverse(&self, coef: &mut [f64], data: &mut [f64]) {
+        Self::lines(coef, self.rows, &self.along_cols, true);
+        transpose(coef, data, self.cols, self.rows);
+        Self::lines(data, self.cols, &self.along_rows, true);
+    }
+}
+
+/// The solver of one [`LatticeShape`] and `R`: transforms and spectral tables.
+pub struct LatticeSolver {
+    shape: LatticeShape,
+    r: f64,
+    grid: Dct2d,
+    lattice: Dct2d,
+    /// Per grid coefficient (transposed layout): the DCT-III input factor of `G·b`.
+    g_weight: Vec<f64>,
+    /// Per lattice coefficient (transposed layout): the DCT-III input factor of `K⁻¹·u`
+    /// (0 for the constant).
+    k_inv: Vec<f64>,
+    /// Per lattice coefficient (transposed layout): the DCT-III input factor of the fit,
+    /// `R²·κ/ν` (0 for the constant).
+    fit: Vec<f64>,
+}
+
+impl std::fmt::Debug for LatticeSolver {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("LatticeSolver")
+            .field("shape", &self.shape)
+            .field("r", &self.r)
+            .finish()
+    }
+}
+
+impl LatticeSolver {
+    /// Prepares the transforms and tables of `shape` with smoothness `r`: `O(cells)`.
+    ///
+    /// # Errors
+    /// [`Error::InvalidConfig`] when `r` is not finite and positive, a spacing is even or
+    /// the lattice has fewer than 1 x 1 nodes.
+    pub fn new(shape: LatticeShape, r: f64) -> Result<Self> {
+        if !(r.is_finite() && r > 0.0) {
+            return Err(Error::config(format!("r must be finite and > 0 (was {r})")));
+        }
+        let LatticeShape { mr, mc, sr, sc } = shape;
+        if mr == 0 || mc == 0 || sr % 2 == 0 || sc % 2 == 0 {
+            return Err(Error::config(format!(
+                "a lattice needs at least one node and odd spacings (was {mr}x{mc}, spacing {sr}x{sc})"
+            )));
+        }
+        let (nr, nc) = (shape.rows(), shape.cols());
+        if nr * nc < 2 {
+            return Err(Error::config("the lattice's grid has fewer than 2 cells"));
+        }
+        let r2 = r * r;
+        let pi = std::f64::consts::PI;
+        let mu = |k: usize, n: usize| 2.0 - 2.0 * (pi * k as f64 / n as f64).cos();
+        let mu_r: Vec<f64> = (0..nr).map(|k| mu(k, nr)).collect();
+        let mu_c: Vec<f64> = (0..nc).map(|l| mu(l, nc)).collect();
+        // ‖cos‖² along one axis of n samples: n for frequency 0, n/2 otherwise.
+        let norm = |k: usize, n: usize| if k == 0 { n as f64 } else { n as f64 / 2.0 };
+        // The lattice frequency a grid frequency folds onto (None: it vanishes there).
+        let fold = |k: usize, m: usize| {
+            let k = k % (2 * m);
+            match k.cmp(&m) {
+                std::cmp::Ordering::Less => Some(k),
+                std::cmp::Ordering::Equal => None,
+                std::cmp::Ordering::Greater => Some(2 * m - k),
+            }
+        };
+        let fold_r: Vec<Option<usize>> = (0..nr).map(|k| fold(k, mr)).collect();
+        let fold_c: Vec<Option<usize>> = (0..nc).map(|l| fold(l, mc)).collect();
+        let mut g_weight = vec![0.0; nr * nc];
+        // Σ 1/(‖φ‖²λ²) and Σ 1/(‖φ‖²λ⁴) over the frequencies folding onto (q, p).
+        let mut f1 = vec![0.0; mr * mc];
+        let mut f2 = vec![0.0; mr * mc];
+        for l in 0..nc {
+            for k in 0..nr {
+                if k == 0 && l == 0 {
+                    continue;
+                }
+                let lam = mu_r[k] + mu_c[l];
+                let t = 1.0 / (norm(k, nr) * norm(l, nc) * lam * lam);
+                // rustdct's DCT-III halves the frequency-0 terms; double them back.
+                let half = (if k == 0 { 2.0 } else { 1.0 }) * (if l == 0 { 2.0 } else { 1.0 });
+                g_weight[l * nr + k] = t * half;
+                if let (Some(q), Some(p)) = (fold_r[k], fold_c[l]) {
+                    f1[p * mr + q] += t;
+                    f2[p * mr + q] += t / (lam * lam);
+                }
+            }
+        }
+        let mut k_inv = vec![0.0; mr * mc];
+        let mut fit = vec![0.0; mr * mc];
+        // A diagonal operator d in the lattice basis: DCT-II, times d·(2/mr)·(2/mc)
+        // (the DCT-III's inverse scaling, its halved frequency-0 terms included), DCT-III.
+        let scale = 4.0 / (mr * mc) as f64;
+        for p in 0..mc {
+            for q in 0..mr {
+                if p == 0 && q == 0 {
+                    continue;
+                }
+                let psi = norm(q, mr) * norm(p, mc);
+                let kappa = 1.0 + f1[p * mr + q] * psi / r2;
+                let nu = f2[p * mr + q] * psi;
+                k_inv[p * mr + q] = scale / kappa;
+                fit[p * mr + q] = if nu > 0.0 {
+                    scale * r2 * kappa / nu
+                } else {
+                    0.0
+                };
+            }
+        }
+        let mut planner = DctPlanner::new();
+        Ok(Self {
+            shape,
+            r,
+            grid: Dct2d::new(nr, nc, &mut planner),
+            lattice: Dct2d::new(mr, mc, &mut planner),
+            g_weight,
+            k_inv,
+            fit,
+        })
+    }
+
+    /// The lattice.
+    pub fn shape(&self) -> LatticeShape {
+        self.shape
+    }
+    /// The smoothness weight R.
+    pub fn r(&self) -> f64 {
+        self.r
+    }
+
+    /// `G·b` in place for `b` on the lattice's grid (row-major); `coef` is scratch.
+    fn apply_g(&self, b: &mut [f64], coef: &mut [f64], factor: f64) {
+        self.grid.forward(b, coef);
+        coef.iter_mut()
+            .zip(&self.g_weight)
+            .for_each(|(x, w)| *x *= w * factor);
+        self.grid.inverse(coef, b);
+    }
+
+    /// A diagonal operator `d` (a transposed table) applied in the lattice basis, in place.
+    fn lattice_diagonal(&self, v: &mut [f64], d: &[f64]) {
+        let mut coef = vec![0.0; v.len()];
+        self.lattice.forward(v, &mut coef);
+        coef.iter_mut().zip(d).for_each(|(x, w)| *x *= w);
+        self.lattice.inverse(&mut coef, v);
+    }
+
+    /// The surface the ODETLAP system gives node values `h` (row-major, `mr·mc`): one value
+    /// per cell of the lattice's grid, row-major.
+    ///
+    /// # Panics
+    /// When `h` does not hold one value per node.
+    #[track_caller]
+    pub fn decode(&self, h: &[f64]) -> Vec<f64> {
+        let s = self.shape;
+        assert_eq!(h.len(), s.nodes(), "one value per lattice node");
+        let c = h.iter().sum::<f64>() / h.len() as f64;
+        let mut w: Vec<f64> = h.iter().map(|v| v - c).collect();
+        self.lattice_diagonal(&mut w, &self.k_inv);
+        let (nr, nc) = (s.rows(), s.cols());
+        let mut z = vec![0.0; nr * nc];
+        for i in 0..s.mr {
+            for j in 0..s.mc {
+                let (r, col) = s.node_cell(i, j);
+                z[r * nc + col] = w[i * s.mc + j];
+            }
+        }
+        let mut coef = vec![0.0; nr * nc];
+        self.apply_g(&mut z, &mut coef, 1.0 / (self.r * self.r));
+        z.iter_mut().for_each(|v| *v += c);
+        z
+    }
+
+    /// The node values whose surface ([`Self::decode`]) is closest to `target` (one value
+    /// per cell of the lattice's grid, row-major, all finite) in the least-squares sense
+    /// over every cell.
+    ///
+    /// # Panics
+    /// When `target` does not hold one value per cell.
+    #[track_caller]
+    pub fn fit(&self, target: &[f64]) -> Vec<f64> {
+        let s = self.shape;
+        let (nr, nc) = (s.rows(), s.cols());
+        assert_eq!(target.len(), nr * nc, "one target value per cell");
+        let mean = target.iter().sum::<f64>() / target.len() as f64;
+        let mut y: Vec<f64> = target.iter().map(|v| v - mean).collect();
+        let mut coef = vec![0.0; nr * nc];
+        self.apply_g(&mut y, &mut coef, 1.0);
+        drop(coef);
+        let mut v = vec![0.0; s.nodes()];
+        for i in 0..s.mr {
+            for j in 0..s.mc {
+                let (r, col) = s.node_cell(i, j);
+                v[i * s.mc + j] = y[r * nc + col];
+            }
+        }
+        drop(y);
+        self.lattice_diagonal(&mut v, &self.fit);
+        v.iter_mut().for_each(|x| *x += mean);
+        v
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::solver::Solver;
+
+    fn terrain(rows: usize, cols: usize) -> Vec<f64> {
+        (0..rows * cols)
+            .map(|i| {
+                let (r, c) = ((i / cols) as f64, (i % cols) as f64);
+                300.0 + 40.0 * (r / 4.0).sin() * (c / 5.0).cos() + 0.3 * r * c / 10.0
+                    - 7.0 * ((r + 2.0 * c) / 3.0).sin()
+            })
+            .collect()
+    }
+
+    fn points(s: &LatticeShape, h: &[f64]) -> Vec<(usize, f64)> {
+        let mut pts = Vec::new();
+        for i in 0..s.mr {
+            for j in 0..s.mc {
+                let (r, c) = s.node_cell(i, j);
+                pts.push((r * s.cols() + c, h[i * s.mc + j]));
+            }
+        }
+        pts
+    }
+
+    #[test]
+    fn decode_is_the_sparse_least_squares_solution() {
+        for (shape, r) in [
+            (
+                LatticeShape {
+                    mr: 4,
+                    mc: 5,
+                    sr: 3,
+                    sc: 5,
+                },
+                0.01,
+            ),
+            (
+                LatticeShape {
+                    mr: 6,
+                    mc: 3,
+                    sr: 5,
+                    sc: 7,
+                },
+                0.3,
+            ),
+            (
+                LatticeShape {
+                    mr: 1,
+                    mc: 7,
+                    sr: 3,
+                    sc: 1,
+                },
+                1.0,
+            ),
+        ] {
+            let solver = LatticeSolver::new(shape, r).unwrap();
+            let h: Vec<f64> = (0..shape.nodes())
+                .map(|i| 100.0 + ((i * 37) % 23) as f64 * 3.5 - (i % 4) as f64)
+                .collect();
+            let z = solver.decode(&h);
+            let mut sparse = Solver::new(shape.rows(), shape.cols(), r).unwrap();
+            let want = sparse.solve_sparse(&points(&shape, &h)).unwrap();
+            let d = z
+                .iter()
+                .zip(&want)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            assert!(d < 1e-7, "{shape:?}: differs by {d}");
+        }
+    }
+
+    #[test]
+    fn fit_is_the_least_squares_minimum() {
+        let shape = LatticeShape {
+            mr: 5,
+            mc: 6,
+            sr: 5,
+            sc: 3,
+        };
+        let solver = LatticeSolver::new(shape, 0.01).unwrap();
+        let g = terrain(shape.rows(), shape.cols());
+        let h = solver.fit(&g);
+        let err = |h: &[f64]| {
+            solver
+                .decode(h)
+                .iter()
+                .zip(&g)
+                .map(|(a, b)| (a - b) * (a - b))
+                .sum::<f64>()
+        };
+        let best = err(&h);
+        // The original elevations at the nodes are a worse choice.
+        let plain: Vec<f64> = points(&shape, &h)
+            .iter()
+            .map(|&(cell, _)| g[cell])
+            .collect();
+        assert!(best < 0.9 * err(&plain), "{best} vs {}", err(&plain));
+        // No step along a node (or a random direction) improves it: the gradient is zero.
+        for probe in 0..shape.nodes() {
+            for step in [0.25, -0.25] {
+                let mut moved = h.clone();
+                moved[probe] += step;
+                assert!(err(&moved) >= best - 1e-9 * best.max(1.0), "node {probe}");
+            }
+        }
+        // Quadratic: moving by ±t changes the error equally.
+        let dir: Vec<f64> = (0..h.len()).map(|i| ((i * 7) % 5) as f64 - 2.0).collect();
+        let at = |t: f64| {
+            err(&h
+                .iter()
+                .zip(&dir)
+                .map(|(a, d)| a + t * d)
+                .collect::<Vec<_>>())
+        };
+        let (up, down) = (at(0.1) - best, at(-0.1) - best);
+        assert!(up > 0.0 && (up - down).abs() < 1e-6 * up, "{up} vs {down}");
+    }
+
+    #[test]
+    fn spacings_must_be_odd() {
+        assert!(LatticeShape::covering(10, 10, 4, 3).is_err());
+        let s = LatticeShape::covering(10, 11, 3, 5).unwrap();
+        assert_eq!((s.mr, s.mc, s.rows(), s.cols()), (4, 3, 12, 15));
+        assert!(LatticeSolver::new(s, 0.0).is_err());
+        assert!(LatticeSolver::new(s, f64::NAN).is_err());
+    }
+}
