@@ -23,9 +23,10 @@ pub struct CompressOpt {
     /// No progress bar.
     #[arg(short, long)]
     pub quiet: bool,
-    /// Largest file in bytes: the fitted method searches lattice, extra points and error
-    /// bound for the smallest RMS² x max error that fits (with --max-error: the smallest
-    /// RMS within the bound). Implies --method fitted.
+    /// Largest file in bytes: the lattice (or fitted) method searches its spacing, value
+    /// step and error bound for the smallest RMS² x max error that fits (with
+    /// --max-error: the smallest RMS within the bound). Implies --method lattice unless
+    /// another method is asked for.
     #[arg(long, value_name = "N")]
     pub bytes: Option<usize>,
     #[command(flatten)]
@@ -35,10 +36,7 @@ pub struct CompressOpt {
 pub fn run(opt: CompressOpt) -> Result<()> {
     files::check_output(&opt.output, &opt.input, opt.force)?;
     let raster = files::read_raster(&opt.input)?;
-    let mut config = opt.config.to_config();
-    if let Some(n) = opt.bytes {
-        config = config.with_bytes(n);
-    }
+    let config = opt.config.to_config_with(opt.bytes);
     let label = opt.input.display().to_string();
     let start = Instant::now();
     let out = compress_with_progress(&raster.grid, &raster.meta, &config, opt.quiet)
@@ -65,9 +63,11 @@ pub fn compress_with_progress(
     quiet: bool,
 ) -> odetlap::Result<Compressed> {
     let budget = config.stop.effective().points;
+    // An invalid tiling gets no bar; the library refuses it with its own error.
     let tiles = config
         .tiling(grid.rows(), grid.cols())
-        .map(|t| odetlap::tiles::Layout::new(grid.rows(), grid.cols(), t).count());
+        .and_then(|t| odetlap::tiles::Layout::new(grid.rows(), grid.cols(), t).ok())
+        .map(|l| l.count());
     let bar = match (tiles, budget) {
         (Some(n), _) | (None, Some(n)) => ProgressBar::new(n as u64),
         (None, None) => ProgressBar::new_spinner(),

@@ -70,12 +70,15 @@ pub struct ConfigOpt {
     #[arg(long, value_name = "auto|off|SIZE[,MARGIN]", default_value = "auto", value_parser = parse_tiles)]
     pub tiles: Tiles,
     /// `paper`: the published method (format 1, or 4 tiled). `fitted`: a lattice plus
-    /// extra points with least-squares values, range coded (format 3; not tiled yet).
-    /// --max-error, --bytes and the fitted method's own flags imply fitted.
-    #[arg(long, value_enum, default_value_t = MethodOpt::Paper)]
-    pub method: MethodOpt,
-    /// Fitted method: cells between lattice lines [default: 6, or searched under --bytes
-    /// or --max-error, the extra points then scaled to a tenth of the lattice].
+    /// extra points with least-squares values, range coded (format 3; not tiled).
+    /// `lattice`: a block-centred lattice fitted and solved in the DCT domain, any grid
+    /// in one piece (format 5). [default: `lattice` with --max-error, --bytes, --lattice
+    /// or --value-step; `fitted` with --extras or --rounds; else `paper`]
+    #[arg(long, value_enum)]
+    pub method: Option<MethodOpt>,
+    /// Fitted and lattice methods: cells between lattice lines (odd for the lattice
+    /// method) [default: searched under --bytes or --max-error (the fitted method's extra
+    /// points then scaled to a tenth of the lattice), else 6 (fitted) or 5 (lattice)].
     #[arg(long, value_name = "CELLS")]
     pub lattice: Option<f64>,
     /// Fitted method: extra points where the error is largest [default: 400, or a tenth
@@ -85,8 +88,9 @@ pub struct ConfigOpt {
     /// Fitted method: rounds in which the extra points are added [default: 2].
     #[arg(long, value_name = "N")]
     pub rounds: Option<usize>,
-    /// Fitted method: quantisation step of the fitted values (grid units) [default: twice
-    /// the RMS error of the fitted surface].
+    /// Fitted and lattice methods: quantisation step of the fitted values (grid units)
+    /// [default: searched under --max-error or --bytes (lattice), else twice the RMS
+    /// error of the fitted surface].
     #[arg(long, value_name = "STEP", allow_negative_numbers = true)]
     pub value_step: Option<f64>,
     /// Guarantee: every valid cell of the decoded grid within E of the original (a
@@ -159,6 +163,27 @@ pub enum Init {
 impl ConfigOpt {
     /// The library configuration these flags ask for (validated by the library).
     pub fn to_config(&self) -> CompressConfig {
+        self.to_config_with(None)
+    }
+
+    /// The method the flags ask for, with a byte budget `bytes` when there is one.
+    fn method(&self, bytes: Option<usize>) -> MethodOpt {
+        match self.method {
+            Some(m) => m,
+            None if self.extras.is_some() || self.rounds.is_some() => MethodOpt::Fitted,
+            None if self.max_error.is_some()
+                || bytes.is_some()
+                || self.lattice.is_some()
+                || self.value_step.is_some() =>
+            {
+                MethodOpt::Lattice
+            }
+            None => MethodOpt::Paper,
+        }
+    }
+
+    /// [`Self::to_config`] with a byte budget (`compress --bytes`).
+    pub fn to_config_with(&self, bytes: Option<usize>) -> CompressConfig {
         let mut c = CompressConfig::default()
             .with_initial_points(self.initial)
             .with_per_iteration(self.per_iter)
@@ -182,11 +207,8 @@ impl ConfigOpt {
         c.z_step = self.z_step;
         c.scheme = PointScheme::from_number(self.scheme).expect("clap checks the range");
         c = c.with_tiles(self.tiles);
-        let fitted_flags = self.lattice.is_some()
-            || self.extras.is_some()
-            || self.rounds.is_some()
-            || self.value_step.is_some();
-        if self.method == MethodOpt::Lattice {
+        let method = self.method(bytes);
+        if method == MethodOpt::Lattice {
             let mut l = LatticeParams::default();
             if let Some(s) = self.lattice {
                 // The library refuses even spacings; a fraction is refused here.
@@ -200,7 +222,7 @@ impl ConfigOpt {
                 l = l.with_value_step(q);
             }
             c = c.with_method(Method::Lattice(l));
-        } else if self.method == MethodOpt::Fitted || self.max_error.is_some() || fitted_flags {
+        } else if method == MethodOpt::Fitted {
             let mut f = FitParams::default();
             if let Some(n) = self.extras {
                 f = f.with_extras(n);
@@ -217,6 +239,7 @@ impl ConfigOpt {
             c = c.with_method(Method::Fitted(f));
         }
         c.max_error = self.max_error;
+        c.bytes = bytes;
         c = c.with_solves(match self.solves {
             Solves::Exact => LoopSolves::Exact,
             Solves::Windowed => LoopSolves::Windowed {

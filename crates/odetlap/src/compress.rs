@@ -78,8 +78,8 @@ pub fn compress(
     }
     if config.bytes.is_some() {
         return Err(Error::config(
-            "a byte budget needs the fitted method, which does not tile yet: \
-             grids over 512 cells a side need --tiles off",
+            "the fitted method does not tile: a byte budget on a grid over 512 cells a \
+             side needs --method lattice (or --tiles off)",
         ));
     }
     let (bytes, points, history, stop) = match tiling {
@@ -98,8 +98,7 @@ pub fn compress(
             (bytes, n, refinement.history, refinement.stop)
         }
         Some(tiling) => {
-            tiling.validate()?;
-            let layout = Layout::new(grid.rows(), grid.cols(), tiling);
+            let layout = Layout::new(grid.rows(), grid.cols(), tiling)?;
             let tiled =
                 tiles::refine_tiles(grid, meta.sample_type, config, z_step, &layout, progress)?;
             let bytes = codec::write(
@@ -152,7 +151,7 @@ fn compress_tiled_bounded(
         c.stop.iterations = Some(0);
     }
     let z_step = c.z_step_for(meta.sample_type);
-    let layout = Layout::new(grid.rows(), grid.cols(), tiling);
+    let layout = Layout::new(grid.rows(), grid.cols(), tiling)?;
     let tiled = tiles::refine_tiles(grid, meta.sample_type, &c, z_step, &layout, progress)?;
     let full = Rect::whole(grid.rows(), grid.cols());
     let surface = tiles::solve_tiles_progress(&layout, c.r, &tiled.points, full, &mut |_, _| {})?;

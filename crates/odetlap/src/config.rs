@@ -502,13 +502,15 @@ impl CompressConfig {
             }
             if self.method == Method::Paper {
                 return Err(Error::config(
-                    "max_error needs the fitted method (the paper's format has no correction layer)",
+                    "max_error needs the fitted or lattice method (the paper's format has no correction layer)",
                 ));
             }
         }
         if let Some(n) = self.bytes {
             if self.method == Method::Paper {
-                return Err(Error::config("a byte budget needs the fitted method"));
+                return Err(Error::config(
+                    "a byte budget needs the fitted or lattice method",
+                ));
             }
             if n == 0 {
                 return Err(Error::config("the byte budget must be > 0"));

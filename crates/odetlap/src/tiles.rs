@@ -138,15 +138,20 @@ fn ramp(x: usize, a: usize, b: usize, margin: usize) -> f64 {
 
 impl Layout {
     /// The layout of `tiling` on a `rows` x `cols` grid.
-    pub fn new(rows: usize, cols: usize, tiling: Tiling) -> Layout {
-        Layout {
+    ///
+    /// # Errors
+    /// [`Error::InvalidConfig`] when the tiling fails [`Tiling::validate`] (a size of 0
+    /// included), so no layout with empty tiles exists.
+    pub fn new(rows: usize, cols: usize, tiling: Tiling) -> Result<Layout> {
+        tiling.validate()?;
+        Ok(Layout {
             rows,
             cols,
             margin: tiling.margin,
             size: tiling.size,
             tr: rows.div_ceil(tiling.size).max(1),
             tc: cols.div_ceil(tiling.size).max(1),
-        }
+        })
     }
 
     /// The tiling this layout was made from.
@@ -694,6 +699,14 @@ mod tests {
     use super::*;
 
     #[test]
+    fn layouts_of_invalid_tilings_cannot_be_made() {
+        for (size, margin) in [(0, 0), (15, 2), (64, 33)] {
+            assert!(Layout::new(100, 100, Tiling { size, margin }).is_err());
+        }
+        assert!(Layout::new(100, 100, Tiling::SMALL).is_ok());
+    }
+
+    #[test]
     fn cores_partition_the_grid_and_domains_add_the_margin() {
         let l = Layout::new(
             1000,
@@ -702,7 +715,8 @@ mod tests {
                 size: 256,
                 margin: 32,
             },
-        );
+        )
+        .unwrap();
         assert_eq!((l.tr, l.tc, l.count()), (4, 3, 12));
         let mut seen = vec![0u8; 1000 * 530];
         for t in 0..l.count() {
@@ -734,7 +748,8 @@ mod tests {
                 size: 50,
                 margin: 4,
             },
-        );
+        )
+        .unwrap();
         // Tile 0's core is rows and columns 0..50.
         assert_eq!(l.weight(0, 10, 10), 1.0);
         assert_eq!(l.weight(0, 10, 50), 0.8);
@@ -773,7 +788,8 @@ mod tests {
                 size: 64,
                 margin: 8,
             },
-        );
+        )
+        .unwrap();
         assert_eq!(l.count(), 1);
         let cells: Vec<usize> = (0..40 * 30).step_by(37).collect();
         let values: Vec<i64> = cells.iter().map(|&c| (c % 53) as i64).collect();

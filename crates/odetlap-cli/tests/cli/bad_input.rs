@@ -320,3 +320,17 @@ fn an_untiled_grid_over_the_one_piece_limit_is_refused() {
         "-q"
     ]);
 }
+
+/// Issue 14: `--tiles 0` divided by zero (exit 101).
+#[test]
+fn tiles_of_size_zero_are_refused_in_one_line() {
+    let dir = Dir::new();
+    let dem = small_dem(&dir);
+    let out = dir.path("t.odtl");
+    for tiles in ["0", "0,0", "8", "64,40"] {
+        fails(
+            args!["compress", &dem, "-o", &out, "--tiles", tiles],
+            &["tiles need size >= 16"],
+        );
+    }
+}

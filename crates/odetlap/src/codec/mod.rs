@@ -698,10 +698,8 @@ fn read_layout<'a>(header: &Header, dir: &'a [u8]) -> Result<(Reader<'a>, Layout
         size: r.u32()? as usize,
         margin: r.u32()? as usize,
     };
-    tiling
-        .validate()
+    let layout = Layout::new(header.rows, header.cols, tiling)
         .map_err(|e| Error::corrupt(format!("tile directory: {e}")))?;
-    let layout = Layout::new(header.rows, header.cols, tiling);
     let count = r.u32()? as usize;
     if count != layout.count() {
         return Err(Error::corrupt(format!(

@@ -185,13 +185,24 @@ impl Job<'_> {
         budget: usize,
     ) -> Result<Encoded> {
         let side = self.grid.rows().max(self.grid.cols());
+        // At about two bytes a node (values and their share of the layer) the budget buys
+        // a spacing near `s0`; far coarser lattices leave most of it unspent, so the walk
+        // starts at three times that (on `N44W072.hgt`: 2 spacings instead of 12 for
+        // 148 KB, the same file).
+        let s0 = (self.grid.valid_count().max(1) as f64 / (budget as f64 / 2.0)).sqrt();
         let spacings: Vec<usize> = match params.spacing {
             Some(s) => vec![s],
-            None => SPACINGS
-                .iter()
-                .copied()
-                .filter(|&s| s <= 2 * side)
-                .collect(),
+            None => {
+                let mut v: Vec<usize> = SPACINGS
+                    .iter()
+                    .copied()
+                    .filter(|&s| s <= 2 * side && s as f64 <= 3.0 * s0)
+                    .collect();
+                if v.is_empty() {
+                    v.push(SPACINGS[0]);
+                }
+                v
+            }
         };
         let score = |c: &Encoded| match e {
             Some(_) => c.stats.rms,

@@ -1,0 +1,55 @@
+//! Criterion benches of the lattice method's stages (release, one thread unless the pool
+//! says otherwise), on a 400x400 and a 1200x1200 synthetic terrain: the solver's tables,
+//! one fit, one decode of a lattice every 3 cells, a whole `--max-error` compression (the
+//! search included) and a decompression.
+//!
+//! `cargo bench -p odetlap --bench lattice`
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use odetlap::solver::{LatticeShape, LatticeSolver};
+use odetlap::{CompressConfig, DecodeLimits, LatticeParams, Method, RasterMeta, SampleType};
+use std::hint::black_box;
+use std::time::Duration;
+
+fn stages(c: &mut Criterion) {
+    for n in [400usize, 1200] {
+        let grid = odetlap::represent(
+            &odetlap::synthetic::fractal_terrain(n, n, 800.0, 7),
+            SampleType::I16,
+        );
+        let mut g = c.benchmark_group(format!("lattice {n}x{n}"));
+        g.sample_size(10).measurement_time(Duration::from_secs(8));
+        let shape = LatticeShape::covering(n, n, 3, 3).unwrap();
+        g.bench_function("tables, spacing 3", |b| {
+            b.iter(|| black_box(LatticeSolver::new(shape, 0.01).unwrap()))
+        });
+        let solver = LatticeSolver::new(shape, 0.01).unwrap();
+        let target: Vec<f64> = (0..shape.rows() * shape.cols())
+            .map(|i| grid.get((i / shape.cols()).min(n - 1), (i % shape.cols()).min(n - 1)))
+            .collect();
+        g.bench_function("fit, spacing 3", |b| {
+            b.iter(|| black_box(solver.fit(&target)))
+        });
+        let h = solver.fit(&target);
+        g.bench_function("decode, spacing 3", |b| {
+            b.iter(|| black_box(solver.decode(&h)))
+        });
+        let meta = RasterMeta::new(SampleType::I16);
+        let config = CompressConfig::default()
+            .with_method(Method::Lattice(LatticeParams::default()))
+            .with_max_error(10.0);
+        g.bench_function("compress --max-error 10", |b| {
+            b.iter(|| black_box(odetlap::compress(&grid, &meta, &config, &mut |_| {}).unwrap()))
+        });
+        let file = odetlap::compress(&grid, &meta, &config, &mut |_| {})
+            .unwrap()
+            .bytes;
+        g.bench_function("decompress --max-error 10 file", |b| {
+            b.iter(|| black_box(odetlap::decompress(&file, &DecodeLimits::default()).unwrap()))
+        });
+        g.finish();
+    }
+}
+
+criterion_group!(benches, stages);
+criterion_main!(benches);
