@@ -462,6 +462,7 @@ fn smallest_within(
         |spacing| bounded(&base_for(spacing, history)?, Some(e)),
         |c| c.bytes.len(),
     )
+    .map(|b| b.1)
 }
 
 /// The file of `base` with the smallest error bound that fits in `budget` bytes

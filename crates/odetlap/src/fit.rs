@@ -251,9 +251,9 @@ pub(crate) fn largest_magnitude(grid: &Grid) -> f64 {
         .fold(0.0f64, |m, v| m.max(v.abs()))
 }
 
-/// The smallest of `eval(x)` (by `size`) along a walk from `start`: by `factor` while
-/// the results shrink, else by `1/factor` while they shrink, at most `steps` moves each
-/// way and never below `floor`.
+/// The smallest of `eval(x)` (by `size`) along a walk from `start`, and its `x`: by
+/// `factor` while the results shrink, else by `1/factor` while they shrink, at most
+/// `steps` moves each way and never below `floor`.
 pub(crate) fn walk_smallest<T>(
     start: f64,
     factor: f64,
@@ -261,8 +261,8 @@ pub(crate) fn walk_smallest<T>(
     floor: f64,
     mut eval: impl FnMut(f64) -> Result<T>,
     size: impl Fn(&T) -> usize,
-) -> Result<T> {
-    let mut best = eval(start)?;
+) -> Result<(f64, T)> {
+    let mut best = (start, eval(start)?);
     for f in [factor, 1.0 / factor] {
         let mut x = start;
         let mut moved = false;
@@ -272,10 +272,10 @@ pub(crate) fn walk_smallest<T>(
                 break;
             }
             let c = eval(x)?;
-            if size(&c) >= size(&best) {
+            if size(&c) >= size(&best.1) {
                 break;
             }
-            best = c;
+            best = (x, c);
             moved = true;
         }
         if moved {

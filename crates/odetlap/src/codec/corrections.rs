@@ -7,11 +7,15 @@
 //!   north-east, each clipped to `−1..=1` (0 past the grid's edge and on voids); the
 //!   corrections are spatially correlated in sign as well as in size, which a count of
 //!   non-zero neighbours (version 3's context) does not see;
+//! - the sum of the multiples two cells west, two north, and one north and two east or
+//!   two west, clipped to `−2..=2`;
 //! - the steepness bucket of the cell's lattice block (see [`steepness`]), from the
 //!   stored integers alone, so every decoder computes the same context bit for bit.
 //!
-//! On the 2014x2199 GEBCO DEM within 20 m these contexts code the layer 17% smaller than
-//! version 3's (measured as empirical conditional entropies, 748 KB to 618 KB).
+//! On the 2014x2199 GEBCO DEM within 20 m the near contexts code the layer 17% smaller
+//! than version 3's (measured as empirical conditional entropies, 748 KB to 618 KB); the
+//! farther sum took the file from 807,816 to 779,936 bytes (its sign alone: 784,528; a
+//! further bucket of the farther magnitudes: 777,800, but larger files on 400x400 tiles).
 
 use super::bytes::{Reader, Writer};
 use super::entropy::{Decoder, Encoder, IntModel};
@@ -20,8 +24,11 @@ use crate::error::{Error, Result};
 
 /// Steepness buckets of a lattice block.
 const STEEP: usize = 3;
-/// Contexts: 5 (west) x 5 (north) x 3 (north-west) x 3 (north-east) x [`STEEP`].
-const CONTEXTS: usize = 5 * 5 * 3 * 3 * STEEP;
+/// Contexts: 5 (west) x 5 (north) x 3 (north-west) x 3 (north-east) x [`STEEP`] x
+/// [`FAR`].
+const CONTEXTS: usize = 5 * 5 * 3 * 3 * STEEP * FAR;
+/// Buckets of the farther neighbours' sum.
+const FAR: usize = 5;
 
 /// Per lattice node: the steepness bucket of its block, from the node's neighbours'
 /// quantised values (central differences across the lattice, one-sided at its edges):
@@ -58,7 +65,7 @@ pub(crate) fn steepness(lattice: &LatticeValues, step: f64) -> Vec<u8> {
 }
 
 /// The context of cell `(r, c)`: decoded multiples `k` so far, `steep` its block's bucket.
-fn context(k: &[i64], cols: usize, r: usize, c: usize, steep: u8) -> usize {
+fn context(k: &[i64], cols: usize, r: usize, c: usize, steep: u8, model: Model) -> usize {
     let at = |rr: usize, cc: usize, m: i64| k[rr * cols + cc].clamp(-m, m) + m;
     let w = if c > 0 { at(r, c - 1, 2) } else { 2 };
     let (n, nw, ne) = if r > 0 {
@@ -70,7 +77,53 @@ fn context(k: &[i64], cols: usize, r: usize, c: usize, steep: u8) -> usize {
     } else {
         (2, 1, 1)
     };
-    ((((steep as i64 * 5 + w) * 5 + n) * 3 + nw) * 3 + ne) as usize
+    let near = (((steep as i64 * 5 + w) * 5 + n) * 3 + nw) * 3 + ne;
+    if model == Model::Near {
+        return near as usize;
+    }
+    // Two west, two north, and one north two east and two west: their sum, clipped.
+    let raw = |rr: usize, cc: usize| k[rr * cols + cc];
+    let mut far = 0i64;
+    if c > 1 {
+        far += raw(r, c - 2);
+    }
+    if r > 1 {
+        far += raw(r - 2, c);
+    }
+    if r > 0 && c + 2 < cols {
+        far += raw(r - 1, c + 2);
+    }
+    if r > 0 && c > 1 {
+        far += raw(r - 1, c - 2);
+    }
+    let far = far.clamp(-2, 2) + 2;
+    (near * FAR as i64 + far) as usize
+}
+
+/// Which contexts a layer is coded with (the byte after the step).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Model {
+    /// The near neighbours and the steepness (675 models): learns fastest, for small
+    /// grids.
+    Near,
+    /// Those and the farther sum (3,375 models): 3.5% smaller on the GEBCO DEM within
+    /// 20 m, 1% larger on a 400x400 tile within 1 m.
+    NearFar,
+}
+
+impl Model {
+    fn code(self) -> u8 {
+        match self {
+            Model::Near => 0,
+            Model::NearFar => 1,
+        }
+    }
+    fn contexts(self) -> usize {
+        match self {
+            Model::Near => CONTEXTS / FAR,
+            Model::NearFar => CONTEXTS,
+        }
+    }
 }
 
 /// The steepness bucket of every cell's block.
@@ -87,11 +140,14 @@ pub(crate) fn encode(
     cols: usize,
     void: Option<&[bool]>,
     lattice: &LatticeValues,
+    model: Model,
 ) -> Vec<u8> {
     let steep = steepness(lattice, step);
-    encode_with(step, k, cols, void, CONTEXTS, |k, r, c| {
-        context(k, cols, r, c, block_of(lattice, &steep, r, c))
-    })
+    let mut out = encode_with(step, k, cols, void, model.contexts(), |k, r, c| {
+        context(k, cols, r, c, block_of(lattice, &steep, r, c), model)
+    });
+    out.insert(8, model.code());
+    out
 }
 
 /// Decodes the layer of a `rows` x `cols` grid: the step and one multiple per cell (0 on
@@ -103,10 +159,18 @@ pub(crate) fn decode(
     void: Option<&[bool]>,
     lattice: &LatticeValues,
 ) -> Result<(f64, Vec<i64>)> {
-    let (step, stream) = read_step(payload)?;
+    let (step, rest) = read_step(payload)?;
+    let (&code, stream) = rest
+        .split_first()
+        .ok_or_else(|| Error::Truncated("CORR: no context model".into()))?;
+    let model = match code {
+        0 => Model::Near,
+        1 => Model::NearFar,
+        _ => return Err(Error::corrupt(format!("CORR: context model {code}"))),
+    };
     let steep = steepness(lattice, step);
-    let k = decode_with(stream, rows, cols, void, CONTEXTS, |k, r, c| {
-        context(k, cols, r, c, block_of(lattice, &steep, r, c))
+    let k = decode_with(stream, rows, cols, void, model.contexts(), |k, r, c| {
+        context(k, cols, r, c, block_of(lattice, &steep, r, c), model)
     })?;
     Ok((step, k))
 }
@@ -197,13 +261,18 @@ mod tests {
                 }
             })
             .collect();
-        let bytes = encode(2.5, &k, cols, Some(&void), &lattice);
-        assert_eq!(
-            decode(&bytes, rows, cols, Some(&void), &lattice).unwrap(),
-            (2.5, k)
-        );
-        for n in 0..bytes.len() {
-            let _ = decode(&bytes[..n], rows, cols, Some(&void), &lattice);
+        for model in [Model::Near, Model::NearFar] {
+            let bytes = encode(2.5, &k, cols, Some(&void), &lattice, model);
+            assert_eq!(
+                decode(&bytes, rows, cols, Some(&void), &lattice).unwrap(),
+                (2.5, k.clone())
+            );
+            for n in 0..bytes.len() {
+                let _ = decode(&bytes[..n], rows, cols, Some(&void), &lattice);
+            }
+            let mut bad = bytes.clone();
+            bad[8] = 2;
+            assert!(decode(&bad, rows, cols, Some(&void), &lattice).is_err());
         }
     }
 

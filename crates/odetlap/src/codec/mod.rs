@@ -6,7 +6,7 @@
 //! every older file keeps decoding.
 
 mod bytes;
-mod corrections;
+pub(crate) mod corrections;
 mod entropy;
 pub(crate) mod fitted;
 mod georef;
@@ -173,7 +173,10 @@ pub(crate) enum Content<'a> {
     TiledCorrected(&'a Layout, &'a [PointSet], (f64, &'a [i64])),
     /// Version 5: one tile holding a lattice, and optionally a correction step with one
     /// multiple per cell.
-    Lattice(&'a lattice::LatticeValues, Option<(f64, &'a [i64])>),
+    Lattice(
+        &'a lattice::LatticeValues,
+        Option<(f64, &'a [i64], corrections::Model)>,
+    ),
 }
 
 /// Writes a version-1 file (whole), a version-3 file (fitted) or a version-4 file (tiled).
@@ -233,10 +236,10 @@ pub(crate) fn write(
             dir.varint(payload.len() as u64);
             sections.push((TAG_TILE_DIR, dir.buf));
             sections.push((TAG_TILE_DATA, payload));
-            if let Some((step, k)) = corrections {
+            if let Some((step, k, model)) = corrections {
                 sections.push((
                     TAG_CORRECTIONS,
-                    corrections::encode(step, k, cols, mask, values),
+                    corrections::encode(step, k, cols, mask, values, model),
                 ));
             }
             (VERSION_TILES, values.values.len())

@@ -7,6 +7,7 @@
 //! type), so the search compares what users get.
 
 use super::{fit, quantise, surface, Fitted, FILL_ROUNDS};
+use crate::codec::corrections::Model;
 use crate::codec::{self, Content, PointScheme};
 use crate::config::LatticeParams;
 use crate::error::{Error, Result};
@@ -66,15 +67,30 @@ impl Job<'_> {
         let lattice = quantise(fitted, step)?;
         let z = surface(&fitted.solver, &lattice, rows, cols);
         let (layer, stats) = bounded_surface(self.grid, &z, self.meta.sample_type, e)?;
-        let bytes = codec::write(
-            (rows, cols),
-            self.r,
-            self.meta,
-            self.mask,
-            Content::Lattice(&lattice, layer.as_ref().map(|(s, k)| (*s, &k[..]))),
-            PointScheme::default(),
-            1.0,
-        );
+        let file = |model: Model| {
+            codec::write(
+                (rows, cols),
+                self.r,
+                self.meta,
+                self.mask,
+                Content::Lattice(&lattice, layer.as_ref().map(|(s, k)| (*s, &k[..], model))),
+                PointScheme::default(),
+                1.0,
+            )
+        };
+        // The layer's contexts: whichever codes it smaller (the far ones pay on large
+        // grids, the near ones learn faster on small ones).
+        let bytes = match layer {
+            None => file(Model::Near),
+            Some(_) => {
+                let (near, far) = (file(Model::Near), file(Model::NearFar));
+                if far.len() < near.len() {
+                    far
+                } else {
+                    near
+                }
+            }
+        };
         Ok(Encoded {
             bytes,
             nodes: lattice.values.len(),
@@ -171,6 +187,7 @@ impl Job<'_> {
             |q| self.encode(fitted, q, Some(e)),
             |c| c.bytes.len(),
         )
+        .map(|b| b.1)
     }
 
     /// The file within `budget` bytes of the smallest `RMS² · max` error (of the smallest
