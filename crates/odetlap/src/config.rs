@@ -3,7 +3,7 @@
 
 use crate::codec::PointScheme;
 use crate::error::{Error, Result};
-use crate::tiles::Tiling;
+use crate::layout::Tiling;
 
 /// How the initial point set is chosen.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -195,7 +195,7 @@ fn check_value_step(step: Option<f64>) -> Result<()> {
     }
 }
 
-/// Whether a grid is cut into tiles (see [`crate::tiles`]).
+/// Whether a grid is cut into tiles (see [`crate::layout`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[non_exhaustive]
 pub enum Tiles {

@@ -27,18 +27,24 @@
 
 /// The `.odtl` container: header, sections, point schemes, limits.
 pub mod codec;
-/// `compress` / `decompress` glue.
+/// `compress`: the method a configuration asks for, its file checked.
 mod compress;
 /// Compression settings.
 pub mod config;
+/// `decompress`: a file's parts solved, corrections added, voids restored.
+mod decompress;
 /// The library's error type.
 pub mod error;
 /// Least-squares point values.
 pub mod fit;
+/// The fitted method's encoder and searches.
+mod fitted_search;
 /// The elevation grid.
 pub mod grid;
 /// The lattice method's fit, quantisation and surface.
 mod lattice;
+/// How a grid is cut into tiles: tilings, rectangles, layouts.
+pub mod layout;
 /// Sample type, nodata and georeferencing carried through compression.
 pub mod meta;
 /// Error figures between grids.
@@ -61,13 +67,13 @@ pub mod terrain;
 pub mod tiles;
 
 pub use codec::{decode_points, inspect, DecodeLimits, FileInfo, Header, PointScheme};
-pub use compress::{
-    compress, decompress, decompress_window, decompress_with_progress, represent, Compressed,
-    Decompressed,
-};
+pub use compress::{compress, Compressed};
 pub use config::{
     CompressConfig, FitParams, InitialSelection, LatticeParams, LoopSolves, Method, StopRules,
     Tiles,
+};
+pub use decompress::{
+    decompress, decompress_window, decompress_with_progress, represent, Decompressed,
 };
 pub use error::{Error, Result};
 pub use grid::Grid;

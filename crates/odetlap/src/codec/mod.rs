@@ -17,9 +17,9 @@ mod scheme;
 pub use scheme::PointScheme;
 
 use crate::error::{Error, Result};
+use crate::layout::{Layout, Tiling};
 use crate::meta::{GeoTag, RasterMeta, SampleType};
 use crate::points::PointSet;
-use crate::tiles::{Layout, Tiling};
 use bytes::{Reader, Writer};
 pub(crate) use fitted::Lattice;
 

@@ -192,10 +192,8 @@ mod tests {
     use crate::metrics::compare_values;
 
     fn hills(rows: usize, cols: usize) -> Grid {
-        crate::compress::represent(
-            &crate::synthetic::fractal_terrain(rows, cols, 120.0, 2),
-            crate::meta::SampleType::I16,
-        )
+        let g = crate::synthetic::fractal_terrain(rows, cols, 120.0, 2);
+        Grid::from_fn(rows, cols, |r, c| g.get(r, c).round())
     }
 
     #[test]

@@ -2,6 +2,7 @@
 
 mod fitted;
 mod lattice;
+mod modules;
 mod roundtrip;
 mod stability;
 mod tiles;

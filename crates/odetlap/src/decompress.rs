@@ -1,0 +1,211 @@
+//! `decompress`: a file's parts read and solved (in one piece, tile by tile, or as a
+//! lattice), corrections added and voids restored; and the encoder's check of its own
+//! output.
+
+use crate::codec::{self, DecodeLimits, Header};
+use crate::error::{Error, Result};
+use crate::grid::Grid;
+use crate::layout::Rect;
+use crate::meta::{RasterMeta, SampleType};
+use crate::metrics::{compare, ErrorStats, StatsAccumulator};
+use crate::solver::Solver;
+use crate::tiles;
+
+/// A decompressed grid with the metadata of its original.
+#[derive(Debug, Clone)]
+pub struct Decompressed {
+    /// The reconstruction as solved, in `f64`; void cells are NaN.
+    pub grid: Grid,
+    /// Sample type, nodata and georeferencing of the original.
+    pub meta: RasterMeta,
+    /// The file header.
+    pub header: Header,
+}
+
+/// `grid` with every value as a raster of `sample_type` holds it (see
+/// [`SampleType::represent`]).
+pub fn represent(grid: &Grid, sample_type: SampleType) -> Grid {
+    Grid::from_fn(grid.rows(), grid.cols(), |r, c| {
+        sample_type.represent(grid.get(r, c))
+    })
+}
+
+/// The error of `bytes` as decoded, checked to be the encoder's own figure `expected`
+/// and, when `bound` is given, within it: a file that fails is not returned.
+pub(crate) fn verified(
+    bytes: &[u8],
+    grid: &Grid,
+    sample_type: SampleType,
+    expected: &ErrorStats,
+    bound: Option<f64>,
+) -> Result<ErrorStats> {
+    let stats = decoded_stats(bytes, grid, sample_type)?;
+    if stats != *expected {
+        return Err(Error::Solver(format!(
+            "the decoded file differs from the encoder's surface (max error {} against {}): not written",
+            stats.max_abs, expected.max_abs
+        )));
+    }
+    if let Some(e) = bound {
+        if stats.max_abs > e {
+            return Err(Error::Solver(format!(
+                "the decoded file is {} from the original, over the bound {e}: not written",
+                stats.max_abs
+            )));
+        }
+    }
+    Ok(stats)
+}
+
+/// The error figures of the file's decoding against `grid`, as written in `sample_type`:
+/// tiled files are decoded band by band, so no second full-size grid is held.
+pub(crate) fn decoded_stats(
+    bytes: &[u8],
+    grid: &Grid,
+    sample_type: SampleType,
+) -> Result<ErrorStats> {
+    // The encoder's own output, of a grid it has just solved in whatever size it had.
+    let limits = DecodeLimits::NONE;
+    let parts = codec::read(bytes, &limits)?;
+    let Some((layout, tiles)) = &parts.tiles else {
+        let decoded = decompress(bytes, &limits)?;
+        return Ok(compare(grid, &represent(&decoded.grid, sample_type)));
+    };
+    let h = &parts.header;
+    let full = Rect::whole(h.rows, h.cols);
+    let mut acc = StatsAccumulator::default();
+    tiles::solve_tile_rows(
+        layout,
+        h.r,
+        tiles,
+        full,
+        &mut |gr, row| {
+            for (c, &v) in row.iter().enumerate() {
+                let i = gr * h.cols + c;
+                let void = parts.mask.as_ref().is_some_and(|m| m[i]);
+                let v = match &parts.corrections {
+                    Some((step, k)) => v + step * k[i] as f64,
+                    None => v,
+                };
+                let v = if void {
+                    f64::NAN
+                } else {
+                    sample_type.represent(v)
+                };
+                acc.add(grid.values()[i], v);
+            }
+            Ok(())
+        },
+        &mut |_, _| {},
+    )?;
+    Ok(acc.finish())
+}
+
+/// Decodes a `.odtl` file: reads the points and solves once (tile by tile for tiled
+/// files, tiles in parallel on the current rayon pool; the result does not depend on the
+/// number of threads).
+pub fn decompress(bytes: &[u8], limits: &DecodeLimits) -> Result<Decompressed> {
+    decode(bytes, limits, None, &mut |_, _| {})
+}
+
+/// [`decompress`] of the whole grid (`window` `None`) or of a window, calling
+/// `progress(tiles solved, tiles to solve)` as tile rows finish (tiled files only).
+pub fn decompress_with_progress(
+    bytes: &[u8],
+    limits: &DecodeLimits,
+    window: Option<Rect>,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Result<Decompressed> {
+    decode(bytes, limits, window, progress)
+}
+
+/// Decodes the cells of `window` only: the same values as the same cells of
+/// [`decompress`], computed from the tiles that reach the window (for files that are not
+/// tiled, the whole grid is solved and cut). The returned metadata is the file's; shift
+/// its georeferencing to the window's origin before writing it.
+///
+/// # Errors
+/// As [`decompress`]; [`Error::InvalidInput`] when the window is empty or leaves the grid.
+pub fn decompress_window(
+    bytes: &[u8],
+    limits: &DecodeLimits,
+    window: Rect,
+) -> Result<Decompressed> {
+    decode(bytes, limits, Some(window), &mut |_, _| {})
+}
+
+/// The cells of `win` of a grid `cols` wide (`all`, row-major; itself when `win` is
+/// `full`).
+fn cut(all: Vec<f64>, cols: usize, win: Rect, full: Rect) -> Vec<f64> {
+    if win == full {
+        return all;
+    }
+    (win.r0..win.r1)
+        .flat_map(|r| all[r * cols + win.c0..r * cols + win.c1].to_vec())
+        .collect()
+}
+
+fn decode(
+    bytes: &[u8],
+    limits: &DecodeLimits,
+    window: Option<Rect>,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Result<Decompressed> {
+    let parts = codec::read(bytes, limits)?;
+    let h = &parts.header;
+    let full = Rect::whole(h.rows, h.cols);
+    let win = window.unwrap_or(full);
+    if win.r0 >= win.r1 || win.c0 >= win.c1 || win.r1 > h.rows || win.c1 > h.cols {
+        return Err(Error::input(format!(
+            "window rows {}..{}, columns {}..{} is empty or leaves the {}x{} grid",
+            win.r0, win.r1, win.c0, win.c1, h.rows, h.cols
+        )));
+    }
+    let mut values = match (&parts.tiles, &parts.lattice) {
+        (_, Some(lattice)) => {
+            let solver = crate::solver::LatticeSolver::new(lattice.shape, h.r)?;
+            let all = crate::lattice::surface(&solver, lattice, h.rows, h.cols);
+            cut(all, h.cols, win, full)
+        }
+        (Some((layout, tiles)), None) => {
+            tiles::solve_tiles_progress(layout, h.r, tiles, win, progress)?
+        }
+        (None, None) => {
+            let cells = h.rows as u64 * h.cols as u64;
+            if cells > limits.max_solve_cells {
+                return Err(Error::LimitExceeded(format!(
+                    "the {}x{} grid is not tiled and would be solved in one piece of {cells} \
+                     cells; the limit for one piece is {}",
+                    h.rows, h.cols, limits.max_solve_cells
+                )));
+            }
+            let mut solver = Solver::new(h.rows, h.cols, h.r)?;
+            let all = solver.solve(&parts.points.solver_input())?;
+            cut(all, h.cols, win, full)
+        }
+    };
+    if let Some((step, k)) = &parts.corrections {
+        for (i, v) in values.iter_mut().enumerate() {
+            let (r, c) = (win.r0 + i / win.cols(), win.c0 + i % win.cols());
+            *v += step * k[r * h.cols + c] as f64;
+        }
+    }
+    if let Some(mask) = &parts.mask {
+        for (k, v) in values.iter_mut().enumerate() {
+            let (r, c) = (win.r0 + k / win.cols(), win.c0 + k % win.cols());
+            if mask[r * h.cols + c] {
+                *v = f64::NAN;
+            }
+        }
+    }
+    let grid = Grid::new(win.rows(), win.cols(), values)?;
+    Ok(Decompressed {
+        grid,
+        meta: RasterMeta {
+            sample_type: h.sample_type,
+            nodata: h.nodata,
+            georef: parts.georef,
+        },
+        header: parts.header,
+    })
+}
