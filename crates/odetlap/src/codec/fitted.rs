@@ -18,9 +18,9 @@ use crate::error::{Error, Result};
 use crate::points::PointSet;
 
 /// Contexts of the roughness buckets.
-pub(crate) const BUCKETS: usize = 4;
+const BUCKETS: usize = 4;
 
-pub(crate) fn bucket(v: u64) -> usize {
+fn bucket(v: u64) -> usize {
     match v {
         0 => 0,
         1..=2 => 1,

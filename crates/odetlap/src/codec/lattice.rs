@@ -5,11 +5,11 @@
 //! (f64), then one range-coded stream of the node residuals in row-major node order. Each
 //! node is predicted from the nodes already decoded ([`super::fitted::predict`]: `(2W + N
 //! − NW + NE)/3` inside, simpler rules at the edges) and its residual coded with the
-//! integer model of its context: the bucket of `|residual W| + |residual N|`.
+//! integer model of its context (see [`context`]).
 
 use super::bytes::{Reader, Writer};
 use super::entropy::{Decoder, Encoder, IntModel};
-use super::fitted::{bucket, predict, BUCKETS};
+use super::fitted::predict;
 use crate::error::{Error, Result};
 use crate::solver::LatticeShape;
 
@@ -32,10 +32,37 @@ impl LatticeValues {
     }
 }
 
+/// Contexts of the node residuals.
+const CONTEXTS: usize = 8;
+
+/// The context of node `(i, j)`: the bucket of `2(|r_W| + |r_N|) + |r_NE| + |r_NW|` over
+/// the residual magnitudes of the nodes already decoded (0 where there is none). On the
+/// GEBCO DEM within 20 m (a lattice every 3 cells) these 8 buckets code the lattice
+/// 3.1% smaller than 4 buckets of `|r_W| + |r_N|` (version 3's context), the file 0.7%.
 fn context(residual: &[u64], mc: usize, i: usize, j: usize) -> usize {
     let w = if j > 0 { residual[i * mc + j - 1] } else { 0 };
     let n = if i > 0 { residual[(i - 1) * mc + j] } else { 0 };
-    bucket(w + n)
+    let ne = if i > 0 && j + 1 < mc {
+        residual[(i - 1) * mc + j + 1]
+    } else {
+        0
+    };
+    let nw = if i > 0 && j > 0 {
+        residual[(i - 1) * mc + j - 1]
+    } else {
+        0
+    };
+    let t = 2 * (w + n) + ne + nw;
+    match t {
+        0 => 0,
+        1..=2 => 1,
+        3..=5 => 2,
+        6..=9 => 3,
+        10..=15 => 4,
+        16..=25 => 5,
+        26..=45 => 6,
+        _ => 7,
+    }
 }
 
 /// Encodes the payload of `lattice`.
@@ -47,7 +74,7 @@ pub(crate) fn encode_lattice(lattice: &LatticeValues) -> Vec<u8> {
     w.varint(s.sc as u64);
     w.f64(lattice.step);
     let mut enc = Encoder::default();
-    let mut models = vec![IntModel::default(); BUCKETS];
+    let mut models = vec![IntModel::default(); CONTEXTS];
     let mut residual = vec![0u64; s.nodes()];
     for i in 0..s.mr {
         for j in 0..s.mc {
@@ -83,7 +110,7 @@ pub(crate) fn decode_lattice(payload: &[u8], rows: usize, cols: usize) -> Result
         .map_err(|e| Error::corrupt(format!("lattice: {e}")))?;
     let rest = r.take(r.remaining())?;
     let mut dec = Decoder::new(rest, "lattice stream")?;
-    let mut models = vec![IntModel::default(); BUCKETS];
+    let mut models = vec![IntModel::default(); CONTEXTS];
     let mut values = vec![0i64; shape.nodes()];
     let mut residual = vec![0u64; shape.nodes()];
     let limit = i32::MAX as i64;

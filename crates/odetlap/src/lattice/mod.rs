@@ -28,6 +28,36 @@ pub(crate) struct Fitted {
 /// Rounds of re-filling the voids and the overhang before the last fit.
 pub(crate) const FILL_ROUNDS: usize = 3;
 
+/// [`fit`], then `n` rounds of a Huber fit when `robust = Some((c, n))`: each valid
+/// cell's target becomes the surface plus its residual clipped to `±c`, and the lattice is
+/// refitted. Under an error bound the cells far off are paid for by the correction layer
+/// anyway; clipped, they stop pulling their neighbours' nodes away from the cells the
+/// lattice can still bring within the bound.
+pub(crate) fn fit_robust(
+    grid: &Grid,
+    (sr, sc): (usize, usize),
+    r: f64,
+    robust: Option<(f64, usize)>,
+) -> Result<Fitted> {
+    let mut f = fit(grid, sr, sc, r, FILL_ROUNDS)?;
+    let Some((c, n)) = robust else {
+        return Ok(f);
+    };
+    let shape = f.solver.shape();
+    let (target, known) = filled(grid, shape.rows(), shape.cols())?;
+    for _ in 0..n {
+        let z = f.solver.decode(&f.values);
+        let t: Vec<f64> = target
+            .iter()
+            .zip(&known)
+            .zip(&z)
+            .map(|((&t, &k), &z)| if k { z + (t - z).clamp(-c, c) } else { z })
+            .collect();
+        f.values = f.solver.fit(&t);
+    }
+    Ok(f)
+}
+
 /// The lattice of spacings `sr` x `sc` fitted to `grid` with smoothness `r`.
 pub(crate) fn fit(grid: &Grid, sr: usize, sc: usize, r: f64, rounds: usize) -> Result<Fitted> {
     let (rows, cols) = (grid.rows(), grid.cols());
@@ -214,6 +244,28 @@ mod tests {
         let (none, some) = (err(0), err(FILL_ROUNDS));
         assert!(some < none, "{none} -> {some}");
         assert!(some < 2.0, "{some}");
+    }
+
+    #[test]
+    fn a_robust_fit_leaves_fewer_cells_far_off() {
+        // Smooth hills with spikes: the plain fit bends towards the spikes, the Huber fit
+        // gives them up and keeps more cells close.
+        let mut g = hills(60, 60);
+        for i in (0..3600).step_by(37) {
+            g.values_mut()[i] += 200.0;
+        }
+        let far = |f: &Fitted, c: f64| {
+            let z = f.solver.decode(&f.values);
+            let nc = f.solver.shape().cols();
+            (0..3600)
+                .filter(|&i| (z[(i / 60) * nc + i % 60] - g.values()[i]).abs() > c)
+                .count()
+        };
+        let plain = fit(&g, 3, 3, 0.01, FILL_ROUNDS).unwrap();
+        let robust = fit_robust(&g, (3, 3), 0.01, Some((2.0, 4))).unwrap();
+        let (a, b) = (far(&plain, 4.0), far(&robust, 4.0));
+        assert!(b < a, "cells over 4: plain {a}, robust {b}");
+        assert!(fit_robust(&g, (3, 3), 0.01, None).unwrap().values == plain.values);
     }
 
     #[test]

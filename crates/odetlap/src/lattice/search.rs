@@ -6,7 +6,7 @@
 //! write it (the surface the decoder solves, corrections added, rounded to the raster's
 //! type), so the search compares what users get.
 
-use super::{fit, quantise, surface, Fitted, FILL_ROUNDS};
+use super::{fit_robust, quantise, surface, Fitted};
 use crate::codec::corrections::Model;
 use crate::codec::{self, Content, PointScheme};
 use crate::config::LatticeParams;
@@ -52,12 +52,21 @@ impl Best {
     }
 }
 
+/// Rounds of the Huber fit under an error bound: within 20 m the GEBCO DEM takes
+/// 774,321 bytes with the plain fit, 768,633 with 4 rounds, 767,757 with 8 (clipping at
+/// `E/4` or `E`: 769,145 and 770,553 with 8); `N44W072.hgt` within 5 m 1.7% smaller, a
+/// 400x400 tile within 5 m 0.9%, the LIDAR DEM within 0.1 m 0.6% larger.
+const HUBER_ROUNDS: usize = 4;
+
 /// Spacings tried by the searches, finest first.
 const SPACINGS: [usize; 12] = [3, 5, 7, 9, 11, 13, 15, 19, 23, 27, 33, 41];
 
 impl Job<'_> {
-    fn fit(&self, spacing: usize) -> Result<Fitted> {
-        fit(self.grid, spacing, spacing, self.r, FILL_ROUNDS)
+    /// The fit for a file within error `e`: Huber-robust at `e/2` ([`HUBER_ROUNDS`]
+    /// rounds), or the plain fit without a bound.
+    fn fit_for(&self, spacing: usize, e: Option<f64>) -> Result<Fitted> {
+        let robust = e.filter(|&e| e > 0.0).map(|e| (e / 2.0, HUBER_ROUNDS));
+        fit_robust(self.grid, (spacing, spacing), self.r, robust)
     }
 
     /// The file of `fitted` at value step `step`, with a correction layer bringing every
@@ -142,7 +151,7 @@ impl Job<'_> {
         match (params.spacing, e) {
             (Some(_), _) | (None, None) => {
                 let s = params.spacing.unwrap_or(LatticeParams::DEFAULT_SPACING);
-                let fitted = self.fit(s)?;
+                let fitted = self.fit_for(s, e)?;
                 match (params.value_step, e) {
                     (Some(q), _) => self.encode(&fitted, q, e),
                     (None, Some(e)) => self.best_step_within(&fitted, e),
@@ -155,7 +164,7 @@ impl Job<'_> {
                     if s > 2 * self.grid.rows().max(self.grid.cols()) {
                         break;
                     }
-                    let fitted = self.fit(s)?;
+                    let fitted = self.fit_for(s, Some(e))?;
                     let c = match params.value_step {
                         Some(q) => self.encode(&fitted, q, Some(e))?,
                         None => self.best_step_within(&fitted, e)?,
@@ -230,7 +239,7 @@ impl Job<'_> {
         // (score, spacing, step) of the plain candidates.
         let mut plain: Vec<(f64, usize, f64)> = Vec::new();
         for s in spacings.into_iter().rev() {
-            let fitted = self.fit(s)?;
+            let fitted = self.fit_for(s, None)?;
             let c = match params.value_step {
                 Some(q) => {
                     Some((self.encode(&fitted, q, e)?, q)).filter(|c| c.0.bytes.len() <= budget)
@@ -251,7 +260,7 @@ impl Job<'_> {
         if e.is_none() {
             plain.sort_by(|a, b| a.0.total_cmp(&b.0));
             for &(_, s, q) in plain.iter().take(2) {
-                let fitted = self.fit(s)?;
+                let fitted = self.fit_for(s, None)?;
                 let steps: Vec<f64> = match params.value_step {
                     Some(q) => vec![q],
                     None => [1.0, 1.25, 1.5, 2.0, 3.0].iter().map(|f| f * q).collect(),
