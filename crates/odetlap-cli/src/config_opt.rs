@@ -66,7 +66,8 @@ pub struct ConfigOpt {
     /// Tiles: `auto` (for grids over 512 cells a side: 256-cell tiles with 32-cell margins
     /// when a point budget is shared between them, the default; 64-cell tiles with 8-cell
     /// margins when each stops on its own: --max-rms, --rel-rms or --iters without
-    /// --points, or --max-error), `off`, or `SIZE[,MARGIN]` (margin default SIZE/8).
+    /// --points, or --max-error with --method fitted), `off`, or `SIZE[,MARGIN]` (margin
+    /// default SIZE/8). The lattice method is never tiled.
     #[arg(long, value_name = "auto|off|SIZE[,MARGIN]", default_value = "auto", value_parser = parse_tiles)]
     pub tiles: Tiles,
     /// `paper`: the published method (format 1, or 4 tiled). `fitted`: a lattice plus
