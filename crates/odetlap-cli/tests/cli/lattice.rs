@@ -3,52 +3,8 @@
 //! read back from disk, is within the bound, voids stay voids, georeferencing comes back;
 //! flags the method cannot honour are refused in one line.
 
+use crate::max_error::bounds_hold;
 use crate::util::*;
-use std::path::Path;
-
-/// Compresses `input` with the lattice method within each of `bounds` (the full search)
-/// and checks the decoded file, as written, against the original.
-fn lattice_bounds_hold(input: &Path, bounds: &[f64]) {
-    let dir = Dir::new();
-    let original = read_raster(input);
-    let mut sizes = Vec::new();
-    for &e in bounds {
-        let odtl = dir.path(&format!("e{e}.odtl"));
-        let es = e.to_string();
-        let out = ok(args![
-            "compress",
-            input,
-            "-o",
-            odtl,
-            "-q",
-            "--method",
-            "lattice",
-            "--max-error",
-            &es,
-            "--force"
-        ]);
-        let size = std::fs::metadata(&odtl).unwrap().len();
-        assert_eq!(field(&out, "bytes", "bytes"), size.to_string());
-        let decoded = dir.path(&format!("e{e}.tif"));
-        ok(args!["decompress", odtl, "-o", decoded, "--force"]);
-        let back = read_raster(&decoded);
-        assert_eq!(back.grid.void_mask(), original.grid.void_mask());
-        assert_eq!(
-            back.meta.georef,
-            original.meta.georef,
-            "{}",
-            input.display()
-        );
-        let (_, _, max) = errors(&original, &back);
-        assert!(max <= e, "{} within {e}: max error {max}", input.display());
-        sizes.push(size);
-    }
-    assert!(
-        sizes.windows(2).all(|w| w[0] >= w[1]),
-        "{}: sizes {sizes:?} for bounds {bounds:?}",
-        input.display()
-    );
-}
 
 #[test]
 fn lattice_bounds_hold_on_the_real_dems() {
@@ -64,7 +20,7 @@ fn lattice_bounds_hold_on_the_real_dems() {
         ("native/srtmgl3_boulder_co.asc", &[10.0]),
         ("large/gebco2023_kyrgyz_west.tif", &[50.0]),
     ] {
-        lattice_bounds_hold(&data.join(file), bounds);
+        bounds_hold(&data.join(file), bounds, &["--method", "lattice"]);
     }
 }
 

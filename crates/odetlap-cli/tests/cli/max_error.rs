@@ -6,17 +6,17 @@
 use crate::util::*;
 use std::path::Path;
 
-/// Compresses `input` within each bound (a fixed lattice and no extra points, so the test
-/// stays short; the search itself is tested on synthetic terrain) and checks the decoded
-/// file.
-fn bounds_hold(input: &Path, bounds: &[f64], lattice: &str) {
+/// Compresses `input` within each bound with `extra` flags and checks the decoded file,
+/// as written and read back: voids, georeferencing, every valid cell within the bound,
+/// sizes falling as the bound loosens.
+pub fn bounds_hold(input: &Path, bounds: &[f64], extra: &[&str]) {
     let dir = Dir::new();
     let original = read_raster(input);
     let mut sizes = Vec::new();
     for &e in bounds {
         let odtl = dir.path(&format!("e{e}.odtl"));
         let es = e.to_string();
-        ok(args![
+        let mut a = args![
             "compress",
             input,
             "-o",
@@ -24,12 +24,12 @@ fn bounds_hold(input: &Path, bounds: &[f64], lattice: &str) {
             "-q",
             "--max-error",
             &es,
-            "--lattice",
-            lattice,
-            "--extras",
-            "0",
             "--force"
-        ]);
+        ];
+        a.extend(extra.iter().map(std::ffi::OsString::from));
+        let out = ok(a);
+        let size = std::fs::metadata(&odtl).unwrap().len();
+        assert_eq!(field(&out, "bytes", "bytes"), size.to_string());
         let decoded = dir.path(&format!("e{e}.tif"));
         ok(args!["decompress", odtl, "-o", decoded, "--force"]);
         let back = read_raster(&decoded);
@@ -39,9 +39,15 @@ fn bounds_hold(input: &Path, bounds: &[f64], lattice: &str) {
             "{}",
             input.display()
         );
+        assert_eq!(
+            back.meta.georef,
+            original.meta.georef,
+            "{}",
+            input.display()
+        );
         let (_, _, max) = errors(&original, &back);
         assert!(max <= e, "{} within {e}: max error {max}", input.display());
-        sizes.push(std::fs::metadata(&odtl).unwrap().len());
+        sizes.push(size);
     }
     assert!(
         sizes.windows(2).all(|w| w[0] >= w[1]),
@@ -50,13 +56,19 @@ fn bounds_hold(input: &Path, bounds: &[f64], lattice: &str) {
     );
 }
 
+/// The fitted method with a fixed lattice and no extra points, so the test stays short
+/// (the search itself is tested on synthetic terrain).
+fn fitted_bounds_hold(input: &Path, bounds: &[f64], lattice: &str) {
+    bounds_hold(input, bounds, &["--lattice", lattice, "--extras", "0"]);
+}
+
 const BOUNDS: [f64; 5] = [1.0, 2.0, 5.0, 10.0, 20.0];
 
 fn tile(name: &str) {
     let Some(data) = data_dir(&format!("max_error_{name}")) else {
         return;
     };
-    bounds_hold(&data.join(format!("tiles400/{name}.tif")), &BOUNDS, "8");
+    fitted_bounds_hold(&data.join(format!("tiles400/{name}.tif")), &BOUNDS, "8");
 }
 
 #[test]
@@ -90,7 +102,7 @@ fn max_error_on_the_void_dem() {
         return;
     };
     // 1201x1201: tiled, lattice points and a correction layer.
-    bounds_hold(&data.join("voids/N22W160.tif"), &BOUNDS, "12");
+    fitted_bounds_hold(&data.join("voids/N22W160.tif"), &BOUNDS, "12");
 }
 
 #[test]
@@ -100,7 +112,7 @@ fn max_error_on_the_float_lidar_dem() {
     };
     let mut bounds = vec![0.05];
     bounds.extend(BOUNDS);
-    bounds_hold(&data.join("float/lidar_dem_1m.tif"), &bounds, "8");
+    fitted_bounds_hold(&data.join("float/lidar_dem_1m.tif"), &bounds, "8");
 }
 
 #[test]
