@@ -39,46 +39,69 @@ pub(crate) fn fit_robust(
     r: f64,
     robust: Option<(f64, usize)>,
 ) -> Result<Fitted> {
-    let mut f = fit(grid, sr, sc, r, FILL_ROUNDS)?;
-    let Some((c, n)) = robust else {
-        return Ok(f);
-    };
-    let shape = f.solver.shape();
-    let (target, known) = filled(grid, shape.rows(), shape.cols())?;
-    for _ in 0..n {
-        let z = f.solver.decode(&f.values);
-        let t: Vec<f64> = target
-            .iter()
-            .zip(&known)
-            .zip(&z)
-            .map(|((&t, &k), &z)| if k { z + (t - z).clamp(-c, c) } else { z })
-            .collect();
-        f.values = f.solver.fit(&t);
-    }
-    Ok(f)
-}
-
-/// The lattice of spacings `sr` x `sc` fitted to `grid` with smoothness `r`.
-pub(crate) fn fit(grid: &Grid, sr: usize, sc: usize, r: f64, rounds: usize) -> Result<Fitted> {
-    let (rows, cols) = (grid.rows(), grid.cols());
-    let shape = LatticeShape::covering(rows, cols, sr, sc)?;
-    let solver = LatticeSolver::new(shape, r)?;
-    let (nr, nc) = (shape.rows(), shape.cols());
-    let (mut target, known) = filled(grid, nr, nc)?;
+    let (solver, target, known) = prepare(grid, sr, sc, r)?;
     let mut values = solver.fit(&target);
-    if known.iter().all(|&k| k) {
-        return Ok(Fitted { solver, values });
+    if !known.iter().all(|&k| k) {
+        values = refit(&solver, values, &target, &known, FILL_ROUNDS, None);
     }
-    for _ in 0..rounds {
-        let z = solver.decode(&values);
-        for ((t, &k), &v) in target.iter_mut().zip(&known).zip(&z) {
-            if !k {
-                *t = v;
-            }
-        }
-        values = solver.fit(&target);
+    if let Some((c, n)) = robust {
+        values = refit(&solver, values, &target, &known, n, Some(c));
     }
     Ok(Fitted { solver, values })
+}
+
+/// The lattice of spacings `sr` x `sc` fitted to `grid` with smoothness `r`, the unknown
+/// cells refilled `rounds` times (tests compare round counts; the encoder takes
+/// [`fit_robust`]).
+#[cfg(test)]
+pub(crate) fn fit(grid: &Grid, sr: usize, sc: usize, r: f64, rounds: usize) -> Result<Fitted> {
+    let (solver, target, known) = prepare(grid, sr, sc, r)?;
+    let mut values = solver.fit(&target);
+    if !known.iter().all(|&k| k) {
+        values = refit(&solver, values, &target, &known, rounds, None);
+    }
+    Ok(Fitted { solver, values })
+}
+
+/// The solver of the lattice covering `grid`, the filled target and which cells are known.
+fn prepare(
+    grid: &Grid,
+    sr: usize,
+    sc: usize,
+    r: f64,
+) -> Result<(LatticeSolver, Vec<f64>, Vec<bool>)> {
+    let shape = LatticeShape::covering(grid.rows(), grid.cols(), sr, sc)?;
+    let solver = LatticeSolver::new(shape, r)?;
+    let (target, known) = filled(grid, shape.rows(), shape.cols())?;
+    Ok((solver, target, known))
+}
+
+/// `rounds` refits of `values`: each round the unknown cells take the surface's value and,
+/// with `clip = Some(c)`, the known ones the surface plus their residual clipped to `±c`
+/// (else their own value).
+fn refit(
+    solver: &LatticeSolver,
+    mut values: Vec<f64>,
+    target: &[f64],
+    known: &[bool],
+    rounds: usize,
+    clip: Option<f64>,
+) -> Vec<f64> {
+    for _ in 0..rounds {
+        let z = solver.decode(&values);
+        let t: Vec<f64> = target
+            .iter()
+            .zip(known)
+            .zip(&z)
+            .map(|((&t, &k), &z)| match (k, clip) {
+                (false, _) => z,
+                (true, None) => t,
+                (true, Some(c)) => z + (t - z).clamp(-c, c),
+            })
+            .collect();
+        values = solver.fit(&t);
+    }
+    values
 }
 
 /// The surface of `lattice` on the `rows` x `cols` raster (the overhang cut off).
