@@ -3,8 +3,8 @@
 //! Each panics when the property fails and returns quietly otherwise.
 
 use odetlap::{
-    compress, decompress, inspect, represent, CompressConfig, DecodeLimits, Grid, RasterMeta,
-    SampleType, Tiles, Tiling,
+    compress_with, decompress_with, inspect, represent, CompressConfig, DecodeLimits, Grid,
+    RasterMeta, SampleType, Tiles, Tiling,
 };
 
 fn decode_once(data: &[u8]) {
@@ -13,7 +13,7 @@ fn decode_once(data: &[u8]) {
         max_cells: 1 << 16,
         ..Default::default()
     };
-    if let Ok(d) = decompress(data, &limits) {
+    if let Ok(d) = decompress_with(data, &limits) {
         let info = inspect(data).expect("a file that decodes can be inspected");
         assert_eq!(d.grid.rows(), info.header.rows);
         assert_eq!(d.grid.cols(), info.header.cols);
@@ -107,7 +107,7 @@ pub fn roundtrip(data: &[u8]) {
             margin: 4,
         }));
     }
-    let out = match compress(&grid, &meta, &config, &mut |_| {}) {
+    let out = match compress_with(&grid, &meta, &config, &mut |_| {}) {
         Ok(out) => out,
         // A grid with no valid cell has nothing to store; that is the only refusal.
         Err(e) => {
@@ -118,7 +118,7 @@ pub fn roundtrip(data: &[u8]) {
             return;
         }
     };
-    let back = decompress(&out.bytes, &DecodeLimits::default()).expect("own file decodes");
+    let back = decompress_with(&out.bytes, &DecodeLimits::default()).expect("own file decodes");
     assert_eq!((back.grid.rows(), back.grid.cols()), (rows, cols));
     for (i, (a, b)) in grid.values().iter().zip(back.grid.values()).enumerate() {
         assert_eq!(a.is_nan(), b.is_nan(), "cell {i}: void {a} against {b}");

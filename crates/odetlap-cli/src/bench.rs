@@ -106,14 +106,14 @@ pub fn run(opt: BenchOpt) -> Result<()> {
     );
     for (name, grid, meta) in cases {
         let t = Instant::now();
-        let out = odetlap::compress(&grid, &meta, &config, &mut |_| {})
+        let out = odetlap::compress_with(&grid, &meta, &config, &mut |_| {})
             .with_context(|| format!("compressing {name}"))?;
         let compress_s = t.elapsed().as_secs_f64();
         let compress_peak = peak_rss_mib();
         let mut decompress_s = f64::INFINITY;
         for _ in 0..opt.repeat.max(1) {
             let t = Instant::now();
-            let d = odetlap::decompress(&out.bytes, &DecodeLimits::NONE)?;
+            let d = odetlap::decompress_with(&out.bytes, &DecodeLimits::NONE)?;
             decompress_s = decompress_s.min(t.elapsed().as_secs_f64());
             std::hint::black_box(d);
         }

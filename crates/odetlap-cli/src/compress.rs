@@ -36,8 +36,11 @@ pub struct CompressOpt {
 pub fn run(opt: CompressOpt) -> Result<()> {
     files::check_output(&opt.output, &opt.input, opt.force)?;
     let raster = files::read_raster(&opt.input)?;
-    let config = opt.config.to_config_with(opt.bytes);
     let label = opt.input.display().to_string();
+    let (config, default) = opt
+        .config
+        .to_config_for(opt.bytes, &raster.grid)
+        .with_context(|| format!("compressing {label}"))?;
     let start = Instant::now();
     let out = compress_with_progress(&raster.grid, &raster.meta, &config, opt.quiet)
         .with_context(|| format!("compressing {label}"))?;
@@ -50,6 +53,12 @@ pub fn run(opt: CompressOpt) -> Result<()> {
         raster.meta.sample_type.name(),
         raster.grid.valid_count()
     );
+    if let Some(e) = default {
+        println!(
+            "target max error {e} (the default: {}% of the elevation range; set --max-error, --bytes or --method)",
+            odetlap::Config::DEFAULT_RANGE_FRACTION * 100.0
+        );
+    }
     print_summary(&raster.grid, &out, seconds);
     println!("wrote {}", opt.output.display());
     Ok(())
@@ -97,7 +106,7 @@ pub fn compress_with_progress(
             bar.set_message(format!("iteration {}  RMS {:.3}", s.iteration, s.stats.rms));
         }
     };
-    let out = odetlap::compress(grid, meta, config, &mut progress);
+    let out = odetlap::compress_with(grid, meta, config, &mut progress);
     bar.finish_and_clear();
     out
 }

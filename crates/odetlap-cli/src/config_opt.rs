@@ -6,7 +6,8 @@ use odetlap::{
     Tiles, Tiling,
 };
 
-/// Flags that shape the compression (defaults: the paper's Table 2).
+/// Flags that shape the compression (with no method, rule, bound or budget: the lattice
+/// method within 1% of the elevation range; `--method paper` alone: the paper's Table 2).
 #[derive(Args, Debug, Clone)]
 pub struct ConfigOpt {
     /// Stop once this many points are stored [default: 1000 when no other stopping rule is given].
@@ -21,21 +22,22 @@ pub struct ConfigOpt {
     /// Stop after N refinement iterations (0: the first approximation only).
     #[arg(long, value_name = "N")]
     pub iters: Option<usize>,
-    /// How the initial points are chosen.
-    #[arg(long, value_enum, default_value_t = Init::Random)]
-    pub init: Init,
+    /// How the initial points are chosen (paper method) [default: random].
+    #[arg(long, value_enum)]
+    pub init: Option<Init>,
     /// Slice height of --init lsc (grid units) [default: a twentieth of the elevation range].
     #[arg(long, value_name = "H", allow_negative_numbers = true)]
     pub lsc_slice: Option<f64>,
-    /// Number of initial points.
-    #[arg(long, value_name = "N", default_value_t = 100)]
-    pub initial: usize,
-    /// Points added per refinement iteration.
-    #[arg(long, value_name = "K", default_value_t = 10)]
-    pub per_iter: usize,
-    /// Forbidden zone: Chebyshev radius around points added in the same iteration (0: off).
-    #[arg(long, value_name = "F", default_value_t = 5)]
-    pub forbidden: usize,
+    /// Number of initial points (paper method) [default: 100].
+    #[arg(long, value_name = "N")]
+    pub initial: Option<usize>,
+    /// Points added per refinement iteration (paper method) [default: 10].
+    #[arg(long, value_name = "K")]
+    pub per_iter: Option<usize>,
+    /// Forbidden zone: Chebyshev radius around points added in the same iteration (0:
+    /// off; paper method) [default: 5].
+    #[arg(long, value_name = "F")]
+    pub forbidden: Option<usize>,
     /// Smoothness weight R of the Laplacian equations.
     #[arg(
         long = "r",
@@ -50,30 +52,33 @@ pub struct ConfigOpt {
     /// Quantisation step of the stored elevations [default: 1 for integer rasters, 0.01 for float].
     #[arg(long, value_name = "STEP", allow_negative_numbers = true)]
     pub z_step: Option<f64>,
-    /// Point coding scheme of the paper's section 5 (1 to 5).
-    #[arg(long, value_name = "N", default_value_t = 3, value_parser = clap::value_parser!(u8).range(1..=5))]
-    pub scheme: u8,
+    /// Point coding scheme of the paper's section 5 (1 to 5) [default: 3].
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u8).range(1..=5))]
+    pub scheme: Option<u8>,
     /// Solves between refinement iterations: exact global solves, or re-solves of a
     /// --window around each new point with an exact solve every --exact-every iterations.
-    #[arg(long, value_enum, default_value_t = Solves::Exact)]
-    pub solves: Solves,
+    /// [default: exact]
+    #[arg(long, value_enum)]
+    pub solves: Option<Solves>,
     /// Window side of --solves windowed, in cells.
     #[arg(long, value_name = "CELLS", default_value_t = 41)]
     pub window: usize,
     /// Exact solve every N iterations with --solves windowed.
     #[arg(long, value_name = "N", default_value_t = 10)]
     pub exact_every: usize,
-    /// Tiles: `auto` (for grids over 512 cells a side: 256-cell tiles with 32-cell margins
-    /// when a point budget is shared between them, the default; 64-cell tiles with 8-cell
+    /// Tiles: `auto` (lattice method: grids over 1024 cells a side in tiles of at most
+    /// 1024; paper method: for grids over 512 cells a side, 256-cell tiles with 32-cell
+    /// margins when a point budget is shared between them, 64-cell tiles with 8-cell
     /// margins when each stops on its own: --max-rms, --rel-rms or --iters without
     /// --points, or --max-error with --method fitted), `off`, or `SIZE[,MARGIN]` (margin
-    /// default SIZE/8). The lattice method is never tiled.
+    /// default SIZE/8 for the paper's method; lattice tiles have no margin). The fitted
+    /// method is never tiled (a tiled grid falls back to the paper's points).
     #[arg(long, value_name = "auto|off|SIZE[,MARGIN]", default_value = "auto", value_parser = parse_tiles)]
-    pub tiles: Tiles,
+    pub tiles: TilesArg,
     /// `paper`: the published method (format 1, or 4 tiled). `fitted`: a lattice plus
     /// extra points with least-squares values, range coded (format 3; not tiled).
-    /// `lattice`: a block-centred lattice fitted and solved in the DCT domain, any grid
-    /// in one piece (format 5). [default: `lattice` with --max-error, --bytes, --lattice
+    /// `lattice`: block-centred lattices fitted and solved in the DCT domain, any grid,
+    /// tiled past 1024 cells a side (format 5). [default: `lattice` with --max-error, --bytes, --lattice
     /// or --value-step; `fitted` with --extras or --rounds; else `paper`]
     #[arg(long, value_enum)]
     pub method: Option<MethodOpt>,
@@ -107,15 +112,40 @@ pub enum MethodOpt {
     Paper,
     /// Lattice plus extra points, fitted values, range coding.
     Fitted,
-    /// Block-centred lattice, values fitted and solved in the DCT domain (any grid in one
-    /// piece).
+    /// Block-centred lattices, values fitted and solved in the DCT domain (any grid;
+    /// large ones in tiles).
     Lattice,
 }
 
-fn parse_tiles(s: &str) -> Result<Tiles, String> {
+/// `--tiles` as given: the margin is the method's default when it is not given.
+#[derive(Clone, Copy, Debug)]
+pub struct TilesArg {
+    tiles: Tiles,
+    margin_given: bool,
+}
+
+impl TilesArg {
+    /// The tiles for `method`: without a margin given, lattice tiles get none.
+    fn for_method(self, method: MethodOpt) -> Tiles {
+        match self.tiles {
+            Tiles::Always(t) if method == MethodOpt::Lattice && !self.margin_given => {
+                Tiles::Always(Tiling { margin: 0, ..t })
+            }
+            t => t,
+        }
+    }
+}
+
+fn parse_tiles(s: &str) -> Result<TilesArg, String> {
+    let plain = |tiles| {
+        Ok(TilesArg {
+            tiles,
+            margin_given: false,
+        })
+    };
     match s {
-        "auto" => return Ok(Tiles::Auto),
-        "off" => return Ok(Tiles::Never),
+        "auto" => return plain(Tiles::Auto),
+        "off" => return plain(Tiles::Never),
         _ => {}
     }
     let bad = || format!("expected auto, off or SIZE[,MARGIN], got {s:?}");
@@ -124,7 +154,8 @@ fn parse_tiles(s: &str) -> Result<Tiles, String> {
         .next()
         .and_then(|v| v.trim().parse().ok())
         .ok_or_else(bad)?;
-    let margin: usize = match parts.next() {
+    let given = parts.next();
+    let margin: usize = match given {
         Some(m) => m.trim().parse().map_err(|_| bad())?,
         None => size / 8,
     };
@@ -132,7 +163,10 @@ fn parse_tiles(s: &str) -> Result<Tiles, String> {
         return Err(bad());
     }
     // The library checks the sizes, with a one-line error.
-    Ok(Tiles::Always(Tiling { size, margin }))
+    Ok(TilesArg {
+        tiles: Tiles::Always(Tiling { size, margin }),
+        margin_given: given.is_some(),
+    })
 }
 
 /// How the refinement loop solves.
@@ -167,31 +201,71 @@ impl ConfigOpt {
         self.to_config_with(None)
     }
 
-    /// The method the flags ask for, with a byte budget `bytes` when there is one.
-    fn method(&self, bytes: Option<usize>) -> MethodOpt {
+    /// The method the flags ask for, with a byte budget `bytes` when there is one; `None`
+    /// when no flag asks for one (no method, no stopping rule, bound or budget, no
+    /// setting of one method): `compress` then takes the default target.
+    fn asked_method(&self, bytes: Option<usize>) -> Option<MethodOpt> {
+        let paper = self.points.is_some()
+            || self.max_rms.is_some()
+            || self.rel_rms.is_some()
+            || self.iters.is_some()
+            || self.init.is_some()
+            || self.lsc_slice.is_some()
+            || self.initial.is_some()
+            || self.per_iter.is_some()
+            || self.forbidden.is_some()
+            || self.z_step.is_some()
+            || self.scheme.is_some()
+            || self.solves.is_some();
         match self.method {
-            Some(m) => m,
-            None if self.extras.is_some() || self.rounds.is_some() => MethodOpt::Fitted,
+            Some(m) => Some(m),
+            None if self.extras.is_some() || self.rounds.is_some() => Some(MethodOpt::Fitted),
             None if self.max_error.is_some()
                 || bytes.is_some()
                 || self.lattice.is_some()
                 || self.value_step.is_some() =>
             {
-                MethodOpt::Lattice
+                Some(MethodOpt::Lattice)
             }
-            None => MethodOpt::Paper,
+            None if paper => Some(MethodOpt::Paper),
+            None => None,
         }
+    }
+
+    /// The method the flags ask for (the paper's when none is asked for).
+    fn method(&self, bytes: Option<usize>) -> MethodOpt {
+        self.asked_method(bytes).unwrap_or(MethodOpt::Paper)
+    }
+
+    /// The configuration `compress` runs on `grid`: [`Self::to_config_with`], or, when no
+    /// flag asks for a method, a rule, a bound or a budget, the library's default target
+    /// (the lattice method within [`odetlap::Config::DEFAULT_RANGE_FRACTION`] of the
+    /// grid's elevation range). Returns the default bound when it was taken.
+    pub fn to_config_for(
+        &self,
+        bytes: Option<usize>,
+        grid: &odetlap::Grid,
+    ) -> odetlap::Result<(CompressConfig, Option<f64>)> {
+        let mut c = self.to_config_with(bytes);
+        if self.asked_method(bytes).is_some() {
+            return Ok((c, None));
+        }
+        let default = odetlap::Config::default().detailed(grid)?;
+        c.method = default.method;
+        c.max_error = default.max_error;
+        c.tiles = self.tiles.for_method(MethodOpt::Lattice);
+        Ok((c, default.max_error))
     }
 
     /// [`Self::to_config`] with a byte budget (`compress --bytes`).
     pub fn to_config_with(&self, bytes: Option<usize>) -> CompressConfig {
         let mut c = CompressConfig::default()
-            .with_initial_points(self.initial)
-            .with_per_iteration(self.per_iter)
-            .with_forbidden_zone(self.forbidden)
+            .with_initial_points(self.initial.unwrap_or(100))
+            .with_per_iteration(self.per_iter.unwrap_or(10))
+            .with_forbidden_zone(self.forbidden.unwrap_or(5))
             .with_r(self.r)
             .with_seed(self.seed);
-        c.initial = match self.init {
+        c.initial = match self.init.unwrap_or(Init::Random) {
             Init::Random => InitialSelection::Random,
             Init::Tin => InitialSelection::Tin,
             Init::TinBfs => InitialSelection::TinBreadthFirst,
@@ -206,9 +280,10 @@ impl ConfigOpt {
         c.stop.rel_rms = self.rel_rms;
         c.stop.iterations = self.iters;
         c.z_step = self.z_step;
-        c.scheme = PointScheme::from_number(self.scheme).expect("clap checks the range");
-        c = c.with_tiles(self.tiles);
+        c.scheme =
+            PointScheme::from_number(self.scheme.unwrap_or(3)).expect("clap checks the range");
         let method = self.method(bytes);
+        c = c.with_tiles(self.tiles.for_method(method));
         if method == MethodOpt::Lattice {
             let mut l = LatticeParams::default();
             if let Some(s) = self.lattice {
@@ -241,7 +316,7 @@ impl ConfigOpt {
         }
         c.max_error = self.max_error;
         c.bytes = bytes;
-        c = c.with_solves(match self.solves {
+        c = c.with_solves(match self.solves.unwrap_or(Solves::Exact) {
             Solves::Exact => LoopSolves::Exact,
             Solves::Windowed => LoopSolves::Windowed {
                 window: self.window,

@@ -30,19 +30,29 @@ pub fn run(opt: DemoOpt) -> Result<()> {
         "demo terrain: {0}x{0} int16 fractal terrain (seed {1})",
         opt.size, opt.terrain_seed
     );
-    let config = opt.config.to_config();
+    let (config, default) = opt.config.to_config_for(None, &grid)?;
+    if let Some(e) = default {
+        println!(
+            "target: every cell within {e} (the default, {}% of the elevation range; \
+             --method paper runs the paper's Table 2)",
+            odetlap::Config::DEFAULT_RANGE_FRACTION * 100.0
+        );
+    }
     let start = Instant::now();
     let out = compress_with_progress(&grid, &meta, &config, opt.quiet)?;
     let seconds = start.elapsed().as_secs_f64();
     println!("\ncompress");
     print_summary(&grid, &out, seconds);
     let start = Instant::now();
-    let back = odetlap::decompress(&out.bytes, &DecodeLimits::NONE)?;
+    let back = odetlap::decompress_with(&out.bytes, &DecodeLimits::NONE)?;
     let seconds = start.elapsed().as_secs_f64();
     let stats = odetlap::compare(&grid, &odetlap::represent(&back.grid, SampleType::I16));
     println!("\ndecompress");
     print_errors(&grid, &stats);
     println!("time   {seconds:.2} s");
+    if out.history.is_empty() {
+        return Ok(());
+    }
     println!(
         "\n{:>6} {:>7} {:>10} {:>10} {:>10}",
         "iter", "points", "RMS", "mean", "max"

@@ -236,7 +236,7 @@ pub fn run_experiment(opt: ExperimentOpt) -> Result<()> {
             What::Table2 => {
                 let mut c = CompressConfig::default();
                 c.initial = InitialSelection::Tin;
-                let out = odetlap::compress(grid, meta, &c, &mut |_| {}).with_context(ctx)?;
+                let out = odetlap::compress_with(grid, meta, &c, &mut |_| {}).with_context(ctx)?;
                 let info = odetlap::inspect(&out.bytes)?;
                 let split = info.point_split.unwrap_or_default();
                 let (lo, hi) = grid.range().unwrap_or((0.0, 0.0));

@@ -43,7 +43,7 @@ pub fn run(opt: InfoOpt) -> Result<()> {
             "xy_bytes_alone": info.point_split.map(|s| s.0),
             "z_bytes_alone": info.point_split.map(|s| s.1),
             "total_bytes": info.total_bytes,
-            "lattice": info.lattice.map(|(sr, sc, step)| serde_json::json!({"spacing_rows": sr, "spacing_cols": sc, "value_step": step})),
+            "lattice": info.lattice.iter().map(|(sr, sc, step)| serde_json::json!({"spacing_rows": sr, "spacing_cols": sc, "value_step": step})).collect::<Vec<_>>(),
             "tiles": info.tiles.map(|(t, n)| serde_json::json!({"count": n, "size": t.size, "margin": t.margin})),
             "ratio": (cells * 2) as f64 / info.total_bytes as f64,
         });
@@ -64,10 +64,27 @@ pub fn run(opt: InfoOpt) -> Result<()> {
                 h.z_step,
                 h.scheme.number()
             );
-        } else if let Some((sr, sc, step)) = info.lattice {
+        } else if let [(sr, sc, step)] = info.lattice[..] {
             println!(
                 "parameters  R = {}, lattice every {sr}x{sc} cells, values in steps of {step}",
                 h.r
+            );
+        } else if !info.lattice.is_empty() {
+            let spacing = |f: fn(&(usize, usize, f64)) -> usize| {
+                let s = info.lattice.iter().map(f);
+                (s.clone().min().unwrap_or(0), s.max().unwrap_or(0))
+            };
+            let (lo, hi) = spacing(|t| t.0.min(t.1));
+            let steps = info.lattice.iter().map(|t| t.2);
+            let (qlo, qhi) = (
+                steps.clone().fold(f64::INFINITY, f64::min),
+                steps.fold(0.0, f64::max),
+            );
+            println!(
+                "parameters  R = {}, {} lattices every {lo} to {} cells, values in steps of {qlo} to {qhi}",
+                h.r,
+                info.lattice.len(),
+                spacing(|t| t.0.max(t.1)).1.max(hi)
             );
         } else {
             println!(

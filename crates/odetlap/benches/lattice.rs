@@ -39,13 +39,15 @@ fn stages(c: &mut Criterion) {
             .with_method(Method::Lattice(LatticeParams::default()))
             .with_max_error(10.0);
         g.bench_function("compress --max-error 10", |b| {
-            b.iter(|| black_box(odetlap::compress(&grid, &meta, &config, &mut |_| {}).unwrap()))
+            b.iter(|| {
+                black_box(odetlap::compress_with(&grid, &meta, &config, &mut |_| {}).unwrap())
+            })
         });
-        let file = odetlap::compress(&grid, &meta, &config, &mut |_| {})
+        let file = odetlap::compress_with(&grid, &meta, &config, &mut |_| {})
             .unwrap()
             .bytes;
         g.bench_function("decompress --max-error 10 file", |b| {
-            b.iter(|| black_box(odetlap::decompress(&file, &DecodeLimits::default()).unwrap()))
+            b.iter(|| black_box(odetlap::decompress_with(&file, &DecodeLimits::default()).unwrap()))
         });
         g.finish();
     }

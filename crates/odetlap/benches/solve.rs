@@ -44,7 +44,7 @@ fn solve(c: &mut Criterion) {
         b.iter(|| black_box(solver.solve(&pts).unwrap()))
     });
     let meta = RasterMeta::new(SampleType::I16);
-    let file = odetlap::compress(
+    let file = odetlap::compress_with(
         &grid,
         &meta,
         &CompressConfig::default()
@@ -55,7 +55,7 @@ fn solve(c: &mut Criterion) {
     .unwrap()
     .bytes;
     g.bench_function("decompress, 1000 points", |b| {
-        b.iter(|| black_box(odetlap::decompress(&file, &DecodeLimits::default()).unwrap()))
+        b.iter(|| black_box(odetlap::decompress_with(&file, &DecodeLimits::default()).unwrap()))
     });
     g.finish();
 }

@@ -42,9 +42,7 @@ pub fn compress(
     progress: &mut dyn FnMut(&IterationStats),
 ) -> Result<Compressed> {
     meta.validate()?;
-    if let Some(i) = grid.values().iter().position(|v| v.is_infinite()) {
-        return Err(Error::input(format!("cell {i} is infinite")));
-    }
+    grid.check_compressible()?;
     let z_step = config.z_step_for(meta.sample_type);
     let void = grid.void_mask();
     let mask = void.iter().any(|&v| v).then_some(&void[..]);
@@ -174,7 +172,8 @@ fn compress_tiled_bounded(
     })
 }
 
-/// [`compress`] with [`Method::Lattice`]: one piece, whatever the grid's size.
+/// [`compress`] with [`Method::Lattice`]: one piece, or tiles (see
+/// [`tiled`](crate::lattice::tiled)) when the grid is larger than the tiles asked for.
 fn compress_lattice(
     grid: &Grid,
     meta: &RasterMeta,
@@ -182,31 +181,38 @@ fn compress_lattice(
     params: &crate::config::LatticeParams,
     mask: Option<&[bool]>,
 ) -> Result<Compressed> {
+    use crate::lattice::search::{Job, Output, Search};
+    use crate::lattice::tiled::{plan, Tiled};
     config.validate()?;
-    if let crate::config::Tiles::Always(_) = config.tiles {
-        return Err(Error::config(
-            "the lattice method solves any grid in one piece: tiles are for the paper's method",
-        ));
-    }
     if config.stop != crate::config::StopRules::default() {
         return Err(Error::config(
             "the lattice method stops on an error bound or a byte budget, not on points, RMS or iterations",
         ));
     }
-    let job = crate::lattice::search::Job {
-        grid,
-        meta,
-        mask,
-        r: config.r,
+    let (e, budget) = (config.max_error, config.bytes);
+    let best = match plan(grid.rows(), grid.cols(), config.tiles)? {
+        None => Job {
+            grid,
+            sample_type: meta.sample_type,
+            r: config.r,
+            out: Output::File { meta, mask },
+        }
+        .run(params, e, budget)?,
+        Some(layout) => {
+            let tiled = Tiled {
+                grid,
+                meta,
+                mask,
+                r: config.r,
+                layout,
+            };
+            match budget {
+                Some(_) => tiled.run(params, e, budget)?,
+                None => tiled.each_its_own(params, e)?,
+            }
+        }
     };
-    let best = job.run(params, config.max_error, config.bytes)?;
-    let stats = verified(
-        &best.bytes,
-        grid,
-        meta.sample_type,
-        &best.stats,
-        config.max_error,
-    )?;
+    let stats = verified(&best.bytes, grid, meta.sample_type, &best.stats, e)?;
     Ok(Compressed {
         bytes: best.bytes,
         points: best.nodes,

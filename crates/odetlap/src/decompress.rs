@@ -2,14 +2,17 @@
 //! lattice), corrections added and voids restored; and the encoder's check of its own
 //! output.
 
+use crate::codec::directory::{LatticeParts, LatticeTile};
 use crate::codec::{self, DecodeLimits, Header};
 use crate::error::{Error, Result};
 use crate::grid::Grid;
+use crate::lattice::tile_values;
 use crate::layout::Rect;
 use crate::meta::{RasterMeta, SampleType};
 use crate::metrics::{compare, ErrorStats, StatsAccumulator};
 use crate::solver::Solver;
 use crate::tiles;
+use rayon::prelude::*;
 
 /// A decompressed grid with the metadata of its original.
 #[derive(Debug, Clone)]
@@ -39,8 +42,17 @@ pub(crate) fn verified(
     expected: &ErrorStats,
     bound: Option<f64>,
 ) -> Result<ErrorStats> {
-    let stats = decoded_stats(bytes, grid, sample_type)?;
-    if stats != *expected {
+    let (stats, gathered) = match &codec::read(bytes, &DecodeLimits::NONE)? {
+        parts @ codec::Parts {
+            lattice: Some(lattice),
+            ..
+        } => lattice_stats(lattice, parts, grid, sample_type)?,
+        _ => {
+            let s = decoded_stats(bytes, grid, sample_type)?;
+            (s, s)
+        }
+    };
+    if gathered != *expected {
         return Err(Error::Solver(format!(
             "the decoded file differs from the encoder's surface (max error {} against {}): not written",
             stats.max_abs, expected.max_abs
@@ -67,6 +79,9 @@ pub(crate) fn decoded_stats(
     // The encoder's own output, of a grid it has just solved in whatever size it had.
     let limits = DecodeLimits::NONE;
     let parts = codec::read(bytes, &limits)?;
+    if let Some(lattice) = &parts.lattice {
+        return Ok(lattice_stats(lattice, &parts, grid, sample_type)?.0);
+    }
     let Some((layout, tiles)) = &parts.tiles else {
         let decoded = decompress(bytes, &limits)?;
         return Ok(compare(grid, &represent(&decoded.grid, sample_type)));
@@ -99,6 +114,105 @@ pub(crate) fn decoded_stats(
         &mut |_, _| {},
     )?;
     Ok(acc.finish())
+}
+
+/// The error figures of a version-5 file against `grid`: gathered row-major (the same
+/// figures as [`compare`] on the decoded grid) and gathered tile by tile (row-major
+/// within each) and merged in tile order, as the encoder gathers them. A band of tiles
+/// is solved at a time.
+fn lattice_stats(
+    lattice: &LatticeParts,
+    parts: &codec::Parts,
+    grid: &Grid,
+    sample_type: SampleType,
+) -> Result<(ErrorStats, ErrorStats)> {
+    let cols = parts.header.cols;
+    let (mut rows, mut tiles) = (StatsAccumulator::default(), StatsAccumulator::default());
+    for band in tile_bands(lattice) {
+        let written: Vec<Vec<f64>> = band
+            .par_iter()
+            .map(|t| {
+                let void = parts.mask.as_ref().map(|m| t.rect.cut(m, cols));
+                let z = tile_values(t, parts.header.r, void.as_deref())?;
+                Ok(z.iter()
+                    .enumerate()
+                    .map(|(i, &z)| {
+                        if void.as_ref().is_some_and(|m| m[i]) {
+                            f64::NAN
+                        } else {
+                            sample_type.represent(z)
+                        }
+                    })
+                    .collect())
+            })
+            .collect::<Result<_>>()?;
+        for (t, w) in band.iter().zip(&written) {
+            let mut acc = StatsAccumulator::default();
+            for (&o, &v) in t.rect.cut(grid.values(), cols).iter().zip(w) {
+                acc.add(o, v);
+            }
+            tiles.merge(&acc);
+        }
+        let band_rows = band[0].rect;
+        for r in band_rows.r0..band_rows.r1 {
+            for (t, w) in band.iter().zip(&written) {
+                let row = &w[(r - t.rect.r0) * t.rect.cols()..][..t.rect.cols()];
+                for (c, &v) in row.iter().enumerate() {
+                    rows.add(grid.values()[r * cols + t.rect.c0 + c], v);
+                }
+            }
+        }
+    }
+    Ok((rows.finish(), tiles.finish()))
+}
+
+/// The tiles of a version-5 file in bands of one tile row (so a band's tiles are solved
+/// in parallel and no more than a band is held).
+fn tile_bands(lattice: &LatticeParts) -> Vec<&[LatticeTile]> {
+    let per_row = lattice.layout.as_ref().map_or(1, |l| l.tile_grid().1);
+    lattice.tiles.chunks(per_row).collect()
+}
+
+/// The cells of `win` of a version-5 file: each tile that reaches the window solved
+/// (a band of tiles at a time, in parallel), its cells in the window copied.
+fn lattice_window(
+    lattice: &LatticeParts,
+    parts: &codec::Parts,
+    win: Rect,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Result<Vec<f64>> {
+    let cols = parts.header.cols;
+    let bands: Vec<Vec<&LatticeTile>> = tile_bands(lattice)
+        .into_iter()
+        .map(|b| b.iter().filter(|t| t.rect.meets(&win)).collect::<Vec<_>>())
+        .filter(|b| !b.is_empty())
+        .collect();
+    let total: usize = bands.iter().map(Vec::len).sum();
+    let mut out = vec![0.0; win.rows() * win.cols()];
+    let mut done = 0;
+    for band in bands {
+        let solved: Vec<Vec<f64>> = band
+            .par_iter()
+            .map(|t| {
+                let void = parts.mask.as_ref().map(|m| t.rect.cut(m, cols));
+                tile_values(t, parts.header.r, void.as_deref())
+            })
+            .collect::<Result<_>>()?;
+        for (t, z) in band.iter().zip(solved) {
+            if t.rect == win {
+                return Ok(z);
+            }
+            let (c0, c1) = (t.rect.c0.max(win.c0), t.rect.c1.min(win.c1));
+            for r in t.rect.r0.max(win.r0)..t.rect.r1.min(win.r1) {
+                let src = (r - t.rect.r0) * t.rect.cols() + c0 - t.rect.c0;
+                let dst = (r - win.r0) * win.cols() + c0 - win.c0;
+                out[dst..dst + c1 - c0].copy_from_slice(&z[src..src + c1 - c0]);
+            }
+        }
+        done += band.len();
+        progress(done, total);
+    }
+    Ok(out)
 }
 
 /// Decodes a `.odtl` file: reads the points and solves once (tile by tile for tiled
@@ -162,11 +276,7 @@ fn decode(
         )));
     }
     let mut values = match (&parts.tiles, &parts.lattice) {
-        (_, Some(lattice)) => {
-            let solver = crate::solver::LatticeSolver::new(lattice.shape, h.r)?;
-            let all = crate::lattice::surface(&solver, lattice, h.rows, h.cols);
-            cut(all, h.cols, win, full)
-        }
+        (_, Some(lattice)) => lattice_window(lattice, &parts, win, progress)?,
         (Some((layout, tiles)), None) => {
             tiles::solve_tiles_progress(layout, h.r, tiles, win, progress)?
         }

@@ -295,7 +295,7 @@ pub(crate) fn bounded_surface(
     surface: &[f64],
     sample_type: SampleType,
     e: Option<f64>,
-) -> Result<(Option<Layer>, crate::metrics::ErrorStats)> {
+) -> Result<(Option<Layer>, crate::metrics::StatsAccumulator)> {
     let layer = match e {
         Some(e) => {
             let step = correction_step(e, sample_type, largest_magnitude(grid))?;
@@ -318,7 +318,7 @@ pub(crate) fn bounded_surface(
             },
         );
     }
-    Ok((layer, acc.finish()))
+    Ok((layer, acc))
 }
 
 #[cfg(test)]

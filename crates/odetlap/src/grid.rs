@@ -48,6 +48,27 @@ impl Grid {
         Self { rows, cols, values }
     }
 
+    /// Checks that the grid can be compressed: at least 2x2 cells, sides that fit in 32
+    /// bits, no infinite value, at least one valid cell.
+    pub(crate) fn check_compressible(&self) -> Result<()> {
+        if self.rows < 2 || self.cols < 2 {
+            return Err(Error::input(format!(
+                "grid is {}x{}; at least 2x2 cells are needed",
+                self.rows, self.cols
+            )));
+        }
+        if self.rows > u32::MAX as usize || self.cols > u32::MAX as usize {
+            return Err(Error::input("grid dimensions must fit in 32 bits"));
+        }
+        if let Some(i) = self.values.iter().position(|v| v.is_infinite()) {
+            return Err(Error::input(format!("cell {i} is infinite")));
+        }
+        if self.valid_count() == 0 {
+            return Err(Error::input("every cell is void (nodata)"));
+        }
+        Ok(())
+    }
+
     /// Number of rows.
     pub fn rows(&self) -> usize {
         self.rows

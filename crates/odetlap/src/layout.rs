@@ -86,6 +86,14 @@ impl Rect {
     pub fn holds(&self, r: usize, c: usize) -> bool {
         (self.r0..self.r1).contains(&r) && (self.c0..self.c1).contains(&c)
     }
+    /// Its cells of `all`, a row-major grid `cols` wide, row-major.
+    pub(crate) fn cut<T: Copy>(&self, all: &[T], cols: usize) -> Vec<T> {
+        let mut out = Vec::with_capacity(self.rows() * self.cols());
+        for r in self.r0..self.r1 {
+            out.extend_from_slice(&all[r * cols + self.c0..r * cols + self.c1]);
+        }
+        out
+    }
 }
 
 /// The tiles of one grid.

@@ -5,18 +5,33 @@
 //!
 //! A grid is represented by a small set of stored points; the decoder rebuilds every
 //! cell as the least-squares solution of "each cell is the mean of its neighbours" (weight
-//! R) and "each stored point keeps its elevation". The encoder picks the points: an
-//! initial set, then repeatedly the cells of largest error.
+//! R) and "each stored point keeps its elevation". The paper's encoder picks the points:
+//! an initial set, then repeatedly the cells of largest error; the lattice method fits
+//! the values of a regular lattice and bounds the error with a correction layer.
+//!
+//! The simple API: a grid and a [`Target`] in, bytes out.
 //!
 //! ```
-//! use odetlap::{compress, decompress, CompressConfig, DecodeLimits, Grid, RasterMeta, SampleType};
+//! use odetlap::{compress, decompress, Config, Grid, SampleType, Target};
+//!
+//! let grid = Grid::from_fn(40, 50, |r, c| (100.0 + 30.0 * (r as f64 / 7.0).sin() * (c as f64 / 9.0).cos()).round());
+//! let config = Config::new(Target::MaxError(2.0)).with_sample_type(SampleType::I16);
+//! let bytes = compress(&grid, &config).unwrap();
+//! let back = decompress(&bytes).unwrap();
+//! assert!(grid.values().iter().zip(back.values()).all(|(a, b)| (a - b).abs() <= 2.0));
+//! ```
+//!
+//! The detailed API: every setting, the progress of the loop, the error measured.
+//!
+//! ```
+//! use odetlap::{compress_with, decompress_with, CompressConfig, DecodeLimits, Grid, RasterMeta, SampleType};
 //!
 //! let grid = Grid::from_fn(40, 50, |r, c| (100.0 + 30.0 * (r as f64 / 7.0).sin() * (c as f64 / 9.0).cos()).round());
 //! let meta = RasterMeta::new(SampleType::I16);
 //! let config = CompressConfig::default().with_points(200);
-//! let out = compress(&grid, &meta, &config, &mut |_| {}).unwrap();
+//! let out = compress_with(&grid, &meta, &config, &mut |_| {}).unwrap();
 //! assert_eq!(out.points, 200);
-//! let back = decompress(&out.bytes, &DecodeLimits::default()).unwrap();
+//! let back = decompress_with(&out.bytes, &DecodeLimits::default()).unwrap();
 //! assert_eq!((back.grid.rows(), back.grid.cols()), (40, 50));
 //! ```
 //!
@@ -25,6 +40,8 @@
 
 #![deny(missing_docs)]
 
+/// The simple API: `compress(&grid, &config)`, `decompress(&bytes)`.
+mod api;
 /// The `.odtl` container: header, sections, point schemes, limits.
 pub mod codec;
 /// `compress`: the method a configuration asks for, its file checked.
@@ -66,14 +83,16 @@ pub mod terrain;
 /// Tiled compression of large grids.
 pub mod tiles;
 
+pub use api::{compress, decompress, Config, Target};
 pub use codec::{decode_points, inspect, DecodeLimits, FileInfo, Header, PointScheme};
-pub use compress::{compress, Compressed};
+pub use compress::{compress as compress_with, Compressed};
 pub use config::{
     CompressConfig, FitParams, InitialSelection, LatticeParams, LoopSolves, Method, StopRules,
     Tiles,
 };
 pub use decompress::{
-    decompress, decompress_window, decompress_with_progress, represent, Decompressed,
+    decompress as decompress_with, decompress_window, decompress_with_progress, represent,
+    Decompressed,
 };
 pub use error::{Error, Result};
 pub use grid::Grid;

@@ -70,6 +70,15 @@ impl StatsAccumulator {
         self.cells += 1;
     }
 
+    /// Adds the cells of `other` (gathered apart, e.g. on another tile): the figures of
+    /// both sets of cells, as if `other`'s had been added after these.
+    pub fn merge(&mut self, other: &StatsAccumulator) {
+        self.sum_sq += other.sum_sq;
+        self.sum_abs += other.sum_abs;
+        self.max_abs = self.max_abs.max(other.max_abs);
+        self.cells += other.cells;
+    }
+
     /// The figures so far.
     pub fn finish(&self) -> ErrorStats {
         if self.cells == 0 {

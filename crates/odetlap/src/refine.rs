@@ -61,20 +61,8 @@ pub struct Refinement {
 /// the number of initial points (capped at the point budget).
 pub(crate) fn check_input(grid: &Grid, config: &CompressConfig) -> Result<(StopRules, usize)> {
     config.validate()?;
-    if grid.rows() < 2 || grid.cols() < 2 {
-        return Err(Error::input(format!(
-            "grid is {}x{}; at least 2x2 cells are needed",
-            grid.rows(),
-            grid.cols()
-        )));
-    }
-    if grid.rows() > u32::MAX as usize || grid.cols() > u32::MAX as usize {
-        return Err(Error::input("grid dimensions must fit in 32 bits"));
-    }
+    grid.check_compressible()?;
     let valid = grid.valid_count();
-    if valid == 0 {
-        return Err(Error::input("every cell is void (nodata)"));
-    }
     let stop = config.stop.effective();
     if let Some(n) = stop.points {
         if n > valid {

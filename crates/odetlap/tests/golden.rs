@@ -35,7 +35,7 @@ fn check(name: &str, make: impl FnOnce() -> Vec<u8>) {
     );
     if std::env::var_os("ODETLAP_BLESS").is_some() && !file.exists() {
         let bytes = make();
-        let d = decompress(&bytes, &DecodeLimits::default()).unwrap();
+        let d = decompress_with(&bytes, &DecodeLimits::default()).unwrap();
         let text: String = d.grid.values().iter().map(|v| format!("{v:e}\n")).collect();
         std::fs::write(&file, &bytes).unwrap();
         std::fs::write(&expected, text).unwrap();
@@ -46,7 +46,7 @@ fn check(name: &str, make: impl FnOnce() -> Vec<u8>) {
         .lines()
         .map(|l| l.parse().unwrap())
         .collect();
-    let got = decompress(&bytes, &DecodeLimits::default()).unwrap();
+    let got = decompress_with(&bytes, &DecodeLimits::default()).unwrap();
     assert_eq!(got.grid.len(), want.len());
     for (i, (a, b)) in got.grid.values().iter().zip(&want).enumerate() {
         assert!(
@@ -63,7 +63,7 @@ fn version_1_file_decodes_as_written() {
             nodata: Some(-32768.0),
             ..RasterMeta::new(SampleType::I16)
         };
-        compress(
+        compress_with(
             &grid(24, 30),
             &meta,
             &CompressConfig::default().with_points(80),
@@ -86,7 +86,7 @@ fn version_2_tiled_file_decodes_as_written() {
         let c = CompressConfig::default()
             .with_points(200)
             .with_tiles(TILES16);
-        compress(&grid(40, 50), &meta, &c, &mut |_| {})
+        compress_with(&grid(40, 50), &meta, &c, &mut |_| {})
             .unwrap()
             .bytes
     });
@@ -106,7 +106,7 @@ fn version_3_fitted_file_with_corrections_decodes_as_written() {
         let c = CompressConfig::default()
             .with_method(Method::Fitted(p))
             .with_max_error(3.0);
-        compress(&grid(24, 30), &meta, &c, &mut |_| {})
+        compress_with(&grid(24, 30), &meta, &c, &mut |_| {})
             .unwrap()
             .bytes
     });
@@ -123,7 +123,7 @@ fn tiled_with_corrections() -> Vec<u8> {
     let c = CompressConfig::default()
         .with_tiles(TILES16)
         .with_max_error(2.0);
-    compress(&grid(40, 50), &meta, &c, &mut |_| {})
+    compress_with(&grid(40, 50), &meta, &c, &mut |_| {})
         .unwrap()
         .bytes
 }
@@ -149,7 +149,7 @@ fn version_4_tiled_file_decodes_as_written() {
         let c = CompressConfig::default()
             .with_points(300)
             .with_tiles(TILES16);
-        compress(&grid(530, 17), &meta, &c, &mut |_| {})
+        compress_with(&grid(530, 17), &meta, &c, &mut |_| {})
             .unwrap()
             .bytes
     });
@@ -183,7 +183,7 @@ fn version_1_float_file_decodes_as_written() {
             }],
             ..RasterMeta::new(SampleType::F32)
         };
-        compress(
+        compress_with(
             &grid,
             &meta,
             &CompressConfig::default().with_points(70),
@@ -212,7 +212,7 @@ fn version_5_lattice_file_with_corrections_decodes_as_written() {
                     .with_value_step(4.0),
             ))
             .with_max_error(3.0);
-        compress(&grid(29, 33), &meta, &config, &mut |_| {})
+        compress_with(&grid(29, 33), &meta, &config, &mut |_| {})
             .unwrap()
             .bytes
     });

@@ -22,6 +22,56 @@ fn lattice_bounds_hold_on_the_real_dems() {
     ] {
         bounds_hold(&data.join(file), bounds, &["--method", "lattice"]);
     }
+    // Tiles of the user's size (without a margin: lattice tiles have none).
+    bounds_hold(
+        &data.join("voids/N22W160.tif"),
+        &[10.0],
+        &["--tiles", "300"],
+    );
+}
+
+#[test]
+fn lattice_tiles_hold_the_bound_and_show_in_info() {
+    let dir = Dir::new();
+    let mut grid = odetlap::represent(
+        &odetlap::synthetic::fractal_terrain(70, 90, 300.0, 4),
+        odetlap::SampleType::I16,
+    );
+    for c in 0..90 {
+        grid.values_mut()[35 * 90 + c] = f64::NAN;
+    }
+    let raster = odetlap_raster::Raster {
+        grid,
+        meta: odetlap::RasterMeta {
+            nodata: Some(-32768.0),
+            ..odetlap::RasterMeta::new(odetlap::SampleType::I16)
+        },
+    };
+    let input = dir.write_raster("t.tif", &raster);
+    let out = dir.path("t.odtl");
+    ok(args![
+        "compress",
+        &input,
+        "-o",
+        &out,
+        "--max-error",
+        "3",
+        "--tiles",
+        "32"
+    ]);
+    let info = ok(args!["info", &out]);
+    // 3 x 3 tiles of at most 32 cells, margin 0.
+    assert!(
+        info.contains("tiles       9, cores of about 32 cells a side, margin 0"),
+        "{info}"
+    );
+    assert!(info.contains("9 lattices every"), "{info}");
+    let back_path = dir.path("back.tif");
+    ok(args!["decompress", &out, "-o", &back_path]);
+    let back = read_raster(&back_path);
+    assert_eq!(back.grid.void_mask(), raster.grid.void_mask());
+    let (_, _, max) = errors(&raster, &back);
+    assert!(max <= 3.0, "max error {max}");
 }
 
 #[test]
@@ -40,7 +90,7 @@ fn lattice_flags_it_cannot_honour_are_refused() {
     for (extra, needle) in [
         (&["--lattice", "4"][..], "odd"),
         (&["--lattice", "4.5"], "odd"),
-        (&["--tiles", "64"], "one piece"),
+        (&["--tiles", "16,4"], "margin must be 0"),
         (&["--points", "300"], "not on points"),
         (&["--value-step", "0"], "value step"),
     ] {

@@ -1,6 +1,8 @@
 //! The shared DEM corpus through the CLI (skipped without `ODETLAP_DATA`): round trips
 //! keep shape, georeferencing and nodata cells; figures are recomputed from the decoded
-//! file; the default run on the six 400x400 tiles stays within 3,400 bytes.
+//! file; the paper's default run on the six 400x400 tiles stays within 3,400 bytes, and
+//! the default run (no flags: the lattice method within 1% of the elevation range)
+//! holds its bound.
 
 use crate::util::*;
 use odetlap::SampleType;
@@ -9,6 +11,11 @@ use std::path::Path;
 /// Compresses `input` with `flags`, decompresses to `ext`, and checks the round trip.
 /// Returns (bytes, RMS).
 fn round_trip(input: &Path, flags: &[&str], ext: &str) -> (u64, f64) {
+    round_trip_out(input, flags, ext).0
+}
+
+/// [`round_trip`], also returning what `compress` printed and the largest error.
+fn round_trip_out(input: &Path, flags: &[&str], ext: &str) -> ((u64, f64), String, f64) {
     let dir = Dir::new();
     let odtl = dir.path("x.odtl");
     let mut args = args!["compress", input, "-o", odtl, "-q"];
@@ -47,17 +54,29 @@ fn round_trip(input: &Path, flags: &[&str], ext: &str) -> (u64, f64) {
         field(&out, "error", "RMS"),
         "{name}: eval agrees"
     );
-    (std::fs::metadata(&odtl).unwrap().len(), rms)
+    ((std::fs::metadata(&odtl).unwrap().len(), rms), out, max)
 }
 
-/// The default run (1000 points) on one of the six shared 400x400 tiles.
+/// The paper's default run (`--method paper`: 1000 points) and the default run (no
+/// flags) on one of the six shared 400x400 tiles.
 fn default_tile(tile: &str) {
     let Some(data) = data_dir(&format!("tile_{tile}_default_run")) else {
         return;
     };
-    let (bytes, rms) = round_trip(&data.join(format!("tiles400/{tile}.tif")), &[], "tif");
+    let input = data.join(format!("tiles400/{tile}.tif"));
+    let (bytes, rms) = round_trip(&input, &["--method", "paper"], "tif");
     assert!(bytes <= 3400, "{tile}: {bytes} bytes");
     assert!(rms < 30.0, "{tile}: RMS {rms}");
+    let ((bytes, _), out, max) = round_trip_out(&input, &[], "tif");
+    let original = read_raster(&input);
+    let (lo, hi) = original.grid.range().unwrap();
+    let bound = (hi - lo) * odetlap::Config::DEFAULT_RANGE_FRACTION;
+    assert!(max <= bound, "{tile}: max error {max} over {bound}");
+    assert!(
+        out.contains(&format!("target max error {bound} (the default")),
+        "{out}"
+    );
+    assert!(bytes < 20_000, "{tile}: {bytes} bytes");
 }
 
 #[test]

@@ -7,6 +7,7 @@
 
 mod bytes;
 pub(crate) mod corrections;
+pub(crate) mod directory;
 mod entropy;
 pub(crate) mod fitted;
 mod georef;
@@ -38,16 +39,11 @@ pub const VERSION_FITTED: u16 = 3;
 /// tiles' point streams grouped (several tiles to one compressed stream, `TGRP`).
 pub const VERSION_GROUPED: u16 = 4;
 /// Format version of files whose grid is held by tiles with typed payloads (a tile
-/// directory `TDIR` and the payloads `TDAT`); this release writes one tile, a
-/// block-centred lattice of fitted values (payload kind 1), and an optional correction
-/// layer.
+/// directory `TDIR` and the payloads `TDAT`, see `docs/format.md`): block-centred lattices
+/// of fitted values, each with an optional correction layer.
 pub const VERSION_TILES: u16 = 5;
 /// Versions this release reads.
 const READS: &str = "1, 2, 3, 4, 5";
-/// Version 5 tile directory: the layout kind of a grid held by one tile.
-const LAYOUT_WHOLE: u8 = 0;
-/// Version 5 payload kind: a block-centred lattice ([`lattice`]).
-const PAYLOAD_LATTICE: u8 = 1;
 /// Version 4 puts the tiles of a square of about this many cells a side into one stream:
 /// each stream of its own costs about 200 bytes of bzip2 tables and headers, so 1,120
 /// 64-cell tiles of the GEBCO DEM took 221 KB more than their points alone.
@@ -138,9 +134,10 @@ pub struct FileInfo {
     pub total_bytes: usize,
     /// For a tiled file: the tiling and the number of tiles.
     pub tiles: Option<(Tiling, usize)>,
-    /// For a lattice file (version 5): cells between lattice rows and columns, and the
-    /// quantisation step of the node values.
-    pub lattice: Option<(usize, usize, f64)>,
+    /// For a lattice file (version 5), per tile holding a lattice, in row-major order: cells between
+    /// lattice rows and columns, and the quantisation step of the node values (empty for
+    /// other versions).
+    pub lattice: Vec<(usize, usize, f64)>,
 }
 
 /// A decoded file before the solve.
@@ -156,8 +153,8 @@ pub(crate) struct Parts {
     pub tiles: Option<(Layout, Vec<PointSet>)>,
     /// For a version-3 file with a correction layer: the step and one multiple per cell.
     pub corrections: Option<(f64, Vec<i64>)>,
-    /// For a version-5 file: the lattice of its one tile.
-    pub lattice: Option<lattice::LatticeValues>,
+    /// For a version-5 file: its tiles.
+    pub lattice: Option<directory::LatticeParts>,
 }
 
 /// What a file stores: one point set, or one per tile.
@@ -177,6 +174,9 @@ pub(crate) enum Content<'a> {
         &'a lattice::LatticeValues,
         Option<(f64, &'a [i64], corrections::Model)>,
     ),
+    /// Version 5: an even grid of tiles, each a lattice with or without its own
+    /// correction layer.
+    LatticeTiles(&'a Layout, &'a [directory::TilePayload]),
 }
 
 /// Writes a version-1 file (whole), a version-3 file (fitted) or a version-4 file (tiled).
@@ -228,14 +228,10 @@ pub(crate) fn write(
             (VERSION_GROUPED, tiles.iter().map(PointSet::len).sum())
         }
         Content::Lattice(values, corrections) => {
-            let payload = lattice::encode_lattice(values);
-            let mut dir = Writer::default();
-            dir.u8(LAYOUT_WHOLE);
-            dir.varint(1);
-            dir.u8(PAYLOAD_LATTICE);
-            dir.varint(payload.len() as u64);
-            sections.push((TAG_TILE_DIR, dir.buf));
-            sections.push((TAG_TILE_DATA, payload));
+            let payload = directory::tile_payload(values, None, cols, mask);
+            let (dir, data) = directory::encode(None, &[payload]);
+            sections.push((TAG_TILE_DIR, dir));
+            sections.push((TAG_TILE_DATA, data));
             if let Some((step, k, model)) = corrections {
                 sections.push((
                     TAG_CORRECTIONS,
@@ -243,6 +239,12 @@ pub(crate) fn write(
                 ));
             }
             (VERSION_TILES, values.values.len())
+        }
+        Content::LatticeTiles(layout, tiles) => {
+            let (dir, data) = directory::encode(Some(layout), tiles);
+            sections.push((TAG_TILE_DIR, dir));
+            sections.push((TAG_TILE_DATA, data));
+            (VERSION_TILES, tiles.iter().map(|t| t.nodes).sum())
         }
     };
 
@@ -444,29 +446,41 @@ pub(crate) fn read(bytes: &[u8], limits: &DecodeLimits) -> Result<Parts> {
     let (points, tiles) = if header.version == VERSION_TILES {
         let dir = find(TAG_TILE_DIR).ok_or_else(|| Error::corrupt("no TDIR section"))?;
         let data = find(TAG_TILE_DATA).ok_or_else(|| Error::corrupt("no TDAT section"))?;
-        let values = decode_tile_directory(&header, dir, data)?;
-        if values.values.len() != header.points {
+        let parts = directory::decode(&header, dir, data, find(TAG_CORRECTIONS))?;
+        let nodes: usize = parts.tiles.iter().map(|t| t.nodes()).sum();
+        if nodes != header.points {
             return Err(Error::corrupt(format!(
-                "the lattice has {} nodes, the header {} points",
-                values.values.len(),
+                "the lattices have {nodes} nodes, the header {} points",
                 header.points
             )));
         }
         // The nodes inside the raster, as points (for pictures and `decode_points`).
-        let s = values.shape;
-        let mut cells = Vec::new();
-        let mut quantised = Vec::new();
-        for i in 0..s.mr {
-            for j in 0..s.mc {
-                let (r, c) = s.node_cell(i, j);
-                if r < header.rows && c < header.cols {
-                    cells.push(r * header.cols + c);
-                    quantised.push(values.values[i * s.mc + j]);
+        let mut all: Vec<(usize, i64)> = Vec::new();
+        for t in &parts.tiles {
+            let Some(v) = &t.values else { continue };
+            let s = v.shape;
+            for i in 0..s.mr {
+                for j in 0..s.mc {
+                    let (r, c) = s.node_cell(i, j);
+                    if r < t.rect.rows() && c < t.rect.cols() {
+                        all.push((
+                            (t.rect.r0 + r) * header.cols + t.rect.c0 + c,
+                            v.values[i * s.mc + j],
+                        ));
+                    }
                 }
             }
         }
-        let points = PointSet::new(cells, quantised, values.step)?;
-        lattice = Some(values);
+        all.sort_unstable_by_key(|p| p.0);
+        // One value step for the point set: the first lattice's (the tiles may differ).
+        let step = parts
+            .tiles
+            .iter()
+            .find_map(|t| t.values.as_ref().map(|v| v.step))
+            .unwrap_or(1.0);
+        let (cells, quantised) = all.into_iter().unzip();
+        let points = PointSet::new(cells, quantised, step)?;
+        lattice = Some(parts);
         (points, None)
     } else if tiled {
         let dir = find(TAG_TILES).ok_or_else(|| Error::corrupt("no TILE section"))?;
@@ -517,13 +531,8 @@ pub(crate) fn read(bytes: &[u8], limits: &DecodeLimits) -> Result<Parts> {
         }
     }
     let corrections = match (find(TAG_CORRECTIONS), &lattice) {
-        (Some(p), Some(lattice)) => Some(corrections::decode(
-            p,
-            header.rows,
-            header.cols,
-            mask.as_deref(),
-            lattice,
-        )?),
+        // Version 5: each tile holds its layer.
+        (_, Some(_)) => None,
         (Some(p), None) => Some(fitted::decode_corrections(
             p,
             header.rows,
@@ -545,38 +554,6 @@ pub(crate) fn read(bytes: &[u8], limits: &DecodeLimits) -> Result<Parts> {
         points,
         tiles,
     })
-}
-
-/// The lattice of a version-5 file from its `TDIR` directory and `TDAT` payloads: this
-/// release reads the one-tile layout with a lattice payload.
-fn decode_tile_directory(
-    header: &Header,
-    dir: &[u8],
-    data: &[u8],
-) -> Result<lattice::LatticeValues> {
-    let mut r = Reader::new(dir, "TDIR section");
-    let layout = r.u8()?;
-    if layout != LAYOUT_WHOLE {
-        return Err(Error::corrupt(format!("tile layout kind {layout} unknown")));
-    }
-    let count = r.varint()?;
-    if count != 1 {
-        return Err(Error::corrupt(format!(
-            "a one-tile layout with {count} tiles"
-        )));
-    }
-    let kind = r.u8()?;
-    if kind != PAYLOAD_LATTICE {
-        return Err(Error::corrupt(format!("tile payload kind {kind} unknown")));
-    }
-    let len = r.varint()?;
-    if len != data.len() as u64 || r.remaining() != 0 {
-        return Err(Error::corrupt(format!(
-            "the tile directory gives {len} payload bytes, TDAT holds {}",
-            data.len()
-        )));
-    }
-    lattice::decode_lattice(data, header.rows, header.cols)
 }
 
 /// The version-2 `TILE` directory and `TPTS` streams: each tile's points in core-local
@@ -894,11 +871,19 @@ pub fn inspect(bytes: &[u8]) -> Result<FileInfo> {
         .then(|| scheme::split_sizes(&parts.points, parts.header.cols, parts.header.scheme)),
         georef_tags: parts.georef.len(),
         total_bytes: bytes.len(),
-        tiles: parts.tiles.as_ref().map(|(l, _)| (l.tiling(), l.count())),
-        lattice: parts
-            .lattice
+        tiles: parts
+            .tiles
             .as_ref()
-            .map(|l| (l.shape.sr, l.shape.sc, l.step)),
+            .map(|(l, _)| l)
+            .or(parts.lattice.as_ref().and_then(|l| l.layout.as_ref()))
+            .map(|l| (l.tiling(), l.count())),
+        lattice: parts.lattice.as_ref().map_or(Vec::new(), |l| {
+            l.tiles
+                .iter()
+                .filter_map(|t| t.values.as_ref())
+                .map(|v| (v.shape.sr, v.shape.sc, v.step))
+                .collect()
+        }),
         header: parts.header,
         sections: parts.sections,
     })

@@ -12,7 +12,9 @@
 //! data), and it costs four transforms of the grid.
 
 pub(crate) mod search;
+pub(crate) mod tiled;
 
+use crate::codec::directory::LatticeTile;
 use crate::codec::lattice::LatticeValues;
 use crate::error::{Error, Result};
 use crate::grid::Grid;
@@ -120,6 +122,26 @@ pub(crate) fn surface(
     out
 }
 
+/// The decoded values of `tile`'s cells (row-major): its lattice's surface plus its
+/// correction layer, NaN everywhere for a tile of voids; `void` is the tile's mask.
+pub(crate) fn tile_values(tile: &LatticeTile, r: f64, void: Option<&[bool]>) -> Result<Vec<f64>> {
+    let (rows, cols) = (tile.rect.rows(), tile.rect.cols());
+    let Some(values) = &tile.values else {
+        if void.is_some_and(|m| m.iter().all(|&v| v)) {
+            return Ok(vec![f64::NAN; rows * cols]);
+        }
+        return Err(Error::corrupt("a tile of voids holds valid cells"));
+    };
+    let solver = LatticeSolver::new(values.shape, r)?;
+    let mut z = surface(&solver, values, rows, cols);
+    if let Some((step, k)) = tile.layer(void)? {
+        for (v, &k) in z.iter_mut().zip(&k) {
+            *v += step * k as f64;
+        }
+    }
+    Ok(z)
+}
+
 /// The fitted values of `fitted` as multiples of `step`.
 ///
 /// # Errors
@@ -152,7 +174,7 @@ fn filled(grid: &Grid, nr: usize, nc: usize) -> Result<(Vec<f64>, Vec<bool>)> {
     let (rows, cols) = (grid.rows(), grid.cols());
     let g = grid.values();
     if grid.valid_count() == 0 {
-        return Err(Error::input("the grid has no valid cell"));
+        return Err(Error::input("every cell is void (nodata)"));
     }
     // Voids: the mean of linear interpolation along the row and along the column, each
     // between the nearest valid cells (held constant past the last one).

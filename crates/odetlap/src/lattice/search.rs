@@ -1,34 +1,84 @@
-//! The lattice method's encoder: one file for a spacing and a value step, and the
-//! searches over both for the smallest file within an error bound or the smallest error
-//! within a byte budget.
+//! The lattice method's encoder: one file (or one tile) for a spacing and a value step,
+//! and the searches over both for the smallest file within an error bound or the smallest
+//! error within a byte budget.
 //!
-//! Every candidate is a complete file whose error is measured as decompression will
-//! write it (the surface the decoder solves, corrections added, rounded to the raster's
-//! type), so the search compares what users get.
+//! Every candidate is complete and its error is measured as decompression will write it
+//! (the surface the decoder solves, corrections added, rounded to the raster's type), so
+//! the search compares what users get. The searches run on any [`Candidates`]: one
+//! piece ([`Job`]) or a tiled grid whose tiles share the spacing and the step
+//! ([`Tiled`](super::tiled::Tiled)).
 
 use super::{fit_robust, quantise, surface, Fitted};
 use crate::codec::corrections::Model;
+use crate::codec::directory::{self, TilePayload};
 use crate::codec::{self, Content, PointScheme};
 use crate::config::LatticeParams;
 use crate::error::{Error, Result};
 use crate::fit::bounded_surface;
 use crate::grid::Grid;
-use crate::meta::RasterMeta;
+use crate::meta::{RasterMeta, SampleType};
 use crate::metrics::{ErrorStats, StatsAccumulator};
 
-/// One encoding: the file, its lattice and its error as decoded.
+/// One encoding: the file (or the tile's payload), its nodes and its error as decoded.
 pub(crate) struct Encoded {
     pub bytes: Vec<u8>,
+    /// For a tile: its payload kind.
+    pub kind: u8,
     pub nodes: usize,
+    /// The error figures so far (merged over the tiles of a tiled grid).
+    pub acc: StatsAccumulator,
     pub stats: ErrorStats,
 }
 
-/// What every candidate of one compression shares.
+impl Encoded {
+    /// The tile payload it holds.
+    pub(crate) fn payload(self) -> TilePayload {
+        TilePayload {
+            kind: self.kind,
+            bytes: self.bytes,
+            nodes: self.nodes,
+        }
+    }
+}
+
+/// What a candidate is written as.
+#[derive(Clone, Copy)]
+pub(crate) enum Output<'a> {
+    /// A whole file of one tile.
+    File {
+        meta: &'a RasterMeta,
+        mask: Option<&'a [bool]>,
+    },
+    /// A tile's payload; `void` is the tile's mask.
+    Tile { void: Option<&'a [bool]> },
+}
+
+/// What every candidate of one piece (a grid or a tile) shares.
 pub(crate) struct Job<'a> {
     pub grid: &'a Grid,
-    pub meta: &'a RasterMeta,
-    pub mask: Option<&'a [bool]>,
+    pub sample_type: SampleType,
     pub r: f64,
+    pub out: Output<'a>,
+}
+
+/// What a search needs of the grid it encodes: fits per spacing, and complete candidates
+/// from a fit, a value step and an optional error bound.
+pub(crate) trait Candidates {
+    /// The lattice fitted at one spacing.
+    type Fit;
+    /// The fit at `spacing` for files within `e` (Huber-robust under a bound).
+    fn fit(&self, spacing: usize, e: Option<f64>) -> Result<Self::Fit>;
+    /// The candidate of `fit` at value step `step`, with a correction layer bringing every
+    /// valid cell within `e` when given.
+    fn encode(&self, fit: &Self::Fit, step: f64, e: Option<f64>) -> Result<Encoded>;
+    /// The error of the unquantised fit over the valid cells.
+    fn fit_error(&self, fit: &Self::Fit) -> StatsAccumulator;
+    /// The raster's sample type.
+    fn sample_type(&self) -> SampleType;
+    /// Rows and columns of the grid.
+    fn shape(&self) -> (usize, usize);
+    /// Valid cells.
+    fn valid_count(&self) -> usize;
 }
 
 /// The best candidate so far (lowest score) and how many in a row have not beaten it.
@@ -61,39 +111,46 @@ const HUBER_ROUNDS: usize = 4;
 /// Spacings tried by the searches, finest first.
 const SPACINGS: [usize; 12] = [3, 5, 7, 9, 11, 13, 15, 19, 23, 27, 33, 41];
 
-impl Job<'_> {
-    /// The fit for a file within error `e`: Huber-robust at `e/2` ([`HUBER_ROUNDS`]
-    /// rounds), or the plain fit without a bound.
-    fn fit_for(&self, spacing: usize, e: Option<f64>) -> Result<Fitted> {
+impl Candidates for Job<'_> {
+    type Fit = Fitted;
+
+    /// Huber-robust at `e/2` ([`HUBER_ROUNDS`] rounds) under a bound, else the plain fit.
+    fn fit(&self, spacing: usize, e: Option<f64>) -> Result<Fitted> {
         let robust = e.filter(|&e| e > 0.0).map(|e| (e / 2.0, HUBER_ROUNDS));
         fit_robust(self.grid, (spacing, spacing), self.r, robust)
     }
 
-    /// The file of `fitted` at value step `step`, with a correction layer bringing every
-    /// valid cell within `e` when given.
-    pub(crate) fn encode(&self, fitted: &Fitted, step: f64, e: Option<f64>) -> Result<Encoded> {
+    fn encode(&self, fitted: &Fitted, step: f64, e: Option<f64>) -> Result<Encoded> {
         let (rows, cols) = (self.grid.rows(), self.grid.cols());
         let lattice = quantise(fitted, step)?;
         let z = surface(&fitted.solver, &lattice, rows, cols);
-        let (layer, stats) = bounded_surface(self.grid, &z, self.meta.sample_type, e)?;
-        let file = |model: Model| {
-            codec::write(
-                (rows, cols),
-                self.r,
-                self.meta,
-                self.mask,
-                Content::Lattice(&lattice, layer.as_ref().map(|(s, k)| (*s, &k[..], model))),
-                PointScheme::default(),
-                1.0,
-            )
+        let (layer, acc) = bounded_surface(self.grid, &z, self.sample_type, e)?;
+        let write = |model: Model| {
+            let layer = layer.as_ref().map(|(s, k)| (*s, &k[..], model));
+            match self.out {
+                Output::File { meta, mask } => TilePayload {
+                    kind: directory::PAYLOAD_LATTICE,
+                    bytes: codec::write(
+                        (rows, cols),
+                        self.r,
+                        meta,
+                        mask,
+                        Content::Lattice(&lattice, layer),
+                        PointScheme::default(),
+                        1.0,
+                    ),
+                    nodes: lattice.values.len(),
+                },
+                Output::Tile { void } => directory::tile_payload(&lattice, layer, cols, void),
+            }
         };
         // The layer's contexts: whichever codes it smaller (the far ones pay on large
         // grids, the near ones learn faster on small ones).
-        let bytes = match layer {
-            None => file(Model::Near),
+        let p = match layer {
+            None => write(Model::Near),
             Some(_) => {
-                let (near, far) = (file(Model::Near), file(Model::NearFar));
-                if far.len() < near.len() {
+                let (near, far) = (write(Model::Near), write(Model::NearFar));
+                if far.bytes.len() < near.bytes.len() {
                     far
                 } else {
                     near
@@ -101,14 +158,15 @@ impl Job<'_> {
             }
         };
         Ok(Encoded {
-            bytes,
-            nodes: lattice.values.len(),
-            stats,
+            bytes: p.bytes,
+            kind: p.kind,
+            nodes: p.nodes,
+            stats: acc.finish(),
+            acc,
         })
     }
 
-    /// The RMS error of the unquantised fit over the valid cells.
-    fn fitted_rms(&self, fitted: &Fitted) -> f64 {
+    fn fit_error(&self, fitted: &Fitted) -> StatsAccumulator {
         let z = fitted.solver.decode(&fitted.values);
         let nc = fitted.solver.shape().cols();
         let cols = self.grid.cols();
@@ -123,23 +181,37 @@ impl Job<'_> {
                 },
             );
         }
-        acc.finish().rms
+        acc
     }
 
-    /// A value step for `fitted` when none is given and nothing is searched: twice the
-    /// fit's RMS error (so quantisation adds little error), at least one unit for
-    /// integer rasters.
-    fn default_step(&self, fitted: &Fitted) -> f64 {
-        let floor = if self.meta.sample_type.is_integer() {
-            1.0
-        } else {
-            1e-3
-        };
-        (2.0 * self.fitted_rms(fitted)).max(floor)
+    fn sample_type(&self) -> SampleType {
+        self.sample_type
     }
 
+    fn shape(&self) -> (usize, usize) {
+        (self.grid.rows(), self.grid.cols())
+    }
+
+    fn valid_count(&self) -> usize {
+        self.grid.valid_count()
+    }
+}
+
+/// A value step for `fit` when none is given and nothing is searched: twice the fit's
+/// RMS error (so quantisation adds little error), at least one unit for integer rasters.
+fn default_step<C: Candidates>(job: &C, fit: &C::Fit) -> f64 {
+    let floor = if job.sample_type().is_integer() {
+        1.0
+    } else {
+        1e-3
+    };
+    (2.0 * job.fit_error(fit).finish().rms).max(floor)
+}
+
+/// The searches, on one piece or a tiled grid.
+pub(crate) trait Search: Candidates + Sized {
     /// The file `params` and the bound `e` (and the byte budget) ask for.
-    pub(crate) fn run(
+    fn run(
         &self,
         params: &LatticeParams,
         e: Option<f64>,
@@ -151,20 +223,20 @@ impl Job<'_> {
         match (params.spacing, e) {
             (Some(_), _) | (None, None) => {
                 let s = params.spacing.unwrap_or(LatticeParams::DEFAULT_SPACING);
-                let fitted = self.fit_for(s, e)?;
+                let fitted = self.fit(s, e)?;
                 match (params.value_step, e) {
                     (Some(q), _) => self.encode(&fitted, q, e),
                     (None, Some(e)) => self.best_step_within(&fitted, e),
-                    (None, None) => self.encode(&fitted, self.default_step(&fitted), None),
+                    (None, None) => self.encode(&fitted, default_step(self, &fitted), None),
                 }
             }
             (None, Some(e)) => {
                 let mut best = Best::default();
                 for s in SPACINGS {
-                    if s > 2 * self.grid.rows().max(self.grid.cols()) {
+                    if s > 2 * side(self) {
                         break;
                     }
-                    let fitted = self.fit_for(s, Some(e))?;
+                    let fitted = self.fit(s, Some(e))?;
                     let c = match params.value_step {
                         Some(q) => self.encode(&fitted, q, Some(e))?,
                         None => self.best_step_within(&fitted, e)?,
@@ -182,8 +254,8 @@ impl Job<'_> {
 
     /// The smallest file of `fitted` within `e` over value steps: a walk by factors of
     /// 1.25 from `e` up and down while the file shrinks.
-    fn best_step_within(&self, fitted: &Fitted, e: f64) -> Result<Encoded> {
-        let floor = if self.meta.sample_type.is_integer() {
+    fn best_step_within(&self, fitted: &Self::Fit, e: f64) -> Result<Encoded> {
+        let floor = if self.sample_type().is_integer() {
             0.5
         } else {
             1e-4
@@ -210,12 +282,12 @@ impl Job<'_> {
         e: Option<f64>,
         budget: usize,
     ) -> Result<Encoded> {
-        let side = self.grid.rows().max(self.grid.cols());
+        let side = side(self);
         // At about two bytes a node (values and their share of the layer) the budget buys
         // a spacing near `s0`; far coarser lattices leave most of it unspent, so the walk
         // starts at three times that (on `N44W072.hgt`: 2 spacings instead of 12 for
         // 148 KB, the same file).
-        let s0 = (self.grid.valid_count().max(1) as f64 / (budget as f64 / 2.0)).sqrt();
+        let s0 = (self.valid_count().max(1) as f64 / (budget as f64 / 2.0)).sqrt();
         let spacings: Vec<usize> = match params.spacing {
             Some(s) => vec![s],
             None => {
@@ -239,7 +311,7 @@ impl Job<'_> {
         // (score, spacing, step) of the plain candidates.
         let mut plain: Vec<(f64, usize, f64)> = Vec::new();
         for s in spacings.into_iter().rev() {
-            let fitted = self.fit_for(s, None)?;
+            let fitted = self.fit(s, None)?;
             let c = match params.value_step {
                 Some(q) => {
                     Some((self.encode(&fitted, q, e)?, q)).filter(|c| c.0.bytes.len() <= budget)
@@ -260,7 +332,7 @@ impl Job<'_> {
         if e.is_none() {
             plain.sort_by(|a, b| a.0.total_cmp(&b.0));
             for &(_, s, q) in plain.iter().take(2) {
-                let fitted = self.fit_for(s, None)?;
+                let fitted = self.fit(s, None)?;
                 let steps: Vec<f64> = match params.value_step {
                     Some(q) => vec![q],
                     None => [1.0, 1.25, 1.5, 2.0, 3.0].iter().map(|f| f * q).collect(),
@@ -282,8 +354,8 @@ impl Job<'_> {
 
     /// The file of `fitted` at step `q` with the tightest error bound whose correction
     /// layer fits in `budget`, if any bound below the plain file's error does.
-    fn tightest_bound(&self, fitted: &Fitted, q: f64, budget: usize) -> Result<Option<Encoded>> {
-        let integer = self.meta.sample_type.is_integer();
+    fn tightest_bound(&self, fitted: &Self::Fit, q: f64, budget: usize) -> Result<Option<Encoded>> {
+        let integer = self.sample_type().is_integer();
         let top = self.encode(fitted, q, None)?;
         if top.bytes.len() > budget {
             return Ok(None);
@@ -327,12 +399,12 @@ impl Job<'_> {
     /// bisected on a log scale), or `None` when even the coarsest tried does not.
     fn finest_step_within(
         &self,
-        fitted: &Fitted,
+        fitted: &Self::Fit,
         e: Option<f64>,
         budget: usize,
         smallest: &mut usize,
     ) -> Result<Option<(Encoded, f64)>> {
-        let base = self.default_step(fitted) / 2.0;
+        let base = default_step(self, fitted) / 2.0;
         // `hi` fits (when `found`), `lo` does not.
         let (mut lo, mut hi) = (base / 64.0, base * 64.0);
         let top = self.encode(fitted, hi, e)?;
@@ -356,4 +428,12 @@ impl Job<'_> {
         }
         Ok(Some(found))
     }
+}
+
+impl<C: Candidates> Search for C {}
+
+/// The longer side of the grid.
+fn side<C: Candidates>(c: &C) -> usize {
+    let (r, k) = c.shape();
+    r.max(k)
 }

@@ -17,7 +17,7 @@ fn fitted(spacing: f64, extras: usize) -> CompressConfig {
 }
 
 fn decode(bytes: &[u8]) -> Decompressed {
-    decompress(bytes, &DecodeLimits::default()).unwrap()
+    decompress_with(bytes, &DecodeLimits::default()).unwrap()
 }
 
 #[test]
@@ -30,7 +30,7 @@ fn fitted_files_round_trip_with_voids_and_beat_the_paper() {
     }
     let mut meta = RasterMeta::new(SampleType::I16);
     meta.nodata = Some(-32768.0);
-    let out = compress(&grid, &meta, &fitted(6.0, 40), &mut |_| {}).unwrap();
+    let out = compress_with(&grid, &meta, &fitted(6.0, 40), &mut |_| {}).unwrap();
     let info = inspect(&out.bytes).unwrap();
     assert_eq!(info.header.version, codec::VERSION_FITTED);
     let back = decode(&out.bytes);
@@ -45,7 +45,7 @@ fn fitted_files_round_trip_with_voids_and_beat_the_paper() {
     let paper = CompressConfig::default()
         .with_points(out.points)
         .with_initial_points(out.points / 2);
-    let p = compress(&grid, &meta, &paper, &mut |_| {}).unwrap();
+    let p = compress_with(&grid, &meta, &paper, &mut |_| {}).unwrap();
     assert!(
         out.bytes.len() < p.bytes.len(),
         "{} vs {}",
@@ -56,7 +56,7 @@ fn fitted_files_round_trip_with_voids_and_beat_the_paper() {
         .with_spacing(6.0)
         .with_extras(40)
         .with_value_step(1.0);
-    let f = compress(
+    let f = compress_with(
         &grid,
         &meta,
         &CompressConfig::default().with_method(Method::Fitted(fine)),
@@ -71,7 +71,7 @@ fn fitted_files_round_trip_with_voids_and_beat_the_paper() {
         p.stats.rms
     );
     // Deterministic.
-    let again = compress(&grid, &meta, &fitted(6.0, 40), &mut |_| {}).unwrap();
+    let again = compress_with(&grid, &meta, &fitted(6.0, 40), &mut |_| {}).unwrap();
     assert_eq!(again.bytes, out.bytes);
 }
 
@@ -82,7 +82,7 @@ fn a_byte_budget_is_never_exceeded_and_more_bytes_buy_less_error() {
     let mut last: Option<ErrorStats> = None;
     for budget in [400usize, 800, 1600, 3200] {
         let c = CompressConfig::default().with_bytes(budget);
-        let out = compress(&grid, &meta, &c, &mut |_| {}).unwrap();
+        let out = compress_with(&grid, &meta, &c, &mut |_| {}).unwrap();
         assert!(out.bytes.len() <= budget, "{} > {budget}", out.bytes.len());
         assert!(
             out.bytes.len() * 10 >= budget * 7,
@@ -100,7 +100,7 @@ fn a_byte_budget_is_never_exceeded_and_more_bytes_buy_less_error() {
         last = Some(out.stats);
     }
     let tiny = CompressConfig::default().with_bytes(60);
-    match compress(&grid, &meta, &tiny, &mut |_| {}) {
+    match compress_with(&grid, &meta, &tiny, &mut |_| {}) {
         Err(Error::InvalidConfig(msg)) => assert!(msg.contains("60 bytes"), "{msg}"),
         other => panic!("expected a clear error, got {other:?}"),
     }
@@ -113,7 +113,7 @@ fn an_error_bound_holds_on_every_cell() {
     let mut sizes = Vec::new();
     for e in [0.0, 0.5, 1.0, 2.0, 5.0, 20.0] {
         let c = CompressConfig::default().with_max_error(e);
-        let out = compress(&grid, &meta, &c, &mut |_| {}).unwrap();
+        let out = compress_with(&grid, &meta, &c, &mut |_| {}).unwrap();
         let back = represent(&decode(&out.bytes).grid, SampleType::I16);
         let worst = compare(&grid, &back).max_abs;
         assert!(worst <= e, "bound {e}: max error {worst}");
@@ -132,7 +132,7 @@ fn float_rasters_keep_small_bounds_after_rounding_to_f32() {
     });
     let meta = RasterMeta::new(SampleType::F32);
     for e in [0.05, 0.5] {
-        let out = compress(
+        let out = compress_with(
             &grid,
             &meta,
             &CompressConfig::default().with_max_error(e),
@@ -152,7 +152,7 @@ fn bounds_and_budgets_together_or_tiled() {
     // Within 3 m and 6000 bytes: the RMS is the smallest the search found.
     let mut c = CompressConfig::default().with_bytes(6000);
     c.max_error = Some(3.0);
-    let out = compress(&grid, &meta, &c, &mut |_| {}).unwrap();
+    let out = compress_with(&grid, &meta, &c, &mut |_| {}).unwrap();
     assert!(out.bytes.len() <= 6000 && out.stats.max_abs <= 3.0);
     // Tiled grids take a bound too; a window decodes to the same cells as the whole.
     let c = CompressConfig::default()
@@ -161,7 +161,7 @@ fn bounds_and_budgets_together_or_tiled() {
             margin: 6,
         }))
         .with_max_error(4.0);
-    let out = compress(&grid, &meta, &c, &mut |_| {}).unwrap();
+    let out = compress_with(&grid, &meta, &c, &mut |_| {}).unwrap();
     let info = inspect(&out.bytes).unwrap();
     assert_eq!(info.header.version, codec::VERSION_GROUPED);
     assert!(info.tiles.is_some());
@@ -192,7 +192,7 @@ fn bounds_and_budgets_together_or_tiled() {
         }))
         .with_bytes(3000);
     assert!(matches!(
-        compress(&grid, &meta, &c, &mut |_| {}),
+        compress_with(&grid, &meta, &c, &mut |_| {}),
         Err(Error::InvalidConfig(_))
     ));
 }
@@ -201,7 +201,7 @@ fn bounds_and_budgets_together_or_tiled() {
 fn damaged_fitted_files_give_errors_not_panics() {
     let grid = terrain(40, 44);
     let meta = RasterMeta::new(SampleType::I16);
-    let out = compress(
+    let out = compress_with(
         &grid,
         &meta,
         &CompressConfig::default().with_max_error(3.0),
@@ -211,7 +211,7 @@ fn damaged_fitted_files_give_errors_not_panics() {
     let bytes = &out.bytes;
     for n in (0..bytes.len()).step_by(7) {
         assert!(
-            decompress(&bytes[..n], &DecodeLimits::default()).is_err(),
+            decompress_with(&bytes[..n], &DecodeLimits::default()).is_err(),
             "prefix {n}"
         );
     }
@@ -219,7 +219,7 @@ fn damaged_fitted_files_give_errors_not_panics() {
     for i in (0..bytes.len()).step_by(3) {
         let mut b = bytes.clone();
         b[i] ^= 1 << (i % 8);
-        if let Ok(d) = decompress(&b, &DecodeLimits::default()) {
+        if let Ok(d) = decompress_with(&b, &DecodeLimits::default()) {
             assert_eq!((d.grid.rows(), d.grid.cols()), shape, "flip at {i}");
         }
     }
@@ -229,7 +229,7 @@ fn damaged_fitted_files_give_errors_not_panics() {
 fn a_window_of_a_fitted_file_is_the_same_cells_of_the_whole() {
     let grid = terrain(50, 64);
     let meta = RasterMeta::new(SampleType::I16);
-    let out = compress(
+    let out = compress_with(
         &grid,
         &meta,
         &fitted(5.0, 20).with_max_error(2.0),

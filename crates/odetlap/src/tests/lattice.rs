@@ -15,17 +15,10 @@ fn lattice(params: LatticeParams) -> CompressConfig {
 }
 
 fn decode(bytes: &[u8]) -> Decompressed {
-    decompress(bytes, &DecodeLimits::default()).unwrap()
+    decompress_with(bytes, &DecodeLimits::default()).unwrap()
 }
 
-fn max_error(a: &Grid, b: &Grid) -> f64 {
-    a.values()
-        .iter()
-        .zip(b.values())
-        .filter(|(t, _)| !t.is_nan())
-        .map(|(t, v)| (t - v).abs())
-        .fold(0.0, f64::max)
-}
+use super::max_error;
 
 #[test]
 fn every_valid_cell_is_within_the_bound_and_voids_stay_void() {
@@ -40,7 +33,7 @@ fn every_valid_cell_is_within_the_bound_and_voids_stay_void() {
         ..RasterMeta::new(SampleType::I16)
     };
     for e in [0.0, 1.0, 4.0, 15.0] {
-        let out = compress(
+        let out = compress_with(
             &g,
             &meta,
             &lattice(LatticeParams::default()).with_max_error(e),
@@ -63,7 +56,7 @@ fn looser_bounds_give_smaller_files() {
     let g = terrain(80, 90);
     let meta = RasterMeta::new(SampleType::I16);
     let size = |e: f64| {
-        compress(
+        compress_with(
             &g,
             &meta,
             &lattice(LatticeParams::default()).with_max_error(e),
@@ -84,7 +77,7 @@ fn float_grids_keep_the_bound_as_written() {
         SampleType::F32,
     );
     let meta = RasterMeta::new(SampleType::F32);
-    let out = compress(
+    let out = compress_with(
         &g,
         &meta,
         &lattice(LatticeParams::default()).with_max_error(0.05),
@@ -100,7 +93,7 @@ fn a_byte_budget_is_kept_and_a_larger_one_buys_accuracy() {
     let g = terrain(90, 100);
     let meta = RasterMeta::new(SampleType::I16);
     let run = |n: usize| {
-        let out = compress(
+        let out = compress_with(
             &g,
             &meta,
             &lattice(LatticeParams::default()).with_bytes(n),
@@ -112,7 +105,7 @@ fn a_byte_budget_is_kept_and_a_larger_one_buys_accuracy() {
     };
     let (small, large) = (run(600), run(2400));
     assert!(large < 0.8 * small, "{small} -> {large}");
-    let err = compress(
+    let err = compress_with(
         &g,
         &meta,
         &lattice(LatticeParams::default()).with_bytes(20),
@@ -129,7 +122,7 @@ fn a_byte_budget_is_kept_and_a_larger_one_buys_accuracy() {
 fn a_window_and_any_thread_count_decode_the_same_values() {
     // Over 2^16 cells, so the transforms run on the pool.
     let g = terrain(260, 270);
-    let out = compress(
+    let out = compress_with(
         &g,
         &RasterMeta::new(SampleType::I16),
         &lattice(LatticeParams::default().with_spacing(7)).with_max_error(6.0),
@@ -177,7 +170,7 @@ fn a_window_and_any_thread_count_decode_the_same_values() {
 fn fixed_spacing_and_step_are_what_the_file_holds() {
     let g = terrain(40, 45);
     let meta = RasterMeta::new(SampleType::I16);
-    let out = compress(
+    let out = compress_with(
         &g,
         &meta,
         &lattice(
@@ -198,14 +191,117 @@ fn fixed_spacing_and_step_are_what_the_file_holds() {
 fn settings_the_lattice_cannot_honour_are_refused() {
     let g = terrain(30, 30);
     let meta = RasterMeta::new(SampleType::I16);
-    let refused = |c: CompressConfig| compress(&g, &meta, &c, &mut |_| {}).unwrap_err();
+    let refused = |c: CompressConfig| compress_with(&g, &meta, &c, &mut |_| {}).unwrap_err();
     let even = refused(lattice(LatticeParams::default().with_spacing(4)));
     assert!(even.to_string().contains("odd"), "{even}");
     let tiles =
         refused(lattice(LatticeParams::default()).with_tiles(Tiles::Always(Tiling::DEFAULT)));
-    assert!(tiles.to_string().contains("one piece"), "{tiles}");
+    assert!(tiles.to_string().contains("margin must be 0"), "{tiles}");
+    let small = refused(
+        lattice(LatticeParams::default()).with_tiles(Tiles::Always(Tiling { size: 8, margin: 0 })),
+    );
+    assert!(small.to_string().contains("size >= 16"), "{small}");
     let points = refused(lattice(LatticeParams::default()).with_points(100));
     assert!(points.to_string().contains("not on points"), "{points}");
     let step = refused(lattice(LatticeParams::default().with_value_step(-1.0)));
     assert!(step.to_string().contains("value step"), "{step}");
+}
+
+/// A grid with voids whose first tile of 32 cells is all voids.
+fn tiled_terrain() -> Grid {
+    let mut g = terrain(90, 101);
+    for r in 0..40 {
+        for c in 0..40 {
+            if r < 30 || c % 7 == 0 {
+                g.values_mut()[r * 101 + c] = f64::NAN;
+            }
+        }
+    }
+    g
+}
+
+/// `g` compressed in lattice tiles of at most 32 cells with the settings of `with`.
+fn tiled(
+    g: &Grid,
+    meta: &RasterMeta,
+    with: impl Fn(CompressConfig) -> CompressConfig,
+) -> Compressed {
+    let tiles = Tiles::Always(Tiling {
+        size: 32,
+        margin: 0,
+    });
+    let config = with(lattice(LatticeParams::default()).with_tiles(tiles));
+    compress_with(g, meta, &config, &mut |_| {}).unwrap()
+}
+
+#[test]
+fn tiled_lattices_hold_the_bound_restore_voids_and_decode_alike_in_windows_and_threads() {
+    let g = tiled_terrain();
+    let meta = RasterMeta {
+        nodata: Some(-32768.0),
+        ..RasterMeta::new(SampleType::I16)
+    };
+    for e in [0.0, 3.0, 12.0] {
+        let out = tiled(&g, &meta, |c| c.with_max_error(e));
+        let info = inspect(&out.bytes).unwrap();
+        assert_eq!(info.header.version, 5);
+        // 3 x 4 tiles of at most 32 cells (rows 0..30, 30..60, 60..90; columns 0..25,
+        // 25..50, ...); the first all voids.
+        assert_eq!(info.tiles.map(|t| t.1), Some(12));
+        assert_eq!(info.lattice.len(), 11);
+        assert!(!info.sections.iter().any(|s| s.0 == "CORR"));
+        let d = decode(&out.bytes);
+        let written = represent(&d.grid, SampleType::I16);
+        for (i, (t, v)) in g.values().iter().zip(written.values()).enumerate() {
+            assert_eq!(t.is_nan(), v.is_nan(), "cell {i}");
+        }
+        assert!(max_error(&g, &written) <= e, "bound {e}");
+        assert_eq!(out.stats.max_abs, max_error(&g, &written));
+        assert_eq!(out.stats.cells, g.valid_count());
+        // A window across four tiles: the same cells as the whole decode.
+        let win = Rect {
+            r0: 20,
+            r1: 47,
+            c0: 25,
+            c1: 70,
+        };
+        let w = decompress_window(&out.bytes, &DecodeLimits::default(), win).unwrap();
+        for r in win.r0..win.r1 {
+            for c in win.c0..win.c1 {
+                let (a, b) = (d.grid.get(r, c), w.grid.get(r - win.r0, c - win.c0));
+                assert!(a.to_bits() == b.to_bits(), "cell {r},{c}: {a} {b}");
+            }
+        }
+        for threads in [1, 3] {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            let again = pool.install(|| tiled(&g, &meta, |c| c.with_max_error(e)));
+            assert_eq!(again.bytes, out.bytes, "{threads} threads");
+            let back = pool.install(|| decode(&out.bytes));
+            assert!(back
+                .grid
+                .values()
+                .iter()
+                .zip(d.grid.values())
+                .all(|(a, b)| a.to_bits() == b.to_bits()));
+        }
+    }
+}
+
+#[test]
+fn tiled_lattices_share_one_byte_budget() {
+    let g = tiled_terrain();
+    let meta = RasterMeta::new(SampleType::I16);
+    let mut last = f64::INFINITY;
+    for budget in [900, 2_500, 6_000] {
+        let out = tiled(&g, &meta, |c| c.with_bytes(budget));
+        assert!(out.bytes.len() <= budget, "{} > {budget}", out.bytes.len());
+        assert_eq!(inspect(&out.bytes).unwrap().tiles.map(|t| t.1), Some(12));
+        let d = represent(&decode(&out.bytes).grid, SampleType::I16);
+        assert_eq!(out.stats, compare(&g, &d));
+        assert!(out.stats.rms < last, "{budget}: {:?}", out.stats);
+        last = out.stats.rms;
+    }
 }

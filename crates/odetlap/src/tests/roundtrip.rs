@@ -28,7 +28,7 @@ fn georef() -> Vec<GeoTag> {
 
 /// The default configuration with a budget of `points`.
 fn squeeze(grid: &Grid, meta: &RasterMeta, points: usize) -> Compressed {
-    compress(
+    compress_with(
         grid,
         meta,
         &CompressConfig::default().with_points(points),
@@ -45,7 +45,7 @@ fn decoded_error_equals_the_reported_error() {
         ..RasterMeta::new(SampleType::I16)
     };
     let out = squeeze(&grid, &meta, 300);
-    let back = decompress(&out.bytes, &DecodeLimits::default()).unwrap();
+    let back = decompress_with(&out.bytes, &DecodeLimits::default()).unwrap();
     assert_eq!(back.meta, meta);
     let stats = compare(&grid, &represent(&back.grid, SampleType::I16));
     assert_eq!(stats, out.stats);
@@ -67,7 +67,7 @@ fn voids_come_back_in_the_same_cells() {
         ..RasterMeta::new(SampleType::I16)
     };
     let out = squeeze(&grid, &meta, 200);
-    let back = decompress(&out.bytes, &DecodeLimits::default()).unwrap();
+    let back = decompress_with(&out.bytes, &DecodeLimits::default()).unwrap();
     assert_eq!(back.grid.void_mask(), grid.void_mask());
     assert_eq!(back.meta.nodata, Some(-32768.0));
     assert_eq!(out.stats.cells, grid.valid_count());
@@ -92,8 +92,8 @@ fn same_input_same_bytes() {
     let grid = terrain(30, 40);
     let meta = RasterMeta::new(SampleType::I16);
     let c = CompressConfig::default().with_points(150);
-    let a = compress(&grid, &meta, &c, &mut |_| {}).unwrap();
-    let b = compress(&grid, &meta, &c, &mut |_| {}).unwrap();
+    let a = compress_with(&grid, &meta, &c, &mut |_| {}).unwrap();
+    let b = compress_with(&grid, &meta, &c, &mut |_| {}).unwrap();
     assert_eq!(a.bytes, b.bytes);
 }
 
@@ -105,10 +105,10 @@ fn every_scheme_decodes_to_the_same_grid() {
     for s in PointScheme::ALL {
         let mut c = CompressConfig::default().with_points(120);
         c.scheme = s;
-        let out = compress(&grid, &meta, &c, &mut |_| {}).unwrap();
+        let out = compress_with(&grid, &meta, &c, &mut |_| {}).unwrap();
         assert_eq!(inspect(&out.bytes).unwrap().header.scheme, s);
         grids.push(
-            decompress(&out.bytes, &DecodeLimits::default())
+            decompress_with(&out.bytes, &DecodeLimits::default())
                 .unwrap()
                 .grid,
         );
@@ -144,7 +144,7 @@ fn decoded_points_are_the_stored_points_and_agree_with_the_decoded_grid() {
     assert_eq!((header.rows, header.cols), (30, 40));
     assert_eq!(points.len(), out.points);
     // Every stored cell keeps (almost exactly) its stored value after the solve.
-    let back = decompress(&out.bytes, &DecodeLimits::default()).unwrap();
+    let back = decompress_with(&out.bytes, &DecodeLimits::default()).unwrap();
     for (&cell, &(_, h)) in points.cells().iter().zip(&points.solver_input()) {
         assert!((back.grid.values()[cell] - h).abs() < 0.5, "cell {cell}");
         assert_eq!(

@@ -14,7 +14,7 @@ fn sample_file() -> Vec<u8> {
         }],
         ..RasterMeta::new(SampleType::I16)
     };
-    compress(
+    compress_with(
         &grid,
         &meta,
         &CompressConfig::default().with_points(40),
@@ -34,7 +34,7 @@ fn kinds() -> Vec<(&'static str, Vec<u8>)> {
         ..RasterMeta::new(SampleType::I16)
     };
     let run = |g: &Grid, meta: &RasterMeta, c: CompressConfig| {
-        compress(g, meta, &c, &mut |_| {}).unwrap().bytes
+        compress_with(g, meta, &c, &mut |_| {}).unwrap().bytes
     };
     let tiled = Tiles::Always(Tiling {
         size: 16,
@@ -55,6 +55,13 @@ fn kinds() -> Vec<(&'static str, Vec<u8>)> {
         ..RasterMeta::new(SampleType::F32)
     };
     let fit = FitParams::default().with_spacing(5.0).with_extras(8);
+    // Tiles of at most 16 cells: the top-left one all voids, the next ones partly.
+    let mut patchy = int(&terrain(34, 40));
+    for r in 0..17 {
+        for c in 0..20 {
+            patchy.values_mut()[r * 40 + c] = f64::NAN;
+        }
+    }
     vec![
         ("int with a void", sample_file()),
         (
@@ -113,6 +120,20 @@ fn kinds() -> Vec<(&'static str, Vec<u8>)> {
                     .with_max_error(0.5),
             ),
         ),
+        (
+            "tiled lattice with a tile of voids",
+            run(
+                &patchy,
+                &meta_i16,
+                CompressConfig::default()
+                    .with_method(Method::Lattice(LatticeParams::default().with_spacing(3)))
+                    .with_tiles(Tiles::Always(Tiling {
+                        size: 16,
+                        margin: 0,
+                    }))
+                    .with_max_error(2.0),
+            ),
+        ),
     ]
 }
 
@@ -143,13 +164,19 @@ fn the_kinds_are_what_they_claim() {
         assert!(sections(&lattice.1).contains(&"TDAT".to_string()));
         assert!(sections(&lattice.1).contains(&"CORR".to_string()));
     }
+    let tiled = inspect(&k[8].1).unwrap();
+    // 3 x 3 tiles (rows 0..11, 11..22, 22..34; columns 0..13, 13..26, 26..40).
+    assert_eq!(tiled.tiles.map(|t| t.1), Some(9));
+    // The tile of voids holds no lattice; each other tile its own layer (no CORR).
+    assert_eq!(tiled.lattice.len(), 8);
+    assert!(!sections(&k[8].1).contains(&"CORR".to_string()));
 }
 
 #[test]
 fn every_truncated_prefix_of_every_kind_is_an_error() {
     for (kind, bytes) in kinds() {
         for n in 0..bytes.len() {
-            let r = decompress(&bytes[..n], &DecodeLimits::default());
+            let r = decompress_with(&bytes[..n], &DecodeLimits::default());
             assert!(
                 matches!(r, Err(Error::Truncated(_) | Error::BadMagic)),
                 "{kind}: prefix of {n} bytes: {:?}",
@@ -159,7 +186,7 @@ fn every_truncated_prefix_of_every_kind_is_an_error() {
         let mut longer = bytes.clone();
         longer.push(0);
         assert!(matches!(
-            decompress(&longer, &DecodeLimits::default()),
+            decompress_with(&longer, &DecodeLimits::default()),
             Err(Error::Corrupt(_))
         ));
     }
@@ -173,7 +200,7 @@ fn every_bit_flip_of_every_kind_is_an_error() {
                 let mut b = bytes.clone();
                 b[i] ^= 1 << bit;
                 assert!(
-                    decompress(&b, &DecodeLimits::default()).is_err(),
+                    decompress_with(&b, &DecodeLimits::default()).is_err(),
                     "{kind}: flip of bit {bit} in byte {i} went unnoticed"
                 );
             }
@@ -202,7 +229,7 @@ fn bit_flips_behind_a_recomputed_checksum_give_errors_or_grids_of_the_right_shap
                 let crc = crc32fast::hash(&b[..n - 4]);
                 b[n - 4..].copy_from_slice(&crc.to_le_bytes());
                 total += 1;
-                if let Ok(d) = decompress(&b, &limits) {
+                if let Ok(d) = decompress_with(&b, &limits) {
                     let h = inspect(&b).unwrap().header;
                     assert_eq!(
                         (d.grid.rows(), d.grid.cols()),
@@ -226,20 +253,20 @@ fn bit_flips_behind_a_recomputed_checksum_give_errors_or_grids_of_the_right_shap
 fn magic_version_and_checksum_are_named() {
     let bytes = sample_file();
     assert!(matches!(
-        decompress(b"GIF89a....", &DecodeLimits::default()),
+        decompress_with(b"GIF89a....", &DecodeLimits::default()),
         Err(Error::BadMagic)
     ));
     let mut v = bytes.clone();
     v[8] = 9;
     assert!(matches!(
-        decompress(&v, &DecodeLimits::default()),
+        decompress_with(&v, &DecodeLimits::default()),
         Err(Error::UnsupportedVersion { found: 9, .. })
     ));
     let mut c = bytes.clone();
     let last = c.len() - 10;
     c[last] ^= 0x40;
     assert!(matches!(
-        decompress(&c, &DecodeLimits::default()),
+        decompress_with(&c, &DecodeLimits::default()),
         Err(Error::Checksum { .. })
     ));
 }
@@ -247,7 +274,7 @@ fn magic_version_and_checksum_are_named() {
 #[test]
 fn grid_limit_is_enforced() {
     let bytes = sample_file();
-    let r = decompress(
+    let r = decompress_with(
         &bytes,
         &DecodeLimits {
             max_cells: 100,
@@ -260,14 +287,14 @@ fn grid_limit_is_enforced() {
         max_solve_cells: n,
         ..Default::default()
     };
-    let r = decompress(&bytes, &one_piece(319));
+    let r = decompress_with(&bytes, &one_piece(319));
     assert!(
         matches!(&r, Err(Error::LimitExceeded(m)) if m.contains("one piece of 320 cells")),
         "{:?}",
         r.map(|d| d.grid.len())
     );
-    assert!(decompress(&bytes, &one_piece(320)).is_ok());
+    assert!(decompress_with(&bytes, &one_piece(320)).is_ok());
     // Tiled files are solved tile by tile, whatever the one-piece limit.
     let tiled = &kinds()[3].1;
-    assert!(decompress(tiled, &one_piece(64)).is_ok());
+    assert!(decompress_with(tiled, &one_piece(64)).is_ok());
 }

@@ -26,18 +26,18 @@ fn tiled_files_are_the_same_for_any_thread_count() {
     let grid = terrain(150, 170);
     let meta = RasterMeta::new(SampleType::I16);
     let c = tiled(64, 12).with_points(900);
-    let one = in_pool(1, || compress(&grid, &meta, &c, &mut |_| {}).unwrap());
-    let two = in_pool(2, || compress(&grid, &meta, &c, &mut |_| {}).unwrap());
+    let one = in_pool(1, || compress_with(&grid, &meta, &c, &mut |_| {}).unwrap());
+    let two = in_pool(2, || compress_with(&grid, &meta, &c, &mut |_| {}).unwrap());
     assert_eq!(one.bytes, two.bytes);
     assert_eq!(one.points, 900);
     let info = inspect(&one.bytes).unwrap();
     assert_eq!(info.header.version, codec::VERSION_GROUPED);
     assert_eq!(info.header.points, 900);
     let d1 = in_pool(1, || {
-        decompress(&one.bytes, &DecodeLimits::default()).unwrap()
+        decompress_with(&one.bytes, &DecodeLimits::default()).unwrap()
     });
     let d2 = in_pool(2, || {
-        decompress(&one.bytes, &DecodeLimits::default()).unwrap()
+        decompress_with(&one.bytes, &DecodeLimits::default()).unwrap()
     });
     assert_eq!(d1.grid, d2.grid);
     // What compress reported is what the decoder gives.
@@ -51,10 +51,12 @@ fn tiled_files_are_the_same_for_any_thread_count() {
 fn a_window_decodes_to_the_same_cells_as_the_full_grid() {
     let grid = terrain(150, 170);
     let meta = RasterMeta::new(SampleType::I16);
-    let bytes = compress(&grid, &meta, &tiled(64, 12).with_points(700), &mut |_| {})
+    let bytes = compress_with(&grid, &meta, &tiled(64, 12).with_points(700), &mut |_| {})
         .unwrap()
         .bytes;
-    let full = decompress(&bytes, &DecodeLimits::default()).unwrap().grid;
+    let full = decompress_with(&bytes, &DecodeLimits::default())
+        .unwrap()
+        .grid;
     for w in [
         Rect {
             r0: 0,
@@ -123,8 +125,8 @@ fn tiles_keep_voids_and_cope_with_a_tile_that_is_all_void() {
         nodata: Some(-32768.0),
         ..RasterMeta::new(SampleType::I16)
     };
-    let out = compress(&grid, &meta, &tiled(64, 16).with_points(500), &mut |_| {}).unwrap();
-    let back = decompress(&out.bytes, &DecodeLimits::default()).unwrap();
+    let out = compress_with(&grid, &meta, &tiled(64, 16).with_points(500), &mut |_| {}).unwrap();
+    let back = decompress_with(&out.bytes, &DecodeLimits::default()).unwrap();
     assert_eq!(back.grid.void_mask(), grid.void_mask());
     assert!(out.stats.max_abs.is_finite());
     assert_eq!(inspect(&out.bytes).unwrap().header.points, 500);
@@ -134,14 +136,15 @@ fn tiles_keep_voids_and_cope_with_a_tile_that_is_all_void() {
 fn tiled_reconstruction_is_close_to_the_whole_one_and_has_no_seams() {
     let grid = terrain(200, 200);
     let meta = RasterMeta::new(SampleType::I16);
-    let whole = compress(
+    let whole = compress_with(
         &grid,
         &meta,
         &CompressConfig::default().with_points(1200),
         &mut |_| {},
     )
     .unwrap();
-    let tiled = compress(&grid, &meta, &tiled(100, 24).with_points(1200), &mut |_| {}).unwrap();
+    let tiled =
+        compress_with(&grid, &meta, &tiled(100, 24).with_points(1200), &mut |_| {}).unwrap();
     assert!(
         tiled.stats.rms < 1.15 * whole.stats.rms,
         "tiled {:?} vs whole {:?}",
@@ -150,7 +153,7 @@ fn tiled_reconstruction_is_close_to_the_whole_one_and_has_no_seams() {
     );
     // Max error on the cells next to the tile border (rows and columns 98..102) against
     // the rest.
-    let back = decompress(&tiled.bytes, &DecodeLimits::default())
+    let back = decompress_with(&tiled.bytes, &DecodeLimits::default())
         .unwrap()
         .grid;
     let (mut border, mut inner) = (0.0f64, 0.0f64);
@@ -181,17 +184,17 @@ fn reseal(b: &mut [u8]) {
 fn damaged_tiled_files_are_errors() {
     let grid = terrain(70, 80);
     let meta = RasterMeta::new(SampleType::I16);
-    let bytes = compress(&grid, &meta, &tiled(32, 8).with_points(200), &mut |_| {})
+    let bytes = compress_with(&grid, &meta, &tiled(32, 8).with_points(200), &mut |_| {})
         .unwrap()
         .bytes;
     for n in 0..bytes.len() {
-        assert!(decompress(&bytes[..n], &DecodeLimits::default()).is_err());
+        assert!(decompress_with(&bytes[..n], &DecodeLimits::default()).is_err());
     }
     for i in 0..bytes.len() {
         let mut b = bytes.clone();
         b[i] ^= 0x10;
         assert!(
-            decompress(&b, &DecodeLimits::default()).is_err(),
+            decompress_with(&b, &DecodeLimits::default()).is_err(),
             "byte {i}"
         );
     }
@@ -207,14 +210,14 @@ fn damaged_tiled_files_are_errors() {
             let mut b = bytes.clone();
             b[i] = v;
             reseal(&mut b);
-            let _ = decompress(&b, &DecodeLimits::default());
+            let _ = decompress_with(&b, &DecodeLimits::default());
         }
     }
     let mut b = bytes.clone();
     b[dir] = 8; // tile size 8: below the minimum
     reseal(&mut b);
     assert!(matches!(
-        decompress(&b, &DecodeLimits::default()),
+        decompress_with(&b, &DecodeLimits::default()),
         Err(Error::Corrupt(_))
     ));
 }
@@ -223,7 +226,7 @@ fn damaged_tiled_files_are_errors() {
 fn decoding_reports_tile_progress_up_to_the_tiles_it_needs() {
     let grid = terrain(100, 100);
     let meta = RasterMeta::new(SampleType::I16);
-    let bytes = compress(&grid, &meta, &tiled(32, 8).with_points(300), &mut |_| {})
+    let bytes = compress_with(&grid, &meta, &tiled(32, 8).with_points(300), &mut |_| {})
         .unwrap()
         .bytes;
     let mut seen = Vec::new();
@@ -235,7 +238,9 @@ fn decoding_reports_tile_progress_up_to_the_tiles_it_needs() {
     assert!(seen.windows(2).all(|w| w[0].0 < w[1].0));
     assert_eq!(
         d.grid,
-        decompress(&bytes, &DecodeLimits::default()).unwrap().grid
+        decompress_with(&bytes, &DecodeLimits::default())
+            .unwrap()
+            .grid
     );
     // A window in one corner needs the corner tile and its neighbours only.
     let w = Rect {
@@ -257,7 +262,7 @@ fn grouped_streams_hold_the_same_points_as_one_stream_a_tile() {
     // 600 rows of 16-cell tiles make two groups down (32 tiles a side each).
     let grid = terrain(600, 40);
     let meta = RasterMeta::new(SampleType::I16);
-    let bytes = compress(&grid, &meta, &tiled(16, 4).with_points(500), &mut |_| {})
+    let bytes = compress_with(&grid, &meta, &tiled(16, 4).with_points(500), &mut |_| {})
         .unwrap()
         .bytes;
     let info = inspect(&bytes).unwrap();

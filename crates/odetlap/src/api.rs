@@ -1,0 +1,155 @@
+//! The simple API: a grid and a target in, bytes out; bytes in, a grid out.
+//!
+//! [`compress`] picks the method that wins for the target (the lattice method for an
+//! error bound or a byte budget, the paper's loop for point counts and RMS targets) with
+//! its default settings; [`compress_with`](crate::compress_with) and
+//! [`decompress_with`](crate::decompress_with) are the detailed API behind it.
+
+use crate::config::{CompressConfig, LatticeParams, Method};
+use crate::error::{Error, Result};
+use crate::grid::Grid;
+use crate::meta::{RasterMeta, SampleType};
+
+/// What [`compress`] aims for.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
+pub enum Target {
+    /// Every valid cell within this error of the original, in grid units (a correction
+    /// layer makes sure; the file is decoded and checked before it is returned).
+    MaxError(f64),
+    /// Every valid cell within this fraction of the grid's elevation range (max − min
+    /// over the valid cells): [`Target::MaxError`] scaled to the grid.
+    MaxErrorOfRange(f64),
+    /// A file of at most this many bytes, of the smallest error that fits.
+    Bytes(usize),
+    /// The paper's loop until the RMS error is at most this (grid units).
+    Rms(f64),
+    /// The paper's loop until the RMS error is at most this fraction of the first
+    /// approximation's.
+    RelativeRms(f64),
+    /// The paper's loop until this many points are stored.
+    Points(usize),
+}
+
+impl Target {
+    /// The default target: every valid cell within 1% of the elevation range
+    /// ([`Config::DEFAULT_RANGE_FRACTION`]).
+    pub const DEFAULT: Target = Target::MaxErrorOfRange(Config::DEFAULT_RANGE_FRACTION);
+}
+
+/// Settings of [`compress`]: plain data.
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub struct Config {
+    /// What to aim for. Default: [`Target::DEFAULT`].
+    pub target: Target,
+    /// The sample type the grid's values come from: integer types are decoded to
+    /// integers (and their error measured so). Default: [`SampleType::F64`].
+    pub sample_type: SampleType,
+    /// The raster's nodata value, kept in the file. Default: none.
+    pub nodata: Option<f64>,
+}
+
+impl Default for Config {
+    fn default() -> Self {
+        Self {
+            target: Target::DEFAULT,
+            sample_type: SampleType::F64,
+            nodata: None,
+        }
+    }
+}
+
+impl Config {
+    /// The fraction of the elevation range of [`Target::DEFAULT`]: 1%. Measured on the
+    /// shared DEMs (see README): compression ratios of 30:1 to 200:1 against 2 bytes a
+    /// cell.
+    pub const DEFAULT_RANGE_FRACTION: f64 = 0.01;
+
+    /// The default settings with `target`.
+    pub fn new(target: Target) -> Self {
+        Self {
+            target,
+            ..Self::default()
+        }
+    }
+
+    /// Sets the sample type.
+    pub fn with_sample_type(mut self, sample_type: SampleType) -> Self {
+        self.sample_type = sample_type;
+        self
+    }
+
+    /// Sets the nodata value.
+    pub fn with_nodata(mut self, nodata: Option<f64>) -> Self {
+        self.nodata = nodata;
+        self
+    }
+
+    /// The detailed configuration this one stands for on `grid`.
+    ///
+    /// # Errors
+    /// [`Error::InvalidConfig`] for a target out of range (not finite, negative, or a
+    /// range fraction on a grid without valid cells).
+    pub fn detailed(&self, grid: &Grid) -> Result<CompressConfig> {
+        let lattice =
+            CompressConfig::default().with_method(Method::Lattice(LatticeParams::default()));
+        let mut c = CompressConfig::default();
+        match self.target {
+            Target::MaxError(e) => c = lattice.with_max_error(e),
+            Target::MaxErrorOfRange(f) => {
+                if !(f.is_finite() && f >= 0.0) {
+                    return Err(Error::config(format!(
+                        "the error as a fraction of the range must be finite and >= 0 (was {f})"
+                    )));
+                }
+                let (lo, hi) = grid
+                    .range()
+                    .ok_or_else(|| Error::input("every cell is void (nodata)"))?;
+                c = lattice.with_max_error(f * (hi - lo));
+            }
+            Target::Bytes(n) => {
+                c = lattice;
+                c.bytes = Some(n);
+            }
+            Target::Rms(m) => c = c.with_max_rms(m),
+            Target::RelativeRms(f) => c.stop.rel_rms = Some(f),
+            Target::Points(n) => c = c.with_points(n),
+        }
+        Ok(c)
+    }
+}
+
+/// Compresses `grid` (NaN = void) to an `.odtl` file for `config`'s target.
+///
+/// ```
+/// use odetlap::{compress, decompress, Config, Grid, Target};
+///
+/// let grid = Grid::from_fn(60, 80, |r, c| 300.0 + 40.0 * (r as f64 / 9.0).sin() * (c as f64 / 13.0).cos());
+/// let bytes = compress(&grid, &Config::new(Target::MaxError(0.5))).unwrap();
+/// let back = decompress(&bytes).unwrap();
+/// assert!(grid.values().iter().zip(back.values()).all(|(a, b)| (a - b).abs() <= 0.5));
+/// ```
+///
+/// # Errors
+/// [`Error::InvalidConfig`] for targets out of range, [`Error::InvalidInput`] for grids
+/// without valid cells or with infinite values, and what the detailed API gives.
+pub fn compress(grid: &Grid, config: &Config) -> Result<Vec<u8>> {
+    let meta = RasterMeta {
+        nodata: config.nodata,
+        ..RasterMeta::new(config.sample_type)
+    };
+    let detailed = config.detailed(grid)?;
+    Ok(crate::compress::compress(grid, &meta, &detailed, &mut |_| {})?.bytes)
+}
+
+/// Decodes an `.odtl` file to its grid, every value as the original's sample type holds
+/// it (integers for integer rasters), voids NaN; with the default
+/// [`DecodeLimits`](crate::DecodeLimits).
+///
+/// # Errors
+/// What [`decompress_with`](crate::decompress_with) gives for damaged or hostile files.
+pub fn decompress(bytes: &[u8]) -> Result<Grid> {
+    let d = crate::decompress::decompress(bytes, &crate::codec::DecodeLimits::default())?;
+    Ok(crate::decompress::represent(&d.grid, d.meta.sample_type))
+}

@@ -1,0 +1,231 @@
+//! Version 5's tile directory (`TDIR`) and tile payloads (`TDAT`): how the grid is cut
+//! (one tile, or an even grid of tiles without margins) and, per tile, which payload it
+//! holds and how long it is.
+//!
+//! Payload kinds: 0, nothing (a tile of voids only); 1, a block-centred lattice ([`lattice`](super::lattice)); 2, a lattice
+//! and the tile's own correction layer ([`corrections`](super::corrections)), so that a
+//! tile decodes from its bytes alone. A one-tile file may instead keep its layer in the
+//! file's `CORR` section (what this release writes for a grid in one piece).
+
+use super::bytes::{Reader, Writer};
+use super::corrections::{self, Model};
+use super::lattice::{self, LatticeValues};
+use super::Header;
+use crate::error::{Error, Result};
+use crate::layout::{Layout, Rect, Tiling};
+
+/// Layout kind: the grid is one tile.
+pub(crate) const LAYOUT_WHOLE: u8 = 0;
+/// Layout kind: an even grid of tiles of about `size` cells a side, no margins (the
+/// cores of [`Layout`] with margin 0).
+pub(crate) const LAYOUT_GRID: u8 = 1;
+/// Payload kind: nothing (every cell of the tile is a void).
+pub(crate) const PAYLOAD_VOID: u8 = 0;
+/// Payload kind: a lattice.
+pub(crate) const PAYLOAD_LATTICE: u8 = 1;
+/// Payload kind: a lattice and its correction layer.
+pub(crate) const PAYLOAD_CORRECTED: u8 = 2;
+
+/// One tile's payload as written: its kind and bytes.
+#[derive(Debug, Clone)]
+pub(crate) struct TilePayload {
+    pub kind: u8,
+    pub bytes: Vec<u8>,
+    /// Lattice nodes it holds.
+    pub nodes: usize,
+}
+
+/// The payload of a tile `cols` wide holding `values` and, when given, its correction
+/// layer (step, one multiple per cell of the tile, context model); `void` is the tile's
+/// void mask.
+pub(crate) fn tile_payload(
+    values: &LatticeValues,
+    layer: Option<(f64, &[i64], Model)>,
+    cols: usize,
+    void: Option<&[bool]>,
+) -> TilePayload {
+    let nodes = lattice::encode_lattice(values);
+    match layer {
+        None => TilePayload {
+            kind: PAYLOAD_LATTICE,
+            bytes: nodes,
+            nodes: values.values.len(),
+        },
+        Some((step, k, model)) => {
+            let mut w = Writer::default();
+            w.varint(nodes.len() as u64);
+            w.bytes(&nodes);
+            w.bytes(&corrections::encode(step, k, cols, void, values, model));
+            TilePayload {
+                kind: PAYLOAD_CORRECTED,
+                bytes: w.buf,
+                nodes: values.values.len(),
+            }
+        }
+    }
+}
+
+/// The payload of a tile whose cells are all voids.
+pub(crate) fn void_payload() -> TilePayload {
+    TilePayload {
+        kind: PAYLOAD_VOID,
+        bytes: Vec::new(),
+        nodes: 0,
+    }
+}
+
+/// A tile read from a file: its cells, its lattice (`None`: voids only) and its
+/// correction layer's payload (decoded on demand, with the tile's void mask: it holds one
+/// multiple per cell).
+#[derive(Debug, Clone)]
+pub(crate) struct LatticeTile {
+    pub rect: Rect,
+    pub values: Option<LatticeValues>,
+    pub corrections: Option<Vec<u8>>,
+}
+
+impl LatticeTile {
+    /// The correction layer, if any: its step and one multiple per cell of the tile (0 on
+    /// voids; `void` is the tile's mask).
+    pub(crate) fn layer(&self, void: Option<&[bool]>) -> Result<Option<(f64, Vec<i64>)>> {
+        match (&self.values, self.corrections.as_deref()) {
+            (Some(v), Some(p)) => {
+                corrections::decode(p, self.rect.rows(), self.rect.cols(), void, v).map(Some)
+            }
+            _ => Ok(None),
+        }
+    }
+
+    /// Nodes of its lattice.
+    pub(crate) fn nodes(&self) -> usize {
+        self.values.as_ref().map_or(0, |v| v.values.len())
+    }
+}
+
+/// The tiles of a version-5 file: the layout (`None` for one tile) and the tiles in
+/// row-major order.
+pub(crate) struct LatticeParts {
+    pub layout: Option<Layout>,
+    pub tiles: Vec<LatticeTile>,
+}
+
+/// Writes the directory and the payload data of `tiles` (one tile when `layout` is
+/// `None`).
+pub(crate) fn encode(layout: Option<&Layout>, tiles: &[TilePayload]) -> (Vec<u8>, Vec<u8>) {
+    let mut dir = Writer::default();
+    match layout {
+        None => dir.u8(LAYOUT_WHOLE),
+        Some(l) => {
+            dir.u8(LAYOUT_GRID);
+            dir.varint(l.tiling().size as u64);
+        }
+    }
+    dir.varint(tiles.len() as u64);
+    let mut data = Vec::with_capacity(tiles.iter().map(|t| t.bytes.len()).sum());
+    for t in tiles {
+        dir.u8(t.kind);
+        dir.varint(t.bytes.len() as u64);
+        data.extend_from_slice(&t.bytes);
+    }
+    (dir.buf, data)
+}
+
+/// Reads the directory `dir` and the payloads `data` of a file with `header`; `corr` is
+/// the file's `CORR` section (allowed for one tile of kind 1 only).
+pub(crate) fn decode(
+    header: &Header,
+    dir: &[u8],
+    data: &[u8],
+    corr: Option<&[u8]>,
+) -> Result<LatticeParts> {
+    let (rows, cols) = (header.rows, header.cols);
+    let mut r = Reader::new(dir, "TDIR section");
+    let layout = match r.u8()? {
+        LAYOUT_WHOLE => None,
+        LAYOUT_GRID => {
+            let size = r.varint()?;
+            let size = usize::try_from(size)
+                .ok()
+                .filter(|&s| s >= 16 && s <= rows.max(cols).max(16))
+                .ok_or_else(|| Error::corrupt(format!("TDIR: tile size {size}")))?;
+            Some(Layout::new(rows, cols, Tiling { size, margin: 0 })?)
+        }
+        kind => return Err(Error::corrupt(format!("tile layout kind {kind} unknown"))),
+    };
+    let expected = layout.as_ref().map_or(1, Layout::count);
+    let count = r.varint()?;
+    if count != expected as u64 {
+        return Err(Error::corrupt(format!(
+            "TDIR: {count} tiles where the layout has {expected}"
+        )));
+    }
+    if layout.is_some() && corr.is_some() {
+        return Err(Error::corrupt(
+            "a CORR section in a file of several tiles (each tile holds its own layer)",
+        ));
+    }
+    let mut tiles = Vec::with_capacity(expected);
+    let mut data = Reader::new(data, "TDAT section");
+    for t in 0..expected {
+        let rect = layout
+            .as_ref()
+            .map_or(Rect::whole(rows, cols), |l| l.core(t));
+        let kind = r.u8()?;
+        let len = usize::try_from(r.varint()?)
+            .ok()
+            .filter(|&n| n <= data.remaining())
+            .ok_or_else(|| Error::corrupt(format!("TDIR: tile {t} runs past TDAT")))?;
+        if kind == PAYLOAD_CORRECTED && corr.is_some() {
+            return Err(Error::corrupt(
+                "a tile with its own correction layer and a CORR section",
+            ));
+        }
+        let mut tile = read_tile(kind, data.take(len)?, rect)?;
+        if kind == PAYLOAD_LATTICE {
+            tile.corrections = corr.map(<[u8]>::to_vec);
+        } else if kind == PAYLOAD_VOID && corr.is_some() {
+            return Err(Error::corrupt("a correction layer for a tile of voids"));
+        }
+        tiles.push(tile);
+    }
+    if r.remaining() != 0 || data.remaining() != 0 {
+        return Err(Error::corrupt(format!(
+            "the tile directory leaves {} bytes of TDIR and {} of TDAT unread",
+            r.remaining(),
+            data.remaining()
+        )));
+    }
+    Ok(LatticeParts { layout, tiles })
+}
+
+/// The tile at `rect` from its payload of `kind`.
+pub(crate) fn read_tile(kind: u8, payload: &[u8], rect: Rect) -> Result<LatticeTile> {
+    let (nodes, layer) = match kind {
+        PAYLOAD_VOID => {
+            if !payload.is_empty() {
+                return Err(Error::corrupt("a tile of voids with a payload"));
+            }
+            return Ok(LatticeTile {
+                rect,
+                values: None,
+                corrections: None,
+            });
+        }
+        PAYLOAD_LATTICE => (payload, None),
+        PAYLOAD_CORRECTED => {
+            let mut p = Reader::new(payload, "tile payload");
+            let n = usize::try_from(p.varint()?)
+                .ok()
+                .filter(|&n| n <= p.remaining())
+                .ok_or_else(|| Error::corrupt("a tile's lattice runs past its payload"))?;
+            let nodes = p.take(n)?;
+            (nodes, Some(p.take(p.remaining())?.to_vec()))
+        }
+        _ => return Err(Error::corrupt(format!("tile payload kind {kind} unknown"))),
+    };
+    Ok(LatticeTile {
+        rect,
+        values: Some(lattice::decode_lattice(nodes, rect.rows(), rect.cols())?),
+        corrections: layer,
+    })
+}

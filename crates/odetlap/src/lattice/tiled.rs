@@ -1,0 +1,193 @@
+//! The lattice method on a grid cut into tiles (an even grid of tiles without margins,
+//! each with its own lattice and correction layer, format version 5 layout kind 1).
+//!
+//! Within an error bound every tile runs its own search (its spacing and value step are
+//! its own: the smallest tile within the bound makes the smallest file). Under a byte
+//! budget the tiles share the spacing, the value step and the correction bound, and the
+//! search over those runs on the whole grid ([`Tiled`]): one quantiser step everywhere
+//! spends the bytes where they buy the most error (each tile's marginal return is the
+//! same, the condition of the best allocation at high rates), and the budget is the
+//! file's, not a share per tile. Tiles are encoded in parallel; the file does not depend
+//! on the number of threads.
+
+use super::search::{Candidates, Encoded, Job, Output, Search};
+use super::Fitted;
+use crate::codec::directory::{self, TilePayload};
+use crate::codec::{self, Content, PointScheme};
+use crate::config::{LatticeParams, Tiles};
+use crate::error::{Error, Result};
+use crate::grid::Grid;
+use crate::layout::{Layout, Rect, Tiling};
+use crate::meta::{RasterMeta, SampleType};
+use crate::metrics::StatsAccumulator;
+use rayon::prelude::*;
+
+/// Tile side of [`Tiles::Auto`]: grids with a side over this are cut into tiles of about
+/// this many cells a side.
+pub(crate) const AUTO_TILE: usize = 1024;
+
+/// The tiles of a `rows` x `cols` grid under `tiles`: `None` for one piece.
+///
+/// # Errors
+/// [`Error::InvalidConfig`] for a tiling with a margin (lattice tiles do not overlap) or
+/// one [`Tiling::validate`] refuses.
+pub(crate) fn plan(rows: usize, cols: usize, tiles: Tiles) -> Result<Option<Layout>> {
+    let tiling = match tiles {
+        Tiles::Never => return Ok(None),
+        Tiles::Auto if rows.max(cols) <= AUTO_TILE => return Ok(None),
+        Tiles::Auto => Tiling {
+            size: AUTO_TILE,
+            margin: 0,
+        },
+        Tiles::Always(t) => {
+            if t.margin != 0 {
+                return Err(Error::config(format!(
+                    "lattice tiles do not overlap: the margin must be 0 (was {})",
+                    t.margin
+                )));
+            }
+            t
+        }
+    };
+    let layout = Layout::new(rows, cols, tiling)?;
+    Ok((layout.count() > 1).then_some(layout))
+}
+
+/// The cells of `rect` of `grid` and their void mask (`None` when none is void).
+fn tile_input(grid: &Grid, mask: Option<&[bool]>, rect: Rect) -> Result<(Grid, Option<Vec<bool>>)> {
+    let cols = grid.cols();
+    let g = Grid::new(rect.rows(), rect.cols(), rect.cut(grid.values(), cols))?;
+    let void = mask
+        .map(|m| rect.cut(m, cols))
+        .filter(|v| v.iter().any(|&x| x));
+    Ok((g, void))
+}
+
+/// A tile of voids only, encoded.
+fn void_tile() -> Encoded {
+    let p = directory::void_payload();
+    Encoded {
+        bytes: p.bytes,
+        kind: p.kind,
+        nodes: 0,
+        acc: StatsAccumulator::default(),
+        stats: Default::default(),
+    }
+}
+
+/// A tiled grid: what its candidates share.
+pub(crate) struct Tiled<'a> {
+    pub grid: &'a Grid,
+    pub meta: &'a RasterMeta,
+    pub mask: Option<&'a [bool]>,
+    pub r: f64,
+    pub layout: Layout,
+}
+
+impl Tiled<'_> {
+    /// `f` on every tile's job (in parallel; results in tile order), `None` for tiles of
+    /// voids only.
+    fn each<T: Send>(
+        &self,
+        f: impl Fn(usize, &Job<'_>) -> Result<T> + Sync,
+    ) -> Result<Vec<Option<T>>> {
+        (0..self.layout.count())
+            .into_par_iter()
+            .map(|t| {
+                let (g, void) = tile_input(self.grid, self.mask, self.layout.core(t))?;
+                if g.valid_count() == 0 {
+                    return Ok(None);
+                }
+                let job = Job {
+                    grid: &g,
+                    sample_type: self.meta.sample_type,
+                    r: self.r,
+                    out: Output::Tile {
+                        void: void.as_deref(),
+                    },
+                };
+                f(t, &job).map(Some)
+            })
+            .collect()
+    }
+
+    /// The file of the tiles' encodings (tile order), their error merged in that order.
+    fn assemble(&self, tiles: Vec<Option<Encoded>>) -> Encoded {
+        let mut acc = StatsAccumulator::default();
+        let payloads: Vec<TilePayload> = tiles
+            .into_iter()
+            .map(|t| {
+                let t = t.unwrap_or_else(void_tile);
+                acc.merge(&t.acc);
+                t.payload()
+            })
+            .collect();
+        let nodes = payloads.iter().map(|p| p.nodes).sum();
+        let bytes = codec::write(
+            (self.grid.rows(), self.grid.cols()),
+            self.r,
+            self.meta,
+            self.mask,
+            Content::LatticeTiles(&self.layout, &payloads),
+            PointScheme::default(),
+            1.0,
+        );
+        Encoded {
+            bytes,
+            kind: 0,
+            nodes,
+            stats: acc.finish(),
+            acc,
+        }
+    }
+
+    /// The file in which every tile is its own search's choice for `params` within `e`
+    /// (or its default step without a bound).
+    pub(crate) fn each_its_own(&self, params: &LatticeParams, e: Option<f64>) -> Result<Encoded> {
+        let tiles = self.each(|_, job| job.run(params, e, None))?;
+        Ok(self.assemble(tiles))
+    }
+}
+
+impl Candidates for Tiled<'_> {
+    /// One fit per tile (`None`: voids only).
+    type Fit = Vec<Option<Fitted>>;
+
+    fn fit(&self, spacing: usize, e: Option<f64>) -> Result<Self::Fit> {
+        Ok(self
+            .each(|_, job| job.fit(spacing, e))?
+            .into_iter()
+            .collect())
+    }
+
+    fn encode(&self, fit: &Self::Fit, step: f64, e: Option<f64>) -> Result<Encoded> {
+        let tiles = self.each(|t, job| {
+            let f = fit[t]
+                .as_ref()
+                .ok_or_else(|| Error::Solver("a tile lost its fit".into()))?;
+            job.encode(f, step, e)
+        })?;
+        Ok(self.assemble(tiles))
+    }
+
+    fn fit_error(&self, fit: &Self::Fit) -> StatsAccumulator {
+        let mut acc = StatsAccumulator::default();
+        let each = self.each(|t, job| Ok(fit[t].as_ref().map(|f| job.fit_error(f))));
+        for a in each.into_iter().flatten().flatten().flatten() {
+            acc.merge(&a);
+        }
+        acc
+    }
+
+    fn sample_type(&self) -> SampleType {
+        self.meta.sample_type
+    }
+
+    fn shape(&self) -> (usize, usize) {
+        (self.grid.rows(), self.grid.cols())
+    }
+
+    fn valid_count(&self) -> usize {
+        self.grid.valid_count()
+    }
+}

@@ -1,0 +1,74 @@
+//! The simple API: targets mapped to methods, values back as the sample type holds them.
+
+use crate::*;
+
+fn terrain() -> Grid {
+    represent(
+        &synthetic::fractal_terrain(70, 90, 500.0, 3),
+        SampleType::I16,
+    )
+}
+
+use super::max_error;
+
+#[test]
+fn the_default_target_bounds_the_error_by_a_hundredth_of_the_range() {
+    let mut g = terrain();
+    g.values_mut()[5] = f64::NAN;
+    let config = Config::default()
+        .with_sample_type(SampleType::I16)
+        .with_nodata(Some(-32768.0));
+    assert_eq!(config.target, Target::DEFAULT);
+    let bytes = compress(&g, &config).unwrap();
+    let info = inspect(&bytes).unwrap();
+    assert_eq!(info.header.version, 5);
+    assert_eq!(info.header.nodata, Some(-32768.0));
+    let back = decompress(&bytes).unwrap();
+    assert!(back.values()[5].is_nan());
+    assert!(back.values().iter().all(|v| v.is_nan() || v.fract() == 0.0));
+    let (lo, hi) = g.range().unwrap();
+    let e = max_error(&g, &back);
+    assert!(e <= 0.01 * (hi - lo), "{e} over {}", 0.01 * (hi - lo));
+    assert!(e > 0.0);
+}
+
+#[test]
+fn targets_choose_their_method() {
+    let g = terrain();
+    let run = |t: Target| compress(&g, &Config::new(t).with_sample_type(SampleType::I16)).unwrap();
+    let bytes = run(Target::Bytes(1_500));
+    assert!(bytes.len() <= 1_500);
+    assert_eq!(inspect(&bytes).unwrap().header.version, 5);
+    let within = run(Target::MaxError(3.0));
+    assert!(max_error(&g, &decompress(&within).unwrap()) <= 3.0);
+    let points = run(Target::Points(150));
+    let info = inspect(&points).unwrap();
+    assert_eq!((info.header.version, info.header.points), (1, 150));
+    let rms = run(Target::Rms(20.0));
+    assert_eq!(inspect(&rms).unwrap().header.version, 1);
+    assert!(compare(&g, &decompress(&rms).unwrap()).rms <= 20.0);
+}
+
+#[test]
+fn bad_targets_and_damaged_files_are_errors() {
+    let g = terrain();
+    for t in [
+        Target::MaxErrorOfRange(-0.1),
+        Target::MaxErrorOfRange(f64::NAN),
+        Target::MaxError(-1.0),
+        Target::Points(0),
+    ] {
+        let err = compress(&g, &Config::new(t)).unwrap_err();
+        assert!(matches!(err, Error::InvalidConfig(_)), "{t:?}: {err}");
+    }
+    let void = Grid::from_fn(4, 4, |_, _| f64::NAN);
+    assert!(matches!(
+        compress(&void, &Config::default()),
+        Err(Error::InvalidInput(_))
+    ));
+    let mut bytes = compress(&g, &Config::new(Target::MaxError(4.0))).unwrap();
+    let n = bytes.len();
+    bytes[n / 2] ^= 0x10;
+    assert!(decompress(&bytes).is_err());
+    assert!(decompress(&bytes[..10]).is_err());
+}
