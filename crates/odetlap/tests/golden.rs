@@ -222,3 +222,37 @@ fn version_5_lattice_file_with_corrections_decodes_as_written() {
     assert_eq!(info.header.points, 42);
     assert!(info.sections.iter().any(|s| s.0 == "CORR"));
 }
+
+#[test]
+fn version_5_tiled_lattice_file_decodes_as_written() {
+    check("v5-tiles", || {
+        let meta = RasterMeta {
+            nodata: Some(-32768.0),
+            ..RasterMeta::new(SampleType::I16)
+        };
+        // The first tile all voids (payload kind 0), the others lattices with their
+        // own mixed-context layers (kind 2).
+        let mut g = grid(40, 50);
+        for r in 0..13 {
+            for c in 0..16 {
+                g.values_mut()[r * 50 + c] = f64::NAN;
+            }
+        }
+        let config = CompressConfig::default()
+            .with_method(Method::Lattice(LatticeParams::default().with_spacing(3)))
+            .with_tiles(Tiles::Always(Tiling {
+                size: 16,
+                margin: 0,
+            }))
+            .with_max_error(3.0);
+        compress_with(&g, &meta, &config, &mut |_| {})
+            .unwrap()
+            .bytes
+    });
+    let info = inspect(&std::fs::read(dir().join("v5-tiles.odtl")).unwrap()).unwrap();
+    assert_eq!(info.header.version, 5);
+    // 3 x 4 tiles (rows 0..13, 13..26, 26..40; columns 0..12, 12..25, ...).
+    assert_eq!(info.tiles.map(|t| t.1), Some(12));
+    assert_eq!(info.lattice.len(), 11);
+    assert!(!info.sections.iter().any(|s| s.0 == "CORR"));
+}

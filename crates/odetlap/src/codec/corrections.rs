@@ -20,6 +20,7 @@
 use super::bytes::{Reader, Writer};
 use super::entropy::{Decoder, Encoder, IntModel};
 use super::lattice::LatticeValues;
+use super::mixing;
 use crate::error::{Error, Result};
 
 /// Steepness buckets of a lattice block.
@@ -109,6 +110,10 @@ pub(crate) enum Model {
     /// Those and the farther sum (3,375 models): 3.5% smaller on the GEBCO DEM within
     /// 20 m, 1% larger on a 400x400 tile within 1 m.
     NearFar,
+    /// Three context models mixed (see [`mixing`](super::mixing)): the near and far one
+    /// of [`Model::NearFar`], the farther sum with west and north, and the count of
+    /// non-zero neighbours within two cells with the sign of the nearest.
+    Mixed,
 }
 
 impl Model {
@@ -116,12 +121,13 @@ impl Model {
         match self {
             Model::Near => 0,
             Model::NearFar => 1,
+            Model::Mixed => 2,
         }
     }
     fn contexts(self) -> usize {
         match self {
             Model::Near => CONTEXTS / FAR,
-            Model::NearFar => CONTEXTS,
+            Model::NearFar | Model::Mixed => CONTEXTS,
         }
     }
 }
@@ -143,11 +149,109 @@ pub(crate) fn encode(
     model: Model,
 ) -> Vec<u8> {
     let steep = steepness(lattice, step);
-    let mut out = encode_with(step, k, cols, void, model.contexts(), |k, r, c| {
-        context(k, cols, r, c, block_of(lattice, &steep, r, c), model)
-    });
+    let mut out = if model == Model::Mixed {
+        let mut w = Writer::default();
+        w.f64(step);
+        let mut enc = Encoder::default();
+        let mut m = MixedModels::new();
+        for (i, &v) in k.iter().enumerate() {
+            if void.is_some_and(|m| m[i]) {
+                continue;
+            }
+            let (r, c) = (i / cols, i % cols);
+            let ctx = m.contexts(k, cols, r, c, block_of(lattice, &steep, r, c));
+            let (mixer, models) = m.models(ctx);
+            let [a, b, c] = models;
+            mixing::encode_int(&mut enc, mixer, &mut [a, b, c], v);
+        }
+        w.bytes(&enc.finish());
+        w.buf
+    } else {
+        encode_with(step, k, cols, void, model.contexts(), |k, r, c| {
+            context(k, cols, r, c, block_of(lattice, &steep, r, c), model)
+        })
+    };
     out.insert(8, model.code());
     out
+}
+
+/// The three inputs of [`Model::Mixed`]: their models and the mixer.
+struct MixedModels {
+    near: Vec<IntModel>,
+    far: Vec<IntModel>,
+    busy: Vec<IntModel>,
+    mixer: mixing::Mixer,
+}
+
+/// Buckets of the count of non-zero neighbours of [`MixedModels`].
+const BUSY: [usize; 13] = [0, 1, 2, 3, 4, 4, 5, 5, 5, 6, 6, 6, 6];
+
+impl MixedModels {
+    fn new() -> Self {
+        Self {
+            near: vec![IntModel::default(); CONTEXTS],
+            far: vec![IntModel::default(); FAR * 5 * 5 * STEEP],
+            busy: vec![IntModel::default(); 7 * 5 * STEEP],
+            mixer: mixing::Mixer::new(3),
+        }
+    }
+
+    /// The three contexts of cell `(r, c)`.
+    fn contexts(&self, k: &[i64], cols: usize, r: usize, c: usize, steep: u8) -> [usize; 3] {
+        let full = context(k, cols, r, c, steep, Model::NearFar);
+        let far = (full % FAR) as i64;
+        let at = |rr: usize, cc: usize| k[rr * cols + cc];
+        let w = if c > 0 {
+            at(r, c - 1).clamp(-2, 2) + 2
+        } else {
+            2
+        };
+        let n = if r > 0 {
+            at(r - 1, c).clamp(-2, 2) + 2
+        } else {
+            2
+        };
+        let far = ((far * 5 + w) * 5 + n) * STEEP as i64 + steep as i64;
+        let mut busy = 0;
+        let mut sign = 0i64;
+        for (dr, dc) in [
+            (0, -1),
+            (0, -2),
+            (-1, -2),
+            (-1, -1),
+            (-1, 0),
+            (-1, 1),
+            (-1, 2),
+            (-2, -2),
+            (-2, -1),
+            (-2, 0),
+            (-2, 1),
+            (-2, 2),
+        ] {
+            let (rr, cc) = (r as i64 + dr, c as i64 + dc);
+            if rr >= 0 && cc >= 0 && (cc as usize) < cols {
+                let v = at(rr as usize, cc as usize);
+                busy += (v != 0) as usize;
+                if dr >= -1 && dc.abs() <= 1 {
+                    sign += v;
+                }
+            }
+        }
+        let busy = (BUSY[busy] * 5 + (sign.clamp(-2, 2) + 2) as usize) * STEEP + steep as usize;
+        [full, far as usize, busy]
+    }
+
+    /// The mixer and the three models of `ctx`.
+    fn models(&mut self, ctx: [usize; 3]) -> (&mut mixing::Mixer, [&mut IntModel; 3]) {
+        (
+            &mut self.mixer,
+            [
+                &mut self.near[ctx[0]],
+                &mut self.far[ctx[1]],
+                &mut self.busy[ctx[2]],
+            ],
+        )
+    }
 }
 
 /// Decodes the layer of a `rows` x `cols` grid: the step and one multiple per cell (0 on
@@ -166,9 +270,30 @@ pub(crate) fn decode(
     let model = match code {
         0 => Model::Near,
         1 => Model::NearFar,
+        2 => Model::Mixed,
         _ => return Err(Error::corrupt(format!("CORR: context model {code}"))),
     };
     let steep = steepness(lattice, step);
+    if model == Model::Mixed {
+        let mut dec = Decoder::new(stream, "CORR stream")?;
+        let mut m = MixedModels::new();
+        let mut k = vec![0i64; rows * cols];
+        for i in 0..rows * cols {
+            if void.is_some_and(|m| m[i]) {
+                continue;
+            }
+            let (r, c) = (i / cols, i % cols);
+            let ctx = m.contexts(&k, cols, r, c, block_of(lattice, &steep, r, c));
+            let (mixer, models) = m.models(ctx);
+            let [a, b, c] = models;
+            let v = mixing::decode_int(&mut dec, mixer, &mut [a, b, c])?;
+            if v.unsigned_abs() > 1 << 40 {
+                return Err(Error::corrupt("CORR: a correction is out of range"));
+            }
+            k[i] = v;
+        }
+        return Ok((step, k));
+    }
     let k = decode_with(stream, rows, cols, void, model.contexts(), |k, r, c| {
         context(k, cols, r, c, block_of(lattice, &steep, r, c), model)
     })?;
@@ -261,7 +386,7 @@ mod tests {
                 }
             })
             .collect();
-        for model in [Model::Near, Model::NearFar] {
+        for model in [Model::Near, Model::NearFar, Model::Mixed] {
             let bytes = encode(2.5, &k, cols, Some(&void), &lattice, model);
             assert_eq!(
                 decode(&bytes, rows, cols, Some(&void), &lattice).unwrap(),
@@ -271,7 +396,7 @@ mod tests {
                 let _ = decode(&bytes[..n], rows, cols, Some(&void), &lattice);
             }
             let mut bad = bytes.clone();
-            bad[8] = 2;
+            bad[8] = 3;
             assert!(decode(&bad, rows, cols, Some(&void), &lattice).is_err());
         }
     }

@@ -42,7 +42,13 @@ impl Default for BitModel {
 const FLOOR: u32 = 16;
 
 impl BitModel {
-    fn update(&mut self, bit: bool) {
+    /// The probability of a 1, in units of 2⁻¹⁶.
+    pub(crate) fn p1(&self) -> u32 {
+        self.p1
+    }
+
+    /// Adapts to a coded `bit`.
+    pub(crate) fn update(&mut self, bit: bool) {
         let rate = (self.seen + 2).min(1 << SHIFT);
         self.seen = self.seen.saturating_add(1);
         if bit {
@@ -114,6 +120,76 @@ pub(crate) struct IntModel {
     magnitude: UintModel,
 }
 
+/// Which binary decision of an integer's binarisation is coded.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Slot {
+    Zero,
+    Sign,
+    Prefix(usize),
+    Suffix(usize, usize),
+    /// A low suffix bit, coded at probability 1/2.
+    Raw,
+}
+
+impl IntModel {
+    /// The adaptive model of `slot` (not [`Slot::Raw`]).
+    pub(crate) fn slot(&mut self, slot: Slot) -> &mut BitModel {
+        match slot {
+            Slot::Zero => &mut self.zero,
+            Slot::Sign => &mut self.sign,
+            Slot::Prefix(k) => &mut self.magnitude.prefix[k],
+            Slot::Suffix(k, ctx) => &mut self.magnitude.suffix[k][ctx],
+            Slot::Raw => unreachable!("raw bits have no model"),
+        }
+    }
+}
+
+/// The binarisation of a signed integer, shared by the encoder (`v` given: each decision
+/// is `bit(slot, Some(b))`, which codes `b` and returns it) and the decoder (`v` `None`:
+/// `bit(slot, None)` returns the decoded decision).
+pub(crate) fn code_int(
+    v: Option<i64>,
+    bit: &mut impl FnMut(Slot, Option<bool>) -> Result<bool>,
+) -> Result<i64> {
+    if bit(Slot::Zero, v.map(|v| v == 0))? {
+        return Ok(0);
+    }
+    let negative = bit(Slot::Sign, v.map(|v| v < 0))?;
+    let m = code_uint(v.map(|v| v.unsigned_abs() - 1), bit)? as i64 + 1;
+    Ok(if negative { -m } else { m })
+}
+
+/// The binarisation of an unsigned integer (see [`code_int`]): Exp-Golomb prefix and
+/// suffix.
+fn code_uint(
+    u: Option<u64>,
+    bit: &mut impl FnMut(Slot, Option<bool>) -> Result<bool>,
+) -> Result<u64> {
+    let x = u.map(|u| u + 1);
+    let len = x.map(|x| (63 - x.leading_zeros()) as usize);
+    if let Some(len) = len {
+        assert!(len <= MAX_PREFIX, "integer {u:?} is too large to code");
+    }
+    let mut k = 0;
+    while k < MAX_PREFIX && bit(Slot::Prefix(k), len.map(|len| k < len))? {
+        k += 1;
+    }
+    let mut value = 1u64;
+    let mut ctx = 1usize;
+    for j in (0..k).rev() {
+        let want = x.map(|x| (x >> j) & 1 == 1);
+        let b = if ctx < 1 << MODELLED_SUFFIX {
+            let b = bit(Slot::Suffix(k, ctx), want)?;
+            ctx = ctx * 2 + b as usize;
+            b
+        } else {
+            bit(Slot::Raw, want)?
+        };
+        value = value * 2 + b as u64;
+    }
+    Ok(value - 1)
+}
+
 /// Writes binary decisions and integers.
 pub(crate) struct Encoder {
     coder: DefaultRangeEncoder,
@@ -142,38 +218,23 @@ impl Encoder {
             .expect("probability 1/2 is never zero");
     }
 
-    /// Codes `v` (below 2^40) with `model`.
-    pub(crate) fn uint(&mut self, model: &mut UintModel, v: u64) {
-        let x = v + 1;
-        let k = (63 - x.leading_zeros()) as usize;
-        assert!(k <= MAX_PREFIX, "integer {v} is too large to code");
-        for i in 0..k {
-            self.bit(&mut model.prefix[i], true);
-        }
-        if k < MAX_PREFIX {
-            self.bit(&mut model.prefix[k], false);
-        }
-        // The k bits of x below its leading one, top first; the first few modelled on the
-        // bits above them.
-        let mut ctx = 1usize;
-        for j in (0..k).rev() {
-            let b = (x >> j) & 1 == 1;
-            if ctx < 1 << MODELLED_SUFFIX {
-                self.bit(&mut model.suffix[k][ctx], b);
-                ctx = ctx * 2 + b as usize;
-            } else {
-                self.raw_bit(b);
+    /// Codes `v` with `model` (every decision with its adaptive model).
+    pub(crate) fn int(&mut self, model: &mut IntModel, v: i64) {
+        let _ = code_int(Some(v), &mut |slot, b| {
+            let b = b.expect("the encoder knows its bits");
+            match slot {
+                Slot::Raw => self.raw_bit(b),
+                s => self.bit(model.slot(s), b),
             }
-        }
+            Ok(b)
+        });
     }
 
-    /// Codes the signed `v` (magnitude below 2^40) with `model`.
-    pub(crate) fn int(&mut self, model: &mut IntModel, v: i64) {
-        self.bit(&mut model.zero, v == 0);
-        if v != 0 {
-            self.bit(&mut model.sign, v < 0);
-            self.uint(&mut model.magnitude, v.unsigned_abs() - 1);
-        }
+    /// Codes `bit` at probability `p1` of a 1 (units of 2⁻¹⁶, within the models' floor).
+    pub(crate) fn bit_at(&mut self, p1: u32, bit: bool) {
+        self.coder
+            .encode_symbol(bit, Binary(p1.clamp(FLOOR, ONE - FLOOR)))
+            .expect("a clamped probability is never zero");
     }
 
     /// The coded bytes.
@@ -231,35 +292,19 @@ impl Decoder {
             .map_err(|_| self.corrupt())
     }
 
-    /// Decodes a non-negative integer.
-    pub(crate) fn uint(&mut self, model: &mut UintModel) -> Result<u64> {
-        let mut k = 0;
-        while k < MAX_PREFIX && self.bit(&mut model.prefix[k])? {
-            k += 1;
-        }
-        let mut x = 1u64;
-        let mut ctx = 1usize;
-        for _ in 0..k {
-            let b = if ctx < 1 << MODELLED_SUFFIX {
-                let b = self.bit(&mut model.suffix[k][ctx])?;
-                ctx = ctx * 2 + b as usize;
-                b
-            } else {
-                self.raw_bit()?
-            };
-            x = x * 2 + b as u64;
-        }
-        Ok(x - 1)
+    /// Decodes an integer coded by [`Encoder::int`] with the same models.
+    pub(crate) fn int(&mut self, model: &mut IntModel) -> Result<i64> {
+        code_int(None, &mut |slot, _| match slot {
+            Slot::Raw => self.raw_bit(),
+            s => self.bit(model.slot(s)),
+        })
     }
 
-    /// Decodes a signed integer.
-    pub(crate) fn int(&mut self, model: &mut IntModel) -> Result<i64> {
-        if self.bit(&mut model.zero)? {
-            return Ok(0);
-        }
-        let negative = self.bit(&mut model.sign)?;
-        let m = self.uint(&mut model.magnitude)? as i64 + 1;
-        Ok(if negative { -m } else { m })
+    /// Decodes a decision coded by [`Encoder::bit_at`] at the same probability.
+    pub(crate) fn bit_at(&mut self, p1: u32) -> Result<bool> {
+        self.coder
+            .decode_symbol(Binary(p1.clamp(FLOOR, ONE - FLOOR)))
+            .map_err(|_| self.corrupt())
     }
 }
 
@@ -279,8 +324,10 @@ mod tests {
             enc.int(&mut models[i % 2], v);
             enc.bit(&mut flags, i % 50 == 0);
         }
-        let mut u = UintModel::default();
-        enc.uint(&mut u, (1 << 40) - 1);
+        // The longest prefix: 40 one-decisions and no terminating zero.
+        let mut u = IntModel::default();
+        enc.int(&mut u, (1 << 41) - 1);
+        enc.int(&mut u, -(1 << 40));
         let bytes = enc.finish();
         let mut dec = Decoder::new(&bytes, "test").unwrap();
         let mut models = [IntModel::default(), IntModel::default()];
@@ -289,8 +336,9 @@ mod tests {
             assert_eq!(dec.int(&mut models[i % 2]).unwrap(), v);
             assert_eq!(dec.bit(&mut flags).unwrap(), i % 50 == 0);
         }
-        let mut u = UintModel::default();
-        assert_eq!(dec.uint(&mut u).unwrap(), (1 << 40) - 1);
+        let mut u = IntModel::default();
+        assert_eq!(dec.int(&mut u).unwrap(), (1 << 41) - 1);
+        assert_eq!(dec.int(&mut u).unwrap(), -(1 << 40));
     }
 
     #[test]

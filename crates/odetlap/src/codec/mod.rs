@@ -13,6 +13,7 @@ pub(crate) mod fitted;
 mod georef;
 pub(crate) mod lattice;
 mod mask;
+mod mixing;
 mod scheme;
 
 pub use scheme::PointScheme;

@@ -1,0 +1,199 @@
+//! Logistic mixing of several context models for one binary decision (format version 5,
+//! correction-layer model 2), in integer arithmetic so every machine codes the same bits.
+//!
+//! Each decision of an integer's binarisation has one adaptive model per *input* (each
+//! input selects its model by its own context). Their probabilities are taken to the
+//! logistic domain (`stretch`), summed with weights learnt online (one weight set per
+//! kind of decision), and brought back (`squash`): the mix is as sharp as the sharpest
+//! context where it knows, without the dilution of one model per combination of contexts.
+
+use super::entropy::{code_int, Decoder, Encoder, IntModel, Slot};
+use crate::error::Result;
+
+/// `4096 / (1 + e^(−x))` at `x = (i − 16) / 2`, `i = 0..=32`, rounded.
+const SQUASH: [i32; 33] = [
+    1, 2, 4, 6, 10, 17, 27, 45, 74, 120, 194, 311, 488, 747, 1102, 1546, 2048, 2550, 2994, 3349,
+    3608, 3785, 3902, 3976, 4022, 4051, 4069, 4079, 4086, 4090, 4092, 4094, 4095,
+];
+
+/// The logistic function of `d` (units of 1/256), as a probability in units of 1/4096:
+/// linear between the points of [`SQUASH`].
+fn squash(d: i32) -> i32 {
+    if d >= 2047 {
+        return 4095;
+    }
+    if d <= -2047 {
+        return 1;
+    }
+    let w = d & 127;
+    let i = ((d >> 7) + 16) as usize;
+    (SQUASH[i] * (128 - w) + SQUASH[i + 1] * w + 64) >> 7
+}
+
+/// The inverse of [`squash`] on `0..4096`: the smallest `d` whose squash reaches `p`.
+fn stretch_table() -> Vec<i16> {
+    let mut t = vec![0i16; 4096];
+    let mut pi = 0usize;
+    for d in -2047..=2047 {
+        let v = squash(d) as usize;
+        for slot in t.iter_mut().take(v + 1).skip(pi) {
+            *slot = d as i16;
+        }
+        pi = pi.max(v + 1);
+    }
+    for slot in t.iter_mut().skip(pi) {
+        *slot = 2047;
+    }
+    t
+}
+
+/// Kinds of decision with their own weights: zero, sign, the first three prefix bits,
+/// the rest.
+const SETS: usize = 6;
+
+fn set_of(slot: Slot) -> usize {
+    match slot {
+        Slot::Zero => 0,
+        Slot::Sign => 1,
+        Slot::Prefix(k) => 2 + k.min(2),
+        _ => 5,
+    }
+}
+
+/// Most inputs a mixer takes.
+pub(crate) const MAX_INPUTS: usize = 4;
+
+/// Learning rate of the weights (a weight of 1 is 2¹⁶).
+const RATE: i64 = 10;
+
+/// The weights of `n` inputs, one set per kind of decision, and the stretch table.
+pub(crate) struct Mixer {
+    n: usize,
+    weights: Vec<i32>,
+    stretch: Vec<i16>,
+}
+
+impl Mixer {
+    /// A mixer of `n` inputs (at most [`MAX_INPUTS`]), every weight 19,660 (0.3).
+    pub(crate) fn new(n: usize) -> Self {
+        assert!(n <= MAX_INPUTS, "at most {MAX_INPUTS} inputs");
+        Self {
+            n,
+            weights: vec![19_660; n * SETS],
+            stretch: stretch_table(),
+        }
+    }
+
+    /// The mixed probability of a 1 (units of 2⁻¹⁶) for `slot` from the inputs'
+    /// models, with their stretched probabilities in `st`.
+    fn predict(&self, slot: Slot, models: &mut [&mut IntModel], st: &mut [i32]) -> (u32, i32) {
+        let set = set_of(slot) * self.n;
+        let mut dot = 0i64;
+        for (i, m) in models.iter_mut().enumerate() {
+            let p = (m.slot(slot).p1() >> 4).min(4095) as usize;
+            st[i] = self.stretch[p] as i32;
+            dot += st[i] as i64 * self.weights[set + i] as i64;
+        }
+        let p12 = squash((dot >> 16).clamp(-2047, 2047) as i32);
+        ((p12 as u32) << 4, p12)
+    }
+
+    /// Adapts the weights and the inputs' models to the coded `bit`.
+    fn update(
+        &mut self,
+        slot: Slot,
+        models: &mut [&mut IntModel],
+        st: &[i32],
+        p12: i32,
+        bit: bool,
+    ) {
+        let set = set_of(slot) * self.n;
+        let err = ((bit as i64) << 12) - p12 as i64;
+        for (i, m) in models.iter_mut().enumerate() {
+            let w = &mut self.weights[set + i];
+            *w =
+                (*w as i64 + ((st[i] as i64 * err * RATE) >> 16)).clamp(-(1 << 22), 1 << 22) as i32;
+            m.slot(slot).update(bit);
+        }
+    }
+}
+
+/// Codes `v` with the mixed models of `models` (one per input).
+pub(crate) fn encode_int(
+    enc: &mut Encoder,
+    mixer: &mut Mixer,
+    models: &mut [&mut IntModel],
+    v: i64,
+) {
+    let mut st = [0i32; MAX_INPUTS];
+    let _ = code_int(Some(v), &mut |slot, b| {
+        let b = b.expect("the encoder knows its bits");
+        if slot == Slot::Raw {
+            enc.bit_at(1 << 15, b);
+            return Ok(b);
+        }
+        let (p, p12) = mixer.predict(slot, models, &mut st);
+        enc.bit_at(p, b);
+        mixer.update(slot, models, &st, p12, b);
+        Ok(b)
+    });
+}
+
+/// Decodes an integer coded by [`encode_int`] with the same models and mixer.
+pub(crate) fn decode_int(
+    dec: &mut Decoder,
+    mixer: &mut Mixer,
+    models: &mut [&mut IntModel],
+) -> Result<i64> {
+    let mut st = [0i32; MAX_INPUTS];
+    code_int(None, &mut |slot, _| {
+        if slot == Slot::Raw {
+            return dec.bit_at(1 << 15);
+        }
+        let (p, p12) = mixer.predict(slot, models, &mut st);
+        let b = dec.bit_at(p)?;
+        mixer.update(slot, models, &st, p12, b);
+        Ok(b)
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn squash_and_stretch_are_monotone_inverses() {
+        let t = stretch_table();
+        assert!(t.windows(2).all(|w| w[0] <= w[1]));
+        for p in [1usize, 100, 2048, 4000, 4095] {
+            assert!((squash(t[p] as i32) - p as i32).abs() <= 2, "{p}");
+        }
+        assert_eq!(squash(0), 2048);
+    }
+
+    #[test]
+    fn mixed_integers_round_trip() {
+        let values: Vec<i64> = (0..3000i64)
+            .map(|i| ((i * 31) % 7) - 3 + if i % 101 == 0 { 5000 } else { 0 })
+            .collect();
+        let mut enc = Encoder::default();
+        let mut mixer = Mixer::new(2);
+        let mut a = vec![IntModel::default(); 3];
+        let mut b = vec![IntModel::default(); 5];
+        for (i, &v) in values.iter().enumerate() {
+            let ma = &mut a[i % 3];
+            let mb = &mut b[i % 5];
+            encode_int(&mut enc, &mut mixer, &mut [ma, mb], v);
+        }
+        let bytes = enc.finish();
+        let mut dec = Decoder::new(&bytes, "test").unwrap();
+        let mut mixer = Mixer::new(2);
+        let mut a = vec![IntModel::default(); 3];
+        let mut b = vec![IntModel::default(); 5];
+        for (i, &v) in values.iter().enumerate() {
+            let ma = &mut a[i % 3];
+            let mb = &mut b[i % 5];
+            assert_eq!(decode_int(&mut dec, &mut mixer, &mut [ma, mb]).unwrap(), v);
+        }
+    }
+}
