@@ -10,6 +10,29 @@ use odetlap::{
 /// method within 1% of the elevation range; `--method paper` alone: the paper's Table 2).
 #[derive(Args, Debug, Clone)]
 pub struct ConfigOpt {
+    /// Guarantee: every valid cell of the decoded grid within E of the original (a
+    /// correction layer is added and the file is decoded and checked before it is
+    /// written) [default without --bytes, --method or a stopping rule: 1% of the
+    /// elevation range].
+    #[arg(long, value_name = "E", allow_negative_numbers = true)]
+    pub max_error: Option<f64>,
+    /// `paper`: the published method (format 1, or 4 tiled). `fitted`: a lattice plus
+    /// extra points with least-squares values, range coded (format 3; not tiled).
+    /// `lattice`: block-centred lattices fitted and solved in the DCT domain, any grid,
+    /// tiled past 1024 cells a side (format 5). [default: `lattice` with --max-error,
+    /// --bytes, --lattice or --value-step, or with no flag at all (within 1% of the
+    /// elevation range); `fitted` with --extras or --rounds; else `paper`]
+    #[arg(long, value_enum)]
+    pub method: Option<MethodOpt>,
+    /// Tiles: `auto` (lattice method: grids over 1024 cells a side in tiles of at most
+    /// 1024; paper method: for grids over 512 cells a side, 256-cell tiles with 32-cell
+    /// margins when a point budget is shared between them, 64-cell tiles with 8-cell
+    /// margins when each stops on its own: --max-rms, --rel-rms or --iters without
+    /// --points, or --max-error with --method fitted), `off`, or `SIZE[,MARGIN]` (margin
+    /// default SIZE/8 for the paper's method; lattice tiles have no margin). The fitted
+    /// method is never tiled (a tiled grid falls back to the paper's points).
+    #[arg(long, value_name = "auto|off|SIZE[,MARGIN]", default_value = "auto", value_parser = parse_tiles)]
+    pub tiles: TilesArg,
     /// Stop once this many points are stored [default: 1000 when no other stopping rule is given].
     #[arg(long, value_name = "N")]
     pub points: Option<usize>,
@@ -66,22 +89,6 @@ pub struct ConfigOpt {
     /// Exact solve every N iterations with --solves windowed.
     #[arg(long, value_name = "N", default_value_t = 10)]
     pub exact_every: usize,
-    /// Tiles: `auto` (lattice method: grids over 1024 cells a side in tiles of at most
-    /// 1024; paper method: for grids over 512 cells a side, 256-cell tiles with 32-cell
-    /// margins when a point budget is shared between them, 64-cell tiles with 8-cell
-    /// margins when each stops on its own: --max-rms, --rel-rms or --iters without
-    /// --points, or --max-error with --method fitted), `off`, or `SIZE[,MARGIN]` (margin
-    /// default SIZE/8 for the paper's method; lattice tiles have no margin). The fitted
-    /// method is never tiled (a tiled grid falls back to the paper's points).
-    #[arg(long, value_name = "auto|off|SIZE[,MARGIN]", default_value = "auto", value_parser = parse_tiles)]
-    pub tiles: TilesArg,
-    /// `paper`: the published method (format 1, or 4 tiled). `fitted`: a lattice plus
-    /// extra points with least-squares values, range coded (format 3; not tiled).
-    /// `lattice`: block-centred lattices fitted and solved in the DCT domain, any grid,
-    /// tiled past 1024 cells a side (format 5). [default: `lattice` with --max-error, --bytes, --lattice
-    /// or --value-step; `fitted` with --extras or --rounds; else `paper`]
-    #[arg(long, value_enum)]
-    pub method: Option<MethodOpt>,
     /// Fitted and lattice methods: cells between lattice lines (odd for the lattice
     /// method) [default: searched under --bytes or --max-error (the fitted method's extra
     /// points then scaled to a tenth of the lattice), else 6 (fitted) or 5 (lattice)].
@@ -99,10 +106,6 @@ pub struct ConfigOpt {
     /// error of the fitted surface].
     #[arg(long, value_name = "STEP", allow_negative_numbers = true)]
     pub value_step: Option<f64>,
-    /// Guarantee: every valid cell of the decoded grid within E of the original (a
-    /// correction layer is added and the file is decoded and checked before it is written).
-    #[arg(long, value_name = "E", allow_negative_numbers = true)]
-    pub max_error: Option<f64>,
 }
 
 /// How points are chosen and stored.

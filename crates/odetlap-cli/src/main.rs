@@ -43,9 +43,9 @@ enum Command {
     Demo(demo::DemoOpt),
     /// Build a raster from scattered XYZ points and contour lines (or the paper's Figure 2).
     Grid(grid::GridOpt),
-    /// Time compression and decompression (build with --release) and print a table.
+    /// Research: time compression and decompression (build with --release), RD sweeps.
     Bench(Box<bench::BenchOpt>),
-    /// The paper's experiments (Tables 1-3, Figures 7 and 9) on any DEMs, as tables and CSV.
+    /// Research: the paper's experiments (Tables 1-3, Figures 7 and 9) on any DEMs.
     Experiment(experiment::ExperimentOpt),
 }
 
