@@ -1,7 +1,8 @@
 //! Criterion benches of the lattice method's stages (release, one thread unless the pool
 //! says otherwise), on a 400x400 and a 1200x1200 synthetic terrain: the solver's tables,
 //! one fit, one decode of a lattice every 3 cells, a whole `--max-error` compression (the
-//! search included) and a decompression.
+//! search included; the 1200x1200 grid both in its default 2x2 tiles and in one piece)
+//! and a decompression.
 //!
 //! `cargo bench -p odetlap --bench lattice`
 
@@ -43,6 +44,14 @@ fn stages(c: &mut Criterion) {
                 black_box(odetlap::compress_with(&grid, &meta, &config, &mut |_| {}).unwrap())
             })
         });
+        if n > 1024 {
+            let whole = config.clone().with_tiles(odetlap::Tiles::Never);
+            g.bench_function("compress --max-error 10, one piece", |b| {
+                b.iter(|| {
+                    black_box(odetlap::compress_with(&grid, &meta, &whole, &mut |_| {}).unwrap())
+                })
+            });
+        }
         let file = odetlap::compress_with(&grid, &meta, &config, &mut |_| {})
             .unwrap()
             .bytes;

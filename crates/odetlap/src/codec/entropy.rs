@@ -385,3 +385,28 @@ mod tests {
         assert!(Decoder::new(&junk[..7], "short").is_err());
     }
 }
+
+/// The test vector of `docs/format.md` ("Binary range coding"): a few integers coded with
+/// one integer model, as this coder writes them, and back.
+#[cfg(test)]
+mod vectors {
+    use super::*;
+
+    const VALUES: [i64; 10] = [0, 0, 3, -1, 0, 7, -12, 0, 1, 100];
+    const STREAM: [u8; 8] = [0x50, 0x9f, 0x4b, 0xa5, 0x6b, 0x0a, 0x5b, 0xee];
+
+    #[test]
+    fn the_format_test_vector_codes_and_decodes() {
+        let mut enc = Encoder::default();
+        let mut m = IntModel::default();
+        for v in VALUES {
+            enc.int(&mut m, v);
+        }
+        assert_eq!(enc.finish(), STREAM);
+        let mut dec = Decoder::new(&STREAM, "vector").unwrap();
+        let mut m = IntModel::default();
+        for v in VALUES {
+            assert_eq!(dec.int(&mut m).unwrap(), v);
+        }
+    }
+}
