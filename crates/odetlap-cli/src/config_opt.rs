@@ -30,7 +30,7 @@ pub struct ConfigOpt {
     /// margins when each stops on its own: --max-rms, --rel-rms or --iters without
     /// --points, or --max-error with --method fitted), `off`, or `SIZE[,MARGIN]` (margin
     /// default SIZE/8 for the paper's method; lattice tiles have no margin). The fitted
-    /// method is never tiled (a tiled grid falls back to the paper's points).
+    /// method is never tiled (refused on a grid that would be).
     #[arg(long, value_name = "auto|off|SIZE[,MARGIN]", default_value = "auto", value_parser = parse_tiles)]
     pub tiles: TilesArg,
     /// Stop once this many points are stored [default: 1000 when no other stopping rule is given].
@@ -250,7 +250,17 @@ impl ConfigOpt {
         grid: &odetlap::Grid,
     ) -> odetlap::Result<(CompressConfig, Option<f64>)> {
         let mut c = self.to_config_with(bytes);
-        if self.asked_method(bytes).is_some() {
+        let asked = self.asked_method(bytes);
+        if asked == Some(MethodOpt::Fitted) && c.tiling(grid.rows(), grid.cols()).is_some() {
+            // The library would code the tiles with the paper's points: refused rather
+            // than the fitted settings dropped.
+            return Err(odetlap::Error::InvalidConfig(
+                "the fitted method does not tile: on a grid over 512 cells a side take \
+                 --method lattice (tiled) or --tiles off"
+                    .into(),
+            ));
+        }
+        if asked.is_some() {
             return Ok((c, None));
         }
         let default = odetlap::Config::default().detailed(grid)?;

@@ -101,8 +101,23 @@ fn max_error_on_the_void_dem() {
     let Some(data) = data_dir("max_error_on_the_void_dem") else {
         return;
     };
-    // 1201x1201: tiled, lattice points and a correction layer.
-    fitted_bounds_hold(&data.join("voids/N22W160.tif"), &BOUNDS, "12");
+    // 1201x1201, the lattice method's tiles (its own test covers bounds 5 and 20).
+    bounds_hold(&data.join("voids/N22W160.tif"), &[1.0, 2.0, 10.0], &[]);
+    // The fitted method does not tile: refused, not replaced by the paper's points.
+    let dir = Dir::new();
+    fails(
+        args![
+            "compress",
+            data.join("voids/N22W160.tif"),
+            "-o",
+            dir.path("f.odtl"),
+            "--method",
+            "fitted",
+            "--max-error",
+            "5"
+        ],
+        &["does not tile", "--method lattice"],
+    );
 }
 
 #[test]
