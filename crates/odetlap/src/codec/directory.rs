@@ -164,7 +164,8 @@ pub(crate) fn decode(
             "a CORR section in a file of several tiles (each tile holds its own layer)",
         ));
     }
-    let mut tiles = Vec::with_capacity(expected);
+    // Every entry takes at least 2 bytes of the directory: no more room than it can hold.
+    let mut tiles = Vec::with_capacity(expected.min(r.remaining() / 2));
     let mut data = Reader::new(data, "TDAT section");
     for t in 0..expected {
         let rect = layout
@@ -228,4 +229,51 @@ pub(crate) fn read_tile(kind: u8, payload: &[u8], rect: Rect) -> Result<LatticeT
         values: Some(lattice::decode_lattice(nodes, rect.rows(), rect.cols())?),
         corrections: layer,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::codec::PointScheme;
+    use crate::meta::SampleType;
+
+    fn header(rows: usize, cols: usize) -> Header {
+        Header {
+            version: 5,
+            rows,
+            cols,
+            r: 0.01,
+            z_step: 1.0,
+            sample_type: SampleType::I16,
+            nodata: None,
+            points: 0,
+            scheme: PointScheme::default(),
+        }
+    }
+
+    #[test]
+    fn directories_that_do_not_match_their_layout_are_refused() {
+        let h = header(16_384, 16_384);
+        // A million tiles of 16 cells claimed by a directory of four bytes.
+        let mut w = Writer::default();
+        w.u8(LAYOUT_GRID);
+        w.varint(16);
+        w.varint(1_048_576);
+        assert!(decode(&h, &w.buf, &[], None).is_err());
+        // A count that is not the layout's, a size under 16, an unknown layout.
+        let mut w = Writer::default();
+        w.u8(LAYOUT_GRID);
+        w.varint(64);
+        w.varint(3);
+        assert!(decode(&header(100, 100), &w.buf, &[], None).is_err());
+        for bad in [[LAYOUT_GRID, 8, 1], [7, 1, 1]] {
+            assert!(decode(&header(100, 100), &bad, &[], None).is_err());
+        }
+        // A tile of voids with a payload, and one claiming a CORR section.
+        let rect = Rect::whole(20, 20);
+        assert!(read_tile(PAYLOAD_VOID, &[1], rect).is_err());
+        let dir = [LAYOUT_WHOLE, 1, PAYLOAD_VOID, 0];
+        assert!(decode(&header(20, 20), &dir, &[], Some(&[0u8; 9])).is_err());
+        assert!(decode(&header(20, 20), &dir, &[], None).is_ok());
+    }
 }
