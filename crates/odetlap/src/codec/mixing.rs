@@ -171,29 +171,45 @@ mod tests {
         assert_eq!(squash(0), 2048);
     }
 
+    /// Two inputs (contexts `i mod 3` and `i mod 5`) and their mixer, fresh.
+    struct Inputs {
+        mixer: Mixer,
+        a: Vec<IntModel>,
+        b: Vec<IntModel>,
+    }
+
+    impl Inputs {
+        fn new() -> Self {
+            Self {
+                mixer: Mixer::new(2),
+                a: vec![IntModel::default(); 3],
+                b: vec![IntModel::default(); 5],
+            }
+        }
+
+        /// `f` on the mixer and the models of value `i`.
+        fn at<T>(&mut self, i: usize, f: impl FnOnce(&mut Mixer, &mut [&mut IntModel]) -> T) -> T {
+            let (ma, mb) = (&mut self.a[i % 3], &mut self.b[i % 5]);
+            f(&mut self.mixer, &mut [ma, mb])
+        }
+    }
+
     #[test]
     fn mixed_integers_round_trip() {
         let values: Vec<i64> = (0..3000i64)
             .map(|i| ((i * 31) % 7) - 3 + if i % 101 == 0 { 5000 } else { 0 })
             .collect();
         let mut enc = Encoder::default();
-        let mut mixer = Mixer::new(2);
-        let mut a = vec![IntModel::default(); 3];
-        let mut b = vec![IntModel::default(); 5];
+        let mut inputs = Inputs::new();
         for (i, &v) in values.iter().enumerate() {
-            let ma = &mut a[i % 3];
-            let mb = &mut b[i % 5];
-            encode_int(&mut enc, &mut mixer, &mut [ma, mb], v);
+            inputs.at(i, |mixer, models| encode_int(&mut enc, mixer, models, v));
         }
         let bytes = enc.finish();
         let mut dec = Decoder::new(&bytes, "test").unwrap();
-        let mut mixer = Mixer::new(2);
-        let mut a = vec![IntModel::default(); 3];
-        let mut b = vec![IntModel::default(); 5];
+        let mut inputs = Inputs::new();
         for (i, &v) in values.iter().enumerate() {
-            let ma = &mut a[i % 3];
-            let mb = &mut b[i % 5];
-            assert_eq!(decode_int(&mut dec, &mut mixer, &mut [ma, mb]).unwrap(), v);
+            let got = inputs.at(i, |mixer, models| decode_int(&mut dec, mixer, models));
+            assert_eq!(got.unwrap(), v);
         }
     }
 }
