@@ -212,7 +212,7 @@ fn compress_lattice(
             }
         }
     };
-    let stats = verified(&best.bytes, grid, meta.sample_type, &best.stats, e)?;
+    let stats = verified(&best.bytes, grid, meta.sample_type, &best.stats(), e)?;
     Ok(Compressed {
         bytes: best.bytes,
         points: best.nodes,

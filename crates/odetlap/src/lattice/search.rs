@@ -25,12 +25,16 @@ pub(crate) struct Encoded {
     /// For a tile: its payload kind.
     pub kind: u8,
     pub nodes: usize,
-    /// The error figures so far (merged over the tiles of a tiled grid).
+    /// Its error, gathered cell by cell (merged over the tiles of a tiled grid).
     pub acc: StatsAccumulator,
-    pub stats: ErrorStats,
 }
 
 impl Encoded {
+    /// Its error figures.
+    pub(crate) fn stats(&self) -> ErrorStats {
+        self.acc.finish()
+    }
+
     /// The tile payload it holds.
     pub(crate) fn payload(self) -> TilePayload {
         TilePayload {
@@ -153,7 +157,6 @@ impl Candidates for Job<'_> {
             bytes: p.bytes,
             kind: p.kind,
             nodes: p.nodes,
-            stats: acc.finish(),
             acc,
         })
     }
@@ -295,8 +298,8 @@ pub(crate) trait Search: Candidates + Sized {
             }
         };
         let score = |c: &Encoded| match e {
-            Some(_) => c.stats.rms,
-            None => c.stats.rms * c.stats.rms * c.stats.max_abs,
+            Some(_) => c.stats().rms,
+            None => c.stats().rms * c.stats().rms * c.stats().max_abs,
         };
         let mut best = Best::default();
         let mut smallest = usize::MAX;
@@ -353,7 +356,7 @@ pub(crate) trait Search: Candidates + Sized {
             return Ok(None);
         }
         // `hi` fits or is the plain file's error; `lo` does not fit (or is 0 untried).
-        let (mut lo, mut hi) = (0.0f64, top.stats.max_abs);
+        let (mut lo, mut hi) = (0.0f64, top.stats().max_abs);
         let mut found = None;
         let mut lo_tried = false;
         for _ in 0..14 {

@@ -71,7 +71,6 @@ fn void_tile() -> Encoded {
         kind: p.kind,
         nodes: 0,
         acc: StatsAccumulator::default(),
-        stats: Default::default(),
     }
 }
 
@@ -136,7 +135,6 @@ impl Tiled<'_> {
             bytes,
             kind: 0,
             nodes,
-            stats: acc.finish(),
             acc,
         }
     }
