@@ -20,8 +20,9 @@ pub struct ConfigOpt {
     /// extra points with least-squares values, range coded (format 3; not tiled).
     /// `lattice`: block-centred lattices fitted and solved in the DCT domain, any grid,
     /// tiled past 1024 cells a side (format 5). [default: `lattice` with --max-error,
-    /// --bytes, --lattice or --value-step, or with no flag at all (within 1% of the
-    /// elevation range); `fitted` with --extras or --rounds; else `paper`]
+    /// --bytes, --lattice or --value-step, with --max-rms unless a rule or a setting of
+    /// the paper's loop comes with it, or with no flag at all (within 1% of the elevation
+    /// range); `fitted` with --extras or --rounds; else `paper`]
     #[arg(long, value_enum)]
     pub method: Option<MethodOpt>,
     /// Tiles: `auto` (lattice method: grids over 1024 cells a side in tiles of at most
@@ -33,10 +34,13 @@ pub struct ConfigOpt {
     /// method is never tiled (refused on a grid that would be).
     #[arg(long, value_name = "auto|off|SIZE[,MARGIN]", default_value = "auto", value_parser = parse_tiles)]
     pub tiles: TilesArg,
-    /// Stop once this many points are stored [default: 1000 when no other stopping rule is given].
+    /// Stop once this many points are stored (lattice method: the finest lattice with at
+    /// most N nodes) [default: 1000 when no other stopping rule is given (paper method)].
     #[arg(long, value_name = "N")]
     pub points: Option<usize>,
-    /// Stop once the RMS error is at most M (grid units, metres for DEMs).
+    /// Stop once the RMS error is at most M (grid units, metres for DEMs); lattice method:
+    /// the smallest file found whose RMS error is at most M (with --max-error, within
+    /// that bound too).
     #[arg(long, value_name = "M", allow_negative_numbers = true)]
     pub max_rms: Option<f64>,
     /// Stop once RMS / (RMS of the first approximation) is at most r.
@@ -209,17 +213,9 @@ impl ConfigOpt {
     /// setting of one method): `compress` then takes the default target.
     fn asked_method(&self, bytes: Option<usize>) -> Option<MethodOpt> {
         let paper = self.points.is_some()
-            || self.max_rms.is_some()
             || self.rel_rms.is_some()
             || self.iters.is_some()
-            || self.init.is_some()
-            || self.lsc_slice.is_some()
-            || self.initial.is_some()
-            || self.per_iter.is_some()
-            || self.forbidden.is_some()
-            || self.z_step.is_some()
-            || self.scheme.is_some()
-            || self.solves.is_some();
+            || !self.paper_settings().is_empty();
         match self.method {
             Some(m) => Some(m),
             None if self.extras.is_some() || self.rounds.is_some() => Some(MethodOpt::Fitted),
@@ -230,9 +226,29 @@ impl ConfigOpt {
             {
                 Some(MethodOpt::Lattice)
             }
+            // An RMS target is the lattice method's unless a setting or another rule of
+            // the paper's loop comes with it.
             None if paper => Some(MethodOpt::Paper),
+            None if self.max_rms.is_some() => Some(MethodOpt::Lattice),
             None => None,
         }
+    }
+
+    /// The flags given that only the paper's loop reads.
+    fn paper_settings(&self) -> Vec<&'static str> {
+        [
+            (self.init.is_some(), "--init"),
+            (self.lsc_slice.is_some(), "--lsc-slice"),
+            (self.initial.is_some(), "--initial"),
+            (self.per_iter.is_some(), "--per-iter"),
+            (self.forbidden.is_some(), "--forbidden"),
+            (self.z_step.is_some(), "--z-step"),
+            (self.scheme.is_some(), "--scheme"),
+            (self.solves.is_some(), "--solves"),
+        ]
+        .into_iter()
+        .filter_map(|(given, name)| given.then_some(name))
+        .collect()
     }
 
     /// The method the flags ask for (the paper's when none is asked for).
@@ -259,6 +275,17 @@ impl ConfigOpt {
                  --method lattice (tiled) or --tiles off"
                     .into(),
             ));
+        }
+        if asked == Some(MethodOpt::Lattice) {
+            let dropped = self.paper_settings();
+            if !dropped.is_empty() {
+                // Refused rather than ignored.
+                return Err(odetlap::Error::InvalidConfig(format!(
+                    "{} set the paper's loop, which the lattice method does not run: add \
+                     --method paper or drop them",
+                    dropped.join(", ")
+                )));
+            }
         }
         if asked.is_some() {
             return Ok((c, None));

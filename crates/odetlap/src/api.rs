@@ -1,7 +1,7 @@
 //! The simple API: a grid and a target in, bytes out; bytes in, a grid out.
 //!
 //! [`compress`] picks the method that wins for the target (the lattice method for an
-//! error bound or a byte budget, the paper's loop for point counts and RMS targets) with
+//! error bound, a byte budget or an RMS error, the paper's loop for point counts) with
 //! its default settings; [`compress_with`](crate::compress_with) and
 //! [`decompress_with`](crate::decompress_with) are the detailed API behind it.
 
@@ -22,7 +22,9 @@ pub enum Target {
     MaxErrorOfRange(f64),
     /// A file of at most this many bytes, of the smallest error that fits.
     Bytes(usize),
-    /// The paper's loop until the RMS error is at most this (grid units).
+    /// The smallest file whose RMS error is at most this (grid units). The lattice
+    /// method: on a 1201x1201 SRTM tile within RMS 20 m, 6,103 bytes against the paper's
+    /// loop's 48,504.
     Rms(f64),
     /// The paper's loop until the RMS error is at most this fraction of the first
     /// approximation's.
@@ -112,7 +114,7 @@ impl Config {
                 c = lattice;
                 c.bytes = Some(n);
             }
-            Target::Rms(m) => c = c.with_max_rms(m),
+            Target::Rms(m) => c = lattice.with_max_rms(m),
             Target::RelativeRms(f) => c.stop.rel_rms = Some(f),
             Target::Points(n) => c = c.with_points(n),
         }

@@ -181,23 +181,48 @@ fn compress_lattice(
     params: &crate::config::LatticeParams,
     mask: Option<&[bool]>,
 ) -> Result<Compressed> {
-    use crate::lattice::search::{Job, Output, Search};
+    use crate::lattice::search::{Goal, Job, Output, Search};
     use crate::lattice::tiled::{plan, Tiled};
     config.validate()?;
-    if config.stop != crate::config::StopRules::default() {
+    let stop = config.stop;
+    if stop.rel_rms.is_some() || stop.iterations.is_some() {
         return Err(Error::config(
-            "the lattice method stops on an error bound or a byte budget, not on points, RMS or iterations",
+            "the lattice method stops on an error bound, a byte budget, an RMS error or a point count, not on a relative RMS or iterations",
         ));
     }
-    let (e, budget) = (config.max_error, config.bytes);
-    let best = match plan(grid.rows(), grid.cols(), config.tiles)? {
+    let goal = Goal {
+        bound: config.max_error,
+        budget: config.bytes,
+        rms: stop.max_rms,
+    };
+    if goal.budget.is_some() && goal.rms.is_some() {
+        return Err(Error::config(
+            "a byte budget and an RMS target both choose the file: give one of them",
+        ));
+    }
+    let layout = plan(grid.rows(), grid.cols(), config.tiles)?;
+    let mut params = *params;
+    if let Some(n) = stop.points {
+        if params.spacing.is_some() {
+            return Err(Error::config(
+                "a point count and a lattice spacing both choose the lattice: give one of them",
+            ));
+        }
+        params.spacing = Some(crate::lattice::spacing_for_points(
+            grid.rows(),
+            grid.cols(),
+            layout.as_ref(),
+            n,
+        )?);
+    }
+    let best = match layout {
         None => Job {
             grid,
             sample_type: meta.sample_type,
             r: config.r,
             out: Output::File { meta, mask },
         }
-        .run(params, e, budget)?,
+        .run(&params, &goal)?,
         Some(layout) => {
             let tiled = Tiled {
                 grid,
@@ -206,12 +231,16 @@ fn compress_lattice(
                 r: config.r,
                 layout,
             };
-            match budget {
-                Some(_) => tiled.run(params, e, budget)?,
-                None => tiled.each_its_own(params, e)?,
+            // Within a bound alone each tile is its own search; a budget or an RMS
+            // target is the whole file's.
+            if goal.budget.is_none() && goal.rms.is_none() {
+                tiled.each_its_own(&params, goal.bound)?
+            } else {
+                tiled.run(&params, &goal)?
             }
         }
     };
+    let e = goal.bound;
     let stats = verified(&best.bytes, grid, meta.sample_type, &best.stats(), e)?;
     Ok(Compressed {
         bytes: best.bytes,

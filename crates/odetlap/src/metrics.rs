@@ -70,6 +70,17 @@ impl StatsAccumulator {
         self.cells += 1;
     }
 
+    /// Adds `n` valid cells, each with the error `e` (>= 0).
+    pub(crate) fn add_cells(&mut self, e: f64, n: usize) {
+        if n == 0 {
+            return;
+        }
+        self.sum_sq += e * e * n as f64;
+        self.sum_abs += e * n as f64;
+        self.max_abs = self.max_abs.max(e);
+        self.cells += n;
+    }
+
     /// Adds the cells of `other` (gathered apart, e.g. on another tile): the figures of
     /// both sets of cells, as if `other`'s had been added after these.
     pub fn merge(&mut self, other: &StatsAccumulator) {

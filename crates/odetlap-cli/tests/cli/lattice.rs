@@ -74,28 +74,78 @@ fn lattice_tiles_hold_the_bound_and_show_in_info() {
     assert!(max <= 3.0, "max error {max}");
 }
 
+/// A fractal terrain of `rows` x `cols` int16 cells.
+fn synthetic_i16(rows: usize, cols: usize) -> odetlap_raster::Raster {
+    odetlap_raster::Raster {
+        grid: odetlap::represent(
+            &odetlap::synthetic::fractal_terrain(rows, cols, 300.0, 2),
+            odetlap::SampleType::I16,
+        ),
+        meta: odetlap::RasterMeta::new(odetlap::SampleType::I16),
+    }
+}
+
 #[test]
 fn lattice_flags_it_cannot_honour_are_refused() {
     let dir = Dir::new();
-    let grid = odetlap::represent(
-        &odetlap::synthetic::fractal_terrain(40, 50, 300.0, 2),
-        odetlap::SampleType::I16,
-    );
-    let raster = odetlap_raster::Raster {
-        grid,
-        meta: odetlap::RasterMeta::new(odetlap::SampleType::I16),
-    };
+    let raster = synthetic_i16(40, 50);
     let input = dir.write_raster("t.tif", &raster);
     let out = dir.path("t.odtl");
     for (extra, needle) in [
         (&["--lattice", "4"][..], "odd"),
         (&["--lattice", "4.5"], "odd"),
         (&["--tiles", "16,4"], "margin must be 0"),
-        (&["--points", "300"], "not on points"),
+        (&["--rel-rms", "0.5"], "not on a relative RMS"),
+        (&["--iters", "3"], "not on a relative RMS or iterations"),
+        (
+            &["--points", "300", "--lattice", "5"],
+            "point count and a lattice spacing",
+        ),
+        (&["--max-rms", "5", "--bytes", "900"], "give one of them"),
+        (
+            &["--max-error", "5", "--init", "tin"],
+            "--init set the paper's loop",
+        ),
+        (
+            &["--per-iter", "5", "--scheme", "2"],
+            "--per-iter, --scheme set",
+        ),
         (&["--value-step", "0"], "value step"),
     ] {
         let mut a = args!["compress", &input, "-o", &out, "--method", "lattice"];
         a.extend(extra.iter().map(std::ffi::OsString::from));
         fails(a, &[needle]);
     }
+}
+
+#[test]
+fn an_rms_target_takes_the_lattice_method_unless_the_paper_is_asked_for() {
+    let dir = Dir::new();
+    let raster = synthetic_i16(60, 70);
+    let input = dir.write_raster("t.tif", &raster);
+    let out = dir.path("t.odtl");
+    let back_path = dir.path("back.tif");
+    for (flags, version) in [
+        (&["--max-rms", "4"][..], 5),
+        (&["--max-rms", "4", "--method", "paper"], 1),
+        (&["--max-rms", "4", "--init", "tin"], 1),
+    ] {
+        let mut a = args!["compress", &input, "-o", &out, "-q", "--force"];
+        a.extend(flags.iter().map(std::ffi::OsString::from));
+        ok(a);
+        let info: serde_json::Value =
+            serde_json::from_str(&ok(args!["info", &out, "--json"])).unwrap();
+        assert_eq!(info["format_version"], version, "{flags:?}");
+        ok(args!["decompress", &out, "-o", &back_path, "--force"]);
+        let back = read_raster(&back_path);
+        let (rms, _, _) = errors(&raster, &back);
+        assert!(rms <= 4.0, "{flags:?}: RMS {rms}");
+    }
+    // A point count with the lattice method: at most that many nodes.
+    ok(args![
+        "compress", &input, "-o", &out, "-q", "--force", "--method", "lattice", "--points", "100"
+    ]);
+    let info: serde_json::Value = serde_json::from_str(&ok(args!["info", &out, "--json"])).unwrap();
+    // 60 x 70 cells every 7: 9 x 10 nodes (every 5: 12 x 14, over 100).
+    assert_eq!(info["points"], 90);
 }

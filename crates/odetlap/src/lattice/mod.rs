@@ -106,6 +106,41 @@ fn refit(
     values
 }
 
+/// The finest odd spacing whose lattices (one per tile of `layout`, or one over the
+/// `rows` x `cols` grid) hold at most `points` nodes in all.
+///
+/// # Errors
+/// [`Error::InvalidConfig`] when even the coarsest spacing the format holds needs more.
+pub(crate) fn spacing_for_points(
+    rows: usize,
+    cols: usize,
+    layout: Option<&crate::layout::Layout>,
+    points: usize,
+) -> Result<usize> {
+    let pieces: Vec<(usize, usize)> = match layout {
+        Some(l) => (0..l.count())
+            .map(|t| (l.core(t).rows(), l.core(t).cols()))
+            .collect(),
+        None => vec![(rows, cols)],
+    };
+    let nodes = |s: usize| -> usize {
+        pieces
+            .iter()
+            .map(|&(r, c)| r.div_ceil(s) * c.div_ceil(s))
+            .sum()
+    };
+    let max = crate::codec::lattice::MAX_SPACING;
+    (1..=max)
+        .step_by(2)
+        .find(|&s| nodes(s) <= points)
+        .ok_or_else(|| {
+            Error::config(format!(
+                "{points} points are too few: the coarsest lattice (every {max} cells) has {}",
+                nodes(max)
+            ))
+        })
+}
+
 /// The surface of `lattice` on the `rows` x `cols` raster (the overhang cut off).
 pub(crate) fn surface(
     solver: &LatticeSolver,

@@ -75,6 +75,16 @@ pub(crate) trait Candidates {
     /// The candidate of `fit` at value step `step`, with a correction layer bringing every
     /// valid cell within `e` when given.
     fn encode(&self, fit: &Self::Fit, step: f64, e: Option<f64>) -> Result<Encoded>;
+    /// The errors of the candidates of `fit` at value step `step` with each of `bounds`
+    /// (`None`: no correction layer), as [`Self::encode`] would give them but without
+    /// writing any (one surface for all the bounds); `None` for a bound the raster's type
+    /// cannot hold.
+    fn measure(
+        &self,
+        fit: &Self::Fit,
+        step: f64,
+        bounds: &[Option<f64>],
+    ) -> Result<Vec<Option<StatsAccumulator>>>;
     /// The error of the unquantised fit over the valid cells.
     fn fit_error(&self, fit: &Self::Fit) -> StatsAccumulator;
     /// The raster's sample type.
@@ -111,6 +121,25 @@ impl Best {
 /// `E/4` or `E`: 769,145 and 770,553 with 8); `N44W072.hgt` within 5 m 1.7% smaller, a
 /// 400x400 tile within 5 m 0.9%, the LIDAR DEM within 0.1 m 0.6% larger.
 const HUBER_ROUNDS: usize = 4;
+
+/// Value steps tried with a correction layer for each spacing under an RMS target, as
+/// multiples of the default step ([`default_step`]) when no step reaches the target
+/// without a layer ...
+const RMS_STEPS: [f64; 3] = [1.0, 2.0, 4.0];
+/// ... and of the coarsest step that does when one does.
+const PLAIN_STEPS: [f64; 2] = [1.5, 2.0];
+
+/// What a file is asked to meet: an error bound, a byte budget, an RMS error (a budget
+/// and an RMS target are not given together).
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct Goal {
+    /// Every valid cell within this error.
+    pub bound: Option<f64>,
+    /// At most this many bytes, of the smallest error.
+    pub budget: Option<usize>,
+    /// An RMS error of at most this, in the smallest file.
+    pub rms: Option<f64>,
+}
 
 /// Spacings tried by the searches, finest first.
 const SPACINGS: [usize; 12] = [3, 5, 7, 9, 11, 13, 15, 19, 23, 27, 33, 41];
@@ -161,6 +190,29 @@ impl Candidates for Job<'_> {
         })
     }
 
+    fn measure(
+        &self,
+        fitted: &Fitted,
+        step: f64,
+        bounds: &[Option<f64>],
+    ) -> Result<Vec<Option<StatsAccumulator>>> {
+        let lattice = quantise(fitted, step)?;
+        let z = surface(&fitted.solver, &lattice, self.grid.rows(), self.grid.cols());
+        if self.sample_type.is_integer() {
+            return Ok(integer_errors(self.grid, &z, self.sample_type, bounds));
+        }
+        bounds
+            .iter()
+            .map(
+                |&e| match bounded_surface(self.grid, &z, self.sample_type, e) {
+                    Ok((_, acc)) => Ok(Some(acc)),
+                    Err(Error::InvalidConfig(_)) => Ok(None),
+                    Err(err) => Err(err),
+                },
+            )
+            .collect()
+    }
+
     fn fit_error(&self, fitted: &Fitted) -> StatsAccumulator {
         let z = fitted.solver.decode(&fitted.values);
         let nc = fitted.solver.shape().cols();
@@ -192,6 +244,43 @@ impl Candidates for Job<'_> {
     }
 }
 
+/// The errors [`bounded_surface`] would give `surface` on an integer raster with each of
+/// `bounds`, from one histogram of the rounded residuals: with a bound `b` the layer's
+/// step is `2b + 1` and a residual `d` becomes the one of `d + k(2b + 1)` within `±b`.
+/// (Rounding ties and values clamped at the type's limits may differ from the layer's
+/// own figures: the searches measure with this and check what they keep.)
+fn integer_errors(
+    grid: &Grid,
+    surface: &[f64],
+    sample_type: SampleType,
+    bounds: &[Option<f64>],
+) -> Vec<Option<StatsAccumulator>> {
+    let mut residuals: std::collections::BTreeMap<i64, usize> = Default::default();
+    for (&t, &z) in grid.values().iter().zip(surface) {
+        if !t.is_nan() {
+            *residuals
+                .entry((sample_type.represent(z) - t) as i64)
+                .or_default() += 1;
+        }
+    }
+    bounds
+        .iter()
+        .map(|&b| {
+            let b = match b {
+                None => None,
+                Some(b) if b >= 0.0 && b.is_finite() => Some(b.floor() as i64),
+                Some(_) => return None,
+            };
+            let mut acc = StatsAccumulator::default();
+            for (&d, &n) in &residuals {
+                let e = b.map_or(d, |b| (d + b).rem_euclid(2 * b + 1) - b);
+                acc.add_cells(e.unsigned_abs() as f64, n);
+            }
+            Some(acc)
+        })
+        .collect()
+}
+
 /// A value step for `fit` when none is given and nothing is searched: twice the fit's
 /// RMS error (so quantisation adds little error), at least one unit for integer rasters.
 fn default_step<C: Candidates>(job: &C, fit: &C::Fit) -> f64 {
@@ -205,15 +294,14 @@ fn default_step<C: Candidates>(job: &C, fit: &C::Fit) -> f64 {
 
 /// The searches, on one piece or a tiled grid.
 pub(crate) trait Search: Candidates + Sized {
-    /// The file `params` and the bound `e` (and the byte budget) ask for.
-    fn run(
-        &self,
-        params: &LatticeParams,
-        e: Option<f64>,
-        budget: Option<usize>,
-    ) -> Result<Encoded> {
-        if let Some(budget) = budget {
+    /// The file `params` and `goal` ask for.
+    fn run(&self, params: &LatticeParams, goal: &Goal) -> Result<Encoded> {
+        let e = goal.bound;
+        if let Some(budget) = goal.budget {
             return self.within_bytes(params, e, budget);
+        }
+        if let Some(m) = goal.rms {
+            return self.within_rms(params, e, m);
         }
         match (params.spacing, e) {
             (Some(_), _) | (None, None) => {
@@ -245,6 +333,157 @@ pub(crate) trait Search: Candidates + Sized {
                     .ok_or_else(|| Error::config("no lattice fits the grid"))
             }
         }
+    }
+
+    /// The smallest file whose RMS error is at most `m` (and every valid cell within `e`
+    /// when given): for each spacing, fine to coarse, a few value steps, each with the
+    /// loosest error bound whose correction layer brings the RMS down to `m`; the walk
+    /// stops once two spacings in a row give no smaller file.
+    fn within_rms(&self, params: &LatticeParams, e: Option<f64>, m: f64) -> Result<Encoded> {
+        let spacings: Vec<usize> = match params.spacing {
+            Some(s) => vec![s],
+            None => SPACINGS
+                .iter()
+                .copied()
+                .filter(|&s| s <= 2 * side(self))
+                .collect(),
+        };
+        let mut best = Best::default();
+        for s in spacings {
+            let fitted = self.fit(s, e)?;
+            let plain = match params.value_step {
+                Some(q) => {
+                    let c = self.encode(&fitted, q, e)?;
+                    (c.stats().rms <= m).then_some((c, q))
+                }
+                None => self.coarsest_step_within_rms(&fitted, e, m)?,
+            };
+            let steps: Vec<f64> = match (params.value_step, &plain) {
+                (Some(q), _) => vec![q],
+                // With a layer, a step coarser than the plain file's.
+                (None, Some((_, q0))) => PLAIN_STEPS.iter().map(|f| f * q0).collect(),
+                (None, None) => {
+                    let d = default_step(self, &fitted);
+                    RMS_STEPS.iter().map(|f| f * d).collect()
+                }
+            };
+            let mut here = plain.map(|p| p.0);
+            for q in steps {
+                if let Some(c) = self.loosest_bound_within_rms(&fitted, q, e, m)? {
+                    if here.as_ref().is_none_or(|h| c.bytes.len() < h.bytes.len()) {
+                        here = Some(c);
+                    }
+                }
+            }
+            if let Some(c) = here {
+                if best.offer(c.bytes.len() as f64, c) {
+                    break;
+                }
+            }
+        }
+        best.best.map(|b| b.1).ok_or_else(|| {
+            Error::config(format!(
+                "no lattice file reaches RMS {m}{}",
+                e.map_or(String::new(), |e| format!(" within error {e}"))
+            ))
+        })
+    }
+
+    /// The file of `fitted` (within `e` when given) with the coarsest value step whose RMS
+    /// error is at most `m` (steps bisected on a log scale, measured without writing), or
+    /// `None` when even the finest tried misses it.
+    fn coarsest_step_within_rms(
+        &self,
+        fitted: &Self::Fit,
+        e: Option<f64>,
+        m: f64,
+    ) -> Result<Option<(Encoded, f64)>> {
+        let rms = |q: f64| -> Result<Option<f64>> {
+            Ok(self.measure(fitted, q, &[e])?[0].map(|a| a.finish().rms))
+        };
+        let base = default_step(self, fitted) / 2.0;
+        // `lo` reaches `m`, `hi` does not (or is the coarsest tried).
+        let (mut lo, mut hi) = (base / 64.0, base * 64.0);
+        if rms(lo)?.is_none_or(|r| r > m) {
+            return Ok(None);
+        }
+        for _ in 0..12 {
+            let mid = (lo * hi).sqrt();
+            if rms(mid)?.is_some_and(|r| r <= m) {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+            if hi / lo < 1.03 {
+                break;
+            }
+        }
+        let c = self.encode(fitted, lo, e)?;
+        Ok((c.stats().rms <= m).then_some((c, lo)))
+    }
+
+    /// The file of `fitted` at step `q` with the loosest error bound (at most `e`) that
+    /// brings its RMS error to at most `m`, found in two rounds of measurements (halvings
+    /// from the top, then an even sweep of the bracket they leave); `None` when the file
+    /// without a layer (or within `e`) already reaches `m`, or when no bound tried does.
+    fn loosest_bound_within_rms(
+        &self,
+        fitted: &Self::Fit,
+        q: f64,
+        e: Option<f64>,
+        m: f64,
+    ) -> Result<Option<Encoded>> {
+        let integer = self.sample_type().is_integer();
+        let Some(top) = self.measure(fitted, q, &[e])?[0] else {
+            return Ok(None);
+        };
+        let top = top.finish();
+        if top.rms <= m {
+            // No layer needed: the candidates without one are the searches' own.
+            return Ok(None);
+        }
+        let round = |b: f64| if integer { b.floor() } else { b };
+        // The largest bound in `bounds` that reaches `m`, and the smallest above it.
+        let sweep = |bounds: Vec<f64>, above: f64| -> Result<(Option<f64>, f64)> {
+            let asked: Vec<Option<f64>> = bounds.iter().map(|&b| Some(b)).collect();
+            let got = self.measure(fitted, q, &asked)?;
+            let best = bounds
+                .iter()
+                .zip(got)
+                .filter(|(_, a)| a.is_some_and(|a| a.finish().rms <= m))
+                .map(|(&b, _)| b)
+                .max_by(f64::total_cmp);
+            let mut above = above;
+            for &b in &bounds {
+                if best.is_some_and(|x| b > x) && b < above {
+                    above = b;
+                }
+            }
+            Ok((best, above))
+        };
+        let hi = e.unwrap_or(top.max_abs);
+        let mut halvings: Vec<f64> = (1..=12).map(|k| round(hi / f64::from(1 << k))).collect();
+        halvings.dedup();
+        let (Some(lo), hi) = sweep(halvings, hi)? else {
+            return Ok(None);
+        };
+        let between: Vec<f64> = if integer {
+            ((lo as i64 + 1)..(hi as i64)).map(|b| b as f64).collect()
+        } else {
+            (1..16)
+                .map(|k| lo + (hi - lo) * f64::from(k) / 16.0)
+                .collect()
+        };
+        let b = match between.len() {
+            0 => lo,
+            n if n > 16 => {
+                let picks: Vec<f64> = (0..16).map(|k| between[k * n / 16]).collect();
+                sweep(picks, hi)?.0.unwrap_or(lo).max(lo)
+            }
+            _ => sweep(between, hi)?.0.unwrap_or(lo).max(lo),
+        };
+        let c = self.encode(fitted, q, Some(b))?;
+        Ok((c.stats().rms <= m).then_some(c))
     }
 
     /// The smallest file of `fitted` within `e` over value steps: a walk by factors of

@@ -10,7 +10,7 @@
 //! file's, not a share per tile. Tiles are encoded in parallel; the file does not depend
 //! on the number of threads.
 
-use super::search::{Candidates, Encoded, Job, Output, Search};
+use super::search::{Candidates, Encoded, Goal, Job, Output, Search};
 use super::Fitted;
 use crate::codec::directory::{self, TilePayload};
 use crate::codec::{self, Content, PointScheme};
@@ -142,7 +142,11 @@ impl Tiled<'_> {
     /// The file in which every tile is its own search's choice for `params` within `e`
     /// (or its default step without a bound).
     pub(crate) fn each_its_own(&self, params: &LatticeParams, e: Option<f64>) -> Result<Encoded> {
-        let tiles = self.each(|_, job| job.run(params, e, None))?;
+        let goal = Goal {
+            bound: e,
+            ..Goal::default()
+        };
+        let tiles = self.each(|_, job| job.run(params, &goal))?;
         Ok(self.assemble(tiles))
     }
 }
@@ -166,6 +170,34 @@ impl Candidates for Tiled<'_> {
             job.encode(f, step, e)
         })?;
         Ok(self.assemble(tiles))
+    }
+
+    fn measure(
+        &self,
+        fit: &Self::Fit,
+        step: f64,
+        bounds: &[Option<f64>],
+    ) -> Result<Vec<Option<StatsAccumulator>>> {
+        let tiles = self.each(|t, job| {
+            let f = fit[t]
+                .as_ref()
+                .ok_or_else(|| Error::Solver("a tile lost its fit".into()))?;
+            job.measure(f, step, bounds)
+        })?;
+        let mut all: Vec<Option<StatsAccumulator>> =
+            vec![Some(StatsAccumulator::default()); bounds.len()];
+        for tile in tiles.into_iter().flatten() {
+            for (a, t) in all.iter_mut().zip(tile) {
+                *a = match (a.take(), t) {
+                    (Some(mut a), Some(t)) => {
+                        a.merge(&t);
+                        Some(a)
+                    }
+                    _ => None,
+                };
+            }
+        }
+        Ok(all)
     }
 
     fn fit_error(&self, fit: &Self::Fit) -> StatsAccumulator {

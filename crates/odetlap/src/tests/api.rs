@@ -45,8 +45,10 @@ fn targets_choose_their_method() {
     let info = inspect(&points).unwrap();
     assert_eq!((info.header.version, info.header.points), (1, 150));
     let rms = run(Target::Rms(20.0));
-    assert_eq!(inspect(&rms).unwrap().header.version, 1);
+    assert_eq!(inspect(&rms).unwrap().header.version, 5);
     assert!(compare(&g, &decompress(&rms).unwrap()).rms <= 20.0);
+    let rel = run(Target::RelativeRms(0.5));
+    assert_eq!(inspect(&rel).unwrap().header.version, 1);
 }
 
 #[test]

@@ -201,8 +201,26 @@ fn settings_the_lattice_cannot_honour_are_refused() {
         lattice(LatticeParams::default()).with_tiles(Tiles::Always(Tiling { size: 8, margin: 0 })),
     );
     assert!(small.to_string().contains("size >= 16"), "{small}");
-    let points = refused(lattice(LatticeParams::default()).with_points(100));
-    assert!(points.to_string().contains("not on points"), "{points}");
+    let mut rel = lattice(LatticeParams::default());
+    rel.stop.rel_rms = Some(0.5);
+    assert!(refused(rel).to_string().contains("relative RMS"));
+    let both = refused(lattice(LatticeParams::default().with_spacing(5)).with_points(100));
+    assert!(
+        both.to_string()
+            .contains("point count and a lattice spacing"),
+        "{both}"
+    );
+    let few = refused(lattice(LatticeParams::default()).with_points(0));
+    assert!(few.to_string().contains("points"), "{few}");
+    let rms_and_bytes = refused(
+        lattice(LatticeParams::default())
+            .with_max_rms(5.0)
+            .with_bytes(900),
+    );
+    assert!(
+        rms_and_bytes.to_string().contains("give one"),
+        "{rms_and_bytes}"
+    );
     let step = refused(lattice(LatticeParams::default().with_value_step(-1.0)));
     assert!(step.to_string().contains("value step"), "{step}");
 }
@@ -304,4 +322,85 @@ fn tiled_lattices_share_one_byte_budget() {
         assert!(out.stats.rms < last, "{budget}: {:?}", out.stats);
         last = out.stats.rms;
     }
+}
+
+#[test]
+fn an_rms_target_is_met_by_the_smallest_file_found() {
+    let g = terrain(67, 83);
+    let meta = RasterMeta::new(SampleType::I16);
+    let run = |c: CompressConfig| compress_with(&g, &meta, &c, &mut |_| {}).unwrap();
+    let mut last = 0;
+    for m in [12.0, 4.0, 1.5] {
+        let out = run(lattice(LatticeParams::default()).with_max_rms(m));
+        let d = represent(&decode(&out.bytes).grid, SampleType::I16);
+        assert_eq!(out.stats, compare(&g, &d));
+        assert!(out.stats.rms <= m, "{m}: {:?}", out.stats);
+        // Not far below the target: the search does not spend bytes past it.
+        assert!(out.stats.rms > 0.5 * m, "{m}: {:?}", out.stats);
+        assert!(out.bytes.len() > last, "{m}: {} bytes", out.bytes.len());
+        last = out.bytes.len();
+        // With a bound as well: both hold.
+        let both = run(lattice(LatticeParams::default())
+            .with_max_rms(m)
+            .with_max_error(3.0 * m));
+        assert!(
+            both.stats.rms <= m && both.stats.max_abs <= 3.0 * m,
+            "{:?}",
+            both.stats
+        );
+    }
+    // A tiled grid: the target is the whole file's.
+    let g = tiled_terrain();
+    for m in [10.0, 3.0] {
+        let out = tiled(&g, &meta, |c| c.with_max_rms(m));
+        assert_eq!(inspect(&out.bytes).unwrap().tiles.map(|t| t.1), Some(12));
+        let d = represent(&decode(&out.bytes).grid, SampleType::I16);
+        assert_eq!(out.stats, compare(&g, &d));
+        assert!(out.stats.rms <= m, "{m}: {:?}", out.stats);
+    }
+    // Floats.
+    let f = synthetic::fractal_terrain(50, 60, 40.0, 4);
+    let out = compress_with(
+        &f,
+        &RasterMeta::new(SampleType::F32),
+        &lattice(LatticeParams::default()).with_max_rms(0.2),
+        &mut |_| {},
+    )
+    .unwrap();
+    let d = represent(&decode(&out.bytes).grid, SampleType::F32);
+    assert!(compare(&f, &d).rms <= 0.2, "{:?}", compare(&f, &d));
+}
+
+#[test]
+fn a_point_count_chooses_the_finest_lattice_within_it() {
+    let g = terrain(67, 83);
+    let meta = RasterMeta::new(SampleType::I16);
+    for (n, spacing) in [(100, 9), (700, 3), (1_000_000, 1)] {
+        let out = compress_with(
+            &g,
+            &meta,
+            &lattice(LatticeParams::default()).with_points(n),
+            &mut |_| {},
+        )
+        .unwrap();
+        let info = inspect(&out.bytes).unwrap();
+        assert!(out.points <= n, "{} > {n}", out.points);
+        assert_eq!(
+            (info.lattice[0].0, info.lattice[0].1),
+            (spacing, spacing),
+            "{n} points"
+        );
+    }
+    // 67 x 83 cells every 9: 8 x 10 nodes; every 7: 10 x 12 = 120 > 100.
+    let out = compress_with(
+        &g,
+        &meta,
+        &lattice(LatticeParams::default()).with_points(100),
+        &mut |_| {},
+    )
+    .unwrap();
+    assert_eq!(out.points, 80);
+    // Tiles count every tile's lattice.
+    let t = tiled(&tiled_terrain(), &meta, |c| c.with_points(300));
+    assert!(t.points <= 300, "{}", t.points);
 }
