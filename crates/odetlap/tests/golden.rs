@@ -28,6 +28,25 @@ const TILES16: Tiles = Tiles::Always(Tiling {
     margin: 4,
 });
 
+/// An int16 `grid(rows, cols)` as one lattice of `spacing` at value step `step`, every
+/// valid cell within `e`.
+fn lattice_file(rows: usize, cols: usize, spacing: usize, step: f64, e: f64) -> Vec<u8> {
+    let meta = RasterMeta {
+        nodata: Some(-32768.0),
+        ..RasterMeta::new(SampleType::I16)
+    };
+    let config = CompressConfig::default()
+        .with_method(Method::Lattice(
+            LatticeParams::default()
+                .with_spacing(spacing)
+                .with_value_step(step),
+        ))
+        .with_max_error(e);
+    compress_with(&grid(rows, cols), &meta, &config, &mut |_| {})
+        .unwrap()
+        .bytes
+}
+
 fn check(name: &str, make: impl FnOnce() -> Vec<u8>) {
     let (file, expected) = (
         dir().join(format!("{name}.odtl")),
@@ -200,22 +219,7 @@ fn version_1_float_file_decodes_as_written() {
 
 #[test]
 fn version_5_lattice_file_with_corrections_decodes_as_written() {
-    check("v5-lattice", || {
-        let meta = RasterMeta {
-            nodata: Some(-32768.0),
-            ..RasterMeta::new(SampleType::I16)
-        };
-        let config = CompressConfig::default()
-            .with_method(Method::Lattice(
-                LatticeParams::default()
-                    .with_spacing(5)
-                    .with_value_step(4.0),
-            ))
-            .with_max_error(3.0);
-        compress_with(&grid(29, 33), &meta, &config, &mut |_| {})
-            .unwrap()
-            .bytes
-    });
+    check("v5-lattice", || lattice_file(29, 33, 5, 4.0, 3.0));
     let info = inspect(&std::fs::read(dir().join("v5-lattice.odtl")).unwrap()).unwrap();
     assert_eq!(info.header.version, 5);
     // 6 x 7 blocks of 5 cells cover 29 x 33.
@@ -255,4 +259,21 @@ fn version_5_tiled_lattice_file_decodes_as_written() {
     assert_eq!(info.tiles.map(|t| t.1), Some(12));
     assert_eq!(info.lattice.len(), 11);
     assert!(!info.sections.iter().any(|s| s.0 == "CORR"));
+}
+
+#[test]
+fn version_5_lattice_file_with_block_flags_decodes_as_written() {
+    // 3 x 3 blocks of 32 cells (context model 3).
+    check("v5-blocks", || lattice_file(70, 75, 3, 2.0, 2.0));
+    let bytes = std::fs::read(dir().join("v5-blocks.odtl")).unwrap();
+    let info = inspect(&bytes).unwrap();
+    assert_eq!(info.header.version, 5);
+    assert!(info.sections.iter().any(|s| s.0 == "CORR"));
+    // The section: its tag, its length (u32), the step (f64: 2·2 + 1), the model.
+    let at = bytes.windows(4).position(|w| w == b"CORR").unwrap();
+    assert_eq!(
+        f64::from_le_bytes(bytes[at + 8..at + 16].try_into().unwrap()),
+        5.0
+    );
+    assert_eq!(bytes[at + 16], 3);
 }

@@ -18,7 +18,7 @@
 //! further bucket of the farther magnitudes: 777,800, but larger files on 400x400 tiles).
 
 use super::bytes::{Reader, Writer};
-use super::entropy::{Decoder, Encoder, IntModel};
+use super::entropy::{BitModel, Decoder, Encoder, IntModel};
 use super::lattice::LatticeValues;
 use super::mixing;
 use crate::error::{Error, Result};
@@ -114,6 +114,44 @@ pub(crate) enum Model {
     /// of [`Model::NearFar`], the farther sum with west and north, and the count of
     /// non-zero neighbours within two cells with the sign of the nearest.
     Mixed,
+    /// [`Model::Mixed`] with a flag per block of [`BLOCK`] x [`BLOCK`] cells, coded at
+    /// the first row of each band of blocks: a block whose flag is clear holds no
+    /// correction and its cells are not coded (see [`Blocks`]).
+    Blocks,
+}
+
+/// Side of the blocks of [`Model::Blocks`].
+pub(crate) const BLOCK: usize = 32;
+
+/// The flags of [`Model::Blocks`]: one per block of [`BLOCK`] x [`BLOCK`] cells (true:
+/// the block holds a non-zero correction), each coded with the flags west and north of
+/// it as context (4 bit models; false past the grid's edge).
+struct Blocks {
+    cols: usize,
+    flags: Vec<bool>,
+    models: [BitModel; 4],
+}
+
+impl Blocks {
+    fn new(rows: usize, cols: usize) -> Self {
+        Self {
+            cols: cols.div_ceil(BLOCK),
+            flags: vec![false; rows.div_ceil(BLOCK) * cols.div_ceil(BLOCK)],
+            models: Default::default(),
+        }
+    }
+
+    /// The context of block `(br, bc)`.
+    fn context(&self, br: usize, bc: usize) -> usize {
+        let w = bc > 0 && self.flags[br * self.cols + bc - 1];
+        let n = br > 0 && self.flags[(br - 1) * self.cols + bc];
+        usize::from(w) + 2 * usize::from(n)
+    }
+
+    /// Whether cell `(r, c)`'s block holds a correction.
+    fn holds(&self, r: usize, c: usize) -> bool {
+        self.flags[(r / BLOCK) * self.cols + c / BLOCK]
+    }
 }
 
 impl Model {
@@ -122,12 +160,13 @@ impl Model {
             Model::Near => 0,
             Model::NearFar => 1,
             Model::Mixed => 2,
+            Model::Blocks => 3,
         }
     }
     fn contexts(self) -> usize {
         match self {
             Model::Near => CONTEXTS / FAR,
-            Model::NearFar | Model::Mixed => CONTEXTS,
+            Model::NearFar | Model::Mixed | Model::Blocks => CONTEXTS,
         }
     }
 }
@@ -149,16 +188,37 @@ pub(crate) fn encode(
     model: Model,
 ) -> Vec<u8> {
     let steep = steepness(lattice, step);
-    let mut out = if model == Model::Mixed {
+    let mut out = if matches!(model, Model::Mixed | Model::Blocks) {
         let mut w = Writer::default();
         w.f64(step);
         let mut enc = Encoder::default();
         let mut m = MixedModels::new();
+        let rows = k.len() / cols;
+        let mut blocks = (model == Model::Blocks).then(|| Blocks::new(rows, cols));
         for (i, &v) in k.iter().enumerate() {
+            let (r, c) = (i / cols, i % cols);
+            if let Some(b) = blocks.as_mut() {
+                if c == 0 && r % BLOCK == 0 {
+                    // The band's flags: a valid cell with a correction (voids hold 0).
+                    let br = r / BLOCK;
+                    for bc in 0..b.cols {
+                        let any = (r..(r + BLOCK).min(rows)).any(|rr| {
+                            k[rr * cols + bc * BLOCK..rr * cols + ((bc + 1) * BLOCK).min(cols)]
+                                .iter()
+                                .any(|&x| x != 0)
+                        });
+                        let ctx = b.context(br, bc);
+                        enc.bit(&mut b.models[ctx], any);
+                        b.flags[br * b.cols + bc] = any;
+                    }
+                }
+                if !b.holds(r, c) {
+                    continue;
+                }
+            }
             if void.is_some_and(|m| m[i]) {
                 continue;
             }
-            let (r, c) = (i / cols, i % cols);
             let ctx = m.contexts(k, cols, r, c, block_of(lattice, &steep, r, c));
             let (mixer, models) = m.models(ctx);
             let [a, b, c] = models;
@@ -271,18 +331,33 @@ pub(crate) fn decode(
         0 => Model::Near,
         1 => Model::NearFar,
         2 => Model::Mixed,
+        3 => Model::Blocks,
         _ => return Err(Error::corrupt(format!("CORR: context model {code}"))),
     };
     let steep = steepness(lattice, step);
-    if model == Model::Mixed {
+    if matches!(model, Model::Mixed | Model::Blocks) {
         let mut dec = Decoder::new(stream, "CORR stream")?;
         let mut m = MixedModels::new();
         let mut k = vec![0i64; rows * cols];
+        let mut blocks = (model == Model::Blocks).then(|| Blocks::new(rows, cols));
         for i in 0..rows * cols {
+            let (r, c) = (i / cols, i % cols);
+            if let Some(b) = blocks.as_mut() {
+                if c == 0 && r % BLOCK == 0 {
+                    let br = r / BLOCK;
+                    for bc in 0..b.cols {
+                        let ctx = b.context(br, bc);
+                        let any = dec.bit(&mut b.models[ctx])?;
+                        b.flags[br * b.cols + bc] = any;
+                    }
+                }
+                if !b.holds(r, c) {
+                    continue;
+                }
+            }
             if void.is_some_and(|m| m[i]) {
                 continue;
             }
-            let (r, c) = (i / cols, i % cols);
             let ctx = m.contexts(&k, cols, r, c, block_of(lattice, &steep, r, c));
             let (mixer, models) = m.models(ctx);
             let [a, b, c] = models;
@@ -386,7 +461,7 @@ mod tests {
                 }
             })
             .collect();
-        for model in [Model::Near, Model::NearFar, Model::Mixed] {
+        for model in [Model::Near, Model::NearFar, Model::Mixed, Model::Blocks] {
             let bytes = encode(2.5, &k, cols, Some(&void), &lattice, model);
             assert_eq!(
                 decode(&bytes, rows, cols, Some(&void), &lattice).unwrap(),
@@ -396,9 +471,52 @@ mod tests {
                 let _ = decode(&bytes[..n], rows, cols, Some(&void), &lattice);
             }
             let mut bad = bytes.clone();
-            bad[8] = 3;
+            bad[8] = 4;
             assert!(decode(&bad, rows, cols, Some(&void), &lattice).is_err());
         }
+    }
+
+    #[test]
+    fn blocks_without_corrections_are_skipped_and_the_rest_round_trip() {
+        // 3 x 3 blocks (the last row and column of blocks partial); corrections in two
+        // blocks only, one of them a single cell on a void-free block's last cell.
+        let (rows, cols) = (2 * BLOCK + 7, 2 * BLOCK + 11);
+        let shape = LatticeShape::covering(rows, cols, 3, 3).unwrap();
+        let lattice = LatticeValues {
+            shape,
+            step: 1.0,
+            values: vec![0; shape.nodes()],
+        };
+        let void: Vec<bool> = (0..rows * cols).map(|i| i % 23 == 0).collect();
+        let mut k = vec![0i64; rows * cols];
+        for r in BLOCK..BLOCK + 5 {
+            for c in 3..9 {
+                if !void[r * cols + c] {
+                    k[r * cols + c] = (r as i64 - c as i64) % 4;
+                }
+            }
+        }
+        let last = (2 * BLOCK - 1) * cols + 2 * BLOCK - 1;
+        assert!(!void[last]);
+        k[last] = -7;
+        let blocks = encode(1.5, &k, cols, Some(&void), &lattice, Model::Blocks);
+        let mixed = encode(1.5, &k, cols, Some(&void), &lattice, Model::Mixed);
+        assert_eq!(blocks[8], 3);
+        assert_eq!(
+            decode(&blocks, rows, cols, Some(&void), &lattice).unwrap(),
+            (1.5, k.clone())
+        );
+        assert!(
+            blocks.len() <= mixed.len(),
+            "{} {}",
+            blocks.len(),
+            mixed.len()
+        );
+        // No corrections at all: nine clear flags.
+        let none = vec![0i64; rows * cols];
+        let bytes = encode(1.5, &none, cols, None, &lattice, Model::Blocks);
+        assert_eq!(decode(&bytes, rows, cols, None, &lattice).unwrap().1, none);
+        assert!(bytes.len() <= 8 + 1 + 4, "{}", bytes.len());
     }
 
     #[test]

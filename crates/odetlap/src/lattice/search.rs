@@ -11,6 +11,7 @@
 use super::{fit_robust, quantise, surface, Fitted};
 use crate::codec::corrections::Model;
 use crate::codec::directory::{self, TilePayload};
+use crate::codec::lattice::LatticeValues;
 use crate::codec::{self, Content, PointScheme};
 use crate::config::LatticeParams;
 use crate::error::{Error, Result};
@@ -57,6 +58,12 @@ pub(crate) enum Output<'a> {
     Tile { void: Option<&'a [bool]> },
 }
 
+/// A lattice quantised at one step and its surface on the piece's cells.
+pub(crate) struct Quantised {
+    pub lattice: LatticeValues,
+    pub z: Vec<f64>,
+}
+
 /// What every candidate of one piece (a grid or a tile) shares.
 pub(crate) struct Job<'a> {
     pub grid: &'a Grid,
@@ -70,21 +77,41 @@ pub(crate) struct Job<'a> {
 pub(crate) trait Candidates {
     /// The lattice fitted at one spacing.
     type Fit;
+    /// A fit quantised at one step, and its surface.
+    type Surface;
     /// The fit at `spacing` for files within `e` (Huber-robust under a bound).
     fn fit(&self, spacing: usize, e: Option<f64>) -> Result<Self::Fit>;
+    /// The quantised lattice of `fit` at value step `step` and its decoded surface: what
+    /// every candidate of that step shares, whatever its correction layer.
+    fn surface(&self, fit: &Self::Fit, step: f64) -> Result<Self::Surface>;
+    /// The candidate of `surface`, with a correction layer bringing every valid cell
+    /// within `e` when given.
+    fn encode_surface(&self, surface: &Self::Surface, e: Option<f64>) -> Result<Encoded>;
+    /// The errors of the candidates of `surface` with each of `bounds` (`None`: no
+    /// correction layer), as [`Self::encode_surface`] would give them but without writing
+    /// any; `None` for a bound the raster's type cannot hold.
+    fn measure_surface(
+        &self,
+        surface: &Self::Surface,
+        bounds: &[Option<f64>],
+    ) -> Result<Vec<Option<StatsAccumulator>>>;
+    /// The size of the candidate of `fit` at step `step` without a correction layer,
+    /// written without decoding its surface.
+    fn plain_size(&self, fit: &Self::Fit, step: f64) -> Result<usize>;
     /// The candidate of `fit` at value step `step`, with a correction layer bringing every
     /// valid cell within `e` when given.
-    fn encode(&self, fit: &Self::Fit, step: f64, e: Option<f64>) -> Result<Encoded>;
-    /// The errors of the candidates of `fit` at value step `step` with each of `bounds`
-    /// (`None`: no correction layer), as [`Self::encode`] would give them but without
-    /// writing any (one surface for all the bounds); `None` for a bound the raster's type
-    /// cannot hold.
+    fn encode(&self, fit: &Self::Fit, step: f64, e: Option<f64>) -> Result<Encoded> {
+        self.encode_surface(&self.surface(fit, step)?, e)
+    }
+    /// [`Self::measure_surface`] of the surface at step `step`.
     fn measure(
         &self,
         fit: &Self::Fit,
         step: f64,
         bounds: &[Option<f64>],
-    ) -> Result<Vec<Option<StatsAccumulator>>>;
+    ) -> Result<Vec<Option<StatsAccumulator>>> {
+        self.measure_surface(&self.surface(fit, step)?, bounds)
+    }
     /// The error of the unquantised fit over the valid cells.
     fn fit_error(&self, fit: &Self::Fit) -> StatsAccumulator;
     /// The raster's sample type.
@@ -144,8 +171,37 @@ pub(crate) struct Goal {
 /// Spacings tried by the searches, finest first.
 const SPACINGS: [usize; 12] = [3, 5, 7, 9, 11, 13, 15, 19, 23, 27, 33, 41];
 
+impl Job<'_> {
+    /// The file (or the tile's payload) of `fitted` at step `step` without a layer.
+    pub(crate) fn write_plain(&self, fitted: &Fitted, step: f64) -> Result<TilePayload> {
+        Ok(self.write(&quantise(fitted, step)?, None))
+    }
+
+    /// The file (or the tile's payload) of `lattice` with `layer`.
+    fn write(&self, lattice: &LatticeValues, layer: Option<(f64, &[i64], Model)>) -> TilePayload {
+        let (rows, cols) = (self.grid.rows(), self.grid.cols());
+        match self.out {
+            Output::File { meta, mask } => TilePayload {
+                kind: directory::PAYLOAD_LATTICE,
+                bytes: codec::write(
+                    (rows, cols),
+                    self.r,
+                    meta,
+                    mask,
+                    Content::Lattice(lattice, layer),
+                    PointScheme::default(),
+                    1.0,
+                ),
+                nodes: lattice.values.len(),
+            },
+            Output::Tile { void } => directory::tile_payload(lattice, layer, cols, void),
+        }
+    }
+}
+
 impl Candidates for Job<'_> {
     type Fit = Fitted;
+    type Surface = Quantised;
 
     /// Huber-robust at `e/2` ([`HUBER_ROUNDS`] rounds) under a bound, else the plain fit.
     fn fit(&self, spacing: usize, e: Option<f64>) -> Result<Fitted> {
@@ -153,35 +209,21 @@ impl Candidates for Job<'_> {
         fit_robust(self.grid, (spacing, spacing), self.r, robust)
     }
 
-    fn encode(&self, fitted: &Fitted, step: f64, e: Option<f64>) -> Result<Encoded> {
-        let (rows, cols) = (self.grid.rows(), self.grid.cols());
+    fn surface(&self, fitted: &Fitted, step: f64) -> Result<Quantised> {
         let lattice = quantise(fitted, step)?;
-        let z = surface(&fitted.solver, &lattice, rows, cols);
-        let (layer, acc) = bounded_surface(self.grid, &z, self.sample_type, e)?;
-        let write = |model: Model| {
-            let layer = layer.as_ref().map(|(s, k)| (*s, &k[..], model));
-            match self.out {
-                Output::File { meta, mask } => TilePayload {
-                    kind: directory::PAYLOAD_LATTICE,
-                    bytes: codec::write(
-                        (rows, cols),
-                        self.r,
-                        meta,
-                        mask,
-                        Content::Lattice(&lattice, layer),
-                        PointScheme::default(),
-                        1.0,
-                    ),
-                    nodes: lattice.values.len(),
-                },
-                Output::Tile { void } => directory::tile_payload(&lattice, layer, cols, void),
-            }
-        };
-        // The layer's contexts mixed (model 2): smaller than either of the single
-        // context sets on every DEM measured (on the GEBCO DEM within 20 m, 755,114 bytes
+        let z = surface(&fitted.solver, &lattice, self.grid.rows(), self.grid.cols());
+        Ok(Quantised { lattice, z })
+    }
+
+    fn encode_surface(&self, q: &Quantised, e: Option<f64>) -> Result<Encoded> {
+        let (layer, acc) = bounded_surface(self.grid, &q.z, self.sample_type, e)?;
+        // The layer's contexts mixed (model 2, smaller than either of the single
+        // context sets on every DEM measured: on the GEBCO DEM within 20 m, 755,114 bytes
         // against 771,042 with the near and far contexts; a 400x400 tile within 5 m,
-        // 12,884 against 12,992 with the near ones).
-        let p = write(Model::Mixed);
+        // 12,884 against 12,992 with the near ones), with block flags (model 3: as small
+        // or smaller again, and clean blocks are skipped).
+        let layer = layer.as_ref().map(|(s, k)| (*s, &k[..], Model::Blocks));
+        let p = self.write(&q.lattice, layer);
         Ok(Encoded {
             bytes: p.bytes,
             kind: p.kind,
@@ -190,27 +232,28 @@ impl Candidates for Job<'_> {
         })
     }
 
-    fn measure(
+    fn measure_surface(
         &self,
-        fitted: &Fitted,
-        step: f64,
+        q: &Quantised,
         bounds: &[Option<f64>],
     ) -> Result<Vec<Option<StatsAccumulator>>> {
-        let lattice = quantise(fitted, step)?;
-        let z = surface(&fitted.solver, &lattice, self.grid.rows(), self.grid.cols());
         if self.sample_type.is_integer() {
-            return Ok(integer_errors(self.grid, &z, self.sample_type, bounds));
+            return Ok(integer_errors(self.grid, &q.z, self.sample_type, bounds));
         }
         bounds
             .iter()
             .map(
-                |&e| match bounded_surface(self.grid, &z, self.sample_type, e) {
+                |&e| match bounded_surface(self.grid, &q.z, self.sample_type, e) {
                     Ok((_, acc)) => Ok(Some(acc)),
                     Err(Error::InvalidConfig(_)) => Ok(None),
                     Err(err) => Err(err),
                 },
             )
             .collect()
+    }
+
+    fn plain_size(&self, fitted: &Fitted, step: f64) -> Result<usize> {
+        Ok(self.write_plain(fitted, step)?.bytes.len())
     }
 
     fn fit_error(&self, fitted: &Fitted) -> StatsAccumulator {
@@ -434,7 +477,8 @@ pub(crate) trait Search: Candidates + Sized {
         m: f64,
     ) -> Result<Option<Encoded>> {
         let integer = self.sample_type().is_integer();
-        let Some(top) = self.measure(fitted, q, &[e])?[0] else {
+        let surface = self.surface(fitted, q)?;
+        let Some(top) = self.measure_surface(&surface, &[e])?[0] else {
             return Ok(None);
         };
         let top = top.finish();
@@ -446,7 +490,7 @@ pub(crate) trait Search: Candidates + Sized {
         // The largest bound in `bounds` that reaches `m`, and the smallest above it.
         let sweep = |bounds: Vec<f64>, above: f64| -> Result<(Option<f64>, f64)> {
             let asked: Vec<Option<f64>> = bounds.iter().map(|&b| Some(b)).collect();
-            let got = self.measure(fitted, q, &asked)?;
+            let got = self.measure_surface(&surface, &asked)?;
             let best = bounds
                 .iter()
                 .zip(got)
@@ -482,7 +526,7 @@ pub(crate) trait Search: Candidates + Sized {
             }
             _ => sweep(between, hi)?.0.unwrap_or(lo).max(lo),
         };
-        let c = self.encode(fitted, q, Some(b))?;
+        let c = self.encode_surface(&surface, Some(b))?;
         Ok((c.stats().rms <= m).then_some(c))
     }
 
@@ -542,8 +586,8 @@ pub(crate) trait Search: Candidates + Sized {
         };
         let mut best = Best::default();
         let mut smallest = usize::MAX;
-        // (score, spacing, step) of the plain candidates.
-        let mut plain: Vec<(f64, usize, f64)> = Vec::new();
+        // (score, step, fit) of the two best plain candidates.
+        let mut plain: Vec<(f64, f64, Self::Fit)> = Vec::new();
         for s in spacings.into_iter().rev() {
             let fitted = self.fit(s, None)?;
             let c = match params.value_step {
@@ -558,21 +602,23 @@ pub(crate) trait Search: Candidates + Sized {
                 }
                 continue;
             };
-            plain.push((score(&c), s, q));
-            if best.offer(score(&c), c) {
+            let sc = score(&c);
+            plain.push((sc, q, fitted));
+            plain.sort_by(|a, b| a.0.total_cmp(&b.0));
+            plain.truncate(2);
+            if best.offer(sc, c) {
                 break;
             }
         }
         if e.is_none() {
-            plain.sort_by(|a, b| a.0.total_cmp(&b.0));
-            for &(_, s, q) in plain.iter().take(2) {
-                let fitted = self.fit(s, None)?;
+            for (_, q, fitted) in &plain {
+                let q = *q;
                 let steps: Vec<f64> = match params.value_step {
                     Some(q) => vec![q],
                     None => [1.0, 1.25, 1.5, 2.0, 3.0].iter().map(|f| f * q).collect(),
                 };
                 for q in steps {
-                    if let Some(c) = self.tightest_bound(&fitted, q, budget)? {
+                    if let Some(c) = self.tightest_bound(fitted, q, budget)? {
                         best.offer(score(&c), c);
                     }
                 }
@@ -590,7 +636,8 @@ pub(crate) trait Search: Candidates + Sized {
     /// layer fits in `budget`, if any bound below the plain file's error does.
     fn tightest_bound(&self, fitted: &Self::Fit, q: f64, budget: usize) -> Result<Option<Encoded>> {
         let integer = self.sample_type().is_integer();
-        let top = self.encode(fitted, q, None)?;
+        let surface = self.surface(fitted, q)?;
+        let top = self.encode_surface(&surface, None)?;
         if top.bytes.len() > budget {
             return Ok(None);
         }
@@ -607,7 +654,7 @@ pub(crate) trait Search: Candidates + Sized {
             if mid >= hi || (lo_tried && mid <= lo) || (integer && hi - lo < 1.0) {
                 break;
             }
-            let c = match self.encode(fitted, q, Some(mid)) {
+            let c = match self.encode_surface(&surface, Some(mid)) {
                 Ok(c) => c,
                 // A bound the raster's type cannot hold: tighter ones cannot either.
                 Err(Error::InvalidConfig(_)) => {
@@ -638,21 +685,26 @@ pub(crate) trait Search: Candidates + Sized {
         budget: usize,
         smallest: &mut usize,
     ) -> Result<Option<(Encoded, f64)>> {
+        // Without a layer the size needs no surface: the bisection writes the lattice
+        // alone and the step it keeps is encoded (and measured) once.
+        let size = |q: f64| -> Result<usize> {
+            match e {
+                None => self.plain_size(fitted, q),
+                Some(_) => Ok(self.encode(fitted, q, e)?.bytes.len()),
+            }
+        };
         let base = default_step(self, fitted) / 2.0;
         // `hi` fits (when `found`), `lo` does not.
         let (mut lo, mut hi) = (base / 64.0, base * 64.0);
-        let top = self.encode(fitted, hi, e)?;
-        *smallest = (*smallest).min(top.bytes.len());
-        if top.bytes.len() > budget {
+        let top = size(hi)?;
+        *smallest = (*smallest).min(top);
+        if top > budget {
             return Ok(None);
         }
-        let mut found = (top, hi);
         for _ in 0..12 {
             let mid = (lo * hi).sqrt();
-            let c = self.encode(fitted, mid, e)?;
-            if c.bytes.len() <= budget {
+            if size(mid)? <= budget {
                 hi = mid;
-                found = (c, mid);
             } else {
                 lo = mid;
             }
@@ -660,7 +712,7 @@ pub(crate) trait Search: Candidates + Sized {
                 break;
             }
         }
-        Ok(Some(found))
+        Ok(Some((self.encode(fitted, hi, e)?, hi)))
     }
 }
 

@@ -10,7 +10,7 @@
 //! file's, not a share per tile. Tiles are encoded in parallel; the file does not depend
 //! on the number of threads.
 
-use super::search::{Candidates, Encoded, Goal, Job, Output, Search};
+use super::search::{Candidates, Encoded, Goal, Job, Output, Quantised, Search};
 use super::Fitted;
 use crate::codec::directory::{self, TilePayload};
 use crate::codec::{self, Content, PointScheme};
@@ -72,6 +72,20 @@ fn void_tile() -> Encoded {
         nodes: 0,
         acc: StatsAccumulator::default(),
     }
+}
+
+/// Tile `t`'s fit.
+fn tile_fit(fit: &[Option<Fitted>], t: usize) -> Result<&Fitted> {
+    fit[t]
+        .as_ref()
+        .ok_or_else(|| Error::Solver("a tile lost its fit".into()))
+}
+
+/// Tile `t`'s surface.
+fn tile_surface(surface: &[Option<Quantised>], t: usize) -> Result<&Quantised> {
+    surface[t]
+        .as_ref()
+        .ok_or_else(|| Error::Solver("a tile lost its surface".into()))
 }
 
 /// A tiled grid: what its candidates share.
@@ -154,6 +168,8 @@ impl Tiled<'_> {
 impl Candidates for Tiled<'_> {
     /// One fit per tile (`None`: voids only).
     type Fit = Vec<Option<Fitted>>;
+    /// One surface per tile (`None`: voids only).
+    type Surface = Vec<Option<Quantised>>;
 
     fn fit(&self, spacing: usize, e: Option<f64>) -> Result<Self::Fit> {
         Ok(self
@@ -162,28 +178,21 @@ impl Candidates for Tiled<'_> {
             .collect())
     }
 
-    fn encode(&self, fit: &Self::Fit, step: f64, e: Option<f64>) -> Result<Encoded> {
-        let tiles = self.each(|t, job| {
-            let f = fit[t]
-                .as_ref()
-                .ok_or_else(|| Error::Solver("a tile lost its fit".into()))?;
-            job.encode(f, step, e)
-        })?;
+    fn surface(&self, fit: &Self::Fit, step: f64) -> Result<Self::Surface> {
+        self.each(|t, job| job.surface(tile_fit(fit, t)?, step))
+    }
+
+    fn encode_surface(&self, surface: &Self::Surface, e: Option<f64>) -> Result<Encoded> {
+        let tiles = self.each(|t, job| job.encode_surface(tile_surface(surface, t)?, e))?;
         Ok(self.assemble(tiles))
     }
 
-    fn measure(
+    fn measure_surface(
         &self,
-        fit: &Self::Fit,
-        step: f64,
+        surface: &Self::Surface,
         bounds: &[Option<f64>],
     ) -> Result<Vec<Option<StatsAccumulator>>> {
-        let tiles = self.each(|t, job| {
-            let f = fit[t]
-                .as_ref()
-                .ok_or_else(|| Error::Solver("a tile lost its fit".into()))?;
-            job.measure(f, step, bounds)
-        })?;
+        let tiles = self.each(|t, job| job.measure_surface(tile_surface(surface, t)?, bounds))?;
         let mut all: Vec<Option<StatsAccumulator>> =
             vec![Some(StatsAccumulator::default()); bounds.len()];
         for tile in tiles.into_iter().flatten() {
@@ -198,6 +207,19 @@ impl Candidates for Tiled<'_> {
             }
         }
         Ok(all)
+    }
+
+    fn plain_size(&self, fit: &Self::Fit, step: f64) -> Result<usize> {
+        let tiles = self.each(|t, job| {
+            let p = job.write_plain(tile_fit(fit, t)?, step)?;
+            Ok(Encoded {
+                bytes: p.bytes,
+                kind: p.kind,
+                nodes: p.nodes,
+                acc: StatsAccumulator::default(),
+            })
+        })?;
+        Ok(self.assemble(tiles).bytes.len())
     }
 
     fn fit_error(&self, fit: &Self::Fit) -> StatsAccumulator {
