@@ -41,10 +41,22 @@ pub(crate) fn fit_robust(
     r: f64,
     robust: Option<(f64, usize)>,
 ) -> Result<Fitted> {
+    fit_with(grid, (sr, sc), r, FILL_ROUNDS, robust)
+}
+
+/// [`fit_robust`] with `fill` rounds of re-filling the voids and the overhang (0: the
+/// first fill alone, the searches' quick fit for ranking spacings).
+pub(crate) fn fit_with(
+    grid: &Grid,
+    (sr, sc): (usize, usize),
+    r: f64,
+    fill: usize,
+    robust: Option<(f64, usize)>,
+) -> Result<Fitted> {
     let (solver, target, known) = prepare(grid, sr, sc, r)?;
     let mut values = solver.fit(&target);
-    if !known.iter().all(|&k| k) {
-        values = refit(&solver, values, &target, &known, FILL_ROUNDS, None);
+    if fill > 0 && !known.iter().all(|&k| k) {
+        values = refit(&solver, values, &target, &known, fill, None);
     }
     if let Some((c, n)) = robust {
         values = refit(&solver, values, &target, &known, n, Some(c));

@@ -8,7 +8,7 @@
 //! piece ([`Job`]) or a tiled grid whose tiles share the spacing and the step
 //! ([`Tiled`](super::tiled::Tiled)).
 
-use super::{fit_robust, quantise, surface, Fitted};
+use super::{fit_robust, fit_with, quantise, surface, Fitted};
 use crate::codec::corrections::Model;
 use crate::codec::directory::{self, TilePayload};
 use crate::codec::lattice::LatticeValues;
@@ -81,6 +81,9 @@ pub(crate) trait Candidates {
     type Surface;
     /// The fit at `spacing` for files within `e` (Huber-robust under a bound).
     fn fit(&self, spacing: usize, e: Option<f64>) -> Result<Self::Fit>;
+    /// A quicker, plain fit at `spacing` for ranking spacings: the voids and the overhang
+    /// filled once, not refitted.
+    fn quick_fit(&self, spacing: usize) -> Result<Self::Fit>;
     /// The quantised lattice of `fit` at value step `step` and its decoded surface: what
     /// every candidate of that step shares, whatever its correction layer.
     fn surface(&self, fit: &Self::Fit, step: f64) -> Result<Self::Surface>;
@@ -207,6 +210,10 @@ impl Candidates for Job<'_> {
     fn fit(&self, spacing: usize, e: Option<f64>) -> Result<Fitted> {
         let robust = e.filter(|&e| e > 0.0).map(|e| (e / 2.0, HUBER_ROUNDS));
         fit_robust(self.grid, (spacing, spacing), self.r, robust)
+    }
+
+    fn quick_fit(&self, spacing: usize) -> Result<Fitted> {
+        fit_with(self.grid, (spacing, spacing), self.r, 0, None)
     }
 
     fn surface(&self, fitted: &Fitted, step: f64) -> Result<Quantised> {
@@ -357,19 +364,36 @@ pub(crate) trait Search: Candidates + Sized {
                 }
             }
             (None, Some(e)) => {
+                // The spacings are ranked with quick fits (no refills of the overhang and
+                // the voids, no Huber rounds: on `N44W072.hgt` within 20 m 5.6 s instead
+                // of 10.2 on one thread); the full fits are made for the two best (the
+                // best alone: the LIDAR DEM within 0.5 m 1,093 bytes instead of 1,073),
+                // and the smallest file is kept.
+                // The file of `fitted` within `e` walking the step from `start`, and
+                // that step.
+                let within = |fitted: &Self::Fit, start: f64| match params.value_step {
+                    Some(q) => Ok((q, self.encode(fitted, q, Some(e))?)),
+                    None => self.best_step_from(fitted, e, start),
+                };
                 let mut best = Best::default();
+                // (size, spacing, step) of the two smallest quick files.
+                let mut ranked: Vec<(usize, usize, f64)> = Vec::new();
                 for s in SPACINGS {
                     if s > 2 * side(self) {
                         break;
                     }
-                    let fitted = self.fit(s, Some(e))?;
-                    let c = match params.value_step {
-                        Some(q) => self.encode(&fitted, q, Some(e))?,
-                        None => self.best_step_within(&fitted, e)?,
-                    };
+                    let (q, c) = within(&self.quick_fit(s)?, e)?;
+                    ranked.push((c.bytes.len(), s, q));
+                    ranked.sort_by(|a, b| a.0.cmp(&b.0).then(a.1.cmp(&b.1)));
+                    ranked.truncate(2);
                     if best.offer(c.bytes.len() as f64, c) {
                         break;
                     }
+                }
+                // The full fits' walks start at the quick fits' steps.
+                for &(_, s, q) in &ranked {
+                    let (_, c) = within(&self.fit(s, Some(e))?, q)?;
+                    best.offer(c.bytes.len() as f64, c);
                 }
                 best.best
                     .map(|b| b.1)
@@ -533,20 +557,24 @@ pub(crate) trait Search: Candidates + Sized {
     /// The smallest file of `fitted` within `e` over value steps: a walk by factors of
     /// 1.25 from `e` up and down while the file shrinks.
     fn best_step_within(&self, fitted: &Self::Fit, e: f64) -> Result<Encoded> {
+        self.best_step_from(fitted, e, e).map(|b| b.1)
+    }
+
+    /// [`Self::best_step_within`] walking from step `start`; the step and the file.
+    fn best_step_from(&self, fitted: &Self::Fit, e: f64, start: f64) -> Result<(f64, Encoded)> {
         let floor = if self.sample_type().is_integer() {
             0.5
         } else {
             1e-4
         };
         crate::fit::walk_smallest(
-            e.max(floor),
+            start.max(floor),
             1.25,
             8,
             0.0,
             |q| self.encode(fitted, q, Some(e)),
             |c| c.bytes.len(),
         )
-        .map(|b| b.1)
     }
 
     /// The file within `budget` bytes of the smallest `RMS² · max` error (of the smallest

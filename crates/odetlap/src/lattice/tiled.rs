@@ -178,6 +178,10 @@ impl Candidates for Tiled<'_> {
             .collect())
     }
 
+    fn quick_fit(&self, spacing: usize) -> Result<Self::Fit> {
+        self.each(|_, job| job.quick_fit(spacing))
+    }
+
     fn surface(&self, fit: &Self::Fit, step: f64) -> Result<Self::Surface> {
         self.each(|t, job| job.surface(tile_fit(fit, t)?, step))
     }
