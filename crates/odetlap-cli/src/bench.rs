@@ -34,6 +34,9 @@ pub struct BenchOpt {
     /// fastest of --repeat runs).
     #[arg(long)]
     pub select: bool,
+    /// Largest file in bytes, as `compress --bytes`.
+    #[arg(long, value_name = "N")]
+    pub bytes: Option<usize>,
     #[command(flatten)]
     pub config: ConfigOpt,
 }
@@ -61,7 +64,7 @@ pub fn run(opt: BenchOpt) -> Result<()> {
     if let Some(BenchMode::Rd(rd)) = opt.mode {
         return crate::rd::run(rd);
     }
-    let config = opt.config.to_config();
+    let config = opt.config.to_config_with(opt.bytes);
     let mut cases = Vec::new();
     if opt.inputs.is_empty() || opt.synthetic.is_some() {
         let (rows, cols) = match &opt.synthetic {

@@ -19,6 +19,7 @@ use crate::fit::bounded_surface;
 use crate::grid::Grid;
 use crate::meta::{RasterMeta, SampleType};
 use crate::metrics::{ErrorStats, StatsAccumulator};
+use rayon::prelude::*;
 
 /// One encoding: the file (or the tile's payload), its nodes and its error as decoded.
 pub(crate) struct Encoded {
@@ -74,9 +75,9 @@ pub(crate) struct Job<'a> {
 
 /// What a search needs of the grid it encodes: fits per spacing, and complete candidates
 /// from a fit, a value step and an optional error bound.
-pub(crate) trait Candidates {
+pub(crate) trait Candidates: Sync {
     /// The lattice fitted at one spacing.
-    type Fit;
+    type Fit: Sync;
     /// A fit quantised at one step, and its surface.
     type Surface;
     /// The fit at `spacing` for files within `e` (Huber-robust under a bound).
@@ -390,9 +391,14 @@ pub(crate) trait Search: Candidates + Sized {
                         break;
                     }
                 }
-                // The full fits' walks start at the quick fits' steps.
-                for &(_, s, q) in &ranked {
-                    let (_, c) = within(&self.fit(s, Some(e))?, q)?;
+                // The full fits' walks start at the quick fits' steps (on the pool, offered
+                // in order).
+                let full: Vec<Result<(f64, Encoded)>> = ranked
+                    .par_iter()
+                    .map(|&(_, s, q)| within(&self.fit(s, Some(e))?, q))
+                    .collect();
+                for c in full {
+                    let (_, c) = c?;
                     best.offer(c.bytes.len() as f64, c);
                 }
                 best.best
@@ -639,16 +645,25 @@ pub(crate) trait Search: Candidates + Sized {
             }
         }
         if e.is_none() {
-            for (_, q, fitted) in &plain {
-                let q = *q;
-                let steps: Vec<f64> = match params.value_step {
-                    Some(q) => vec![q],
-                    None => [1.0, 1.25, 1.5, 2.0, 3.0].iter().map(|f| f * q).collect(),
-                };
-                for q in steps {
-                    if let Some(c) = self.tightest_bound(fitted, q, budget)? {
-                        best.offer(score(&c), c);
-                    }
+            // The candidates are independent: they run on the pool and are offered in
+            // their order, so the file does not depend on the number of threads.
+            let jobs: Vec<(&Self::Fit, f64)> = plain
+                .iter()
+                .flat_map(|(_, q, fitted)| {
+                    let steps: Vec<f64> = match params.value_step {
+                        Some(q) => vec![q],
+                        None => [1.0, 1.25, 1.5, 2.0, 3.0].iter().map(|f| f * q).collect(),
+                    };
+                    steps.into_iter().map(move |q| (fitted, q))
+                })
+                .collect();
+            let layered: Vec<Result<Option<Encoded>>> = jobs
+                .into_par_iter()
+                .map(|(fitted, q)| self.tightest_bound(fitted, q, budget))
+                .collect();
+            for c in layered {
+                if let Some(c) = c? {
+                    best.offer(score(&c), c);
                 }
             }
         }

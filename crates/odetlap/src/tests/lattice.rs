@@ -105,6 +105,28 @@ fn a_byte_budget_is_kept_and_a_larger_one_buys_accuracy() {
     };
     let (small, large) = (run(600), run(2400));
     assert!(large < 0.8 * small, "{small} -> {large}");
+    // The candidates run on the pool: the same file for any number of threads, under a
+    // budget and within a bound.
+    for config in [
+        lattice(LatticeParams::default()).with_bytes(1_500),
+        lattice(LatticeParams::default()).with_max_error(4.0),
+    ] {
+        let files: Vec<Vec<u8>> = [1, 3]
+            .iter()
+            .map(|&threads| {
+                let pool = rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()
+                    .unwrap();
+                pool.install(|| {
+                    compress_with(&g, &meta, &config, &mut |_| {})
+                        .unwrap()
+                        .bytes
+                })
+            })
+            .collect();
+        assert_eq!(files[0], files[1]);
+    }
     let err = compress_with(
         &g,
         &meta,
