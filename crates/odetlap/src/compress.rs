@@ -80,7 +80,7 @@ pub fn compress(
                 Content::Whole(&refinement.points),
                 config.scheme,
                 z_step,
-            );
+            )?;
             let n = refinement.points.len();
             (bytes, n, refinement.history, refinement.stop)
         }
@@ -96,7 +96,7 @@ pub fn compress(
                 Content::Tiled(&layout, &tiled.points),
                 config.scheme,
                 z_step,
-            );
+            )?;
             let n = tiled.points.iter().map(|p| p.len()).sum();
             (bytes, n, tiled.history, tiled.stop)
         }
@@ -154,7 +154,7 @@ fn compress_tiled_bounded(
         Content::TiledCorrected(&layout, &tiled.points, (step, &k)),
         c.scheme,
         z_step,
-    );
+    )?;
     drop(k);
     let stats = crate::decompress::decoded_stats(&bytes, grid, meta.sample_type)?;
     if stats.max_abs > e {

@@ -80,7 +80,7 @@ pub(crate) fn compress_fitted(
     let bounded = |base: &Base, e: Option<f64>| -> Result<Candidate> {
         let (layer, stats) = fit::bounded_surface(grid, &base.surface, st, e)?;
         let stats = stats.finish();
-        let bytes = file(base, layer.as_ref().map(|(s, k)| (*s, &k[..])));
+        let bytes = file(base, layer.as_ref().map(|(s, k)| (*s, &k[..])))?;
         Ok(Candidate {
             bytes,
             points: base.points.len(),

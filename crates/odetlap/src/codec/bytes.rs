@@ -5,6 +5,16 @@
 use crate::error::{Error, Result};
 use std::io::{Read, Write};
 
+/// `v` in a field of `bits` bits, or an error naming `what` when it does not fit (a
+/// file that cannot hold it is refused, never written wrong).
+fn fixed<T: TryFrom<usize>>(v: usize, what: &str, bits: u32) -> Result<T> {
+    T::try_from(v).map_err(|_| {
+        Error::input(format!(
+            "{what} ({v}) does not fit the format's {bits}-bit field"
+        ))
+    })
+}
+
 /// Appends little-endian values to a byte vector.
 #[derive(Default)]
 pub(crate) struct Writer {
@@ -20,6 +30,16 @@ impl Writer {
     }
     pub(crate) fn u32(&mut self, v: u32) {
         self.buf.extend_from_slice(&v.to_le_bytes());
+    }
+    /// `v` as a `u16`, refused past its range.
+    pub(crate) fn u16_of(&mut self, v: usize, what: &str) -> Result<()> {
+        self.u16(fixed(v, what, 16)?);
+        Ok(())
+    }
+    /// `v` as a `u32`, refused past its range.
+    pub(crate) fn u32_of(&mut self, v: usize, what: &str) -> Result<()> {
+        self.u32(fixed(v, what, 32)?);
+        Ok(())
     }
     pub(crate) fn u64(&mut self, v: u64) {
         self.buf.extend_from_slice(&v.to_le_bytes());
@@ -130,6 +150,23 @@ pub(crate) fn bunzip2(data: &[u8], max_len: usize, what: &str) -> Result<Vec<u8>
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn fixed_width_fields_refuse_what_they_cannot_hold() {
+        let mut w = Writer::default();
+        w.u16_of(65_535, "n").unwrap();
+        w.u32_of(u32::MAX as usize, "n").unwrap();
+        assert_eq!(w.buf, [0xff, 0xff, 0xff, 0xff, 0xff, 0xff]);
+        let err = w.u16_of(65_536, "the number of sections").unwrap_err();
+        assert!(
+            err.to_string()
+                .contains("the number of sections (65536) does not fit the format's 16-bit field"),
+            "{err}"
+        );
+        assert!(w.u32_of(u32::MAX as usize + 1, "a length").is_err());
+        // Nothing is written for a refused field.
+        assert_eq!(w.buf.len(), 6);
+    }
 
     #[test]
     fn varints_round_trip() {

@@ -162,7 +162,11 @@ fn flagged_near(this: &[bool], above: &[bool], c: usize) -> bool {
 
 /// Encodes the `FITD` payload of `points` (ascending cells, every valid lattice node among
 /// them) on `lat`, with `void[i]` marking void cells.
-pub(crate) fn encode_fitted(lat: &Lattice, void: Option<&[bool]>, points: &PointSet) -> Vec<u8> {
+pub(crate) fn encode_fitted(
+    lat: &Lattice,
+    void: Option<&[bool]>,
+    points: &PointSet,
+) -> Result<Vec<u8>> {
     let is_void = |i: usize| void.is_some_and(|v| v[i]);
     let node_of = lat.node_of_cells();
     let mut value_at = vec![None; lat.rows * lat.cols];
@@ -170,8 +174,8 @@ pub(crate) fn encode_fitted(lat: &Lattice, void: Option<&[bool]>, points: &Point
         value_at[c] = Some(q);
     }
     let mut w = Writer::default();
-    w.u32(lat.mr as u32);
-    w.u32(lat.mc as u32);
+    w.u32_of(lat.mr, "the lattice's rows")?;
+    w.u32_of(lat.mc, "the lattice's columns")?;
     let mut enc = Encoder::default();
     let nodes = lat.mr * lat.mc;
     let mut field = NodeField {
@@ -218,7 +222,7 @@ pub(crate) fn encode_fitted(lat: &Lattice, void: Option<&[bool]>, points: &Point
         std::mem::swap(&mut extra, &mut prev);
     }
     w.bytes(&enc.finish());
-    w.buf
+    Ok(w.buf)
 }
 
 /// Decodes a `FITD` payload of a `rows` x `cols` grid holding `n_points` points.
@@ -388,7 +392,7 @@ mod tests {
         pts.sort_unstable();
         let (cells, values): (Vec<usize>, Vec<i64>) = pts.iter().copied().unzip();
         let set = PointSet::new(cells, values, 4.0).unwrap();
-        let bytes = encode_fitted(&lat, Some(&void), &set);
+        let bytes = encode_fitted(&lat, Some(&void), &set).unwrap();
         let back = decode_fitted(&bytes, rows, cols, Some(&void), set.len(), 4.0).unwrap();
         assert_eq!(back, set);
         assert!(decode_fitted(&bytes, rows, cols, Some(&void), set.len() + 1, 4.0).is_err());

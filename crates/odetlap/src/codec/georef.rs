@@ -5,30 +5,30 @@ use super::bytes::{Reader, Writer};
 use crate::error::{Error, Result};
 use crate::meta::{GeoTag, TagValue};
 
-pub(crate) fn encode_georef(tags: &[GeoTag]) -> Vec<u8> {
+pub(crate) fn encode_georef(tags: &[GeoTag]) -> Result<Vec<u8>> {
     let mut w = Writer::default();
-    w.u16(tags.len() as u16);
+    w.u16_of(tags.len(), "the number of georeferencing tags")?;
     for t in tags {
         w.u16(t.code);
         match &t.value {
             TagValue::Shorts(v) => {
                 w.u8(1);
-                w.u32(v.len() as u32);
+                w.u32_of(v.len(), "a georeferencing tag's length")?;
                 v.iter().for_each(|&x| w.u16(x));
             }
             TagValue::Doubles(v) => {
                 w.u8(2);
-                w.u32(v.len() as u32);
+                w.u32_of(v.len(), "a georeferencing tag's length")?;
                 v.iter().for_each(|&x| w.f64(x));
             }
             TagValue::Ascii(s) => {
                 w.u8(3);
-                w.u32(s.len() as u32);
+                w.u32_of(s.len(), "a georeferencing tag's length")?;
                 w.bytes(s.as_bytes());
             }
         }
     }
-    w.buf
+    Ok(w.buf)
 }
 
 pub(crate) fn decode_georef(data: &[u8]) -> Result<Vec<GeoTag>> {
@@ -100,7 +100,7 @@ mod tests {
                 value: TagValue::Ascii("WGS 84|".into()),
             },
         ];
-        let e = encode_georef(&tags);
+        let e = encode_georef(&tags).unwrap();
         assert_eq!(decode_georef(&e).unwrap(), tags);
         assert!(decode_georef(&e[..e.len() - 1]).is_err());
     }

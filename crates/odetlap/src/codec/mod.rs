@@ -189,10 +189,10 @@ pub(crate) fn write(
     content: Content<'_>,
     scheme: PointScheme,
     z_step: f64,
-) -> Vec<u8> {
+) -> Result<Vec<u8>> {
     let mut sections: Vec<([u8; 4], Vec<u8>)> = Vec::new();
     if !meta.georef.is_empty() {
-        sections.push((TAG_GEOREF, georef::encode_georef(&meta.georef)));
+        sections.push((TAG_GEOREF, georef::encode_georef(&meta.georef)?));
     }
     if let Some(m) = mask {
         sections.push((TAG_MASK, mask::encode_mask(m)));
@@ -203,13 +203,13 @@ pub(crate) fn write(
             (VERSION, points.len())
         }
         Content::Tiled(layout, tiles) => {
-            let (dir, data) = encode_tile_groups(layout, tiles, cols, scheme, z_step);
+            let (dir, data) = encode_tile_groups(layout, tiles, cols, scheme, z_step)?;
             sections.push((TAG_TILES, dir));
             sections.push((TAG_TILE_GROUPS, data));
             (VERSION_GROUPED, tiles.iter().map(PointSet::len).sum())
         }
         Content::Fitted(lattice, points, corrections) => {
-            sections.push((TAG_FITTED, fitted::encode_fitted(lattice, mask, points)));
+            sections.push((TAG_FITTED, fitted::encode_fitted(lattice, mask, points)?));
             if let Some((step, k)) = corrections {
                 sections.push((
                     TAG_CORRECTIONS,
@@ -219,7 +219,7 @@ pub(crate) fn write(
             (VERSION_FITTED, points.len())
         }
         Content::TiledCorrected(layout, tiles, (step, k)) => {
-            let (dir, data) = encode_tile_groups(layout, tiles, cols, scheme, z_step);
+            let (dir, data) = encode_tile_groups(layout, tiles, cols, scheme, z_step)?;
             sections.push((TAG_TILES, dir));
             sections.push((TAG_TILE_GROUPS, data));
             sections.push((
@@ -259,25 +259,25 @@ pub(crate) fn write(
         0
     });
     w.u64(total as u64);
-    w.u32(rows as u32);
-    w.u32(cols as u32);
+    w.u32_of(rows, "the grid's rows")?;
+    w.u32_of(cols, "the grid's columns")?;
     w.f64(r);
     w.f64(z_step);
     w.f64(meta.nodata.unwrap_or(0.0));
-    w.u32(n_points as u32);
+    w.u32_of(n_points, "the number of points")?;
     w.u8(meta.sample_type.code());
     w.u8(scheme.number());
-    w.u16(sections.len() as u16);
+    w.u16_of(sections.len(), "the number of sections")?;
     debug_assert_eq!(w.buf.len(), HEADER_LEN);
     for (tag, payload) in &sections {
         w.bytes(tag);
-        w.u32(payload.len() as u32);
+        w.u32_of(payload.len(), "a section's length")?;
         w.bytes(payload);
     }
     let crc = crc32fast::hash(&w.buf);
     w.u32(crc);
     debug_assert_eq!(w.buf.len(), total);
-    w.buf
+    Ok(w.buf)
 }
 
 /// The sections of a file: tag and payload, in file order.
@@ -567,12 +567,12 @@ pub(crate) fn encode_tiles(
     cols: usize,
     scheme: PointScheme,
     z_step: f64,
-) -> (Vec<u8>, Vec<u8>) {
+) -> Result<(Vec<u8>, Vec<u8>)> {
     let t = layout.tiling();
     let mut dir = Writer::default();
-    dir.u32(t.size as u32);
-    dir.u32(t.margin as u32);
-    dir.u32(tiles.len() as u32);
+    dir.u32_of(t.size, "the tile size")?;
+    dir.u32_of(t.margin, "the tile margin")?;
+    dir.u32_of(tiles.len(), "the number of tiles")?;
     let mut data = Vec::new();
     for (i, set) in tiles.iter().enumerate() {
         let stream = if set.is_empty() {
@@ -581,11 +581,11 @@ pub(crate) fn encode_tiles(
             let local = core_local(layout, i, set, cols, z_step);
             scheme::encode_points(&local, layout.core(i).cols(), scheme)
         };
-        dir.u32(set.len() as u32);
-        dir.u32(stream.len() as u32);
+        dir.u32_of(set.len(), "a tile's points")?;
+        dir.u32_of(stream.len(), "a tile's stream")?;
         data.extend_from_slice(&stream);
     }
-    (dir.buf, data)
+    Ok((dir.buf, data))
 }
 
 /// A tile's points in its core's cells (row and column relative to the core's corner).
@@ -638,16 +638,16 @@ pub(crate) fn encode_tile_groups(
     cols: usize,
     scheme: PointScheme,
     z_step: f64,
-) -> (Vec<u8>, Vec<u8>) {
+) -> Result<(Vec<u8>, Vec<u8>)> {
     let t = layout.tiling();
     let (g, gr, gc) = groups(layout);
     let mut dir = Writer::default();
-    dir.u32(t.size as u32);
-    dir.u32(t.margin as u32);
-    dir.u32(tiles.len() as u32);
-    dir.u32(g as u32);
+    dir.u32_of(t.size, "the tile size")?;
+    dir.u32_of(t.margin, "the tile margin")?;
+    dir.u32_of(tiles.len(), "the number of tiles")?;
+    dir.u32_of(g, "the group size")?;
     for set in tiles {
-        dir.u32(set.len() as u32);
+        dir.u32_of(set.len(), "a tile's points")?;
     }
     let mut data = Vec::new();
     for a in 0..gr {
@@ -664,11 +664,11 @@ pub(crate) fn encode_tile_groups(
             } else {
                 bytes::bzip2(&raw)
             };
-            dir.u32(stream.len() as u32);
+            dir.u32_of(stream.len(), "a group's stream")?;
             data.extend_from_slice(&stream);
         }
     }
-    (dir.buf, data)
+    Ok((dir.buf, data))
 }
 
 /// The tiling at the head of a `TILE` directory and the tile count after it, checked

@@ -178,13 +178,17 @@ const SPACINGS: [usize; 12] = [3, 5, 7, 9, 11, 13, 15, 19, 23, 27, 33, 41];
 impl Job<'_> {
     /// The file (or the tile's payload) of `fitted` at step `step` without a layer.
     pub(crate) fn write_plain(&self, fitted: &Fitted, step: f64) -> Result<TilePayload> {
-        Ok(self.write(&quantise(fitted, step)?, None))
+        self.write(&quantise(fitted, step)?, None)
     }
 
     /// The file (or the tile's payload) of `lattice` with `layer`.
-    fn write(&self, lattice: &LatticeValues, layer: Option<(f64, &[i64], Model)>) -> TilePayload {
+    fn write(
+        &self,
+        lattice: &LatticeValues,
+        layer: Option<(f64, &[i64], Model)>,
+    ) -> Result<TilePayload> {
         let (rows, cols) = (self.grid.rows(), self.grid.cols());
-        match self.out {
+        Ok(match self.out {
             Output::File { meta, mask } => TilePayload {
                 kind: directory::PAYLOAD_LATTICE,
                 bytes: codec::write(
@@ -195,11 +199,11 @@ impl Job<'_> {
                     Content::Lattice(lattice, layer),
                     PointScheme::default(),
                     1.0,
-                ),
+                )?,
                 nodes: lattice.values.len(),
             },
             Output::Tile { void } => directory::tile_payload(lattice, layer, cols, void),
-        }
+        })
     }
 }
 
@@ -231,7 +235,7 @@ impl Candidates for Job<'_> {
         // 12,884 against 12,992 with the near ones), with block flags (model 3: as small
         // or smaller again, and clean blocks are skipped).
         let layer = layer.as_ref().map(|(s, k)| (*s, &k[..], Model::Blocks));
-        let p = self.write(&q.lattice, layer);
+        let p = self.write(&q.lattice, layer)?;
         Ok(Encoded {
             bytes: p.bytes,
             kind: p.kind,

@@ -125,7 +125,7 @@ impl Tiled<'_> {
     }
 
     /// The file of the tiles' encodings (tile order), their error merged in that order.
-    fn assemble(&self, tiles: Vec<Option<Encoded>>) -> Encoded {
+    fn assemble(&self, tiles: Vec<Option<Encoded>>) -> Result<Encoded> {
         let mut acc = StatsAccumulator::default();
         let payloads: Vec<TilePayload> = tiles
             .into_iter()
@@ -144,13 +144,13 @@ impl Tiled<'_> {
             Content::LatticeTiles(&self.layout, &payloads),
             PointScheme::default(),
             1.0,
-        );
-        Encoded {
+        )?;
+        Ok(Encoded {
             bytes,
             kind: 0,
             nodes,
             acc,
-        }
+        })
     }
 
     /// The file in which every tile is its own search's choice for `params` within `e`
@@ -161,7 +161,7 @@ impl Tiled<'_> {
             ..Goal::default()
         };
         let tiles = self.each(|_, job| job.run(params, &goal))?;
-        Ok(self.assemble(tiles))
+        self.assemble(tiles)
     }
 }
 
@@ -188,7 +188,7 @@ impl Candidates for Tiled<'_> {
 
     fn encode_surface(&self, surface: &Self::Surface, e: Option<f64>) -> Result<Encoded> {
         let tiles = self.each(|t, job| job.encode_surface(tile_surface(surface, t)?, e))?;
-        Ok(self.assemble(tiles))
+        self.assemble(tiles)
     }
 
     fn measure_surface(
@@ -223,7 +223,7 @@ impl Candidates for Tiled<'_> {
                 acc: StatsAccumulator::default(),
             })
         })?;
-        Ok(self.assemble(tiles).bytes.len())
+        Ok(self.assemble(tiles)?.bytes.len())
     }
 
     fn fit_error(&self, fit: &Self::Fit) -> StatsAccumulator {

@@ -74,3 +74,24 @@ fn bad_targets_and_damaged_files_are_errors() {
     assert!(decompress(&bytes).is_err());
     assert!(decompress(&bytes[..10]).is_err());
 }
+
+#[test]
+fn a_file_that_cannot_hold_its_metadata_is_refused_not_written_wrong() {
+    // 65,536 georeferencing tags: the count is a 16-bit field.
+    let g = terrain();
+    let meta = RasterMeta {
+        georef: (0..65_536)
+            .map(|i| GeoTag {
+                code: (i % 60_000) as u16,
+                value: TagValue::Shorts(vec![1]),
+            })
+            .collect(),
+        ..RasterMeta::new(SampleType::I16)
+    };
+    let config = CompressConfig::default()
+        .with_method(Method::Lattice(LatticeParams::default()))
+        .with_max_error(5.0);
+    let err = compress_with(&g, &meta, &config, &mut |_| {}).unwrap_err();
+    assert!(matches!(err, Error::InvalidInput(_)), "{err}");
+    assert!(err.to_string().contains("16-bit field"), "{err}");
+}

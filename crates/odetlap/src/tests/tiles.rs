@@ -273,8 +273,8 @@ fn grouped_streams_hold_the_same_points_as_one_stream_a_tile() {
     assert_eq!(layout.tile_grid(), (38, 3));
     assert!(tiles.iter().all(|t| !t.is_empty()));
     let (h, cols) = (&parts.header, parts.header.cols);
-    let (dir, data) = codec::encode_tile_groups(&layout, &tiles, cols, h.scheme, h.z_step);
-    let (dir2, data2) = codec::encode_tiles(&layout, &tiles, cols, h.scheme, h.z_step);
+    let (dir, data) = codec::encode_tile_groups(&layout, &tiles, cols, h.scheme, h.z_step).unwrap();
+    let (dir2, data2) = codec::encode_tiles(&layout, &tiles, cols, h.scheme, h.z_step).unwrap();
     let (_, grouped) = codec::decode_tile_groups(h, &dir, &data).unwrap();
     let (_, single) = codec::decode_tiles(h, &dir2, &data2).unwrap();
     assert_eq!(grouped, tiles);
