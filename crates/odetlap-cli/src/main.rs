@@ -49,8 +49,38 @@ enum Command {
     Experiment(experiment::ExperimentOpt),
 }
 
+/// Help and version go out as clap prints them (exit 0); a command line that does not
+/// parse is one line on stderr, `odetlap: error: ...` (exit 2), without clap's usage
+/// block and tips.
+fn exit_on_parse_error(e: clap::Error) -> ! {
+    use clap::error::ErrorKind;
+    if matches!(
+        e.kind(),
+        ErrorKind::DisplayHelp
+            | ErrorKind::DisplayVersion
+            | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand
+    ) {
+        e.exit();
+    }
+    let text = e.render().to_string();
+    let first = text
+        .lines()
+        .find(|l| !l.trim().is_empty())
+        .unwrap_or("the command line does not parse")
+        .trim()
+        .trim_start_matches("error: ");
+    // A value that is too long to show (a huge list) is cut.
+    let first: String = if first.chars().count() > 300 {
+        first.chars().take(300).chain("...".chars()).collect()
+    } else {
+        first.to_string()
+    };
+    eprintln!("odetlap: error: {first} (see odetlap --help)");
+    std::process::exit(2);
+}
+
 fn main() {
-    let cli = Cli::parse();
+    let cli = Cli::try_parse().unwrap_or_else(|e| exit_on_parse_error(e));
     let mut pool = rayon::ThreadPoolBuilder::new();
     if let Some(n) = cli.threads {
         if n == 0 {

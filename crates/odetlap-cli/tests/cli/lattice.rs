@@ -75,7 +75,7 @@ fn lattice_tiles_hold_the_bound_and_show_in_info() {
 }
 
 /// A fractal terrain of `rows` x `cols` int16 cells.
-fn synthetic_i16(rows: usize, cols: usize) -> odetlap_raster::Raster {
+pub fn synthetic_i16(rows: usize, cols: usize) -> odetlap_raster::Raster {
     odetlap_raster::Raster {
         grid: odetlap::represent(
             &odetlap::synthetic::fractal_terrain(rows, cols, 300.0, 2),

@@ -7,6 +7,7 @@ mod util;
 
 mod bad_input;
 mod experiment;
+mod flags;
 mod fuzz_regressions;
 mod grid;
 mod lattice;
