@@ -144,7 +144,7 @@ fn compress_tiled_bounded(
     let surface = tiles::solve_tiles_progress(&layout, c.r, &tiled.points, full, &mut |_, _| {})?;
     let max_abs = fit::largest_magnitude(grid);
     let step = fit::correction_step(e, meta.sample_type, max_abs)?;
-    let k = fit::corrections(grid, &surface, meta.sample_type, e, step)?;
+    let (step, k) = fit::layer(grid, &surface, meta.sample_type, e, step)?;
     drop(surface);
     let bytes = codec::write(
         (grid.rows(), grid.cols()),

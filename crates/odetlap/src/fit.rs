@@ -243,6 +243,28 @@ pub(crate) fn corrections(
     Ok(k)
 }
 
+/// The correction layer of `surface` within `e`: the multiples of `step`, or of
+/// `step / 2` when some cell cannot be reached with `step`. (On integer rasters a surface
+/// value exactly halfway between two integers, at the edge of a window `step` wide,
+/// rounds out of it whichever multiple is added: with `e < 1` the step is 1 and any
+/// `x.5` is such a value; half the step always leaves a multiple strictly inside.)
+pub(crate) fn layer(
+    grid: &Grid,
+    surface: &[f64],
+    sample_type: SampleType,
+    e: f64,
+    step: f64,
+) -> Result<Layer> {
+    match corrections(grid, surface, sample_type, e, step) {
+        Ok(k) => Ok((step, k)),
+        Err(crate::error::Error::InvalidInput(_)) => {
+            let half = step / 2.0;
+            Ok((half, corrections(grid, surface, sample_type, e, half)?))
+        }
+        Err(err) => Err(err),
+    }
+}
+
 /// The largest |value| of the valid cells (0 when there is none).
 pub(crate) fn largest_magnitude(grid: &Grid) -> f64 {
     grid.values()
@@ -299,7 +321,7 @@ pub(crate) fn bounded_surface(
     let layer = match e {
         Some(e) => {
             let step = correction_step(e, sample_type, largest_magnitude(grid))?;
-            Some((step, corrections(grid, surface, sample_type, e, step)?))
+            Some(layer(grid, surface, sample_type, e, step)?)
         }
         None => None,
     };
@@ -331,6 +353,23 @@ mod tests {
             let (x, y) = (c as f64 / 6.0, r as f64 / 5.0);
             (200.0 + 60.0 * x.sin() * y.cos() + 25.0 * (0.5 * x + 0.3 * y).cos()).round()
         })
+    }
+
+    #[test]
+    fn surfaces_halfway_between_integers_are_still_corrected() {
+        // Exact ties at the edge of the window: 0.5 (step 1, e = 0.5) and 1.5 (step 3,
+        // e = 1) round out of it with every multiple of the step.
+        let g = Grid::new(1, 4, vec![0.0, 0.0, 3.0, -2.0]).unwrap();
+        for (e, z) in [(0.5, [0.5, -0.5, 3.5, -1.5]), (1.0, [1.5, -1.5, 4.5, -3.5])] {
+            let step = correction_step(e, SampleType::I16, 3.0).unwrap();
+            assert!(corrections(&g, &z, SampleType::I16, e, step).is_err());
+            let (s, k) = layer(&g, &z, SampleType::I16, e, step).unwrap();
+            assert_eq!(s, step / 2.0);
+            for ((&t, &z), &k) in g.values().iter().zip(&z).zip(&k) {
+                let v = SampleType::I16.represent(z + s * k as f64);
+                assert!((v - t).abs() <= e, "{t}: {v} with bound {e}");
+            }
+        }
     }
 
     #[test]
