@@ -110,6 +110,11 @@ pub struct ConfigOpt {
     /// error of the fitted surface].
     #[arg(long, value_name = "STEP", allow_negative_numbers = true)]
     pub value_step: Option<f64>,
+    /// Lattice method: base quantisation step of a detail layer, wavelet coefficients of
+    /// what the lattice leaves (grid units) [default: searched under --bytes or
+    /// --max-rms, else none].
+    #[arg(long, value_name = "STEP", allow_negative_numbers = true)]
+    pub detail_step: Option<f64>,
 }
 
 /// How points are chosen and stored.
@@ -222,7 +227,8 @@ impl ConfigOpt {
             None if self.max_error.is_some()
                 || bytes.is_some()
                 || self.lattice.is_some()
-                || self.value_step.is_some() =>
+                || self.value_step.is_some()
+                || self.detail_step.is_some() =>
             {
                 Some(MethodOpt::Lattice)
             }
@@ -273,6 +279,12 @@ impl ConfigOpt {
             return Err(odetlap::Error::InvalidConfig(
                 "the fitted method does not tile: on a grid over 512 cells a side take \
                  --method lattice (tiled) or --tiles off"
+                    .into(),
+            ));
+        }
+        if self.detail_step.is_some() && asked != Some(MethodOpt::Lattice) {
+            return Err(odetlap::Error::InvalidConfig(
+                "--detail-step is the lattice method's: drop --method or the other method's flags"
                     .into(),
             ));
         }
@@ -336,6 +348,9 @@ impl ConfigOpt {
             }
             if let Some(q) = self.value_step {
                 l = l.with_value_step(q);
+            }
+            if let Some(d) = self.detail_step {
+                l = l.with_detail_step(d);
             }
             c = c.with_method(Method::Lattice(l));
         } else if method == MethodOpt::Fitted {

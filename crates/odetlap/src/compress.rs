@@ -200,6 +200,11 @@ fn compress_lattice(
             "a byte budget and an RMS target both choose the file: give one of them",
         ));
     }
+    if params.detail_step.is_some() && (goal.budget.is_some() || goal.rms.is_some()) {
+        return Err(Error::config(
+            "the detail step is searched under a byte budget or an RMS target: leave it out or give neither",
+        ));
+    }
     let layout = plan(grid.rows(), grid.cols(), config.tiles)?;
     let mut params = *params;
     if let Some(n) = stop.points {

@@ -79,6 +79,10 @@ pub struct LatticeParams {
     /// Quantisation step of the node values (grid units). Default: `None`: searched
     /// under an error bound or a byte budget, else twice the fitted surface's RMS error.
     pub value_step: Option<f64>,
+    /// Base quantisation step of a detail layer (grid units: wavelet coefficients of what
+    /// the lattice leaves, see `docs/format.md`). Default: `None`: searched under a byte
+    /// budget or an RMS target, else no detail layer.
+    pub detail_step: Option<f64>,
 }
 
 impl LatticeParams {
@@ -95,6 +99,11 @@ impl LatticeParams {
         self.value_step = Some(q);
         self
     }
+    /// Sets the detail layer's base step.
+    pub fn with_detail_step(mut self, d: f64) -> Self {
+        self.detail_step = Some(d);
+        self
+    }
 
     /// Checks every field.
     pub fn validate(&self) -> Result<()> {
@@ -107,6 +116,13 @@ impl LatticeParams {
             }
         }
         check_value_step(self.value_step)?;
+        if let Some(d) = self.detail_step {
+            if !(d.is_finite() && d > 0.0) {
+                return Err(Error::config(format!(
+                    "detail step must be finite and > 0 (was {d})"
+                )));
+            }
+        }
         Ok(())
     }
 }

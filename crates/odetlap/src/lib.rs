@@ -82,6 +82,8 @@ pub mod synthetic;
 pub mod terrain;
 /// Tiled compression of large grids.
 pub mod tiles;
+/// The CDF 9/7 wavelet of the detail layer.
+mod wavelet;
 
 pub use api::{compress, decompress, Config, Target};
 pub use codec::{decode_points, inspect, DecodeLimits, FileInfo, Header, PointScheme};

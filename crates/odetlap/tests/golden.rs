@@ -28,13 +28,18 @@ const TILES16: Tiles = Tiles::Always(Tiling {
     margin: 4,
 });
 
+/// Int16 with the SRTM nodata value.
+fn i16_meta() -> RasterMeta {
+    RasterMeta {
+        nodata: Some(-32768.0),
+        ..RasterMeta::new(SampleType::I16)
+    }
+}
+
 /// An int16 `grid(rows, cols)` as one lattice of `spacing` at value step `step`, every
 /// valid cell within `e`.
 fn lattice_file(rows: usize, cols: usize, spacing: usize, step: f64, e: f64) -> Vec<u8> {
-    let meta = RasterMeta {
-        nodata: Some(-32768.0),
-        ..RasterMeta::new(SampleType::I16)
-    };
+    let meta = i16_meta();
     let config = CompressConfig::default()
         .with_method(Method::Lattice(
             LatticeParams::default()
@@ -276,4 +281,30 @@ fn version_5_lattice_file_with_block_flags_decodes_as_written() {
         5.0
     );
     assert_eq!(bytes[at + 16], 3);
+}
+
+#[test]
+fn version_5_file_with_a_detail_layer_decodes_as_written() {
+    // One tile of payload kind 3: a lattice every 9 cells, a detail layer (CDF 9/7, 3
+    // levels on 70 x 75) and a correction layer within 3, all in the tile's payload.
+    check("v5-detail", || {
+        let config = CompressConfig::default()
+            .with_method(Method::Lattice(
+                LatticeParams::default()
+                    .with_spacing(9)
+                    .with_value_step(4.0)
+                    .with_detail_step(6.0),
+            ))
+            .with_max_error(3.0);
+        compress_with(&grid(70, 75), &i16_meta(), &config, &mut |_| {})
+            .unwrap()
+            .bytes
+    });
+    let bytes = std::fs::read(dir().join("v5-detail.odtl")).unwrap();
+    let info = inspect(&bytes).unwrap();
+    assert_eq!(info.header.version, 5);
+    assert!(!info.sections.iter().any(|s| s.0 == "CORR"));
+    // The directory: one tile (layout 0, count 1) of payload kind 3.
+    let at = bytes.windows(4).position(|w| w == b"TDIR").unwrap();
+    assert_eq!(&bytes[at + 8..at + 11], &[0, 1, 3]);
 }

@@ -4,8 +4,10 @@
 //!
 //! Payload kinds: 0, nothing (a tile of voids only); 1, a block-centred lattice ([`lattice`](super::lattice)); 2, a lattice
 //! and the tile's own correction layer ([`corrections`](super::corrections)), so that a
-//! tile decodes from its bytes alone. A one-tile file may instead keep its layer in the
-//! file's `CORR` section (what this release writes for a grid in one piece).
+//! tile decodes from its bytes alone; 3, a lattice, its detail layer
+//! ([`detail`](super::detail)) and optionally its correction layer. A one-tile file of
+//! kind 1 may instead keep its layer in the file's `CORR` section (what this release
+//! writes for a grid in one piece without a detail layer).
 
 use super::bytes::{Reader, Writer};
 use super::corrections::{self, Model};
@@ -25,6 +27,9 @@ pub(crate) const PAYLOAD_VOID: u8 = 0;
 pub(crate) const PAYLOAD_LATTICE: u8 = 1;
 /// Payload kind: a lattice and its correction layer.
 pub(crate) const PAYLOAD_CORRECTED: u8 = 2;
+/// Payload kind: a lattice, its detail layer and, when any bytes follow, its correction
+/// layer.
+pub(crate) const PAYLOAD_DETAILED: u8 = 3;
 
 /// One tile's payload as written: its kind and bytes.
 #[derive(Debug, Clone)]
@@ -35,16 +40,32 @@ pub(crate) struct TilePayload {
     pub nodes: usize,
 }
 
-/// The payload of a tile `cols` wide holding `values` and, when given, its correction
-/// layer (step, one multiple per cell of the tile, context model); `void` is the tile's
-/// void mask.
+/// The payload of a tile `cols` wide holding `values`, when given its detail layer's
+/// payload and its correction layer (step, one multiple per cell of the tile, context
+/// model); `void` is the tile's void mask.
 pub(crate) fn tile_payload(
     values: &LatticeValues,
+    detail: Option<&[u8]>,
     layer: Option<(f64, &[i64], Model)>,
     cols: usize,
     void: Option<&[bool]>,
 ) -> TilePayload {
     let nodes = lattice::encode_lattice(values);
+    if let Some(d) = detail {
+        let mut w = Writer::default();
+        w.varint(nodes.len() as u64);
+        w.bytes(&nodes);
+        w.varint(d.len() as u64);
+        w.bytes(d);
+        if let Some((step, k, model)) = layer {
+            w.bytes(&corrections::encode(step, k, cols, void, values, model));
+        }
+        return TilePayload {
+            kind: PAYLOAD_DETAILED,
+            bytes: w.buf,
+            nodes: values.values.len(),
+        };
+    }
     match layer {
         None => TilePayload {
             kind: PAYLOAD_LATTICE,
@@ -81,6 +102,8 @@ pub(crate) fn void_payload() -> TilePayload {
 pub(crate) struct LatticeTile {
     pub rect: Rect,
     pub values: Option<LatticeValues>,
+    /// Its detail layer's payload ([`detail`](super::detail)), decoded on demand.
+    pub detail: Option<Vec<u8>>,
     pub corrections: Option<Vec<u8>>,
 }
 
@@ -176,7 +199,7 @@ pub(crate) fn decode(
             .ok()
             .filter(|&n| n <= data.remaining())
             .ok_or_else(|| Error::corrupt(format!("TDIR: tile {t} runs past TDAT")))?;
-        if kind == PAYLOAD_CORRECTED && corr.is_some() {
+        if (kind == PAYLOAD_CORRECTED || kind == PAYLOAD_DETAILED) && corr.is_some() {
             return Err(Error::corrupt(
                 "a tile with its own correction layer and a CORR section",
             ));
@@ -209,10 +232,32 @@ pub(crate) fn read_tile(kind: u8, payload: &[u8], rect: Rect) -> Result<LatticeT
             return Ok(LatticeTile {
                 rect,
                 values: None,
+                detail: None,
                 corrections: None,
             });
         }
         PAYLOAD_LATTICE => (payload, None),
+        PAYLOAD_DETAILED => {
+            let mut p = Reader::new(payload, "tile payload");
+            let mut part = |what: &str| -> Result<&[u8]> {
+                let n = usize::try_from(p.varint()?)
+                    .ok()
+                    .filter(|&n| n <= p.remaining())
+                    .ok_or_else(|| {
+                        Error::corrupt(format!("a tile's {what} runs past its payload"))
+                    })?;
+                p.take(n)
+            };
+            let nodes = part("lattice")?;
+            let detail = part("detail layer")?.to_vec();
+            let rest = p.take(p.remaining())?;
+            return Ok(LatticeTile {
+                rect,
+                values: Some(lattice::decode_lattice(nodes, rect.rows(), rect.cols())?),
+                detail: Some(detail),
+                corrections: (!rest.is_empty()).then(|| rest.to_vec()),
+            });
+        }
         PAYLOAD_CORRECTED => {
             let mut p = Reader::new(payload, "tile payload");
             let n = usize::try_from(p.varint()?)
@@ -227,6 +272,7 @@ pub(crate) fn read_tile(kind: u8, payload: &[u8], rect: Rect) -> Result<LatticeT
     Ok(LatticeTile {
         rect,
         values: Some(lattice::decode_lattice(nodes, rect.rows(), rect.cols())?),
+        detail: None,
         corrections: layer,
     })
 }

@@ -7,6 +7,7 @@
 
 mod bytes;
 pub(crate) mod corrections;
+pub(crate) mod detail;
 pub(crate) mod directory;
 mod entropy;
 pub(crate) mod fitted;
@@ -169,10 +170,11 @@ pub(crate) enum Content<'a> {
     /// Version 4: tiles of points, grouped streams, and a correction step with one
     /// multiple per cell.
     TiledCorrected(&'a Layout, &'a [PointSet], (f64, &'a [i64])),
-    /// Version 5: one tile holding a lattice, and optionally a correction step with one
-    /// multiple per cell.
+    /// Version 5: one tile holding a lattice, optionally a detail layer's payload, and
+    /// optionally a correction step with one multiple per cell.
     Lattice(
         &'a lattice::LatticeValues,
+        Option<&'a [u8]>,
         Option<(f64, &'a [i64], corrections::Model)>,
     ),
     /// Version 5: an even grid of tiles, each a lattice with or without its own
@@ -228,8 +230,16 @@ pub(crate) fn write(
             ));
             (VERSION_GROUPED, tiles.iter().map(PointSet::len).sum())
         }
-        Content::Lattice(values, corrections) => {
-            let payload = directory::tile_payload(values, None, cols, mask);
+        Content::Lattice(values, Some(detail), corrections) => {
+            // The detail layer's payload kind holds the correction layer too.
+            let payload = directory::tile_payload(values, Some(detail), corrections, cols, mask);
+            let (dir, data) = directory::encode(None, &[payload]);
+            sections.push((TAG_TILE_DIR, dir));
+            sections.push((TAG_TILE_DATA, data));
+            (VERSION_TILES, values.values.len())
+        }
+        Content::Lattice(values, None, corrections) => {
+            let payload = directory::tile_payload(values, None, None, cols, mask);
             let (dir, data) = directory::encode(None, &[payload]);
             sections.push((TAG_TILE_DIR, dir));
             sections.push((TAG_TILE_DATA, data));

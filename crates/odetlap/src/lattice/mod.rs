@@ -170,7 +170,7 @@ pub(crate) fn surface(
 }
 
 /// The decoded values of `tile`'s cells (row-major): its lattice's surface plus its
-/// correction layer, NaN everywhere for a tile of voids; `void` is the tile's mask.
+/// detail layer and its correction layer, NaN everywhere for a tile of voids; `void` is the tile's mask.
 pub(crate) fn tile_values(tile: &LatticeTile, r: f64, void: Option<&[bool]>) -> Result<Vec<f64>> {
     let (rows, cols) = (tile.rect.rows(), tile.rect.cols());
     let Some(values) = &tile.values else {
@@ -181,6 +181,12 @@ pub(crate) fn tile_values(tile: &LatticeTile, r: f64, void: Option<&[bool]>) -> 
     };
     let solver = LatticeSolver::new(values.shape, r)?;
     let mut z = surface(&solver, values, rows, cols);
+    if let Some(d) = &tile.detail {
+        let x = crate::codec::detail::decode(d, rows, cols)?;
+        for (v, x) in z.iter_mut().zip(x) {
+            *v += x;
+        }
+    }
     if let Some((step, k)) = tile.layer(void)? {
         for (v, &k) in z.iter_mut().zip(&k) {
             *v += step * k as f64;

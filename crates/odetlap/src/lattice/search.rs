@@ -59,10 +59,12 @@ pub(crate) enum Output<'a> {
     Tile { void: Option<&'a [bool]> },
 }
 
-/// A lattice quantised at one step and its surface on the piece's cells.
+/// A lattice quantised at one step and its surface on the piece's cells, with the
+/// payload of a detail layer when it has one (then `z` includes what that adds).
 pub(crate) struct Quantised {
     pub lattice: LatticeValues,
     pub z: Vec<f64>,
+    pub detail: Option<Vec<u8>>,
 }
 
 /// What every candidate of one piece (a grid or a tile) shares.
@@ -88,6 +90,9 @@ pub(crate) trait Candidates: Sync {
     /// The quantised lattice of `fit` at value step `step` and its decoded surface: what
     /// every candidate of that step shares, whatever its correction layer.
     fn surface(&self, fit: &Self::Fit, step: f64) -> Result<Self::Surface>;
+    /// `surface` with a detail layer at base step `delta` coding what it leaves (in place
+    /// of any it had).
+    fn detailed(&self, surface: &Self::Surface, delta: f64) -> Result<Self::Surface>;
     /// The candidate of `surface`, with a correction layer bringing every valid cell
     /// within `e` when given.
     fn encode_surface(&self, surface: &Self::Surface, e: Option<f64>) -> Result<Encoded>;
@@ -172,19 +177,29 @@ pub(crate) struct Goal {
     pub rms: Option<f64>,
 }
 
+/// Spacings of the lattices under a detail layer tried under a byte budget.
+const DETAIL_SPACINGS: [usize; 2] = [15, 27];
+/// Base steps of the detail layer tried with a correction layer, as multiples of the
+/// finest that fits without one.
+const DETAIL_COARSER: [f64; 1] = [1.15];
+/// Correction bounds tried under a detail layer, as fractions of the largest error of the
+/// finest detail layer that fits without one (the base step then bisected again).
+const DETAIL_BOUNDS: [f64; 3] = [0.75, 0.6, 0.45];
+
 /// Spacings tried by the searches, finest first.
 const SPACINGS: [usize; 12] = [3, 5, 7, 9, 11, 13, 15, 19, 23, 27, 33, 41];
 
 impl Job<'_> {
     /// The file (or the tile's payload) of `fitted` at step `step` without a layer.
     pub(crate) fn write_plain(&self, fitted: &Fitted, step: f64) -> Result<TilePayload> {
-        self.write(&quantise(fitted, step)?, None)
+        self.write(&quantise(fitted, step)?, None, None)
     }
 
-    /// The file (or the tile's payload) of `lattice` with `layer`.
+    /// The file (or the tile's payload) of `lattice` with `detail` and `layer`.
     fn write(
         &self,
         lattice: &LatticeValues,
+        detail: Option<&[u8]>,
         layer: Option<(f64, &[i64], Model)>,
     ) -> Result<TilePayload> {
         let (rows, cols) = (self.grid.rows(), self.grid.cols());
@@ -196,13 +211,13 @@ impl Job<'_> {
                     self.r,
                     meta,
                     mask,
-                    Content::Lattice(lattice, layer),
+                    Content::Lattice(lattice, detail, layer),
                     PointScheme::default(),
                     1.0,
                 )?,
                 nodes: lattice.values.len(),
             },
-            Output::Tile { void } => directory::tile_payload(lattice, layer, cols, void),
+            Output::Tile { void } => directory::tile_payload(lattice, detail, layer, cols, void),
         })
     }
 }
@@ -224,7 +239,37 @@ impl Candidates for Job<'_> {
     fn surface(&self, fitted: &Fitted, step: f64) -> Result<Quantised> {
         let lattice = quantise(fitted, step)?;
         let z = surface(&fitted.solver, &lattice, self.grid.rows(), self.grid.cols());
-        Ok(Quantised { lattice, z })
+        Ok(Quantised {
+            lattice,
+            z,
+            detail: None,
+        })
+    }
+
+    fn detailed(&self, q: &Quantised, delta: f64) -> Result<Quantised> {
+        let (rows, cols) = (self.grid.rows(), self.grid.cols());
+        // The surface without any detail layer it had.
+        let base = match &q.detail {
+            Some(d) => {
+                let x = crate::codec::detail::decode(d, rows, cols)?;
+                q.z.iter().zip(x).map(|(z, x)| z - x).collect()
+            }
+            None => q.z.clone(),
+        };
+        // Voids leave nothing to code.
+        let residual: Vec<f64> = self
+            .grid
+            .values()
+            .iter()
+            .zip(&base)
+            .map(|(&t, &z)| if t.is_nan() { 0.0 } else { t - z })
+            .collect();
+        let (bytes, x) = crate::codec::detail::encode(&residual, rows, cols, delta)?;
+        Ok(Quantised {
+            lattice: q.lattice.clone(),
+            z: base.iter().zip(x).map(|(z, x)| z + x).collect(),
+            detail: Some(bytes),
+        })
     }
 
     fn encode_surface(&self, q: &Quantised, e: Option<f64>) -> Result<Encoded> {
@@ -235,7 +280,7 @@ impl Candidates for Job<'_> {
         // 12,884 against 12,992 with the near ones), with block flags (model 3: as small
         // or smaller again, and clean blocks are skipped).
         let layer = layer.as_ref().map(|(s, k)| (*s, &k[..], Model::Blocks));
-        let p = self.write(&q.lattice, layer)?;
+        let p = self.write(&q.lattice, q.detail.as_deref(), layer)?;
         Ok(Encoded {
             bytes: p.bytes,
             kind: p.kind,
@@ -358,6 +403,15 @@ pub(crate) trait Search: Candidates + Sized {
         if let Some(m) = goal.rms {
             return self.within_rms(params, e, m);
         }
+        if let Some(d) = params.detail_step {
+            // Everything given or defaulted: one file.
+            let s = params.spacing.unwrap_or(LatticeParams::DEFAULT_SPACING);
+            let fitted = self.fit(s, e)?;
+            let q = params
+                .value_step
+                .unwrap_or_else(|| default_step(self, &fitted));
+            return self.encode_surface(&self.detailed(&self.surface(&fitted, q)?, d)?, e);
+        }
         match (params.spacing, e) {
             (Some(_), _) | (None, None) => {
                 let s = params.spacing.unwrap_or(LatticeParams::DEFAULT_SPACING);
@@ -458,12 +512,59 @@ pub(crate) trait Search: Candidates + Sized {
                 }
             }
         }
+        if params.spacing.is_none() && params.value_step.is_none() {
+            let sides = side(self);
+            for s in DETAIL_SPACINGS.iter().copied().filter(|&s| s <= sides) {
+                let fitted = self.fit(s, e)?;
+                let surface = self.surface(&fitted, default_step(self, &fitted))?;
+                if let Some(c) = self.coarsest_detail_within_rms(&surface, e, m)? {
+                    best.offer(c.bytes.len() as f64, c);
+                }
+            }
+        }
         best.best.map(|b| b.1).ok_or_else(|| {
             Error::config(format!(
                 "no lattice file reaches RMS {m}{}",
                 e.map_or(String::new(), |e| format!(" within error {e}"))
             ))
         })
+    }
+
+    /// The file of `surface` with a detail layer of the coarsest base step whose RMS
+    /// error is at most `m` (within `e` when given; steps bisected on a log scale), or
+    /// `None` when even the finest tried misses it.
+    fn coarsest_detail_within_rms(
+        &self,
+        surface: &Self::Surface,
+        e: Option<f64>,
+        m: f64,
+    ) -> Result<Option<Encoded>> {
+        let Some(top) = self.measure_surface(surface, &[e])?[0] else {
+            return Ok(None);
+        };
+        let top = top.finish().rms.max(1e-6);
+        let rms = |d: f64| -> Result<Option<f64>> {
+            let s = self.detailed(surface, d)?;
+            Ok(self.measure_surface(&s, &[e])?[0].map(|a| a.finish().rms))
+        };
+        // `lo` reaches `m`, `hi` does not (or is the coarsest tried).
+        let (mut lo, mut hi) = (top / 256.0, top * 16.0);
+        if rms(lo)?.is_none_or(|r| r > m) {
+            return Ok(None);
+        }
+        for _ in 0..14 {
+            let mid = (lo * hi).sqrt();
+            if rms(mid)?.is_some_and(|r| r <= m) {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+            if hi / lo < 1.02 {
+                break;
+            }
+        }
+        let c = self.encode_surface(&self.detailed(surface, lo)?, e)?;
+        Ok((c.stats().rms <= m).then_some(c))
     }
 
     /// The file of `fitted` (within `e` when given) with the coarsest value step whose RMS
@@ -671,6 +772,24 @@ pub(crate) trait Search: Candidates + Sized {
                 }
             }
         }
+        // The plain fits are done with: their memory goes before the detail layers'.
+        drop(plain);
+        if params.spacing.is_none() && params.value_step.is_none() {
+            let spacings: Vec<usize> = DETAIL_SPACINGS
+                .iter()
+                .copied()
+                .filter(|&s| s <= side)
+                .collect();
+            // One spacing at a time: each holds several surfaces of the whole grid (the
+            // tiles of a tiled grid run in parallel within it).
+            for s in spacings {
+                let fitted = self.fit(s, None)?;
+                let q = default_step(self, &fitted);
+                for c in self.detail_candidates(&fitted, q, e, budget)? {
+                    best.offer(score(&c), c);
+                }
+            }
+        }
         best.best.map(|b| b.1).ok_or_else(|| {
             Error::config(format!(
                 "no file fits in {budget} bytes{}: the smallest tried takes {smallest}",
@@ -679,12 +798,155 @@ pub(crate) trait Search: Candidates + Sized {
         })
     }
 
+    /// The files of `fitted` at step `q` with a detail layer within `budget`: the finest
+    /// base step that fits without a correction layer ([`Self::finest_detail_within`]);
+    /// within `e`, the finest that fits with the layer ([`Self::scan_detail`]); without
+    /// a bound, a coarser step with the tightest correction bound that still fits, and
+    /// the finest steps that fit with a few bounds under the largest error (the layer
+    /// then takes the cells the detail layer leaves farthest off).
+    fn detail_candidates(
+        &self,
+        fitted: &Self::Fit,
+        q: f64,
+        e: Option<f64>,
+        budget: usize,
+    ) -> Result<Vec<Encoded>> {
+        let surface = self.surface(fitted, q)?;
+        let Some((delta, c)) = self.finest_detail_within(&surface, None, budget)? else {
+            return Ok(Vec::new());
+        };
+        if let Some(e) = e {
+            return Ok(self
+                .scan_detail(&surface, e, budget, delta)?
+                .into_iter()
+                .collect());
+        }
+        let m0 = c.stats().max_abs;
+        let mut out = vec![c];
+        for f in DETAIL_COARSER {
+            let d = self.detailed(&surface, delta * f)?;
+            out.extend(self.tightest_bound_of(&d, budget)?);
+        }
+        let integer = self.sample_type().is_integer();
+        for f in DETAIL_BOUNDS {
+            let b = if integer { (m0 * f).floor() } else { m0 * f };
+            if b < 1.0 && integer || b <= 0.0 {
+                continue;
+            }
+            out.extend(self.scan_detail(&surface, b, budget, delta)?);
+        }
+        Ok(out)
+    }
+
+    /// The file of `surface` with a detail layer and a correction layer within `e` of the
+    /// finest base step that fits in `budget`, from `start` (the finest that fits without
+    /// the correction layer) coarser by factors of 1.25 until one fits, then bisected;
+    /// `None` when the size stops falling first (coarser detail layers then leave the
+    /// correction layer more than they save).
+    fn scan_detail(
+        &self,
+        surface: &Self::Surface,
+        e: f64,
+        budget: usize,
+        start: f64,
+    ) -> Result<Option<Encoded>> {
+        let size_at = |d: f64| -> Result<Option<Encoded>> {
+            match self.encode_surface(&self.detailed(surface, d)?, Some(e)) {
+                Ok(c) => Ok(Some(c)),
+                // A bound the raster's type cannot hold.
+                Err(Error::InvalidConfig(_)) => Ok(None),
+                Err(err) => Err(err),
+            }
+        };
+        let (mut miss, mut d) = (start, start);
+        let (mut prev, mut grew) = (usize::MAX, 0);
+        for _ in 0..24 {
+            let Some(c) = size_at(d)? else {
+                return Ok(None);
+            };
+            let n = c.bytes.len();
+            if n <= budget {
+                if d == start {
+                    return Ok(Some(c));
+                }
+                let (mut lo, mut hi, mut found) = (miss, d, c);
+                for _ in 0..6 {
+                    let mid = (lo * hi).sqrt();
+                    match size_at(mid)? {
+                        Some(c) if c.bytes.len() <= budget => (hi, found) = (mid, c),
+                        _ => lo = mid,
+                    }
+                    if hi / lo < 1.02 {
+                        break;
+                    }
+                }
+                return Ok(Some(found));
+            }
+            grew = if n >= prev { grew + 1 } else { 0 };
+            if grew >= 2 {
+                return Ok(None);
+            }
+            (prev, miss) = (n, d);
+            d *= 1.25;
+        }
+        Ok(None)
+    }
+
+    /// The file of `surface` with a detail layer of the finest base step that fits in
+    /// `budget` (with a correction layer within `e` when given), steps bisected on a log
+    /// scale, and that step; `None` when even the lattice alone does not fit.
+    fn finest_detail_within(
+        &self,
+        surface: &Self::Surface,
+        e: Option<f64>,
+        budget: usize,
+    ) -> Result<Option<(f64, Encoded)>> {
+        let top = self.encode_surface(surface, e)?;
+        if top.bytes.len() > budget {
+            return Ok(None);
+        }
+        let rms = top.stats().rms.max(1e-6);
+        self.finest_detail_between(surface, e, budget, (rms / 256.0, rms * 16.0))
+    }
+
+    /// [`Self::finest_detail_within`] with base steps bisected between `lo` and `hi`.
+    fn finest_detail_between(
+        &self,
+        surface: &Self::Surface,
+        e: Option<f64>,
+        budget: usize,
+        (mut lo, mut hi): (f64, f64),
+    ) -> Result<Option<(f64, Encoded)>> {
+        let try_step =
+            |d: f64| -> Result<Encoded> { self.encode_surface(&self.detailed(surface, d)?, e) };
+        // `hi` fits (when `found`), `lo` does not.
+        let mut found = None;
+        for _ in 0..14 {
+            let mid = (lo * hi).sqrt();
+            let c = try_step(mid)?;
+            if c.bytes.len() <= budget {
+                hi = mid;
+                found = Some((mid, c));
+            } else {
+                lo = mid;
+            }
+            if hi / lo < 1.02 {
+                break;
+            }
+        }
+        Ok(found)
+    }
+
     /// The file of `fitted` at step `q` with the tightest error bound whose correction
     /// layer fits in `budget`, if any bound below the plain file's error does.
     fn tightest_bound(&self, fitted: &Self::Fit, q: f64, budget: usize) -> Result<Option<Encoded>> {
+        self.tightest_bound_of(&self.surface(fitted, q)?, budget)
+    }
+
+    /// [`Self::tightest_bound`] of a surface.
+    fn tightest_bound_of(&self, surface: &Self::Surface, budget: usize) -> Result<Option<Encoded>> {
         let integer = self.sample_type().is_integer();
-        let surface = self.surface(fitted, q)?;
-        let top = self.encode_surface(&surface, None)?;
+        let top = self.encode_surface(surface, None)?;
         if top.bytes.len() > budget {
             return Ok(None);
         }
@@ -701,7 +963,7 @@ pub(crate) trait Search: Candidates + Sized {
             if mid >= hi || (lo_tried && mid <= lo) || (integer && hi - lo < 1.0) {
                 break;
             }
-            let c = match self.encode_surface(&surface, Some(mid)) {
+            let c = match self.encode_surface(surface, Some(mid)) {
                 Ok(c) => c,
                 // A bound the raster's type cannot hold: tighter ones cannot either.
                 Err(Error::InvalidConfig(_)) => {

@@ -186,6 +186,10 @@ impl Candidates for Tiled<'_> {
         self.each(|t, job| job.surface(tile_fit(fit, t)?, step))
     }
 
+    fn detailed(&self, surface: &Self::Surface, delta: f64) -> Result<Self::Surface> {
+        self.each(|t, job| job.detailed(tile_surface(surface, t)?, delta))
+    }
+
     fn encode_surface(&self, surface: &Self::Surface, e: Option<f64>) -> Result<Encoded> {
         let tiles = self.each(|t, job| job.encode_surface(tile_surface(surface, t)?, e))?;
         self.assemble(tiles)

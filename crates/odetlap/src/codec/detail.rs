@@ -1,0 +1,366 @@
+//! The detail layer of a version-5 tile (payload kind 3): what the tile's lattice surface
+//! leaves, as CDF 9/7 wavelet coefficients ([`wavelet`](crate::wavelet)) quantised with one
+//! step per band and range-coded with contexts from the coefficients already coded.
+//!
+//! Payload: the base step `Δ` (f64), the levels `L` (u8), the reconstruction offset `θ`
+//! (u8, in 64ths) and the range-coded stream. Band `b` is quantised with step
+//! `Δ / (nᵥ · nₕ)`, its synthesis norms across and along the rows ([`wavelet::LOW`] and
+//! [`wavelet::HIGH`]), so that every band's quantisation error weighs the same in the
+//! grid; a coefficient coded as `q ≠ 0` is rebuilt as `sign(q)·(|q| − θ)·step`.
+//!
+//! Bands are coded coarse to fine (`LL` of level `L`, then `HL`, `LH`, `HH` of each level
+//! from `L` down to 1), each in raster order. An `LL` value is coded as its difference
+//! from the median predictor (of its west and north neighbours and their planar
+//! combination), with a context from the local gradient; a detail coefficient is coded
+//! with a context from its band (orientation, level) and the magnitudes of its coded
+//! neighbours (west, north, north-west, north-east) and its parent (the coefficient at
+//! half its position in the same orientation one level up).
+
+use super::bytes::{Reader, Writer};
+use super::entropy::{Decoder, Encoder, IntModel};
+use crate::error::{Error, Result};
+use crate::wavelet::{self, HIGH, LOW, MAX_LEVELS};
+
+/// Rounding offset of the encoder's quantiser: `|q| = ⌊|c|/step + τ⌋` (0.5 rounds to the
+/// nearest; lower widens the zero bin and keeps the rebuilt values nearer zero). On
+/// `N44W072.hgt` at 148 KB: RMS 2.185 with 0.5, 2.049 with 0.4, 2.074 with 0.35 and
+/// 2.077 with 0.3 (offset 0).
+const TAU: f64 = 0.4;
+/// Reconstruction offset written, in 64ths of a step: 0, the bin's lower end plus τ (with τ 0.4, offsets of 2, 4 and 8 gave RMS 2.058, 2.073 and 2.111).
+const THETA_64THS: u8 = 0;
+
+/// Magnitude classes of the neighbourhood sums.
+const CLASSES: usize = 8;
+/// Band classes of detail coefficients: (`HL`/`LH` or `HH`) x (level 1, 2, 3 and up).
+const BAND_CLASSES: usize = 6;
+
+fn class(m: u64) -> usize {
+    match m {
+        0 => 0,
+        1..=2 => 1,
+        3..=4 => 2,
+        5..=7 => 3,
+        8..=11 => 4,
+        12..=19 => 5,
+        20..=39 => 6,
+        _ => 7,
+    }
+}
+
+/// One band: level (1-based; the `LL` band has its level `L`), whether it is `LL`,
+/// whether it is `HH`, its rectangle in the Mallat layout, and its step's divisor.
+#[derive(Debug, Clone, Copy)]
+struct Band {
+    level: usize,
+    ll: bool,
+    hh: bool,
+    r0: usize,
+    c0: usize,
+    h: usize,
+    w: usize,
+    norm: f64,
+}
+
+/// The bands of a `rows` x `cols` grid at `levels`, in coding order.
+fn bands(rows: usize, cols: usize, levels: usize) -> Vec<Band> {
+    let (rs, cs) = (wavelet::sides(rows, levels), wavelet::sides(cols, levels));
+    let l = levels;
+    let ll_norm = if l == 0 { 1.0 } else { LOW[l - 1] * LOW[l - 1] };
+    let mut v = vec![Band {
+        level: l,
+        ll: true,
+        hh: false,
+        r0: 0,
+        c0: 0,
+        h: rs[l],
+        w: cs[l],
+        norm: ll_norm,
+    }];
+    for l in (1..=levels).rev() {
+        let (lo, hi) = (LOW[l - 1], HIGH[l - 1]);
+        let (hr, hc) = (rs[l - 1] - rs[l], cs[l - 1] - cs[l]);
+        for (orient, r0, c0, h, w, norm) in [
+            (0, 0, cs[l], rs[l], hc, lo * hi),
+            (1, rs[l], 0, hr, cs[l], hi * lo),
+            (2, rs[l], cs[l], hr, hc, hi * hi),
+        ] {
+            v.push(Band {
+                level: l,
+                ll: false,
+                hh: orient == 2,
+                r0,
+                c0,
+                h,
+                w,
+                norm,
+            });
+        }
+    }
+    v
+}
+
+/// The context models of a stream.
+struct Models {
+    ll: Vec<IntModel>,
+    detail: Vec<IntModel>,
+}
+
+impl Models {
+    fn new() -> Self {
+        Self {
+            ll: vec![IntModel::default(); CLASSES],
+            detail: vec![IntModel::default(); CLASSES * BAND_CLASSES],
+        }
+    }
+}
+
+/// Largest magnitude of a coefficient in a stream.
+const MAX_MAGNITUDE: u64 = 1 << 40;
+
+/// Walks every coefficient in coding order: `code(model, prediction, index)` codes (or
+/// decodes) the coefficient at `index` as its difference from `prediction` with `model`
+/// and returns it; the walk stores it for the contexts of those after it.
+fn walk(
+    q: &mut [i64],
+    rows: usize,
+    cols: usize,
+    levels: usize,
+    mut code: impl FnMut(&mut IntModel, i64, usize) -> Result<i64>,
+) -> Result<()> {
+    let all = bands(rows, cols, levels);
+    let mut m = Models::new();
+    let at = |q: &[i64], r: usize, c: usize| q[r * cols + c];
+    for (bi, b) in all.iter().enumerate() {
+        // The parent band: same orientation, one level up (none at the top).
+        let parent = (!b.ll && b.level < levels).then(|| all[bi - 3]);
+        for i in 0..b.h {
+            for j in 0..b.w {
+                let (r, c) = (b.r0 + i, b.c0 + j);
+                let w = (j > 0).then(|| at(q, r, c - 1));
+                let n = (i > 0).then(|| at(q, r - 1, c));
+                let nw = (i > 0 && j > 0).then(|| at(q, r - 1, c - 1));
+                let ne = (i > 0 && j + 1 < b.w).then(|| at(q, r - 1, c + 1));
+                let v = if b.ll {
+                    let (pw, pn, pnw) = (
+                        w.or(n).unwrap_or(0),
+                        n.or(w).unwrap_or(0),
+                        nw.or(n).or(w).unwrap_or(0),
+                    );
+                    let pred = median(pw, pn, pw + pn - pnw);
+                    let g = pw.abs_diff(pnw) + pn.abs_diff(pnw) + ne.map_or(0, |e| pn.abs_diff(e));
+                    code(&mut m.ll[class(g)], pred, r * cols + c)?
+                } else {
+                    let p = parent.map_or(0, |p| {
+                        let (pi, pj) = ((i / 2).min(p.h - 1), (j / 2).min(p.w - 1));
+                        at(q, p.r0 + pi, p.c0 + pj).unsigned_abs()
+                    });
+                    let mag = |x: Option<i64>| x.map_or(0, i64::unsigned_abs);
+                    let s = 2 * (mag(w) + mag(n)) + mag(nw) + mag(ne) + 2 * p;
+                    let bc = if b.hh { 3 } else { 0 } + (b.level - 1).min(2);
+                    code(&mut m.detail[bc * CLASSES + class(s)], 0, r * cols + c)?
+                };
+                if v.unsigned_abs() > MAX_MAGNITUDE {
+                    return Err(Error::corrupt(format!("detail layer: coefficient {v}")));
+                }
+                q[r * cols + c] = v;
+            }
+        }
+    }
+    Ok(())
+}
+
+fn median(a: i64, b: i64, c: i64) -> i64 {
+    a.max(b).min(a.min(b).max(c))
+}
+
+/// The grid that quantised coefficients `q` (Mallat layout) rebuild.
+fn rebuild(q: &[i64], rows: usize, cols: usize, levels: usize, delta: f64, theta: u8) -> Vec<f64> {
+    let mut x = vec![0.0; rows * cols];
+    let off = f64::from(theta) / 64.0;
+    for b in bands(rows, cols, levels) {
+        let step = delta / b.norm;
+        for i in 0..b.h {
+            for j in 0..b.w {
+                let k = (b.r0 + i) * cols + b.c0 + j;
+                let v = q[k];
+                x[k] = if v == 0 {
+                    0.0
+                } else if b.ll {
+                    v as f64 * step
+                } else {
+                    v.signum() as f64 * (v.unsigned_abs() as f64 - off) * step
+                };
+            }
+        }
+    }
+    wavelet::inverse(&mut x, rows, cols, levels);
+    x
+}
+
+/// The detail layer of `residual` (`rows` x `cols`, finite) at base step `delta`: its
+/// payload and the grid it decodes to.
+///
+/// # Errors
+/// [`Error::InvalidConfig`] for a step that is not finite and positive or a coefficient
+/// too large to code at it.
+pub(crate) fn encode(
+    residual: &[f64],
+    rows: usize,
+    cols: usize,
+    delta: f64,
+) -> Result<(Vec<u8>, Vec<f64>)> {
+    if !(delta.is_finite() && delta > 0.0) {
+        return Err(Error::config(format!("detail step {delta}")));
+    }
+    let levels = wavelet::levels_for(rows, cols);
+    let mut x = residual.to_vec();
+    wavelet::forward(&mut x, rows, cols, levels);
+    let mut q = vec![0i64; rows * cols];
+    for b in bands(rows, cols, levels) {
+        let step = delta / b.norm;
+        for i in 0..b.h {
+            for j in 0..b.w {
+                let k = (b.r0 + i) * cols + b.c0 + j;
+                let a = (x[k].abs() / step + if b.ll { 0.5 } else { TAU }).floor();
+                if a.is_nan() || a >= MAX_MAGNITUDE as f64 {
+                    return Err(Error::config(format!(
+                        "detail step {delta} is too fine for a coefficient of {}",
+                        x[k]
+                    )));
+                }
+                q[k] = if x[k] < 0.0 { -(a as i64) } else { a as i64 };
+            }
+        }
+    }
+    let mut enc = Encoder::default();
+    let mut coded = vec![0i64; rows * cols];
+    walk(&mut coded, rows, cols, levels, |model, pred, k| {
+        enc.int(model, q[k] - pred);
+        Ok(q[k])
+    })?;
+    let mut w = Writer::default();
+    w.f64(delta);
+    w.u8(levels as u8);
+    w.u8(THETA_64THS);
+    w.bytes(&enc.finish());
+    let decoded = rebuild(&q, rows, cols, levels, delta, THETA_64THS);
+    Ok((w.buf, decoded))
+}
+
+/// The grid a detail payload decodes to (`rows` x `cols`).
+///
+/// # Errors
+/// [`Error::Corrupt`] for a payload that is not one.
+pub(crate) fn decode(payload: &[u8], rows: usize, cols: usize) -> Result<Vec<f64>> {
+    let mut r = Reader::new(payload, "detail layer");
+    let delta = r.f64()?;
+    let levels = usize::from(r.u8()?);
+    let theta = r.u8()?;
+    if !(delta.is_finite() && delta > 0.0 && delta < 1e12) {
+        return Err(Error::corrupt(format!("detail layer: step {delta}")));
+    }
+    if levels > MAX_LEVELS || levels > wavelet::levels_for(rows, cols) || theta > 32 {
+        return Err(Error::corrupt(format!(
+            "detail layer: {levels} levels, offset {theta}/64 on a {rows}x{cols} tile"
+        )));
+    }
+    let mut dec = Decoder::new(r.take(r.remaining())?, "detail layer")?;
+    let mut q = vec![0i64; rows * cols];
+    walk(&mut q, rows, cols, levels, |model, pred, _| {
+        Ok(pred.saturating_add(dec.int(model)?))
+    })?;
+    Ok(rebuild(&q, rows, cols, levels, delta, theta))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn residual(rows: usize, cols: usize) -> Vec<f64> {
+        let g = crate::synthetic::fractal_terrain(rows, cols, 40.0, 5);
+        let smooth = crate::synthetic::fractal_terrain(rows, cols, 40.0, 6);
+        (0..rows * cols)
+            .map(|i| g.values()[i] - smooth.values()[i] + ((i * 7919) % 13) as f64 - 6.0)
+            .collect()
+    }
+
+    #[test]
+    fn the_decoder_rebuilds_the_encoders_grid_bit_for_bit() {
+        for (rows, cols) in [(1, 1), (1, 9), (7, 5), (16, 16), (40, 33), (70, 129)] {
+            let x = residual(rows, cols);
+            for delta in [0.5, 3.0, 40.0] {
+                let (bytes, mine) = encode(&x, rows, cols, delta).unwrap();
+                let theirs = decode(&bytes, rows, cols).unwrap();
+                assert!(
+                    mine.iter()
+                        .zip(&theirs)
+                        .all(|(a, b)| a.to_bits() == b.to_bits()),
+                    "{rows}x{cols} at {delta}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn finer_steps_cost_more_and_err_less() {
+        let (rows, cols) = (64, 80);
+        let x = residual(rows, cols);
+        let mut last: Option<(usize, f64)> = None;
+        for delta in [16.0, 8.0, 4.0, 2.0, 1.0, 0.5] {
+            let (bytes, y) = encode(&x, rows, cols, delta).unwrap();
+            let rms = (x
+                .iter()
+                .zip(&y)
+                .map(|(a, b)| (a - b) * (a - b))
+                .sum::<f64>()
+                / x.len() as f64)
+                .sqrt();
+            // A uniform quantiser of an orthogonal-like transform: RMS near step/√12.
+            assert!(rms < 0.6 * delta, "{delta}: {rms}");
+            if let Some((n, r)) = last {
+                assert!(
+                    bytes.len() > n && rms < r,
+                    "{delta}: {} B {rms}",
+                    bytes.len()
+                );
+            }
+            last = Some((bytes.len(), rms));
+        }
+        // Nothing to code costs a few bytes.
+        let (bytes, y) = encode(&vec![0.0; rows * cols], rows, cols, 1.0).unwrap();
+        assert!(
+            bytes.len() < 24 && y.iter().all(|&v| v == 0.0),
+            "{}",
+            bytes.len()
+        );
+    }
+
+    #[test]
+    fn damaged_payloads_are_refused_or_decode_finite() {
+        let (rows, cols) = (33, 47);
+        let (bytes, _) = encode(&residual(rows, cols), rows, cols, 2.0).unwrap();
+        assert!(encode(&residual(rows, cols), rows, cols, 0.0).is_err());
+        assert!(encode(&residual(rows, cols), rows, cols, f64::NAN).is_err());
+        // A header cut short (the stream's own damage is the container's CRC's to find).
+        for cut in [0, 5, 9, 13] {
+            assert!(decode(&bytes[..cut], rows, cols).is_err(), "cut at {cut}");
+        }
+        let mut bad = bytes.clone();
+        bad[8] = 9; // levels past the tile's
+        assert!(decode(&bad, rows, cols).is_err());
+        let mut bad = bytes.clone();
+        bad[9] = 33; // reconstruction offset past half a step
+        assert!(decode(&bad, rows, cols).is_err());
+        let mut bad = bytes.clone();
+        bad[..8].copy_from_slice(&f64::INFINITY.to_le_bytes());
+        assert!(decode(&bad, rows, cols).is_err());
+        // Flipped stream bytes: an error or a grid of finite values, never a panic.
+        for i in 10..bytes.len() {
+            let mut b = bytes.clone();
+            b[i] ^= 0x5a;
+            if let Ok(g) = decode(&b, rows, cols) {
+                assert!(g.iter().all(|v| v.is_finite()));
+            }
+        }
+    }
+}
