@@ -134,6 +134,24 @@ fn kinds() -> Vec<(&'static str, Vec<u8>)> {
                     .with_max_error(2.0),
             ),
         ),
+        (
+            "tiled lattice with detail layers",
+            run(
+                &patchy,
+                &meta_i16,
+                CompressConfig::default()
+                    .with_method(Method::Lattice(
+                        LatticeParams::default()
+                            .with_spacing(5)
+                            .with_detail_step(3.0),
+                    ))
+                    .with_tiles(Tiles::Always(Tiling {
+                        size: 16,
+                        margin: 0,
+                    }))
+                    .with_max_error(2.0),
+            ),
+        ),
     ]
 }
 
@@ -170,6 +188,22 @@ fn the_kinds_are_what_they_claim() {
     // The tile of voids holds no lattice; each other tile its own layer (no CORR).
     assert_eq!(tiled.lattice.len(), 8);
     assert!(!sections(&k[8].1).contains(&"CORR".to_string()));
+    // Payload kind 3 in every tile that is not all voids (the directory: layout 1, the
+    // tile size, the count, then kind and length per tile).
+    let detail = &k[9].1;
+    let at = detail.windows(4).position(|w| w == b"TDIR").unwrap() + 8;
+    assert_eq!(&detail[at..at + 3], &[1, 16, 9]);
+    let mut kinds = Vec::new();
+    let mut i = at + 3;
+    for _ in 0..9 {
+        kinds.push(detail[i]);
+        i += 1;
+        while detail[i] & 0x80 != 0 {
+            i += 1;
+        }
+        i += 1;
+    }
+    assert_eq!(kinds.iter().filter(|&&k| k == 3).count(), 8, "{kinds:?}");
 }
 
 #[test]
