@@ -90,8 +90,8 @@ pub(crate) trait Candidates: Sync {
     /// The quantised lattice of `fit` at value step `step` and its decoded surface: what
     /// every candidate of that step shares, whatever its correction layer.
     fn surface(&self, fit: &Self::Fit, step: f64) -> Result<Self::Surface>;
-    /// `surface` with a detail layer at base step `delta` coding what it leaves (in place
-    /// of any it had).
+    /// `surface` (one without a detail layer) with a detail layer at base step `delta`
+    /// coding what it leaves.
     fn detailed(&self, surface: &Self::Surface, delta: f64) -> Result<Self::Surface>;
     /// The candidate of `surface`, with a correction layer bringing every valid cell
     /// within `e` when given.
@@ -247,27 +247,20 @@ impl Candidates for Job<'_> {
     }
 
     fn detailed(&self, q: &Quantised, delta: f64) -> Result<Quantised> {
+        debug_assert!(q.detail.is_none(), "a detail layer on a detail layer");
         let (rows, cols) = (self.grid.rows(), self.grid.cols());
-        // The surface without any detail layer it had.
-        let base = match &q.detail {
-            Some(d) => {
-                let x = crate::codec::detail::decode(d, rows, cols)?;
-                q.z.iter().zip(x).map(|(z, x)| z - x).collect()
-            }
-            None => q.z.clone(),
-        };
         // Voids leave nothing to code.
         let residual: Vec<f64> = self
             .grid
             .values()
             .iter()
-            .zip(&base)
+            .zip(&q.z)
             .map(|(&t, &z)| if t.is_nan() { 0.0 } else { t - z })
             .collect();
         let (bytes, x) = crate::codec::detail::encode(&residual, rows, cols, delta)?;
         Ok(Quantised {
             lattice: q.lattice.clone(),
-            z: base.iter().zip(x).map(|(z, x)| z + x).collect(),
+            z: q.z.iter().zip(x).map(|(z, x)| z + x).collect(),
             detail: Some(bytes),
         })
     }
@@ -548,21 +541,13 @@ pub(crate) trait Search: Candidates + Sized {
             Ok(self.measure_surface(&s, &[e])?[0].map(|a| a.finish().rms))
         };
         // `lo` reaches `m`, `hi` does not (or is the coarsest tried).
-        let (mut lo, mut hi) = (top / 256.0, top * 16.0);
+        let (lo, hi) = (top / 256.0, top * 16.0);
         if rms(lo)?.is_none_or(|r| r > m) {
             return Ok(None);
         }
-        for _ in 0..14 {
-            let mid = (lo * hi).sqrt();
-            if rms(mid)?.is_some_and(|r| r <= m) {
-                lo = mid;
-            } else {
-                hi = mid;
-            }
-            if hi / lo < 1.02 {
-                break;
-            }
-        }
+        let (lo, _) = bisect_log((lo, hi), 14, 1.02, |mid| {
+            Ok(rms(mid)?.is_some_and(|r| r <= m))
+        })?;
         let c = self.encode_surface(&self.detailed(surface, lo)?, e)?;
         Ok((c.stats().rms <= m).then_some(c))
     }
@@ -581,21 +566,13 @@ pub(crate) trait Search: Candidates + Sized {
         };
         let base = default_step(self, fitted) / 2.0;
         // `lo` reaches `m`, `hi` does not (or is the coarsest tried).
-        let (mut lo, mut hi) = (base / 64.0, base * 64.0);
+        let (lo, hi) = (base / 64.0, base * 64.0);
         if rms(lo)?.is_none_or(|r| r > m) {
             return Ok(None);
         }
-        for _ in 0..12 {
-            let mid = (lo * hi).sqrt();
-            if rms(mid)?.is_some_and(|r| r <= m) {
-                lo = mid;
-            } else {
-                hi = mid;
-            }
-            if hi / lo < 1.03 {
-                break;
-            }
-        }
+        let (lo, _) = bisect_log((lo, hi), 12, 1.03, |mid| {
+            Ok(rms(mid)?.is_some_and(|r| r <= m))
+        })?;
         let c = self.encode(fitted, lo, e)?;
         Ok((c.stats().rms <= m).then_some((c, lo)))
     }
@@ -812,7 +789,7 @@ pub(crate) trait Search: Candidates + Sized {
         budget: usize,
     ) -> Result<Vec<Encoded>> {
         let surface = self.surface(fitted, q)?;
-        let Some((delta, c)) = self.finest_detail_within(&surface, None, budget)? else {
+        let Some((delta, c)) = self.finest_detail_within(&surface, budget)? else {
             return Ok(Vec::new());
         };
         if let Some(e) = e {
@@ -869,17 +846,14 @@ pub(crate) trait Search: Candidates + Sized {
                 if d == start {
                     return Ok(Some(c));
                 }
-                let (mut lo, mut hi, mut found) = (miss, d, c);
-                for _ in 0..6 {
-                    let mid = (lo * hi).sqrt();
-                    match size_at(mid)? {
-                        Some(c) if c.bytes.len() <= budget => (hi, found) = (mid, c),
-                        _ => lo = mid,
+                let mut found = c;
+                bisect_log((miss, d), 6, 1.02, |mid| match size_at(mid)? {
+                    Some(c) if c.bytes.len() <= budget => {
+                        found = c;
+                        Ok(false)
                     }
-                    if hi / lo < 1.02 {
-                        break;
-                    }
-                }
+                    _ => Ok(true),
+                })?;
                 return Ok(Some(found));
             }
             grew = if n >= prev { grew + 1 } else { 0 };
@@ -893,47 +867,28 @@ pub(crate) trait Search: Candidates + Sized {
     }
 
     /// The file of `surface` with a detail layer of the finest base step that fits in
-    /// `budget` (with a correction layer within `e` when given), steps bisected on a log
-    /// scale, and that step; `None` when even the lattice alone does not fit.
+    /// `budget` (steps bisected on a log scale), and that step; `None` when even the
+    /// lattice alone does not fit.
     fn finest_detail_within(
         &self,
         surface: &Self::Surface,
-        e: Option<f64>,
         budget: usize,
     ) -> Result<Option<(f64, Encoded)>> {
-        let top = self.encode_surface(surface, e)?;
+        let top = self.encode_surface(surface, None)?;
         if top.bytes.len() > budget {
             return Ok(None);
         }
         let rms = top.stats().rms.max(1e-6);
-        self.finest_detail_between(surface, e, budget, (rms / 256.0, rms * 16.0))
-    }
-
-    /// [`Self::finest_detail_within`] with base steps bisected between `lo` and `hi`.
-    fn finest_detail_between(
-        &self,
-        surface: &Self::Surface,
-        e: Option<f64>,
-        budget: usize,
-        (mut lo, mut hi): (f64, f64),
-    ) -> Result<Option<(f64, Encoded)>> {
-        let try_step =
-            |d: f64| -> Result<Encoded> { self.encode_surface(&self.detailed(surface, d)?, e) };
         // `hi` fits (when `found`), `lo` does not.
         let mut found = None;
-        for _ in 0..14 {
-            let mid = (lo * hi).sqrt();
-            let c = try_step(mid)?;
-            if c.bytes.len() <= budget {
-                hi = mid;
+        bisect_log((rms / 256.0, rms * 16.0), 14, 1.02, |mid| {
+            let c = self.encode_surface(&self.detailed(surface, mid)?, None)?;
+            let fits = c.bytes.len() <= budget;
+            if fits {
                 found = Some((mid, c));
-            } else {
-                lo = mid;
             }
-            if hi / lo < 1.02 {
-                break;
-            }
-        }
+            Ok(!fits)
+        })?;
         Ok(found)
     }
 
@@ -1004,28 +959,41 @@ pub(crate) trait Search: Candidates + Sized {
         };
         let base = default_step(self, fitted) / 2.0;
         // `hi` fits (when `found`), `lo` does not.
-        let (mut lo, mut hi) = (base / 64.0, base * 64.0);
+        let (lo, hi) = (base / 64.0, base * 64.0);
         let top = size(hi)?;
         *smallest = (*smallest).min(top);
         if top > budget {
             return Ok(None);
         }
-        for _ in 0..12 {
-            let mid = (lo * hi).sqrt();
-            if size(mid)? <= budget {
-                hi = mid;
-            } else {
-                lo = mid;
-            }
-            if hi / lo < 1.03 {
-                break;
-            }
-        }
+        let (_, hi) = bisect_log((lo, hi), 12, 1.03, |mid| Ok(size(mid)? > budget))?;
         Ok(Some((self.encode(fitted, hi, e)?, hi)))
     }
 }
 
 impl<C: Candidates> Search for C {}
+
+/// Bisects `(lo, hi)` on a log scale for at most `rounds` rounds or until `hi/lo` falls
+/// under `ratio`: each round `above(mid)` says whether the answer lies above the
+/// geometric mean `mid` (then `lo` moves up to it, else `hi` down).
+fn bisect_log(
+    (mut lo, mut hi): (f64, f64),
+    rounds: usize,
+    ratio: f64,
+    mut above: impl FnMut(f64) -> Result<bool>,
+) -> Result<(f64, f64)> {
+    for _ in 0..rounds {
+        let mid = (lo * hi).sqrt();
+        if above(mid)? {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+        if hi / lo < ratio {
+            break;
+        }
+    }
+    Ok((lo, hi))
+}
 
 /// The longer side of the grid.
 fn side<C: Candidates>(c: &C) -> usize {
