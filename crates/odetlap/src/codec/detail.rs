@@ -35,16 +35,7 @@ const CLASSES: usize = 8;
 const BAND_CLASSES: usize = 6;
 
 fn class(m: u64) -> usize {
-    match m {
-        0 => 0,
-        1..=2 => 1,
-        3..=4 => 2,
-        5..=7 => 3,
-        8..=11 => 4,
-        12..=19 => 5,
-        20..=39 => 6,
-        _ => 7,
-    }
+    super::entropy::bucket(m, &[0, 2, 4, 7, 11, 19, 39])
 }
 
 /// One band: level (1-based; the `LL` band has its level `L`), whether it is `LL`,

@@ -190,6 +190,12 @@ fn code_uint(
     Ok(value - 1)
 }
 
+/// The bucket of `t` among buckets whose largest members are `upper` (ascending), with
+/// one more bucket past the last: the context classes of the coders' neighbourhood sums.
+pub(crate) fn bucket(t: u64, upper: &[u64]) -> usize {
+    upper.iter().position(|&u| t <= u).unwrap_or(upper.len())
+}
+
 /// Writes binary decisions and integers.
 pub(crate) struct Encoder {
     coder: DefaultRangeEncoder,
@@ -311,6 +317,13 @@ impl Decoder {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn buckets_split_at_their_upper_ends() {
+        let upper = [0, 2, 5];
+        let got: Vec<usize> = (0..8).map(|t| bucket(t, &upper)).collect();
+        assert_eq!(got, [0, 1, 1, 2, 2, 2, 3, 3]);
+    }
 
     #[test]
     fn integers_round_trip_and_skewed_bits_cost_little() {

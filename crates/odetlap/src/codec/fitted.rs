@@ -21,12 +21,7 @@ use crate::points::PointSet;
 const BUCKETS: usize = 4;
 
 fn bucket(v: u64) -> usize {
-    match v {
-        0 => 0,
-        1..=2 => 1,
-        3..=6 => 2,
-        _ => 3,
-    }
+    super::entropy::bucket(v, &[0, 2, 6])
 }
 
 /// Row (or column) of lattice line `i` of `m` lines across `n` cells.

@@ -52,17 +52,7 @@ fn context(residual: &[u64], mc: usize, i: usize, j: usize) -> usize {
     } else {
         0
     };
-    let t = 2 * (w + n) + ne + nw;
-    match t {
-        0 => 0,
-        1..=2 => 1,
-        3..=5 => 2,
-        6..=9 => 3,
-        10..=15 => 4,
-        16..=25 => 5,
-        26..=45 => 6,
-        _ => 7,
-    }
+    super::entropy::bucket(2 * (w + n) + ne + nw, &[0, 2, 5, 9, 15, 25, 45])
 }
 
 /// Encodes the payload of `lattice`.
