@@ -315,9 +315,11 @@ pub struct CompressConfig {
     /// Largest error allowed on any valid cell ([`Method::Fitted`] only): a correction
     /// layer brings every cell within it, checked by decoding. Default: unset.
     pub max_error: Option<f64>,
-    /// Largest file in bytes ([`Method::Fitted`] only): the lattice spacing, the extra
-    /// points and the correction layer are searched for the smallest RMS² · max error
-    /// (with [`Self::max_error`]: the smallest RMS within that bound) that fits.
+    /// Largest file in bytes ([`Method::Lattice`] and [`Method::Fitted`]): the lattice
+    /// spacing, its value step (or the extra points), the detail and correction layers
+    /// are searched for the best balance of errors that fits (lattice: of the candidates
+    /// within 15% of the lowest RMS, the smallest RMS · max; fitted: the smallest
+    /// RMS² · max; with [`Self::max_error`]: the smallest RMS within that bound).
     /// Default: unset.
     pub bytes: Option<usize>,
 }

@@ -152,6 +152,65 @@ impl Best {
     }
 }
 
+/// Of the candidates under a byte budget, how far above the lowest RMS the chosen file's
+/// RMS may be: among those within this fraction of it, the smallest `RMS · max` wins.
+/// Measured on the shared DEMs (candidates logged, rules compared offline): the smallest
+/// `RMS² · max` of all (the rule before) kept RMS low but let the max run up (GEBCO at
+/// 600,613 bytes: RMS 10.41, max 35, where SZ3 gives max 32.09 at those bytes; with this
+/// rule 11.10 and 32); the smallest `RMS · max` of all gave up too much RMS where the max
+/// was already low (GEBCO at 1,477,396 bytes: RMS 2.46 against 2.09, for max 5 against 6).
+/// On the six 400x400 tiles the geometric mean of RMS over the best peer's went from 1.097
+/// to 1.108 and of max from 0.737 to 0.725.
+const RMS_SLACK: f64 = 0.15;
+
+/// The candidates no other beats on both RMS and max error, in the order offered (a tie
+/// keeps the first): the files a byte budget chooses from.
+#[derive(Default)]
+struct Frontier {
+    kept: Vec<Encoded>,
+}
+
+impl Frontier {
+    /// Keeps `c` unless a kept candidate is as good on both errors; drops those `c` is as
+    /// good as on both.
+    fn offer(&mut self, c: Encoded) {
+        let (r, m) = (c.stats().rms, c.stats().max_abs);
+        if self
+            .kept
+            .iter()
+            .any(|k| k.stats().rms <= r && k.stats().max_abs <= m)
+        {
+            return;
+        }
+        self.kept
+            .retain(|k| !(r <= k.stats().rms && m <= k.stats().max_abs));
+        self.kept.push(c);
+    }
+
+    /// Of the candidates whose RMS is within `slack` of the lowest, the one of the
+    /// smallest `RMS · max` (the first offered of equal ones); with `slack` 0, the lowest
+    /// RMS.
+    fn pick(self, slack: f64) -> Option<Encoded> {
+        let lowest = self
+            .kept
+            .iter()
+            .map(|k| k.stats().rms)
+            .min_by(f64::total_cmp)?;
+        let mut out: Option<(f64, Encoded)> = None;
+        for k in self.kept {
+            let (r, m) = (k.stats().rms, k.stats().max_abs);
+            if r > lowest * (1.0 + slack) {
+                continue;
+            }
+            let score = if slack == 0.0 { r } else { r * m };
+            if out.as_ref().is_none_or(|o| score < o.0) {
+                out = Some((score, k));
+            }
+        }
+        out.map(|o| o.1)
+    }
+}
+
 /// Rounds of the Huber fit under an error bound: within 20 m the GEBCO DEM takes
 /// 774,321 bytes with the plain fit, 768,633 with 4 rounds, 767,757 with 8 (clipping at
 /// `E/4` or `E`: 769,145 and 770,553 with 8); `N44W072.hgt` within 5 m 1.7% smaller, a
@@ -184,7 +243,7 @@ const DETAIL_SPACINGS: [usize; 2] = [15, 27];
 const DETAIL_COARSER: [f64; 1] = [1.15];
 /// Correction bounds tried under a detail layer, as fractions of the largest error of the
 /// finest detail layer that fits without one (the base step then bisected again).
-const DETAIL_BOUNDS: [f64; 3] = [0.75, 0.6, 0.45];
+const DETAIL_BOUNDS: [f64; 4] = [0.75, 0.6, 0.5, 0.45];
 
 /// Spacings tried by the searches, finest first.
 const SPACINGS: [usize; 12] = [3, 5, 7, 9, 11, 13, 15, 19, 23, 27, 33, 41];
@@ -665,11 +724,12 @@ pub(crate) trait Search: Candidates + Sized {
         )
     }
 
-    /// The file within `budget` bytes of the smallest `RMS² · max` error (of the smallest
-    /// RMS within `e` when given): for each spacing, coarse to fine, the finest value
-    /// step that fits; then, for the two best spacings, coarser steps with the tightest
-    /// error bound whose correction layer still fits (a lattice alone stops gaining once
-    /// its fit is as close as its spacing allows, and a layer spends the rest).
+    /// The file within `budget` bytes of the best balance of errors ([`Frontier::pick`]
+    /// with [`RMS_SLACK`]; within `e` when given, the smallest RMS): for each spacing,
+    /// coarse to fine, the finest value step that fits; then, for the two best spacings,
+    /// coarser steps with the tightest error bound whose correction layer still fits (a
+    /// lattice alone stops gaining once its fit is as close as its spacing allows, and a
+    /// layer spends the rest); then lattices under detail layers.
     fn within_bytes(
         &self,
         params: &LatticeParams,
@@ -696,11 +756,13 @@ pub(crate) trait Search: Candidates + Sized {
                 v
             }
         };
+        // The walk over spacings stops once two in a row score no better.
         let score = |c: &Encoded| match e {
             Some(_) => c.stats().rms,
             None => c.stats().rms * c.stats().rms * c.stats().max_abs,
         };
-        let mut best = Best::default();
+        let (mut walk_best, mut walk_worse) = (None::<f64>, 0);
+        let mut front = Frontier::default();
         let mut smallest = usize::MAX;
         // (score, step, fit) of the two best plain candidates.
         let mut plain: Vec<(f64, f64, Self::Fit)> = Vec::new();
@@ -713,7 +775,7 @@ pub(crate) trait Search: Candidates + Sized {
                 None => self.finest_step_within(&fitted, e, budget, &mut smallest)?,
             };
             let Some((c, q)) = c else {
-                if best.best.is_some() {
+                if walk_best.is_some() {
                     break;
                 }
                 continue;
@@ -722,8 +784,14 @@ pub(crate) trait Search: Candidates + Sized {
             plain.push((sc, q, fitted));
             plain.sort_by(|a, b| a.0.total_cmp(&b.0));
             plain.truncate(2);
-            if best.offer(sc, c) {
-                break;
+            front.offer(c);
+            if walk_best.is_none_or(|b| sc < b) {
+                (walk_best, walk_worse) = (Some(sc), 0);
+            } else {
+                walk_worse += 1;
+                if walk_worse >= 2 {
+                    break;
+                }
             }
         }
         if e.is_none() {
@@ -745,7 +813,7 @@ pub(crate) trait Search: Candidates + Sized {
                 .collect();
             for c in layered {
                 if let Some(c) = c? {
-                    best.offer(score(&c), c);
+                    front.offer(c);
                 }
             }
         }
@@ -763,11 +831,12 @@ pub(crate) trait Search: Candidates + Sized {
                 let fitted = self.fit(s, None)?;
                 let q = default_step(self, &fitted);
                 for c in self.detail_candidates(&fitted, q, e, budget)? {
-                    best.offer(score(&c), c);
+                    front.offer(c);
                 }
             }
         }
-        best.best.map(|b| b.1).ok_or_else(|| {
+        let slack = if e.is_some() { 0.0 } else { RMS_SLACK };
+        front.pick(slack).ok_or_else(|| {
             Error::config(format!(
                 "no file fits in {budget} bytes{}: the smallest tried takes {smallest}",
                 e.map_or(String::new(), |e| format!(" within error {e}"))
@@ -999,4 +1068,62 @@ fn bisect_log(
 fn side<C: Candidates>(c: &C) -> usize {
     let (r, k) = c.shape();
     r.max(k)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{Encoded, Frontier};
+    use crate::metrics::StatsAccumulator;
+
+    /// A candidate of `n` bytes whose errors are `errs` (one cell each).
+    fn cand(n: usize, errs: &[f64]) -> Encoded {
+        let mut acc = StatsAccumulator::default();
+        for &e in errs {
+            acc.add(0.0, e);
+        }
+        Encoded {
+            bytes: vec![0; n],
+            kind: 0,
+            nodes: 0,
+            acc,
+        }
+    }
+
+    #[test]
+    fn frontier_keeps_only_undominated_candidates() {
+        let mut f = Frontier::default();
+        f.offer(cand(1, &[3.0, 3.0])); // RMS 3, max 3
+        f.offer(cand(2, &[1.0, 5.0])); // RMS 3.6, max 5: dominated
+        f.offer(cand(3, &[2.0, 4.0])); // RMS 3.16, max 4: dominated
+        f.offer(cand(4, &[1.0, 2.0])); // RMS 1.58, max 2: dominates the first
+        f.offer(cand(5, &[1.0, 2.0])); // equal to the kept one: the first stays
+        let sizes: Vec<usize> = f.kept.iter().map(|k| k.bytes.len()).collect();
+        assert_eq!(sizes, vec![4]);
+    }
+
+    #[test]
+    fn pick_balances_rms_and_max_within_the_slack() {
+        let with_max = |base: f64, last: f64| {
+            let mut v = vec![base; 9];
+            v.push(last);
+            v
+        };
+        let offer = |f: &mut Frontier| {
+            f.offer(cand(1, &with_max(1.0, 20.0))); // RMS 6.40, max 20: RMS·max 128
+            f.offer(cand(2, &with_max(7.0, 9.0))); // RMS 7.22, max 9: 65
+            f.offer(cand(3, &[7.6; 10])); // RMS 7.6, max 7.6: 58, but 19% above 6.40
+            f.offer(cand(4, &with_max(2.0, 21.0))); // RMS 6.90, max 21: dominated by 1
+        };
+        let mut f = Frontier::default();
+        offer(&mut f);
+        assert_eq!(f.kept.len(), 3);
+        assert_eq!(f.pick(0.15).map(|c| c.bytes.len()), Some(2));
+        let mut f = Frontier::default();
+        offer(&mut f);
+        assert_eq!(f.pick(0.0).map(|c| c.bytes.len()), Some(1));
+        let mut f = Frontier::default();
+        offer(&mut f);
+        assert_eq!(f.pick(0.5).map(|c| c.bytes.len()), Some(3));
+        assert!(Frontier::default().pick(0.15).is_none());
+    }
 }
