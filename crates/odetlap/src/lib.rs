@@ -66,6 +66,8 @@ pub mod layout;
 pub mod meta;
 /// Error figures between grids.
 pub mod metrics;
+/// The tiling layer: a per-tile encoder driven over a layout.
+mod pipeline;
 /// The stored point set.
 pub mod points;
 /// The refinement loop.

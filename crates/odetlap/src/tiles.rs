@@ -15,14 +15,15 @@
 //! decoded from the tiles whose domains meet it, with the values a full decode gives.
 //! Sums run in tile order whatever the thread count: results are bit-for-bit the same.
 
-use crate::config::CompressConfig;
+use crate::config::{CompressConfig, StopRules};
 use crate::error::{Error, Result};
 use crate::grid::Grid;
 use crate::layout::ramp;
 pub use crate::layout::{Layout, Rect, Tiling};
 use crate::meta::SampleType;
+use crate::pipeline::{drive, phases, Order, TileEncoder};
 use crate::points::PointSet;
-use crate::refine::{refine_with_fixed, IterationStats, Refinement, StopReason};
+use crate::refine::{refine_with_fixed, IterationStats, StopReason};
 use crate::solver::Solver;
 use rayon::prelude::*;
 use std::cell::RefCell;
@@ -150,10 +151,76 @@ fn adaptive_shares(
 pub(crate) struct TiledRefinement {
     /// Points of each tile, in global cells.
     pub points: Vec<PointSet>,
-    /// Every tile's history, concatenated in tile order.
+    /// Every tile's history, concatenated in the order the tiles ran (phase by phase).
     pub history: Vec<IterationStats>,
     /// The rule that ended the last tile's loop.
     pub stop: StopReason,
+}
+
+/// One tile of the paper's loop: its points in global cells, its loop's history and
+/// why it stopped (`None` for a tile of voids only).
+pub(crate) struct PaperTile {
+    points: PointSet,
+    run: Option<(Vec<IterationStats>, StopReason)>,
+}
+
+/// The paper's loop as a per-tile encoder: each tile runs the loop on its domain with its
+/// earlier neighbours' points pinned ([`Order::Checkerboard`]), so it need not spend points
+/// of its own on the border it shares with them.
+struct PaperTiles<'a> {
+    grid: &'a Grid,
+    sample_type: SampleType,
+    config: &'a CompressConfig,
+    z_step: f64,
+    layout: &'a Layout,
+    stop: StopRules,
+    valid: Vec<usize>,
+    point_shares: Option<Vec<usize>>,
+    initial_shares: Vec<usize>,
+}
+
+impl TileEncoder for PaperTiles<'_> {
+    type Out = PaperTile;
+    type Report = Option<(usize, IterationStats)>;
+
+    fn order(&self) -> Order {
+        Order::Checkerboard
+    }
+
+    fn encode(&self, t: usize, done: &[Option<PaperTile>]) -> Result<PaperTile> {
+        if self.valid[t] == 0 {
+            return Ok(PaperTile {
+                points: PointSet::new(Vec::new(), Vec::new(), self.z_step)?,
+                run: None,
+            });
+        }
+        let layout = self.layout;
+        let sub = core_grid(self.grid, layout, t);
+        let mut c = self.config.clone();
+        c.stop = self.stop;
+        c.stop.points = self.point_shares.as_ref().map(|s| s[t]);
+        let cap = c.stop.points.unwrap_or(usize::MAX);
+        c.initial_points = self.initial_shares[t].clamp(1, cap);
+        // Tile t itself is not done yet: these are its earlier neighbours' points.
+        let fixed = domain_points(layout, t, |u| done[u].as_ref().map(|d| &d.points));
+        let r = refine_with_fixed(&sub, self.sample_type, &c, self.z_step, &fixed, &mut |_| {})?;
+        let dom = layout.domain(t);
+        let cells = r
+            .points
+            .cells()
+            .iter()
+            .map(|&i| (dom.r0 + i / dom.cols()) * layout.grid_cols() + dom.c0 + i % dom.cols())
+            .collect();
+        Ok(PaperTile {
+            points: PointSet::new(cells, r.points.quantised().to_vec(), self.z_step)?,
+            run: Some((r.history, r.stop)),
+        })
+    }
+
+    fn report(&self, out: &PaperTile) -> Self::Report {
+        let (history, _) = out.run.as_ref()?;
+        history.last().map(|h| (out.points.len(), *h))
+    }
 }
 
 /// Runs the loop on every tile. `progress` is called as tiles finish (in the order they
@@ -199,111 +266,38 @@ pub(crate) fn refine_tiles(
         }
     }
     let initial_shares = shares(initial, &valid);
-    // Tiles run in four phases by the parity of their row and column; a tile sees, as
-    // fixed points of its solves, the points of the neighbours of earlier phases, so it
-    // need not spend points of its own on the border it shares with them.
-    let mut done: Vec<Option<PointSet>> = vec![None; n];
-    let run_tile = |t: usize, done: &[Option<PointSet>]| -> Result<Option<Refinement>> {
-        if valid[t] == 0 {
-            return Ok(None);
-        }
-        let sub = core_grid(grid, layout, t);
-        let mut c = config.clone();
-        c.stop = stop;
-        c.stop.points = point_shares.as_ref().map(|s| s[t]);
-        let cap = c.stop.points.unwrap_or(usize::MAX);
-        c.initial_points = initial_shares[t].clamp(1, cap);
-        // Tile t itself is not done yet: these are its earlier neighbours' points.
-        let fixed = domain_points(layout, t, |u| done[u].as_ref());
-        refine_with_fixed(&sub, sample_type, &c, z_step, &fixed, &mut |_| {}).map(Some)
+    let encoder = PaperTiles {
+        grid,
+        sample_type,
+        config,
+        z_step,
+        layout,
+        stop,
+        valid,
+        point_shares,
+        initial_shares,
     };
+    let mut chosen = 0;
+    let mut tiles = drive(layout, &encoder, &mut |finished, report| {
+        if let Some((points, h)) = report {
+            chosen += points;
+            progress(&IterationStats {
+                iteration: finished,
+                points: chosen,
+                stats: h.stats,
+            });
+        }
+    })?;
     let mut history = Vec::new();
     let mut stop_reason = StopReason::Exhausted;
-    let mut chosen = 0;
-    let phases: Vec<Vec<usize>> = [(0, 0), (0, 1), (1, 0), (1, 1)]
-        .iter()
-        .map(|&(a, b)| {
-            (0..n)
-                .filter(|&t| {
-                    (t / layout.tile_grid().1) % 2 == a && (t % layout.tile_grid().1) % 2 == b
-                })
-                .collect()
-        })
-        .collect();
-    let mut finished = 0;
-    for phase in &phases {
-        // Tiles of one phase never see each other's points, so they run in any order:
-        // all are spawned at once and the threads take them as they come free (tiles
-        // cost 0.02 to 5 s on the GEBCO DEM). This thread reports progress as they end
-        // and works on tiles between reports; the results are used in tile order.
-        let mut slots: Vec<Option<Result<Option<Refinement>>>> =
-            (0..phase.len()).map(|_| None).collect();
-        let (tx, rx) = std::sync::mpsc::channel::<Option<(usize, IterationStats)>>();
-        rayon::in_place_scope(|scope| {
-            for (slot, &t) in slots.iter_mut().zip(phase) {
-                let (tx, run_tile, done) = (tx.clone(), &run_tile, &done);
-                scope.spawn(move |_| {
-                    let res = run_tile(t, done);
-                    let report = match &res {
-                        Ok(Some(r)) => r.history.last().map(|h| (r.points.len(), *h)),
-                        _ => None,
-                    };
-                    *slot = Some(res);
-                    let _ = tx.send(report);
-                });
-            }
-            drop(tx);
-            let mut left = phase.len();
-            while left > 0 {
-                match rx.try_recv() {
-                    Ok(report) => {
-                        left -= 1;
-                        finished += 1;
-                        if let Some((points, h)) = report {
-                            chosen += points;
-                            progress(&IterationStats {
-                                iteration: finished,
-                                points: chosen,
-                                stats: h.stats,
-                            });
-                        }
-                    }
-                    Err(std::sync::mpsc::TryRecvError::Empty) => {
-                        if rayon::yield_now() != Some(rayon::Yield::Executed) {
-                            std::thread::sleep(std::time::Duration::from_millis(1));
-                        }
-                    }
-                    Err(std::sync::mpsc::TryRecvError::Disconnected) => break,
-                }
-            }
-        });
-        for (&t, res) in phase.iter().zip(slots) {
-            let dom = layout.domain(t);
-            let set = match res.expect("every tile of the phase ran")? {
-                None => PointSet::new(Vec::new(), Vec::new(), z_step)?,
-                Some(r) => {
-                    stop_reason = r.stop;
-                    let cells = r
-                        .points
-                        .cells()
-                        .iter()
-                        .map(|&i| {
-                            (dom.r0 + i / dom.cols()) * layout.grid_cols() + dom.c0 + i % dom.cols()
-                        })
-                        .collect();
-                    history.extend_from_slice(&r.history);
-                    PointSet::new(cells, r.points.quantised().to_vec(), z_step)?
-                }
-            };
-            done[t] = Some(set);
+    for t in phases(layout, Order::Checkerboard).into_iter().flatten() {
+        if let Some((h, s)) = tiles[t].run.take() {
+            history.extend_from_slice(&h);
+            stop_reason = s;
         }
     }
-    let points = done
-        .into_iter()
-        .map(|s| s.expect("every tile ran"))
-        .collect();
     Ok(TiledRefinement {
-        points,
+        points: tiles.into_iter().map(|t| t.points).collect(),
         history,
         stop: stop_reason,
     })

@@ -20,7 +20,8 @@ use crate::grid::Grid;
 use crate::layout::{Layout, Rect, Tiling};
 use crate::meta::{RasterMeta, SampleType};
 use crate::metrics::StatsAccumulator;
-use rayon::prelude::*;
+use crate::pipeline::{drive, Order, TileEncoder};
+use std::marker::PhantomData;
 
 /// Tile side of [`Tiles::Auto`]: grids with a side over this are cut into tiles of about
 /// this many cells a side.
@@ -88,6 +89,47 @@ fn tile_surface(surface: &[Option<Quantised>], t: usize) -> Result<&Quantised> {
         .ok_or_else(|| Error::Solver("a tile lost its surface".into()))
 }
 
+/// The lattice method's per-tile encoder: `f` on the job of one tile's cells. Lattice
+/// tiles are independent (no margins, no pins): each is its own file's worth of lattice,
+/// detail and correction layers.
+struct EachTile<'t, 'a, F, T> {
+    tiled: &'t Tiled<'a>,
+    f: F,
+    out: PhantomData<fn() -> T>,
+}
+
+impl<F, T> TileEncoder for EachTile<'_, '_, F, T>
+where
+    F: Fn(usize, &Job<'_>) -> Result<T> + Sync,
+    T: Send + Sync,
+{
+    type Out = Option<T>;
+    type Report = ();
+
+    fn order(&self) -> Order {
+        Order::Independent
+    }
+
+    fn encode(&self, t: usize, _: &[Option<Option<T>>]) -> Result<Option<T>> {
+        let tiled = self.tiled;
+        let (g, void) = tile_input(tiled.grid, tiled.mask, tiled.layout.core(t))?;
+        if g.valid_count() == 0 {
+            return Ok(None);
+        }
+        let job = Job {
+            grid: &g,
+            sample_type: tiled.meta.sample_type,
+            r: tiled.r,
+            out: Output::Tile {
+                void: void.as_deref(),
+            },
+        };
+        (self.f)(t, &job).map(Some)
+    }
+
+    fn report(&self, _: &Option<T>) {}
+}
+
 /// A tiled grid: what its candidates share.
 pub(crate) struct Tiled<'a> {
     pub grid: &'a Grid,
@@ -98,30 +140,18 @@ pub(crate) struct Tiled<'a> {
 }
 
 impl Tiled<'_> {
-    /// `f` on every tile's job (in parallel; results in tile order), `None` for tiles of
-    /// voids only.
-    fn each<T: Send>(
+    /// `f` on every tile's job (in parallel, through the tiling layer's driver; results
+    /// in tile order), `None` for tiles of voids only.
+    fn each<T: Send + Sync>(
         &self,
         f: impl Fn(usize, &Job<'_>) -> Result<T> + Sync,
     ) -> Result<Vec<Option<T>>> {
-        (0..self.layout.count())
-            .into_par_iter()
-            .map(|t| {
-                let (g, void) = tile_input(self.grid, self.mask, self.layout.core(t))?;
-                if g.valid_count() == 0 {
-                    return Ok(None);
-                }
-                let job = Job {
-                    grid: &g,
-                    sample_type: self.meta.sample_type,
-                    r: self.r,
-                    out: Output::Tile {
-                        void: void.as_deref(),
-                    },
-                };
-                f(t, &job).map(Some)
-            })
-            .collect()
+        let encoder = EachTile {
+            tiled: self,
+            f,
+            out: PhantomData,
+        };
+        drive(&self.layout, &encoder, &mut |_, ()| {})
     }
 
     /// The file of the tiles' encodings (tile order), their error merged in that order.
