@@ -4,7 +4,7 @@
 
 use odetlap::{
     compress_with, decompress_with, inspect, represent, CompressConfig, DecodeLimits, Grid,
-    RasterMeta, SampleType, Tiles, Tiling,
+    LatticeParams, Method, RasterMeta, SampleType, Tiles, Tiling,
 };
 
 fn decode_once(data: &[u8]) {
@@ -98,13 +98,19 @@ pub fn roundtrip(data: &[u8]) {
     };
     let mut config = CompressConfig::default().with_points((valid / 3).max(1));
     let max_error = (flags & 2 != 0).then_some(0.5 + *bound as f64);
+    let tiled = flags & 4 != 0;
     if let Some(e) = max_error {
+        // The fitted method does not tile: a bound on tiles is the lattice method's,
+        // whose tiles do not overlap.
+        if tiled {
+            config = config.with_method(Method::Lattice(LatticeParams::default()));
+        }
         config = config.with_max_error(e);
     }
-    if flags & 4 != 0 {
+    if tiled {
         config = config.with_tiles(Tiles::Always(Tiling {
             size: 16,
-            margin: 4,
+            margin: if max_error.is_some() { 0 } else { 4 },
         }));
     }
     let out = match compress_with(&grid, &meta, &config, &mut |_| {}) {

@@ -2,7 +2,8 @@
 //! says otherwise), on a 400x400 and a 1200x1200 synthetic terrain: the solver's tables,
 //! one fit, one decode of a lattice every 3 cells, a whole `--max-error` compression (the
 //! search included; the 1200x1200 grid both in its default 2x2 tiles and in one piece)
-//! and a decompression.
+//! and a decompression; on the 400x400 grid also a `--bytes` compression (its search
+//! tries detail layers and correction bounds) and its decompression.
 //!
 //! `cargo bench -p odetlap --bench lattice`
 
@@ -58,6 +59,30 @@ fn stages(c: &mut Criterion) {
         g.bench_function("decompress --max-error 10 file", |b| {
             b.iter(|| black_box(odetlap::decompress_with(&file, &DecodeLimits::default()).unwrap()))
         });
+        if n <= 400 {
+            // The byte search: lattices, correction bounds and detail layers (about 3 s
+            // each, so on the small grid only).
+            let mut budget = config.clone().with_bytes(20_000);
+            budget.max_error = None;
+            g.bench_function(
+                "compress --bytes 20000 (lattice, detail and correction layers)",
+                |b| {
+                    b.iter(|| {
+                        black_box(
+                            odetlap::compress_with(&grid, &meta, &budget, &mut |_| {}).unwrap(),
+                        )
+                    })
+                },
+            );
+            let file = odetlap::compress_with(&grid, &meta, &budget, &mut |_| {})
+                .unwrap()
+                .bytes;
+            g.bench_function("decompress --bytes 20000 file", |b| {
+                b.iter(|| {
+                    black_box(odetlap::decompress_with(&file, &DecodeLimits::default()).unwrap())
+                })
+            });
+        }
         g.finish();
     }
 }

@@ -2,19 +2,18 @@
 //! checked before it is returned.
 
 use crate::codec::{self, Content};
-use crate::config::{CompressConfig, FitParams, Method};
+use crate::config::{CompressConfig, Method};
 use crate::decompress::verified;
 use crate::error::{Error, Result};
-use crate::fit;
 use crate::grid::Grid;
-use crate::layout::{Layout, Rect};
+use crate::layout::Layout;
 use crate::meta::RasterMeta;
 use crate::metrics::ErrorStats;
-use crate::points::PointSet;
 use crate::refine::{refine, IterationStats, StopReason};
 use crate::tiles;
 
 /// A compressed grid and what it cost.
+#[non_exhaustive]
 #[derive(Debug, Clone)]
 pub struct Compressed {
     /// The `.odtl` file.
@@ -60,13 +59,11 @@ pub fn compress(
             stats: f.stats,
         });
     }
-    if let (Some(e), Some(tiling)) = (config.max_error, tiling) {
-        return compress_tiled_bounded(grid, meta, config, e, tiling, mask, progress);
-    }
-    if config.bytes.is_some() {
+    if let (Method::Fitted(_), Some(_)) = (config.method, tiling) {
+        // Refused rather than the fitted settings dropped for the paper's tiled points.
         return Err(Error::config(
-            "the fitted method does not tile: a byte budget on a grid over 512 cells a \
-             side needs --method lattice (or --tiles off)",
+            "the fitted method does not tile: a grid over 512 cells a side takes the \
+             lattice method (which tiles) or no tiles",
         ));
     }
     let (bytes, points, history, stop) = match tiling {
@@ -107,67 +104,6 @@ pub fn compress(
         points,
         history,
         stop,
-        stats,
-    })
-}
-
-/// [`compress`] of a tiled grid within error `e`: the paper's tiled points (by default a
-/// lattice at the fitted method's spacing, no refinement: the correction layer does the
-/// rest) and a correction layer over the blended surface (format version 4).
-fn compress_tiled_bounded(
-    grid: &Grid,
-    meta: &RasterMeta,
-    config: &CompressConfig,
-    e: f64,
-    tiling: tiles::Tiling,
-    mask: Option<&[bool]>,
-    progress: &mut dyn FnMut(&IterationStats),
-) -> Result<Compressed> {
-    config.validate()?;
-    tiling.validate()?;
-    let spacing = match config.method {
-        Method::Fitted(p) => p.spacing,
-        Method::Paper | Method::Lattice(_) => None,
-    }
-    .unwrap_or(FitParams::DEFAULT_SPACING);
-    let mut c = config.clone();
-    if c.stop == crate::config::StopRules::default() {
-        let nodes = fit::lattice_for(grid.rows(), grid.cols(), spacing)?;
-        c.initial = crate::config::InitialSelection::Lattice;
-        c.initial_points = (nodes.mr * nodes.mc).min(grid.valid_count()).max(1);
-        c.stop.iterations = Some(0);
-    }
-    let z_step = c.z_step_for(meta.sample_type);
-    let layout = Layout::new(grid.rows(), grid.cols(), tiling)?;
-    let tiled = tiles::refine_tiles(grid, meta.sample_type, &c, z_step, &layout, progress)?;
-    let full = Rect::whole(grid.rows(), grid.cols());
-    let surface = tiles::solve_tiles_progress(&layout, c.r, &tiled.points, full, &mut |_, _| {})?;
-    let max_abs = fit::largest_magnitude(grid);
-    let step = fit::correction_step(e, meta.sample_type, max_abs)?;
-    let (step, k) = fit::layer(grid, &surface, meta.sample_type, e, step)?;
-    drop(surface);
-    let bytes = codec::write(
-        (grid.rows(), grid.cols()),
-        c.r,
-        meta,
-        mask,
-        Content::TiledCorrected(&layout, &tiled.points, (step, &k)),
-        c.scheme,
-        z_step,
-    )?;
-    drop(k);
-    let stats = crate::decompress::decoded_stats(&bytes, grid, meta.sample_type)?;
-    if stats.max_abs > e {
-        return Err(Error::Solver(format!(
-            "the decoded file is {} from the original, over the bound {e}: not written",
-            stats.max_abs
-        )));
-    }
-    Ok(Compressed {
-        bytes,
-        points: tiled.points.iter().map(PointSet::len).sum(),
-        history: tiled.history,
-        stop: tiled.stop,
         stats,
     })
 }

@@ -435,7 +435,8 @@ impl CompressConfig {
         self
     }
     /// Sets the byte budget (switching a [`Method::Paper`] config to [`Method::Fitted`]
-    /// with default settings).
+    /// with default settings; refused on a grid that would be tiled, as
+    /// [`Self::with_max_error`]).
     pub fn with_bytes(mut self, n: usize) -> Self {
         self.bytes = Some(n);
         if self.method == Method::Paper {
@@ -449,7 +450,8 @@ impl CompressConfig {
         self
     }
     /// Sets the error bound (switching a [`Method::Paper`] config to [`Method::Fitted`]
-    /// with default settings).
+    /// with default settings; the fitted method does not tile, so on a grid that would be
+    /// tiled it is refused: take [`Method::Lattice`] there).
     pub fn with_max_error(mut self, e: f64) -> Self {
         self.max_error = Some(e);
         if self.method == Method::Paper {

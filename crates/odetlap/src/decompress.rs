@@ -15,6 +15,7 @@ use crate::tiles;
 use rayon::prelude::*;
 
 /// A decompressed grid with the metadata of its original.
+#[non_exhaustive]
 #[derive(Debug, Clone)]
 pub struct Decompressed {
     /// The reconstruction as solved, in `f64`; void cells are NaN.

@@ -3,6 +3,7 @@
 use crate::grid::Grid;
 
 /// Vertical error of a reconstruction, in the grid's units (metres for DEMs).
+#[non_exhaustive]
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct ErrorStats {
     /// Root-mean-square error.

@@ -12,6 +12,7 @@ use crate::select;
 use crate::solver::{IncrementalSolver, WindowedSolver};
 
 /// Error figures after one solve of the loop.
+#[non_exhaustive]
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct IterationStats {
     /// Refinement iteration (0 = the first approximation, from the initial points).
@@ -42,6 +43,7 @@ pub enum StopReason {
 }
 
 /// The outcome of the loop.
+#[non_exhaustive]
 #[derive(Debug, Clone)]
 pub struct Refinement {
     /// The chosen points with their quantised values.

@@ -141,15 +141,13 @@ fn version_3_fitted_file_with_corrections_decodes_as_written() {
     assert!(info.sections.iter().any(|s| s.0 == "CORR"));
 }
 
-/// A tiled file with a correction layer (written as version 3 before version 4).
+/// A tiled file with a correction layer: the paper's tiled points under the fitted
+/// method's bound (`CompressConfig::default().with_tiles(TILES16).with_max_error(2.0)` on
+/// `grid(40, 50)`), written as version 3, then 4, by earlier releases. This release
+/// refuses the fitted method on tiles rather than write the paper's points for it, so
+/// the files are kept as written and only decoded.
 fn tiled_with_corrections() -> Vec<u8> {
-    let meta = RasterMeta::new(SampleType::I16);
-    let c = CompressConfig::default()
-        .with_tiles(TILES16)
-        .with_max_error(2.0);
-    compress_with(&grid(40, 50), &meta, &c, &mut |_| {})
-        .unwrap()
-        .bytes
+    panic!("written by an earlier release; this one does not write it again")
 }
 
 #[test]

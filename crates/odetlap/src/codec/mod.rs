@@ -97,6 +97,7 @@ impl Default for DecodeLimits {
 }
 
 /// The fixed header of a file.
+#[non_exhaustive]
 #[derive(Debug, Clone, PartialEq)]
 pub struct Header {
     /// Format version.
@@ -120,6 +121,7 @@ pub struct Header {
 }
 
 /// What `odetlap info` shows: the header and the size of every part.
+#[non_exhaustive]
 #[derive(Debug, Clone, PartialEq)]
 pub struct FileInfo {
     /// The header.
@@ -167,9 +169,6 @@ pub(crate) enum Content<'a> {
     /// Version 3: a lattice and its points, and optionally a correction step with one
     /// multiple per cell.
     Fitted(&'a Lattice, &'a PointSet, Option<(f64, &'a [i64])>),
-    /// Version 4: tiles of points, grouped streams, and a correction step with one
-    /// multiple per cell.
-    TiledCorrected(&'a Layout, &'a [PointSet], (f64, &'a [i64])),
     /// Version 5: one tile holding a lattice, optionally a detail layer's payload, and
     /// optionally a correction step with one multiple per cell.
     Lattice(
@@ -182,7 +181,8 @@ pub(crate) enum Content<'a> {
     LatticeTiles(&'a Layout, &'a [directory::TilePayload]),
 }
 
-/// Writes a version-1 file (whole), a version-3 file (fitted) or a version-4 file (tiled).
+/// Writes a version-1 file (the paper's points, whole), a version-3 file (fitted), a
+/// version-4 file (the paper's points, tiled) or a version-5 file (lattice tiles).
 pub(crate) fn write(
     (rows, cols): (usize, usize),
     r: f64,
@@ -219,16 +219,6 @@ pub(crate) fn write(
                 ));
             }
             (VERSION_FITTED, points.len())
-        }
-        Content::TiledCorrected(layout, tiles, (step, k)) => {
-            let (dir, data) = encode_tile_groups(layout, tiles, cols, scheme, z_step)?;
-            sections.push((TAG_TILES, dir));
-            sections.push((TAG_TILE_GROUPS, data));
-            sections.push((
-                TAG_CORRECTIONS,
-                fitted::encode_corrections(step, k, cols, mask),
-            ));
-            (VERSION_GROUPED, tiles.iter().map(PointSet::len).sum())
         }
         Content::Lattice(values, Some(detail), corrections) => {
             // The detail layer's payload kind holds the correction layer too.

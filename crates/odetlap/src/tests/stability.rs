@@ -91,14 +91,10 @@ fn kinds() -> Vec<(&'static str, Vec<u8>)> {
             ),
         ),
         (
+            // Written by an earlier release (this one does not write version 4 with a
+            // correction layer): the golden file.
             "tiled max-error layer",
-            run(
-                &int(&terrain(36, 40)),
-                &meta_i16,
-                CompressConfig::default()
-                    .with_tiles(tiled)
-                    .with_max_error(3.0),
-            ),
+            include_bytes!("../../tests/golden/v4-tiled-corrected.odtl").to_vec(),
         ),
         (
             "lattice with a max-error layer",
