@@ -65,7 +65,7 @@ impl Default for Config {
 impl Config {
     /// The fraction of the elevation range of [`Target::DEFAULT`]: 1%. Measured on the
     /// shared DEMs (see README): compression ratios of 25:1 (a rugged 400x400 tile) to
-    /// 170:1 (the float LIDAR DEM) against 2 bytes a cell, 63:1 on an SRTM 1201² tile.
+    /// 170:1 (the float LIDAR DEM) against 2 bytes a cell, 65:1 on an SRTM 1201² tile.
     pub const DEFAULT_RANGE_FRACTION: f64 = 0.01;
 
     /// The default settings with `target`.

@@ -511,6 +511,24 @@ pub(crate) trait Search: Candidates + Sized {
                     let (_, c) = c?;
                     best.offer(c.bytes.len() as f64, c);
                 }
+                // Coarse lattices under a detail layer (when no step is given): for each
+                // of [`DETAIL_SPACINGS`], the smallest file over base steps walked from
+                // `e` by factors of 1.25 (a bound of 0 leaves nothing to a detail layer).
+                if params.value_step.is_none() && e > 0.0 {
+                    for s in DETAIL_SPACINGS.iter().copied().filter(|&s| s <= side(self)) {
+                        let fitted = self.fit(s, Some(e))?;
+                        let surface = self.surface(&fitted, default_step(self, &fitted))?;
+                        let (_, c) = crate::fit::walk_smallest(
+                            e,
+                            1.25,
+                            8,
+                            0.0,
+                            |d| self.encode_surface(&self.detailed(&surface, d)?, Some(e)),
+                            |c| c.bytes.len(),
+                        )?;
+                        best.offer(c.bytes.len() as f64, c);
+                    }
+                }
                 best.best
                     .map(|b| b.1)
                     .ok_or_else(|| Error::config("no lattice fits the grid"))

@@ -111,8 +111,9 @@ fn kinds() -> Vec<(&'static str, Vec<u8>)> {
             run(
                 &float,
                 &meta_f32,
+                // A spacing given: no detail layer, so the layer is the file's `CORR`.
                 CompressConfig::default()
-                    .with_method(Method::Lattice(LatticeParams::default()))
+                    .with_method(Method::Lattice(LatticeParams::default().with_spacing(5)))
                     .with_max_error(0.5),
             ),
         ),
