@@ -67,7 +67,7 @@ pub(crate) fn phases(layout: &Layout, order: Order) -> Vec<Vec<usize>> {
 }
 
 /// Runs `encoder` on every tile of `layout` and returns the outputs in tile order; the
-/// first error, in tile order, is returned instead.
+/// first error (in tile order within the first phase that has one) is returned instead.
 ///
 /// Independent tiles run as one parallel map on the pool, and `progress(tiles finished,
 /// report)` is called for each in tile order once all have run. Pinned tiles run phase by

@@ -131,24 +131,46 @@ pub(crate) trait Candidates: Sync {
     fn valid_count(&self) -> usize;
 }
 
-/// The best candidate so far (lowest score) and how many in a row have not beaten it.
+/// The lowest score of a walk so far and how many in a row have not beaten it.
 #[derive(Default)]
-struct Best {
-    best: Option<(f64, Encoded)>,
+struct Walk {
+    best: Option<f64>,
     worse: usize,
 }
 
-impl Best {
-    /// Keeps `c` when it beats the best; true once two in a row have not (the searches
-    /// then stop walking).
-    fn offer(&mut self, score: f64, c: Encoded) -> bool {
-        if self.best.as_ref().is_none_or(|b| score < b.0) {
-            self.best = Some((score, c));
-            self.worse = 0;
+impl Walk {
+    /// Counts `score`; true when it beats the best so far.
+    fn beats(&mut self, score: f64) -> bool {
+        let better = self.best.is_none_or(|b| score < b);
+        if better {
+            (self.best, self.worse) = (Some(score), 0);
         } else {
             self.worse += 1;
         }
+        better
+    }
+
+    /// True once two scores in a row have not beaten the best (the searches then stop
+    /// walking).
+    fn done(&self) -> bool {
         self.worse >= 2
+    }
+}
+
+/// The best candidate so far (lowest score) and the walk that found it.
+#[derive(Default)]
+struct Best {
+    best: Option<Encoded>,
+    walk: Walk,
+}
+
+impl Best {
+    /// Keeps `c` when it beats the best; true once two in a row have not.
+    fn offer(&mut self, score: f64, c: Encoded) -> bool {
+        if self.walk.beats(score) {
+            self.best = Some(c);
+        }
+        self.walk.done()
     }
 }
 
@@ -530,7 +552,6 @@ pub(crate) trait Search: Candidates + Sized {
                     }
                 }
                 best.best
-                    .map(|b| b.1)
                     .ok_or_else(|| Error::config("no lattice fits the grid"))
             }
         }
@@ -592,7 +613,7 @@ pub(crate) trait Search: Candidates + Sized {
                 }
             }
         }
-        best.best.map(|b| b.1).ok_or_else(|| {
+        best.best.ok_or_else(|| {
             Error::config(format!(
                 "no lattice file reaches RMS {m}{}",
                 e.map_or(String::new(), |e| format!(" within error {e}"))
@@ -779,7 +800,7 @@ pub(crate) trait Search: Candidates + Sized {
             Some(_) => c.stats().rms,
             None => c.stats().rms * c.stats().rms * c.stats().max_abs,
         };
-        let (mut walk_best, mut walk_worse) = (None::<f64>, 0);
+        let mut walk = Walk::default();
         let mut front = Frontier::default();
         let mut smallest = usize::MAX;
         // (score, step, fit) of the two best plain candidates.
@@ -793,7 +814,7 @@ pub(crate) trait Search: Candidates + Sized {
                 None => self.finest_step_within(&fitted, e, budget, &mut smallest)?,
             };
             let Some((c, q)) = c else {
-                if walk_best.is_some() {
+                if walk.best.is_some() {
                     break;
                 }
                 continue;
@@ -803,13 +824,9 @@ pub(crate) trait Search: Candidates + Sized {
             plain.sort_by(|a, b| a.0.total_cmp(&b.0));
             plain.truncate(2);
             front.offer(c);
-            if walk_best.is_none_or(|b| sc < b) {
-                (walk_best, walk_worse) = (Some(sc), 0);
-            } else {
-                walk_worse += 1;
-                if walk_worse >= 2 {
-                    break;
-                }
+            walk.beats(sc);
+            if walk.done() {
+                break;
             }
         }
         if e.is_none() {
