@@ -306,3 +306,53 @@ fn version_5_file_with_a_detail_layer_decodes_as_written() {
     let at = bytes.windows(4).position(|w| w == b"TDIR").unwrap();
     assert_eq!(&bytes[at + 8..at + 11], &[0, 1, 3]);
 }
+
+#[test]
+fn version_6_file_with_georeferencing_decodes_as_written() {
+    // Version 5's sections in the compact container: an int16 grid with a nodata value,
+    // UTM georeferencing (integers and fractions among the doubles) and a lattice with
+    // its correction layer.
+    let meta = RasterMeta {
+        georef: vec![
+            GeoTag {
+                code: 33550,
+                value: TagValue::Doubles(vec![30.0, 30.0, 0.0]),
+            },
+            GeoTag {
+                code: 33922,
+                value: TagValue::Doubles(vec![0.0, 0.0, 0.0, 429252.31, 5150885.42, 0.0]),
+            },
+            GeoTag {
+                code: 34735,
+                value: TagValue::Shorts(vec![1, 1, 0, 2, 1024, 0, 1, 1, 3072, 0, 1, 26915]),
+            },
+            GeoTag {
+                code: 34737,
+                value: TagValue::Ascii("NAD83 / UTM zone 15N|".into()),
+            },
+        ],
+        ..i16_meta()
+    };
+    let make = || {
+        let config = CompressConfig::default()
+            .with_method(Method::Lattice(
+                LatticeParams::default()
+                    .with_spacing(5)
+                    .with_value_step(4.0),
+            ))
+            .with_max_error(3.0);
+        compress_with(&grid(29, 33), &meta, &config, &mut |_| {})
+            .unwrap()
+            .bytes
+    };
+    check("v6-georef", make);
+    let bytes = std::fs::read(dir().join("v6-georef.odtl")).unwrap();
+    let info = inspect(&bytes).unwrap();
+    assert_eq!(info.header.version, 6);
+    assert_eq!(info.header.nodata, Some(-32768.0));
+    let tags: Vec<&str> = info.sections.iter().map(|s| s.0.as_str()).collect();
+    assert_eq!(tags, ["GEOZ", "MASK", "TDIR", "TDAT", "CORR"]);
+    let d = decompress_with(&bytes, &DecodeLimits::default()).unwrap();
+    assert_eq!(d.meta.georef, meta.georef);
+    assert_eq!(d.meta.nodata, Some(-32768.0));
+}

@@ -50,6 +50,18 @@ impl Writer {
     pub(crate) fn bytes(&mut self, b: &[u8]) {
         self.buf.extend_from_slice(b);
     }
+    /// An f64 in as few bytes as its value allows: one that holds an integer below 2^52
+    /// in size (and is not −0) as the LEB128 of twice its zigzag, any other as the byte 1
+    /// and its 8 bytes. Bit-exact for every value, NaN payloads included.
+    pub(crate) fn number(&mut self, x: f64) {
+        if x.fract() == 0.0 && x.abs() < EXACT && !(x == 0.0 && x.is_sign_negative()) {
+            let i = x as i64;
+            self.varint(((i << 1) ^ (i >> 63)) as u64 * 2);
+        } else {
+            self.u8(1);
+            self.f64(x);
+        }
+    }
     /// Unsigned LEB128.
     pub(crate) fn varint(&mut self, mut v: u64) {
         loop {
@@ -64,6 +76,10 @@ impl Writer {
     }
 }
 
+/// Integers below this size are held exactly by an f64 and coded as integers by
+/// [`Writer::number`].
+const EXACT: f64 = (1u64 << 52) as f64;
+
 /// Reads little-endian values from a slice; every read fails cleanly past the end.
 pub(crate) struct Reader<'a> {
     data: &'a [u8],
@@ -74,6 +90,21 @@ pub(crate) struct Reader<'a> {
 impl<'a> Reader<'a> {
     pub(crate) fn new(data: &'a [u8], what: &'static str) -> Self {
         Self { data, pos: 0, what }
+    }
+    /// Bytes read so far.
+    pub(crate) fn position(&self) -> usize {
+        self.pos
+    }
+    /// An f64 written by [`Writer::number`].
+    pub(crate) fn number(&mut self) -> Result<f64> {
+        match self.varint()? {
+            1 => self.f64(),
+            v if v % 2 == 0 && v / 2 < (EXACT as u64) * 2 => {
+                let z = v / 2;
+                Ok(((z >> 1) as i64 ^ -((z & 1) as i64)) as f64)
+            }
+            _ => Err(Error::corrupt(format!("{}: number malformed", self.what))),
+        }
     }
     pub(crate) fn remaining(&self) -> usize {
         self.data.len() - self.pos

@@ -1,9 +1,10 @@
-//! The `.odtl` container, format version 1 (byte layout in `docs/format.md`).
+//! The `.odtl` container, format versions 1 to 6 (byte layout in `docs/format.md`).
 //!
-//! A fixed 60-byte header, a list of tagged sections (`GEOR` georeferencing, `MASK` void
-//! mask, `PNTS` the point set) and a CRC32 of everything before it.
-//! New versions add sections or header fields; the reader dispatches on the version so
-//! every older file keeps decoding.
+//! Versions 1 to 5: a fixed 60-byte header, a list of tagged sections (`GEOR`
+//! georeferencing, `MASK` void mask, `PNTS` the point set, ...) and a CRC32 of everything
+//! before it. Version 6 holds the same fields and version 5's sections with
+//! variable-length integers (`compact_container`). New versions add sections or header
+//! fields; the reader dispatches on the version so every older file keeps decoding.
 
 mod bytes;
 pub(crate) mod corrections;
@@ -48,14 +49,19 @@ pub const VERSION_GROUPED: u16 = 4;
 /// directory `TDIR` and the payloads `TDAT`, see `docs/format.md`): block-centred lattices
 /// of fitted values, each with an optional correction layer.
 pub const VERSION_TILES: u16 = 5;
+/// Format version this release writes for lattice tiles: version 5's sections in a
+/// compact container (the header's fields and the section lengths as variable-length
+/// integers, the georeferencing as `GEOZ`; about 100 bytes less on a georeferenced file).
+pub const VERSION_COMPACT: u16 = 6;
 /// Versions this release reads.
-const READS: &str = "1, 2, 3, 4, 5";
+const READS: &str = "1, 2, 3, 4, 5, 6";
 /// Size of the fixed header in bytes.
 const HEADER_LEN: usize = 60;
 /// Header flag: the raster has a nodata value.
 const FLAG_NODATA: u16 = 1;
 
 const TAG_GEOREF: [u8; 4] = *b"GEOR";
+const TAG_GEOREF_COMPACT: [u8; 4] = *b"GEOZ";
 const TAG_MASK: [u8; 4] = *b"MASK";
 const TAG_POINTS: [u8; 4] = *b"PNTS";
 const TAG_TILES: [u8; 4] = *b"TILE";
@@ -138,7 +144,7 @@ pub struct FileInfo {
     pub total_bytes: usize,
     /// For a tiled file: the tiling and the number of tiles.
     pub tiles: Option<(Tiling, usize)>,
-    /// For a lattice file (version 5), per tile holding a lattice, in row-major order: cells between
+    /// For a lattice file (version 5 or 6), per tile holding a lattice, in row-major order: cells between
     /// lattice rows and columns, and the quantisation step of the node values (empty for
     /// other versions).
     pub lattice: Vec<(usize, usize, f64)>,
@@ -194,7 +200,14 @@ pub(crate) fn write(
 ) -> Result<Vec<u8>> {
     let mut sections: Vec<([u8; 4], Vec<u8>)> = Vec::new();
     if !meta.georef.is_empty() {
-        sections.push((TAG_GEOREF, georef::encode_georef(&meta.georef)?));
+        // Version 5 takes the compact coding.
+        sections.push(
+            if matches!(content, Content::Lattice(..) | Content::LatticeTiles(..)) {
+                (TAG_GEOREF_COMPACT, georef::encode_compact(&meta.georef)?)
+            } else {
+                (TAG_GEOREF, georef::encode_georef(&meta.georef)?)
+            },
+        );
     }
     if let Some(m) = mask {
         sections.push((TAG_MASK, mask::encode_mask(m)));
@@ -226,7 +239,7 @@ pub(crate) fn write(
             let (dir, data) = directory::encode(None, &[payload]);
             sections.push((TAG_TILE_DIR, dir));
             sections.push((TAG_TILE_DATA, data));
-            (VERSION_TILES, values.values.len())
+            (VERSION_COMPACT, values.values.len())
         }
         Content::Lattice(values, None, corrections) => {
             let payload = directory::tile_payload(values, None, None, cols, mask);
@@ -239,34 +252,49 @@ pub(crate) fn write(
                     corrections::encode(step, k, cols, mask, values, model),
                 ));
             }
-            (VERSION_TILES, values.values.len())
+            (VERSION_COMPACT, values.values.len())
         }
         Content::LatticeTiles(layout, tiles) => {
             let (dir, data) = directory::encode(Some(layout), tiles);
             sections.push((TAG_TILE_DIR, dir));
             sections.push((TAG_TILE_DATA, data));
-            (VERSION_TILES, tiles.iter().map(|t| t.nodes).sum())
+            (VERSION_COMPACT, tiles.iter().map(|t| t.nodes).sum())
         }
     };
 
+    let flags = if meta.nodata.is_some() {
+        FLAG_NODATA
+    } else {
+        0
+    };
+    let fields = Fields {
+        flags,
+        rows,
+        cols,
+        r,
+        z_step,
+        nodata: meta.nodata.unwrap_or(0.0),
+        points: n_points,
+        sample: meta.sample_type.code(),
+        scheme: scheme.number(),
+    };
+    if version == VERSION_COMPACT {
+        return compact_container(&fields, &sections);
+    }
     let total = HEADER_LEN + sections.iter().map(|(_, p)| 8 + p.len()).sum::<usize>() + 4;
     let mut w = Writer::default();
     w.bytes(&MAGIC);
     w.u16(version);
-    w.u16(if meta.nodata.is_some() {
-        FLAG_NODATA
-    } else {
-        0
-    });
+    w.u16(flags);
     w.u64(total as u64);
     w.u32_of(rows, "the grid's rows")?;
     w.u32_of(cols, "the grid's columns")?;
     w.f64(r);
     w.f64(z_step);
-    w.f64(meta.nodata.unwrap_or(0.0));
+    w.f64(fields.nodata);
     w.u32_of(n_points, "the number of points")?;
-    w.u8(meta.sample_type.code());
-    w.u8(scheme.number());
+    w.u8(fields.sample);
+    w.u8(fields.scheme);
     w.u16_of(sections.len(), "the number of sections")?;
     debug_assert_eq!(w.buf.len(), HEADER_LEN);
     for (tag, payload) in &sections {
@@ -278,6 +306,63 @@ pub(crate) fn write(
     w.u32(crc);
     debug_assert_eq!(w.buf.len(), total);
     Ok(w.buf)
+}
+
+/// The header's fields after the length (every version holds the same ones).
+struct Fields {
+    flags: u16,
+    rows: usize,
+    cols: usize,
+    r: f64,
+    z_step: f64,
+    nodata: f64,
+    points: usize,
+    sample: u8,
+    scheme: u8,
+}
+
+/// Writes a version-6 file: magic and version, then the flags and the total length as
+/// LEB128, the other fields (numbers as [`Writer::number`]), the section count, each
+/// section's tag, LEB128 length and payload, and the CRC32.
+fn compact_container(f: &Fields, sections: &[([u8; 4], Vec<u8>)]) -> Result<Vec<u8>> {
+    let mut rest = Writer::default();
+    rest.varint(f.rows as u64);
+    rest.varint(f.cols as u64);
+    rest.number(f.r);
+    rest.number(f.z_step);
+    if f.flags & FLAG_NODATA != 0 {
+        rest.number(f.nodata);
+    }
+    rest.varint(f.points as u64);
+    rest.u8(f.sample);
+    rest.u8(f.scheme);
+    rest.varint(sections.len() as u64);
+    for (tag, payload) in sections {
+        rest.bytes(tag);
+        rest.varint(payload.len() as u64);
+        rest.bytes(payload);
+    }
+    // The length counts its own bytes: the smallest LEB128 size that holds the total.
+    let fixed = MAGIC.len() + 2 + varint_len(f.flags.into()) + rest.buf.len() + 4;
+    let mut total = fixed + 1;
+    while fixed + varint_len(total as u64) != total {
+        total = fixed + varint_len(total as u64);
+    }
+    let mut w = Writer::default();
+    w.bytes(&MAGIC);
+    w.u16(VERSION_COMPACT);
+    w.varint(f.flags.into());
+    w.varint(total as u64);
+    w.bytes(&rest.buf);
+    let crc = crc32fast::hash(&w.buf);
+    w.u32(crc);
+    debug_assert_eq!(w.buf.len(), total);
+    Ok(w.buf)
+}
+
+/// Bytes of the LEB128 coding of `v`.
+fn varint_len(v: u64) -> usize {
+    (64 - v.max(1).leading_zeros() as usize).div_ceil(7)
 }
 
 /// The sections of a file: tag and payload, in file order.
@@ -299,6 +384,7 @@ fn open<'a>(bytes: &'a [u8], limits: &DecodeLimits) -> Result<(Header, Sections<
         VERSION_FITTED,
         VERSION_GROUPED,
         VERSION_TILES,
+        VERSION_COMPACT,
     ]
     .contains(&version)
     {
@@ -307,15 +393,24 @@ fn open<'a>(bytes: &'a [u8], limits: &DecodeLimits) -> Result<(Header, Sections<
             supported: READS,
         });
     }
-    let flags = r.u16()?;
-    let stated = r.u64()?;
+    let compact = version == VERSION_COMPACT;
+    let (flags, stated) = if compact {
+        let flags =
+            u16::try_from(r.varint()?).map_err(|_| Error::corrupt("header flags past 16 bits"))?;
+        (flags, r.varint()?)
+    } else {
+        (r.u16()?, r.u64()?)
+    };
+    // Where the fields after the length start; the smallest file is that and the CRC.
+    let after_length = MAGIC.len() + r.position();
+    let smallest = if compact { after_length } else { HEADER_LEN } + 4;
     if (bytes.len() as u64) < stated {
         return Err(Error::Truncated(format!(
             "the file has {} of its {stated} bytes",
             bytes.len()
         )));
     }
-    if stated < (HEADER_LEN + 4) as u64 || bytes.len() as u64 > stated {
+    if stated < smallest as u64 || bytes.len() as u64 > stated {
         return Err(Error::corrupt(format!(
             "the header gives a length of {stated} bytes, the file has {}",
             bytes.len()
@@ -327,19 +422,54 @@ fn open<'a>(bytes: &'a [u8], limits: &DecodeLimits) -> Result<(Header, Sections<
     if stored != computed {
         return Err(Error::Checksum { stored, computed });
     }
-    let rows = r.u32()? as usize;
-    let cols = r.u32()? as usize;
-    let rr = r.f64()?;
-    let z_step = r.f64()?;
-    let nodata = r.f64()?;
-    let points = r.u32()? as usize;
-    let sample = r.u8()?;
-    let scheme = r.u8()?;
-    let n_sections = r.u16()?;
+    // The fields, and where the section table starts.
+    let mut r = Reader::new(&body[after_length..], "header");
+    let (rows, cols, rr, z_step, nodata, points, sample, scheme, n_sections) = if compact {
+        let rows = r.varint()?;
+        let cols = r.varint()?;
+        let rr = r.number()?;
+        let z_step = r.number()?;
+        let nodata = if flags & FLAG_NODATA != 0 {
+            r.number()?
+        } else {
+            0.0
+        };
+        let points = r.varint()?;
+        let (sample, scheme) = (r.u8()?, r.u8()?);
+        let n_sections = r.varint()?;
+        // Each section takes at least 5 bytes.
+        if n_sections > (r.remaining() / 5) as u64 {
+            return Err(Error::corrupt(format!("{n_sections} sections")));
+        }
+        let big = |v: u64| usize::try_from(v).unwrap_or(usize::MAX);
+        (
+            big(rows),
+            big(cols),
+            rr,
+            z_step,
+            nodata,
+            big(points),
+            sample,
+            scheme,
+            n_sections as usize,
+        )
+    } else {
+        (
+            r.u32()? as usize,
+            r.u32()? as usize,
+            r.f64()?,
+            r.f64()?,
+            r.f64()?,
+            r.u32()? as usize,
+            r.u8()?,
+            r.u8()?,
+            r.u16()? as usize,
+        )
+    };
     if flags & !FLAG_NODATA != 0 {
         return Err(Error::corrupt(format!("unknown header flags {flags:#06x}")));
     }
-    let cells = rows as u64 * cols as u64;
+    let cells = (rows as u64).saturating_mul(cols as u64);
     if rows < 2 || cols < 2 {
         return Err(Error::corrupt(format!("grid {rows}x{cols} is under 2x2")));
     }
@@ -373,11 +503,14 @@ fn open<'a>(bytes: &'a [u8], limits: &DecodeLimits) -> Result<(Header, Sections<
         points,
         scheme,
     };
-    let mut r = Reader::new(&body[HEADER_LEN..], "section table");
     let mut sections = Vec::new();
     for _ in 0..n_sections {
         let tag: [u8; 4] = r.take(4)?.try_into().unwrap();
-        let len = r.u32()? as usize;
+        let len = if compact {
+            usize::try_from(r.varint()?).unwrap_or(usize::MAX)
+        } else {
+            r.u32()? as usize
+        };
         let payload = r.take(len)?;
         if sections.iter().any(|(t, _)| *t == tag) {
             return Err(Error::corrupt(format!(
@@ -421,6 +554,13 @@ pub(crate) fn read(bytes: &[u8], limits: &DecodeLimits) -> Result<Parts> {
             TAG_TILE_DATA,
             TAG_CORRECTIONS,
         ],
+        VERSION_COMPACT => &[
+            TAG_GEOREF_COMPACT,
+            TAG_MASK,
+            TAG_TILE_DIR,
+            TAG_TILE_DATA,
+            TAG_CORRECTIONS,
+        ],
         _ => &[TAG_GEOREF, TAG_MASK, TAG_POINTS],
     };
     for (tag, _) in &sections {
@@ -431,9 +571,11 @@ pub(crate) fn read(bytes: &[u8], limits: &DecodeLimits) -> Result<Parts> {
             )));
         }
     }
-    let georef = match find(TAG_GEOREF) {
-        Some(p) => georef::decode_georef(p)?,
-        None => Vec::new(),
+    let georef = match (find(TAG_GEOREF), find(TAG_GEOREF_COMPACT)) {
+        (Some(_), Some(_)) => return Err(Error::corrupt("both GEOR and GEOZ sections")),
+        (Some(p), None) => georef::decode_georef(p)?,
+        (None, Some(p)) => georef::decode_compact(p)?,
+        (None, None) => Vec::new(),
     };
     let cells = header.rows * header.cols;
     let mask = match find(TAG_MASK) {
@@ -444,7 +586,7 @@ pub(crate) fn read(bytes: &[u8], limits: &DecodeLimits) -> Result<Parts> {
         || header.version == VERSION_GROUPED
         || (header.version == VERSION_FITTED && find(TAG_FITTED).is_none());
     let mut lattice = None;
-    let (points, tiles) = if header.version == VERSION_TILES {
+    let (points, tiles) = if header.version >= VERSION_TILES {
         let dir = find(TAG_TILE_DIR).ok_or_else(|| Error::corrupt("no TDIR section"))?;
         let data = find(TAG_TILE_DATA).ok_or_else(|| Error::corrupt("no TDAT section"))?;
         let parts = directory::decode(&header, dir, data, find(TAG_CORRECTIONS))?;
@@ -594,7 +736,7 @@ pub fn inspect(bytes: &[u8]) -> Result<FileInfo> {
     let parts = read(bytes, &DecodeLimits::default())?;
     Ok(FileInfo {
         point_split: (parts.tiles.is_some()
-            || ![VERSION_FITTED, VERSION_TILES].contains(&parts.header.version))
+            || ![VERSION_FITTED, VERSION_TILES, VERSION_COMPACT].contains(&parts.header.version))
         .then(|| scheme::split_sizes(&parts.points, parts.header.cols, parts.header.scheme)),
         georef_tags: parts.georef.len(),
         total_bytes: bytes.len(),

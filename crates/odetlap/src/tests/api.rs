@@ -21,7 +21,7 @@ fn the_default_target_bounds_the_error_by_a_hundredth_of_the_range() {
     assert_eq!(config.target, Target::DEFAULT);
     let bytes = compress(&g, &config).unwrap();
     let info = inspect(&bytes).unwrap();
-    assert_eq!(info.header.version, 5);
+    assert_eq!(info.header.version, crate::codec::VERSION_COMPACT);
     assert_eq!(info.header.nodata, Some(-32768.0));
     let back = decompress(&bytes).unwrap();
     assert!(back.values()[5].is_nan());
@@ -38,14 +38,20 @@ fn targets_choose_their_method() {
     let run = |t: Target| compress(&g, &Config::new(t).with_sample_type(SampleType::I16)).unwrap();
     let bytes = run(Target::Bytes(1_500));
     assert!(bytes.len() <= 1_500);
-    assert_eq!(inspect(&bytes).unwrap().header.version, 5);
+    assert_eq!(
+        inspect(&bytes).unwrap().header.version,
+        crate::codec::VERSION_COMPACT
+    );
     let within = run(Target::MaxError(3.0));
     assert!(max_error(&g, &decompress(&within).unwrap()) <= 3.0);
     let points = run(Target::Points(150));
     let info = inspect(&points).unwrap();
     assert_eq!((info.header.version, info.header.points), (1, 150));
     let rms = run(Target::Rms(20.0));
-    assert_eq!(inspect(&rms).unwrap().header.version, 5);
+    assert_eq!(
+        inspect(&rms).unwrap().header.version,
+        crate::codec::VERSION_COMPACT
+    );
     assert!(compare(&g, &decompress(&rms).unwrap()).rms <= 20.0);
     let rel = run(Target::RelativeRms(0.5));
     assert_eq!(inspect(&rel).unwrap().header.version, 1);
@@ -88,10 +94,18 @@ fn a_file_that_cannot_hold_its_metadata_is_refused_not_written_wrong() {
             .collect(),
         ..RasterMeta::new(SampleType::I16)
     };
-    let config = CompressConfig::default()
-        .with_method(Method::Lattice(LatticeParams::default()))
-        .with_max_error(5.0);
+    // The paper's method writes version 1, whose tag count is 16 bits wide.
+    let config = CompressConfig::default().with_points(50);
     let err = compress_with(&g, &meta, &config, &mut |_| {}).unwrap_err();
     assert!(matches!(err, Error::InvalidInput(_)), "{err}");
     assert!(err.to_string().contains("16-bit field"), "{err}");
+    // Version 6 counts them in a variable-length integer: all come back.
+    let config = CompressConfig::default()
+        .with_method(Method::Lattice(LatticeParams::default()))
+        .with_max_error(5.0);
+    let bytes = compress_with(&g, &meta, &config, &mut |_| {})
+        .unwrap()
+        .bytes;
+    let back = decompress_with(&bytes, &DecodeLimits::default()).unwrap();
+    assert_eq!(back.meta.georef, meta.georef);
 }

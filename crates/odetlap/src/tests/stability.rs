@@ -175,7 +175,10 @@ fn the_kinds_are_what_they_claim() {
     assert!(sections(&k[5].1).contains(&"CORR".to_string()));
     assert!(inspect(&k[5].1).unwrap().tiles.is_some());
     for lattice in &k[6..8] {
-        assert_eq!(inspect(&lattice.1).unwrap().header.version, 5);
+        assert_eq!(
+            inspect(&lattice.1).unwrap().header.version,
+            crate::codec::VERSION_COMPACT
+        );
         assert!(sections(&lattice.1).contains(&"TDAT".to_string()));
         assert!(sections(&lattice.1).contains(&"CORR".to_string()));
     }
@@ -188,7 +191,12 @@ fn the_kinds_are_what_they_claim() {
     // Payload kind 3 in every tile that is not all voids (the directory: layout 1, the
     // tile size, the count, then kind and length per tile).
     let detail = &k[9].1;
-    let at = detail.windows(4).position(|w| w == b"TDIR").unwrap() + 8;
+    // Version 6: the tag, then its length as LEB128.
+    let mut at = detail.windows(4).position(|w| w == b"TDIR").unwrap() + 4;
+    while detail[at] & 0x80 != 0 {
+        at += 1;
+    }
+    at += 1;
     assert_eq!(&detail[at..at + 3], &[1, 16, 9]);
     let mut kinds = Vec::new();
     let mut i = at + 3;
@@ -252,8 +260,15 @@ fn bit_flips_behind_a_recomputed_checksum_give_errors_or_grids_of_the_right_shap
     let mut total = 0;
     for (kind, bytes) in kinds() {
         let n = bytes.len();
-        // Not the length field (12..20) or the checksum: those are rewritten.
-        for i in (0..12).chain(20..n - 4) {
+        // Not the length field or the checksum: those are rewritten. The length is bytes
+        // 12..20 up to version 5; in version 6 a LEB128 after the flags' (one byte here).
+        let length = if bytes[8] == 6 {
+            let end = 11 + bytes[11..].iter().position(|b| b & 0x80 == 0).unwrap() + 1;
+            11..end
+        } else {
+            12..20
+        };
+        for i in (0..length.start).chain(length.end..n - 4) {
             for bit in 0..8 {
                 let mut b = bytes.clone();
                 b[i] ^= 1 << bit;
