@@ -199,18 +199,24 @@ pub(crate) fn write(
     z_step: f64,
 ) -> Result<Vec<u8>> {
     let mut sections: Vec<([u8; 4], Vec<u8>)> = Vec::new();
+    // Lattice files are version 6, with its codings of the georeferencing and the mask.
+    let compact = matches!(content, Content::Lattice(..) | Content::LatticeTiles(..));
     if !meta.georef.is_empty() {
-        // Version 5 takes the compact coding.
-        sections.push(
-            if matches!(content, Content::Lattice(..) | Content::LatticeTiles(..)) {
-                (TAG_GEOREF_COMPACT, georef::encode_compact(&meta.georef)?)
-            } else {
-                (TAG_GEOREF, georef::encode_georef(&meta.georef)?)
-            },
-        );
+        sections.push(if compact {
+            (TAG_GEOREF_COMPACT, georef::encode_compact(&meta.georef)?)
+        } else {
+            (TAG_GEOREF, georef::encode_georef(&meta.georef)?)
+        });
     }
     if let Some(m) = mask {
-        sections.push((TAG_MASK, mask::encode_mask(m)));
+        sections.push((
+            TAG_MASK,
+            if compact {
+                mask::encode_contexts(m, cols)
+            } else {
+                mask::encode_mask(m)
+            },
+        ));
     }
     let (version, n_points) = match content {
         Content::Whole(points) => {
@@ -579,6 +585,9 @@ pub(crate) fn read(bytes: &[u8], limits: &DecodeLimits) -> Result<Parts> {
     };
     let cells = header.rows * header.cols;
     let mask = match find(TAG_MASK) {
+        Some(p) if header.version == VERSION_COMPACT => {
+            Some(mask::decode_contexts(p, header.rows, header.cols)?)
+        }
         Some(p) => Some(mask::decode_mask(p, cells)?),
         None => None,
     };
