@@ -24,7 +24,9 @@ fn decode_once(data: &[u8]) {
 /// right, so mutations reach the section parsers: an error or a grid of the header's shape.
 pub fn decode(data: &[u8]) {
     decode_once(data);
-    if data.len() >= 64 {
+    if data.len() >= 16 && data[8..10] == [6, 0] {
+        decode_once(&with_compact_length(data));
+    } else if data.len() >= 64 {
         let mut fixed = data.to_vec();
         let n = fixed.len();
         fixed[12..20].copy_from_slice(&(n as u64).to_le_bytes());
@@ -32,6 +34,42 @@ pub fn decode(data: &[u8]) {
         fixed[n - 4..].copy_from_slice(&crc.to_le_bytes());
         decode_once(&fixed);
     }
+}
+
+/// A version-6 file's bytes with the LEB128 length after the flags and the checksum made
+/// right (the length counts its own bytes, so it is rewritten until it holds).
+pub fn with_compact_length(data: &[u8]) -> Vec<u8> {
+    let n = data.len();
+    // The end of the LEB128 starting at `i` (at most `n - 4`).
+    let end = |mut i: usize| {
+        while i < n - 4 && data[i] & 0x80 != 0 {
+            i += 1;
+        }
+        (i + 1).min(n - 4)
+    };
+    let after_flags = end(10);
+    let after_length = end(after_flags);
+    let (head, rest) = (&data[..after_flags], &data[after_length..n - 4]);
+    let leb = |mut v: u64| {
+        let mut out = Vec::new();
+        loop {
+            let b = (v & 0x7f) as u8;
+            v >>= 7;
+            if v == 0 {
+                out.push(b);
+                return out;
+            }
+            out.push(b | 0x80);
+        }
+    };
+    let mut total = head.len() + 1 + rest.len() + 4;
+    while head.len() + leb(total as u64).len() + rest.len() + 4 != total {
+        total = head.len() + leb(total as u64).len() + rest.len() + 4;
+    }
+    let mut fixed = [head, &leb(total as u64), rest].concat();
+    let crc = crc32fast::hash(&fixed);
+    fixed.extend_from_slice(&crc.to_le_bytes());
+    fixed
 }
 
 /// A raster reader (the format from `file_name`): an error or rows x cols values.

@@ -61,3 +61,25 @@ fn the_oom_fuzzing_found_is_a_clear_error() {
 fn round_trip_inputs_from_fuzzing_keep_shape_voids_and_bound() {
     replay("roundtrip", checks::roundtrip);
 }
+
+/// The decode target's repair of a version-6 file: a file as written comes back byte for
+/// byte, and one whose length and checksum a mutation broke passes both checks again.
+#[test]
+fn the_decode_targets_repair_of_version_6_lengths_is_exact() {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../odetlap/tests/golden/v6-georef.odtl"
+    );
+    let file = std::fs::read(path).unwrap();
+    assert_eq!(file[8..10], [6, 0]);
+    assert_eq!(checks::with_compact_length(&file), file);
+    // A payload byte more at the end (the length and the CRC now wrong), and the
+    // length's first byte garbled.
+    let n = file.len();
+    let mut grown = [&file[..n - 4], &[0u8], &file[n - 4..]].concat();
+    grown[11] ^= 0x15;
+    let fixed = checks::with_compact_length(&grown);
+    assert_eq!(fixed.len(), n + 1);
+    let e = odetlap::decompress(&fixed).unwrap_err().to_string();
+    assert!(!e.contains("checksum") && !e.contains("length"), "{e}");
+}
