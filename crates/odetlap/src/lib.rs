@@ -42,6 +42,10 @@
 
 /// The simple API: `compress(&grid, &config)`, `decompress(&bytes)`.
 mod api;
+/// The lattice method's stages one at a time, for the benches (not API).
+#[cfg(feature = "bench")]
+#[doc(hidden)]
+pub mod bench;
 /// The `.odtl` container: header, sections, point schemes, limits.
 pub mod codec;
 /// `compress`: the method a configuration asks for, its file checked.

@@ -237,7 +237,7 @@ impl Frontier {
 /// 774,321 bytes with the plain fit, 768,633 with 4 rounds, 767,757 with 8 (clipping at
 /// `E/4` or `E`: 769,145 and 770,553 with 8); `N44W072.hgt` within 5 m 1.7% smaller, a
 /// 400x400 tile within 5 m 0.9%, the LIDAR DEM within 0.1 m 0.6% larger.
-const HUBER_ROUNDS: usize = 4;
+pub(crate) const HUBER_ROUNDS: usize = 4;
 
 /// Value steps tried with a correction layer for each spacing under an RMS target, as
 /// multiples of the default step ([`default_step`]) when no step reaches the target

@@ -1,0 +1,162 @@
+//! The lattice method's stages one at a time, for the criterion benches
+//! (`--features bench`; not part of the API: names and signatures may change).
+//!
+//! [`Case::new`] runs a whole one-piece encode of a grid (a robust fit, the quantised
+//! lattice and its surface, the correction layer within `e`, the container) and keeps
+//! each stage's input, so each stage can be timed alone.
+
+use crate::codec::{self, corrections, lattice::LatticeValues, DecodeLimits};
+use crate::error::Result;
+use crate::grid::Grid;
+use crate::lattice::search::HUBER_ROUNDS;
+use crate::lattice::{fit_robust, quantise, surface, Fitted};
+use crate::meta::{RasterMeta, SampleType};
+
+/// One grid's encode, stage by stage.
+pub struct Case {
+    grid: Grid,
+    sample_type: SampleType,
+    spacing: usize,
+    step: f64,
+    e: f64,
+    fitted: Fitted,
+    lattice: LatticeValues,
+    z: Vec<f64>,
+    layer: (f64, Vec<i64>),
+    layer_bytes: Vec<u8>,
+    void: Option<Vec<bool>>,
+    file: Vec<u8>,
+}
+
+impl Case {
+    /// `grid` as a lattice every `spacing` cells (odd) with values in steps of `step`,
+    /// every valid cell within `e` (> 0).
+    pub fn new(
+        grid: Grid,
+        sample_type: SampleType,
+        spacing: usize,
+        step: f64,
+        e: f64,
+    ) -> Result<Self> {
+        let fitted = fit_robust(
+            &grid,
+            (spacing, spacing),
+            0.01,
+            Some((e / 2.0, HUBER_ROUNDS)),
+        )?;
+        let lattice = quantise(&fitted, step)?;
+        let z = surface(&fitted.solver, &lattice, grid.rows(), grid.cols());
+        let (layer, _) = crate::fit::bounded_surface(&grid, &z, sample_type, Some(e))?;
+        let layer = layer.ok_or_else(|| crate::error::Error::config("no correction layer"))?;
+        let void: Option<Vec<bool>> = grid
+            .values()
+            .iter()
+            .any(|v| v.is_nan())
+            .then(|| grid.values().iter().map(|v| v.is_nan()).collect());
+        let layer_bytes = corrections::encode(
+            layer.0,
+            &layer.1,
+            grid.cols(),
+            void.as_deref(),
+            &lattice,
+            corrections::Model::Blocks,
+        );
+        let mut case = Self {
+            grid,
+            sample_type,
+            spacing,
+            step,
+            e,
+            fitted,
+            lattice,
+            z,
+            layer,
+            layer_bytes,
+            void,
+            file: Vec::new(),
+        };
+        case.file = case.write()?;
+        Ok(case)
+    }
+
+    /// The robust fit of the lattice (the searches' Huber rounds at `e/2`, the voids and the
+    /// overhang refilled).
+    pub fn fit(&self) -> Result<usize> {
+        let f = fit_robust(
+            &self.grid,
+            (self.spacing, self.spacing),
+            0.01,
+            Some((self.e / 2.0, HUBER_ROUNDS)),
+        )?;
+        Ok(f.values.len())
+    }
+
+    /// The quantised lattice and the surface it decodes to.
+    pub fn surface(&self) -> Result<usize> {
+        let l = quantise(&self.fitted, self.step)?;
+        Ok(surface(&self.fitted.solver, &l, self.grid.rows(), self.grid.cols()).len())
+    }
+
+    /// The correction layer's multiples (every valid cell within `e` of the surface plus
+    /// its correction).
+    pub fn bound(&self) -> Result<usize> {
+        let (layer, _) =
+            crate::fit::bounded_surface(&self.grid, &self.z, self.sample_type, Some(self.e))?;
+        Ok(layer.map_or(0, |l| l.1.len()))
+    }
+
+    /// The correction layer's range coding (model 3: mixed contexts, block flags).
+    pub fn encode_layer(&self) -> usize {
+        corrections::encode(
+            self.layer.0,
+            &self.layer.1,
+            self.grid.cols(),
+            self.void.as_deref(),
+            &self.lattice,
+            corrections::Model::Blocks,
+        )
+        .len()
+    }
+
+    /// Its decoding.
+    pub fn decode_layer(&self) -> Result<usize> {
+        let (_, k) = corrections::decode(
+            &self.layer_bytes,
+            self.grid.rows(),
+            self.grid.cols(),
+            self.void.as_deref(),
+            &self.lattice,
+        )?;
+        Ok(k.len())
+    }
+
+    /// The container (format 6) around the lattice and the layer.
+    pub fn write(&self) -> Result<Vec<u8>> {
+        let meta = RasterMeta::new(self.sample_type);
+        codec::write(
+            (self.grid.rows(), self.grid.cols()),
+            0.01,
+            &meta,
+            self.void.as_deref(),
+            codec::Content::Lattice(
+                &self.lattice,
+                None,
+                Some((self.layer.0, &self.layer.1, corrections::Model::Blocks)),
+            ),
+            codec::PointScheme::default(),
+            1.0,
+        )
+    }
+
+    /// Parsing the container and its sections (no solve).
+    pub fn read(&self) -> Result<usize> {
+        Ok(codec::read(&self.file, &DecodeLimits::default())?
+            .header
+            .points)
+    }
+
+    /// The file [`Case::write`] makes.
+    pub fn file(&self) -> &[u8] {
+        &self.file
+    }
+}
