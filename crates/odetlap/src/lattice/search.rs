@@ -79,7 +79,7 @@ pub(crate) struct Job<'a> {
 /// from a fit, a value step and an optional error bound.
 pub(crate) trait Candidates: Sync {
     /// The lattice fitted at one spacing.
-    type Fit: Sync;
+    type Fit: Send + Sync;
     /// A fit quantised at one step, and its surface.
     type Surface;
     /// The fit at `spacing` for files within `e` (Huber-robust under a bound).
@@ -466,6 +466,10 @@ fn default_step<C: Candidates>(job: &C, fit: &C::Fit) -> f64 {
     (2.0 * job.fit_error(fit).finish().rms).max(floor)
 }
 
+/// A spacing the byte search tried: its fit, the file of the finest value step that fits
+/// the budget (and that step), and the smallest size tried.
+type Tried<F> = (F, Option<(Encoded, f64)>, usize);
+
 /// The searches, on one piece or a tiled grid.
 pub(crate) trait Search: Candidates + Sized {
     /// The file `params` and `goal` ask for.
@@ -511,16 +515,26 @@ pub(crate) trait Search: Candidates + Sized {
                 let mut best = Best::default();
                 // (size, spacing, step) of the two smallest quick files.
                 let mut ranked: Vec<(usize, usize, f64)> = Vec::new();
-                for s in SPACINGS {
-                    if s > 2 * side(self) {
-                        break;
-                    }
-                    let (q, c) = within(&self.quick_fit(s)?, e)?;
-                    ranked.push((c.bytes.len(), s, q));
-                    ranked.sort_by(|a, b| a.0.cmp(&b.0).then(a.1.cmp(&b.1)));
-                    ranked.truncate(2);
-                    if best.offer(c.bytes.len() as f64, c) {
-                        break;
+                // Two spacings at a time on the pool, offered in order (the walk may stop
+                // at the first of a pair: the second is then dropped unseen), so the file
+                // is the one walking them one by one would give.
+                let spacings: Vec<usize> = SPACINGS
+                    .into_iter()
+                    .filter(|&s| s <= 2 * side(self))
+                    .collect();
+                'walk: for pair in spacings.chunks(2) {
+                    let files: Vec<Result<(f64, Encoded)>> = pair
+                        .par_iter()
+                        .map(|&s| within(&self.quick_fit(s)?, e))
+                        .collect();
+                    for (&s, file) in pair.iter().zip(files) {
+                        let (q, c) = file?;
+                        ranked.push((c.bytes.len(), s, q));
+                        ranked.sort_by(|a, b| a.0.cmp(&b.0).then(a.1.cmp(&b.1)));
+                        ranked.truncate(2);
+                        if best.offer(c.bytes.len() as f64, c) {
+                            break 'walk;
+                        }
                     }
                 }
                 // The full fits' walks start at the quick fits' steps (on the pool, offered
@@ -537,17 +551,29 @@ pub(crate) trait Search: Candidates + Sized {
                 // of [`DETAIL_SPACINGS`], the smallest file over base steps walked from
                 // `e` by factors of 1.25 (a bound of 0 leaves nothing to a detail layer).
                 if params.value_step.is_none() && e > 0.0 {
-                    for s in DETAIL_SPACINGS.iter().copied().filter(|&s| s <= side(self)) {
-                        let fitted = self.fit(s, Some(e))?;
-                        let surface = self.surface(&fitted, default_step(self, &fitted))?;
-                        let (_, c) = crate::fit::walk_smallest(
-                            e,
-                            1.25,
-                            8,
-                            0.0,
-                            |d| self.encode_surface(&self.detailed(&surface, d)?, Some(e)),
-                            |c| c.bytes.len(),
-                        )?;
+                    // The spacings' walks are independent: on the pool, offered in order.
+                    let spacings: Vec<usize> = DETAIL_SPACINGS
+                        .into_iter()
+                        .filter(|&s| s <= side(self))
+                        .collect();
+                    let found: Vec<Result<Encoded>> = spacings
+                        .par_iter()
+                        .map(|&s| {
+                            let fitted = self.fit(s, Some(e))?;
+                            let surface = self.surface(&fitted, default_step(self, &fitted))?;
+                            let (_, c) = crate::fit::walk_smallest(
+                                e,
+                                1.25,
+                                8,
+                                0.0,
+                                |d| self.encode_surface(&self.detailed(&surface, d)?, Some(e)),
+                                |c| c.bytes.len(),
+                            )?;
+                            Ok(c)
+                        })
+                        .collect();
+                    for c in found {
+                        let c = c?;
                         best.offer(c.bytes.len() as f64, c);
                     }
                 }
@@ -805,14 +831,32 @@ pub(crate) trait Search: Candidates + Sized {
         let mut smallest = usize::MAX;
         // (score, step, fit) of the two best plain candidates.
         let mut plain: Vec<(f64, f64, Self::Fit)> = Vec::new();
-        for s in spacings.into_iter().rev() {
+        // Coarse to fine, two spacings at a time on the pool, taken in order (the walk
+        // may stop at the first of a pair: the second is then dropped unseen), so the
+        // file is the one walking them one by one would give.
+        let spacings: Vec<usize> = spacings.into_iter().rev().collect();
+        let tried = |s: usize| -> Result<Tried<Self::Fit>> {
             let fitted = self.fit(s, None)?;
+            let mut least = usize::MAX;
             let c = match params.value_step {
                 Some(q) => {
                     Some((self.encode(&fitted, q, e)?, q)).filter(|c| c.0.bytes.len() <= budget)
                 }
-                None => self.finest_step_within(&fitted, e, budget, &mut smallest)?,
+                None => self.finest_step_within(&fitted, e, budget, &mut least)?,
             };
+            Ok((fitted, c, least))
+        };
+        let mut pairs = spacings.chunks(2);
+        let mut pending: Vec<Result<Tried<Self::Fit>>> = Vec::new();
+        loop {
+            if pending.is_empty() {
+                let Some(pair) = pairs.next() else { break };
+                pending = pair.par_iter().map(|&s| tried(s)).collect();
+                pending.reverse();
+            }
+            let Some(next) = pending.pop() else { break };
+            let (fitted, c, least) = next?;
+            smallest = smallest.min(least);
             let Some((c, q)) = c else {
                 if walk.best.is_some() {
                     break;
