@@ -48,11 +48,7 @@ impl Case {
         let z = surface(&fitted.solver, &lattice, grid.rows(), grid.cols());
         let (layer, _) = crate::fit::bounded_surface(&grid, &z, sample_type, Some(e))?;
         let layer = layer.ok_or_else(|| crate::error::Error::config("no correction layer"))?;
-        let void: Option<Vec<bool>> = grid
-            .values()
-            .iter()
-            .any(|v| v.is_nan())
-            .then(|| grid.values().iter().map(|v| v.is_nan()).collect());
+        let void = Some(grid.void_mask()).filter(|m| m.iter().any(|&v| v));
         let layer_bytes = corrections::encode(
             layer.0,
             &layer.1,
