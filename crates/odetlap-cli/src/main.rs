@@ -80,6 +80,7 @@ fn exit_on_parse_error(e: clap::Error) -> ! {
 }
 
 fn main() {
+    keep_freed_memory();
     let cli = Cli::try_parse().unwrap_or_else(|e| exit_on_parse_error(e));
     let mut pool = rayon::ThreadPoolBuilder::new();
     if let Some(n) = cli.threads {
@@ -97,6 +98,29 @@ fn main() {
         )),
     };
     finish(result)
+}
+
+/// Tells glibc's allocator to keep freed blocks of up to 32 MiB for reuse instead of
+/// handing them back to the kernel at once: the searches free and allocate grid-sized
+/// buffers thousands of times, and fresh pages from the kernel (faulted and zeroed) made a
+/// fifth of the compression time (`N44W072.hgt` within 20 m, 2 threads: 5.2 s to 4.3 s,
+/// peak memory 78 to 75 MB). Other platforms' allocators are left as they are.
+fn keep_freed_memory() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    {
+        use std::ffi::c_int;
+        extern "C" {
+            fn mallopt(param: c_int, value: c_int) -> c_int;
+        }
+        const M_TRIM_THRESHOLD: c_int = -1;
+        const M_MMAP_THRESHOLD: c_int = -3;
+        // SAFETY: mallopt only sets two of glibc's allocator parameters; it is called
+        // before any other thread exists, and a refused value leaves the defaults.
+        unsafe {
+            mallopt(M_MMAP_THRESHOLD, 32 << 20);
+            mallopt(M_TRIM_THRESHOLD, 1 << 30);
+        }
+    }
 }
 
 fn run(command: Command) -> anyhow::Result<()> {

@@ -192,38 +192,18 @@ pub(crate) fn encode(
         let mut w = Writer::default();
         w.f64(step);
         let mut enc = Encoder::default();
-        let mut m = MixedModels::new();
         let rows = k.len() / cols;
-        let mut blocks = (model == Model::Blocks).then(|| Blocks::new(rows, cols));
-        for (i, &v) in k.iter().enumerate() {
-            let (r, c) = (i / cols, i % cols);
-            if let Some(b) = blocks.as_mut() {
-                if c == 0 && r % BLOCK == 0 {
-                    // The band's flags: a valid cell with a correction (voids hold 0).
-                    let br = r / BLOCK;
-                    for bc in 0..b.cols {
-                        let any = (r..(r + BLOCK).min(rows)).any(|rr| {
-                            k[rr * cols + bc * BLOCK..rr * cols + ((bc + 1) * BLOCK).min(cols)]
-                                .iter()
-                                .any(|&x| x != 0)
-                        });
-                        let ctx = b.context(br, bc);
-                        enc.bit(&mut b.models[ctx], any);
-                        b.flags[br * b.cols + bc] = any;
-                    }
-                }
-                if !b.holds(r, c) {
-                    continue;
-                }
-            }
-            if void.is_some_and(|m| m[i]) {
-                continue;
-            }
-            let ctx = m.contexts(k, cols, r, c, block_of(lattice, &steep, r, c));
-            let (mixer, models) = m.models(ctx);
-            let [a, b, c] = models;
-            mixing::encode_int(&mut enc, mixer, &mut [a, b, c], v);
+        let mut plane = Plane::new(rows, cols);
+        for (r, line) in k.chunks_exact(cols).enumerate() {
+            plane.row_mut(r).copy_from_slice(line);
         }
+        let mut coder = Writing {
+            enc: &mut enc,
+            k,
+            cols,
+        };
+        code_mixed(&mut plane, void, lattice, &steep, model, &mut coder)
+            .expect("the encoder knows every value");
         w.bytes(&enc.finish());
         w.buf
     } else {
@@ -233,6 +213,144 @@ pub(crate) fn encode(
     };
     out.insert(8, model.code());
     out
+}
+
+/// The multiples of a layer with a border of zeros, two rows above and two columns on
+/// either side, so the contexts read their neighbours without tests at the edges.
+struct Plane {
+    width: usize,
+    data: Vec<i64>,
+}
+
+impl Plane {
+    fn new(rows: usize, cols: usize) -> Self {
+        Self {
+            width: cols + 4,
+            data: vec![0; (rows + 2) * (cols + 4)],
+        }
+    }
+    /// Where cell `(r, 0)` is.
+    fn start(&self, r: usize) -> usize {
+        (r + 2) * self.width + 2
+    }
+    fn row(&self, r: usize) -> &[i64] {
+        let s = self.start(r);
+        &self.data[s..s + self.width - 4]
+    }
+    fn row_mut(&mut self, r: usize) -> &mut [i64] {
+        let s = self.start(r);
+        let n = self.width - 4;
+        &mut self.data[s..s + n]
+    }
+}
+
+/// The two sides of [`code_mixed`].
+trait MixedCoder {
+    /// Codes the flag of block `(block row, block column)`.
+    fn flag(&mut self, model: &mut BitModel, block: (usize, usize)) -> Result<bool>;
+    /// Codes a cell's multiple (`known`: the plane's value, the encoder's to code).
+    fn value(
+        &mut self,
+        mixer: &mut mixing::Mixer,
+        models: &mut [&mut IntModel],
+        known: i64,
+    ) -> Result<i64>;
+}
+
+/// The encoder's side: the multiples `k` of a `cols`-wide grid.
+struct Writing<'a> {
+    enc: &'a mut Encoder,
+    k: &'a [i64],
+    cols: usize,
+}
+
+impl MixedCoder for Writing<'_> {
+    fn flag(&mut self, model: &mut BitModel, (br, bc): (usize, usize)) -> Result<bool> {
+        let rows = self.k.len() / self.cols;
+        let cols = self.cols;
+        let any = (br * BLOCK..((br + 1) * BLOCK).min(rows)).any(|r| {
+            self.k[r * cols + bc * BLOCK..r * cols + ((bc + 1) * BLOCK).min(cols)]
+                .iter()
+                .any(|&x| x != 0)
+        });
+        self.enc.bit(model, any);
+        Ok(any)
+    }
+    fn value(
+        &mut self,
+        mixer: &mut mixing::Mixer,
+        models: &mut [&mut IntModel],
+        known: i64,
+    ) -> Result<i64> {
+        mixing::encode_int(self.enc, mixer, models, known);
+        Ok(known)
+    }
+}
+
+/// The decoder's side.
+struct Reading<'a>(&'a mut Decoder);
+
+impl MixedCoder for Reading<'_> {
+    fn flag(&mut self, model: &mut BitModel, _: (usize, usize)) -> Result<bool> {
+        self.0.bit(model)
+    }
+    fn value(
+        &mut self,
+        mixer: &mut mixing::Mixer,
+        models: &mut [&mut IntModel],
+        _: i64,
+    ) -> Result<i64> {
+        let v = mixing::decode_int(self.0, mixer, models)?;
+        if v.unsigned_abs() > 1 << 40 {
+            return Err(Error::corrupt("CORR: a correction is out of range"));
+        }
+        Ok(v)
+    }
+}
+
+/// The walk of [`Model::Mixed`] and [`Model::Blocks`] over `plane`, shared by the
+/// encoder and the decoder (`coder`): the block flags at the first row of each band of
+/// blocks, then each coded cell's multiple, which the plane then holds.
+fn code_mixed(
+    plane: &mut Plane,
+    void: Option<&[bool]>,
+    lattice: &LatticeValues,
+    steep: &[u8],
+    model: Model,
+    coder: &mut impl MixedCoder,
+) -> Result<()> {
+    let cols = plane.width - 4;
+    let rows = plane.data.len() / plane.width - 2;
+    let s = lattice.shape;
+    let block_col: Vec<usize> = (0..cols).map(|c| (c / s.sc).min(s.mc - 1)).collect();
+    let mut m = MixedModels::new();
+    let mut blocks = (model == Model::Blocks).then(|| Blocks::new(rows, cols));
+    for r in 0..rows {
+        if let Some(b) = blocks.as_mut() {
+            if r % BLOCK == 0 {
+                let br = r / BLOCK;
+                for bc in 0..b.cols {
+                    let ctx = b.context(br, bc);
+                    b.flags[br * b.cols + bc] = coder.flag(&mut b.models[ctx], (br, bc))?;
+                }
+            }
+        }
+        let steep_row = &steep[(r / s.sr).min(s.mr - 1) * s.mc..][..s.mc];
+        let start = plane.start(r);
+        for c in 0..cols {
+            if blocks.as_ref().is_some_and(|b| !b.holds(r, c)) {
+                continue;
+            }
+            if void.is_some_and(|v| v[r * cols + c]) {
+                continue;
+            }
+            let at = start + c;
+            let ctx = MixedModels::contexts(plane, at, steep_row[block_col[c]]);
+            let (mixer, [a, b, cm]) = m.models(ctx);
+            plane.data[at] = coder.value(mixer, &mut [a, b, cm], plane.data[at])?;
+        }
+    }
+    Ok(())
 }
 
 /// The three inputs of [`Model::Mixed`]: their models and the mixer.
@@ -256,49 +374,33 @@ impl MixedModels {
         }
     }
 
-    /// The three contexts of cell `(r, c)`.
-    fn contexts(&self, k: &[i64], cols: usize, r: usize, c: usize, steep: u8) -> [usize; 3] {
-        let full = context(k, cols, r, c, steep, Model::NearFar);
-        let far = (full % FAR) as i64;
-        let at = |rr: usize, cc: usize| k[rr * cols + cc];
-        let w = if c > 0 {
-            at(r, c - 1).clamp(-2, 2) + 2
-        } else {
-            2
-        };
-        let n = if r > 0 {
-            at(r - 1, c).clamp(-2, 2) + 2
-        } else {
-            2
-        };
-        let far = ((far * 5 + w) * 5 + n) * STEEP as i64 + steep as i64;
-        let mut busy = 0;
-        let mut sign = 0i64;
-        for (dr, dc) in [
-            (0, -1),
-            (0, -2),
-            (-1, -2),
-            (-1, -1),
-            (-1, 0),
-            (-1, 1),
-            (-1, 2),
-            (-2, -2),
-            (-2, -1),
-            (-2, 0),
-            (-2, 1),
-            (-2, 2),
-        ] {
-            let (rr, cc) = (r as i64 + dr, c as i64 + dc);
-            if rr >= 0 && cc >= 0 && (cc as usize) < cols {
-                let v = at(rr as usize, cc as usize);
-                busy += (v != 0) as usize;
-                if dr >= -1 && dc.abs() <= 1 {
-                    sign += v;
-                }
-            }
-        }
-        let busy = (BUSY[busy] * 5 + (sign.clamp(-2, 2) + 2) as usize) * STEEP + steep as usize;
-        [full, far as usize, busy]
+    /// The three contexts of the cell at `at` of `plane`'s data, `steep` its block's
+    /// bucket: the near and far context of [`Model::NearFar`] (see [`context`]), the far
+    /// sum with west and north, and the count of non-zero cells within two (west, and the
+    /// two rows above) with the sign of the nearest four's sum. The plane's zero border
+    /// stands for cells past the grid's edge, as in [`context`].
+    fn contexts(plane: &Plane, at: usize, steep: u8) -> [usize; 3] {
+        let d = &plane.data;
+        let wd = plane.width;
+        let (row2, row1) = (
+            &d[at - 2 * wd - 2..at - 2 * wd + 3],
+            &d[at - wd - 2..at - wd + 3],
+        );
+        let (ww, w) = (d[at - 2], d[at - 1]);
+        let (nww, nw, n, ne, nee) = (row1[0], row1[1], row1[2], row1[3], row1[4]);
+        let steep = steep as i64;
+        let c2 = |v: i64| v.clamp(-2, 2) + 2;
+        let c1 = |v: i64| v.clamp(-1, 1) + 1;
+        let near = (((steep * 5 + c2(w)) * 5 + c2(n)) * 3 + c1(nw)) * 3 + c1(ne);
+        let far = c2(ww + row2[2] + nee + nww);
+        let full = near * FAR as i64 + far;
+        let far = ((far * 5 + c2(w)) * 5 + c2(n)) * STEEP as i64 + steep;
+        let busy = row2.iter().chain(row1).filter(|&&v| v != 0).count()
+            + usize::from(w != 0)
+            + usize::from(ww != 0);
+        let sign = w + nw + n + ne;
+        let busy = (BUSY[busy] * 5 + c2(sign) as usize) * STEEP + steep as usize;
+        [full as usize, far as usize, busy]
     }
 
     /// The mixer and the three models of `ctx`.
@@ -337,35 +439,18 @@ pub(crate) fn decode(
     let steep = steepness(lattice, step);
     if matches!(model, Model::Mixed | Model::Blocks) {
         let mut dec = Decoder::new(stream, "CORR stream")?;
-        let mut m = MixedModels::new();
+        let mut plane = Plane::new(rows, cols);
+        code_mixed(
+            &mut plane,
+            void,
+            lattice,
+            &steep,
+            model,
+            &mut Reading(&mut dec),
+        )?;
         let mut k = vec![0i64; rows * cols];
-        let mut blocks = (model == Model::Blocks).then(|| Blocks::new(rows, cols));
-        for i in 0..rows * cols {
-            let (r, c) = (i / cols, i % cols);
-            if let Some(b) = blocks.as_mut() {
-                if c == 0 && r % BLOCK == 0 {
-                    let br = r / BLOCK;
-                    for bc in 0..b.cols {
-                        let ctx = b.context(br, bc);
-                        let any = dec.bit(&mut b.models[ctx])?;
-                        b.flags[br * b.cols + bc] = any;
-                    }
-                }
-                if !b.holds(r, c) {
-                    continue;
-                }
-            }
-            if void.is_some_and(|m| m[i]) {
-                continue;
-            }
-            let ctx = m.contexts(&k, cols, r, c, block_of(lattice, &steep, r, c));
-            let (mixer, models) = m.models(ctx);
-            let [a, b, c] = models;
-            let v = mixing::decode_int(&mut dec, mixer, &mut [a, b, c])?;
-            if v.unsigned_abs() > 1 << 40 {
-                return Err(Error::corrupt("CORR: a correction is out of range"));
-            }
-            k[i] = v;
+        for (r, line) in k.chunks_exact_mut(cols).enumerate() {
+            line.copy_from_slice(plane.row(r));
         }
         return Ok((step, k));
     }

@@ -112,12 +112,14 @@ impl Default for UintModel {
     }
 }
 
-/// Adaptive models of one kind of signed integer.
+/// Adaptive models of one kind of signed integer. The magnitude's models (1.6 KB) are
+/// made when the first non-zero integer is coded: most contexts of a sparse layer never
+/// see one, and thousands of them are set up for every layer coded.
 #[derive(Debug, Clone, Default)]
 pub(crate) struct IntModel {
     zero: BitModel,
     sign: BitModel,
-    magnitude: UintModel,
+    magnitude: Option<Box<UintModel>>,
 }
 
 /// Which binary decision of an integer's binarisation is coded.
@@ -137,8 +139,10 @@ impl IntModel {
         match slot {
             Slot::Zero => &mut self.zero,
             Slot::Sign => &mut self.sign,
-            Slot::Prefix(k) => &mut self.magnitude.prefix[k],
-            Slot::Suffix(k, ctx) => &mut self.magnitude.suffix[k][ctx],
+            Slot::Prefix(k) => &mut self.magnitude.get_or_insert_with(Default::default).prefix[k],
+            Slot::Suffix(k, ctx) => {
+                &mut self.magnitude.get_or_insert_with(Default::default).suffix[k][ctx]
+            }
             Slot::Raw => unreachable!("raw bits have no model"),
         }
     }

@@ -6,8 +6,8 @@
 //! the stored point of block `(i, j)` is its centre, cell `(i·sr + (sr−1)/2, j·sc +
 //! (sc−1)/2)`. A grid cosine `cos(πk(x + ½)/n)` sampled at those centres is
 //! `cos(πk·s(i + ½)/(m·s)) = cos(πk(i + ½)/m)`: the lattice cosine of frequency `k`,
-//! which folds (`k` modulo `2m`; past `m` it is `−cos(π(2m − k)(i + ½)/m)`; at `m` it
-//! vanishes). With `G = (LᵀL)⁺` (see [`super::spectral`]), `P·G·Pᵀ` and `P·G²·Pᵀ` are
+//! which folds with a sign (`k + 2m` gives its negative, `2m − k` too, and at `m` it
+//! vanishes; see [`signed_fold`]). With `G = (LᵀL)⁺` (see [`super::spectral`]), `P·G·Pᵀ` and `P·G²·Pᵀ` are
 //! therefore diagonal in the lattice's own DCT-II basis, with eigenvalues `κ'` and `ν`
 //! that sum `1/λ²` and `1/λ⁴` (over the norms) across the grid frequencies folding onto
 //! each lattice frequency. So, with `K = I + P·G·Pᵀ/R²` (eigenvalues `κ = 1 + κ'/R²`):
@@ -19,7 +19,10 @@
 //!            h = ĥ + ḡ
 //! ```
 //!
-//! each a few transforms of the grid and of the lattice. `decode` is the exact
+//! each one transform of the grid and one of the lattice: the grid DCT of the
+//! zero-stuffed `Pᵀ·w` is the lattice DCT of `w` unfolded (with the signs), and the
+//! samples at the nodes of a grid DCT-III are the lattice DCT-III of the coefficients
+//! folded, so neither needs a second grid transform. `decode` is the exact
 //! least-squares solution of the ODETLAP system `(R²·LᵀL + PᵀP)·z = Pᵀh` (tests compare it
 //! with the sparse direct solve), and `fit` is the exact minimiser over all cells (tests
 //! check that no step improves it). A lattice at offset 0 (nodes on the block corners) is
@@ -152,11 +155,16 @@ pub struct LatticeSolver {
     lattice: Dct2d,
     /// Per grid coefficient (transposed layout): the DCT-III input factor of `G·b`.
     g_weight: Vec<f64>,
-    /// Per lattice coefficient (transposed layout): the DCT-III input factor of `K⁻¹·u`
-    /// (0 for the constant).
-    k_inv: Vec<f64>,
-    /// Per lattice coefficient (transposed layout): the DCT-III input factor of the fit,
-    /// `R²·κ/ν` (0 for the constant).
+    /// Per grid row frequency: the lattice row frequency it folds onto and the sign.
+    fold_r: Vec<(usize, f64)>,
+    /// Per grid column frequency: the lattice column frequency and the sign.
+    fold_c: Vec<(usize, f64)>,
+    /// Per lattice coefficient (transposed layout): `1/(κ·R²)`, the factor from the
+    /// lattice DCT-II of `h − c` to the grid coefficients of `Pᵀ·w/R²` (0 for the
+    /// constant).
+    decode: Vec<f64>,
+    /// Per lattice coefficient (transposed layout): the DCT-III input factor of the fit
+    /// from the folded grid coefficients, `R²·κ/ν` scaled (0 for the constant).
     fit: Vec<f64>,
 }
 
@@ -196,17 +204,8 @@ impl LatticeSolver {
         let mu_c: Vec<f64> = (0..nc).map(|l| mu(l, nc)).collect();
         // ‖cos‖² along one axis of n samples: n for frequency 0, n/2 otherwise.
         let norm = |k: usize, n: usize| if k == 0 { n as f64 } else { n as f64 / 2.0 };
-        // The lattice frequency a grid frequency folds onto (None: it vanishes there).
-        let fold = |k: usize, m: usize| {
-            let k = k % (2 * m);
-            match k.cmp(&m) {
-                std::cmp::Ordering::Less => Some(k),
-                std::cmp::Ordering::Equal => None,
-                std::cmp::Ordering::Greater => Some(2 * m - k),
-            }
-        };
-        let fold_r: Vec<Option<usize>> = (0..nr).map(|k| fold(k, mr)).collect();
-        let fold_c: Vec<Option<usize>> = (0..nc).map(|l| fold(l, mc)).collect();
+        let fold_r: Vec<(usize, f64)> = (0..nr).map(|k| signed_fold(k, mr)).collect();
+        let fold_c: Vec<(usize, f64)> = (0..nc).map(|l| signed_fold(l, mc)).collect();
         let mut g_weight = vec![0.0; nr * nc];
         // Σ 1/(‖φ‖²λ²) and Σ 1/(‖φ‖²λ⁴) over the frequencies folding onto (q, p).
         let mut f1 = vec![0.0; mr * mc];
@@ -221,16 +220,18 @@ impl LatticeSolver {
                 // rustdct's DCT-III halves the frequency-0 terms; double them back.
                 let half = (if k == 0 { 2.0 } else { 1.0 }) * (if l == 0 { 2.0 } else { 1.0 });
                 g_weight[l * nr + k] = t * half;
-                if let (Some(q), Some(p)) = (fold_r[k], fold_c[l]) {
+                let ((q, a), (p, b)) = (fold_r[k], fold_c[l]);
+                if a != 0.0 && b != 0.0 {
                     f1[p * mr + q] += t;
                     f2[p * mr + q] += t / (lam * lam);
                 }
             }
         }
-        let mut k_inv = vec![0.0; mr * mc];
+        let mut decode = vec![0.0; mr * mc];
         let mut fit = vec![0.0; mr * mc];
-        // A diagonal operator d in the lattice basis: DCT-II, times d·(2/mr)·(2/mc)
-        // (the DCT-III's inverse scaling, its halved frequency-0 terms included), DCT-III.
+        // The fit's diagonal operator acts on the lattice DCT-II of the samples, which is
+        // the folded coefficients times ‖φ_q‖²‖φ_p‖² = psi; the DCT-III then inverts with
+        // (2/mr)·(2/mc) (its halved frequency-0 terms included).
         let scale = 4.0 / (mr * mc) as f64;
         for p in 0..mc {
             for q in 0..mr {
@@ -240,9 +241,9 @@ impl LatticeSolver {
                 let psi = norm(q, mr) * norm(p, mc);
                 let kappa = 1.0 + f1[p * mr + q] * psi / r2;
                 let nu = f2[p * mr + q] * psi;
-                k_inv[p * mr + q] = scale / kappa;
+                decode[p * mr + q] = 1.0 / (kappa * r2);
                 fit[p * mr + q] = if nu > 0.0 {
-                    scale * r2 * kappa / nu
+                    scale * psi * r2 * kappa / nu
                 } else {
                     0.0
                 };
@@ -255,7 +256,9 @@ impl LatticeSolver {
             grid: Dct2d::new(nr, nc, &mut planner),
             lattice: Dct2d::new(mr, mc, &mut planner),
             g_weight,
-            k_inv,
+            fold_r,
+            fold_c,
+            decode,
             fit,
         })
     }
@@ -269,23 +272,6 @@ impl LatticeSolver {
         self.r
     }
 
-    /// `G·b` in place for `b` on the lattice's grid (row-major); `coef` is scratch.
-    fn apply_g(&self, b: &mut [f64], coef: &mut [f64], factor: f64) {
-        self.grid.forward(b, coef);
-        coef.iter_mut()
-            .zip(&self.g_weight)
-            .for_each(|(x, w)| *x *= w * factor);
-        self.grid.inverse(coef, b);
-    }
-
-    /// A diagonal operator `d` (a transposed table) applied in the lattice basis, in place.
-    fn lattice_diagonal(&self, v: &mut [f64], d: &[f64]) {
-        let mut coef = vec![0.0; v.len()];
-        self.lattice.forward(v, &mut coef);
-        coef.iter_mut().zip(d).for_each(|(x, w)| *x *= w);
-        self.lattice.inverse(&mut coef, v);
-    }
-
     /// The surface the ODETLAP system gives node values `h` (row-major, `mr·mc`): one value
     /// per cell of the lattice's grid, row-major.
     ///
@@ -297,17 +283,29 @@ impl LatticeSolver {
         assert_eq!(h.len(), s.nodes(), "one value per lattice node");
         let c = h.iter().sum::<f64>() / h.len() as f64;
         let mut w: Vec<f64> = h.iter().map(|v| v - c).collect();
-        self.lattice_diagonal(&mut w, &self.k_inv);
-        let (nr, nc) = (s.rows(), s.cols());
-        let mut z = vec![0.0; nr * nc];
-        for i in 0..s.mr {
-            for j in 0..s.mc {
-                let (r, col) = s.node_cell(i, j);
-                z[r * nc + col] = w[i * s.mc + j];
+        let mut wc = vec![0.0; w.len()];
+        self.lattice.forward(&mut w, &mut wc);
+        drop(w);
+        wc.iter_mut().zip(&self.decode).for_each(|(x, d)| *x *= d);
+        // The grid DCT-II of the zero-stuffed Pᵀ·w: the lattice's coefficients unfolded.
+        let (nr, nc, mr) = (s.rows(), s.cols(), s.mr);
+        let mut coef = vec![0.0; nr * nc];
+        for (l, (line, weights)) in coef
+            .chunks_exact_mut(nr)
+            .zip(self.g_weight.chunks_exact(nr))
+            .enumerate()
+        {
+            let (p, b) = self.fold_c[l];
+            if b == 0.0 {
+                continue;
+            }
+            let lattice = &wc[p * mr..(p + 1) * mr];
+            for ((x, &g), &(q, a)) in line.iter_mut().zip(weights).zip(&self.fold_r) {
+                *x = a * b * g * lattice[q];
             }
         }
-        let mut coef = vec![0.0; nr * nc];
-        self.apply_g(&mut z, &mut coef, 1.0 / (self.r * self.r));
+        let mut z = vec![0.0; nr * nc];
+        self.grid.inverse(&mut coef, &mut z);
         z.iter_mut().for_each(|v| *v += c);
         z
     }
@@ -321,24 +319,56 @@ impl LatticeSolver {
     #[track_caller]
     pub fn fit(&self, target: &[f64]) -> Vec<f64> {
         let s = self.shape;
-        let (nr, nc) = (s.rows(), s.cols());
+        let (nr, nc, mr) = (s.rows(), s.cols(), s.mr);
         assert_eq!(target.len(), nr * nc, "one target value per cell");
         let mean = target.iter().sum::<f64>() / target.len() as f64;
         let mut y: Vec<f64> = target.iter().map(|v| v - mean).collect();
         let mut coef = vec![0.0; nr * nc];
-        self.apply_g(&mut y, &mut coef, 1.0);
-        drop(coef);
-        let mut v = vec![0.0; s.nodes()];
-        for i in 0..s.mr {
-            for j in 0..s.mc {
-                let (r, col) = s.node_cell(i, j);
-                v[i * s.mc + j] = y[r * nc + col];
+        self.grid.forward(&mut y, &mut coef);
+        drop(y);
+        // G·y sampled at the nodes is a lattice DCT-III: fold G's coefficients (without
+        // the DCT-III's halved frequency-0 terms, which g_weight doubles back).
+        let mut folded = vec![0.0; s.nodes()];
+        for (l, (line, weights)) in coef
+            .chunks_exact(nr)
+            .zip(self.g_weight.chunks_exact(nr))
+            .enumerate()
+        {
+            let (p, b) = self.fold_c[l];
+            if b == 0.0 {
+                continue;
+            }
+            let b = if l == 0 { b / 2.0 } else { b };
+            let lattice = &mut folded[p * mr..(p + 1) * mr];
+            for (k, ((&x, &g), &(q, a))) in line.iter().zip(weights).zip(&self.fold_r).enumerate() {
+                let a = if k == 0 { a / 2.0 } else { a };
+                lattice[q] += a * b * g * x;
             }
         }
-        drop(y);
-        self.lattice_diagonal(&mut v, &self.fit);
+        drop(coef);
+        folded.iter_mut().zip(&self.fit).for_each(|(x, f)| *x *= f);
+        let mut v = vec![0.0; s.nodes()];
+        self.lattice.inverse(&mut folded, &mut v);
         v.iter_mut().for_each(|x| *x += mean);
         v
+    }
+}
+
+/// The lattice frequency that grid frequency `k` folds onto when sampled at the centres of
+/// `m` blocks, and the sign: `cos(πk(i + ½)/m) = sign·cos(πq(i + ½)/m)` for every node
+/// `i` (sign 0: it vanishes there). Shifting `k` by `2m` negates it (`2π(i + ½)` is an
+/// odd multiple of π), and so does reflecting it to `2m − k`.
+fn signed_fold(k: usize, m: usize) -> (usize, f64) {
+    let k = k % (4 * m);
+    let (k, sign) = if k < 2 * m {
+        (k, 1.0)
+    } else {
+        (k - 2 * m, -1.0)
+    };
+    match k.cmp(&m) {
+        std::cmp::Ordering::Less => (k, sign),
+        std::cmp::Ordering::Equal => (0, 0.0),
+        std::cmp::Ordering::Greater => (2 * m - k, -sign),
     }
 }
 
@@ -469,5 +499,22 @@ mod tests {
         assert_eq!((s.mr, s.mc, s.rows(), s.cols()), (4, 3, 12, 15));
         assert!(LatticeSolver::new(s, 0.0).is_err());
         assert!(LatticeSolver::new(s, f64::NAN).is_err());
+    }
+
+    #[test]
+    fn a_grid_cosine_at_the_centres_is_a_signed_lattice_cosine() {
+        let pi = std::f64::consts::PI;
+        for (m, sp) in [(1, 3), (2, 5), (5, 3), (7, 1)] {
+            let n = m * sp;
+            for k in 0..n {
+                let (q, sign) = signed_fold(k, m);
+                for i in 0..m {
+                    let x = (i * sp + (sp - 1) / 2) as f64;
+                    let grid = (pi * k as f64 * (x + 0.5) / n as f64).cos();
+                    let lattice = sign * (pi * q as f64 * (i as f64 + 0.5) / m as f64).cos();
+                    assert!((grid - lattice).abs() < 1e-12, "m {m} s {sp} k {k} i {i}");
+                }
+            }
+        }
     }
 }
