@@ -22,17 +22,20 @@ const MAX_PREFIX: usize = 40;
 /// Suffix bits (from the top) that get adaptive models; lower ones are coded at 1/2.
 const MODELLED_SUFFIX: usize = 2;
 
-/// An adaptive probability of a 1 bit.
+/// An adaptive probability of a 1 bit, in four bytes (the coders keep thousands of
+/// them, and the time goes into fetching them): the probability within
+/// `[FLOOR, ONE − FLOOR]` fits 16 bits, and the count of bits seen matters only up to
+/// the one from which the rate stays `1/2^SHIFT`.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct BitModel {
-    p1: u32,
-    seen: u32,
+    p1: u16,
+    seen: u16,
 }
 
 impl Default for BitModel {
     fn default() -> Self {
         Self {
-            p1: ONE / 2,
+            p1: (ONE / 2) as u16,
             seen: 0,
         }
     }
@@ -44,20 +47,41 @@ const FLOOR: u32 = 16;
 impl BitModel {
     /// The probability of a 1, in units of 2⁻¹⁶.
     pub(crate) fn p1(&self) -> u32 {
-        self.p1
+        u32::from(self.p1)
     }
 
     /// Adapts to a coded `bit`.
     pub(crate) fn update(&mut self, bit: bool) {
-        let rate = (self.seen + 2).min(1 << SHIFT);
+        let rate = (u32::from(self.seen) + 2).min(1 << SHIFT);
         self.seen = self.seen.saturating_add(1);
-        if bit {
-            self.p1 += (ONE - self.p1) / rate;
+        let p = self.p1();
+        let p = if bit {
+            p + div(ONE - p, rate)
         } else {
-            self.p1 -= self.p1 / rate;
-        }
-        self.p1 = self.p1.clamp(FLOOR, ONE - FLOOR);
+            p - div(p, rate)
+        };
+        self.p1 = p.clamp(FLOOR, ONE - FLOOR) as u16;
     }
+}
+
+/// `⌈2⁴⁰/d⌉` for the adaptation rates `d = 0..=2^SHIFT` (0 and 1 unused).
+const RECIPROCALS: [u64; (1 << SHIFT) + 1] = {
+    let mut t = [0u64; (1 << SHIFT) + 1];
+    let mut d = 2;
+    while d <= 1 << SHIFT {
+        t[d] = (1u64 << 40).div_ceil(d as u64);
+        d += 1;
+    }
+    t
+};
+
+/// `n / d` for `n ≤ 2^16` and `2 ≤ d ≤ 2^SHIFT` by a multiplication: the reciprocal's
+/// error, below `n/2⁴⁰ < 2⁻²³`, never reaches the `1/d` that would change the quotient
+/// (a test checks every pair). Each coded bit adapts up to four models, and a division
+/// is several times a multiplication's latency.
+#[inline]
+fn div(n: u32, d: u32) -> u32 {
+    ((n as u64 * RECIPROCALS[d as usize]) >> 40) as u32
 }
 
 /// The frozen distribution of one [`BitModel`] for one coding step.
@@ -112,14 +136,21 @@ impl Default for UintModel {
     }
 }
 
-/// Adaptive models of one kind of signed integer. The magnitude's models (1.6 KB) are
-/// made when the first non-zero integer is coded: most contexts of a sparse layer never
-/// see one, and thousands of them are set up for every layer coded.
+/// Prefix lengths whose models an [`IntModel`] keeps inline.
+const HEAD: usize = 4;
+
+/// Adaptive models of one kind of signed integer. The models of the short prefixes
+/// (magnitudes below 2^HEAD) sit beside the zero flag and the sign, where one cache
+/// line or two holds what most integers need; the rest (1.6 KB) is made when the first
+/// longer prefix is coded: most contexts never see one, and thousands of them are set up
+/// for every layer coded.
 #[derive(Debug, Clone, Default)]
 pub(crate) struct IntModel {
     zero: BitModel,
     sign: BitModel,
-    magnitude: Option<Box<UintModel>>,
+    prefix: [BitModel; HEAD],
+    suffix: [[BitModel; 1 << MODELLED_SUFFIX]; HEAD],
+    rest: Option<Box<UintModel>>,
 }
 
 /// Which binary decision of an integer's binarisation is coded.
@@ -139,9 +170,11 @@ impl IntModel {
         match slot {
             Slot::Zero => &mut self.zero,
             Slot::Sign => &mut self.sign,
-            Slot::Prefix(k) => &mut self.magnitude.get_or_insert_with(Default::default).prefix[k],
+            Slot::Prefix(k) if k < HEAD => &mut self.prefix[k],
+            Slot::Suffix(k, ctx) if k < HEAD => &mut self.suffix[k][ctx],
+            Slot::Prefix(k) => &mut self.rest.get_or_insert_with(Default::default).prefix[k],
             Slot::Suffix(k, ctx) => {
-                &mut self.magnitude.get_or_insert_with(Default::default).suffix[k][ctx]
+                &mut self.rest.get_or_insert_with(Default::default).suffix[k][ctx]
             }
             Slot::Raw => unreachable!("raw bits have no model"),
         }
@@ -217,7 +250,7 @@ impl Encoder {
     /// Codes `bit` with `model` and adapts it.
     pub(crate) fn bit(&mut self, model: &mut BitModel, bit: bool) {
         self.coder
-            .encode_symbol(bit, Binary(model.p1))
+            .encode_symbol(bit, Binary(model.p1()))
             .expect("a binary model never gives a symbol zero probability");
         model.update(bit);
     }
@@ -290,7 +323,7 @@ impl Decoder {
     pub(crate) fn bit(&mut self, model: &mut BitModel) -> Result<bool> {
         let b = self
             .coder
-            .decode_symbol(Binary(model.p1))
+            .decode_symbol(Binary(model.p1()))
             .map_err(|_| self.corrupt())?;
         model.update(b);
         Ok(b)
@@ -321,6 +354,15 @@ impl Decoder {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn reciprocal_division_is_exact() {
+        for d in 2..=1u32 << SHIFT {
+            for n in 0..=ONE {
+                assert_eq!(div(n, d), n / d, "{n} / {d}");
+            }
+        }
+    }
 
     #[test]
     fn buckets_split_at_their_upper_ends() {

@@ -28,15 +28,10 @@
 //! check that no step improves it). A lattice at offset 0 (nodes on the block corners) is
 //! not diagonal in any such basis, which is why the nodes sit at the centres.
 
-use std::sync::Arc;
-
+use super::dct::Lines;
 use super::spectral::transpose;
 use crate::error::{Error, Result};
-use rayon::prelude::*;
-use rustdct::{DctPlanner, TransformType2And3};
-
-/// Rows of the grid above which the row transforms run on the rayon pool.
-const PARALLEL_ABOVE: usize = 1 << 16;
+use rustfft::FftPlanner;
 
 /// A lattice of `mr` x `mc` nodes with odd spacings `sr` x `sc` (see the module docs).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -94,56 +89,37 @@ impl LatticeShape {
     }
 }
 
-/// A separable 2-D DCT-II / DCT-III pair of one shape (rustdct's unnormalised transforms).
+/// A separable 2-D DCT-II / DCT-III pair of one shape (rustdct's unnormalised
+/// transforms, two lines to an FFT: see [`super::dct`]).
 struct Dct2d {
     rows: usize,
     cols: usize,
-    along_rows: Arc<dyn TransformType2And3<f64>>,
-    along_cols: Arc<dyn TransformType2And3<f64>>,
+    along_rows: Lines,
+    along_cols: Lines,
 }
 
 impl Dct2d {
-    fn new(rows: usize, cols: usize, planner: &mut DctPlanner<f64>) -> Self {
+    fn new(rows: usize, cols: usize, planner: &mut FftPlanner<f64>) -> Self {
         Self {
             rows,
             cols,
-            along_rows: planner.plan_dct2(cols),
-            along_cols: planner.plan_dct2(rows),
-        }
-    }
-
-    /// One transform of every line of `data` (lines of `len`), on the pool when large.
-    fn lines(data: &mut [f64], len: usize, plan: &Arc<dyn TransformType2And3<f64>>, inverse: bool) {
-        let scratch = plan.get_scratch_len();
-        let run = |line: &mut [f64], s: &mut Vec<f64>| {
-            if inverse {
-                plan.process_dct3_with_scratch(line, s);
-            } else {
-                plan.process_dct2_with_scratch(line, s);
-            }
-        };
-        if data.len() > PARALLEL_ABOVE {
-            data.par_chunks_mut(len)
-                .for_each_init(|| vec![0.0; scratch], |s, line| run(line, s));
-        } else {
-            let mut s = vec![0.0; scratch];
-            data.chunks_exact_mut(len)
-                .for_each(|line| run(line, &mut s));
+            along_rows: Lines::new(cols, planner),
+            along_cols: Lines::new(rows, planner),
         }
     }
 
     /// DCT-II of `data` (row-major, destroyed) into `coef` (transposed: `l·rows + k`).
     fn forward(&self, data: &mut [f64], coef: &mut [f64]) {
-        Self::lines(data, self.cols, &self.along_rows, false);
+        self.along_rows.run(data, false);
         transpose(data, coef, self.rows, self.cols);
-        Self::lines(coef, self.rows, &self.along_cols, false);
+        self.along_cols.run(coef, false);
     }
 
     /// DCT-III of `coef` (transposed, destroyed) into `data` (row-major).
     fn inverse(&self, coef: &mut [f64], data: &mut [f64]) {
-        Self::lines(coef, self.rows, &self.along_cols, true);
+        self.along_cols.run(coef, true);
         transpose(coef, data, self.cols, self.rows);
-        Self::lines(data, self.cols, &self.along_rows, true);
+        self.along_rows.run(data, true);
     }
 }
 
@@ -249,7 +225,7 @@ impl LatticeSolver {
                 };
             }
         }
-        let mut planner = DctPlanner::new();
+        let mut planner = FftPlanner::new();
         Ok(Self {
             shape,
             r,

@@ -16,6 +16,7 @@
 //! Everything runs sequentially (`Par::Seq`): the result is bit-for-bit the same on every
 //! machine with the same build, whatever the thread count.
 
+mod dct;
 mod incremental;
 mod lattice;
 mod spectral;
