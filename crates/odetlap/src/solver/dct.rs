@@ -78,12 +78,24 @@ impl Lines {
         let n = self.n;
         let (z, scratch) = buf.split_at_mut(n);
         // Makhoul's order: the even cells ascending, then the odd ones descending.
-        let im = |i: usize| b.as_ref().map_or(0.0, |b| b[i]);
-        for m in 0..n.div_ceil(2) {
-            z[m] = Complex::new(a[2 * m], im(2 * m));
-        }
-        for m in 0..n / 2 {
-            z[n - 1 - m] = Complex::new(a[2 * m + 1], im(2 * m + 1));
+        let (even, odd) = z.split_at_mut(n.div_ceil(2));
+        match &b {
+            None => {
+                for (m, x) in even.iter_mut().enumerate() {
+                    *x = Complex::new(a[2 * m], 0.0);
+                }
+                for (m, x) in odd.iter_mut().rev().enumerate() {
+                    *x = Complex::new(a[2 * m + 1], 0.0);
+                }
+            }
+            Some(b) => {
+                for (m, x) in even.iter_mut().enumerate() {
+                    *x = Complex::new(a[2 * m], b[2 * m]);
+                }
+                for (m, x) in odd.iter_mut().rev().enumerate() {
+                    *x = Complex::new(a[2 * m + 1], b[2 * m + 1]);
+                }
+            }
         }
         self.forward.process_with_scratch(z, scratch);
         let tw = &self.twiddle;
@@ -96,7 +108,7 @@ impl Lines {
             Some(b) => {
                 for k in 0..n {
                     let zk = z[k];
-                    let zc = z[(n - k) % n].conj();
+                    let zc = z[if k == 0 { 0 } else { n - k }].conj();
                     let sa = (zk + zc) * 0.5;
                     // (zk − zc)/2i
                     let d = zk - zc;
