@@ -81,7 +81,7 @@ pub(crate) trait Candidates: Sync {
     /// The lattice fitted at one spacing.
     type Fit: Send + Sync;
     /// A fit quantised at one step, and its surface.
-    type Surface;
+    type Surface: Send + Sync;
     /// The fit at `spacing` for files within `e` (Huber-robust under a bound).
     fn fit(&self, spacing: usize, e: Option<f64>) -> Result<Self::Fit>;
     /// A quicker, plain fit at `spacing` for ranking spacings: the voids and the overhang
@@ -129,6 +129,12 @@ pub(crate) trait Candidates: Sync {
     fn shape(&self) -> (usize, usize);
     /// Valid cells.
     fn valid_count(&self) -> usize;
+    /// Whether independent walks of the search may run at once on the pool (each holds
+    /// surfaces of the whole piece): not where the pieces already do (the tiles of a
+    /// tiled grid), nor on a grid large enough for the copies to matter.
+    fn spare_cores(&self) -> bool {
+        false
+    }
 }
 
 /// The lowest score of a walk so far and how many in a row have not beaten it.
@@ -415,6 +421,11 @@ impl Candidates for Job<'_> {
 
     fn valid_count(&self) -> usize {
         self.grid.valid_count()
+    }
+
+    /// A grid in one piece (its own file, not a tile) of at most 2^20 cells.
+    fn spare_cores(&self) -> bool {
+        matches!(self.out, Output::File { .. }) && self.grid.len() <= 1 << 20
     }
 }
 
@@ -904,12 +915,21 @@ pub(crate) trait Search: Candidates + Sized {
                 .copied()
                 .filter(|&s| s <= side)
                 .collect();
-            // One spacing at a time: each holds several surfaces of the whole grid (the
-            // tiles of a tiled grid run in parallel within it).
-            for s in spacings {
+            // Each spacing holds several surfaces of the whole grid: one at a time unless
+            // there are cores and memory to spare (the tiles of a tiled grid run in
+            // parallel within it); offered in order either way.
+            let run = |s: usize| -> Result<Vec<Encoded>> {
                 let fitted = self.fit(s, None)?;
                 let q = default_step(self, &fitted);
-                for c in self.detail_candidates(&fitted, q, e, budget)? {
+                self.detail_candidates(&fitted, q, e, budget)
+            };
+            let found: Vec<Result<Vec<Encoded>>> = if self.spare_cores() {
+                spacings.par_iter().map(|&s| run(s)).collect()
+            } else {
+                spacings.iter().map(|&s| run(s)).collect()
+            };
+            for cs in found {
+                for c in cs? {
                     front.offer(c);
                 }
             }
@@ -947,18 +967,31 @@ pub(crate) trait Search: Candidates + Sized {
                 .collect());
         }
         let m0 = c.stats().max_abs;
-        let mut out = vec![c];
-        for f in DETAIL_COARSER {
-            let d = self.detailed(&surface, delta * f)?;
-            out.extend(self.tightest_bound_of(&d, budget)?);
-        }
         let integer = self.sample_type().is_integer();
+        // Coarser detail steps with the tightest bound that fits (`Err`), and the finest
+        // steps that fit with bounds under the largest error (`Ok`): independent, on the
+        // pool when there are cores to spare, offered in this order.
+        let mut walks: Vec<std::result::Result<f64, f64>> = DETAIL_COARSER.map(Err).to_vec();
         for f in DETAIL_BOUNDS {
             let b = if integer { (m0 * f).floor() } else { m0 * f };
-            if b < 1.0 && integer || b <= 0.0 {
-                continue;
+            if !(b < 1.0 && integer || b <= 0.0) {
+                walks.push(Ok(b));
             }
-            out.extend(self.scan_detail(&surface, b, budget, delta)?);
+        }
+        let walk = |w: &std::result::Result<f64, f64>| -> Result<Option<Encoded>> {
+            match *w {
+                Err(f) => self.tightest_bound_of(&self.detailed(&surface, delta * f)?, budget),
+                Ok(b) => self.scan_detail(&surface, b, budget, delta),
+            }
+        };
+        let found: Vec<Result<Option<Encoded>>> = if self.spare_cores() {
+            walks.par_iter().map(walk).collect()
+        } else {
+            walks.iter().map(walk).collect()
+        };
+        let mut out = vec![c];
+        for c in found {
+            out.extend(c?);
         }
         Ok(out)
     }
