@@ -216,31 +216,37 @@ pub(crate) fn correction_step(e: f64, sample_type: SampleType, max_abs: f64) -> 
 }
 
 /// The multiples of `step` that bring every valid cell of `surface` within `e` of `grid`
-/// once written as `sample_type`, or an error naming a cell that cannot be.
+/// once written as `sample_type`, with the error of the corrected surface (gathered as the
+/// multiples are found, so the cells are written once), or an error naming a cell that
+/// cannot be brought within `e`.
 pub(crate) fn corrections(
     grid: &Grid,
     surface: &[f64],
     sample_type: SampleType,
     e: f64,
     step: f64,
-) -> Result<Vec<i64>> {
+) -> Result<(Vec<i64>, crate::metrics::StatsAccumulator)> {
     let mut k = vec![0i64; surface.len()];
+    let mut acc = crate::metrics::StatsAccumulator::default();
     for (i, (&t, &z)) in grid.values().iter().zip(surface).enumerate() {
         if t.is_nan() {
             continue;
         }
         let base = ((t - z) / step).round() as i64;
-        let ok = |m: i64| (sample_type.represent(z + m as f64 * step) - t).abs() <= e;
-        k[i] = [base, base - 1, base + 1]
+        let written = |m: i64| sample_type.represent(z + m as f64 * step);
+        let (m, v) = [base, base - 1, base + 1]
             .into_iter()
-            .find(|&m| ok(m))
+            .map(|m| (m, written(m)))
+            .find(|&(_, v)| (v - t).abs() <= e)
             .ok_or_else(|| {
                 crate::error::Error::input(format!(
                     "cell {i} cannot be brought within {e} (value {t})"
                 ))
             })?;
+        k[i] = m;
+        acc.add(t, v);
     }
-    Ok(k)
+    Ok((k, acc))
 }
 
 /// The correction layer of `surface` within `e`: the multiples of `step`, or of
@@ -254,12 +260,13 @@ pub(crate) fn layer(
     sample_type: SampleType,
     e: f64,
     step: f64,
-) -> Result<Layer> {
+) -> Result<(Layer, crate::metrics::StatsAccumulator)> {
     match corrections(grid, surface, sample_type, e, step) {
-        Ok(k) => Ok((step, k)),
+        Ok((k, acc)) => Ok(((step, k), acc)),
         Err(crate::error::Error::InvalidInput(_)) => {
             let half = step / 2.0;
-            Ok((half, corrections(grid, surface, sample_type, e, half)?))
+            let (k, acc) = corrections(grid, surface, sample_type, e, half)?;
+            Ok(((half, k), acc))
         }
         Err(err) => Err(err),
     }
@@ -318,19 +325,13 @@ pub(crate) fn bounded_surface(
     sample_type: SampleType,
     e: Option<f64>,
 ) -> Result<(Option<Layer>, crate::metrics::StatsAccumulator)> {
-    let layer = match e {
-        Some(e) => {
-            let step = correction_step(e, sample_type, largest_magnitude(grid))?;
-            Some(layer(grid, surface, sample_type, e, step)?)
-        }
-        None => None,
-    };
+    if let Some(e) = e {
+        let step = correction_step(e, sample_type, largest_magnitude(grid))?;
+        let (layer, acc) = layer(grid, surface, sample_type, e, step)?;
+        return Ok((Some(layer), acc));
+    }
     let mut acc = crate::metrics::StatsAccumulator::default();
-    for (i, (&t, &z)) in grid.values().iter().zip(surface).enumerate() {
-        let z = match &layer {
-            Some((step, k)) => z + step * k[i] as f64,
-            None => z,
-        };
+    for (&t, &z) in grid.values().iter().zip(surface) {
         acc.add(
             t,
             if t.is_nan() {
@@ -340,7 +341,7 @@ pub(crate) fn bounded_surface(
             },
         );
     }
-    Ok((layer, acc))
+    Ok((None, acc))
 }
 
 #[cfg(test)]
@@ -363,12 +364,17 @@ mod tests {
         for (e, z) in [(0.5, [0.5, -0.5, 3.5, -1.5]), (1.0, [1.5, -1.5, 4.5, -3.5])] {
             let step = correction_step(e, SampleType::I16, 3.0).unwrap();
             assert!(corrections(&g, &z, SampleType::I16, e, step).is_err());
-            let (s, k) = layer(&g, &z, SampleType::I16, e, step).unwrap();
+            let ((s, k), acc) = layer(&g, &z, SampleType::I16, e, step).unwrap();
             assert_eq!(s, step / 2.0);
+            let mut max = 0.0f64;
             for ((&t, &z), &k) in g.values().iter().zip(&z).zip(&k) {
                 let v = SampleType::I16.represent(z + s * k as f64);
                 assert!((v - t).abs() <= e, "{t}: {v} with bound {e}");
+                max = max.max((v - t).abs());
             }
+            // The error gathered with the multiples is the corrected surface's.
+            let stats = acc.finish();
+            assert_eq!((stats.max_abs, stats.cells), (max, 4));
         }
     }
 
