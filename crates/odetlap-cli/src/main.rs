@@ -104,7 +104,10 @@ fn main() {
 /// handing them back to the kernel at once: the searches free and allocate grid-sized
 /// buffers thousands of times, and fresh pages from the kernel (faulted and zeroed) made a
 /// fifth of the compression time (`N44W072.hgt` within 20 m, 2 threads: 5.2 s to 4.3 s,
-/// peak memory 78 to 75 MB). Other platforms' allocators are left as they are.
+/// peak memory 78 to 75 MB). One arena for all threads, so that what one thread frees
+/// another reuses (with an arena each, a 1024x1024 grid under `--bytes 100000` peaked at
+/// 161 MiB instead of 139, for the same time). Other platforms' allocators are left as
+/// they are.
 fn keep_freed_memory() {
     #[cfg(all(target_os = "linux", target_env = "gnu"))]
     {
@@ -114,11 +117,13 @@ fn keep_freed_memory() {
         }
         const M_TRIM_THRESHOLD: c_int = -1;
         const M_MMAP_THRESHOLD: c_int = -3;
-        // SAFETY: mallopt only sets two of glibc's allocator parameters; it is called
+        const M_ARENA_MAX: c_int = -8;
+        // SAFETY: mallopt only sets three of glibc's allocator parameters; it is called
         // before any other thread exists, and a refused value leaves the defaults.
         unsafe {
             mallopt(M_MMAP_THRESHOLD, 32 << 20);
             mallopt(M_TRIM_THRESHOLD, 1 << 30);
+            mallopt(M_ARENA_MAX, 1);
         }
     }
 }
