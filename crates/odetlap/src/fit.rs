@@ -344,6 +344,58 @@ pub(crate) fn bounded_surface(
     Ok((None, acc))
 }
 
+/// What the searches need to estimate the correction layer of one surface under many
+/// bounds without coding it: the residual of every valid cell as written.
+pub(crate) struct LayerRate {
+    /// `t − z` written as the raster's type (NaN on voids).
+    residual: Vec<f64>,
+    rows: usize,
+    cols: usize,
+    sample_type: SampleType,
+    largest: f64,
+}
+
+impl LayerRate {
+    /// The residuals of `surface` against `grid` as `sample_type` writes it.
+    pub(crate) fn new(grid: &Grid, surface: &[f64], sample_type: SampleType) -> Self {
+        let residual = grid
+            .values()
+            .iter()
+            .zip(surface)
+            .map(|(&t, &z)| t - sample_type.represent(z))
+            .collect();
+        Self {
+            residual,
+            rows: grid.rows(),
+            cols: grid.cols(),
+            sample_type,
+            largest: largest_magnitude(grid),
+        }
+    }
+
+    /// The estimated bits of the layer within `e`
+    /// ([`estimate_bits`](crate::codec::rate::estimate_bits) of the nearest
+    /// multiples), `None` for a bound the raster's type cannot hold.
+    pub(crate) fn bits(&self, e: f64, void: Option<&[bool]>) -> Option<f64> {
+        let step = correction_step(e, self.sample_type, self.largest).ok()?;
+        let width = self.cols + 4;
+        let mut plane = vec![0i32; (self.rows + 2) * width];
+        let inv = 1.0 / step;
+        for (r, line) in self.residual.chunks_exact(self.cols).enumerate() {
+            let start = (r + 2) * width + 2;
+            for (k, &d) in plane[start..start + self.cols].iter_mut().zip(line) {
+                // Nearest, ties away from zero; a NaN (a void) casts to 0, and the cast
+                // saturates.
+                let x = d * inv;
+                *k = (x + 0.5f64.copysign(x)) as i32;
+            }
+        }
+        Some(crate::codec::rate::estimate_bits(
+            &plane, self.rows, self.cols, void,
+        ))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -188,54 +188,94 @@ fn rebuild(q: &[i64], rows: usize, cols: usize, levels: usize, delta: f64, theta
     x
 }
 
+/// The wavelet coefficients of a residual, what every detail layer of it shares whatever
+/// its step.
+pub(crate) struct Transform {
+    x: Vec<f64>,
+    rows: usize,
+    cols: usize,
+    levels: usize,
+}
+
+impl Transform {
+    /// The transform of `residual` (`rows` x `cols`, finite).
+    pub(crate) fn new(residual: &[f64], rows: usize, cols: usize) -> Self {
+        let levels = wavelet::levels_for(rows, cols);
+        let mut x = residual.to_vec();
+        wavelet::forward(&mut x, rows, cols, levels);
+        Self {
+            x,
+            rows,
+            cols,
+            levels,
+        }
+    }
+
+    /// The detail layer at base step `delta`: its payload and its quantised coefficients
+    /// (for [`Self::rebuild`]).
+    ///
+    /// # Errors
+    /// [`Error::InvalidConfig`] for a step that is not finite and positive or a
+    /// coefficient too large to code at it.
+    pub(crate) fn encode(&self, delta: f64) -> Result<(Vec<u8>, Vec<i64>)> {
+        if !(delta.is_finite() && delta > 0.0) {
+            return Err(Error::config(format!("detail step {delta}")));
+        }
+        let (rows, cols, levels, x) = (self.rows, self.cols, self.levels, &self.x);
+        let mut q = vec![0i64; rows * cols];
+        for b in bands(rows, cols, levels) {
+            let step = delta / b.norm;
+            for i in 0..b.h {
+                for j in 0..b.w {
+                    let k = (b.r0 + i) * cols + b.c0 + j;
+                    let a = (x[k].abs() / step + if b.ll { 0.5 } else { TAU }).floor();
+                    if a.is_nan() || a >= MAX_MAGNITUDE as f64 {
+                        return Err(Error::config(format!(
+                            "detail step {delta} is too fine for a coefficient of {}",
+                            x[k]
+                        )));
+                    }
+                    q[k] = if x[k] < 0.0 { -(a as i64) } else { a as i64 };
+                }
+            }
+        }
+        let mut enc = Encoder::default();
+        let mut coded = vec![0i64; rows * cols];
+        walk(&mut coded, rows, cols, levels, |model, pred, k| {
+            enc.int(model, q[k] - pred);
+            Ok(q[k])
+        })?;
+        let mut w = Writer::default();
+        w.f64(delta);
+        w.u8(levels as u8);
+        w.u8(THETA_64THS);
+        w.bytes(&enc.finish());
+        Ok((w.buf, q))
+    }
+
+    /// The grid that the layer of quantised coefficients `q` at step `delta` decodes to.
+    pub(crate) fn rebuild(&self, q: &[i64], delta: f64) -> Vec<f64> {
+        rebuild(q, self.rows, self.cols, self.levels, delta, THETA_64THS)
+    }
+}
+
 /// The detail layer of `residual` (`rows` x `cols`, finite) at base step `delta`: its
 /// payload and the grid it decodes to.
 ///
 /// # Errors
 /// [`Error::InvalidConfig`] for a step that is not finite and positive or a coefficient
 /// too large to code at it.
+#[cfg(test)]
 pub(crate) fn encode(
     residual: &[f64],
     rows: usize,
     cols: usize,
     delta: f64,
 ) -> Result<(Vec<u8>, Vec<f64>)> {
-    if !(delta.is_finite() && delta > 0.0) {
-        return Err(Error::config(format!("detail step {delta}")));
-    }
-    let levels = wavelet::levels_for(rows, cols);
-    let mut x = residual.to_vec();
-    wavelet::forward(&mut x, rows, cols, levels);
-    let mut q = vec![0i64; rows * cols];
-    for b in bands(rows, cols, levels) {
-        let step = delta / b.norm;
-        for i in 0..b.h {
-            for j in 0..b.w {
-                let k = (b.r0 + i) * cols + b.c0 + j;
-                let a = (x[k].abs() / step + if b.ll { 0.5 } else { TAU }).floor();
-                if a.is_nan() || a >= MAX_MAGNITUDE as f64 {
-                    return Err(Error::config(format!(
-                        "detail step {delta} is too fine for a coefficient of {}",
-                        x[k]
-                    )));
-                }
-                q[k] = if x[k] < 0.0 { -(a as i64) } else { a as i64 };
-            }
-        }
-    }
-    let mut enc = Encoder::default();
-    let mut coded = vec![0i64; rows * cols];
-    walk(&mut coded, rows, cols, levels, |model, pred, k| {
-        enc.int(model, q[k] - pred);
-        Ok(q[k])
-    })?;
-    let mut w = Writer::default();
-    w.f64(delta);
-    w.u8(levels as u8);
-    w.u8(THETA_64THS);
-    w.bytes(&enc.finish());
-    let decoded = rebuild(&q, rows, cols, levels, delta, THETA_64THS);
-    Ok((w.buf, decoded))
+    let t = Transform::new(residual, rows, cols);
+    let (bytes, q) = t.encode(delta)?;
+    let decoded = t.rebuild(&q, delta);
+    Ok((bytes, decoded))
 }
 
 /// The grid a detail payload decodes to (`rows` x `cols`).

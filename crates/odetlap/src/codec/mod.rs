@@ -17,6 +17,7 @@ pub(crate) mod lattice;
 mod mask;
 mod mixing;
 mod point_tiles;
+pub(crate) mod rate;
 mod scheme;
 
 pub use scheme::PointScheme;

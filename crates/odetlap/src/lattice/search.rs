@@ -10,16 +10,18 @@
 
 use super::{fit_robust, fit_with, quantise, surface, Fitted};
 use crate::codec::corrections::Model;
+use crate::codec::detail::Transform;
 use crate::codec::directory::{self, TilePayload};
 use crate::codec::lattice::LatticeValues;
 use crate::codec::{self, Content, PointScheme};
 use crate::config::LatticeParams;
 use crate::error::{Error, Result};
-use crate::fit::bounded_surface;
+use crate::fit::{bounded_surface, LayerRate};
 use crate::grid::Grid;
 use crate::meta::{RasterMeta, SampleType};
 use crate::metrics::{ErrorStats, StatsAccumulator};
 use rayon::prelude::*;
+use std::sync::OnceLock;
 
 /// One encoding: the file (or the tile's payload), its nodes and its error as decoded.
 pub(crate) struct Encoded {
@@ -65,6 +67,20 @@ pub(crate) struct Quantised {
     pub lattice: LatticeValues,
     pub z: Vec<f64>,
     pub detail: Option<Vec<u8>>,
+    /// The wavelet transform of what `z` leaves, once a detail layer asks for it.
+    transform: OnceLock<Transform>,
+}
+
+impl Quantised {
+    /// The surface `z` of `lattice`, with the `detail` layer it includes.
+    pub(crate) fn new(lattice: LatticeValues, z: Vec<f64>, detail: Option<Vec<u8>>) -> Self {
+        Self {
+            lattice,
+            z,
+            detail,
+            transform: OnceLock::new(),
+        }
+    }
 }
 
 /// What every candidate of one piece (a grid or a tile) shares.
@@ -93,6 +109,9 @@ pub(crate) trait Candidates: Sync {
     /// `surface` (one without a detail layer) with a detail layer at base step `delta`
     /// coding what it leaves.
     fn detailed(&self, surface: &Self::Surface, delta: f64) -> Result<Self::Surface>;
+    /// The size of the candidate of [`Self::detailed`] without a correction layer,
+    /// written without decoding its surface.
+    fn detailed_size(&self, surface: &Self::Surface, delta: f64) -> Result<usize>;
     /// The candidate of `surface`, with a correction layer bringing every valid cell
     /// within `e` when given.
     fn encode_surface(&self, surface: &Self::Surface, e: Option<f64>) -> Result<Encoded>;
@@ -104,6 +123,18 @@ pub(crate) trait Candidates: Sync {
         surface: &Self::Surface,
         bounds: &[Option<f64>],
     ) -> Result<Vec<Option<StatsAccumulator>>>;
+    /// What estimating the correction layers of one surface needs.
+    type Rate: Send + Sync;
+    /// The residuals of `surface`, for [`Self::layer_bits`].
+    fn rate(&self, surface: &Self::Surface) -> Result<Self::Rate>;
+    /// The estimated bits of the correction layer within `e` of the surface of `rate`
+    /// ([`LayerRate::bits`]), `None` for a bound the raster's type cannot hold: a figure
+    /// that moves with the layer's size, for guiding the searches between candidates they
+    /// code.
+    fn layer_bits(&self, rate: &Self::Rate, e: f64) -> Result<Option<f64>>;
+    /// The size of the candidate of `surface` without a correction layer, written without
+    /// measuring its error.
+    fn plain_size_of(&self, surface: &Self::Surface) -> Result<usize>;
     /// The size of the candidate of `fit` at step `step` without a correction layer,
     /// written without decoding its surface.
     fn plain_size(&self, fit: &Self::Fit, step: f64) -> Result<usize>;
@@ -277,13 +308,37 @@ const DETAIL_BOUNDS: [f64; 4] = [0.75, 0.6, 0.5, 0.45];
 const SPACINGS: [usize; 12] = [3, 5, 7, 9, 11, 13, 15, 19, 23, 27, 33, 41];
 
 impl Job<'_> {
+    /// The wavelet transform of what `q` (a surface without a detail layer) leaves of the
+    /// grid, made on first use.
+    fn transform<'q>(&self, q: &'q Quantised) -> &'q Transform {
+        debug_assert!(q.detail.is_none(), "a detail layer on a detail layer");
+        q.transform.get_or_init(|| {
+            // Voids leave nothing to code.
+            let residual: Vec<f64> = self
+                .grid
+                .values()
+                .iter()
+                .zip(&q.z)
+                .map(|(&t, &z)| if t.is_nan() { 0.0 } else { t - z })
+                .collect();
+            Transform::new(&residual, self.grid.rows(), self.grid.cols())
+        })
+    }
+
+    /// The file (or the tile's payload) of `q` with a detail layer at base step `delta`
+    /// and no correction layer, written without decoding its surface.
+    pub(crate) fn detailed_plain(&self, q: &Quantised, delta: f64) -> Result<TilePayload> {
+        let (bytes, _) = self.transform(q).encode(delta)?;
+        self.write(&q.lattice, Some(&bytes), None)
+    }
+
     /// The file (or the tile's payload) of `fitted` at step `step` without a layer.
     pub(crate) fn write_plain(&self, fitted: &Fitted, step: f64) -> Result<TilePayload> {
         self.write(&quantise(fitted, step)?, None, None)
     }
 
     /// The file (or the tile's payload) of `lattice` with `detail` and `layer`.
-    fn write(
+    pub(crate) fn write(
         &self,
         lattice: &LatticeValues,
         detail: Option<&[u8]>,
@@ -312,6 +367,7 @@ impl Job<'_> {
 impl Candidates for Job<'_> {
     type Fit = Fitted;
     type Surface = Quantised;
+    type Rate = LayerRate;
 
     /// Huber-robust at `e/2` ([`HUBER_ROUNDS`] rounds) under a bound, else the plain fit.
     fn fit(&self, spacing: usize, e: Option<f64>) -> Result<Fitted> {
@@ -326,30 +382,22 @@ impl Candidates for Job<'_> {
     fn surface(&self, fitted: &Fitted, step: f64) -> Result<Quantised> {
         let lattice = quantise(fitted, step)?;
         let z = surface(&fitted.solver, &lattice, self.grid.rows(), self.grid.cols());
-        Ok(Quantised {
-            lattice,
-            z,
-            detail: None,
-        })
+        Ok(Quantised::new(lattice, z, None))
     }
 
     fn detailed(&self, q: &Quantised, delta: f64) -> Result<Quantised> {
-        debug_assert!(q.detail.is_none(), "a detail layer on a detail layer");
-        let (rows, cols) = (self.grid.rows(), self.grid.cols());
-        // Voids leave nothing to code.
-        let residual: Vec<f64> = self
-            .grid
-            .values()
-            .iter()
-            .zip(&q.z)
-            .map(|(&t, &z)| if t.is_nan() { 0.0 } else { t - z })
-            .collect();
-        let (bytes, x) = crate::codec::detail::encode(&residual, rows, cols, delta)?;
-        Ok(Quantised {
-            lattice: q.lattice.clone(),
-            z: q.z.iter().zip(x).map(|(z, x)| z + x).collect(),
-            detail: Some(bytes),
-        })
+        let t = self.transform(q);
+        let (bytes, coefs) = t.encode(delta)?;
+        let x = t.rebuild(&coefs, delta);
+        Ok(Quantised::new(
+            q.lattice.clone(),
+            q.z.iter().zip(x).map(|(z, x)| z + x).collect(),
+            Some(bytes),
+        ))
+    }
+
+    fn detailed_size(&self, q: &Quantised, delta: f64) -> Result<usize> {
+        Ok(self.detailed_plain(q, delta)?.bytes.len())
     }
 
     fn encode_surface(&self, q: &Quantised, e: Option<f64>) -> Result<Encoded> {
@@ -389,8 +437,27 @@ impl Candidates for Job<'_> {
             .collect()
     }
 
+    fn rate(&self, q: &Quantised) -> Result<LayerRate> {
+        Ok(LayerRate::new(self.grid, &q.z, self.sample_type))
+    }
+
+    fn layer_bits(&self, rate: &LayerRate, e: f64) -> Result<Option<f64>> {
+        let void = match self.out {
+            Output::File { mask, .. } => mask,
+            Output::Tile { void } => void,
+        };
+        Ok(rate.bits(e, void))
+    }
+
     fn plain_size(&self, fitted: &Fitted, step: f64) -> Result<usize> {
         Ok(self.write_plain(fitted, step)?.bytes.len())
+    }
+
+    fn plain_size_of(&self, q: &Quantised) -> Result<usize> {
+        Ok(self
+            .write(&q.lattice, q.detail.as_deref(), None)?
+            .bytes
+            .len())
     }
 
     fn fit_error(&self, fitted: &Fitted) -> StatsAccumulator {
@@ -536,7 +603,13 @@ pub(crate) trait Search: Candidates + Sized {
                 'walk: for pair in spacings.chunks(2) {
                     let files: Vec<Result<(f64, Encoded)>> = pair
                         .par_iter()
-                        .map(|&s| within(&self.quick_fit(s)?, e))
+                        .map(|&s| {
+                            let fitted = self.quick_fit(s)?;
+                            match params.value_step {
+                                Some(_) => within(&fitted, e),
+                                None => self.ranked_step_from(&fitted, e, e),
+                            }
+                        })
                         .collect();
                     for (&s, file) in pair.iter().zip(files) {
                         let (q, c) = file?;
@@ -783,6 +856,64 @@ pub(crate) trait Search: Candidates + Sized {
         self.best_step_from(fitted, e, e).map(|b| b.1)
     }
 
+    /// [`Self::best_step_from`] for ranking spacings: [`Self::guided_smallest`] over
+    /// the value step.
+    fn ranked_step_from(&self, fitted: &Self::Fit, e: f64, start: f64) -> Result<(f64, Encoded)> {
+        let floor = if self.sample_type().is_integer() {
+            0.5
+        } else {
+            1e-4
+        };
+        self.guided_smallest(e, start.max(floor), |q| self.surface(fitted, q))
+    }
+
+    /// The smallest candidate within `e` along a walk from `start` by factors of 1.25
+    /// (as [`crate::fit::walk_smallest`]) over the surfaces `surface(x)`, the walk taken
+    /// on sizes [`Guide`] predicts from the first candidate, coded, and only the one it
+    /// settles on coded: the smaller of the two, and its `x`.
+    fn guided_smallest(
+        &self,
+        e: f64,
+        start: f64,
+        surface: impl Fn(f64) -> Result<Self::Surface>,
+    ) -> Result<(f64, Encoded)> {
+        let mut guide = Guide::default();
+        let first = {
+            let s = surface(start)?;
+            let c = self.encode_surface(&s, Some(e))?;
+            if let Some(bits) = self.layer_bits(&self.rate(&s)?, e)? {
+                guide.add(start, c.bytes.len(), self.plain_size_of(&s)?, bits);
+            }
+            c
+        };
+        let (x, _) = crate::fit::walk_smallest(
+            start,
+            1.25,
+            8,
+            0.0,
+            |x| {
+                if x == start {
+                    return Ok(first.bytes.len() as f64);
+                }
+                let s = surface(x)?;
+                Ok(match self.layer_bits(&self.rate(&s)?, e)? {
+                    Some(bits) => guide.predict(x, self.plain_size_of(&s)?, bits),
+                    None => f64::INFINITY,
+                })
+            },
+            |&n| n.ceil().min(usize::MAX as f64) as usize,
+        )?;
+        if x == start {
+            return Ok((start, first));
+        }
+        let c = self.encode_surface(&surface(x)?, Some(e))?;
+        Ok(if c.bytes.len() < first.bytes.len() {
+            (x, c)
+        } else {
+            (start, first)
+        })
+    }
+
     /// [`Self::best_step_within`] walking from step `start`; the step and the file.
     fn best_step_from(&self, fitted: &Self::Fit, e: f64, start: f64) -> Result<(f64, Encoded)> {
         let floor = if self.sample_type().is_integer() {
@@ -1000,7 +1131,9 @@ pub(crate) trait Search: Candidates + Sized {
     /// finest base step that fits in `budget`, from `start` (the finest that fits without
     /// the correction layer) coarser by factors of 1.25 until one fits, then bisected;
     /// `None` when the size stops falling first (coarser detail layers then leave the
-    /// correction layer more than they save).
+    /// correction layer more than they save). After the first, the steps are walked on
+    /// sizes that [`Guide`] predicts from the ones coded, and the step they settle on is
+    /// coded: while it misses the budget, the walk goes on from it.
     fn scan_detail(
         &self,
         surface: &Self::Surface,
@@ -1008,35 +1141,100 @@ pub(crate) trait Search: Candidates + Sized {
         budget: usize,
         start: f64,
     ) -> Result<Option<Encoded>> {
-        let size_at = |d: f64| -> Result<Option<Encoded>> {
-            match self.encode_surface(&self.detailed(surface, d)?, Some(e)) {
-                Ok(c) => Ok(Some(c)),
-                // A bound the raster's type cannot hold.
-                Err(Error::InvalidConfig(_)) => Ok(None),
-                Err(err) => Err(err),
+        let mut guide = Guide::default();
+        // The candidate at `d` coded, or only predicted once the guide has a coding.
+        enum Probe {
+            Coded(Encoded),
+            Predicted(f64),
+        }
+        let probe = |guide: &mut Guide, d: f64, code: bool| -> Result<Option<Probe>> {
+            let s = self.detailed(surface, d)?;
+            if code || guide.is_empty() {
+                let c = match self.encode_surface(&s, Some(e)) {
+                    Ok(c) => c,
+                    // A bound the raster's type cannot hold.
+                    Err(Error::InvalidConfig(_)) => return Ok(None),
+                    Err(err) => return Err(err),
+                };
+                if let Some(bits) = self.layer_bits(&self.rate(&s)?, e)? {
+                    guide.add(d, c.bytes.len(), self.plain_size_of(&s)?, bits);
+                }
+                return Ok(Some(Probe::Coded(c)));
             }
-        };
-        let (mut miss, mut d) = (start, start);
-        let (mut prev, mut grew) = (usize::MAX, 0);
-        for _ in 0..24 {
-            let Some(c) = size_at(d)? else {
+            let Some(bits) = self.layer_bits(&self.rate(&s)?, e)? else {
                 return Ok(None);
             };
-            let n = c.bytes.len();
-            if n <= budget {
-                if d == start {
-                    return Ok(Some(c));
-                }
-                let mut found = c;
-                bisect_log((miss, d), 6, 1.02, |mid| match size_at(mid)? {
-                    Some(c) if c.bytes.len() <= budget => {
-                        found = c;
-                        Ok(false)
+            Ok(Some(Probe::Predicted(guide.predict(
+                d,
+                self.plain_size_of(&s)?,
+                bits,
+            ))))
+        };
+        let size = |p: &Probe| match p {
+            Probe::Coded(c) => c.bytes.len() as f64,
+            Probe::Predicted(n) => *n,
+        };
+        let fits = |p: &Probe| size(p) <= budget as f64;
+        let (mut miss, mut d) = (start, start);
+        let (mut prev, mut grew) = (f64::INFINITY, 0);
+        for _ in 0..24 {
+            let Some(p) = probe(&mut guide, d, false)? else {
+                return Ok(None);
+            };
+            if fits(&p) {
+                let p = match p {
+                    Probe::Coded(c) if d == start => return Ok(Some(c)),
+                    p => p,
+                };
+                // Bisected on the predictions; the step kept is coded, and while it
+                // misses, the bracket moves up to it and is bisected again.
+                let mut hi = (d, p);
+                loop {
+                    let mut lo = miss;
+                    let mut keep = None;
+                    bisect_log((lo, hi.0), 6, 1.02, |mid| {
+                        match probe(&mut guide, mid, false)? {
+                            Some(p) if fits(&p) => {
+                                keep = Some((mid, p));
+                                Ok(false)
+                            }
+                            _ => {
+                                lo = mid;
+                                Ok(true)
+                            }
+                        }
+                    })?;
+                    let (x, p) = keep.unwrap_or(hi);
+                    let c = match p {
+                        Probe::Coded(c) => c,
+                        Probe::Predicted(_) => match probe(&mut guide, x, true)? {
+                            Some(Probe::Coded(c)) => c,
+                            _ => return Ok(None),
+                        },
+                    };
+                    if c.bytes.len() <= budget {
+                        return Ok(Some(c));
                     }
-                    _ => Ok(true),
-                })?;
-                return Ok(Some(found));
+                    // Coded, it misses: coarser steps from it, predicted afresh.
+                    miss = x;
+                    let mut up = x;
+                    let mut next = None;
+                    for _ in 0..24 {
+                        up *= 1.25;
+                        match probe(&mut guide, up, false)? {
+                            Some(p) if fits(&p) => {
+                                next = Some((up, p));
+                                break;
+                            }
+                            Some(_) => miss = up,
+                            None => return Ok(None),
+                        }
+                    }
+                    let Some(n) = next else { return Ok(None) };
+                    hi = n;
+                }
             }
+            let n = size(&p);
             grew = if n >= prev { grew + 1 } else { 0 };
             if grew >= 2 {
                 return Ok(None);
@@ -1060,17 +1258,19 @@ pub(crate) trait Search: Candidates + Sized {
             return Ok(None);
         }
         let rms = top.stats().rms.max(1e-6);
-        // `hi` fits (when `found`), `lo` does not.
+        // `hi` fits (when `found`), `lo` does not: sizes written without decoding, the
+        // step kept decoded once.
         let mut found = None;
         bisect_log((rms / 256.0, rms * 16.0), 14, 1.02, |mid| {
-            let c = self.encode_surface(&self.detailed(surface, mid)?, None)?;
-            let fits = c.bytes.len() <= budget;
+            let fits = self.detailed_size(surface, mid)? <= budget;
             if fits {
-                found = Some((mid, c));
+                found = Some(mid);
             }
             Ok(!fits)
         })?;
-        Ok(found)
+        found
+            .map(|d| Ok((d, self.encode_surface(&self.detailed(surface, d)?, None)?)))
+            .transpose()
     }
 
     /// The file of `fitted` at step `q` with the tightest error bound whose correction
@@ -1079,44 +1279,63 @@ pub(crate) trait Search: Candidates + Sized {
         self.tightest_bound_of(&self.surface(fitted, q)?, budget)
     }
 
-    /// [`Self::tightest_bound`] of a surface.
+    /// [`Self::tightest_bound`] of a surface: the bound bisected between 0 and the plain
+    /// file's error (whole units on integer rasters), each step taken on the layer's size
+    /// as [`Guide`] predicts it from the bounds coded so far, and the bound the
+    /// prediction settles on coded to check it (of the bounds between two coded ones, the
+    /// prediction picks which to code next). With sizes that fall as the bound grows, the
+    /// same bound as bisecting on coded sizes alone, from about a third of the codings.
     fn tightest_bound_of(&self, surface: &Self::Surface, budget: usize) -> Result<Option<Encoded>> {
         let integer = self.sample_type().is_integer();
         let top = self.encode_surface(surface, None)?;
         if top.bytes.len() > budget {
             return Ok(None);
         }
-        // `hi` fits or is the plain file's error; `lo` does not fit (or is 0 untried).
-        let (mut lo, mut hi) = (0.0f64, top.stats().max_abs);
+        let rate = self.rate(surface)?;
+        let mut guide = Guide::default();
+        let plain = top.bytes.len();
+        // Coded: `hi` fits or is the plain file's error; `lo` does not fit (or is 0 untried).
+        let mut coded = Bracket::new(top.stats().max_abs, integer);
         let mut found = None;
-        let mut lo_tried = false;
+        // The estimates made (bounds recur between rounds).
+        let mut estimates: Vec<(f64, Option<f64>)> = Vec::new();
+        let mut estimate = |b: f64| -> Result<Option<f64>> {
+            if let Some(&(_, bits)) = estimates.iter().find(|e| e.0 == b) {
+                return Ok(bits);
+            }
+            let bits = self.layer_bits(&rate, b)?;
+            estimates.push((b, bits));
+            Ok(bits)
+        };
         for _ in 0..14 {
-            let mid = if integer {
-                ((lo + hi) / 2.0).floor()
-            } else {
-                (lo + hi) / 2.0
-            };
-            if mid >= hi || (lo_tried && mid <= lo) || (integer && hi - lo < 1.0) {
+            if coded.mid().is_none() {
                 break;
             }
-            let c = match self.encode_surface(surface, Some(mid)) {
-                Ok(c) => c,
-                // A bound the raster's type cannot hold: tighter ones cannot either.
-                Err(Error::InvalidConfig(_)) => {
-                    (lo, lo_tried) = (mid, true);
-                    continue;
+            let mut p = coded;
+            for _ in 0..14 {
+                let Some(m) = p.mid() else { break };
+                let fits =
+                    estimate(m)?.is_some_and(|bits| guide.predict(m, plain, bits) <= budget as f64);
+                p.narrow(m, fits);
+            }
+            // The nearer side of the predicted threshold that is not coded yet.
+            let pick = if p.hi < coded.hi { p.hi } else { p.lo };
+            let fits = match self.encode_surface(surface, Some(pick)) {
+                Ok(c) => {
+                    if let Some(bits) = estimate(pick)? {
+                        guide.add(pick, c.bytes.len(), plain, bits);
+                    }
+                    let fits = c.bytes.len() <= budget;
+                    if fits {
+                        found = Some(c);
+                    }
+                    fits
                 }
+                // A bound the raster's type cannot hold: tighter ones cannot either.
+                Err(Error::InvalidConfig(_)) => false,
                 Err(err) => return Err(err),
             };
-            if c.bytes.len() <= budget {
-                hi = mid;
-                found = Some(c);
-            } else {
-                (lo, lo_tried) = (mid, true);
-            }
-            if !integer && hi - lo < 1e-3 * hi {
-                break;
-            }
+            coded.narrow(pick, fits);
         }
         Ok(found)
     }
@@ -1153,6 +1372,95 @@ pub(crate) trait Search: Candidates + Sized {
 
 impl<C: Candidates> Search for C {}
 
+/// The bracket of a bisection of an error bound: `hi` fits (or is the top, untried), `lo`
+/// does not (or is 0, untried); whole bounds on integer rasters, else until the bracket
+/// is under a thousandth of `hi`.
+#[derive(Clone, Copy)]
+struct Bracket {
+    lo: f64,
+    hi: f64,
+    lo_tried: bool,
+    integer: bool,
+}
+
+impl Bracket {
+    fn new(hi: f64, integer: bool) -> Self {
+        Self {
+            lo: 0.0,
+            hi,
+            lo_tried: false,
+            integer,
+        }
+    }
+
+    /// The next bound to try, `None` once the bracket is closed.
+    fn mid(&self) -> Option<f64> {
+        let (lo, hi) = (self.lo, self.hi);
+        if !self.integer && hi - lo < 1e-3 * hi {
+            return None;
+        }
+        let mid = if self.integer {
+            ((lo + hi) / 2.0).floor()
+        } else {
+            (lo + hi) / 2.0
+        };
+        let closed = mid >= hi || (self.lo_tried && mid <= lo) || (self.integer && hi - lo < 1.0);
+        (!closed).then_some(mid)
+    }
+
+    /// Narrows the bracket with `mid`, which fits or does not.
+    fn narrow(&mut self, mid: f64, fits: bool) {
+        if fits {
+            self.hi = mid;
+        } else {
+            (self.lo, self.lo_tried) = (mid, true);
+        }
+    }
+}
+
+/// The coded bytes of a correction layer for each byte of its estimate, before any is
+/// coded: 0.65 to 0.86 on the candidates of a 400x400 tile under `--bytes 2750` and of the
+/// LIDAR DEM within 0.5 m.
+const PRIOR: f64 = 0.75;
+
+/// A candidate's size predicted from the estimated bits of its correction layer: of the
+/// coded candidates of one search, the nearest in the searched parameter (on a log scale)
+/// scales the bytes its layer added to its file without one by the ratio of the
+/// estimates, and that is added to the candidate's own file without a layer.
+#[derive(Default)]
+struct Guide {
+    /// (parameter, bytes, bytes without the layer, estimated bits of the layer).
+    coded: Vec<(f64, usize, usize, f64)>,
+}
+
+impl Guide {
+    fn is_empty(&self) -> bool {
+        self.coded.is_empty()
+    }
+
+    /// Records the candidate at `x` of `bytes`, `plain` without its layer, the layer
+    /// estimated at `bits`.
+    fn add(&mut self, x: f64, bytes: usize, plain: usize, bits: f64) {
+        self.coded.push((x, bytes, plain, bits));
+    }
+
+    /// The predicted bytes of the candidate at `x` of `plain` bytes without its layer,
+    /// the layer estimated at `bits`.
+    fn predict(&self, x: f64, plain: usize, bits: f64) -> f64 {
+        let far = |p: &(f64, usize, usize, f64)| (p.0.max(1e-300) / x.max(1e-300)).ln().abs();
+        let Some(&(_, bytes, base, b)) = self.coded.iter().min_by(|p, q| far(p).total_cmp(&far(q)))
+        else {
+            return plain as f64 + PRIOR * bits / 8.0;
+        };
+        let added = bytes.saturating_sub(base) as f64;
+        if b > 0.0 {
+            plain as f64 + added * bits / b
+        } else {
+            (plain + bytes.saturating_sub(base)) as f64
+        }
+    }
+}
+
 /// Bisects `(lo, hi)` on a log scale for at most `rounds` rounds or until `hi/lo` falls
 /// under `ratio`: each round `above(mid)` says whether the answer lies above the
 /// geometric mean `mid` (then `lo` moves up to it, else `hi` down).
@@ -1184,8 +1492,93 @@ fn side<C: Candidates>(c: &C) -> usize {
 
 #[cfg(test)]
 mod tests {
-    use super::{Encoded, Frontier};
+    use super::{Bracket, Candidates, Encoded, Frontier, Job, Output, Search};
+    use crate::error::Error;
+    use crate::grid::Grid;
+    use crate::meta::{RasterMeta, SampleType};
     use crate::metrics::StatsAccumulator;
+
+    /// The tightest bound that fits, bisected on coded sizes alone (the search before
+    /// its guide): the reference the guided search must meet.
+    fn bisected<C: Candidates>(job: &C, surface: &C::Surface, budget: usize) -> Option<Encoded> {
+        let top = job.encode_surface(surface, None).unwrap();
+        if top.bytes.len() > budget {
+            return None;
+        }
+        let mut b = Bracket::new(top.stats().max_abs, job.sample_type().is_integer());
+        let mut found = None;
+        for _ in 0..14 {
+            let Some(mid) = b.mid() else { break };
+            let fits = match job.encode_surface(surface, Some(mid)) {
+                Ok(c) if c.bytes.len() <= budget => {
+                    found = Some(c);
+                    true
+                }
+                Ok(_) | Err(Error::InvalidConfig(_)) => false,
+                Err(e) => panic!("{e}"),
+            };
+            b.narrow(mid, fits);
+        }
+        found
+    }
+
+    #[test]
+    fn the_guided_bound_is_the_bisected_one() {
+        for (sample_type, seed) in [(SampleType::I16, 3), (SampleType::F32, 5)] {
+            let g = crate::synthetic::fractal_terrain(120, 110, 400.0, seed);
+            let g = Grid::new(
+                120,
+                110,
+                g.values()
+                    .iter()
+                    .map(|&v| sample_type.represent(v))
+                    .collect(),
+            )
+            .unwrap();
+            let meta = RasterMeta::new(sample_type);
+            let job = Job {
+                grid: &g,
+                sample_type,
+                r: 0.01,
+                out: Output::File {
+                    meta: &meta,
+                    mask: None,
+                },
+            };
+            let fitted = job.fit(7, None).unwrap();
+            let surface = job.surface(&fitted, 2.0).unwrap();
+            let plain = job.encode_surface(&surface, None).unwrap().bytes.len();
+            let mut tried = 0;
+            for extra in [40, 150, 400, 900, 2000, 5000] {
+                let budget = plain + extra;
+                let want = bisected(&job, &surface, budget);
+                let got = job.tightest_bound_of(&surface, budget).unwrap();
+                let fig =
+                    |c: &Option<Encoded>| c.as_ref().map(|c| (c.bytes.len(), c.stats().max_abs));
+                match (sample_type.is_integer(), fig(&want), fig(&got)) {
+                    (true, w, g) => assert_eq!(w, g, "{sample_type:?} within {budget} bytes"),
+                    // On floats each settles within a thousandth of a threshold, and sizes
+                    // a few bytes apart need not fall with every step of the bound: the
+                    // guided error no more than 1% above the bisected one.
+                    (false, Some((wb, wm)), Some((gb, gm))) => {
+                        assert!(gb <= budget && wb <= budget);
+                        assert!(
+                            gm <= 1.01 * wm,
+                            "{sample_type:?} within {budget}: max {gm} against {wm}"
+                        );
+                    }
+                    (false, w, g) => {
+                        assert_eq!(w.is_some(), g.is_some(), "{sample_type:?} within {budget}")
+                    }
+                }
+                tried += usize::from(want.is_some());
+            }
+            assert!(
+                tried >= 3,
+                "{sample_type:?}: only {tried} budgets reach a layer"
+            );
+        }
+    }
 
     /// A candidate of `n` bytes whose errors are `errs` (one cell each).
     fn cand(n: usize, errs: &[f64]) -> Encoded {

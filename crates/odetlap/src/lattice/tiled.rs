@@ -16,6 +16,7 @@ use crate::codec::directory::{self, TilePayload};
 use crate::codec::{self, Content, PointScheme};
 use crate::config::{LatticeParams, Tiles};
 use crate::error::{Error, Result};
+use crate::fit::LayerRate;
 use crate::grid::Grid;
 use crate::layout::{Layout, Rect, Tiling};
 use crate::meta::{RasterMeta, SampleType};
@@ -183,6 +184,23 @@ impl Tiled<'_> {
         })
     }
 
+    /// The size of the file of the tiles' payloads `payload(t, job)`.
+    fn payload_size(
+        &self,
+        payload: impl Fn(usize, &Job<'_>) -> Result<TilePayload> + Sync,
+    ) -> Result<usize> {
+        let tiles = self.each(|t, job| {
+            let p = payload(t, job)?;
+            Ok(Encoded {
+                bytes: p.bytes,
+                kind: p.kind,
+                nodes: p.nodes,
+                acc: StatsAccumulator::default(),
+            })
+        })?;
+        Ok(self.assemble(tiles)?.bytes.len())
+    }
+
     /// The file in which every tile is its own search's choice for `params` within `e`
     /// (or its default step without a bound).
     pub(crate) fn each_its_own(&self, params: &LatticeParams, e: Option<f64>) -> Result<Encoded> {
@@ -200,6 +218,8 @@ impl Candidates for Tiled<'_> {
     type Fit = Vec<Option<Fitted>>;
     /// One surface per tile (`None`: voids only).
     type Surface = Vec<Option<Quantised>>;
+    /// One per tile (`None`: voids only).
+    type Rate = Vec<Option<LayerRate>>;
 
     fn fit(&self, spacing: usize, e: Option<f64>) -> Result<Self::Fit> {
         Ok(self
@@ -218,6 +238,10 @@ impl Candidates for Tiled<'_> {
 
     fn detailed(&self, surface: &Self::Surface, delta: f64) -> Result<Self::Surface> {
         self.each(|t, job| job.detailed(tile_surface(surface, t)?, delta))
+    }
+
+    fn detailed_size(&self, surface: &Self::Surface, delta: f64) -> Result<usize> {
+        self.payload_size(|t, job| job.detailed_plain(tile_surface(surface, t)?, delta))
     }
 
     fn encode_surface(&self, surface: &Self::Surface, e: Option<f64>) -> Result<Encoded> {
@@ -247,17 +271,28 @@ impl Candidates for Tiled<'_> {
         Ok(all)
     }
 
-    fn plain_size(&self, fit: &Self::Fit, step: f64) -> Result<usize> {
-        let tiles = self.each(|t, job| {
-            let p = job.write_plain(tile_fit(fit, t)?, step)?;
-            Ok(Encoded {
-                bytes: p.bytes,
-                kind: p.kind,
-                nodes: p.nodes,
-                acc: StatsAccumulator::default(),
-            })
+    fn rate(&self, surface: &Self::Surface) -> Result<Self::Rate> {
+        self.each(|t, job| job.rate(tile_surface(surface, t)?))
+    }
+
+    fn layer_bits(&self, rate: &Self::Rate, e: f64) -> Result<Option<f64>> {
+        let bits = self.each(|t, job| match &rate[t] {
+            Some(r) => job.layer_bits(r, e),
+            None => Ok(Some(0.0)),
         })?;
-        Ok(self.assemble(tiles)?.bytes.len())
+        // Voids-only tiles have no layer; a bound a tile cannot hold, none for the grid.
+        Ok(bits.into_iter().map(|b| b.unwrap_or(Some(0.0))).sum())
+    }
+
+    fn plain_size_of(&self, surface: &Self::Surface) -> Result<usize> {
+        self.payload_size(|t, job| {
+            let q = tile_surface(surface, t)?;
+            job.write(&q.lattice, q.detail.as_deref(), None)
+        })
+    }
+
+    fn plain_size(&self, fit: &Self::Fit, step: f64) -> Result<usize> {
+        self.payload_size(|t, job| job.write_plain(tile_fit(fit, t)?, step))
     }
 
     fn fit_error(&self, fit: &Self::Fit) -> StatsAccumulator {
