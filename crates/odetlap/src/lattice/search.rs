@@ -977,8 +977,14 @@ pub(crate) trait Search: Candidates + Sized {
         // may stop at the first of a pair: the second is then dropped unseen), so the
         // file is the one walking them one by one would give.
         let spacings: Vec<usize> = spacings.into_iter().rev().collect();
-        let tried = |s: usize| -> Result<Tried<Self::Fit>> {
-            let fitted = self.fit(s, None)?;
+        // The walk ranks spacings with quick fits (no refills of the overhang and the
+        // voids); the two best are fitted in full and their candidates found again.
+        let tried = |s: usize, full: bool| -> Result<Tried<Self::Fit>> {
+            let fitted = if full {
+                self.fit(s, None)?
+            } else {
+                self.quick_fit(s)?
+            };
             let mut least = usize::MAX;
             let c = match params.value_step {
                 Some(q) => {
@@ -989,30 +995,52 @@ pub(crate) trait Search: Candidates + Sized {
             Ok((fitted, c, least))
         };
         let mut pairs = spacings.chunks(2);
-        let mut pending: Vec<Result<Tried<Self::Fit>>> = Vec::new();
+        let mut pending: Vec<(usize, Result<Tried<Self::Fit>>)> = Vec::new();
+        // The walk's candidates in its order, and the scores and spacings of the two best.
+        let mut walked: Vec<(usize, Encoded)> = Vec::new();
+        let mut ranked: Vec<(f64, usize)> = Vec::new();
         loop {
             if pending.is_empty() {
                 let Some(pair) = pairs.next() else { break };
-                pending = pair.par_iter().map(|&s| tried(s)).collect();
+                pending = pair.par_iter().map(|&s| (s, tried(s, false))).collect();
                 pending.reverse();
             }
-            let Some(next) = pending.pop() else { break };
-            let (fitted, c, least) = next?;
+            let Some((s, next)) = pending.pop() else { break };
+            let (_, c, least) = next?;
             smallest = smallest.min(least);
-            let Some((c, q)) = c else {
+            let Some((c, _)) = c else {
                 if walk.best.is_some() {
                     break;
                 }
                 continue;
             };
             let sc = score(&c);
-            plain.push((sc, q, fitted));
-            plain.sort_by(|a, b| a.0.total_cmp(&b.0));
-            plain.truncate(2);
-            front.offer(c);
+            ranked.push((sc, s));
+            ranked.sort_by(|a, b| a.0.total_cmp(&b.0));
+            ranked.truncate(2);
+            walked.push((s, c));
             walk.beats(sc);
             if walk.done() {
                 break;
+            }
+        }
+        let full: Vec<(usize, Result<Tried<Self::Fit>>)> = ranked
+            .par_iter()
+            .map(|&(_, s)| (s, tried(s, true)))
+            .collect();
+        let mut full_files = Vec::new();
+        for (s, t) in full {
+            let (fitted, c, _) = t?;
+            if let Some((c, q)) = c {
+                plain.push((score(&c), q, fitted));
+                full_files.push((s, c));
+            }
+        }
+        plain.sort_by(|a, b| a.0.total_cmp(&b.0));
+        for (s, c) in walked {
+            match full_files.iter().position(|f| f.0 == s) {
+                Some(i) => front.offer(full_files.swap_remove(i).1),
+                None => front.offer(c),
             }
         }
         if e.is_none() {
