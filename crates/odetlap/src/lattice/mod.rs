@@ -179,15 +179,33 @@ pub(crate) fn tile_values(tile: &LatticeTile, r: f64, void: Option<&[bool]>) -> 
         }
         return Err(Error::corrupt("a tile of voids holds valid cells"));
     };
-    let solver = LatticeSolver::new(values.shape, r)?;
-    let mut z = surface(&solver, values, rows, cols);
-    if let Some(d) = &tile.detail {
-        let x = crate::codec::detail::decode(d, rows, cols)?;
+    // The three layers decode independently (the correction layer's contexts read the
+    // stored lattice values, not the surface): at once when there are threads to spare,
+    // added in the same order either way.
+    let (z, (x, layer)) = rayon::join(
+        || -> Result<Vec<f64>> {
+            let solver = LatticeSolver::new(values.shape, r)?;
+            Ok(surface(&solver, values, rows, cols))
+        },
+        || {
+            rayon::join(
+                || {
+                    tile.detail
+                        .as_ref()
+                        .map(|d| crate::codec::detail::decode(d, rows, cols))
+                        .transpose()
+                },
+                || tile.layer(void),
+            )
+        },
+    );
+    let mut z = z?;
+    if let Some(x) = x? {
         for (v, x) in z.iter_mut().zip(x) {
             *v += x;
         }
     }
-    if let Some((step, k)) = tile.layer(void)? {
+    if let Some((step, k)) = layer? {
         for (v, &k) in z.iter_mut().zip(&k) {
             *v += step * k as f64;
         }

@@ -1005,7 +1005,9 @@ pub(crate) trait Search: Candidates + Sized {
                 pending = pair.par_iter().map(|&s| (s, tried(s, false))).collect();
                 pending.reverse();
             }
-            let Some((s, next)) = pending.pop() else { break };
+            let Some((s, next)) = pending.pop() else {
+                break;
+            };
             let (_, c, least) = next?;
             smallest = smallest.min(least);
             let Some((c, _)) = c else {
