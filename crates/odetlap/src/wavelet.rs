@@ -18,16 +18,48 @@ const K: f64 = 1.230_174_104_914_001;
 /// Most levels of a transform.
 pub(crate) const MAX_LEVELS: usize = 8;
 
-/// One lifting step over the samples of parity `first` (0 even, 1 odd) of `x`: each adds
-/// `c` times the sum of its two neighbours, mirrored at the ends.
+/// One lifting step over the samples of parity `first` (0 even, 1 odd) of `x` (at least
+/// two long): each adds `c` times the sum of its two neighbours, mirrored at the ends.
 fn lift(x: &mut [f64], first: usize, c: f64) {
     let n = x.len();
     let mut i = first;
-    while i < n {
-        let left = if i > 0 { x[i - 1] } else { x[1] };
-        let right = if i + 1 < n { x[i + 1] } else { x[i - 1] };
-        x[i] += c * (left + right);
+    if i == 0 {
+        x[0] += c * (x[1] + x[1]);
+        i = 2;
+    }
+    while i + 1 < n {
+        x[i] += c * (x[i - 1] + x[i + 1]);
         i += 2;
+    }
+    if i < n {
+        x[i] += c * (x[i - 1] + x[i - 1]);
+    }
+}
+
+/// [`lift`] across whole rows: row `i` of parity `first` (of `rows`, at least two, each
+/// `cols` long and `stride` apart in `x`) adds `c` times the sum of the rows above and
+/// below it, mirrored at the ends: every column lifted as [`lift`] lifts a line.
+fn lift_rows(x: &mut [f64], stride: usize, (rows, cols): (usize, usize), first: usize, c: f64) {
+    for i in (first..rows).step_by(2) {
+        let (l, r) = (
+            if i > 0 { i - 1 } else { 1 },
+            if i + 1 < rows { i + 1 } else { i - 1 },
+        );
+        let (before, after) = x.split_at_mut(i * stride);
+        let (row, after) = after.split_at_mut(cols);
+        // Row `k` past `i` starts `(k − i)·stride − cols` into `after`.
+        let at = |k: usize| -> &[f64] {
+            if k < i {
+                &before[k * stride..k * stride + cols]
+            } else {
+                let o = (k - i) * stride - cols;
+                &after[o..o + cols]
+            }
+        };
+        let (left, right) = (at(l), at(r));
+        for ((v, &a), &b) in row.iter_mut().zip(left).zip(right) {
+            *v += c * (a + b);
+        }
     }
 }
 
@@ -85,39 +117,83 @@ pub(crate) fn sides(n: usize, levels: usize) -> Vec<usize> {
     v
 }
 
-/// Applies `line` to the rows (`rows` x `cols` at the top left of `x`, `stride` cells a
-/// row), then the columns.
+/// The forward transform of every column of the `rows` x `cols` block at the top left of
+/// `x` (`stride` cells a row), in place, a row at a time: the arithmetic of
+/// [`forward_line`] on each column; `tmp` holds `rows·cols`.
+fn forward_columns(x: &mut [f64], stride: usize, (rows, cols): (usize, usize), tmp: &mut [f64]) {
+    if rows < 2 {
+        return;
+    }
+    for (first, c) in [(1, ALPHA), (0, BETA), (1, GAMMA), (0, DELTA)] {
+        lift_rows(x, stride, (rows, cols), first, c);
+    }
+    let low = rows.div_ceil(2);
+    for j in 0..rows {
+        let (to, src) = (
+            if j % 2 == 0 { j / 2 } else { low + j / 2 },
+            &x[j * stride..j * stride + cols],
+        );
+        let out = &mut tmp[to * cols..(to + 1) * cols];
+        if j % 2 == 0 {
+            out.iter_mut().zip(src).for_each(|(o, &v)| *o = v / K);
+        } else {
+            out.iter_mut().zip(src).for_each(|(o, &v)| *o = v * K);
+        }
+    }
+    for j in 0..rows {
+        x[j * stride..j * stride + cols].copy_from_slice(&tmp[j * cols..(j + 1) * cols]);
+    }
+}
+
+/// The inverse of [`forward_columns`].
+fn inverse_columns(x: &mut [f64], stride: usize, (rows, cols): (usize, usize), tmp: &mut [f64]) {
+    if rows < 2 {
+        return;
+    }
+    let low = rows.div_ceil(2);
+    for j in 0..rows {
+        let from = if j % 2 == 0 { j / 2 } else { low + j / 2 };
+        let src = &x[from * stride..from * stride + cols];
+        let out = &mut tmp[j * cols..(j + 1) * cols];
+        if j % 2 == 0 {
+            out.iter_mut().zip(src).for_each(|(o, &v)| *o = v * K);
+        } else {
+            out.iter_mut().zip(src).for_each(|(o, &v)| *o = v / K);
+        }
+    }
+    for j in 0..rows {
+        x[j * stride..j * stride + cols].copy_from_slice(&tmp[j * cols..(j + 1) * cols]);
+    }
+    for (first, c) in [(0, -DELTA), (1, -GAMMA), (0, -BETA), (1, -ALPHA)] {
+        lift_rows(x, stride, (rows, cols), first, c);
+    }
+}
+
+/// A transform of the columns of a block ([`forward_columns`], [`inverse_columns`]).
+type ColumnPass = fn(&mut [f64], usize, (usize, usize), &mut [f64]);
+
+/// One level: `line` on the rows (`rows` x `cols` at the top left of `x`, `stride` cells
+/// a row) and `columns` on the columns, the columns first when `columns_first`.
 fn rows_then_columns(
     x: &mut [f64],
     stride: usize,
     (rows, cols): (usize, usize),
     line: fn(&mut [f64], &mut [f64]),
+    columns: ColumnPass,
     columns_first: bool,
 ) {
-    let mut buf = vec![0.0; rows.max(cols)];
-    let mut tmp = vec![0.0; rows.max(cols)];
+    let mut tmp = vec![0.0; rows * cols];
     let do_rows = |x: &mut [f64], tmp: &mut [f64]| {
         for r in 0..rows {
             line(&mut x[r * stride..r * stride + cols], tmp);
         }
     };
-    let mut do_cols = |x: &mut [f64], tmp: &mut [f64]| {
-        for c in 0..cols {
-            for r in 0..rows {
-                buf[r] = x[r * stride + c];
-            }
-            line(&mut buf[..rows], tmp);
-            for r in 0..rows {
-                x[r * stride + c] = buf[r];
-            }
-        }
-    };
     if columns_first {
-        do_cols(x, &mut tmp);
+        columns(x, stride, (rows, cols), &mut tmp);
         do_rows(x, &mut tmp);
     } else {
         do_rows(x, &mut tmp);
-        do_cols(x, &mut tmp);
+        columns(x, stride, (rows, cols), &mut tmp);
     }
 }
 
@@ -126,7 +202,14 @@ pub(crate) fn forward(x: &mut [f64], rows: usize, cols: usize, levels: usize) {
     debug_assert_eq!(x.len(), rows * cols);
     let (rs, cs) = (sides(rows, levels), sides(cols, levels));
     for l in 0..levels {
-        rows_then_columns(x, cols, (rs[l], cs[l]), forward_line, false);
+        rows_then_columns(
+            x,
+            cols,
+            (rs[l], cs[l]),
+            forward_line,
+            forward_columns,
+            false,
+        );
     }
 }
 
@@ -135,7 +218,7 @@ pub(crate) fn inverse(x: &mut [f64], rows: usize, cols: usize, levels: usize) {
     debug_assert_eq!(x.len(), rows * cols);
     let (rs, cs) = (sides(rows, levels), sides(cols, levels));
     for l in (0..levels).rev() {
-        rows_then_columns(x, cols, (rs[l], cs[l]), inverse_line, true);
+        rows_then_columns(x, cols, (rs[l], cs[l]), inverse_line, inverse_columns, true);
     }
 }
 
@@ -179,6 +262,113 @@ pub(crate) const HIGH: [f64; MAX_LEVELS] = [
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The transform as first written: a branch at each end of every lift, each column
+    /// copied out, transformed as a line and copied back.
+    fn reference(x: &mut [f64], rows: usize, cols: usize, levels: usize, inverse: bool) {
+        fn lift(x: &mut [f64], first: usize, c: f64) {
+            let n = x.len();
+            let mut i = first;
+            while i < n {
+                let left = if i > 0 { x[i - 1] } else { x[1] };
+                let right = if i + 1 < n { x[i + 1] } else { x[i - 1] };
+                x[i] += c * (left + right);
+                i += 2;
+            }
+        }
+        fn line(x: &mut [f64], inverse: bool) {
+            let n = x.len();
+            if n < 2 {
+                return;
+            }
+            let low = n.div_ceil(2);
+            let mut t = vec![0.0; n];
+            if inverse {
+                for (j, t) in t.iter_mut().enumerate() {
+                    *t = if j % 2 == 0 {
+                        x[j / 2] * K
+                    } else {
+                        x[low + j / 2] / K
+                    };
+                }
+                x.copy_from_slice(&t);
+                for (f, c) in [(0, -DELTA), (1, -GAMMA), (0, -BETA), (1, -ALPHA)] {
+                    lift(x, f, c);
+                }
+            } else {
+                for (f, c) in [(1, ALPHA), (0, BETA), (1, GAMMA), (0, DELTA)] {
+                    lift(x, f, c);
+                }
+                for (j, v) in x.iter().enumerate() {
+                    t[if j % 2 == 0 { j / 2 } else { low + j / 2 }] =
+                        if j % 2 == 0 { v / K } else { v * K };
+                }
+                x.copy_from_slice(&t);
+            }
+        }
+        let (rs, cs) = (sides(rows, levels), sides(cols, levels));
+        let order: Vec<usize> = if inverse {
+            (0..levels).rev().collect()
+        } else {
+            (0..levels).collect()
+        };
+        for l in order {
+            let (r, c) = (rs[l], cs[l]);
+            let rows_pass = |x: &mut [f64]| {
+                for i in 0..r {
+                    line(&mut x[i * cols..i * cols + c], inverse);
+                }
+            };
+            let cols_pass = |x: &mut [f64]| {
+                for j in 0..c {
+                    let mut b: Vec<f64> = (0..r).map(|i| x[i * cols + j]).collect();
+                    line(&mut b, inverse);
+                    for (i, v) in b.into_iter().enumerate() {
+                        x[i * cols + j] = v;
+                    }
+                }
+            };
+            if inverse {
+                cols_pass(x);
+                rows_pass(x);
+            } else {
+                rows_pass(x);
+                cols_pass(x);
+            }
+        }
+    }
+
+    #[test]
+    fn the_transform_is_the_reference_bit_for_bit() {
+        for (rows, cols) in [
+            (1, 1),
+            (1, 7),
+            (2, 2),
+            (2, 9),
+            (3, 5),
+            (17, 16),
+            (33, 40),
+            (64, 9),
+            (101, 77),
+        ] {
+            let g: Vec<f64> = (0..rows * cols)
+                .map(|i| ((i * 7919) % 101) as f64 - 50.0 + (i as f64 * 0.37).sin() * 20.0)
+                .collect();
+            for levels in 0..=levels_for(rows, cols).max(2.min(rows.min(cols) / 2)) {
+                for inv in [false, true] {
+                    let (mut a, mut b) = (g.clone(), g.clone());
+                    reference(&mut a, rows, cols, levels, inv);
+                    if inv {
+                        inverse(&mut b, rows, cols, levels);
+                    } else {
+                        forward(&mut b, rows, cols, levels);
+                    }
+                    let same = a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits());
+                    assert!(same, "{rows}x{cols}, {levels} levels, inverse {inv}");
+                }
+            }
+        }
+    }
 
     #[test]
     fn the_transform_inverts_on_every_shape() {
