@@ -7,7 +7,7 @@
 //! kind of decision), and brought back (`squash`): the mix is as sharp as the sharpest
 //! context where it knows, without the dilution of one model per combination of contexts.
 
-use super::entropy::{code_int, Decoder, Encoder, IntModel, Slot};
+use super::entropy::{code_int, BitModel, Decoder, Encoder, IntModel, Slot};
 use crate::error::Result;
 
 /// `4096 / (1 + e^(−x))` at `x = (i − 16) / 2`, `i = 0..=32`, rounded.
@@ -84,37 +84,37 @@ impl Mixer {
         }
     }
 
-    /// The mixed probability of a 1 (units of 2⁻¹⁶) for `slot` from the inputs'
-    /// models, with their stretched probabilities in `st`.
-    fn predict(&self, slot: Slot, models: &mut [&mut IntModel], st: &mut [i32]) -> (u32, i32) {
-        let set = set_of(slot) * self.n;
-        let mut dot = 0i64;
-        for (i, m) in models.iter_mut().enumerate() {
-            let p = (m.slot(slot).p1() >> 4).min(4095) as usize;
-            st[i] = self.stretch[p] as i32;
-            dot += st[i] as i64 * self.weights[set + i] as i64;
-        }
-        let p12 = squash((dot >> 16).clamp(-2047, 2047) as i32);
-        ((p12 as u32) << 4, p12)
-    }
-
-    /// Adapts the weights and the inputs' models to the coded `bit`.
-    fn update(
+    /// Codes one decision of kind `slot`: `code(p)` codes (or decodes) it at the mixed
+    /// probability `p` of a 1 (units of 2⁻¹⁶) from the inputs' models; then the weights
+    /// and the models adapt to it.
+    fn bit(
         &mut self,
         slot: Slot,
         models: &mut [&mut IntModel],
-        st: &[i32],
-        p12: i32,
-        bit: bool,
-    ) {
+        code: impl FnOnce(u32) -> Result<bool>,
+    ) -> Result<bool> {
         let set = set_of(slot) * self.n;
+        let mut inputs: [Option<&mut BitModel>; MAX_INPUTS] = Default::default();
+        let mut st = [0i32; MAX_INPUTS];
+        let mut dot = 0i64;
+        for (i, (m, input)) in models.iter_mut().zip(&mut inputs).enumerate() {
+            let b = m.slot(slot);
+            let p = (b.p1() >> 4).min(4095) as usize;
+            st[i] = self.stretch[p] as i32;
+            dot += st[i] as i64 * self.weights[set + i] as i64;
+            *input = Some(b);
+        }
+        let p12 = squash((dot >> 16).clamp(-2047, 2047) as i32);
+        let bit = code((p12 as u32) << 4)?;
         let err = ((bit as i64) << 12) - p12 as i64;
-        for (i, m) in models.iter_mut().enumerate() {
+        for (i, input) in inputs.iter_mut().enumerate() {
+            let Some(b) = input else { break };
             let w = &mut self.weights[set + i];
             *w =
                 (*w as i64 + ((st[i] as i64 * err * RATE) >> 16)).clamp(-(1 << 22), 1 << 22) as i32;
-            m.slot(slot).update(bit);
+            b.update(bit);
         }
+        Ok(bit)
     }
 }
 
@@ -125,17 +125,16 @@ pub(crate) fn encode_int(
     models: &mut [&mut IntModel],
     v: i64,
 ) {
-    let mut st = [0i32; MAX_INPUTS];
     let _ = code_int(Some(v), &mut |slot, b| {
         let b = b.expect("the encoder knows its bits");
         if slot == Slot::Raw {
             enc.bit_at(1 << 15, b);
             return Ok(b);
         }
-        let (p, p12) = mixer.predict(slot, models, &mut st);
-        enc.bit_at(p, b);
-        mixer.update(slot, models, &st, p12, b);
-        Ok(b)
+        mixer.bit(slot, models, |p| {
+            enc.bit_at(p, b);
+            Ok(b)
+        })
     });
 }
 
@@ -145,15 +144,11 @@ pub(crate) fn decode_int(
     mixer: &mut Mixer,
     models: &mut [&mut IntModel],
 ) -> Result<i64> {
-    let mut st = [0i32; MAX_INPUTS];
     code_int(None, &mut |slot, _| {
         if slot == Slot::Raw {
             return dec.bit_at(1 << 15);
         }
-        let (p, p12) = mixer.predict(slot, models, &mut st);
-        let b = dec.bit_at(p)?;
-        mixer.update(slot, models, &st, p12, b);
-        Ok(b)
+        mixer.bit(slot, models, |p| dec.bit_at(p))
     })
 }
 
