@@ -130,11 +130,12 @@ fn lattice_stats(
     let cols = parts.header.cols;
     let (mut rows, mut tiles) = (StatsAccumulator::default(), StatsAccumulator::default());
     for band in tile_bands(lattice) {
+        let split = band.len() < rayon::current_num_threads();
         let written: Vec<Vec<f64>> = band
             .par_iter()
             .map(|t| {
                 let void = parts.mask.as_ref().map(|m| t.rect.cut(m, cols));
-                let z = tile_values(t, parts.header.r, void.as_deref())?;
+                let z = tile_values(t, parts.header.r, void.as_deref(), split)?;
                 Ok(z.iter()
                     .enumerate()
                     .map(|(i, &z)| {
@@ -192,11 +193,12 @@ fn lattice_window(
     let mut out = vec![0.0; win.rows() * win.cols()];
     let mut done = 0;
     for band in bands {
+        let split = band.len() < rayon::current_num_threads();
         let solved: Vec<Vec<f64>> = band
             .par_iter()
             .map(|t| {
                 let void = parts.mask.as_ref().map(|m| t.rect.cut(m, cols));
-                tile_values(t, parts.header.r, void.as_deref())
+                tile_values(t, parts.header.r, void.as_deref(), split)
             })
             .collect::<Result<_>>()?;
         for (t, z) in band.iter().zip(solved) {

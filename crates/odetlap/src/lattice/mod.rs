@@ -171,7 +171,14 @@ pub(crate) fn surface(
 
 /// The decoded values of `tile`'s cells (row-major): its lattice's surface plus its
 /// detail layer and its correction layer, NaN everywhere for a tile of voids; `void` is the tile's mask.
-pub(crate) fn tile_values(tile: &LatticeTile, r: f64, void: Option<&[bool]>) -> Result<Vec<f64>> {
+/// With `split` the three layers are decoded at once (for a tile that has the threads to
+/// itself; the values do not depend on it).
+pub(crate) fn tile_values(
+    tile: &LatticeTile,
+    r: f64,
+    void: Option<&[bool]>,
+    split: bool,
+) -> Result<Vec<f64>> {
     let (rows, cols) = (tile.rect.rows(), tile.rect.cols());
     let Some(values) = &tile.values else {
         if void.is_some_and(|m| m.iter().all(|&v| v)) {
@@ -180,25 +187,24 @@ pub(crate) fn tile_values(tile: &LatticeTile, r: f64, void: Option<&[bool]>) -> 
         return Err(Error::corrupt("a tile of voids holds valid cells"));
     };
     // The three layers decode independently (the correction layer's contexts read the
-    // stored lattice values, not the surface): at once when there are threads to spare,
-    // added in the same order either way.
-    let (z, (x, layer)) = rayon::join(
-        || -> Result<Vec<f64>> {
-            let solver = LatticeSolver::new(values.shape, r)?;
-            Ok(surface(&solver, values, rows, cols))
-        },
-        || {
-            rayon::join(
-                || {
-                    tile.detail
-                        .as_ref()
-                        .map(|d| crate::codec::detail::decode(d, rows, cols))
-                        .transpose()
-                },
-                || tile.layer(void),
-            )
-        },
-    );
+    // stored lattice values, not the surface): at once when asked, added in the same
+    // order either way. (Tiles decoded side by side are faster each on one thread:
+    // `N44W072.hgt` in 4 tiles 0.080 s on 2 threads, 0.089-0.100 s split.)
+    let lattice = || -> Result<Vec<f64>> {
+        let solver = LatticeSolver::new(values.shape, r)?;
+        Ok(surface(&solver, values, rows, cols))
+    };
+    let detail = || {
+        tile.detail
+            .as_ref()
+            .map(|d| crate::codec::detail::decode(d, rows, cols))
+            .transpose()
+    };
+    let (z, (x, layer)) = if split {
+        rayon::join(lattice, || rayon::join(detail, || tile.layer(void)))
+    } else {
+        (lattice(), (detail(), tile.layer(void)))
+    };
     let mut z = z?;
     if let Some(x) = x? {
         for (v, x) in z.iter_mut().zip(x) {
