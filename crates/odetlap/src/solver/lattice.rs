@@ -32,6 +32,7 @@ use super::dct::Lines;
 use super::spectral::transpose;
 use crate::error::{Error, Result};
 use rustfft::FftPlanner;
+use std::sync::OnceLock;
 
 /// A lattice of `mr` x `mc` nodes with odd spacings `sr` x `sc` (see the module docs).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -123,6 +124,24 @@ impl Dct2d {
     }
 }
 
+/// `2 − 2·cos(πk/n)` for every frequency `k` of `n` samples: the free-border Laplacian's
+/// eigenvalues along one axis.
+fn mu_table(n: usize) -> Vec<f64> {
+    let pi = std::f64::consts::PI;
+    (0..n)
+        .map(|k| 2.0 - 2.0 * (pi * k as f64 / n as f64).cos())
+        .collect()
+}
+
+/// `‖cos‖²` along one axis of `n` samples: `n` for frequency 0, `n/2` otherwise.
+fn norm(k: usize, n: usize) -> f64 {
+    if k == 0 {
+        n as f64
+    } else {
+        n as f64 / 2.0
+    }
+}
+
 /// The solver of one [`LatticeShape`] and `R`: transforms and spectral tables.
 pub struct LatticeSolver {
     shape: LatticeShape,
@@ -139,9 +158,12 @@ pub struct LatticeSolver {
     /// lattice DCT-II of `h − c` to the grid coefficients of `Pᵀ·w/R²` (0 for the
     /// constant).
     decode: Vec<f64>,
+    /// Per lattice coefficient (transposed layout): `κ` (0 for the constant).
+    kappa: Vec<f64>,
     /// Per lattice coefficient (transposed layout): the DCT-III input factor of the fit
-    /// from the folded grid coefficients, `R²·κ/ν` scaled (0 for the constant).
-    fit: Vec<f64>,
+    /// from the folded grid coefficients, `R²·κ/ν` scaled (0 for the constant), made on
+    /// the first fit.
+    fit: OnceLock<Vec<f64>>,
 }
 
 impl std::fmt::Debug for LatticeSolver {
@@ -174,18 +196,12 @@ impl LatticeSolver {
             return Err(Error::config("the lattice's grid has fewer than 2 cells"));
         }
         let r2 = r * r;
-        let pi = std::f64::consts::PI;
-        let mu = |k: usize, n: usize| 2.0 - 2.0 * (pi * k as f64 / n as f64).cos();
-        let mu_r: Vec<f64> = (0..nr).map(|k| mu(k, nr)).collect();
-        let mu_c: Vec<f64> = (0..nc).map(|l| mu(l, nc)).collect();
-        // ‖cos‖² along one axis of n samples: n for frequency 0, n/2 otherwise.
-        let norm = |k: usize, n: usize| if k == 0 { n as f64 } else { n as f64 / 2.0 };
+        let (mu_r, mu_c) = (mu_table(nr), mu_table(nc));
         let fold_r: Vec<(usize, f64)> = (0..nr).map(|k| signed_fold(k, mr)).collect();
         let fold_c: Vec<(usize, f64)> = (0..nc).map(|l| signed_fold(l, mc)).collect();
         let mut g_weight = vec![0.0; nr * nc];
-        // Σ 1/(‖φ‖²λ²) and Σ 1/(‖φ‖²λ⁴) over the frequencies folding onto (q, p).
+        // Σ 1/(‖φ‖²λ²) over the frequencies folding onto (q, p).
         let mut f1 = vec![0.0; mr * mc];
-        let mut f2 = vec![0.0; mr * mc];
         for l in 0..nc {
             for k in 0..nr {
                 if k == 0 && l == 0 {
@@ -199,30 +215,20 @@ impl LatticeSolver {
                 let ((q, a), (p, b)) = (fold_r[k], fold_c[l]);
                 if a != 0.0 && b != 0.0 {
                     f1[p * mr + q] += t;
-                    f2[p * mr + q] += t / (lam * lam);
                 }
             }
         }
         let mut decode = vec![0.0; mr * mc];
-        let mut fit = vec![0.0; mr * mc];
-        // The fit's diagonal operator acts on the lattice DCT-II of the samples, which is
-        // the folded coefficients times ‖φ_q‖²‖φ_p‖² = psi; the DCT-III then inverts with
-        // (2/mr)·(2/mc) (its halved frequency-0 terms included).
-        let scale = 4.0 / (mr * mc) as f64;
+        let mut kappa = vec![0.0; mr * mc];
         for p in 0..mc {
             for q in 0..mr {
                 if p == 0 && q == 0 {
                     continue;
                 }
                 let psi = norm(q, mr) * norm(p, mc);
-                let kappa = 1.0 + f1[p * mr + q] * psi / r2;
-                let nu = f2[p * mr + q] * psi;
-                decode[p * mr + q] = 1.0 / (kappa * r2);
-                fit[p * mr + q] = if nu > 0.0 {
-                    scale * psi * r2 * kappa / nu
-                } else {
-                    0.0
-                };
+                let k = 1.0 + f1[p * mr + q] * psi / r2;
+                kappa[p * mr + q] = k;
+                decode[p * mr + q] = 1.0 / (k * r2);
             }
         }
         let mut planner = FftPlanner::new();
@@ -235,7 +241,53 @@ impl LatticeSolver {
             fold_r,
             fold_c,
             decode,
-            fit,
+            kappa,
+            fit: OnceLock::new(),
+        })
+    }
+
+    /// The fit's table ([`Self::fit`]'s field), made on first use: decoders never need it.
+    fn fit_table(&self) -> &[f64] {
+        self.fit.get_or_init(|| {
+            let s = self.shape;
+            let (nr, nc, mr, mc) = (s.rows(), s.cols(), s.mr, s.mc);
+            let r2 = self.r * self.r;
+            let (mu_r, mu_c) = (mu_table(nr), mu_table(nc));
+            // Σ 1/(‖φ‖²λ⁴) over the frequencies folding onto (q, p).
+            let mut f2 = vec![0.0; mr * mc];
+            for (l, &ml) in mu_c.iter().enumerate() {
+                for (k, &mk) in mu_r.iter().enumerate() {
+                    if k == 0 && l == 0 {
+                        continue;
+                    }
+                    let lam = mk + ml;
+                    let t = 1.0 / (norm(k, nr) * norm(l, nc) * lam * lam);
+                    let ((q, a), (p, b)) = (self.fold_r[k], self.fold_c[l]);
+                    if a != 0.0 && b != 0.0 {
+                        f2[p * mr + q] += t / (lam * lam);
+                    }
+                }
+            }
+            // The fit's diagonal operator acts on the lattice DCT-II of the samples, which
+            // is the folded coefficients times ‖φ_q‖²‖φ_p‖² = psi; the DCT-III then
+            // inverts with (2/mr)·(2/mc) (its halved frequency-0 terms included).
+            let scale = 4.0 / (mr * mc) as f64;
+            let mut fit = vec![0.0; mr * mc];
+            for p in 0..mc {
+                for q in 0..mr {
+                    if p == 0 && q == 0 {
+                        continue;
+                    }
+                    let psi = norm(q, mr) * norm(p, mc);
+                    let nu = f2[p * mr + q] * psi;
+                    fit[p * mr + q] = if nu > 0.0 {
+                        scale * psi * r2 * self.kappa[p * mr + q] / nu
+                    } else {
+                        0.0
+                    };
+                }
+            }
+            fit
         })
     }
 
@@ -322,7 +374,10 @@ impl LatticeSolver {
             }
         }
         drop(coef);
-        folded.iter_mut().zip(&self.fit).for_each(|(x, f)| *x *= f);
+        folded
+            .iter_mut()
+            .zip(self.fit_table())
+            .for_each(|(x, f)| *x *= f);
         let mut v = vec![0.0; s.nodes()];
         self.lattice.inverse(&mut folded, &mut v);
         v.iter_mut().for_each(|x| *x += mean);
