@@ -142,6 +142,46 @@ fn norm(k: usize, n: usize) -> f64 {
     }
 }
 
+/// Per grid frequency along one axis: the lattice frequency it folds onto and the sign.
+type Folds<'a> = &'a [(usize, f64)];
+
+/// Visits every frequency `(k, l)` of an `nr` x `nc` grid but `(0, 0)`, column frequency
+/// outermost: `visit((k, l), t, λ, folded)` with `λ` the Laplacian's eigenvalue,
+/// `t = 1/(‖φ‖²λ²)` and `folded` the index `p·mr + q` of the lattice frequency it folds
+/// onto (`None` where it vanishes there).
+fn each_grid_frequency(
+    (nr, nc): (usize, usize),
+    (fold_r, fold_c): (Folds<'_>, Folds<'_>),
+    mr: usize,
+    mut visit: impl FnMut((usize, usize), f64, f64, Option<usize>),
+) {
+    let (mu_r, mu_c) = (mu_table(nr), mu_table(nc));
+    for (l, &ml) in mu_c.iter().enumerate() {
+        for (k, &mk) in mu_r.iter().enumerate() {
+            if k == 0 && l == 0 {
+                continue;
+            }
+            let lam = mk + ml;
+            let t = 1.0 / (norm(k, nr) * norm(l, nc) * lam * lam);
+            let ((q, a), (p, b)) = (fold_r[k], fold_c[l]);
+            visit((k, l), t, lam, (a != 0.0 && b != 0.0).then_some(p * mr + q));
+        }
+    }
+}
+
+/// Visits every frequency of an `mr` x `mc` lattice but `(0, 0)`: `visit(p·mr + q, ψ)`
+/// with `ψ = ‖φ_q‖²‖φ_p‖²`.
+fn each_lattice_frequency(mr: usize, mc: usize, mut visit: impl FnMut(usize, f64)) {
+    for p in 0..mc {
+        for q in 0..mr {
+            if p == 0 && q == 0 {
+                continue;
+            }
+            visit(p * mr + q, norm(q, mr) * norm(p, mc));
+        }
+    }
+}
+
 /// The solver of one [`LatticeShape`] and `R`: transforms and spectral tables.
 pub struct LatticeSolver {
     shape: LatticeShape,
@@ -196,41 +236,26 @@ impl LatticeSolver {
             return Err(Error::config("the lattice's grid has fewer than 2 cells"));
         }
         let r2 = r * r;
-        let (mu_r, mu_c) = (mu_table(nr), mu_table(nc));
         let fold_r: Vec<(usize, f64)> = (0..nr).map(|k| signed_fold(k, mr)).collect();
         let fold_c: Vec<(usize, f64)> = (0..nc).map(|l| signed_fold(l, mc)).collect();
         let mut g_weight = vec![0.0; nr * nc];
         // Σ 1/(‖φ‖²λ²) over the frequencies folding onto (q, p).
         let mut f1 = vec![0.0; mr * mc];
-        for l in 0..nc {
-            for k in 0..nr {
-                if k == 0 && l == 0 {
-                    continue;
-                }
-                let lam = mu_r[k] + mu_c[l];
-                let t = 1.0 / (norm(k, nr) * norm(l, nc) * lam * lam);
-                // rustdct's DCT-III halves the frequency-0 terms; double them back.
-                let half = (if k == 0 { 2.0 } else { 1.0 }) * (if l == 0 { 2.0 } else { 1.0 });
-                g_weight[l * nr + k] = t * half;
-                let ((q, a), (p, b)) = (fold_r[k], fold_c[l]);
-                if a != 0.0 && b != 0.0 {
-                    f1[p * mr + q] += t;
-                }
+        each_grid_frequency((nr, nc), (&fold_r, &fold_c), mr, |(k, l), t, _, folded| {
+            // rustdct's DCT-III halves the frequency-0 terms; double them back.
+            let half = (if k == 0 { 2.0 } else { 1.0 }) * (if l == 0 { 2.0 } else { 1.0 });
+            g_weight[l * nr + k] = t * half;
+            if let Some(i) = folded {
+                f1[i] += t;
             }
-        }
+        });
         let mut decode = vec![0.0; mr * mc];
         let mut kappa = vec![0.0; mr * mc];
-        for p in 0..mc {
-            for q in 0..mr {
-                if p == 0 && q == 0 {
-                    continue;
-                }
-                let psi = norm(q, mr) * norm(p, mc);
-                let k = 1.0 + f1[p * mr + q] * psi / r2;
-                kappa[p * mr + q] = k;
-                decode[p * mr + q] = 1.0 / (k * r2);
-            }
-        }
+        each_lattice_frequency(mr, mc, |i, psi| {
+            let k = 1.0 + f1[i] * psi / r2;
+            kappa[i] = k;
+            decode[i] = 1.0 / (k * r2);
+        });
         let mut planner = FftPlanner::new();
         Ok(Self {
             shape,
@@ -252,41 +277,31 @@ impl LatticeSolver {
             let s = self.shape;
             let (nr, nc, mr, mc) = (s.rows(), s.cols(), s.mr, s.mc);
             let r2 = self.r * self.r;
-            let (mu_r, mu_c) = (mu_table(nr), mu_table(nc));
             // Σ 1/(‖φ‖²λ⁴) over the frequencies folding onto (q, p).
             let mut f2 = vec![0.0; mr * mc];
-            for (l, &ml) in mu_c.iter().enumerate() {
-                for (k, &mk) in mu_r.iter().enumerate() {
-                    if k == 0 && l == 0 {
-                        continue;
+            each_grid_frequency(
+                (nr, nc),
+                (&self.fold_r, &self.fold_c),
+                mr,
+                |_, t, lam, folded| {
+                    if let Some(i) = folded {
+                        f2[i] += t / (lam * lam);
                     }
-                    let lam = mk + ml;
-                    let t = 1.0 / (norm(k, nr) * norm(l, nc) * lam * lam);
-                    let ((q, a), (p, b)) = (self.fold_r[k], self.fold_c[l]);
-                    if a != 0.0 && b != 0.0 {
-                        f2[p * mr + q] += t / (lam * lam);
-                    }
-                }
-            }
+                },
+            );
             // The fit's diagonal operator acts on the lattice DCT-II of the samples, which
             // is the folded coefficients times ‖φ_q‖²‖φ_p‖² = psi; the DCT-III then
             // inverts with (2/mr)·(2/mc) (its halved frequency-0 terms included).
             let scale = 4.0 / (mr * mc) as f64;
             let mut fit = vec![0.0; mr * mc];
-            for p in 0..mc {
-                for q in 0..mr {
-                    if p == 0 && q == 0 {
-                        continue;
-                    }
-                    let psi = norm(q, mr) * norm(p, mc);
-                    let nu = f2[p * mr + q] * psi;
-                    fit[p * mr + q] = if nu > 0.0 {
-                        scale * psi * r2 * self.kappa[p * mr + q] / nu
-                    } else {
-                        0.0
-                    };
-                }
-            }
+            each_lattice_frequency(mr, mc, |i, psi| {
+                let nu = f2[i] * psi;
+                fit[i] = if nu > 0.0 {
+                    scale * psi * r2 * self.kappa[i] / nu
+                } else {
+                    0.0
+                };
+            });
             fit
         })
     }
