@@ -34,8 +34,28 @@ const CLASSES: usize = 8;
 /// Band classes of detail coefficients: (`HL`/`LH` or `HH`) x (level 1, 2, 3 and up).
 const BAND_CLASSES: usize = 6;
 
+/// The largest sums of each class but the last.
+const CLASS_UPPER: [u64; CLASSES - 1] = [0, 2, 4, 7, 11, 19, 39];
+
+/// The class of each sum up to the last bound (the buckets of [`CLASS_UPPER`]).
+const CLASS_OF: [u8; 40] = {
+    let mut t = [0u8; 40];
+    let mut m = 0;
+    while m < 40 {
+        let mut k = 0;
+        while k < CLASS_UPPER.len() && m as u64 > CLASS_UPPER[k] {
+            k += 1;
+        }
+        t[m] = k as u8;
+        m += 1;
+    }
+    t
+};
+
 fn class(m: u64) -> usize {
-    super::entropy::bucket(m, &[0, 2, 4, 7, 11, 19, 39])
+    CLASS_OF
+        .get(m as usize)
+        .map_or(CLASSES - 1, |&k| usize::from(k))
 }
 
 /// One band: level (1-based; the `LL` band has its level `L`), whether it is `LL`,
@@ -124,6 +144,44 @@ fn walk(
     for (bi, b) in all.iter().enumerate() {
         // The parent band: same orientation, one level up (none at the top).
         let parent = (!b.ll && b.level < levels).then(|| all[bi - 3]);
+        if !b.ll {
+            let bc = if b.hh { 3 } else { 0 } + (b.level - 1).min(2);
+            let models = &mut m.detail[bc * CLASSES..(bc + 1) * CLASSES];
+            for i in 0..b.h {
+                let row = (b.r0 + i) * cols + b.c0;
+                // The parent's row (its last past its end) and its last column.
+                let up = parent.map(|p| ((p.r0 + (i / 2).min(p.h - 1)) * cols + p.c0, p.w - 1));
+                for j in 0..b.w {
+                    let k = row + j;
+                    let w = if j > 0 { q[k - 1].unsigned_abs() } else { 0 };
+                    let (n, nw, ne) = if i > 0 {
+                        let u = k - cols;
+                        (
+                            q[u].unsigned_abs(),
+                            if j > 0 { q[u - 1].unsigned_abs() } else { 0 },
+                            if j + 1 < b.w {
+                                q[u + 1].unsigned_abs()
+                            } else {
+                                0
+                            },
+                        )
+                    } else {
+                        (0, 0, 0)
+                    };
+                    let p = up.map_or(0, |(start, last)| {
+                        q[start + (j / 2).min(last)].unsigned_abs()
+                    });
+                    let s = 2 * (w + n) + nw + ne + 2 * p;
+                    let v = code(&mut models[class(s)], 0, k)?;
+                    if v.unsigned_abs() > MAX_MAGNITUDE {
+                        return Err(Error::corrupt(format!("detail layer: coefficient {v}")));
+                    }
+                    q[k] = v;
+                }
+            }
+            continue;
+        }
+        // The `LL` band: each value against the median predictor.
         for i in 0..b.h {
             for j in 0..b.w {
                 let (r, c) = (b.r0 + i, b.c0 + j);
@@ -131,25 +189,14 @@ fn walk(
                 let n = (i > 0).then(|| at(q, r - 1, c));
                 let nw = (i > 0 && j > 0).then(|| at(q, r - 1, c - 1));
                 let ne = (i > 0 && j + 1 < b.w).then(|| at(q, r - 1, c + 1));
-                let v = if b.ll {
-                    let (pw, pn, pnw) = (
-                        w.or(n).unwrap_or(0),
-                        n.or(w).unwrap_or(0),
-                        nw.or(n).or(w).unwrap_or(0),
-                    );
-                    let pred = median(pw, pn, pw + pn - pnw);
-                    let g = pw.abs_diff(pnw) + pn.abs_diff(pnw) + ne.map_or(0, |e| pn.abs_diff(e));
-                    code(&mut m.ll[class(g)], pred, r * cols + c)?
-                } else {
-                    let p = parent.map_or(0, |p| {
-                        let (pi, pj) = ((i / 2).min(p.h - 1), (j / 2).min(p.w - 1));
-                        at(q, p.r0 + pi, p.c0 + pj).unsigned_abs()
-                    });
-                    let mag = |x: Option<i64>| x.map_or(0, i64::unsigned_abs);
-                    let s = 2 * (mag(w) + mag(n)) + mag(nw) + mag(ne) + 2 * p;
-                    let bc = if b.hh { 3 } else { 0 } + (b.level - 1).min(2);
-                    code(&mut m.detail[bc * CLASSES + class(s)], 0, r * cols + c)?
-                };
+                let (pw, pn, pnw) = (
+                    w.or(n).unwrap_or(0),
+                    n.or(w).unwrap_or(0),
+                    nw.or(n).or(w).unwrap_or(0),
+                );
+                let pred = median(pw, pn, pw + pn - pnw);
+                let g = pw.abs_diff(pnw) + pn.abs_diff(pnw) + ne.map_or(0, |e| pn.abs_diff(e));
+                let v = code(&mut m.ll[class(g)], pred, r * cols + c)?;
                 if v.unsigned_abs() > MAX_MAGNITUDE {
                     return Err(Error::corrupt(format!("detail layer: coefficient {v}")));
                 }
@@ -313,6 +360,17 @@ mod tests {
         (0..rows * cols)
             .map(|i| g.values()[i] - smooth.values()[i] + ((i * 7919) % 13) as f64 - 6.0)
             .collect()
+    }
+
+    #[test]
+    fn the_class_table_is_the_buckets() {
+        for m in 0..200u64 {
+            assert_eq!(
+                class(m),
+                crate::codec::entropy::bucket(m, &CLASS_UPPER),
+                "{m}"
+            );
+        }
     }
 
     #[test]
