@@ -856,15 +856,34 @@ pub(crate) trait Search: Candidates + Sized {
         self.best_step_from(fitted, e, e).map(|b| b.1)
     }
 
+    /// The candidate of `surface` within `e`, coded, and recorded in `guide` at `x`.
+    fn coded(&self, guide: &mut Guide, x: f64, surface: &Self::Surface, e: f64) -> Result<Encoded> {
+        let c = self.encode_surface(surface, Some(e))?;
+        if let Some(bits) = self.layer_bits(&self.rate(surface)?, e)? {
+            guide.add(x, c.bytes.len(), self.plain_size_of(surface)?, bits);
+        }
+        Ok(c)
+    }
+
+    /// The bytes `guide` predicts for the candidate of `surface` within `e` at `x`
+    /// (`None` for a bound the raster's type cannot hold).
+    fn predicted(
+        &self,
+        guide: &Guide,
+        x: f64,
+        surface: &Self::Surface,
+        e: f64,
+    ) -> Result<Option<f64>> {
+        Ok(match self.layer_bits(&self.rate(surface)?, e)? {
+            Some(bits) => Some(guide.predict(x, self.plain_size_of(surface)?, bits)),
+            None => None,
+        })
+    }
+
     /// [`Self::best_step_from`] for ranking spacings: [`Self::guided_smallest`] over
     /// the value step.
     fn ranked_step_from(&self, fitted: &Self::Fit, e: f64, start: f64) -> Result<(f64, Encoded)> {
-        let floor = if self.sample_type().is_integer() {
-            0.5
-        } else {
-            1e-4
-        };
-        self.guided_smallest(e, start.max(floor), |q| self.surface(fitted, q))
+        self.guided_smallest(e, start.max(step_floor(self)), |q| self.surface(fitted, q))
     }
 
     /// The smallest candidate within `e` along a walk from `start` by factors of 1.25
@@ -878,14 +897,7 @@ pub(crate) trait Search: Candidates + Sized {
         surface: impl Fn(f64) -> Result<Self::Surface>,
     ) -> Result<(f64, Encoded)> {
         let mut guide = Guide::default();
-        let first = {
-            let s = surface(start)?;
-            let c = self.encode_surface(&s, Some(e))?;
-            if let Some(bits) = self.layer_bits(&self.rate(&s)?, e)? {
-                guide.add(start, c.bytes.len(), self.plain_size_of(&s)?, bits);
-            }
-            c
-        };
+        let first = self.coded(&mut guide, start, &surface(start)?, e)?;
         let (x, _) = crate::fit::walk_smallest(
             start,
             1.25,
@@ -895,11 +907,9 @@ pub(crate) trait Search: Candidates + Sized {
                 if x == start {
                     return Ok(first.bytes.len() as f64);
                 }
-                let s = surface(x)?;
-                Ok(match self.layer_bits(&self.rate(&s)?, e)? {
-                    Some(bits) => guide.predict(x, self.plain_size_of(&s)?, bits),
-                    None => f64::INFINITY,
-                })
+                Ok(self
+                    .predicted(&guide, x, &surface(x)?, e)?
+                    .unwrap_or(f64::INFINITY))
             },
             |&n| n.ceil().min(usize::MAX as f64) as usize,
         )?;
@@ -916,13 +926,8 @@ pub(crate) trait Search: Candidates + Sized {
 
     /// [`Self::best_step_within`] walking from step `start`; the step and the file.
     fn best_step_from(&self, fitted: &Self::Fit, e: f64, start: f64) -> Result<(f64, Encoded)> {
-        let floor = if self.sample_type().is_integer() {
-            0.5
-        } else {
-            1e-4
-        };
         crate::fit::walk_smallest(
-            start.max(floor),
+            start.max(step_floor(self)),
             1.25,
             8,
             0.0,
@@ -1180,25 +1185,14 @@ pub(crate) trait Search: Candidates + Sized {
         let probe = |guide: &mut Guide, d: f64, code: bool| -> Result<Option<Probe>> {
             let s = self.detailed(surface, d)?;
             if code || guide.is_empty() {
-                let c = match self.encode_surface(&s, Some(e)) {
-                    Ok(c) => c,
+                return match self.coded(guide, d, &s, e) {
+                    Ok(c) => Ok(Some(Probe::Coded(c))),
                     // A bound the raster's type cannot hold.
-                    Err(Error::InvalidConfig(_)) => return Ok(None),
-                    Err(err) => return Err(err),
+                    Err(Error::InvalidConfig(_)) => Ok(None),
+                    Err(err) => Err(err),
                 };
-                if let Some(bits) = self.layer_bits(&self.rate(&s)?, e)? {
-                    guide.add(d, c.bytes.len(), self.plain_size_of(&s)?, bits);
-                }
-                return Ok(Some(Probe::Coded(c)));
             }
-            let Some(bits) = self.layer_bits(&self.rate(&s)?, e)? else {
-                return Ok(None);
-            };
-            Ok(Some(Probe::Predicted(guide.predict(
-                d,
-                self.plain_size_of(&s)?,
-                bits,
-            ))))
+            Ok(self.predicted(guide, d, &s, e)?.map(Probe::Predicted))
         };
         let size = |p: &Probe| match p {
             Probe::Coded(c) => c.bytes.len() as f64,
@@ -1458,7 +1452,7 @@ const PRIOR: f64 = 0.75;
 /// scales the bytes its layer added to its file without one by the ratio of the
 /// estimates, and that is added to the candidate's own file without a layer.
 #[derive(Default)]
-struct Guide {
+pub(crate) struct Guide {
     /// (parameter, bytes, bytes without the layer, estimated bits of the layer).
     coded: Vec<(f64, usize, usize, f64)>,
 }
@@ -1512,6 +1506,15 @@ fn bisect_log(
         }
     }
     Ok((lo, hi))
+}
+
+/// The finest value step the step walks go to: half a unit on integer rasters.
+fn step_floor<C: Candidates>(c: &C) -> f64 {
+    if c.sample_type().is_integer() {
+        0.5
+    } else {
+        1e-4
+    }
 }
 
 /// The longer side of the grid.
