@@ -1213,7 +1213,9 @@ pub(crate) trait Search: Candidates + Sized {
                 // Bisected on the predictions; the step kept is coded, and while it
                 // misses, the bracket moves up to it and is bisected again.
                 let mut hi = (d, p);
-                loop {
+                // At most a few rounds: each codes a step coarser than the last that
+                // missed.
+                for _ in 0..8 {
                     let mut lo = miss;
                     let mut keep = None;
                     bisect_log((lo, hi.0), 6, 1.02, |mid| {
@@ -1257,6 +1259,7 @@ pub(crate) trait Search: Candidates + Sized {
                     let Some(n) = next else { return Ok(None) };
                     hi = n;
                 }
+                return Ok(None);
             }
             let n = size(&p);
             grew = if n >= prev { grew + 1 } else { 0 };
