@@ -288,15 +288,41 @@ pub(crate) fn walk_smallest<T>(
     factor: f64,
     steps: usize,
     floor: f64,
+    eval: impl FnMut(f64) -> Result<T>,
+    size: impl Fn(&T) -> usize,
+) -> Result<(f64, T)> {
+    walk_smallest_from(start, factor, steps, 0, floor, eval, size)
+}
+
+/// [`walk_smallest`] over the same points `start · factor^k` (`|k| ≤ steps`, each made
+/// by the same products), entered at `k = first`: up while the results shrink (to
+/// `k = steps`), else down while they shrink (to `k = −steps`). Where the sizes along
+/// the points fall to a single smallest and rise again, the same point as the walk from
+/// `k = 0`, from fewer evaluations when `first` is near it.
+pub(crate) fn walk_smallest_from<T>(
+    start: f64,
+    factor: f64,
+    steps: usize,
+    first: isize,
+    floor: f64,
     mut eval: impl FnMut(f64) -> Result<T>,
     size: impl Fn(&T) -> usize,
 ) -> Result<(f64, T)> {
-    let mut best = (start, eval(start)?);
-    for f in [factor, 1.0 / factor] {
-        let mut x = start;
+    let n = steps as isize;
+    let first = first.clamp(-n, n);
+    // The point `k` as `walk_smallest` makes it: repeated products from `start`.
+    let point = |k: isize| {
+        let f = if k >= 0 { factor } else { 1.0 / factor };
+        (0..k.unsigned_abs()).fold(start, |x, _| x * f)
+    };
+    let x0 = point(first);
+    let mut best = (x0, eval(x0)?);
+    for dir in [1isize, -1] {
+        let mut k = first;
         let mut moved = false;
-        for _ in 0..steps {
-            x *= f;
+        while (k + dir).abs() <= n {
+            k += dir;
+            let x = point(k);
             if x < floor {
                 break;
             }
@@ -406,6 +432,61 @@ mod tests {
             let (x, y) = (c as f64 / 6.0, r as f64 / 5.0);
             (200.0 + 60.0 * x.sin() * y.cos() + 25.0 * (0.5 * x + 0.3 * y).cos()).round()
         })
+    }
+
+    #[test]
+    fn a_walk_entered_anywhere_finds_the_walk_from_the_start() {
+        // Sizes along `k` falling to one smallest and rising again (and flat runs, where
+        // a tie stops a walk), with the smallest at every place from below the walk to
+        // past it.
+        for low in -10isize..=10 {
+            for flat in [0isize, 2] {
+                let size_at = |x: f64| {
+                    let k = (x / 3.0).ln() / 1.25f64.ln();
+                    let d = (k - low as f64).abs();
+                    (1000.0 + 40.0 * (d - flat as f64).max(0.0)).round() as usize
+                };
+                let mut calls = 0;
+                let walk = walk_smallest(3.0, 1.25, 8, 0.0, |x| Ok(size_at(x)), |&n| n).unwrap();
+                for first in -8isize..=8 {
+                    let (x, n) = walk_smallest_from(
+                        3.0,
+                        1.25,
+                        8,
+                        first,
+                        0.0,
+                        |x| {
+                            calls += 1;
+                            Ok(size_at(x))
+                        },
+                        |&n| n,
+                    )
+                    .unwrap();
+                    assert_eq!(n, walk.1, "smallest at {low}, flat {flat}, from {first}");
+                    if flat == 0 {
+                        assert_eq!(x.to_bits(), walk.0.to_bits(), "{low} from {first}");
+                    }
+                }
+                // Entered at the smallest: itself and one look either way.
+                if flat == 0 && low.abs() < 8 {
+                    calls = 0;
+                    walk_smallest_from(
+                        3.0,
+                        1.25,
+                        8,
+                        low,
+                        0.0,
+                        |x| {
+                            calls += 1;
+                            Ok(size_at(x))
+                        },
+                        |&n| n,
+                    )
+                    .unwrap();
+                    assert_eq!(calls, 3);
+                }
+            }
+        }
     }
 
     #[test]

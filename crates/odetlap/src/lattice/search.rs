@@ -304,6 +304,13 @@ const DETAIL_COARSER: [f64; 1] = [1.15];
 /// finest detail layer that fits without one (the base step then bisected again).
 const DETAIL_BOUNDS: [f64; 4] = [0.75, 0.6, 0.5, 0.45];
 
+/// Where the walk over detail steps within a bound `e` enters its points `e · 1.25^k`:
+/// at `k = 4`. The sizes along them fall to one smallest and rise again, at `k = 4` to 8
+/// on the shared DEMs (N44W072.hgt within 20 m: 6 in each of its tiles; the LIDAR DEM
+/// within 0.5 m: 8), so the walk from here finds the one from `k = 0` in 2 to 6 fewer
+/// codings.
+const DETAIL_ENTRY: isize = 4;
+
 /// Spacings tried by the searches, finest first.
 const SPACINGS: [usize; 12] = [3, 5, 7, 9, 11, 13, 15, 19, 23, 27, 33, 41];
 
@@ -588,7 +595,7 @@ pub(crate) trait Search: Candidates + Sized {
                 // that step.
                 let within = |fitted: &Self::Fit, start: f64| match params.value_step {
                     Some(q) => Ok((q, self.encode(fitted, q, Some(e))?)),
-                    None => self.best_step_from(fitted, e, start),
+                    None => self.ranked_step_from(fitted, e, start),
                 };
                 let mut best = Best::default();
                 // (size, spacing, step) of the two smallest quick files.
@@ -645,10 +652,11 @@ pub(crate) trait Search: Candidates + Sized {
                         .map(|&s| {
                             let fitted = self.fit(s, Some(e))?;
                             let surface = self.surface(&fitted, default_step(self, &fitted))?;
-                            let (_, c) = crate::fit::walk_smallest(
+                            let (_, c) = crate::fit::walk_smallest_from(
                                 e,
                                 1.25,
                                 8,
+                                DETAIL_ENTRY,
                                 0.0,
                                 |d| self.encode_surface(&self.detailed(&surface, d)?, Some(e)),
                                 |c| c.bytes.len(),
