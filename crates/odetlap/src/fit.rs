@@ -446,10 +446,11 @@ mod tests {
                     let d = (k - low as f64).abs();
                     (1000.0 + 40.0 * (d - flat as f64).max(0.0)).round() as usize
                 };
-                let mut calls = 0;
                 let walk = walk_smallest(3.0, 1.25, 8, 0.0, |x| Ok(size_at(x)), |&n| n).unwrap();
-                for first in -8isize..=8 {
-                    let (x, n) = walk_smallest_from(
+                // The walk entered at `first`, and the sizes it evaluated.
+                let from = |first: isize| {
+                    let mut calls = 0;
+                    let found = walk_smallest_from(
                         3.0,
                         1.25,
                         8,
@@ -462,6 +463,10 @@ mod tests {
                         |&n| n,
                     )
                     .unwrap();
+                    (found, calls)
+                };
+                for first in -8isize..=8 {
+                    let ((x, n), _) = from(first);
                     assert_eq!(n, walk.1, "smallest at {low}, flat {flat}, from {first}");
                     if flat == 0 {
                         assert_eq!(x.to_bits(), walk.0.to_bits(), "{low} from {first}");
@@ -469,21 +474,7 @@ mod tests {
                 }
                 // Entered at the smallest: itself and one look either way.
                 if flat == 0 && low.abs() < 8 {
-                    calls = 0;
-                    walk_smallest_from(
-                        3.0,
-                        1.25,
-                        8,
-                        low,
-                        0.0,
-                        |x| {
-                            calls += 1;
-                            Ok(size_at(x))
-                        },
-                        |&n| n,
-                    )
-                    .unwrap();
-                    assert_eq!(calls, 3);
+                    assert_eq!(from(low).1, 3);
                 }
             }
         }
