@@ -588,19 +588,29 @@ pub(crate) trait Search: Candidates + Sized {
             (None, Some(e)) => {
                 // The spacings are ranked with quick fits (no refills of the overhang and
                 // the voids, no Huber rounds: on `N44W072.hgt` within 20 m 5.6 s instead
-                // of 10.2 on one thread); the full fits are made for the two best (the
-                // best alone: the LIDAR DEM within 0.5 m 1,093 bytes instead of 1,073),
-                // and the smallest file is kept.
+                // of 10.2 on one thread) on the sizes [`Self::predicted_step`] predicts
+                // (none coded: the same files on the shared DEMs, 10-20% faster than
+                // ranking on coded ones); the full fits are made for the two best (the
+                // best alone: the LIDAR DEM within 0.5 m 1,093 bytes instead of 1,073)
+                // and the best quick fit coded too, and the smallest file is kept.
                 // The file of `fitted` within `e` walking the step from `start`, and
                 // that step.
                 let within = |fitted: &Self::Fit, start: f64| match params.value_step {
                     Some(q) => Ok((q, self.encode(fitted, q, Some(e))?)),
                     None => self.ranked_step_from(fitted, e, start),
                 };
-                let mut best = Best::default();
+                // The size of the quick fit at `s` within `e`, and its step.
+                let rank = |s: usize| -> Result<(f64, f64)> {
+                    let fitted = self.quick_fit(s)?;
+                    match params.value_step {
+                        Some(q) => Ok((self.encode(&fitted, q, Some(e))?.bytes.len() as f64, q)),
+                        None => self.predicted_step(&fitted, e),
+                    }
+                };
                 // (size, spacing, step) of the two smallest quick files.
-                let mut ranked: Vec<(usize, usize, f64)> = Vec::new();
-                // Two spacings at a time on the pool, offered in order (the walk may stop
+                let mut ranked: Vec<(f64, usize, f64)> = Vec::new();
+                let mut walk = Walk::default();
+                // Two spacings at a time on the pool, taken in order (the walk may stop
                 // at the first of a pair: the second is then dropped unseen), so the file
                 // is the one walking them one by one would give.
                 let spacings: Vec<usize> = SPACINGS
@@ -608,33 +618,40 @@ pub(crate) trait Search: Candidates + Sized {
                     .filter(|&s| s <= 2 * side(self))
                     .collect();
                 'walk: for pair in spacings.chunks(2) {
-                    let files: Vec<Result<(f64, Encoded)>> = pair
-                        .par_iter()
-                        .map(|&s| {
-                            let fitted = self.quick_fit(s)?;
-                            match params.value_step {
-                                Some(_) => within(&fitted, e),
-                                None => self.ranked_step_from(&fitted, e, e),
-                            }
-                        })
-                        .collect();
-                    for (&s, file) in pair.iter().zip(files) {
-                        let (q, c) = file?;
-                        ranked.push((c.bytes.len(), s, q));
-                        ranked.sort_by(|a, b| a.0.cmp(&b.0).then(a.1.cmp(&b.1)));
+                    let sizes: Vec<Result<(f64, f64)>> =
+                        pair.par_iter().map(|&s| rank(s)).collect();
+                    for (&s, size) in pair.iter().zip(sizes) {
+                        let (n, q) = size?;
+                        ranked.push((n, s, q));
+                        ranked.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
                         ranked.truncate(2);
-                        if best.offer(c.bytes.len() as f64, c) {
+                        walk.beats(n);
+                        if walk.done() {
                             break 'walk;
                         }
                     }
                 }
-                // The full fits' walks start at the quick fits' steps (on the pool, offered
-                // in order).
-                let full: Vec<Result<(f64, Encoded)>> = ranked
-                    .par_iter()
-                    .map(|&(_, s, q)| within(&self.fit(s, Some(e))?, q))
+                // The best quick fit's file, then the full fits' (their walks start at
+                // the quick fits' steps; on the pool, offered in this order).
+                let jobs: Vec<(usize, f64, bool)> = ranked
+                    .first()
+                    .map(|&(_, s, q)| (s, q, false))
+                    .into_iter()
+                    .chain(ranked.iter().map(|&(_, s, q)| (s, q, true)))
                     .collect();
-                for c in full {
+                let files: Vec<Result<(f64, Encoded)>> = jobs
+                    .par_iter()
+                    .map(|&(s, q, full)| {
+                        let fitted = if full {
+                            self.fit(s, Some(e))?
+                        } else {
+                            self.quick_fit(s)?
+                        };
+                        within(&fitted, q)
+                    })
+                    .collect();
+                let mut best = Best::default();
+                for c in files {
                     let (_, c) = c?;
                     best.offer(c.bytes.len() as f64, c);
                 }
@@ -888,8 +905,28 @@ pub(crate) trait Search: Candidates + Sized {
         })
     }
 
-    /// [`Self::best_step_from`] for ranking spacings: [`Self::guided_smallest`] over
-    /// the value step.
+    /// The smallest predicted size of a file of `fitted` within `e` (as [`Guide`]
+    /// predicts it before any is coded) along a walk over value steps from `e`, and its
+    /// step: for ranking spacings, nothing coded.
+    fn predicted_step(&self, fitted: &Self::Fit, e: f64) -> Result<(f64, f64)> {
+        let guide = Guide::default();
+        let (q, n) = crate::fit::walk_smallest(
+            e.max(step_floor(self)),
+            1.25,
+            8,
+            0.0,
+            |q| {
+                Ok(self
+                    .predicted(&guide, q, &self.surface(fitted, q)?, e)?
+                    .unwrap_or(f64::INFINITY))
+            },
+            |&n| n.ceil().min(usize::MAX as f64) as usize,
+        )?;
+        Ok((n, q))
+    }
+
+    /// [`Self::best_step_from`] walking from `start` on predicted sizes:
+    /// [`Self::guided_smallest`] over the value step.
     fn ranked_step_from(&self, fitted: &Self::Fit, e: f64, start: f64) -> Result<(f64, Encoded)> {
         self.guided_smallest(e, start.max(step_floor(self)), |q| self.surface(fitted, q))
     }
