@@ -301,8 +301,16 @@ const DETAIL_SPACINGS: [usize; 2] = [15, 27];
 /// finest that fits without one.
 const DETAIL_COARSER: [f64; 1] = [1.15];
 /// Correction bounds tried under a detail layer, as fractions of the largest error of the
-/// finest detail layer that fits without one (the base step then bisected again).
-const DETAIL_BOUNDS: [f64; 4] = [0.75, 0.6, 0.5, 0.45];
+/// finest detail layer that fits without one (the base step then bisected again). 0.75
+/// was tried too and dropped: no file under a budget came from it (the six 400x400 tiles
+/// at 1,500 to 20,000 bytes and 7 other DEM budgets, candidates logged).
+const DETAIL_BOUNDS: [f64; 3] = [0.6, 0.5, 0.45];
+
+/// Value steps tried with a correction layer under a byte budget, as multiples of the
+/// finest step that fits the best plain lattice. Steps of 2 and 3 times, and the second
+/// best plain lattice's steps, were tried too and dropped: no file came from them (the
+/// same 37 budgets as [`DETAIL_BOUNDS`]).
+const LAYER_STEPS: [f64; 3] = [1.0, 1.25, 1.5];
 
 /// Where the walk over detail steps within a bound `e` enters its points `e · 1.25^k`:
 /// at `k = 4`. The sizes along them fall to one smallest and rise again, at `k = 4` to 8
@@ -983,8 +991,9 @@ pub(crate) trait Search: Candidates + Sized {
 
     /// The file within `budget` bytes of the best balance of errors ([`Frontier::pick`]
     /// with [`RMS_SLACK`]; within `e` when given, the smallest RMS): for each spacing,
-    /// coarse to fine, the finest value step that fits; then, for the two best spacings,
-    /// coarser steps with the tightest error bound whose correction layer still fits (a
+    /// coarse to fine, the finest value step that fits (the two best fitted again in
+    /// full); then, for the best, [`LAYER_STEPS`] with the tightest error bound whose
+    /// correction layer still fits (a
     /// lattice alone stops gaining once its fit is as close as its spacing allows, and a
     /// layer spends the rest); then lattices under detail layers.
     fn within_bytes(
@@ -1021,8 +1030,8 @@ pub(crate) trait Search: Candidates + Sized {
         let mut walk = Walk::default();
         let mut front = Frontier::default();
         let mut smallest = usize::MAX;
-        // (score, step, fit) of the two best plain candidates.
-        let mut plain: Vec<(f64, f64, Self::Fit)> = Vec::new();
+        // (score, step, fit) of the best plain candidate (of the two fitted in full).
+        let mut plain: Option<(f64, f64, Self::Fit)> = None;
         // Coarse to fine, two spacings at a time on the pool, taken in order (the walk
         // may stop at the first of a pair: the second is then dropped unseen), so the
         // file is the one walking them one by one would give.
@@ -1084,11 +1093,13 @@ pub(crate) trait Search: Candidates + Sized {
         for (s, t) in full {
             let (fitted, c, _) = t?;
             if let Some((c, q)) = c {
-                plain.push((score(&c), q, fitted));
+                let sc = score(&c);
+                if plain.as_ref().is_none_or(|p| sc < p.0) {
+                    plain = Some((sc, q, fitted));
+                }
                 full_files.push((s, c));
             }
         }
-        plain.sort_by(|a, b| a.0.total_cmp(&b.0));
         for (s, c) in walked {
             match full_files.iter().position(|f| f.0 == s) {
                 Some(i) => front.offer(full_files.swap_remove(i).1),
@@ -1103,7 +1114,7 @@ pub(crate) trait Search: Candidates + Sized {
                 .flat_map(|(_, q, fitted)| {
                     let steps: Vec<f64> = match params.value_step {
                         Some(q) => vec![q],
-                        None => [1.0, 1.25, 1.5, 2.0, 3.0].iter().map(|f| f * q).collect(),
+                        None => LAYER_STEPS.iter().map(|f| f * q).collect(),
                     };
                     steps.into_iter().map(move |q| (fitted, q))
                 })
