@@ -307,10 +307,10 @@ const DETAIL_COARSER: [f64; 1] = [1.15];
 const DETAIL_BOUNDS: [f64; 3] = [0.6, 0.5, 0.45];
 
 /// Value steps tried with a correction layer under a byte budget, as multiples of the
-/// finest step that fits the best plain lattice. Steps of 2 and 3 times, and the second
-/// best plain lattice's steps, were tried too and dropped: no file came from them (the
-/// same 37 budgets as [`DETAIL_BOUNDS`]).
-const LAYER_STEPS: [f64; 3] = [1.0, 1.25, 1.5];
+/// finest step that fits the best plain lattice. Steps of 1, 2 and 3 times, and the
+/// second best plain lattice's steps, were tried too and dropped: no file came from them
+/// (the same 37 budgets as [`DETAIL_BOUNDS`]); at 1 times a layer rarely fits at all.
+const LAYER_STEPS: [f64; 2] = [1.25, 1.5];
 
 /// Where the walk over detail steps within a bound `e` enters its points `e · 1.25^k`:
 /// at `k = 4`. The sizes along them fall to one smallest and rise again, at `k = 4` to 8
