@@ -889,28 +889,42 @@ pub(crate) trait Search: Candidates + Sized {
         self.best_step_from(fitted, e, e).map(|b| b.1)
     }
 
-    /// The candidate of `surface` within `e`, coded, and recorded in `guide` at `x`.
-    fn coded(&self, guide: &mut Guide, x: f64, surface: &Self::Surface, e: f64) -> Result<Encoded> {
-        let c = self.encode_surface(surface, Some(e))?;
-        if let Some(bits) = self.layer_bits(&self.rate(surface)?, e)? {
-            guide.add(x, c.bytes.len(), self.plain_size_of(surface)?, bits);
+    /// `surface` with its size without a correction layer and its layer's rate.
+    fn probed(&self, surface: Self::Surface) -> Result<Probed<Self::Surface, Self::Rate>> {
+        Ok(Probed {
+            plain: self.plain_size_of(&surface)?,
+            rate: self.rate(&surface)?,
+            surface,
+        })
+    }
+
+    /// The candidate of `p` within `e`, coded, and recorded in `guide` at `x`.
+    fn coded(
+        &self,
+        guide: &mut Guide,
+        x: f64,
+        p: &Probed<Self::Surface, Self::Rate>,
+        e: f64,
+    ) -> Result<Encoded> {
+        let c = self.encode_surface(&p.surface, Some(e))?;
+        if let Some(bits) = self.layer_bits(&p.rate, e)? {
+            guide.add(x, c.bytes.len(), p.plain, bits);
         }
         Ok(c)
     }
 
-    /// The bytes `guide` predicts for the candidate of `surface` within `e` at `x`
-    /// (`None` for a bound the raster's type cannot hold).
+    /// The bytes `guide` predicts for the candidate of `p` within `e` at `x` (`None` for
+    /// a bound the raster's type cannot hold).
     fn predicted(
         &self,
         guide: &Guide,
         x: f64,
-        surface: &Self::Surface,
+        p: &Probed<Self::Surface, Self::Rate>,
         e: f64,
     ) -> Result<Option<f64>> {
-        Ok(match self.layer_bits(&self.rate(surface)?, e)? {
-            Some(bits) => Some(guide.predict(x, self.plain_size_of(surface)?, bits)),
-            None => None,
-        })
+        Ok(self
+            .layer_bits(&p.rate, e)?
+            .map(|bits| guide.predict(x, p.plain, bits)))
     }
 
     /// The smallest predicted size of a file of `fitted` within `e` (as [`Guide`]
@@ -925,7 +939,7 @@ pub(crate) trait Search: Candidates + Sized {
             0.0,
             |q| {
                 Ok(self
-                    .predicted(&guide, q, &self.surface(fitted, q)?, e)?
+                    .predicted(&guide, q, &self.probed(self.surface(fitted, q)?)?, e)?
                     .unwrap_or(f64::INFINITY))
             },
             |&n| n.ceil().min(usize::MAX as f64) as usize,
@@ -950,26 +964,27 @@ pub(crate) trait Search: Candidates + Sized {
         surface: impl Fn(f64) -> Result<Self::Surface>,
     ) -> Result<(f64, Encoded)> {
         let mut guide = Guide::default();
-        let first = self.coded(&mut guide, start, &surface(start)?, e)?;
-        let (x, _) = crate::fit::walk_smallest(
+        let first = self.coded(&mut guide, start, &self.probed(surface(start)?)?, e)?;
+        // The walk keeps the smallest's surface (to code it without making it again).
+        let (x, (_, kept)) = crate::fit::walk_smallest(
             start,
             1.25,
             8,
             0.0,
             |x| {
                 if x == start {
-                    return Ok(first.bytes.len() as f64);
+                    return Ok((first.bytes.len() as f64, None));
                 }
-                Ok(self
-                    .predicted(&guide, x, &surface(x)?, e)?
-                    .unwrap_or(f64::INFINITY))
+                let p = self.probed(surface(x)?)?;
+                let n = self.predicted(&guide, x, &p, e)?.unwrap_or(f64::INFINITY);
+                Ok((n, Some(p.surface)))
             },
-            |&n| n.ceil().min(usize::MAX as f64) as usize,
+            |&(n, _)| n.ceil().min(usize::MAX as f64) as usize,
         )?;
-        if x == start {
+        let Some(kept) = kept else {
             return Ok((start, first));
-        }
-        let c = self.encode_surface(&surface(x)?, Some(e))?;
+        };
+        let c = self.encode_surface(&kept, Some(e))?;
         Ok(if c.bytes.len() < first.bytes.len() {
             (x, c)
         } else {
@@ -1182,9 +1197,10 @@ pub(crate) trait Search: Candidates + Sized {
         let Some((delta, c)) = self.finest_detail_within(&surface, budget)? else {
             return Ok(Vec::new());
         };
+        let detailed = Detailing::new(self, &surface);
         if let Some(e) = e {
             return Ok(self
-                .scan_detail(&surface, e, budget, delta)?
+                .scan_detail(&detailed, e, budget, delta)?
                 .into_iter()
                 .collect());
         }
@@ -1202,8 +1218,8 @@ pub(crate) trait Search: Candidates + Sized {
         }
         let walk = |w: &std::result::Result<f64, f64>| -> Result<Option<Encoded>> {
             match *w {
-                Err(f) => self.tightest_bound_of(&self.detailed(&surface, delta * f)?, budget),
-                Ok(b) => self.scan_detail(&surface, b, budget, delta),
+                Err(f) => self.tightest_bound_of(&detailed.at(delta * f)?.surface, budget),
+                Ok(b) => self.scan_detail(&detailed, b, budget, delta),
             }
         };
         let found: Vec<Result<Option<Encoded>>> = if self.spare_cores() {
@@ -1227,7 +1243,7 @@ pub(crate) trait Search: Candidates + Sized {
     /// coded: while it misses the budget, the walk goes on from it.
     fn scan_detail(
         &self,
-        surface: &Self::Surface,
+        detailed: &Detailing<'_, Self>,
         e: f64,
         budget: usize,
         start: f64,
@@ -1239,7 +1255,7 @@ pub(crate) trait Search: Candidates + Sized {
             Predicted(f64),
         }
         let probe = |guide: &mut Guide, d: f64, code: bool| -> Result<Option<Probe>> {
-            let s = self.detailed(surface, d)?;
+            let s = detailed.at(d)?;
             if code || guide.is_empty() {
                 return match self.coded(guide, d, &s, e) {
                     Ok(c) => Ok(Some(Probe::Coded(c))),
@@ -1505,6 +1521,73 @@ impl Bracket {
 /// coded: 0.65 to 0.86 on the candidates of a 400x400 tile under `--bytes 2750` and of the
 /// LIDAR DEM within 0.5 m.
 const PRIOR: f64 = 0.75;
+
+/// A surface with what the guided searches ask of it: its size without a correction
+/// layer and its layer's rate.
+pub(crate) struct Probed<S, R> {
+    surface: S,
+    plain: usize,
+    rate: R,
+}
+
+/// A probed surface of `C`, shared.
+type Shared<C> = std::sync::Arc<Probed<<C as Candidates>::Surface, <C as Candidates>::Rate>>;
+
+/// Bytes of detailed surfaces (and their rates) that one [`Detailing`] keeps.
+const DETAILING_KEEPS: usize = 16 << 20;
+
+/// The detail layers of one surface at the base steps asked, each made once while the
+/// ones made fit in [`DETAILING_KEEPS`] (the walks of [`Search::detail_candidates`]
+/// probe many of the same steps: on a 400x400 tile under a budget, 26 asked, 14 made).
+pub(crate) struct Detailing<'a, C: Candidates> {
+    job: &'a C,
+    base: &'a C::Surface,
+    /// (step's bits, the probed surface), the latest last.
+    kept: std::sync::Mutex<Vec<(u64, Shared<C>)>>,
+    /// How many of them fit in [`DETAILING_KEEPS`].
+    room: usize,
+}
+
+impl<'a, C: Candidates> Detailing<'a, C> {
+    fn new(job: &'a C, base: &'a C::Surface) -> Self {
+        let (rows, cols) = job.shape();
+        // A surface and its residuals: two `f64` a cell.
+        let room = DETAILING_KEEPS / (16 * (rows * cols).max(1));
+        Self {
+            job,
+            base,
+            kept: std::sync::Mutex::new(Vec::new()),
+            room,
+        }
+    }
+
+    /// The base surface with a detail layer of step `d`, probed.
+    fn at(&self, d: f64) -> Result<Shared<C>> {
+        let key = d.to_bits();
+        let lock = || {
+            self.kept
+                .lock()
+                .unwrap_or_else(std::sync::PoisonError::into_inner)
+        };
+        if let Some((_, p)) = lock().iter().find(|k| k.0 == key) {
+            return Ok(p.clone());
+        }
+        let s = self.job.detailed(self.base, d)?;
+        let p = std::sync::Arc::new(Probed {
+            plain: self.job.plain_size_of(&s)?,
+            rate: self.job.rate(&s)?,
+            surface: s,
+        });
+        if self.room > 0 {
+            let mut kept = lock();
+            if kept.len() >= self.room {
+                kept.remove(0);
+            }
+            kept.push((key, p.clone()));
+        }
+        Ok(p)
+    }
+}
 
 /// A candidate's size predicted from the estimated bits of its correction layer: of the
 /// coded candidates of one search, the nearest in the searched parameter (on a log scale)
