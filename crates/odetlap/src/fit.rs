@@ -400,24 +400,32 @@ impl LayerRate {
     }
 
     /// The estimated bits of the layer within `e`
-    /// ([`estimate_bits`](crate::codec::rate::estimate_bits) of the nearest
+    /// ([`estimate_bits_of`](crate::codec::rate::estimate_bits_of) of the nearest
     /// multiples), `None` for a bound the raster's type cannot hold.
     pub(crate) fn bits(&self, e: f64, void: Option<&[bool]>) -> Option<f64> {
         let step = correction_step(e, self.sample_type, self.largest).ok()?;
         let width = self.cols + 4;
         let mut plane = vec![0i32; (self.rows + 2) * width];
+        let mut nonzero = Vec::new();
         let inv = 1.0 / step;
         for (r, line) in self.residual.chunks_exact(self.cols).enumerate() {
             let start = (r + 2) * width + 2;
-            for (k, &d) in plane[start..start + self.cols].iter_mut().zip(line) {
+            for (c, (k, &d)) in plane[start..start + self.cols]
+                .iter_mut()
+                .zip(line)
+                .enumerate()
+            {
                 // Nearest, ties away from zero; a NaN (a void) casts to 0, and the cast
                 // saturates.
                 let x = d * inv;
                 *k = (x + 0.5f64.copysign(x)) as i32;
+                if *k != 0 {
+                    nonzero.push(start + c);
+                }
             }
         }
-        Some(crate::codec::rate::estimate_bits(
-            &plane, self.rows, self.cols, void,
+        Some(crate::codec::rate::estimate_bits_of(
+            &plane, &nonzero, self.rows, self.cols, void,
         ))
     }
 }

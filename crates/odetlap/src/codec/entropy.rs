@@ -191,6 +191,15 @@ pub(crate) fn code_int(
     if bit(Slot::Zero, v.map(|v| v == 0))? {
         return Ok(0);
     }
+    code_nonzero(v, bit)
+}
+
+/// [`code_int`] after its zero flag: the sign and the magnitude of a nonzero integer
+/// (what the coders call once they have coded the flag themselves).
+fn code_nonzero(
+    v: Option<i64>,
+    bit: &mut impl FnMut(Slot, Option<bool>) -> Result<bool>,
+) -> Result<i64> {
     let negative = bit(Slot::Sign, v.map(|v| v < 0))?;
     let m = code_uint(v.map(|v| v.unsigned_abs() - 1), bit)? as i64 + 1;
     Ok(if negative { -m } else { m })
@@ -263,7 +272,13 @@ impl Encoder {
 
     /// Codes `v` with `model` (every decision with its adaptive model).
     pub(crate) fn int(&mut self, model: &mut IntModel, v: i64) {
-        let _ = code_int(Some(v), &mut |slot, b| {
+        // The zero flag as `code_int` codes it first, outside the binarisation's closure:
+        // most integers coded are zeros.
+        self.bit(&mut model.zero, v == 0);
+        if v == 0 {
+            return;
+        }
+        let _ = code_nonzero(Some(v), &mut |slot, b| {
             let b = b.expect("the encoder knows its bits");
             match slot {
                 Slot::Raw => self.raw_bit(b),
@@ -337,7 +352,11 @@ impl Decoder {
 
     /// Decodes an integer coded by [`Encoder::int`] with the same models.
     pub(crate) fn int(&mut self, model: &mut IntModel) -> Result<i64> {
-        code_int(None, &mut |slot, _| match slot {
+        // A zero first, as the encoder codes it.
+        if self.bit(&mut model.zero)? {
+            return Ok(0);
+        }
+        code_nonzero(None, &mut |slot, _| match slot {
             Slot::Raw => self.raw_bit(),
             s => self.bit(model.slot(s)),
         })

@@ -89,55 +89,112 @@ fn kt_bits2(counts: &[u32; 2]) -> f64 {
 /// farther neighbours, and a bit for each sign. Not the coder's size but a figure that
 /// moves with it (within a few per cent of a constant multiple across the bounds of one
 /// surface), for the searches to choose the few candidates they code.
+#[cfg(test)]
 pub(crate) fn estimate_bits(plane: &[i32], rows: usize, cols: usize, void: Option<&[bool]>) -> f64 {
+    let nonzero: Vec<usize> = (0..plane.len()).filter(|&i| plane[i] != 0).collect();
+    estimate_bits_of(plane, &nonzero, rows, cols, void)
+}
+
+/// [`estimate_bits`] of a `plane` whose nonzero multiples sit at the indices `nonzero`
+/// (ascending): only the cells whose context holds a nonzero neighbour are visited, the
+/// rest of the flagged blocks' valid cells counted as zeros in the all-zero context.
+pub(crate) fn estimate_bits_of(
+    plane: &[i32],
+    nonzero: &[usize],
+    rows: usize,
+    cols: usize,
+    void: Option<&[bool]>,
+) -> f64 {
     let width = cols + 4;
     debug_assert_eq!(plane.len(), (rows + 2) * width);
     let at = |r: usize, c: usize| (r + 2) * width + c + 2;
+    let cell = |i: usize| (i / width - 2, i % width - 2);
     let bcols = cols.div_ceil(BLOCK);
     let brows = rows.div_ceil(BLOCK);
     let mut flags = vec![false; brows * bcols];
-    for r in 0..rows {
-        let line = &plane[at(r, 0)..at(r, 0) + cols];
-        for (bc, chunk) in line.chunks(BLOCK).enumerate() {
-            let f = &mut flags[(r / BLOCK) * bcols + bc];
-            *f = *f || chunk.iter().any(|&x| x != 0);
-        }
+    for &i in nonzero {
+        let (r, c) = cell(i);
+        flags[(r / BLOCK) * bcols + c / BLOCK] = true;
     }
     let mut flag_counts = [[0u32; 2]; 4];
+    // Valid cells in the flagged blocks.
+    let mut flagged_cells = 0u64;
     for br in 0..brows {
         for bc in 0..bcols {
             let w = bc > 0 && flags[br * bcols + bc - 1];
             let n = br > 0 && flags[(br - 1) * bcols + bc];
             let f = flags[br * bcols + bc];
             flag_counts[usize::from(w) + 2 * usize::from(n)][usize::from(f)] += 1;
-        }
-    }
-    let mut counts = vec![[0u32; EST_SYMBOLS]; EST_CONTEXTS];
-    let mut extra = 0u64;
-    let c2 = |v: i32| (v.clamp(-2, 2) + 2) as usize;
-    let c1 = |v: i32| (v.clamp(-1, 1) + 1) as usize;
-    let top = EST_SYMBOLS as u32 - 1;
-    for r in 0..rows {
-        for bc in (0..bcols).filter(|&bc| flags[(r / BLOCK) * bcols + bc]) {
-            for c in bc * BLOCK..((bc + 1) * BLOCK).min(cols) {
-                if void.is_some_and(|v| v[r * cols + c]) {
-                    continue;
-                }
-                let i = at(r, c);
-                let (w, ww) = (plane[i - 1], plane[i - 2]);
-                let up = &plane[i - width - 2..i - width + 3];
-                let far = ww + plane[i - 2 * width] + up[0] + up[4];
-                let ctx = (((c2(w) * 5 + c2(up[2])) * 3 + c1(up[1])) * 3 + c1(up[3])) * 5 + c2(far);
-                let m = plane[i].unsigned_abs();
-                counts[ctx][m.min(top) as usize] += 1;
-                extra += u64::from(m > 0);
-                if m >= top {
-                    let x = m - top + 1;
-                    extra += u64::from(2 * (31 - x.leading_zeros()) + 1);
-                }
+            if f {
+                let (r0, r1) = (br * BLOCK, ((br + 1) * BLOCK).min(rows));
+                let (c0, c1) = (bc * BLOCK, ((bc + 1) * BLOCK).min(cols));
+                flagged_cells += match void {
+                    None => ((r1 - r0) * (c1 - c0)) as u64,
+                    Some(v) => (r0..r1)
+                        .map(|r| {
+                            v[r * cols + c0..r * cols + c1]
+                                .iter()
+                                .filter(|&&x| !x)
+                                .count()
+                        })
+                        .sum::<usize>() as u64,
+                };
             }
         }
     }
+    let c2 = |v: i32| (v.clamp(-2, 2) + 2) as usize;
+    let c1 = |v: i32| (v.clamp(-1, 1) + 1) as usize;
+    let context = |i: usize| {
+        let (w, ww) = (plane[i - 1], plane[i - 2]);
+        let up = &plane[i - width - 2..i - width + 3];
+        let far = ww + plane[i - 2 * width] + up[0] + up[4];
+        (((c2(w) * 5 + c2(up[2])) * 3 + c1(up[1])) * 3 + c1(up[3])) * 5 + c2(far)
+    };
+    // The context of a cell whose neighbours are all zero.
+    let quiet = (((c2(0) * 5 + c2(0)) * 3 + c1(0)) * 3 + c1(0)) * 5 + c2(0);
+    // The cells whose symbol or context is not a zero in `quiet`: the nonzero ones and
+    // the cells whose context reads them, each once.
+    let mut loud: Vec<usize> = Vec::with_capacity(nonzero.len() * 9);
+    for &i in nonzero {
+        let (r, c) = cell(i);
+        loud.push(i);
+        for (dr, dc) in [
+            (0, 1),
+            (0, 2),
+            (1, -2),
+            (1, -1),
+            (1, 0),
+            (1, 1),
+            (1, 2),
+            (2, 0),
+        ] {
+            let (rr, cc) = (r + dr, c as isize + dc);
+            if rr < rows && cc >= 0 && (cc as usize) < cols {
+                loud.push(at(rr, cc as usize));
+            }
+        }
+    }
+    loud.sort_unstable();
+    loud.dedup();
+    let mut counts = vec![[0u32; EST_SYMBOLS]; EST_CONTEXTS];
+    let mut extra = 0u64;
+    let top = EST_SYMBOLS as u32 - 1;
+    let mut visited = 0u64;
+    for i in loud {
+        let (r, c) = cell(i);
+        if !flags[(r / BLOCK) * bcols + c / BLOCK] || void.is_some_and(|v| v[r * cols + c]) {
+            continue;
+        }
+        visited += 1;
+        let m = plane[i].unsigned_abs();
+        counts[context(i)][m.min(top) as usize] += 1;
+        extra += u64::from(m > 0);
+        if m >= top {
+            let x = m - top + 1;
+            extra += u64::from(2 * (31 - x.leading_zeros()) + 1);
+        }
+    }
+    counts[quiet][0] += u32::try_from(flagged_cells - visited).unwrap_or(u32::MAX);
     extra as f64
         + flag_counts.iter().map(kt_bits2).sum::<f64>()
         + counts.iter().map(kt_bits).sum::<f64>()
@@ -244,5 +301,95 @@ mod tests {
         let void: Vec<bool> = (0..rows * cols).map(|i| i % cols >= 40).collect();
         let half = estimate_bits(&all, rows, cols, Some(&void));
         assert!(half < 0.6 * ball && half > 0.4 * ball, "{half} {ball}");
+    }
+
+    /// The estimate as first written: every cell of the flagged blocks visited.
+    fn dense_estimate(plane: &[i32], rows: usize, cols: usize, void: Option<&[bool]>) -> f64 {
+        let width = cols + 4;
+        debug_assert_eq!(plane.len(), (rows + 2) * width);
+        let at = |r: usize, c: usize| (r + 2) * width + c + 2;
+        let bcols = cols.div_ceil(BLOCK);
+        let brows = rows.div_ceil(BLOCK);
+        let mut flags = vec![false; brows * bcols];
+        for r in 0..rows {
+            let line = &plane[at(r, 0)..at(r, 0) + cols];
+            for (bc, chunk) in line.chunks(BLOCK).enumerate() {
+                let f = &mut flags[(r / BLOCK) * bcols + bc];
+                *f = *f || chunk.iter().any(|&x| x != 0);
+            }
+        }
+        let mut flag_counts = [[0u32; 2]; 4];
+        for br in 0..brows {
+            for bc in 0..bcols {
+                let w = bc > 0 && flags[br * bcols + bc - 1];
+                let n = br > 0 && flags[(br - 1) * bcols + bc];
+                let f = flags[br * bcols + bc];
+                flag_counts[usize::from(w) + 2 * usize::from(n)][usize::from(f)] += 1;
+            }
+        }
+        let mut counts = vec![[0u32; EST_SYMBOLS]; EST_CONTEXTS];
+        let mut extra = 0u64;
+        let c2 = |v: i32| (v.clamp(-2, 2) + 2) as usize;
+        let c1 = |v: i32| (v.clamp(-1, 1) + 1) as usize;
+        let top = EST_SYMBOLS as u32 - 1;
+        for r in 0..rows {
+            for bc in (0..bcols).filter(|&bc| flags[(r / BLOCK) * bcols + bc]) {
+                for c in bc * BLOCK..((bc + 1) * BLOCK).min(cols) {
+                    if void.is_some_and(|v| v[r * cols + c]) {
+                        continue;
+                    }
+                    let i = at(r, c);
+                    let (w, ww) = (plane[i - 1], plane[i - 2]);
+                    let up = &plane[i - width - 2..i - width + 3];
+                    let far = ww + plane[i - 2 * width] + up[0] + up[4];
+                    let ctx =
+                        (((c2(w) * 5 + c2(up[2])) * 3 + c1(up[1])) * 3 + c1(up[3])) * 5 + c2(far);
+                    let m = plane[i].unsigned_abs();
+                    counts[ctx][m.min(top) as usize] += 1;
+                    extra += u64::from(m > 0);
+                    if m >= top {
+                        let x = m - top + 1;
+                        extra += u64::from(2 * (31 - x.leading_zeros()) + 1);
+                    }
+                }
+            }
+        }
+        extra as f64
+            + flag_counts.iter().map(kt_bits2).sum::<f64>()
+            + counts.iter().map(kt_bits).sum::<f64>()
+    }
+
+    #[test]
+    fn the_sparse_estimate_is_the_dense_one() {
+        let (rows, cols) = (77, 101);
+        for (seed, density) in [(1usize, 2usize), (2, 10), (3, 50), (4, 400), (5, 5000)] {
+            let hash = |r: usize, c: usize| (r * 7919 + c * 104_729 + seed * 15_485_863) % 9973;
+            let p = plane(rows, cols, |r, c| {
+                let h = hash(r, c);
+                if h % density == 0 {
+                    (h % 23) as i32 - 11
+                } else {
+                    0
+                }
+            });
+            let void: Vec<bool> = (0..rows * cols).map(|i| (i * 31) % 17 == 0).collect();
+            for v in [None, Some(&void[..])] {
+                let mut q = p.clone();
+                if let Some(v) = v {
+                    for r in 0..rows {
+                        for c in 0..cols {
+                            if v[r * cols + c] {
+                                q[(r + 2) * (cols + 4) + c + 2] = 0;
+                            }
+                        }
+                    }
+                }
+                let (a, b) = (
+                    estimate_bits(&q, rows, cols, v),
+                    dense_estimate(&q, rows, cols, v),
+                );
+                assert_eq!(a.to_bits(), b.to_bits(), "density {density}: {a} {b}");
+            }
+        }
     }
 }
