@@ -153,29 +153,34 @@ pub(crate) fn estimate_bits_of(
     // The context of a cell whose neighbours are all zero.
     let quiet = (((c2(0) * 5 + c2(0)) * 3 + c1(0)) * 3 + c1(0)) * 5 + c2(0);
     // The cells whose symbol or context is not a zero in `quiet`: the nonzero ones and
-    // the cells whose context reads them, each once.
+    // the cells whose context reads them, each once (marked in `seen`).
+    const READERS: [(usize, isize); 8] = [
+        (0, 1),
+        (0, 2),
+        (1, -2),
+        (1, -1),
+        (1, 0),
+        (1, 1),
+        (1, 2),
+        (2, 0),
+    ];
     let mut loud: Vec<usize> = Vec::with_capacity(nonzero.len() * 9);
+    let mut seen = vec![false; plane.len()];
+    let mut mark = |j: usize| {
+        if !std::mem::replace(&mut seen[j], true) {
+            loud.push(j);
+        }
+    };
     for &i in nonzero {
         let (r, c) = cell(i);
-        loud.push(i);
-        for (dr, dc) in [
-            (0, 1),
-            (0, 2),
-            (1, -2),
-            (1, -1),
-            (1, 0),
-            (1, 1),
-            (1, 2),
-            (2, 0),
-        ] {
+        mark(i);
+        for (dr, dc) in READERS {
             let (rr, cc) = (r + dr, c as isize + dc);
             if rr < rows && cc >= 0 && (cc as usize) < cols {
-                loud.push(at(rr, cc as usize));
+                mark(at(rr, cc as usize));
             }
         }
     }
-    loud.sort_unstable();
-    loud.dedup();
     let mut counts = vec![[0u32; EST_SYMBOLS]; EST_CONTEXTS];
     let mut extra = 0u64;
     let top = EST_SYMBOLS as u32 - 1;

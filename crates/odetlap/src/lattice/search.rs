@@ -608,15 +608,18 @@ pub(crate) trait Search: Candidates + Sized {
                     None => self.ranked_step_from(fitted, e, start),
                 };
                 // The size of the quick fit at `s` within `e`, and its step.
-                let rank = |s: usize| -> Result<(f64, f64)> {
+                // (Its walk entered at the step where the best spacing so far found its
+                // smallest: the steps that suit neighbouring spacings are near; on
+                // `N44W072.hgt` within 20 m 4.4 surfaces a spacing against 3.2.)
+                let rank = |s: usize, entry: isize| -> Result<(f64, f64, isize)> {
                     let fitted = self.quick_fit(s)?;
                     match params.value_step {
-                        Some(q) => Ok((self.encode(&fitted, q, Some(e))?.bytes.len() as f64, q)),
-                        None => self.predicted_step(&fitted, e),
+                        Some(q) => Ok((self.encode(&fitted, q, Some(e))?.bytes.len() as f64, q, 0)),
+                        None => self.predicted_step(&fitted, e, entry),
                     }
                 };
-                // (size, spacing, step) of the two smallest quick files.
-                let mut ranked: Vec<(f64, usize, f64)> = Vec::new();
+                // (size, spacing, step, its k) of the two smallest quick files.
+                let mut ranked: Vec<(f64, usize, f64, isize)> = Vec::new();
                 let mut walk = Walk::default();
                 // Two spacings at a time on the pool, taken in order (the walk may stop
                 // at the first of a pair: the second is then dropped unseen), so the file
@@ -626,11 +629,12 @@ pub(crate) trait Search: Candidates + Sized {
                     .filter(|&s| s <= 2 * side(self))
                     .collect();
                 'walk: for pair in spacings.chunks(2) {
-                    let sizes: Vec<Result<(f64, f64)>> =
-                        pair.par_iter().map(|&s| rank(s)).collect();
+                    let entry = ranked.first().map_or(0, |r| r.3);
+                    let sizes: Vec<Result<(f64, f64, isize)>> =
+                        pair.par_iter().map(|&s| rank(s, entry)).collect();
                     for (&s, size) in pair.iter().zip(sizes) {
-                        let (n, q) = size?;
-                        ranked.push((n, s, q));
+                        let (n, q, k) = size?;
+                        ranked.push((n, s, q, k));
                         ranked.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
                         ranked.truncate(2);
                         walk.beats(n);
@@ -643,9 +647,9 @@ pub(crate) trait Search: Candidates + Sized {
                 // the quick fits' steps; on the pool, offered in this order).
                 let jobs: Vec<(usize, f64, bool)> = ranked
                     .first()
-                    .map(|&(_, s, q)| (s, q, false))
+                    .map(|&(_, s, q, _)| (s, q, false))
                     .into_iter()
-                    .chain(ranked.iter().map(|&(_, s, q)| (s, q, true)))
+                    .chain(ranked.iter().map(|&(_, s, q, _)| (s, q, true)))
                     .collect();
                 let files: Vec<Result<(f64, Encoded)>> = jobs
                     .par_iter()
@@ -928,14 +932,22 @@ pub(crate) trait Search: Candidates + Sized {
     }
 
     /// The smallest predicted size of a file of `fitted` within `e` (as [`Guide`]
-    /// predicts it before any is coded) along a walk over value steps from `e`, and its
-    /// step: for ranking spacings, nothing coded.
-    fn predicted_step(&self, fitted: &Self::Fit, e: f64) -> Result<(f64, f64)> {
+    /// predicts it before any is coded) along the walk over value steps `e · 1.25^k`
+    /// entered at `k = entry` ([`crate::fit::walk_smallest_from`]), its step and its `k`:
+    /// for ranking spacings, nothing coded.
+    fn predicted_step(
+        &self,
+        fitted: &Self::Fit,
+        e: f64,
+        entry: isize,
+    ) -> Result<(f64, f64, isize)> {
         let guide = Guide::default();
-        let (q, n) = crate::fit::walk_smallest(
-            e.max(step_floor(self)),
+        let start = e.max(step_floor(self));
+        let (q, n) = crate::fit::walk_smallest_from(
+            start,
             1.25,
             8,
+            entry,
             0.0,
             |q| {
                 Ok(self
@@ -944,7 +956,7 @@ pub(crate) trait Search: Candidates + Sized {
             },
             |&n| n.ceil().min(usize::MAX as f64) as usize,
         )?;
-        Ok((n, q))
+        Ok((n, q, ((q / start).ln() / 1.25f64.ln()).round() as isize))
     }
 
     /// [`Self::best_step_from`] walking from `start` on predicted sizes:
