@@ -1206,10 +1206,10 @@ pub(crate) trait Search: Candidates + Sized {
         budget: usize,
     ) -> Result<Vec<Encoded>> {
         let surface = self.surface(fitted, q)?;
-        let Some((delta, c)) = self.finest_detail_within(&surface, budget)? else {
+        let detailed = Detailing::new(self, &surface);
+        let Some((delta, c)) = self.finest_detail_within(&detailed, budget)? else {
             return Ok(Vec::new());
         };
-        let detailed = Detailing::new(self, &surface);
         if let Some(e) = e {
             return Ok(self
                 .scan_detail(&detailed, e, budget, delta)?
@@ -1356,31 +1356,69 @@ pub(crate) trait Search: Candidates + Sized {
         Ok(None)
     }
 
-    /// The file of `surface` with a detail layer of the finest base step that fits in
-    /// `budget` (steps bisected on a log scale), and that step; `None` when even the
-    /// lattice alone does not fit.
+    /// The file of the surface of `detailed` with a detail layer of the finest base step
+    /// that fits in `budget` (steps bisected on a log scale), and that step; `None` when
+    /// even the lattice alone does not fit.
+    ///
+    /// Sizes fall as the step grows, so a step coarser than one that fits fits too, and
+    /// one finer than one that misses misses: a few steps aimed at the budget first (by
+    /// the secant of the log sizes) answer most of the bisection's questions without
+    /// writing, and it settles on the same step from about half the sizes.
     fn finest_detail_within(
         &self,
-        surface: &Self::Surface,
+        detailed: &Detailing<'_, Self>,
         budget: usize,
     ) -> Result<Option<(f64, Encoded)>> {
-        let top = self.encode_surface(surface, None)?;
+        let top = self.encode_surface(detailed.base, None)?;
         if top.bytes.len() > budget {
             return Ok(None);
         }
         let rms = top.stats().rms.max(1e-6);
-        // `hi` fits (when `found`), `lo` does not: sizes written without decoding, the
-        // step kept decoded once.
+        let (lo, hi) = (rms / 256.0, rms * 16.0);
+        // (step, size) written: sizes without decoding, the step kept decoded once.
+        let mut sizes: Vec<(f64, usize)> = Vec::new();
+        let size = |d: f64, sizes: &mut Vec<(f64, usize)>| -> Result<usize> {
+            let n = self.detailed_size(detailed.base, d)?;
+            sizes.push((d, n));
+            Ok(n)
+        };
+        // The aim: from the bisection's first step, then by the secant in logs.
+        let target = (budget as f64).ln();
+        let mut x = (lo * hi).sqrt();
+        let mut prev: Option<(f64, f64)> = None;
+        for _ in 0..3 {
+            let y = (size(x, &mut sizes)? as f64).max(1.0).ln();
+            let slope = match prev {
+                Some((px, py)) if (x - px).abs() > 0.0 && (py - y).abs() > 1e-9 => {
+                    (y - py) / (x.ln() - px.ln())
+                }
+                _ => -1.0,
+            };
+            prev = Some((x, y));
+            let next = (x.ln() + (target - y) / slope.min(-0.05))
+                .exp()
+                .clamp(lo, hi);
+            if (next / x).ln().abs() < 0.005 {
+                break;
+            }
+            x = next;
+        }
         let mut found = None;
-        bisect_log((rms / 256.0, rms * 16.0), 14, 1.02, |mid| {
-            let fits = self.detailed_size(surface, mid)? <= budget;
+        bisect_log((lo, hi), 14, 1.02, |mid| {
+            let fits = if sizes.iter().any(|&(d, n)| n <= budget && d <= mid) {
+                true
+            } else if sizes.iter().any(|&(d, n)| n > budget && d >= mid) {
+                false
+            } else {
+                size(mid, &mut sizes)? <= budget
+            };
             if fits {
                 found = Some(mid);
             }
             Ok(!fits)
         })?;
         found
-            .map(|d| Ok((d, self.encode_surface(&self.detailed(surface, d)?, None)?)))
+            .map(|d| Ok((d, self.encode_surface(&detailed.at(d)?.surface, None)?)))
             .transpose()
     }
 
