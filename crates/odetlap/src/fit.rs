@@ -232,7 +232,7 @@ pub(crate) fn corrections(
         if t.is_nan() {
             continue;
         }
-        let base = ((t - z) / step).round() as i64;
+        let base = crate::meta::round((t - z) / step) as i64;
         let written = |m: i64| sample_type.represent(z + m as f64 * step);
         let (m, v) = [base, base - 1, base + 1]
             .into_iter()

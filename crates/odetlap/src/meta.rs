@@ -89,7 +89,7 @@ impl SampleType {
         match self {
             SampleType::F32 => (v.clamp(lo, hi) as f32) as f64,
             SampleType::F64 => v,
-            _ => v.round().clamp(lo, hi),
+            _ => round(v).clamp(lo, hi),
         }
     }
 
@@ -179,5 +179,65 @@ impl RasterMeta {
             }
         }
         Ok(())
+    }
+}
+
+/// `x.round()` (halves away from zero), bit for bit, without the library call that
+/// `f64::round` makes on CPUs the build does not assume SSE4.1 of: the searches round
+/// every cell of every candidate several times.
+#[inline]
+pub(crate) fn round(x: f64) -> f64 {
+    // 2^52: from there every `f64` is a whole number (and NaN and the infinities stay).
+    if !(x.abs() < 4_503_599_627_370_496.0) {
+        return x;
+    }
+    let t = (x as i64) as f64;
+    // Exact: `t` is `x` without its fraction.
+    let f = x - t;
+    let r = t + f64::from(u8::from(f >= 0.5)) - f64::from(u8::from(f <= -0.5));
+    r.copysign(x)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn round_is_f64_round() {
+        let mut xs = vec![
+            0.0,
+            -0.0,
+            0.5,
+            -0.5,
+            1.5,
+            -1.5,
+            2.5,
+            0.499_999_999_999_999_94,
+            -0.499_999_999_999_999_94,
+            4_503_599_627_370_495.5,
+            4_503_599_627_370_496.0,
+            -4_503_599_627_370_495.5,
+            9.007e15,
+            1e300,
+            f64::MIN_POSITIVE,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+        ];
+        let mut v = 0x9e37_79b9_7f4a_7c15u64;
+        for _ in 0..100_000 {
+            v ^= v << 13;
+            v ^= v >> 7;
+            v ^= v << 17;
+            xs.push((v as i64 as f64) / 2f64.powi((v % 60) as i32));
+            xs.push(f64::from_bits(v));
+        }
+        for x in xs {
+            let (a, b) = (round(x), x.round());
+            assert!(
+                a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan()),
+                "{x:e}: {a} {b}"
+            );
+        }
     }
 }

@@ -275,7 +275,8 @@ impl Transform {
             for i in 0..b.h {
                 for j in 0..b.w {
                     let k = (b.r0 + i) * cols + b.c0 + j;
-                    let a = (x[k].abs() / step + if b.ll { 0.5 } else { TAU }).floor();
+                    // Not negative: its floor is its whole part (no library call).
+                    let a = x[k].abs() / step + if b.ll { 0.5 } else { TAU };
                     if a.is_nan() || a >= MAX_MAGNITUDE as f64 {
                         return Err(Error::config(format!(
                             "detail step {delta} is too fine for a coefficient of {}",
