@@ -188,7 +188,7 @@ impl RasterMeta {
 #[inline]
 pub(crate) fn round(x: f64) -> f64 {
     // 2^52: from there every `f64` is a whole number (and NaN and the infinities stay).
-    if !(x.abs() < 4_503_599_627_370_496.0) {
+    if x.is_nan() || x.abs() >= 4_503_599_627_370_496.0 {
         return x;
     }
     let t = (x as i64) as f64;
