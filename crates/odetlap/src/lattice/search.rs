@@ -1054,133 +1054,151 @@ pub(crate) trait Search: Candidates + Sized {
             Some(_) => c.stats().rms,
             None => c.stats().rms * c.stats().rms * c.stats().max_abs,
         };
-        let mut walk = Walk::default();
-        let mut front = Frontier::default();
-        let mut smallest = usize::MAX;
-        // (score, step, fit) of the best plain candidate (of the two fitted in full).
-        let mut plain: Option<(f64, f64, Self::Fit)> = None;
-        // Coarse to fine, two spacings at a time on the pool, taken in order (the walk
-        // may stop at the first of a pair: the second is then dropped unseen), so the
-        // file is the one walking them one by one would give.
-        let spacings: Vec<usize> = spacings.into_iter().rev().collect();
-        // The walk ranks spacings with quick fits (no refills of the overhang and the
-        // voids); the two best are fitted in full and their candidates found again.
-        let tried = |s: usize, full: bool| -> Result<Tried<Self::Fit>> {
-            let fitted = if full {
-                self.fit(s, None)?
-            } else {
-                self.quick_fit(s)?
+        // The plain lattices and their correction layers: the candidates in their order,
+        // and the smallest size tried.
+        let plain_part = || -> Result<(Frontier, usize)> {
+            let mut walk = Walk::default();
+            let mut front = Frontier::default();
+            let mut smallest = usize::MAX;
+            // (score, step, fit) of the best plain candidate (of the two fitted in full).
+            let mut plain: Option<(f64, f64, Self::Fit)> = None;
+            // Coarse to fine, two spacings at a time on the pool, taken in order (the walk
+            // may stop at the first of a pair: the second is then dropped unseen), so the
+            // file is the one walking them one by one would give.
+            let spacings: Vec<usize> = spacings.into_iter().rev().collect();
+            // The walk ranks spacings with quick fits (no refills of the overhang and the
+            // voids); the two best are fitted in full and their candidates found again.
+            let tried = |s: usize, full: bool| -> Result<Tried<Self::Fit>> {
+                let fitted = if full {
+                    self.fit(s, None)?
+                } else {
+                    self.quick_fit(s)?
+                };
+                let mut least = usize::MAX;
+                let c = match params.value_step {
+                    Some(q) => {
+                        Some((self.encode(&fitted, q, e)?, q)).filter(|c| c.0.bytes.len() <= budget)
+                    }
+                    None => self.finest_step_within(&fitted, e, budget, &mut least)?,
+                };
+                Ok((fitted, c, least))
             };
-            let mut least = usize::MAX;
-            let c = match params.value_step {
-                Some(q) => {
-                    Some((self.encode(&fitted, q, e)?, q)).filter(|c| c.0.bytes.len() <= budget)
+            let mut pairs = spacings.chunks(2);
+            let mut pending: Vec<(usize, Result<Tried<Self::Fit>>)> = Vec::new();
+            // The walk's candidates in its order, and the scores and spacings of the two best.
+            let mut walked: Vec<(usize, Encoded)> = Vec::new();
+            let mut ranked: Vec<(f64, usize)> = Vec::new();
+            loop {
+                if pending.is_empty() {
+                    let Some(pair) = pairs.next() else { break };
+                    pending = pair.par_iter().map(|&s| (s, tried(s, false))).collect();
+                    pending.reverse();
                 }
-                None => self.finest_step_within(&fitted, e, budget, &mut least)?,
-            };
-            Ok((fitted, c, least))
-        };
-        let mut pairs = spacings.chunks(2);
-        let mut pending: Vec<(usize, Result<Tried<Self::Fit>>)> = Vec::new();
-        // The walk's candidates in its order, and the scores and spacings of the two best.
-        let mut walked: Vec<(usize, Encoded)> = Vec::new();
-        let mut ranked: Vec<(f64, usize)> = Vec::new();
-        loop {
-            if pending.is_empty() {
-                let Some(pair) = pairs.next() else { break };
-                pending = pair.par_iter().map(|&s| (s, tried(s, false))).collect();
-                pending.reverse();
-            }
-            let Some((s, next)) = pending.pop() else {
-                break;
-            };
-            let (_, c, least) = next?;
-            smallest = smallest.min(least);
-            let Some((c, _)) = c else {
-                if walk.best.is_some() {
+                let Some((s, next)) = pending.pop() else {
+                    break;
+                };
+                let (_, c, least) = next?;
+                smallest = smallest.min(least);
+                let Some((c, _)) = c else {
+                    if walk.best.is_some() {
+                        break;
+                    }
+                    continue;
+                };
+                let sc = score(&c);
+                ranked.push((sc, s));
+                ranked.sort_by(|a, b| a.0.total_cmp(&b.0));
+                ranked.truncate(2);
+                walked.push((s, c));
+                walk.beats(sc);
+                if walk.done() {
                     break;
                 }
-                continue;
-            };
-            let sc = score(&c);
-            ranked.push((sc, s));
-            ranked.sort_by(|a, b| a.0.total_cmp(&b.0));
-            ranked.truncate(2);
-            walked.push((s, c));
-            walk.beats(sc);
-            if walk.done() {
-                break;
             }
-        }
-        let full: Vec<(usize, Result<Tried<Self::Fit>>)> = ranked
-            .par_iter()
-            .map(|&(_, s)| (s, tried(s, true)))
-            .collect();
-        let mut full_files = Vec::new();
-        for (s, t) in full {
-            let (fitted, c, _) = t?;
-            if let Some((c, q)) = c {
-                let sc = score(&c);
-                if plain.as_ref().is_none_or(|p| sc < p.0) {
-                    plain = Some((sc, q, fitted));
-                }
-                full_files.push((s, c));
-            }
-        }
-        for (s, c) in walked {
-            match full_files.iter().position(|f| f.0 == s) {
-                Some(i) => front.offer(full_files.swap_remove(i).1),
-                None => front.offer(c),
-            }
-        }
-        if e.is_none() {
-            // The candidates are independent: they run on the pool and are offered in
-            // their order, so the file does not depend on the number of threads.
-            let jobs: Vec<(&Self::Fit, f64)> = plain
-                .iter()
-                .flat_map(|(_, q, fitted)| {
-                    let steps: Vec<f64> = match params.value_step {
-                        Some(q) => vec![q],
-                        None => LAYER_STEPS.iter().map(|f| f * q).collect(),
-                    };
-                    steps.into_iter().map(move |q| (fitted, q))
-                })
+            let full: Vec<(usize, Result<Tried<Self::Fit>>)> = ranked
+                .par_iter()
+                .map(|&(_, s)| (s, tried(s, true)))
                 .collect();
-            let layered: Vec<Result<Option<Encoded>>> = jobs
-                .into_par_iter()
-                .map(|(fitted, q)| self.tightest_bound(fitted, q, budget))
-                .collect();
-            for c in layered {
-                if let Some(c) = c? {
-                    front.offer(c);
+            let mut full_files = Vec::new();
+            for (s, t) in full {
+                let (fitted, c, _) = t?;
+                if let Some((c, q)) = c {
+                    let sc = score(&c);
+                    if plain.as_ref().is_none_or(|p| sc < p.0) {
+                        plain = Some((sc, q, fitted));
+                    }
+                    full_files.push((s, c));
                 }
             }
-        }
-        // The plain fits are done with: their memory goes before the detail layers'.
-        drop(plain);
-        if params.spacing.is_none() && params.value_step.is_none() {
-            let spacings: Vec<usize> = DETAIL_SPACINGS
-                .iter()
-                .copied()
-                .filter(|&s| s <= side)
-                .collect();
-            // Each spacing holds several surfaces of the whole grid: one at a time unless
-            // there are cores and memory to spare (the tiles of a tiled grid run in
-            // parallel within it); offered in order either way.
-            let run = |s: usize| -> Result<Vec<Encoded>> {
-                let fitted = self.fit(s, None)?;
-                let q = default_step(self, &fitted);
-                self.detail_candidates(&fitted, q, e, budget)
-            };
-            let found: Vec<Result<Vec<Encoded>>> = if self.spare_cores() {
-                spacings.par_iter().map(|&s| run(s)).collect()
+            for (s, c) in walked {
+                match full_files.iter().position(|f| f.0 == s) {
+                    Some(i) => front.offer(full_files.swap_remove(i).1),
+                    None => front.offer(c),
+                }
+            }
+            if e.is_none() {
+                // The candidates are independent: they run on the pool and are offered in
+                // their order, so the file does not depend on the number of threads.
+                let jobs: Vec<(&Self::Fit, f64)> = plain
+                    .iter()
+                    .flat_map(|(_, q, fitted)| {
+                        let steps: Vec<f64> = match params.value_step {
+                            Some(q) => vec![q],
+                            None => LAYER_STEPS.iter().map(|f| f * q).collect(),
+                        };
+                        steps.into_iter().map(move |q| (fitted, q))
+                    })
+                    .collect();
+                let layered: Vec<Result<Option<Encoded>>> = jobs
+                    .into_par_iter()
+                    .map(|(fitted, q)| self.tightest_bound(fitted, q, budget))
+                    .collect();
+                for c in layered {
+                    if let Some(c) = c? {
+                        front.offer(c);
+                    }
+                }
+            }
+            Ok((front, smallest))
+        };
+        // Lattices under detail layers (each spacing holds several surfaces of the whole
+        // grid: one at a time unless there are cores and memory to spare, the tiles of a
+        // tiled grid running in parallel within it).
+        let detail_part = || -> Result<Vec<Vec<Encoded>>> {
+            if params.spacing.is_none() && params.value_step.is_none() {
+                let spacings: Vec<usize> = DETAIL_SPACINGS
+                    .iter()
+                    .copied()
+                    .filter(|&s| s <= side)
+                    .collect();
+                let run = |s: usize| -> Result<Vec<Encoded>> {
+                    let fitted = self.fit(s, None)?;
+                    let q = default_step(self, &fitted);
+                    self.detail_candidates(&fitted, q, e, budget)
+                };
+                let found: Vec<Result<Vec<Encoded>>> = if self.spare_cores() {
+                    spacings.par_iter().map(|&s| run(s)).collect()
+                } else {
+                    spacings.iter().map(|&s| run(s)).collect()
+                };
+                found.into_iter().collect::<Result<Vec<Vec<Encoded>>>>()
             } else {
-                spacings.iter().map(|&s| run(s)).collect()
-            };
-            for cs in found {
-                for c in cs? {
-                    front.offer(c);
-                }
+                Ok(Vec::new())
+            }
+        };
+        // Independent: at once when there are cores to spare (the plain fits then live
+        // beside the detail layers' surfaces), else the plain ones first and done with
+        // before the detail layers'; offered in this order either way.
+        let (plain, details) = if self.spare_cores() {
+            rayon::join(plain_part, detail_part)
+        } else {
+            let p = plain_part()?;
+            (Ok(p), detail_part())
+        };
+        let (mut front, smallest) = plain?;
+        for cs in details? {
+            for c in cs {
+                front.offer(c);
             }
         }
         let slack = if e.is_some() { 0.0 } else { RMS_SLACK };
