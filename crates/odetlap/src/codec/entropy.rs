@@ -181,22 +181,12 @@ impl IntModel {
     }
 }
 
-/// The binarisation of a signed integer, shared by the encoder (`v` given: each decision
-/// is `bit(slot, Some(b))`, which codes `b` and returns it) and the decoder (`v` `None`:
-/// `bit(slot, None)` returns the decoded decision).
-pub(crate) fn code_int(
-    v: Option<i64>,
-    bit: &mut impl FnMut(Slot, Option<bool>) -> Result<bool>,
-) -> Result<i64> {
-    if bit(Slot::Zero, v.map(|v| v == 0))? {
-        return Ok(0);
-    }
-    code_nonzero(v, bit)
-}
-
-/// [`code_int`] after its zero flag: the sign and the magnitude of a nonzero integer
-/// (what the coders call once they have coded the flag themselves).
-fn code_nonzero(
+/// The binarisation of a signed integer after its zero flag (a [`Slot::Zero`] decision,
+/// true for 0, that the coders code first themselves: most integers coded are zeros):
+/// the sign and the magnitude of a nonzero one, shared by the encoder (`v` given: each
+/// decision is `bit(slot, Some(b))`, which codes `b` and returns it) and the decoder (`v`
+/// `None`: `bit(slot, None)` returns the decoded decision).
+pub(crate) fn code_nonzero(
     v: Option<i64>,
     bit: &mut impl FnMut(Slot, Option<bool>) -> Result<bool>,
 ) -> Result<i64> {
@@ -205,7 +195,7 @@ fn code_nonzero(
     Ok(if negative { -m } else { m })
 }
 
-/// The binarisation of an unsigned integer (see [`code_int`]): Exp-Golomb prefix and
+/// The binarisation of an unsigned integer (see [`code_nonzero`]): Exp-Golomb prefix and
 /// suffix.
 fn code_uint(
     u: Option<u64>,
@@ -272,7 +262,7 @@ impl Encoder {
 
     /// Codes `v` with `model` (every decision with its adaptive model).
     pub(crate) fn int(&mut self, model: &mut IntModel, v: i64) {
-        // The zero flag as `code_int` codes it first, outside the binarisation's closure:
+        // The zero flag first, outside the binarisation's closure:
         // most integers coded are zeros.
         self.bit(&mut model.zero, v == 0);
         if v == 0 {

@@ -7,7 +7,7 @@
 //! kind of decision), and brought back (`squash`): the mix is as sharp as the sharpest
 //! context where it knows, without the dilution of one model per combination of contexts.
 
-use super::entropy::{code_int, BitModel, Decoder, Encoder, IntModel, Slot};
+use super::entropy::{code_nonzero, BitModel, Decoder, Encoder, IntModel, Slot};
 use crate::error::Result;
 
 /// `4096 / (1 + e^(−x))` at `x = (i − 16) / 2`, `i = 0..=32`, rounded.
@@ -87,6 +87,7 @@ impl Mixer {
     /// Codes one decision of kind `slot`: `code(p)` codes (or decodes) it at the mixed
     /// probability `p` of a 1 (units of 2⁻¹⁶) from the inputs' models; then the weights
     /// and the models adapt to it.
+    #[inline]
     fn bit(
         &mut self,
         slot: Slot,
@@ -125,7 +126,16 @@ pub(crate) fn encode_int(
     models: &mut [&mut IntModel],
     v: i64,
 ) {
-    let _ = code_int(Some(v), &mut |slot, b| {
+    // The zero flag first, outside the binarisation's closure (most
+    // integers coded are zeros).
+    let _ = mixer.bit(Slot::Zero, models, |p| {
+        enc.bit_at(p, v == 0);
+        Ok(v == 0)
+    });
+    if v == 0 {
+        return;
+    }
+    let _ = code_nonzero(Some(v), &mut |slot, b| {
         let b = b.expect("the encoder knows its bits");
         if slot == Slot::Raw {
             enc.bit_at(1 << 15, b);
@@ -144,7 +154,10 @@ pub(crate) fn decode_int(
     mixer: &mut Mixer,
     models: &mut [&mut IntModel],
 ) -> Result<i64> {
-    code_int(None, &mut |slot, _| {
+    if mixer.bit(Slot::Zero, models, |p| dec.bit_at(p))? {
+        return Ok(0);
+    }
+    code_nonzero(None, &mut |slot, _| {
         if slot == Slot::Raw {
             return dec.bit_at(1 << 15);
         }
