@@ -611,15 +611,17 @@ pub(crate) trait Search: Candidates + Sized {
                 // (Its walk entered at the step where the best spacing so far found its
                 // smallest: the steps that suit neighbouring spacings are near; on
                 // `N44W072.hgt` within 20 m 4.4 surfaces a spacing against 3.2.)
-                let rank = |s: usize, entry: isize| -> Result<(f64, f64, isize)> {
+                type Ranked<F> = (f64, usize, f64, isize, F);
+                let rank = |s: usize, entry: isize| -> Result<Ranked<Self::Fit>> {
                     let fitted = self.quick_fit(s)?;
-                    match params.value_step {
-                        Some(q) => Ok((self.encode(&fitted, q, Some(e))?.bytes.len() as f64, q, 0)),
-                        None => self.predicted_step(&fitted, e, entry),
-                    }
+                    let (n, q, k) = match params.value_step {
+                        Some(q) => (self.encode(&fitted, q, Some(e))?.bytes.len() as f64, q, 0),
+                        None => self.predicted_step(&fitted, e, entry)?,
+                    };
+                    Ok((n, s, q, k, fitted))
                 };
-                // (size, spacing, step, its k) of the two smallest quick files.
-                let mut ranked: Vec<(f64, usize, f64, isize)> = Vec::new();
+                // (size, spacing, step, its k, quick fit) of the two smallest quick files.
+                let mut ranked: Vec<Ranked<Self::Fit>> = Vec::new();
                 let mut walk = Walk::default();
                 // Two spacings at a time on the pool, taken in order (the walk may stop
                 // at the first of a pair: the second is then dropped unseen), so the file
@@ -630,11 +632,12 @@ pub(crate) trait Search: Candidates + Sized {
                     .collect();
                 'walk: for pair in spacings.chunks(2) {
                     let entry = ranked.first().map_or(0, |r| r.3);
-                    let sizes: Vec<Result<(f64, f64, isize)>> =
+                    let sizes: Vec<Result<Ranked<Self::Fit>>> =
                         pair.par_iter().map(|&s| rank(s, entry)).collect();
-                    for (&s, size) in pair.iter().zip(sizes) {
-                        let (n, q, k) = size?;
-                        ranked.push((n, s, q, k));
+                    for size in sizes {
+                        let r = size?;
+                        let n = r.0;
+                        ranked.push(r);
                         ranked.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
                         ranked.truncate(2);
                         walk.beats(n);
@@ -645,21 +648,17 @@ pub(crate) trait Search: Candidates + Sized {
                 }
                 // The best quick fit's file, then the full fits' (their walks start at
                 // the quick fits' steps; on the pool, offered in this order).
-                let jobs: Vec<(usize, f64, bool)> = ranked
+                let jobs: Vec<(usize, f64, Option<&Self::Fit>)> = ranked
                     .first()
-                    .map(|&(_, s, q, _)| (s, q, false))
+                    .map(|r| (r.1, r.2, Some(&r.4)))
                     .into_iter()
-                    .chain(ranked.iter().map(|&(_, s, q, _)| (s, q, true)))
+                    .chain(ranked.iter().map(|r| (r.1, r.2, None)))
                     .collect();
                 let files: Vec<Result<(f64, Encoded)>> = jobs
                     .par_iter()
-                    .map(|&(s, q, full)| {
-                        let fitted = if full {
-                            self.fit(s, Some(e))?
-                        } else {
-                            self.quick_fit(s)?
-                        };
-                        within(&fitted, q)
+                    .map(|&(s, q, quick)| match quick {
+                        Some(fitted) => within(fitted, q),
+                        None => within(&self.fit(s, Some(e))?, q),
                     })
                     .collect();
                 let mut best = Best::default();
@@ -1020,9 +1019,9 @@ pub(crate) trait Search: Candidates + Sized {
     /// with [`RMS_SLACK`]; within `e` when given, the smallest RMS): for each spacing,
     /// coarse to fine, the finest value step that fits (the two best fitted again in
     /// full); then, for the best, [`LAYER_STEPS`] with the tightest error bound whose
-    /// correction layer still fits (a
-    /// lattice alone stops gaining once its fit is as close as its spacing allows, and a
-    /// layer spends the rest); then lattices under detail layers.
+    /// correction layer still fits (a lattice alone stops gaining once its fit is as
+    /// close as its spacing allows, and a layer spends the rest); then lattices under
+    /// detail layers.
     fn within_bytes(
         &self,
         params: &LatticeParams,
