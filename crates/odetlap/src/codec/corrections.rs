@@ -251,8 +251,8 @@ trait MixedCoder {
     /// Codes a cell's multiple (`known`: the plane's value, the encoder's to code).
     fn value(
         &mut self,
-        mixer: &mut mixing::Mixer,
-        models: &mut [&mut IntModel],
+        mixer: &mut mixing::Mixer<3>,
+        models: &mut [&mut IntModel; 3],
         known: i64,
     ) -> Result<i64>;
 }
@@ -278,8 +278,8 @@ impl MixedCoder for Writing<'_> {
     }
     fn value(
         &mut self,
-        mixer: &mut mixing::Mixer,
-        models: &mut [&mut IntModel],
+        mixer: &mut mixing::Mixer<3>,
+        models: &mut [&mut IntModel; 3],
         known: i64,
     ) -> Result<i64> {
         mixing::encode_int(self.enc, mixer, models, known);
@@ -296,8 +296,8 @@ impl MixedCoder for Reading<'_> {
     }
     fn value(
         &mut self,
-        mixer: &mut mixing::Mixer,
-        models: &mut [&mut IntModel],
+        mixer: &mut mixing::Mixer<3>,
+        models: &mut [&mut IntModel; 3],
         _: i64,
     ) -> Result<i64> {
         let v = mixing::decode_int(self.0, mixer, models)?;
@@ -324,6 +324,7 @@ fn code_mixed(
     let s = lattice.shape;
     let block_col: Vec<usize> = (0..cols).map(|c| (c / s.sc).min(s.mc - 1)).collect();
     let mut m = MixedModels::new();
+    let mut above = Above::new(cols);
     let mut blocks = (model == Model::Blocks).then(|| Blocks::new(rows, cols));
     for r in 0..rows {
         if let Some(b) = blocks.as_mut() {
@@ -337,20 +338,133 @@ fn code_mixed(
         }
         let steep_row = &steep[(r / s.sr).min(s.mr - 1) * s.mc..][..s.mc];
         let start = plane.start(r);
-        for c in 0..cols {
-            if blocks.as_ref().is_some_and(|b| !b.holds(r, c)) {
-                continue;
+        // The runs of columns whose blocks are coded (all of them without blocks).
+        let runs: Vec<(usize, usize)> = match &blocks {
+            None => vec![(0, cols)],
+            Some(b) => (0..b.cols)
+                .filter(|&bc| b.holds(r, bc * BLOCK))
+                .map(|bc| (bc * BLOCK, ((bc + 1) * BLOCK).min(cols)))
+                .collect(),
+        };
+        for (c0, c1) in runs {
+            above.fill(plane, r, c0, c1, |c| steep_row[block_col[c]]);
+            for c in c0..c1 {
+                if void.is_some_and(|v| v[r * cols + c]) {
+                    continue;
+                }
+                let at = start + c;
+                let ctx = above.contexts(c - c0, plane.data[at - 2], plane.data[at - 1]);
+                let (mixer, [a, b, cm]) = m.models(ctx);
+                plane.data[at] = coder.value(mixer, &mut [a, b, cm], plane.data[at])?;
             }
-            if void.is_some_and(|v| v[r * cols + c]) {
-                continue;
-            }
-            let at = start + c;
-            let ctx = MixedModels::contexts(plane, at, steep_row[block_col[c]]);
-            let (mixer, [a, b, cm]) = m.models(ctx);
-            plane.data[at] = coder.value(mixer, &mut [a, b, cm], plane.data[at])?;
         }
     }
     Ok(())
+}
+
+/// Clipped to `−2..=2` and shifted to `0..=4`.
+fn c2(v: i64) -> i64 {
+    v.clamp(-2, 2) + 2
+}
+
+/// Clipped to `−1..=1` and shifted to `0..=2`.
+fn c1(v: i64) -> i64 {
+    v.clamp(-1, 1) + 1
+}
+
+/// The three contexts of [`Model::Mixed`] for the cells of one row: the near and far
+/// context of [`Model::NearFar`] (see [`context`]), the far sum with west and north, and
+/// the count of non-zero cells within two (west, and the two rows above) with the sign of
+/// the nearest four's sum. The plane's zero border stands for cells past the grid's edge,
+/// as in [`context`]. What the rows above give is gathered for the whole row before it is
+/// coded ([`Above::fill`]); each cell then adds its two western neighbours.
+struct Above {
+    /// One per column of the run being coded.
+    cells: Vec<Up>,
+    /// Non-zero cells of a column of the two rows above (the border's included).
+    column: Vec<u8>,
+}
+
+/// What a cell's contexts take from the two rows above it.
+#[derive(Debug, Clone, Copy, Default)]
+struct Up {
+    /// `steep·225 + c2(n)·9 + c1(nw)·3 + c1(ne)`: the near context without west.
+    near: i64,
+    /// Two north, and one north and two east and two west: their sum.
+    far: i64,
+    /// North-west, north and north-east: their sum.
+    sign: i64,
+    /// `c2(n)·3 + steep`: the far-with-west-and-north context without the far sum and west.
+    far_north: u16,
+    /// Non-zero cells among the five (two west to two east) of each of the two rows above.
+    busy: u8,
+    steep: u8,
+}
+
+impl Above {
+    fn new(cols: usize) -> Self {
+        Self {
+            cells: Vec::with_capacity(cols),
+            column: Vec::with_capacity(cols + 4),
+        }
+    }
+
+    /// Gathers the part of columns `from..to` of row `r` from the two rows above it in
+    /// `plane`; `steep(c)` is the bucket of column `c`'s block.
+    fn fill(
+        &mut self,
+        plane: &Plane,
+        r: usize,
+        from: usize,
+        to: usize,
+        steep: impl Fn(usize) -> u8,
+    ) {
+        let wd = plane.width;
+        let at = plane.start(r) + from;
+        let row2 = &plane.data[at - 2 * wd - 2..][..to - from + 4];
+        let row1 = &plane.data[at - wd - 2..][..to - from + 4];
+        self.column.clear();
+        self.column.extend(
+            row2.iter()
+                .zip(row1)
+                .map(|(&a, &b)| u8::from(a != 0) + u8::from(b != 0)),
+        );
+        self.cells.clear();
+        self.cells.extend(
+            row1.windows(5)
+                .zip(&row2[2..])
+                .zip(self.column.windows(5))
+                .zip(from..to)
+                .map(|(((w1, &n2), nz), c)| {
+                    let (nww, nw, n, ne, nee) = (w1[0], w1[1], w1[2], w1[3], w1[4]);
+                    let st = steep(c);
+                    Up {
+                        near: i64::from(st) * 225 + c2(n) * 9 + c1(nw) * 3 + c1(ne),
+                        far: n2 + nee + nww,
+                        sign: nw + n + ne,
+                        far_north: (c2(n) * STEEP as i64) as u16 + u16::from(st),
+                        busy: nz.iter().sum(),
+                        steep: st,
+                    }
+                }),
+        );
+    }
+
+    /// The three contexts of the run's column `i`, `ww` and `w` its decoded neighbours
+    /// two and one west.
+    #[inline]
+    fn contexts(&self, i: usize, ww: i64, w: i64) -> [usize; 3] {
+        let u = self.cells[i];
+        let cw = c2(w);
+        let near = u.near + cw * 45;
+        let far = c2(ww + u.far);
+        let full = near * FAR as i64 + far;
+        let far = far * 75 + cw * 15 + i64::from(u.far_north);
+        let busy = usize::from(u.busy) + usize::from(w != 0) + usize::from(ww != 0);
+        let sign = c2(w + u.sign) as usize;
+        let busy = (BUSY[busy] * 5 + sign) * STEEP + usize::from(u.steep);
+        [full as usize, far as usize, busy]
+    }
 }
 
 /// The three inputs of [`Model::Mixed`]: their models and the mixer.
@@ -358,7 +472,7 @@ struct MixedModels {
     near: Vec<IntModel>,
     far: Vec<IntModel>,
     busy: Vec<IntModel>,
-    mixer: mixing::Mixer,
+    mixer: mixing::Mixer<3>,
 }
 
 /// Buckets of the count of non-zero neighbours of [`MixedModels`].
@@ -370,41 +484,12 @@ impl MixedModels {
             near: vec![IntModel::default(); CONTEXTS],
             far: vec![IntModel::default(); FAR * 5 * 5 * STEEP],
             busy: vec![IntModel::default(); 7 * 5 * STEEP],
-            mixer: mixing::Mixer::new(3),
+            mixer: mixing::Mixer::new(),
         }
     }
 
-    /// The three contexts of the cell at `at` of `plane`'s data, `steep` its block's
-    /// bucket: the near and far context of [`Model::NearFar`] (see [`context`]), the far
-    /// sum with west and north, and the count of non-zero cells within two (west, and the
-    /// two rows above) with the sign of the nearest four's sum. The plane's zero border
-    /// stands for cells past the grid's edge, as in [`context`].
-    fn contexts(plane: &Plane, at: usize, steep: u8) -> [usize; 3] {
-        let d = &plane.data;
-        let wd = plane.width;
-        let (row2, row1) = (
-            &d[at - 2 * wd - 2..at - 2 * wd + 3],
-            &d[at - wd - 2..at - wd + 3],
-        );
-        let (ww, w) = (d[at - 2], d[at - 1]);
-        let (nww, nw, n, ne, nee) = (row1[0], row1[1], row1[2], row1[3], row1[4]);
-        let steep = steep as i64;
-        let c2 = |v: i64| v.clamp(-2, 2) + 2;
-        let c1 = |v: i64| v.clamp(-1, 1) + 1;
-        let near = (((steep * 5 + c2(w)) * 5 + c2(n)) * 3 + c1(nw)) * 3 + c1(ne);
-        let far = c2(ww + row2[2] + nee + nww);
-        let full = near * FAR as i64 + far;
-        let far = ((far * 5 + c2(w)) * 5 + c2(n)) * STEEP as i64 + steep;
-        let busy = row2.iter().chain(row1).filter(|&&v| v != 0).count()
-            + usize::from(w != 0)
-            + usize::from(ww != 0);
-        let sign = w + nw + n + ne;
-        let busy = (BUSY[busy] * 5 + c2(sign) as usize) * STEEP + steep as usize;
-        [full as usize, far as usize, busy]
-    }
-
     /// The mixer and the three models of `ctx`.
-    fn models(&mut self, ctx: [usize; 3]) -> (&mut mixing::Mixer, [&mut IntModel; 3]) {
+    fn models(&mut self, ctx: [usize; 3]) -> (&mut mixing::Mixer<3>, [&mut IntModel; 3]) {
         (
             &mut self.mixer,
             [
@@ -524,6 +609,67 @@ pub(crate) fn decode_with(
 mod tests {
     use super::*;
     use crate::solver::LatticeShape;
+
+    /// The mixed contexts of the cell at `at` of `plane`'s data read cell by cell, as
+    /// the format defines them: the reference [`Above`] must agree with.
+    fn reference_contexts(plane: &Plane, at: usize, steep: u8) -> [usize; 3] {
+        let d = &plane.data;
+        let wd = plane.width;
+        let (row2, row1) = (
+            &d[at - 2 * wd - 2..at - 2 * wd + 3],
+            &d[at - wd - 2..at - wd + 3],
+        );
+        let (ww, w) = (d[at - 2], d[at - 1]);
+        let (nww, nw, n, ne, nee) = (row1[0], row1[1], row1[2], row1[3], row1[4]);
+        let steep = steep as i64;
+        let near = (((steep * 5 + c2(w)) * 5 + c2(n)) * 3 + c1(nw)) * 3 + c1(ne);
+        let far = c2(ww + row2[2] + nee + nww);
+        let full = near * FAR as i64 + far;
+        let far = ((far * 5 + c2(w)) * 5 + c2(n)) * STEEP as i64 + steep;
+        let busy = row2.iter().chain(row1).filter(|&&v| v != 0).count()
+            + usize::from(w != 0)
+            + usize::from(ww != 0);
+        let sign = w + nw + n + ne;
+        let busy = (BUSY[busy] * 5 + c2(sign) as usize) * STEEP + steep as usize;
+        [full as usize, far as usize, busy]
+    }
+
+    #[test]
+    fn row_contexts_equal_the_cell_by_cell_definition() {
+        let (rows, cols) = (23, 17);
+        let mut plane = Plane::new(rows, cols);
+        let mut x = 12_345u64;
+        for r in 0..rows {
+            for v in plane.row_mut(r) {
+                x = x
+                    .wrapping_mul(6_364_136_223_846_793_005)
+                    .wrapping_add(1_442_695_040_888_963_407);
+                // Mostly zeros, some small, a few far past the clips.
+                *v = match (x >> 33) % 10 {
+                    0..=5 => 0,
+                    6 | 7 => ((x >> 40) % 5) as i64 - 2,
+                    _ => ((x >> 40) % 41) as i64 - 20,
+                };
+            }
+        }
+        let mut above = Above::new(cols);
+        let mut seen = std::collections::HashSet::new();
+        for r in 0..rows {
+            let steep = |c: usize| ((r + c / 4) % STEEP) as u8;
+            // The whole row, and runs of it (as blocks cut it).
+            for (c0, c1) in [(0, cols), (0, 5), (5, 6), (6, cols)] {
+                above.fill(&plane, r, c0, c1, steep);
+                for c in c0..c1 {
+                    let at = plane.start(r) + c;
+                    let want = reference_contexts(&plane, at, steep(c));
+                    let got = above.contexts(c - c0, plane.data[at - 2], plane.data[at - 1]);
+                    assert_eq!(got, want, "row {r}, column {c}");
+                    seen.insert(want);
+                }
+            }
+        }
+        assert!(seen.len() > 200, "{} distinct contexts", seen.len());
+    }
 
     #[test]
     fn corrections_round_trip_with_voids() {

@@ -46,11 +46,13 @@ const FLOOR: u32 = 16;
 
 impl BitModel {
     /// The probability of a 1, in units of 2⁻¹⁶.
+    #[inline]
     pub(crate) fn p1(&self) -> u32 {
         u32::from(self.p1)
     }
 
     /// Adapts to a coded `bit`.
+    #[inline]
     pub(crate) fn update(&mut self, bit: bool) {
         let rate = (u32::from(self.seen) + 2).min(1 << SHIFT);
         self.seen = self.seen.saturating_add(1);
@@ -165,18 +167,28 @@ pub(crate) enum Slot {
 }
 
 impl IntModel {
-    /// The adaptive model of `slot` (not [`Slot::Raw`]).
+    /// The adaptive model of `slot` (not [`Slot::Raw`]). Inlined, so that a caller's
+    /// constant slot (the zero flag, most of them) is one field.
+    #[inline]
     pub(crate) fn slot(&mut self, slot: Slot) -> &mut BitModel {
         match slot {
             Slot::Zero => &mut self.zero,
             Slot::Sign => &mut self.sign,
             Slot::Prefix(k) if k < HEAD => &mut self.prefix[k],
             Slot::Suffix(k, ctx) if k < HEAD => &mut self.suffix[k][ctx],
-            Slot::Prefix(k) => &mut self.rest.get_or_insert_with(Default::default).prefix[k],
-            Slot::Suffix(k, ctx) => {
-                &mut self.rest.get_or_insert_with(Default::default).suffix[k][ctx]
-            }
-            Slot::Raw => unreachable!("raw bits have no model"),
+            _ => self.long_slot(slot),
+        }
+    }
+
+    /// The model of a long prefix's slot, its models made on first use.
+    #[cold]
+    #[inline(never)]
+    fn long_slot(&mut self, slot: Slot) -> &mut BitModel {
+        let rest = self.rest.get_or_insert_with(Default::default);
+        match slot {
+            Slot::Prefix(k) => &mut rest.prefix[k],
+            Slot::Suffix(k, ctx) => &mut rest.suffix[k][ctx],
+            _ => unreachable!("raw bits have no model; the others sit inline"),
         }
     }
 }

@@ -7,7 +7,7 @@
 //! kind of decision), and brought back (`squash`): the mix is as sharp as the sharpest
 //! context where it knows, without the dilution of one model per combination of contexts.
 
-use super::entropy::{code_nonzero, BitModel, Decoder, Encoder, IntModel, Slot};
+use super::entropy::{code_nonzero, Decoder, Encoder, IntModel, Slot};
 use crate::error::Result;
 
 /// `4096 / (1 + e^(−x))` at `x = (i − 16) / 2`, `i = 0..=32`, rounded.
@@ -60,26 +60,20 @@ fn set_of(slot: Slot) -> usize {
     }
 }
 
-/// Most inputs a mixer takes.
-pub(crate) const MAX_INPUTS: usize = 4;
-
 /// Learning rate of the weights (a weight of 1 is 2¹⁶).
 const RATE: i64 = 10;
 
-/// The weights of `n` inputs, one set per kind of decision, and the stretch table.
-pub(crate) struct Mixer {
-    n: usize,
-    weights: Vec<i32>,
+/// The weights of `N` inputs, one set per kind of decision, and the stretch table.
+pub(crate) struct Mixer<const N: usize> {
+    weights: [[i32; N]; SETS],
     stretch: Vec<i16>,
 }
 
-impl Mixer {
-    /// A mixer of `n` inputs (at most [`MAX_INPUTS`]), every weight 19,660 (0.3).
-    pub(crate) fn new(n: usize) -> Self {
-        assert!(n <= MAX_INPUTS, "at most {MAX_INPUTS} inputs");
+impl<const N: usize> Mixer<N> {
+    /// A mixer of `N` inputs, every weight 19,660 (0.3).
+    pub(crate) fn new() -> Self {
         Self {
-            n,
-            weights: vec![19_660; n * SETS],
+            weights: [[19_660; N]; SETS],
             stretch: stretch_table(),
         }
     }
@@ -91,39 +85,36 @@ impl Mixer {
     fn bit(
         &mut self,
         slot: Slot,
-        models: &mut [&mut IntModel],
+        models: &mut [&mut IntModel; N],
         code: impl FnOnce(u32) -> Result<bool>,
     ) -> Result<bool> {
-        let set = set_of(slot) * self.n;
-        let mut inputs: [Option<&mut BitModel>; MAX_INPUTS] = Default::default();
-        let mut st = [0i32; MAX_INPUTS];
+        let weights = &mut self.weights[set_of(slot)];
+        let inputs = models.each_mut().map(|m| m.slot(slot));
+        let mut st = [0i32; N];
         let mut dot = 0i64;
-        for (i, (m, input)) in models.iter_mut().zip(&mut inputs).enumerate() {
-            let b = m.slot(slot);
-            let p = (b.p1() >> 4).min(4095) as usize;
-            st[i] = self.stretch[p] as i32;
-            dot += st[i] as i64 * self.weights[set + i] as i64;
-            *input = Some(b);
+        for i in 0..N {
+            let p = (inputs[i].p1() >> 4).min(4095) as usize;
+            st[i] = i32::from(self.stretch[p]);
+            dot += i64::from(st[i]) * i64::from(weights[i]);
         }
         let p12 = squash((dot >> 16).clamp(-2047, 2047) as i32);
         let bit = code((p12 as u32) << 4)?;
         let err = ((bit as i64) << 12) - p12 as i64;
-        for (i, input) in inputs.iter_mut().enumerate() {
-            let Some(b) = input else { break };
-            let w = &mut self.weights[set + i];
-            *w =
-                (*w as i64 + ((st[i] as i64 * err * RATE) >> 16)).clamp(-(1 << 22), 1 << 22) as i32;
-            b.update(bit);
+        for i in 0..N {
+            let w = &mut weights[i];
+            *w = (i64::from(*w) + ((i64::from(st[i]) * err * RATE) >> 16))
+                .clamp(-(1 << 22), 1 << 22) as i32;
+            inputs[i].update(bit);
         }
         Ok(bit)
     }
 }
 
 /// Codes `v` with the mixed models of `models` (one per input).
-pub(crate) fn encode_int(
+pub(crate) fn encode_int<const N: usize>(
     enc: &mut Encoder,
-    mixer: &mut Mixer,
-    models: &mut [&mut IntModel],
+    mixer: &mut Mixer<N>,
+    models: &mut [&mut IntModel; N],
     v: i64,
 ) {
     // The zero flag first, outside the binarisation's closure (most
@@ -149,10 +140,10 @@ pub(crate) fn encode_int(
 }
 
 /// Decodes an integer coded by [`encode_int`] with the same models and mixer.
-pub(crate) fn decode_int(
+pub(crate) fn decode_int<const N: usize>(
     dec: &mut Decoder,
-    mixer: &mut Mixer,
-    models: &mut [&mut IntModel],
+    mixer: &mut Mixer<N>,
+    models: &mut [&mut IntModel; N],
 ) -> Result<i64> {
     if mixer.bit(Slot::Zero, models, |p| dec.bit_at(p))? {
         return Ok(0);
@@ -181,7 +172,7 @@ mod tests {
 
     /// Two inputs (contexts `i mod 3` and `i mod 5`) and their mixer, fresh.
     struct Inputs {
-        mixer: Mixer,
+        mixer: Mixer<2>,
         a: Vec<IntModel>,
         b: Vec<IntModel>,
     }
@@ -189,14 +180,18 @@ mod tests {
     impl Inputs {
         fn new() -> Self {
             Self {
-                mixer: Mixer::new(2),
+                mixer: Mixer::new(),
                 a: vec![IntModel::default(); 3],
                 b: vec![IntModel::default(); 5],
             }
         }
 
         /// `f` on the mixer and the models of value `i`.
-        fn at<T>(&mut self, i: usize, f: impl FnOnce(&mut Mixer, &mut [&mut IntModel]) -> T) -> T {
+        fn at<T>(
+            &mut self,
+            i: usize,
+            f: impl FnOnce(&mut Mixer<2>, &mut [&mut IntModel; 2]) -> T,
+        ) -> T {
             let (ma, mb) = (&mut self.a[i % 3], &mut self.b[i % 5]);
             f(&mut self.mixer, &mut [ma, mb])
         }

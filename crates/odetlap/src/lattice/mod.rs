@@ -200,10 +200,13 @@ pub(crate) fn tile_values(
             .map(|d| crate::codec::detail::decode(d, rows, cols))
             .transpose()
     };
-    let (z, (x, layer)) = if split {
-        rayon::join(lattice, || rayon::join(detail, || tile.layer(void)))
+    // Split, the correction layer (the longest, and serial) starts at once on this
+    // thread; the other takes the detail layer, then the lattice, whose grid transforms
+    // this thread shares when the layer is done.
+    let (layer, (x, z)) = if split {
+        rayon::join(|| tile.layer(void), || rayon::join(detail, lattice))
     } else {
-        (lattice(), (detail(), tile.layer(void)))
+        (tile.layer(void), (detail(), lattice()))
     };
     let mut z = z?;
     if let Some(x) = x? {
