@@ -226,24 +226,54 @@ pub(crate) fn corrections(
     e: f64,
     step: f64,
 ) -> Result<(Vec<i64>, crate::metrics::StatsAccumulator)> {
+    // The type's rounding chosen once, not per cell.
+    match sample_type {
+        SampleType::F64 => corrections_with(grid, surface, e, step, |v| v),
+        SampleType::F32 => {
+            corrections_with(grid, surface, e, step, |v| SampleType::F32.represent(v))
+        }
+        integer => {
+            let (lo, hi) = integer.bounds();
+            corrections_with(grid, surface, e, step, move |v| {
+                crate::meta::round(v).clamp(lo, hi)
+            })
+        }
+    }
+}
+
+/// [`corrections`] with `written(v)`, the value a cell holding `v` gets as written.
+#[inline]
+fn corrections_with(
+    grid: &Grid,
+    surface: &[f64],
+    e: f64,
+    step: f64,
+    written: impl Fn(f64) -> f64,
+) -> Result<(Vec<i64>, crate::metrics::StatsAccumulator)> {
     let mut k = vec![0i64; surface.len()];
     let mut acc = crate::metrics::StatsAccumulator::default();
-    for (i, (&t, &z)) in grid.values().iter().zip(surface).enumerate() {
+    for (i, ((&t, &z), k)) in grid.values().iter().zip(surface).zip(&mut k).enumerate() {
         if t.is_nan() {
             continue;
         }
         let base = crate::meta::round((t - z) / step) as i64;
-        let written = |m: i64| sample_type.represent(z + m as f64 * step);
-        let (m, v) = [base, base - 1, base + 1]
-            .into_iter()
-            .map(|m| (m, written(m)))
-            .find(|&(_, v)| (v - t).abs() <= e)
-            .ok_or_else(|| {
-                crate::error::Error::input(format!(
-                    "cell {i} cannot be brought within {e} (value {t})"
-                ))
-            })?;
-        k[i] = m;
+        let at = |m: i64| written(z + m as f64 * step);
+        // The nearest multiple nearly always; else the ones either side, in that order.
+        let v = at(base);
+        let (m, v) = if (v - t).abs() <= e {
+            (base, v)
+        } else {
+            [base.saturating_sub(1), base.saturating_add(1)]
+                .into_iter()
+                .map(|m| (m, at(m)))
+                .find(|&(_, v)| (v - t).abs() <= e)
+                .ok_or_else(|| {
+                    crate::error::Error::input(format!(
+                        "cell {i} cannot be brought within {e} (value {t})"
+                    ))
+                })?
+        };
+        *k = m;
         acc.add(t, v);
     }
     Ok((k, acc))

@@ -184,17 +184,21 @@ impl RasterMeta {
 
 /// `x.round()` (halves away from zero), bit for bit, without the library call that
 /// `f64::round` makes on CPUs the build does not assume SSE4.1 of: the searches round
-/// every cell of every candidate several times.
+/// every cell of every candidate several times. Floating-point only (no conversion to an
+/// integer and back, which saturates and costs several instructions).
 #[inline]
 pub(crate) fn round(x: f64) -> f64 {
     // 2^52: from there every `f64` is a whole number (and NaN and the infinities stay).
-    if x.is_nan() || x.abs() >= 4_503_599_627_370_496.0 {
+    const WHOLE: f64 = 4_503_599_627_370_496.0;
+    let a = x.abs();
+    if a.is_nan() || a >= WHOLE {
         return x;
     }
-    let t = (x as i64) as f64;
-    // Exact: `t` is `x` without its fraction.
-    let f = x - t;
-    let r = t + f64::from(u8::from(f >= 0.5)) - f64::from(u8::from(f <= -0.5));
+    // `a + 2^52` lies in [2^52, 2^53), where the spacing is 1: the addition rounds `a`
+    // to a whole number, halves to even, and the subtraction is exact.
+    let r = (a + WHOLE) - WHOLE;
+    // A half that went down to even goes up instead (`a − r` is exact).
+    let r = if a - r == 0.5 { r + 1.0 } else { r };
     r.copysign(x)
 }
 

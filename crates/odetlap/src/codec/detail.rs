@@ -128,15 +128,16 @@ impl Models {
 /// Largest magnitude of a coefficient in a stream.
 const MAX_MAGNITUDE: u64 = 1 << 40;
 
-/// Walks every coefficient in coding order: `code(model, prediction, index)` codes (or
-/// decodes) the coefficient at `index` as its difference from `prediction` with `model`
-/// and returns it; the walk stores it for the contexts of those after it.
+/// Walks every coefficient of `q` in coding order: `code(model, prediction, held)` codes
+/// (or decodes) the coefficient (`held`: what `q` holds there, the encoder's value) as
+/// its difference from `prediction` with `model` and returns it; the walk stores it for
+/// the contexts of those after it, which read only coefficients already walked.
 fn walk(
     q: &mut [i64],
     rows: usize,
     cols: usize,
     levels: usize,
-    mut code: impl FnMut(&mut IntModel, i64, usize) -> Result<i64>,
+    mut code: impl FnMut(&mut IntModel, i64, i64) -> Result<i64>,
 ) -> Result<()> {
     let all = bands(rows, cols, levels);
     let mut m = Models::new();
@@ -172,7 +173,7 @@ fn walk(
                         q[start + (j / 2).min(last)].unsigned_abs()
                     });
                     let s = 2 * (w + n) + nw + ne + 2 * p;
-                    let v = code(&mut models[class(s)], 0, k)?;
+                    let v = code(&mut models[class(s)], 0, q[k])?;
                     if v.unsigned_abs() > MAX_MAGNITUDE {
                         return Err(Error::corrupt(format!("detail layer: coefficient {v}")));
                     }
@@ -196,7 +197,7 @@ fn walk(
                 );
                 let pred = median(pw, pn, pw + pn - pnw);
                 let g = pw.abs_diff(pnw) + pn.abs_diff(pnw) + ne.map_or(0, |e| pn.abs_diff(e));
-                let v = code(&mut m.ll[class(g)], pred, r * cols + c)?;
+                let v = code(&mut m.ll[class(g)], pred, q[r * cols + c])?;
                 if v.unsigned_abs() > MAX_MAGNITUDE {
                     return Err(Error::corrupt(format!("detail layer: coefficient {v}")));
                 }
@@ -288,10 +289,11 @@ impl Transform {
             }
         }
         let mut enc = Encoder::default();
-        let mut coded = vec![0i64; rows * cols];
-        walk(&mut coded, rows, cols, levels, |model, pred, k| {
-            enc.int(model, q[k] - pred);
-            Ok(q[k])
+        // The walk's contexts read only coefficients already walked, which the encoder
+        // knows: it walks `q` itself, each coefficient left as it is.
+        walk(&mut q, rows, cols, levels, |model, pred, x| {
+            enc.int(model, x - pred);
+            Ok(x)
         })?;
         let mut w = Writer::default();
         w.f64(delta);

@@ -1392,47 +1392,16 @@ pub(crate) trait Search: Candidates + Sized {
         }
         let rms = top.stats().rms.max(1e-6);
         let (lo, hi) = (rms / 256.0, rms * 16.0);
-        // (step, size) written: sizes without decoding, the step kept decoded once.
-        let mut sizes: Vec<(f64, usize)> = Vec::new();
-        let size = |d: f64, sizes: &mut Vec<(f64, usize)>| -> Result<usize> {
-            let n = self.detailed_size(detailed.base, d)?;
-            sizes.push((d, n));
-            Ok(n)
-        };
-        // The aim: from the bisection's first step, then by the secant in logs.
-        let target = (budget as f64).ln();
-        let mut x = (lo * hi).sqrt();
-        let mut prev: Option<(f64, f64)> = None;
-        for _ in 0..3 {
-            let y = (size(x, &mut sizes)? as f64).max(1.0).ln();
-            let slope = match prev {
-                Some((px, py)) if (x - px).abs() > 0.0 && (py - y).abs() > 1e-9 => {
-                    (y - py) / (x.ln() - px.ln())
-                }
-                _ => -1.0,
-            };
-            prev = Some((x, y));
-            let next = (x.ln() + (target - y) / slope.min(-0.05))
-                .exp()
-                .clamp(lo, hi);
-            if (next / x).ln().abs() < 0.005 {
-                break;
-            }
-            x = next;
-        }
+        let mut sizes = Sizes::default();
+        let mut size = |d: f64| self.detailed_size(detailed.base, d);
+        sizes.aim((lo * hi).sqrt(), (lo, hi), budget, &mut size)?;
         let mut found = None;
         bisect_log((lo, hi), 14, 1.02, |mid| {
-            let fits = if sizes.iter().any(|&(d, n)| n <= budget && d <= mid) {
-                true
-            } else if sizes.iter().any(|&(d, n)| n > budget && d >= mid) {
-                false
-            } else {
-                size(mid, &mut sizes)? <= budget
-            };
-            if fits {
+            let misses = sizes.misses(mid, budget, &mut size)?;
+            if !misses {
                 found = Some(mid);
             }
-            Ok(!fits)
+            Ok(misses)
         })?;
         found
             .map(|d| Ok((d, self.encode_surface(&detailed.at(d)?.surface, None)?)))
@@ -1531,7 +1500,15 @@ pub(crate) trait Search: Candidates + Sized {
         if top > budget {
             return Ok(None);
         }
-        let (_, hi) = bisect_log((lo, hi), 12, 1.03, |mid| Ok(size(mid)? > budget))?;
+        // Steps aimed at the budget first answer most of the bisection's questions (as
+        // in [`Self::finest_detail_within`]): the same step from fewer sizes.
+        let mut sizes = Sizes::default();
+        sizes.seen.push((hi, top));
+        let mut size = size;
+        sizes.aim(base, (lo, hi), budget, &mut size)?;
+        let (_, hi) = bisect_log((lo, hi), 12, 1.03, |mid| {
+            sizes.misses(mid, budget, &mut size)
+        })?;
         Ok(Some((self.encode(fitted, hi, e)?, hi)))
     }
 }
@@ -1691,6 +1668,71 @@ impl Guide {
         } else {
             (plain + bytes.saturating_sub(base)) as f64
         }
+    }
+}
+
+/// Sizes of candidates at the steps written so far, for bisections of the finest step
+/// within a budget. Sizes fall as the step grows, so a step coarser than one that fits
+/// fits too, and one finer than one that misses misses: a few steps aimed at the budget
+/// first ([`Sizes::aim`]) answer most of a bisection's questions without writing, and it
+/// settles on the same step from about half the sizes.
+#[derive(Default)]
+struct Sizes {
+    /// (step, bytes).
+    seen: Vec<(f64, usize)>,
+}
+
+impl Sizes {
+    /// Whether step `d` misses `budget`: from the sizes seen where they settle it, else
+    /// `size(d)` written (and kept).
+    fn misses(
+        &mut self,
+        d: f64,
+        budget: usize,
+        size: &mut impl FnMut(f64) -> Result<usize>,
+    ) -> Result<bool> {
+        if self.seen.iter().any(|&(x, n)| n <= budget && x <= d) {
+            return Ok(false);
+        }
+        if self.seen.iter().any(|&(x, n)| n > budget && x >= d) {
+            return Ok(true);
+        }
+        let n = size(d)?;
+        self.seen.push((d, n));
+        Ok(n > budget)
+    }
+
+    /// Up to three steps aimed at `budget` within `(lo, hi)`, from `x`, then by the secant
+    /// of the log sizes over the log steps, each written.
+    fn aim(
+        &mut self,
+        mut x: f64,
+        (lo, hi): (f64, f64),
+        budget: usize,
+        size: &mut impl FnMut(f64) -> Result<usize>,
+    ) -> Result<()> {
+        let target = (budget as f64).ln();
+        let mut prev: Option<(f64, f64)> = None;
+        for _ in 0..3 {
+            let n = size(x)?;
+            self.seen.push((x, n));
+            let y = (n as f64).max(1.0).ln();
+            let slope = match prev {
+                Some((px, py)) if (x - px).abs() > 0.0 && (py - y).abs() > 1e-9 => {
+                    (y - py) / (x.ln() - px.ln())
+                }
+                _ => -1.0,
+            };
+            prev = Some((x, y));
+            let next = (x.ln() + (target - y) / slope.min(-0.05))
+                .exp()
+                .clamp(lo, hi);
+            if (next / x).ln().abs() < 0.005 {
+                break;
+            }
+            x = next;
+        }
+        Ok(())
     }
 }
 

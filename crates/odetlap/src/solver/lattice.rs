@@ -332,20 +332,21 @@ impl LatticeSolver {
         wc.iter_mut().zip(&self.decode).for_each(|(x, d)| *x *= d);
         // The grid DCT-II of the zero-stuffed Pᵀ·w: the lattice's coefficients unfolded.
         let (nr, nc, mr) = (s.rows(), s.cols(), s.mr);
-        let mut coef = vec![0.0; nr * nc];
-        for (l, (line, weights)) in coef
-            .chunks_exact_mut(nr)
-            .zip(self.g_weight.chunks_exact(nr))
-            .enumerate()
-        {
+        // Each coefficient written once (no zeroed buffer first).
+        let mut coef = Vec::with_capacity(nr * nc);
+        for (l, weights) in self.g_weight.chunks_exact(nr).enumerate() {
             let (p, b) = self.fold_c[l];
             if b == 0.0 {
+                coef.resize(coef.len() + nr, 0.0);
                 continue;
             }
             let lattice = &wc[p * mr..(p + 1) * mr];
-            for ((x, &g), &(q, a)) in line.iter_mut().zip(weights).zip(&self.fold_r) {
-                *x = a * b * g * lattice[q];
-            }
+            coef.extend(
+                weights
+                    .iter()
+                    .zip(&self.fold_r)
+                    .map(|(&g, &(q, a))| a * b * g * lattice[q]),
+            );
         }
         let mut z = vec![0.0; nr * nc];
         self.grid.inverse(&mut coef, &mut z);
