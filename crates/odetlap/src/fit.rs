@@ -13,6 +13,7 @@ use crate::config::FitParams;
 use crate::error::Result;
 use crate::grid::Grid;
 use crate::meta::SampleType;
+use crate::metrics::StatsAccumulator;
 use crate::refine::IterationStats;
 use crate::solver::Solver;
 
@@ -386,17 +387,22 @@ pub(crate) fn bounded_surface(
         let (layer, acc) = layer(grid, surface, sample_type, e, step)?;
         return Ok((Some(layer), acc));
     }
-    let mut acc = crate::metrics::StatsAccumulator::default();
-    for (&t, &z) in grid.values().iter().zip(surface) {
-        acc.add(
-            t,
-            if t.is_nan() {
-                f64::NAN
-            } else {
-                sample_type.represent(z)
-            },
-        );
+    // The type's rounding chosen once, not per cell.
+    fn gather(grid: &Grid, surface: &[f64], written: impl Fn(f64) -> f64) -> StatsAccumulator {
+        let mut acc = StatsAccumulator::default();
+        for (&t, &z) in grid.values().iter().zip(surface) {
+            acc.add(t, if t.is_nan() { f64::NAN } else { written(z) });
+        }
+        acc
     }
+    let acc = match sample_type {
+        SampleType::F64 => gather(grid, surface, |v| v),
+        SampleType::F32 => gather(grid, surface, |v| SampleType::F32.represent(v)),
+        integer => {
+            let (lo, hi) = integer.bounds();
+            gather(grid, surface, move |v| crate::meta::round(v).clamp(lo, hi))
+        }
+    };
     Ok((None, acc))
 }
 

@@ -343,7 +343,7 @@ impl Job<'_> {
     /// The file (or the tile's payload) of `q` with a detail layer at base step `delta`
     /// and no correction layer, written without decoding its surface.
     pub(crate) fn detailed_plain(&self, q: &Quantised, delta: f64) -> Result<TilePayload> {
-        let (bytes, _) = self.transform(q).encode(delta)?;
+        let bytes = self.transform(q).size(delta)?;
         self.write(&q.lattice, Some(&bytes), None)
     }
 
@@ -1581,12 +1581,14 @@ type Shared<C> = std::sync::Arc<Probed<<C as Candidates>::Surface, <C as Candida
 const DETAILING_KEEPS: usize = 16 << 20;
 
 /// The detail layers of one surface at the base steps asked, each made once while the
-/// ones made fit in [`DETAILING_KEEPS`] (the walks of [`Search::detail_candidates`]
-/// probe many of the same steps: on a 400x400 tile under a budget, 26 asked, 14 made).
+/// ones made fit in [`DETAILING_KEEPS`], the least recently used given up first (the
+/// walks of [`Search::detail_candidates`] probe many of the same steps, the first step of
+/// each walk most: `tiles400/hill2.tif` under 2,750 bytes makes 18 over its two detail
+/// spacings, 22 when the oldest was given up first).
 pub(crate) struct Detailing<'a, C: Candidates> {
     job: &'a C,
     base: &'a C::Surface,
-    /// (step's bits, the probed surface), the latest last.
+    /// (step's bits, the probed surface), the most recently used last.
     kept: std::sync::Mutex<Vec<(u64, Shared<C>)>>,
     /// How many of them fit in [`DETAILING_KEEPS`].
     room: usize,
@@ -1613,8 +1615,15 @@ impl<'a, C: Candidates> Detailing<'a, C> {
                 .lock()
                 .unwrap_or_else(std::sync::PoisonError::into_inner)
         };
-        if let Some((_, p)) = lock().iter().find(|k| k.0 == key) {
-            return Ok(p.clone());
+        {
+            // Least recently used out first: a hit goes to the back.
+            let mut kept = lock();
+            if let Some(i) = kept.iter().position(|k| k.0 == key) {
+                let hit = kept.remove(i);
+                let p = hit.1.clone();
+                kept.push(hit);
+                return Ok(p);
+            }
         }
         let s = self.job.detailed(self.base, d)?;
         let p = std::sync::Arc::new(Probed {
