@@ -1395,6 +1395,7 @@ pub(crate) trait Search: Candidates + Sized {
         let mut sizes = Sizes::default();
         let mut size = |d: f64| self.detailed_size(detailed.base, d);
         sizes.aim((lo * hi).sqrt(), (lo, hi), budget, &mut size)?;
+        sizes.settle((lo, hi), (14, 1.02), budget, &mut size)?;
         let mut found = None;
         bisect_log((lo, hi), 14, 1.02, |mid| {
             let misses = sizes.misses(mid, budget, &mut size)?;
@@ -1506,6 +1507,7 @@ pub(crate) trait Search: Candidates + Sized {
         sizes.seen.push((hi, top));
         let mut size = size;
         sizes.aim(base, (lo, hi), budget, &mut size)?;
+        sizes.settle((lo, hi), (12, 1.03), budget, &mut size)?;
         let (_, hi) = bisect_log((lo, hi), 12, 1.03, |mid| {
             sizes.misses(mid, budget, &mut size)
         })?;
@@ -1700,15 +1702,78 @@ impl Sizes {
         budget: usize,
         size: &mut impl FnMut(f64) -> Result<usize>,
     ) -> Result<bool> {
-        if self.seen.iter().any(|&(x, n)| n <= budget && x <= d) {
-            return Ok(false);
-        }
-        if self.seen.iter().any(|&(x, n)| n > budget && x >= d) {
-            return Ok(true);
+        if let Some(known) = self.settled(d, budget) {
+            return Ok(known);
         }
         let n = size(d)?;
         self.seen.push((d, n));
         Ok(n > budget)
+    }
+
+    /// Whether step `d` misses `budget`, when the sizes seen settle it.
+    fn settled(&self, d: f64, budget: usize) -> Option<bool> {
+        if self.seen.iter().any(|&(x, n)| n <= budget && x <= d) {
+            return Some(false);
+        }
+        if self.seen.iter().any(|&(x, n)| n > budget && x >= d) {
+            return Some(true);
+        }
+        None
+    }
+
+    /// Whether step `d` misses `budget` as the sizes seen predict it: their log sizes
+    /// interpolated over the log steps (the nearest two extrapolated past them).
+    fn predicted(&self, d: f64, budget: usize) -> bool {
+        let mut pts: Vec<(f64, f64)> = self
+            .seen
+            .iter()
+            .map(|&(x, n)| (x.ln(), (n as f64).max(1.0).ln()))
+            .collect();
+        pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+        pts.dedup_by(|a, b| a.0 == b.0);
+        let x = d.ln();
+        let y = match pts.len() {
+            0 => return false,
+            1 => pts[0].1 - (x - pts[0].0),
+            n => {
+                let i = pts.partition_point(|p| p.0 < x).clamp(1, n - 1);
+                let ((x0, y0), (x1, y1)) = (pts[i - 1], pts[i]);
+                y0 + (y1 - y0) * (x - x0) / (x1 - x0)
+            }
+        };
+        y > (budget as f64).ln()
+    }
+
+    /// Sizes the bisection [`bisect_log`] of `(lo, hi)` (`rounds`, `ratio`) would ask
+    /// for, written ahead: the bisection is followed on the sizes [`Self::predicted`]
+    /// where those seen do not settle a step, and the last step so followed is written,
+    /// until the sizes seen settle the whole way (at most six rounds). Each step written
+    /// is nearer the threshold than those before it on its side, so the last few settle
+    /// every question the bisection asks. The bisection itself answers as before (this
+    /// only chooses which sizes are written first): it settles on the same step.
+    fn settle(
+        &mut self,
+        (lo, hi): (f64, f64),
+        (rounds, ratio): (usize, f64),
+        budget: usize,
+        size: &mut impl FnMut(f64) -> Result<usize>,
+    ) -> Result<()> {
+        for _ in 0..6 {
+            let mut open = None;
+            bisect_log((lo, hi), rounds, ratio, |mid| {
+                Ok(match self.settled(mid, budget) {
+                    Some(misses) => misses,
+                    None => {
+                        open = Some(mid);
+                        self.predicted(mid, budget)
+                    }
+                })
+            })?;
+            let Some(d) = open else { break };
+            let n = size(d)?;
+            self.seen.push((d, n));
+        }
+        Ok(())
     }
 
     /// Up to three steps aimed at `budget` within `(lo, hi)`, from `x`, then by the secant
