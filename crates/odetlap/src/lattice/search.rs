@@ -1850,7 +1850,7 @@ fn side<C: Candidates>(c: &C) -> usize {
 
 #[cfg(test)]
 mod tests {
-    use super::{Bracket, Candidates, Encoded, Frontier, Job, Output, Search};
+    use super::{bisect_log, Bracket, Candidates, Encoded, Frontier, Job, Output, Search, Sizes};
     use crate::error::Error;
     use crate::grid::Grid;
     use crate::meta::{RasterMeta, SampleType};
@@ -1949,6 +1949,71 @@ mod tests {
             kind: 0,
             nodes: 0,
             acc,
+        }
+    }
+
+    #[test]
+    fn sizes_written_ahead_settle_the_same_bisection_from_fewer() {
+        // Sizes falling with the step, as coded sizes do: smooth, stepped (whole bytes
+        // and plateaus) and with a kink; budgets across the range and at its ends.
+        let shapes: [&dyn Fn(f64) -> usize; 3] = [
+            &|d: f64| (40_000.0 / d.powf(0.9)) as usize,
+            &|d: f64| ((9_000.0 / d.sqrt()) as usize / 7) * 7,
+            &|d: f64| {
+                if d < 30.0 {
+                    (60_000.0 / d) as usize
+                } else {
+                    (2_500.0 - 10.0 * d).max(1.0) as usize
+                }
+            },
+        ];
+        for (si, shape) in shapes.iter().enumerate() {
+            for budget in [120, 900, 1_500, 2_750, 5_000, 20_000, 60_000] {
+                let (lo, hi) = (0.05f64, 800.0f64);
+                // The bisection alone, every question written.
+                let mut plain_calls = 0;
+                let plain = bisect_log((lo, hi), 14, 1.02, |mid| {
+                    plain_calls += 1;
+                    Ok(shape(mid) > budget)
+                })
+                .unwrap();
+                // Aimed and written ahead, then the same bisection on what was written.
+                let calls = std::cell::Cell::new(0);
+                let mut size = |d: f64| -> crate::error::Result<usize> {
+                    calls.set(calls.get() + 1);
+                    Ok(shape(d))
+                };
+                let mut sizes = Sizes::default();
+                sizes
+                    .aim((lo * hi).sqrt(), (lo, hi), budget, &mut size)
+                    .unwrap();
+                sizes
+                    .settle((lo, hi), (14, 1.02), budget, &mut size)
+                    .unwrap();
+                let ahead = calls.get();
+                let guided = bisect_log((lo, hi), 14, 1.02, |mid| {
+                    sizes.misses(mid, budget, &mut size)
+                })
+                .unwrap();
+                assert_eq!(guided, plain, "shape {si}, budget {budget}");
+                let calls = calls.get();
+                assert!(
+                    calls <= plain_calls,
+                    "shape {si}, budget {budget}: {calls} sizes, {plain_calls} bisecting"
+                );
+                if si == 0 && budget < 60_000 {
+                    // On a smooth curve, written ahead saves sizes.
+                    assert!(
+                        calls < plain_calls,
+                        "budget {budget}: {calls} / {plain_calls}"
+                    );
+                }
+                // What was written ahead settled the bisection, or nearly.
+                assert!(
+                    calls - ahead <= 1,
+                    "shape {si}, budget {budget}: {calls} after {ahead}"
+                );
+            }
         }
     }
 
