@@ -25,6 +25,9 @@ pub(crate) struct Fitted {
     pub solver: LatticeSolver,
     /// Fitted node values, row-major.
     pub values: Vec<f64>,
+    /// Every cell of the lattice's grid known (no voids, no overhang): re-filling rounds
+    /// change nothing, so a fit with them is the quick fit.
+    pub complete: bool,
 }
 
 /// Rounds of re-filling the voids and the overhang before the last fit.
@@ -55,13 +58,18 @@ pub(crate) fn fit_with(
 ) -> Result<Fitted> {
     let (solver, target, known) = prepare(grid, sr, sc, r)?;
     let mut values = solver.fit(&target);
-    if fill > 0 && !known.iter().all(|&k| k) {
+    let complete = known.iter().all(|&k| k);
+    if fill > 0 && !complete {
         values = refit(&solver, values, &target, &known, fill, None);
     }
     if let Some((c, n)) = robust {
         values = refit(&solver, values, &target, &known, n, Some(c));
     }
-    Ok(Fitted { solver, values })
+    Ok(Fitted {
+        solver,
+        values,
+        complete,
+    })
 }
 
 /// The lattice of spacings `sr` x `sc` fitted to `grid` with smoothness `r`, the unknown
@@ -71,10 +79,15 @@ pub(crate) fn fit_with(
 pub(crate) fn fit(grid: &Grid, sr: usize, sc: usize, r: f64, rounds: usize) -> Result<Fitted> {
     let (solver, target, known) = prepare(grid, sr, sc, r)?;
     let mut values = solver.fit(&target);
-    if !known.iter().all(|&k| k) {
+    let complete = known.iter().all(|&k| k);
+    if !complete {
         values = refit(&solver, values, &target, &known, rounds, None);
     }
-    Ok(Fitted { solver, values })
+    Ok(Fitted {
+        solver,
+        values,
+        complete,
+    })
 }
 
 /// The solver of the lattice covering `grid`, the filled target and which cells are known.
@@ -345,6 +358,28 @@ fn filled(grid: &Grid, nr: usize, nc: usize) -> Result<(Vec<f64>, Vec<bool>)> {
 mod tests {
     use super::*;
     use crate::metrics::compare_values;
+
+    #[test]
+    fn a_complete_lattice_fits_the_same_with_or_without_refills() {
+        // 35x35 cells: spacing 5 and 7 cover them exactly, 9 overhangs; a void breaks
+        // completeness anywhere.
+        let g = hills(35, 35);
+        let mut holed = g.clone();
+        holed.values_mut()[40] = f64::NAN;
+        for (grid, s, complete) in [
+            (&g, 5, true),
+            (&g, 7, true),
+            (&g, 9, false),
+            (&holed, 5, false),
+        ] {
+            let quick = fit_with(grid, (s, s), 0.01, 0, None).unwrap();
+            let full = fit_with(grid, (s, s), 0.01, FILL_ROUNDS, None).unwrap();
+            assert_eq!(quick.complete, complete, "spacing {s}");
+            assert_eq!(full.complete, complete, "spacing {s}");
+            // Complete: the refills change nothing, bit for bit; else they do.
+            assert_eq!(quick.values == full.values, complete, "spacing {s}");
+        }
+    }
 
     fn hills(rows: usize, cols: usize) -> Grid {
         let g = crate::synthetic::fractal_terrain(rows, cols, 120.0, 2);

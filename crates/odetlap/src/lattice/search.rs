@@ -24,6 +24,7 @@ use rayon::prelude::*;
 use std::sync::OnceLock;
 
 /// One encoding: the file (or the tile's payload), its nodes and its error as decoded.
+#[derive(Clone)]
 pub(crate) struct Encoded {
     pub bytes: Vec<u8>,
     /// For a tile: its payload kind.
@@ -103,6 +104,10 @@ pub(crate) trait Candidates: Sync {
     /// A quicker, plain fit at `spacing` for ranking spacings: the voids and the overhang
     /// filled once, not refitted.
     fn quick_fit(&self, spacing: usize) -> Result<Self::Fit>;
+
+    /// Whether [`Self::fit`] without a bound would give `quick`, a [`Self::quick_fit`],
+    /// again (no voids and no overhang to re-fill).
+    fn quick_is_full(&self, quick: &Self::Fit) -> bool;
     /// The quantised lattice of `fit` at value step `step` and its decoded surface: what
     /// every candidate of that step shares, whatever its correction layer.
     fn surface(&self, fit: &Self::Fit, step: f64) -> Result<Self::Surface>;
@@ -392,6 +397,10 @@ impl Candidates for Job<'_> {
 
     fn quick_fit(&self, spacing: usize) -> Result<Fitted> {
         fit_with(self.grid, (spacing, spacing), self.r, 0, None)
+    }
+
+    fn quick_is_full(&self, quick: &Fitted) -> bool {
+        quick.complete
     }
 
     fn surface(&self, fitted: &Fitted, step: f64) -> Result<Quantised> {
@@ -1087,6 +1096,8 @@ pub(crate) trait Search: Candidates + Sized {
             // The walk's candidates in its order, and the scores and spacings of the two best.
             let mut walked: Vec<(usize, Encoded)> = Vec::new();
             let mut ranked: Vec<(f64, usize)> = Vec::new();
+            // The tries of ranked spacings whose full fit is their quick fit.
+            let mut same: Vec<(usize, Tried<Self::Fit>)> = Vec::new();
             loop {
                 if pending.is_empty() {
                     let Some(pair) = pairs.next() else { break };
@@ -1096,9 +1107,9 @@ pub(crate) trait Search: Candidates + Sized {
                 let Some((s, next)) = pending.pop() else {
                     break;
                 };
-                let (_, c, least) = next?;
+                let (fitted, c, least) = next?;
                 smallest = smallest.min(least);
-                let Some((c, _)) = c else {
+                let Some((c, q)) = c else {
                     if walk.best.is_some() {
                         break;
                     }
@@ -1108,6 +1119,11 @@ pub(crate) trait Search: Candidates + Sized {
                 ranked.push((sc, s));
                 ranked.sort_by(|a, b| a.0.total_cmp(&b.0));
                 ranked.truncate(2);
+                // A quick fit that the full fit would repeat is kept while ranked.
+                if self.quick_is_full(&fitted) {
+                    same.push((s, (fitted, Some((c.clone(), q)), least)));
+                }
+                same.retain(|k| ranked.iter().any(|r| r.1 == k.0));
                 walked.push((s, c));
                 walk.beats(sc);
                 if walk.done() {
@@ -1116,7 +1132,13 @@ pub(crate) trait Search: Candidates + Sized {
             }
             let full: Vec<(usize, Result<Tried<Self::Fit>>)> = ranked
                 .par_iter()
-                .map(|&(_, s)| (s, tried(s, true)))
+                .map(|&(_, s)| (s, same.iter().position(|k| k.0 == s)))
+                .collect::<Vec<_>>()
+                .into_iter()
+                .map(|(s, kept)| (s, kept.map(|i| same.swap_remove(i).1)))
+                .collect::<Vec<_>>()
+                .into_par_iter()
+                .map(|(s, kept)| (s, kept.map_or_else(|| tried(s, true), Ok)))
                 .collect();
             let mut full_files = Vec::new();
             for (s, t) in full {

@@ -232,6 +232,10 @@ impl Candidates for Tiled<'_> {
         self.each(|_, job| job.quick_fit(spacing))
     }
 
+    fn quick_is_full(&self, quick: &Self::Fit) -> bool {
+        quick.iter().flatten().all(|f| f.complete)
+    }
+
     fn surface(&self, fit: &Self::Fit, step: f64) -> Result<Self::Surface> {
         self.each(|t, job| job.surface(tile_fit(fit, t)?, step))
     }
