@@ -72,6 +72,22 @@ pub(crate) fn fit_with(
     })
 }
 
+/// [`fit_with`] with `fill` rounds and no bound, from `quick`, its result with no rounds
+/// ([`fit_with`]'s first fit is the quick fit: the same values, bit for bit).
+pub(crate) fn refilled(grid: &Grid, quick: Fitted, fill: usize) -> Result<Fitted> {
+    if quick.complete || fill == 0 {
+        return Ok(quick);
+    }
+    let s = quick.solver.shape();
+    let (target, known) = filled(grid, s.rows(), s.cols())?;
+    let values = refit(&quick.solver, quick.values, &target, &known, fill, None);
+    Ok(Fitted {
+        solver: quick.solver,
+        values,
+        complete: false,
+    })
+}
+
 /// The lattice of spacings `sr` x `sc` fitted to `grid` with smoothness `r`, the unknown
 /// cells refilled `rounds` times (tests compare round counts; the encoder takes
 /// [`fit_robust`]).
@@ -360,7 +376,7 @@ mod tests {
     use crate::metrics::compare_values;
 
     #[test]
-    fn a_complete_lattice_fits_the_same_with_or_without_refills() {
+    fn refills_go_on_from_the_quick_fit_and_change_nothing_on_a_complete_lattice() {
         // 35x35 cells: spacing 5 and 7 cover them exactly, 9 overhangs; a void breaks
         // completeness anywhere.
         let g = hills(35, 35);
@@ -378,6 +394,10 @@ mod tests {
             assert_eq!(full.complete, complete, "spacing {s}");
             // Complete: the refills change nothing, bit for bit; else they do.
             assert_eq!(quick.values == full.values, complete, "spacing {s}");
+            // Going on from the quick fit is the full fit, bit for bit.
+            let on = refilled(grid, quick, FILL_ROUNDS).unwrap();
+            assert!(on.values == full.values, "spacing {s}");
+            assert_eq!(on.complete, complete, "spacing {s}");
         }
     }
 

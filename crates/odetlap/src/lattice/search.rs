@@ -8,7 +8,7 @@
 //! piece ([`Job`]) or a tiled grid whose tiles share the spacing and the step
 //! ([`Tiled`](super::tiled::Tiled)).
 
-use super::{fit_robust, fit_with, quantise, surface, Fitted};
+use super::{fit_robust, fit_with, quantise, refilled, surface, Fitted, FILL_ROUNDS};
 use crate::codec::corrections::Model;
 use crate::codec::detail::Transform;
 use crate::codec::directory::{self, TilePayload};
@@ -108,6 +108,15 @@ pub(crate) trait Candidates: Sync {
     /// Whether [`Self::fit`] without a bound would give `quick`, a [`Self::quick_fit`],
     /// again (no voids and no overhang to re-fill).
     fn quick_is_full(&self, quick: &Self::Fit) -> bool;
+
+    /// [`Self::fit`] without a bound, from `quick`, the [`Self::quick_fit`] of the same
+    /// spacing, when it can go on from it (`Err(quick)` back when not).
+    fn full_from_quick(
+        &self,
+        quick: Self::Fit,
+    ) -> std::result::Result<Result<Self::Fit>, Self::Fit> {
+        Err(quick)
+    }
     /// The quantised lattice of `fit` at value step `step` and its decoded surface: what
     /// every candidate of that step shares, whatever its correction layer.
     fn surface(&self, fit: &Self::Fit, step: f64) -> Result<Self::Surface>;
@@ -401,6 +410,12 @@ impl Candidates for Job<'_> {
 
     fn quick_is_full(&self, quick: &Fitted) -> bool {
         quick.complete
+    }
+
+    /// The full fit goes on from the quick one (its first fit): one piece's fits are
+    /// small enough to keep a few while the spacings are ranked.
+    fn full_from_quick(&self, quick: Fitted) -> std::result::Result<Result<Fitted>, Fitted> {
+        Ok(refilled(self.grid, quick, FILL_ROUNDS))
     }
 
     fn surface(&self, fitted: &Fitted, step: f64) -> Result<Quantised> {
@@ -1076,12 +1091,7 @@ pub(crate) trait Search: Candidates + Sized {
             let spacings: Vec<usize> = spacings.into_iter().rev().collect();
             // The walk ranks spacings with quick fits (no refills of the overhang and the
             // voids); the two best are fitted in full and their candidates found again.
-            let tried = |s: usize, full: bool| -> Result<Tried<Self::Fit>> {
-                let fitted = if full {
-                    self.fit(s, None)?
-                } else {
-                    self.quick_fit(s)?
-                };
+            let stepped = |fitted: Self::Fit| -> Result<Tried<Self::Fit>> {
                 let mut least = usize::MAX;
                 let c = match params.value_step {
                     Some(q) => {
@@ -1091,12 +1101,19 @@ pub(crate) trait Search: Candidates + Sized {
                 };
                 Ok((fitted, c, least))
             };
+            let tried = |s: usize, full: bool| -> Result<Tried<Self::Fit>> {
+                stepped(if full {
+                    self.fit(s, None)?
+                } else {
+                    self.quick_fit(s)?
+                })
+            };
             let mut pairs = spacings.chunks(2);
             let mut pending: Vec<(usize, Result<Tried<Self::Fit>>)> = Vec::new();
             // The walk's candidates in its order, and the scores and spacings of the two best.
             let mut walked: Vec<(usize, Encoded)> = Vec::new();
             let mut ranked: Vec<(f64, usize)> = Vec::new();
-            // The tries of ranked spacings whose full fit is their quick fit.
+            // The quick tries of the ranked spacings.
             let mut same: Vec<(usize, Tried<Self::Fit>)> = Vec::new();
             loop {
                 if pending.is_empty() {
@@ -1119,10 +1136,9 @@ pub(crate) trait Search: Candidates + Sized {
                 ranked.push((sc, s));
                 ranked.sort_by(|a, b| a.0.total_cmp(&b.0));
                 ranked.truncate(2);
-                // A quick fit that the full fit would repeat is kept while ranked.
-                if self.quick_is_full(&fitted) {
-                    same.push((s, (fitted, Some((c.clone(), q)), least)));
-                }
+                // A ranked spacing's quick try is kept while ranked: the full fit repeats
+                // it (then so does its try) or goes on from it.
+                same.push((s, (fitted, Some((c.clone(), q)), least)));
                 same.retain(|k| ranked.iter().any(|r| r.1 == k.0));
                 walked.push((s, c));
                 walk.beats(sc);
@@ -1130,15 +1146,27 @@ pub(crate) trait Search: Candidates + Sized {
                     break;
                 }
             }
-            let full: Vec<(usize, Result<Tried<Self::Fit>>)> = ranked
-                .par_iter()
-                .map(|&(_, s)| (s, same.iter().position(|k| k.0 == s)))
-                .collect::<Vec<_>>()
-                .into_iter()
-                .map(|(s, kept)| (s, kept.map(|i| same.swap_remove(i).1)))
-                .collect::<Vec<_>>()
+            let kept: Vec<(usize, Option<Tried<Self::Fit>>)> = ranked
+                .iter()
+                .map(|&(_, s)| {
+                    let i = same.iter().position(|k| k.0 == s);
+                    (s, i.map(|i| same.swap_remove(i).1))
+                })
+                .collect();
+            drop(same);
+            let full: Vec<(usize, Result<Tried<Self::Fit>>)> = kept
                 .into_par_iter()
-                .map(|(s, kept)| (s, kept.map_or_else(|| tried(s, true), Ok)))
+                .map(|(s, kept)| {
+                    let t = match kept {
+                        None => tried(s, true),
+                        Some(t) if self.quick_is_full(&t.0) => Ok(t),
+                        Some((quick, _, _)) => match self.full_from_quick(quick) {
+                            Ok(full) => full.and_then(stepped),
+                            Err(_) => tried(s, true),
+                        },
+                    };
+                    (s, t)
+                })
                 .collect();
             let mut full_files = Vec::new();
             for (s, t) in full {
