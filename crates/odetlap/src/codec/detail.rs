@@ -238,21 +238,11 @@ fn rebuild(q: &[i64], rows: usize, cols: usize, levels: usize, delta: f64, theta
 
 /// The wavelet coefficients of a residual, what every detail layer of it shares whatever
 /// its step.
-/// A layer [`Transform::size`] coded: its step's bits, payload and coefficients.
-type Sized = (u64, Vec<u8>, Vec<i64>);
-
-/// How many layers a [`Transform`] keeps of those it sized.
-const SIZED_KEPT: usize = 3;
-
 pub(crate) struct Transform {
     x: Vec<f64>,
     rows: usize,
     cols: usize,
     levels: usize,
-    /// The layers [`Self::size`] coded last (at most [`SIZED_KEPT`]): each step's bits,
-    /// payload and coefficients, for [`Self::encode`] at the same step (a search sizes
-    /// steps, then decodes the one it keeps, often one of the last few it sized).
-    sized: std::sync::Mutex<Vec<Sized>>,
 }
 
 impl Transform {
@@ -266,29 +256,7 @@ impl Transform {
             rows,
             cols,
             levels,
-            sized: std::sync::Mutex::new(Vec::new()),
         }
-    }
-
-    fn sized(&self) -> std::sync::MutexGuard<'_, Vec<Sized>> {
-        self.sized
-            .lock()
-            .unwrap_or_else(std::sync::PoisonError::into_inner)
-    }
-
-    /// The payload of the detail layer at base step `delta` ([`Self::encode`]'s), its
-    /// coefficients kept for an [`Self::encode`] at the same step.
-    ///
-    /// # Errors
-    /// As [`Self::encode`].
-    pub(crate) fn size(&self, delta: f64) -> Result<Vec<u8>> {
-        let (bytes, q) = self.code(delta)?;
-        let mut sized = self.sized();
-        if sized.len() >= SIZED_KEPT {
-            sized.remove(0);
-        }
-        sized.push((delta.to_bits(), bytes.clone(), q));
-        Ok(bytes)
     }
 
     /// The detail layer at base step `delta`: its payload and its quantised coefficients
@@ -298,17 +266,6 @@ impl Transform {
     /// [`Error::InvalidConfig`] for a step that is not finite and positive or a
     /// coefficient too large to code at it.
     pub(crate) fn encode(&self, delta: f64) -> Result<(Vec<u8>, Vec<i64>)> {
-        let mut sized = self.sized();
-        if let Some(i) = sized.iter().position(|l| l.0 == delta.to_bits()) {
-            let (_, bytes, q) = sized.swap_remove(i);
-            return Ok((bytes, q));
-        }
-        drop(sized);
-        self.code(delta)
-    }
-
-    /// [`Self::encode`], coded.
-    fn code(&self, delta: f64) -> Result<(Vec<u8>, Vec<i64>)> {
         if !(delta.is_finite() && delta > 0.0) {
             return Err(Error::config(format!("detail step {delta}")));
         }

@@ -109,6 +109,13 @@ pub(crate) trait Candidates: Sync {
     /// again (no voids and no overhang to re-fill).
     fn quick_is_full(&self, quick: &Self::Fit) -> bool;
 
+    /// Whether [`Self::full_from_quick`] goes on from a quick fit, so that the quick fits
+    /// of the spacings ranked best are worth keeping (a tiled grid's fits are the whole
+    /// grid's, too large to keep for nothing).
+    fn goes_on_from_quick(&self) -> bool {
+        false
+    }
+
     /// [`Self::fit`] without a bound, from `quick`, the [`Self::quick_fit`] of the same
     /// spacing, when it can go on from it (`Err(quick)` back when not).
     fn full_from_quick(
@@ -117,6 +124,7 @@ pub(crate) trait Candidates: Sync {
     ) -> std::result::Result<Result<Self::Fit>, Self::Fit> {
         Err(quick)
     }
+
     /// The quantised lattice of `fit` at value step `step` and its decoded surface: what
     /// every candidate of that step shares, whatever its correction layer.
     fn surface(&self, fit: &Self::Fit, step: f64) -> Result<Self::Surface>;
@@ -357,7 +365,7 @@ impl Job<'_> {
     /// The file (or the tile's payload) of `q` with a detail layer at base step `delta`
     /// and no correction layer, written without decoding its surface.
     pub(crate) fn detailed_plain(&self, q: &Quantised, delta: f64) -> Result<TilePayload> {
-        let bytes = self.transform(q).size(delta)?;
+        let (bytes, _) = self.transform(q).encode(delta)?;
         self.write(&q.lattice, Some(&bytes), None)
     }
 
@@ -412,8 +420,12 @@ impl Candidates for Job<'_> {
         quick.complete
     }
 
-    /// The full fit goes on from the quick one (its first fit): one piece's fits are
-    /// small enough to keep a few while the spacings are ranked.
+    /// One piece's fits are small enough to keep a few while the spacings are ranked.
+    fn goes_on_from_quick(&self) -> bool {
+        true
+    }
+
+    /// The full fit goes on from the quick one (its first fit).
     fn full_from_quick(&self, quick: Fitted) -> std::result::Result<Result<Fitted>, Fitted> {
         Ok(refilled(self.grid, quick, FILL_ROUNDS))
     }
@@ -1136,9 +1148,11 @@ pub(crate) trait Search: Candidates + Sized {
                 ranked.push((sc, s));
                 ranked.sort_by(|a, b| a.0.total_cmp(&b.0));
                 ranked.truncate(2);
-                // A ranked spacing's quick try is kept while ranked: the full fit repeats
-                // it (then so does its try) or goes on from it.
-                same.push((s, (fitted, Some((c.clone(), q)), least)));
+                // A ranked spacing's quick try is kept while ranked where the full fit
+                // repeats it (then so does its try) or goes on from it.
+                if self.quick_is_full(&fitted) || self.goes_on_from_quick() {
+                    same.push((s, (fitted, Some((c.clone(), q)), least)));
+                }
                 same.retain(|k| ranked.iter().any(|r| r.1 == k.0));
                 walked.push((s, c));
                 walk.beats(sc);
