@@ -376,8 +376,8 @@ fn c1(v: i64) -> i64 {
 /// context of [`Model::NearFar`] (see [`context`]), the far sum with west and north, and
 /// the count of non-zero cells within two (west, and the two rows above) with the sign of
 /// the nearest four's sum. The plane's zero border stands for cells past the grid's edge,
-/// as in [`context`]. What the rows above give is gathered for the whole row before it is
-/// coded ([`Above::fill`]); each cell then adds its two western neighbours.
+/// as in [`context`]. What the rows above give is gathered for each run of coded columns
+/// before it is coded ([`Above::fill`]); each cell then adds its two western neighbours.
 struct Above {
     /// One per column of the run being coded.
     cells: Vec<Up>,
