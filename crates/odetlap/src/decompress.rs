@@ -10,7 +10,7 @@ use crate::lattice::tile_values;
 use crate::layout::Rect;
 use crate::meta::{RasterMeta, SampleType};
 use crate::metrics::{compare, ErrorStats, StatsAccumulator};
-use crate::solver::Solver;
+use crate::solver::{Solver, Transforms};
 use crate::tiles;
 use rayon::prelude::*;
 
@@ -135,7 +135,13 @@ fn lattice_stats(
             .par_iter()
             .map(|t| {
                 let void = parts.mask.as_ref().map(|m| t.rect.cut(m, cols));
-                let z = tile_values(t, parts.header.r, void.as_deref(), split)?;
+                let z = tile_values(
+                    t,
+                    parts.header.r,
+                    void.as_deref(),
+                    split,
+                    Transforms::Fastest,
+                )?;
                 Ok(z.iter()
                     .enumerate()
                     .map(|(i, &z)| {
@@ -181,6 +187,7 @@ fn lattice_window(
     lattice: &LatticeParts,
     parts: &codec::Parts,
     win: Rect,
+    transforms: Transforms,
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<Vec<f64>> {
     let cols = parts.header.cols;
@@ -198,7 +205,7 @@ fn lattice_window(
             .par_iter()
             .map(|t| {
                 let void = parts.mask.as_ref().map(|m| t.rect.cut(m, cols));
-                tile_values(t, parts.header.r, void.as_deref(), split)
+                tile_values(t, parts.header.r, void.as_deref(), split, transforms)
             })
             .collect::<Result<_>>()?;
         for (t, z) in band.iter().zip(solved) {
@@ -222,7 +229,23 @@ fn lattice_window(
 /// files, tiles in parallel on the current rayon pool; the result does not depend on the
 /// number of threads).
 pub fn decompress(bytes: &[u8], limits: &DecodeLimits) -> Result<Decompressed> {
-    decode(bytes, limits, None, &mut |_, _| {})
+    decode(bytes, limits, None, Transforms::Fastest, &mut |_, _| {})
+}
+
+/// [`decompress`] with the lattice method's transforms on the FFT code path `transforms`
+/// names instead of the fastest this CPU has: what a decoder on a CPU that takes that
+/// path computes (slower; for checking that a file decodes within its error bound on
+/// other CPUs too, as `docs/format.md` promises). Files of the other methods decode as
+/// [`decompress`] does.
+///
+/// # Errors
+/// As [`decompress`].
+pub fn decompress_with_transforms(
+    bytes: &[u8],
+    limits: &DecodeLimits,
+    transforms: Transforms,
+) -> Result<Decompressed> {
+    decode(bytes, limits, None, transforms, &mut |_, _| {})
 }
 
 /// [`decompress`] of the whole grid (`window` `None`) or of a window, calling
@@ -233,7 +256,7 @@ pub fn decompress_with_progress(
     window: Option<Rect>,
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<Decompressed> {
-    decode(bytes, limits, window, progress)
+    decode(bytes, limits, window, Transforms::Fastest, progress)
 }
 
 /// Decodes the cells of `window` only: the same values as the same cells of
@@ -248,7 +271,13 @@ pub fn decompress_window(
     limits: &DecodeLimits,
     window: Rect,
 ) -> Result<Decompressed> {
-    decode(bytes, limits, Some(window), &mut |_, _| {})
+    decode(
+        bytes,
+        limits,
+        Some(window),
+        Transforms::Fastest,
+        &mut |_, _| {},
+    )
 }
 
 /// The cells of `win` of a grid `cols` wide (`all`, row-major; itself when `win` is
@@ -266,6 +295,7 @@ fn decode(
     bytes: &[u8],
     limits: &DecodeLimits,
     window: Option<Rect>,
+    transforms: Transforms,
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<Decompressed> {
     let parts = codec::read(bytes, limits)?;
@@ -279,7 +309,7 @@ fn decode(
         )));
     }
     let mut values = match (&parts.tiles, &parts.lattice) {
-        (_, Some(lattice)) => lattice_window(lattice, &parts, win, progress)?,
+        (_, Some(lattice)) => lattice_window(lattice, &parts, win, transforms, progress)?,
         (Some((layout, tiles)), None) => {
             tiles::solve_tiles_progress(layout, h.r, tiles, win, progress)?
         }

@@ -199,11 +199,14 @@ pub(crate) fn choose(
 
 /// The step of the correction layer for error bound `e` on a raster of `sample_type`
 /// whose largest magnitude is `max_abs`: odd whole steps for integers (rounding then keeps
-/// the bound), for floats `2e` less the rounding of the written type.
+/// the bound), for floats `2e` less the rounding of the written type (and, for `f64`, less
+/// the decoders' [`PORTABLE_MARGIN`], which `f32` rounding dwarfs).
 pub(crate) fn correction_step(e: f64, sample_type: SampleType, max_abs: f64) -> Result<f64> {
     let step = match sample_type {
         SampleType::F32 => 2.0 * (e - 2.0 * max_abs * f32::EPSILON as f64),
-        SampleType::F64 => 2.0 * (e - 2.0 * max_abs * f64::EPSILON),
+        SampleType::F64 => {
+            2.0 * (e - 2.0 * max_abs * f64::EPSILON - PORTABLE_MARGIN * (1.0 + max_abs))
+        }
         _ => 2.0 * e.floor() + 1.0,
     };
     if step > 0.0 && step.is_finite() {
@@ -216,41 +219,85 @@ pub(crate) fn correction_step(e: f64, sample_type: SampleType, max_abs: f64) -> 
     }
 }
 
+/// How far, relative to `1 +` the raster's largest magnitude, a decoder may compute a
+/// lattice surface's value differently from this build and still write every valid cell
+/// within the bound: `2^-40`, about `9e-13` (6 nm on a DEM whose largest elevation is
+/// 7,000 m). The FFT code paths a CPU may take (AVX with FMA, SSE4.1, NEON, scalar), and
+/// other platforms' `cos`, sum in other orders: on the shared DEM corpus the surfaces of
+/// the AVX, SSE4.1 and scalar paths differ by at most `9e-16` of that scale (6.4e-12 m on
+/// GEBCO, `tests/cli/portable.rs`, which checks the bound on each path), so the margin is
+/// a thousand times what was seen. The correction layer takes a multiple for a cell only
+/// when every value within the margin of the surface's is written within the bound: only
+/// a cell within the margin of a rounding tie (about one in 10^8 on a 7,000 m integer
+/// DEM) and at the edge of the window can need another multiple.
+pub const PORTABLE_MARGIN: f64 = 1.0 / (1u64 << 40) as f64;
+
 /// The multiples of `step` that bring every valid cell of `surface` within `e` of `grid`
-/// once written as `sample_type`, with the error of the corrected surface (gathered as the
-/// multiples are found, so the cells are written once), or an error naming a cell that
-/// cannot be brought within `e`.
+/// once written as `sample_type`, also when the surface is decoded up to
+/// [`PORTABLE_MARGIN`] off (the raster's largest magnitude is `largest`), with the error
+/// of the corrected surface (gathered as the multiples are found, so the cells are
+/// written once), or an error naming a cell that cannot be brought within `e`.
 pub(crate) fn corrections(
     grid: &Grid,
     surface: &[f64],
     sample_type: SampleType,
     e: f64,
     step: f64,
+    largest: f64,
 ) -> Result<(Vec<i64>, crate::metrics::StatsAccumulator)> {
-    // The type's rounding chosen once, not per cell.
+    let margin = PORTABLE_MARGIN * (1.0 + largest);
+    let bound = Bound {
+        e,
+        margin,
+        slack: 0.0,
+    };
+    // The type's rounding chosen once, not per cell; `slack`: how far a value moved by at
+    // most the margin can move as written, beyond the margin itself.
     match sample_type {
-        SampleType::F64 => corrections_with(grid, surface, e, step, |v| v),
+        SampleType::F64 => corrections_with(grid, surface, step, bound, |v| v),
         SampleType::F32 => {
-            corrections_with(grid, surface, e, step, |v| SampleType::F32.represent(v))
+            let slack = 4.0 * (largest + e) * f32::EPSILON as f64;
+            corrections_with(grid, surface, step, Bound { slack, ..bound }, |v| {
+                SampleType::F32.represent(v)
+            })
         }
         integer => {
             let (lo, hi) = integer.bounds();
-            corrections_with(grid, surface, e, step, move |v| {
-                crate::meta::round(v).clamp(lo, hi)
-            })
+            corrections_with(
+                grid,
+                surface,
+                step,
+                Bound {
+                    slack: 1.0,
+                    ..bound
+                },
+                move |v| crate::meta::round(v).clamp(lo, hi),
+            )
         }
     }
 }
 
-/// [`corrections`] with `written(v)`, the value a cell holding `v` gets as written.
+/// The bound `e`, the decoders' [`PORTABLE_MARGIN`] in units of the raster, and the
+/// most a value moved by the margin can move as written beyond the margin.
+#[derive(Clone, Copy)]
+struct Bound {
+    e: f64,
+    margin: f64,
+    slack: f64,
+}
+
+/// [`corrections`] with `written(v)`, the value a cell holding `v` gets as written (a
+/// rounding: never decreasing).
 #[inline]
 fn corrections_with(
     grid: &Grid,
     surface: &[f64],
-    e: f64,
     step: f64,
+    bound: Bound,
     written: impl Fn(f64) -> f64,
 ) -> Result<(Vec<i64>, crate::metrics::StatsAccumulator)> {
+    let Bound { e, margin, slack } = bound;
+    let sure = e - margin - slack;
     let mut k = vec![0i64; surface.len()];
     let mut acc = crate::metrics::StatsAccumulator::default();
     for (i, ((&t, &z), k)) in grid.values().iter().zip(surface).zip(&mut k).enumerate() {
@@ -258,21 +305,26 @@ fn corrections_with(
             continue;
         }
         let base = crate::meta::round((t - z) / step) as i64;
-        let at = |m: i64| written(z + m as f64 * step);
+        // `written(v)` when every value within the margin of `v` is written within `e`
+        // (the rounding never decreases, so the margin's two ends tell).
+        let within = |m: i64| {
+            let v = z + m as f64 * step;
+            let w = written(v);
+            ((w - t).abs() <= sure
+                || ((written(v - margin) - t).abs() <= e && (written(v + margin) - t).abs() <= e))
+                .then_some(w)
+        };
         // The nearest multiple nearly always; else the ones either side, in that order.
-        let v = at(base);
-        let (m, v) = if (v - t).abs() <= e {
-            (base, v)
-        } else {
-            [base.saturating_sub(1), base.saturating_add(1)]
+        let (m, v) = match within(base) {
+            Some(v) => (base, v),
+            None => [base.saturating_sub(1), base.saturating_add(1)]
                 .into_iter()
-                .map(|m| (m, at(m)))
-                .find(|&(_, v)| (v - t).abs() <= e)
+                .find_map(|m| within(m).map(|v| (m, v)))
                 .ok_or_else(|| {
                     crate::error::Error::input(format!(
                         "cell {i} cannot be brought within {e} (value {t})"
                     ))
-                })?
+                })?,
         };
         *k = m;
         acc.add(t, v);
@@ -291,12 +343,13 @@ pub(crate) fn layer(
     sample_type: SampleType,
     e: f64,
     step: f64,
+    largest: f64,
 ) -> Result<(Layer, crate::metrics::StatsAccumulator)> {
-    match corrections(grid, surface, sample_type, e, step) {
+    match corrections(grid, surface, sample_type, e, step, largest) {
         Ok((k, acc)) => Ok(((step, k), acc)),
         Err(crate::error::Error::InvalidInput(_)) => {
             let half = step / 2.0;
-            let (k, acc) = corrections(grid, surface, sample_type, e, half)?;
+            let (k, acc) = corrections(grid, surface, sample_type, e, half, largest)?;
             Ok(((half, k), acc))
         }
         Err(err) => Err(err),
@@ -383,8 +436,9 @@ pub(crate) fn bounded_surface(
     e: Option<f64>,
 ) -> Result<(Option<Layer>, crate::metrics::StatsAccumulator)> {
     if let Some(e) = e {
-        let step = correction_step(e, sample_type, largest_magnitude(grid))?;
-        let (layer, acc) = layer(grid, surface, sample_type, e, step)?;
+        let largest = largest_magnitude(grid);
+        let step = correction_step(e, sample_type, largest)?;
+        let (layer, acc) = layer(grid, surface, sample_type, e, step, largest)?;
         return Ok((Some(layer), acc));
     }
     // The type's rounding chosen once, not per cell.
@@ -531,8 +585,8 @@ mod tests {
         let g = Grid::new(1, 4, vec![0.0, 0.0, 3.0, -2.0]).unwrap();
         for (e, z) in [(0.5, [0.5, -0.5, 3.5, -1.5]), (1.0, [1.5, -1.5, 4.5, -3.5])] {
             let step = correction_step(e, SampleType::I16, 3.0).unwrap();
-            assert!(corrections(&g, &z, SampleType::I16, e, step).is_err());
-            let ((s, k), acc) = layer(&g, &z, SampleType::I16, e, step).unwrap();
+            assert!(corrections(&g, &z, SampleType::I16, e, step, 3.0).is_err());
+            let ((s, k), acc) = layer(&g, &z, SampleType::I16, e, step, 3.0).unwrap();
             assert_eq!(s, step / 2.0);
             let mut max = 0.0f64;
             for ((&t, &z), &k) in g.values().iter().zip(&z).zip(&k) {
@@ -543,6 +597,53 @@ mod tests {
             // The error gathered with the multiples is the corrected surface's.
             let stats = acc.finish();
             assert_eq!((stats.max_abs, stats.cells), (max, 4));
+        }
+    }
+
+    #[test]
+    fn cells_near_a_tie_hold_the_bound_for_surfaces_decoded_within_the_margin() {
+        // t = 0, e = 1, step 3 on an integer raster: a surface value just past -1.5 (by
+        // a tenth of the margin) is written -1 with its nearest multiple, but a decoder
+        // a margin lower writes -2. That multiple is refused, no other reaches, so the
+        // layer takes half the step; every cell then holds within the margin either way.
+        let largest = 3.0;
+        let margin = PORTABLE_MARGIN * (1.0 + largest);
+        let g = Grid::new(1, 3, vec![0.0, 0.0, 1.0]).unwrap();
+        let z = [1.5 + margin / 10.0, -1.5 - margin / 10.0, 1.2];
+        let e = 1.0;
+        let step = correction_step(e, SampleType::I16, largest).unwrap();
+        assert_eq!(step, 3.0);
+        // Nominally the nearest multiple holds: -1.5 + margin/10 writes -1.
+        assert_eq!(
+            SampleType::I16.represent(z[0] - step),
+            -1.0,
+            "the case is a nominal pass"
+        );
+        assert!(corrections(&g, &z, SampleType::I16, e, step, largest).is_err());
+        let ((s, k), _) = layer(&g, &z, SampleType::I16, e, step, largest).unwrap();
+        assert_eq!(s, step / 2.0);
+        for ((&t, &z), &k) in g.values().iter().zip(&z).zip(&k) {
+            for off in [-margin, 0.0, margin] {
+                let v = SampleType::I16.represent(z + off + s * k as f64);
+                assert!((v - t).abs() <= e, "{t}: {v} decoded {off} off");
+            }
+        }
+        // Floats: the step leaves the margin inside the window, so the nearest multiple
+        // always holds, the window's edges included.
+        let e = 0.25;
+        let step = correction_step(e, SampleType::F64, 1.0).unwrap();
+        let margin = PORTABLE_MARGIN * 2.0;
+        let z: Vec<f64> = (-40..=40)
+            .map(|i| i as f64 * step / 40.0)
+            .chain([step / 2.0, -step / 2.0, step / 2.0 + 1e-17])
+            .collect();
+        let g = Grid::new(1, z.len(), vec![0.0; z.len()]).unwrap();
+        let (k, _) = corrections(&g, &z, SampleType::F64, e, step, 1.0).unwrap();
+        for (&z, &k) in z.iter().zip(&k) {
+            for off in [-margin, 0.0, margin] {
+                let v = z + off + step * k as f64;
+                assert!(v.abs() <= e, "{z}: {v} decoded {off} off");
+            }
         }
     }
 

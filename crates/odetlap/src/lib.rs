@@ -99,14 +99,15 @@ pub use config::{
     Tiles,
 };
 pub use decompress::{
-    decompress as decompress_with, decompress_window, decompress_with_progress, represent,
-    Decompressed,
+    decompress as decompress_with, decompress_window, decompress_with_progress,
+    decompress_with_transforms, represent, Decompressed,
 };
 pub use error::{Error, Result};
 pub use grid::Grid;
 pub use meta::{GeoTag, RasterMeta, SampleType, TagValue};
 pub use metrics::{compare, ErrorStats};
 pub use refine::{refine, Refinement};
+pub use solver::Transforms;
 pub use tiles::{Rect, Tiling};
 
 /// The initial point set of a strategy alone (paper 4.1): `count` distinct valid cells of

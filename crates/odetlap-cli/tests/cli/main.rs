@@ -12,5 +12,6 @@ mod fuzz_regressions;
 mod grid;
 mod lattice;
 mod max_error;
+mod portable;
 mod real_data;
 mod roundtrip;

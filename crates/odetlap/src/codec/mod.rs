@@ -6,11 +6,11 @@
 //! variable-length integers (`compact_container`). New versions add sections or header
 //! fields; the reader dispatches on the version so every older file keeps decoding.
 
-mod bytes;
+pub(crate) mod bytes;
 pub(crate) mod corrections;
 pub(crate) mod detail;
 pub(crate) mod directory;
-mod entropy;
+pub(crate) mod entropy;
 pub(crate) mod fitted;
 mod georef;
 pub(crate) mod lattice;
@@ -18,7 +18,7 @@ mod mask;
 mod mixing;
 mod point_tiles;
 pub(crate) mod rate;
-mod scheme;
+pub(crate) mod scheme;
 
 pub use scheme::PointScheme;
 

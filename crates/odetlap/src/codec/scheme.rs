@@ -81,10 +81,10 @@ impl PointScheme {
     }
 }
 
-fn zigzag(v: i64) -> u64 {
+pub(crate) fn zigzag(v: i64) -> u64 {
     ((v << 1) ^ (v >> 63)) as u64
 }
-fn unzigzag(u: u64) -> i64 {
+pub(crate) fn unzigzag(u: u64) -> i64 {
     ((u >> 1) as i64) ^ -((u & 1) as i64)
 }
 
@@ -101,7 +101,7 @@ fn deltas(col: &[i64]) -> Vec<u64> {
 }
 
 /// Appends a column: width byte, then byte planes, most significant first.
-fn put_column(out: &mut Vec<u8>, col: &[u64]) {
+pub(crate) fn put_column(out: &mut Vec<u8>, col: &[u64]) {
     let max = col.iter().copied().max().unwrap_or(0);
     let width = ((64 - max.leading_zeros() as usize).div_ceil(8)).max(1);
     out.push(width as u8);
@@ -110,7 +110,7 @@ fn put_column(out: &mut Vec<u8>, col: &[u64]) {
     }
 }
 
-fn get_column(r: &mut Reader<'_>, n: usize) -> Result<Vec<u64>> {
+pub(crate) fn get_column(r: &mut Reader<'_>, n: usize) -> Result<Vec<u64>> {
     let width = r.u8()? as usize;
     if !(1..=8).contains(&width) {
         return Err(Error::corrupt(format!("point column width {width}")));

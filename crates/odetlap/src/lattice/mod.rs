@@ -18,7 +18,7 @@ use crate::codec::directory::LatticeTile;
 use crate::codec::lattice::LatticeValues;
 use crate::error::{Error, Result};
 use crate::grid::Grid;
-use crate::solver::{LatticeShape, LatticeSolver};
+use crate::solver::{LatticeShape, LatticeSolver, Transforms};
 
 /// A lattice fitted to a grid, before quantisation.
 pub(crate) struct Fitted {
@@ -207,6 +207,7 @@ pub(crate) fn tile_values(
     r: f64,
     void: Option<&[bool]>,
     split: bool,
+    transforms: Transforms,
 ) -> Result<Vec<f64>> {
     let (rows, cols) = (tile.rect.rows(), tile.rect.cols());
     let Some(values) = &tile.values else {
@@ -220,7 +221,7 @@ pub(crate) fn tile_values(
     // order either way. (Tiles decoded side by side are faster each on one thread:
     // `N44W072.hgt` in 4 tiles 0.080 s on 2 threads, 0.089-0.100 s split.)
     let lattice = || -> Result<Vec<f64>> {
-        let solver = LatticeSolver::new(values.shape, r)?;
+        let solver = LatticeSolver::with_transforms(values.shape, r, transforms)?;
         Ok(surface(&solver, values, rows, cols))
     };
     let detail = || {

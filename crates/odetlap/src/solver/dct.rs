@@ -12,10 +12,55 @@ use std::sync::Arc;
 
 use rayon::prelude::*;
 use rustfft::num_complex::Complex;
-use rustfft::{Fft, FftPlanner};
+use rustfft::{Fft, FftDirection, FftPlanner, FftPlannerScalar, FftPlannerSse};
 
 /// Lines (their cells together) above which a batch runs on the rayon pool.
 const PARALLEL_ABOVE: usize = 1 << 16;
+
+/// Which of rustfft's code paths the lattice method's transforms run. The paths round
+/// differently in the last bits (their sums are ordered differently), so a file decodes
+/// to slightly different values on CPUs that take different paths: the max-error
+/// guarantee keeps a margin for that (see [`crate::fit::PORTABLE_MARGIN`]), and
+/// [`decompress_with_transforms`](crate::decompress_with_transforms) checks it.
+#[non_exhaustive]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Transforms {
+    /// The fastest path this CPU has (AVX with FMA, SSE4.1 or NEON), chosen at run time.
+    #[default]
+    Fastest,
+    /// rustfft's SSE4.1 code (what an x86-64 CPU without AVX takes); the scalar code
+    /// where the CPU lacks SSE4.1 or is not x86-64.
+    Sse,
+    /// rustfft's portable scalar code: what a CPU without any of those computes.
+    Scalar,
+}
+
+/// An FFT planner of the path `Transforms` names.
+pub(crate) enum Planner {
+    Fastest(FftPlanner<f64>),
+    Sse(FftPlannerSse<f64>),
+    Scalar(FftPlannerScalar<f64>),
+}
+
+impl Planner {
+    pub(crate) fn new(transforms: Transforms) -> Self {
+        match transforms {
+            Transforms::Fastest => Self::Fastest(FftPlanner::new()),
+            Transforms::Sse => FftPlannerSse::new()
+                .map(Self::Sse)
+                .unwrap_or_else(|()| Self::Scalar(FftPlannerScalar::new())),
+            Transforms::Scalar => Self::Scalar(FftPlannerScalar::new()),
+        }
+    }
+
+    fn plan(&mut self, n: usize, direction: FftDirection) -> Arc<dyn Fft<f64>> {
+        match self {
+            Self::Fastest(p) => p.plan_fft(n, direction),
+            Self::Sse(p) => p.plan_fft(n, direction),
+            Self::Scalar(p) => p.plan_fft(n, direction),
+        }
+    }
+}
 
 /// The transforms of lines of one length.
 pub(crate) struct Lines {
@@ -29,9 +74,9 @@ pub(crate) struct Lines {
 
 impl Lines {
     /// The transforms of lines of `n > 0` cells, planned with `planner`.
-    pub(crate) fn new(n: usize, planner: &mut FftPlanner<f64>) -> Self {
-        let forward = planner.plan_fft_forward(n);
-        let inverse = planner.plan_fft_inverse(n);
+    pub(crate) fn new(n: usize, planner: &mut Planner) -> Self {
+        let forward = planner.plan(n, FftDirection::Forward);
+        let inverse = planner.plan(n, FftDirection::Inverse);
         let scratch = forward
             .get_inplace_scratch_len()
             .max(inverse.get_inplace_scratch_len());
@@ -175,10 +220,11 @@ mod tests {
 
     #[test]
     fn paired_lines_match_rustdct() {
-        let mut fft = FftPlanner::new();
         let mut dct = DctPlanner::new();
-        for n in [1, 2, 3, 5, 8, 27, 67, 402, 405] {
-            let lines = Lines::new(n, &mut fft);
+        for (n, transforms) in [1, 2, 3, 5, 8, 27, 67, 402, 405].into_iter().flat_map(|n| {
+            [Transforms::Fastest, Transforms::Sse, Transforms::Scalar].map(|t| (n, t))
+        }) {
+            let lines = Lines::new(n, &mut Planner::new(transforms));
             let plan = dct.plan_dct2(n);
             for count in [1, 2, 3] {
                 let data: Vec<f64> = (0..count).flat_map(|s| line(n, s)).collect();
@@ -197,7 +243,7 @@ mod tests {
                     for (x, y) in ours.iter().zip(&theirs) {
                         assert!(
                             (x - y).abs() <= 1e-12 * scale,
-                            "n {n} lines {count} inverse {inverse}: {x} vs {y}"
+                            "n {n} {transforms:?} lines {count} inverse {inverse}: {x} vs {y}"
                         );
                     }
                 }

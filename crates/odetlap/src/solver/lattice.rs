@@ -28,10 +28,9 @@
 //! check that no step improves it). A lattice at offset 0 (nodes on the block corners) is
 //! not diagonal in any such basis, which is why the nodes sit at the centres.
 
-use super::dct::Lines;
+use super::dct::{Lines, Planner, Transforms};
 use super::spectral::transpose;
 use crate::error::{Error, Result};
-use rustfft::FftPlanner;
 use std::sync::OnceLock;
 
 /// A lattice of `mr` x `mc` nodes with odd spacings `sr` x `sc` (see the module docs).
@@ -100,7 +99,7 @@ struct Dct2d {
 }
 
 impl Dct2d {
-    fn new(rows: usize, cols: usize, planner: &mut FftPlanner<f64>) -> Self {
+    fn new(rows: usize, cols: usize, planner: &mut Planner) -> Self {
         Self {
             rows,
             cols,
@@ -222,6 +221,14 @@ impl LatticeSolver {
     /// [`Error::InvalidConfig`] when `r` is not finite and positive, a spacing is even or
     /// the lattice has fewer than 1 x 1 nodes.
     pub fn new(shape: LatticeShape, r: f64) -> Result<Self> {
+        Self::with_transforms(shape, r, Transforms::Fastest)
+    }
+
+    /// [`Self::new`] whose transforms run the FFT code path `transforms` names.
+    ///
+    /// # Errors
+    /// As [`Self::new`].
+    pub fn with_transforms(shape: LatticeShape, r: f64, transforms: Transforms) -> Result<Self> {
         if !(r.is_finite() && r > 0.0) {
             return Err(Error::config(format!("r must be finite and > 0 (was {r})")));
         }
@@ -256,7 +263,7 @@ impl LatticeSolver {
             kappa[i] = k;
             decode[i] = 1.0 / (k * r2);
         });
-        let mut planner = FftPlanner::new();
+        let mut planner = Planner::new(transforms);
         Ok(Self {
             shape,
             r,

@@ -23,6 +23,7 @@ mod spectral;
 mod system;
 mod window;
 
+pub use dct::Transforms;
 pub use incremental::IncrementalSolver;
 pub use lattice::{LatticeShape, LatticeSolver};
 pub use spectral::Spectral;

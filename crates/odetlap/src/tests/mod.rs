@@ -4,6 +4,7 @@ mod api;
 mod fitted;
 mod lattice;
 mod modules;
+mod properties;
 mod roundtrip;
 mod stability;
 mod tiles;
@@ -16,4 +17,13 @@ fn max_error(a: &crate::Grid, b: &crate::Grid) -> f64 {
         .filter(|(t, _)| !t.is_nan())
         .map(|(t, v)| (t - v).abs())
         .fold(0.0, f64::max)
+}
+
+/// `f` run on a pool of `threads` threads.
+fn in_pool<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> T {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap()
+        .install(f)
 }

@@ -1,5 +1,6 @@
 //! Tiled files: round trips, thread-count independence, window decodes, damage.
 
+use super::in_pool;
 use crate::*;
 
 fn terrain(rows: usize, cols: usize) -> Grid {
@@ -11,14 +12,6 @@ fn terrain(rows: usize, cols: usize) -> Grid {
 
 fn tiled(size: usize, margin: usize) -> CompressConfig {
     CompressConfig::default().with_tiles(Tiles::Always(Tiling { size, margin }))
-}
-
-fn in_pool<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> T {
-    rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .unwrap()
-        .install(f)
 }
 
 #[test]
