@@ -1,0 +1,68 @@
+#!/usr/bin/env bash
+# The fuzz targets kept alive: built with libFuzzer's coverage instrumentation on the
+# stable toolchain alone (the flags `cargo fuzz build` passes, without a sanitizer, so no
+# nightly flag is needed and cargo-fuzz need not be installed), then each run on a fixed
+# number of inputs from a fixed seed, starting from its seed corpus. A crash fails the
+# script and leaves the input under $FUZZ_OUT (default: a temporary folder). Longer runs:
+# fuzz/README.md.
+#
+#   bash fuzz/smoke.sh     # 30,000 inputs a target; 3,000 for roundtrip, 1,000 for hgt
+#                          # (whole 1201x1201 tiles); FUZZ_RUNS=N: N for every target
+set -euo pipefail
+cd "$(dirname "$0")"
+
+# Inputs for `target`: about ten seconds to a minute each on a 2-core machine.
+runs_for() {
+  if [ -n "${FUZZ_RUNS:-}" ]; then echo "$FUZZ_RUNS"; return; fi
+  case "$1" in
+    hgt) echo 1000 ;;
+    roundtrip) echo 3000 ;;
+    *) echo 30000 ;;
+  esac
+}
+out=${FUZZ_OUT:-$(mktemp -d)}
+triple=$(rustc -vV | sed -n 's/^host: //p')
+
+flags="-Cpasses=sancov-module"
+for f in level=4 inline-8bit-counters pc-table trace-compares; do
+  flags="$flags -Cllvm-args=-sanitizer-coverage-$f"
+done
+case "$triple" in
+  *-linux-*) flags="$flags -Cllvm-args=-sanitizer-coverage-stack-depth" ;;
+esac
+flags="$flags --cfg fuzzing -Cdebug-assertions"
+
+echo "building the fuzz targets ($triple)"
+RUSTFLAGS="$flags" cargo build --release --locked --target "$triple" --bins \
+  --target-dir target/smoke
+bin=target/smoke/$triple/release
+
+# Seed corpora, copied so libFuzzer never writes into the repository.
+seeds() {
+  local target=$1 dir=$out/seeds-$1
+  mkdir -p "$dir"
+  cp regressions/"$target"/* "$dir"/ 2>/dev/null || true
+  case "$target" in
+    decode) cp ../crates/odetlap/tests/golden/*.odtl "$dir"/ ;;
+    geotiff) cp ../testdata/*.tif "$dir"/ ;;
+  esac
+  echo "$dir"
+}
+
+for target in decode geotiff asc hgt roundtrip; do
+  runs=$(runs_for "$target")
+  corpus=$out/corpus-$target
+  mkdir -p "$corpus" "$out/crash-$target"
+  echo "fuzzing $target: $runs inputs"
+  status=0
+  "$bin/$target" -runs="$runs" -seed=1 -max_len=8192 -timeout=60 -rss_limit_mb=2048 \
+    -artifact_prefix="$out/crash-$target/" -print_final_stats=1 \
+    "$corpus" "$(seeds "$target")" > "$out/$target.log" 2>&1 || status=$?
+  grep -E '^(stat::number_of_executed_units|stat::peak_rss_mb|Done)' "$out/$target.log" || true
+  if [ "$status" -ne 0 ]; then
+    tail -30 "$out/$target.log" >&2
+    echo "fuzz target $target failed (exit $status); its input is in $out/crash-$target" >&2
+    exit 1
+  fi
+done
+echo "fuzz targets: built and ran, no crash"
