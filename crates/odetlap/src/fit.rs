@@ -245,34 +245,29 @@ pub(crate) fn corrections(
     step: f64,
     largest: f64,
 ) -> Result<(Vec<i64>, crate::metrics::StatsAccumulator)> {
-    let margin = PORTABLE_MARGIN * (1.0 + largest);
+    // `slack`: how far a value moved by at most the margin can move as written, beyond
+    // the margin itself.
+    let slack = match sample_type {
+        SampleType::F64 => 0.0,
+        SampleType::F32 => 4.0 * (largest + e) * f32::EPSILON as f64,
+        _ => 1.0,
+    };
     let bound = Bound {
         e,
-        margin,
-        slack: 0.0,
+        margin: PORTABLE_MARGIN * (1.0 + largest),
+        slack,
     };
-    // The type's rounding chosen once, not per cell; `slack`: how far a value moved by at
-    // most the margin can move as written, beyond the margin itself.
+    // The type's rounding chosen once, not per cell.
     match sample_type {
         SampleType::F64 => corrections_with(grid, surface, step, bound, |v| v),
         SampleType::F32 => {
-            let slack = 4.0 * (largest + e) * f32::EPSILON as f64;
-            corrections_with(grid, surface, step, Bound { slack, ..bound }, |v| {
-                SampleType::F32.represent(v)
-            })
+            corrections_with(grid, surface, step, bound, |v| SampleType::F32.represent(v))
         }
         integer => {
             let (lo, hi) = integer.bounds();
-            corrections_with(
-                grid,
-                surface,
-                step,
-                Bound {
-                    slack: 1.0,
-                    ..bound
-                },
-                move |v| crate::meta::round(v).clamp(lo, hi),
-            )
+            corrections_with(grid, surface, step, bound, move |v| {
+                crate::meta::round(v).clamp(lo, hi)
+            })
         }
     }
 }

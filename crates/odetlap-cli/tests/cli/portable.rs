@@ -73,7 +73,10 @@ fn max_error_holds_on_every_fft_path() {
             let decode = |t| odetlap::decompress_with_transforms(&file, &limits, t).unwrap();
             let fastest = decode(Transforms::Fastest).grid;
             for t in [Transforms::Fastest, Transforms::Sse, Transforms::Scalar] {
-                let grid = decode(t).grid;
+                let grid = match t {
+                    Transforms::Fastest => fastest.clone(),
+                    _ => decode(t).grid,
+                };
                 let (diff, cells) = difference(&grid, &fastest);
                 differed |= cells > 0;
                 let written = odetlap::represent(&grid, st);
