@@ -134,22 +134,26 @@ pub fn roundtrip(data: &[u8]) {
         nodata: Some(-32768.0),
         ..RasterMeta::new(t)
     };
-    let mut config = CompressConfig::default().with_points((valid / 3).max(1));
+    let mut config = CompressConfig::default()
+        .with_points((valid / 3).max(1))
+        .unwrap();
     let max_error = (flags & 2 != 0).then_some(0.5 + *bound as f64);
     let tiled = flags & 4 != 0;
     if let Some(e) = max_error {
         // The fitted method does not tile: a bound on tiles is the lattice method's,
         // whose tiles do not overlap.
         if tiled {
-            config = config.with_method(Method::Lattice(LatticeParams::default()));
+            config = config
+                .with_method(Method::Lattice(LatticeParams::default()))
+                .unwrap();
         }
-        config = config.with_max_error(e);
+        config = config.with_max_error(e).unwrap();
     }
     if tiled {
-        config = config.with_tiles(Tiles::Always(Tiling {
-            size: 16,
-            margin: if max_error.is_some() { 0 } else { 4 },
-        }));
+        let margin = if max_error.is_some() { 0 } else { 4 };
+        config = config
+            .with_tiles(Tiles::Always(Tiling::new(16, margin).unwrap()))
+            .unwrap();
     }
     let out = match compress_with(&grid, &meta, &config, &mut |_| {}) {
         Ok(out) => out,

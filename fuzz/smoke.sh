@@ -33,8 +33,10 @@ esac
 flags="$flags --cfg fuzzing -Cdebug-assertions"
 
 echo "building the fuzz targets ($triple)"
-RUSTFLAGS="$flags" cargo build --release --locked --target "$triple" --bins \
-  --target-dir target/smoke
+# Without debug info (fuzz/Cargo.toml keeps it for `cargo fuzz`): a faster build, and a
+# crash here is replayed from its input under `cargo fuzz run`.
+RUSTFLAGS="$flags" CARGO_PROFILE_RELEASE_DEBUG=false cargo build --release --locked \
+  --target "$triple" --bins --target-dir target/smoke
 bin=target/smoke/$triple/release
 
 # Seed corpora, copied so libFuzzer never writes into the repository.

@@ -64,7 +64,7 @@ pub fn run(opt: BenchOpt) -> Result<()> {
     if let Some(BenchMode::Rd(rd)) = opt.mode {
         return crate::rd::run(rd);
     }
-    let config = opt.config.to_config_with(opt.bytes);
+    let config = opt.config.to_config_with(opt.bytes)?;
     let mut cases = Vec::new();
     if opt.inputs.is_empty() || opt.synthetic.is_some() {
         let (rows, cols) = match &opt.synthetic {
@@ -188,7 +188,8 @@ fn select(
             let mut n = 0;
             for _ in 0..opt.repeat.max(1) {
                 let t = Instant::now();
-                let cells = odetlap::initial_points(grid, how, config.initial_points, config.seed);
+                let cells =
+                    odetlap::initial_points(grid, how, config.initial_points(), config.seed());
                 best = best.min(t.elapsed().as_secs_f64());
                 n = cells.len();
                 std::hint::black_box(cells);

@@ -72,7 +72,7 @@ pub fn compress_with_progress(
     config: &odetlap::CompressConfig,
     quiet: bool,
 ) -> odetlap::Result<Compressed> {
-    let budget = config.stop.effective().points;
+    let budget = config.stop().effective().points();
     // An invalid tiling gets no bar; the library refuses it with its own error.
     let tiles = config
         .tiling(grid.rows(), grid.cols())

@@ -131,33 +131,38 @@ pub enum MethodOpt {
 
 /// `--tiles` as given: the margin is the method's default when it is not given.
 #[derive(Clone, Copy, Debug)]
-pub struct TilesArg {
-    tiles: Tiles,
-    margin_given: bool,
+pub enum TilesArg {
+    /// `auto`.
+    Auto,
+    /// `off`.
+    Off,
+    /// `SIZE[,MARGIN]`, checked by the library when the configuration is built.
+    Sized { size: usize, margin: Option<usize> },
 }
 
 impl TilesArg {
-    /// The tiles for `method`: without a margin given, lattice tiles get none.
-    fn for_method(self, method: MethodOpt) -> Tiles {
-        match self.tiles {
-            Tiles::Always(t) if method == MethodOpt::Lattice && !self.margin_given => {
-                Tiles::Always(Tiling { margin: 0, ..t })
+    /// The tiles for `method`: without a margin given, lattice tiles get none, the
+    /// paper's a eighth of the size.
+    fn for_method(self, method: MethodOpt) -> odetlap::Result<Tiles> {
+        Ok(match self {
+            TilesArg::Auto => Tiles::Auto,
+            TilesArg::Off => Tiles::Never,
+            TilesArg::Sized { size, margin } => {
+                let default = if method == MethodOpt::Lattice {
+                    0
+                } else {
+                    size / 8
+                };
+                Tiles::Always(Tiling::new(size, margin.unwrap_or(default))?)
             }
-            t => t,
-        }
+        })
     }
 }
 
 fn parse_tiles(s: &str) -> Result<TilesArg, String> {
-    let plain = |tiles| {
-        Ok(TilesArg {
-            tiles,
-            margin_given: false,
-        })
-    };
     match s {
-        "auto" => return plain(Tiles::Auto),
-        "off" => return plain(Tiles::Never),
+        "auto" => return Ok(TilesArg::Auto),
+        "off" => return Ok(TilesArg::Off),
         _ => {}
     }
     let bad = || format!("expected auto, off or SIZE[,MARGIN], got {s:?}");
@@ -166,19 +171,15 @@ fn parse_tiles(s: &str) -> Result<TilesArg, String> {
         .next()
         .and_then(|v| v.trim().parse().ok())
         .ok_or_else(bad)?;
-    let given = parts.next();
-    let margin: usize = match given {
-        Some(m) => m.trim().parse().map_err(|_| bad())?,
-        None => size / 8,
+    let margin: Option<usize> = match parts.next() {
+        Some(m) => Some(m.trim().parse().map_err(|_| bad())?),
+        None => None,
     };
     if parts.next().is_some() {
         return Err(bad());
     }
     // The library checks the sizes, with a one-line error.
-    Ok(TilesArg {
-        tiles: Tiles::Always(Tiling { size, margin }),
-        margin_given: given.is_some(),
-    })
+    Ok(TilesArg::Sized { size, margin })
 }
 
 /// How the refinement loop solves.
@@ -208,8 +209,9 @@ pub enum Init {
 }
 
 impl ConfigOpt {
-    /// The library configuration these flags ask for (validated by the library).
-    pub fn to_config(&self) -> CompressConfig {
+    /// The library configuration these flags ask for (a value out of range is refused
+    /// by the library's setters).
+    pub fn to_config(&self) -> odetlap::Result<CompressConfig> {
         self.to_config_with(None)
     }
 
@@ -271,7 +273,7 @@ impl ConfigOpt {
         bytes: Option<usize>,
         grid: &odetlap::Grid,
     ) -> odetlap::Result<(CompressConfig, Option<f64>)> {
-        let mut c = self.to_config_with(bytes);
+        let c = self.to_config_with(bytes)?;
         let asked = self.asked_method(bytes);
         if asked == Some(MethodOpt::Fitted) && c.tiling(grid.rows(), grid.cols()).is_some() {
             // The library would code the tiles with the paper's points: refused rather
@@ -303,81 +305,121 @@ impl ConfigOpt {
             return Ok((c, None));
         }
         let default = odetlap::Config::default().detailed(grid)?;
-        c.method = default.method;
-        c.max_error = default.max_error;
-        c.tiles = self.tiles.for_method(MethodOpt::Lattice);
-        Ok((c, default.max_error))
+        let bound = default.max_error();
+        let mut c = c
+            .with_tiles(self.tiles.for_method(MethodOpt::Lattice)?)?
+            .with_method(default.method())?;
+        if let Some(e) = bound {
+            c = c.with_max_error(e)?;
+        }
+        Ok((c, bound))
     }
 
     /// [`Self::to_config`] with a byte budget (`compress --bytes`).
-    pub fn to_config_with(&self, bytes: Option<usize>) -> CompressConfig {
+    pub fn to_config_with(&self, bytes: Option<usize>) -> odetlap::Result<CompressConfig> {
         let mut c = CompressConfig::default()
-            .with_initial_points(self.initial.unwrap_or(100))
-            .with_per_iteration(self.per_iter.unwrap_or(10))
+            .with_initial_points(self.initial.unwrap_or(100))?
+            .with_per_iteration(self.per_iter.unwrap_or(10))?
             .with_forbidden_zone(self.forbidden.unwrap_or(5))
-            .with_r(self.r)
-            .with_seed(self.seed);
-        c.initial = match self.init.unwrap_or(Init::Random) {
-            Init::Random => InitialSelection::Random,
-            Init::Tin => InitialSelection::Tin,
-            Init::TinBfs => InitialSelection::TinBreadthFirst,
-            Init::Vix => InitialSelection::Visibility,
-            Init::Lsc => InitialSelection::LevelSets {
-                slice: self.lsc_slice,
-            },
-            Init::Grid => InitialSelection::Lattice,
-        };
-        c.stop.points = self.points;
-        c.stop.max_rms = self.max_rms;
-        c.stop.rel_rms = self.rel_rms;
-        c.stop.iterations = self.iters;
-        c.z_step = self.z_step;
-        c.scheme =
-            PointScheme::from_number(self.scheme.unwrap_or(3)).expect("clap checks the range");
+            .with_r(self.r)?
+            .with_seed(self.seed)
+            .with_initial(match self.init.unwrap_or(Init::Random) {
+                Init::Random => InitialSelection::Random,
+                Init::Tin => InitialSelection::Tin,
+                Init::TinBfs => InitialSelection::TinBreadthFirst,
+                Init::Vix => InitialSelection::Visibility,
+                Init::Lsc => InitialSelection::LevelSets {
+                    slice: self.lsc_slice,
+                },
+                Init::Grid => InitialSelection::Lattice,
+            })?
+            .with_scheme(
+                PointScheme::from_number(self.scheme.unwrap_or(3)).expect("clap checks the range"),
+            );
+        if let Some(n) = self.points {
+            c = c.with_points(n)?;
+        }
+        if let Some(m) = self.max_rms {
+            c = c.with_max_rms(m)?;
+        }
+        if let Some(r) = self.rel_rms {
+            c = c.with_rel_rms(r)?;
+        }
+        if let Some(n) = self.iters {
+            c = c.with_iterations(n);
+        }
+        if let Some(z) = self.z_step {
+            c = c.with_z_step(z)?;
+        }
         let method = self.method(bytes);
-        c = c.with_tiles(self.tiles.for_method(method));
+        c = c.with_tiles(self.tiles.for_method(method)?)?;
         if method == MethodOpt::Lattice {
             let mut l = LatticeParams::default();
             if let Some(s) = self.lattice {
                 // The library refuses even spacings; a fraction is refused here.
-                l = l.with_spacing(if s.fract() == 0.0 && s >= 0.0 {
-                    s as usize
-                } else {
-                    0
-                });
+                if !(s.fract() == 0.0 && s >= 0.0) {
+                    return Err(odetlap::Error::InvalidConfig(format!(
+                        "lattice spacing must be a whole odd number of cells (was {s})"
+                    )));
+                }
+                l = l.with_spacing(s as usize)?;
             }
             if let Some(q) = self.value_step {
-                l = l.with_value_step(q);
+                l = l.with_value_step(q)?;
             }
             if let Some(d) = self.detail_step {
-                l = l.with_detail_step(d);
+                l = l.with_detail_step(d)?;
             }
-            c = c.with_method(Method::Lattice(l));
+            c = c.with_method(Method::Lattice(l))?;
         } else if method == MethodOpt::Fitted {
             let mut f = FitParams::default();
-            if let Some(n) = self.extras {
-                f = f.with_extras(n);
+            // Extra points of 0 first, so `--extras 0 --rounds 0` is not refused on the
+            // way.
+            if self.extras == Some(0) {
+                f = f.with_extras(0)?;
             }
             if let Some(n) = self.rounds {
-                f = f.with_rounds(n);
+                f = f.with_rounds(n)?;
+            }
+            if let Some(n) = self.extras {
+                f = f.with_extras(n)?;
             }
             if let Some(s) = self.lattice {
-                f = f.with_spacing(s);
+                f = f.with_spacing(s)?;
             }
             if let Some(q) = self.value_step {
-                f = f.with_value_step(q);
+                f = f.with_value_step(q)?;
             }
-            c = c.with_method(Method::Fitted(f));
+            c = c.with_method(Method::Fitted(f))?;
         }
-        c.max_error = self.max_error;
-        c.bytes = bytes;
-        c = c.with_solves(match self.solves.unwrap_or(Solves::Exact) {
-            Solves::Exact => LoopSolves::Exact,
-            Solves::Windowed => LoopSolves::Windowed {
+        if method == MethodOpt::Paper {
+            // The library's setters would switch a paper configuration to the fitted
+            // method; asked for by name, it is refused instead.
+            if let Some(flag) = [
+                (self.max_error.is_some(), "--max-error"),
+                (bytes.is_some(), "--bytes"),
+            ]
+            .into_iter()
+            .find_map(|(given, flag)| given.then_some(flag))
+            {
+                return Err(odetlap::Error::InvalidConfig(format!(
+                    "{flag} needs --method lattice or fitted (the paper's format has no \
+                     correction layer and its loop no byte budget)"
+                )));
+            }
+        }
+        if let Some(e) = self.max_error {
+            c = c.with_max_error(e)?;
+        }
+        if let Some(n) = bytes {
+            c = c.with_bytes(n)?;
+        }
+        if let Some(Solves::Windowed) = self.solves {
+            c = c.with_solves(LoopSolves::Windowed {
                 window: self.window,
                 exact_every: self.exact_every,
-            },
-        });
-        c
+            })?;
+        }
+        Ok(c)
     }
 }

@@ -216,8 +216,8 @@ pub fn run_experiment(opt: ExperimentOpt) -> Result<()> {
             What::Table1 => {
                 for zone in [5, 0] {
                     let c = CompressConfig::default()
-                        .with_initial_points(300)
-                        .with_per_iteration(50)
+                        .with_initial_points(300)?
+                        .with_per_iteration(50)?
                         .with_iterations(14)
                         .with_forbidden_zone(zone);
                     let r = run(grid, meta, &c).with_context(ctx)?;
@@ -234,8 +234,7 @@ pub fn run_experiment(opt: ExperimentOpt) -> Result<()> {
                 }
             }
             What::Table2 => {
-                let mut c = CompressConfig::default();
-                c.initial = InitialSelection::Tin;
+                let c = CompressConfig::default().with_initial(InitialSelection::Tin)?;
                 let out = odetlap::compress_with(grid, meta, &c, &mut |_| {}).with_context(ctx)?;
                 let info = odetlap::inspect(&out.bytes)?;
                 let split = info.point_split.unwrap_or_default();
@@ -261,10 +260,10 @@ pub fn run_experiment(opt: ExperimentOpt) -> Result<()> {
                             bar.inc(1);
                             continue;
                         }
-                        let mut c = CompressConfig::default()
-                            .with_initial_points(n)
-                            .with_iterations(0);
-                        c.initial = how;
+                        let c = CompressConfig::default()
+                            .with_initial_points(n)?
+                            .with_iterations(0)
+                            .with_initial(how)?;
                         let r = run(grid, meta, &c).with_context(ctx)?;
                         let s = r.history[0].stats;
                         table.rows.push(vec![
@@ -295,11 +294,11 @@ pub fn run_experiment(opt: ExperimentOpt) -> Result<()> {
                 bar.inc(1);
             }
             What::Fig9 => {
-                let mut c = CompressConfig::default()
-                    .with_initial_points(10)
-                    .with_per_iteration(1)
-                    .with_points(opt.fig9_points.min(grid.valid_count()));
-                c.initial = InitialSelection::Tin;
+                let c = CompressConfig::default()
+                    .with_initial_points(10)?
+                    .with_per_iteration(1)?
+                    .with_points(opt.fig9_points.min(grid.valid_count()))?
+                    .with_initial(InitialSelection::Tin)?;
                 let r = run(grid, meta, &c).with_context(ctx)?;
                 for h in &r.history {
                     table.rows.push(vec![

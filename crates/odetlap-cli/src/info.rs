@@ -44,7 +44,7 @@ pub fn run(opt: InfoOpt) -> Result<()> {
             "z_bytes_alone": info.point_split.map(|s| s.1),
             "total_bytes": info.total_bytes,
             "lattice": info.lattice.iter().map(|(sr, sc, step)| serde_json::json!({"spacing_rows": sr, "spacing_cols": sc, "value_step": step})).collect::<Vec<_>>(),
-            "tiles": info.tiles.map(|(t, n)| serde_json::json!({"count": n, "size": t.size, "margin": t.margin})),
+            "tiles": info.tiles.map(|(t, n)| serde_json::json!({"count": n, "size": t.size(), "margin": t.margin()})),
             "ratio": (cells * 2) as f64 / info.total_bytes as f64,
         });
         println!("{}", serde_json::to_string_pretty(&v)?);
@@ -96,7 +96,8 @@ pub fn run(opt: InfoOpt) -> Result<()> {
         if let Some((t, n)) = info.tiles {
             println!(
                 "tiles       {n}, cores of about {} cells a side, margin {}",
-                t.size, t.margin
+                t.size(),
+                t.margin()
             );
         }
         for (tag, n) in &info.sections {

@@ -177,7 +177,7 @@ pub fn run(opt: RdOpt) -> Result<()> {
         let raster = files::read_raster(path)?;
         let name = stem(&path.display().to_string());
         for &target in &opt.bytes {
-            let config = opt.config.to_config().with_bytes(target);
+            let config = opt.config.to_config()?.with_bytes(target)?;
             let t = Instant::now();
             let out = odetlap::compress_with(&raster.grid, &raster.meta, &config, &mut |_| {})
                 .with_context(|| format!("compressing {name} to {target} bytes"))?;

@@ -39,14 +39,16 @@ fn stages(c: &mut Criterion) {
         let meta = RasterMeta::new(SampleType::I16);
         let config = CompressConfig::default()
             .with_method(Method::Lattice(LatticeParams::default()))
-            .with_max_error(10.0);
+            .unwrap()
+            .with_max_error(10.0)
+            .unwrap();
         g.bench_function("compress --max-error 10", |b| {
             b.iter(|| {
                 black_box(odetlap::compress_with(&grid, &meta, &config, &mut |_| {}).unwrap())
             })
         });
         if n > 1024 {
-            let whole = config.clone().with_tiles(odetlap::Tiles::Never);
+            let whole = config.clone().with_tiles(odetlap::Tiles::Never).unwrap();
             g.bench_function("compress --max-error 10, one piece", |b| {
                 b.iter(|| {
                     black_box(odetlap::compress_with(&grid, &meta, &whole, &mut |_| {}).unwrap())
@@ -62,8 +64,11 @@ fn stages(c: &mut Criterion) {
         if n <= 400 {
             // The byte search: lattices, correction bounds and detail layers (about 3 s
             // each, so on the small grid only).
-            let mut budget = config.clone().with_bytes(20_000);
-            budget.max_error = None;
+            let budget = config
+                .clone()
+                .without_max_error()
+                .with_bytes(20_000)
+                .unwrap();
             g.bench_function(
                 "compress --bytes 20000 (lattice, detail and correction layers)",
                 |b| {

@@ -49,7 +49,8 @@ fn solve(c: &mut Criterion) {
         &meta,
         &CompressConfig::default()
             .with_iterations(0)
-            .with_initial_points(1000),
+            .with_initial_points(1000)
+            .unwrap(),
         &mut |_| {},
     )
     .unwrap()
@@ -65,10 +66,12 @@ fn refine(c: &mut Criterion) {
     let mut g = c.benchmark_group("400x400 loop, 1000 points");
     g.sample_size(10).measurement_time(Duration::from_secs(30));
     let exact = CompressConfig::default();
-    let windowed = CompressConfig::default().with_solves(LoopSolves::Windowed {
-        window: 41,
-        exact_every: 10,
-    });
+    let windowed = CompressConfig::default()
+        .with_solves(LoopSolves::Windowed {
+            window: 41,
+            exact_every: 10,
+        })
+        .unwrap();
     for (name, config) in [("exact solves", exact), ("windowed solves", windowed)] {
         g.bench_function(name, |b| {
             b.iter(|| {

@@ -39,17 +39,14 @@ impl Target {
     pub const DEFAULT: Target = Target::MaxErrorOfRange(Config::DEFAULT_RANGE_FRACTION);
 }
 
-/// Settings of [`compress`]: plain data.
+/// Settings of [`compress`]: built by [`Config::new`] and the `with_*` setters, which
+/// refuse targets and nodata values out of range, so every `Config` is valid.
 #[derive(Debug, Clone, PartialEq)]
 #[non_exhaustive]
 pub struct Config {
-    /// What to aim for. Default: [`Target::DEFAULT`].
-    pub target: Target,
-    /// The sample type the grid's values come from: integer types are decoded to
-    /// integers (and their error measured so). Default: [`SampleType::F64`].
-    pub sample_type: SampleType,
-    /// The raster's nodata value, kept in the file. Default: none.
-    pub nodata: Option<f64>,
+    target: Target,
+    sample_type: SampleType,
+    nodata: Option<f64>,
 }
 
 impl Default for Config {
@@ -69,56 +66,101 @@ impl Config {
     pub const DEFAULT_RANGE_FRACTION: f64 = 0.01;
 
     /// The default settings with `target`.
-    pub fn new(target: Target) -> Self {
-        Self {
+    ///
+    /// # Errors
+    /// [`Error::InvalidConfig`] for a target out of range: an error, a fraction or an RMS
+    /// that is not finite and >= 0, a relative RMS that is not finite and > 0, 0 bytes or
+    /// 0 points.
+    pub fn new(target: Target) -> Result<Self> {
+        let c = Self {
             target,
             ..Self::default()
-        }
+        };
+        c.detailed_with(None)?;
+        Ok(c)
+    }
+
+    /// What to aim for. Default: [`Target::DEFAULT`].
+    pub fn target(&self) -> Target {
+        self.target
+    }
+    /// The sample type the grid's values come from: integer types are decoded to
+    /// integers (and their error measured so). Default: [`SampleType::F64`].
+    pub fn sample_type(&self) -> SampleType {
+        self.sample_type
+    }
+    /// The raster's nodata value, kept in the file. Default: none.
+    pub fn nodata(&self) -> Option<f64> {
+        self.nodata
     }
 
     /// Sets the sample type.
-    pub fn with_sample_type(mut self, sample_type: SampleType) -> Self {
+    ///
+    /// # Errors
+    /// [`Error::InvalidInput`] when the nodata value set is not representable in it.
+    pub fn with_sample_type(mut self, sample_type: SampleType) -> Result<Self> {
         self.sample_type = sample_type;
-        self
+        self.meta().validate()?;
+        Ok(self)
     }
 
     /// Sets the nodata value.
-    pub fn with_nodata(mut self, nodata: Option<f64>) -> Self {
+    ///
+    /// # Errors
+    /// [`Error::InvalidInput`] when it is not representable in the sample type (set the
+    /// sample type first).
+    pub fn with_nodata(mut self, nodata: Option<f64>) -> Result<Self> {
         self.nodata = nodata;
-        self
+        self.meta().validate()?;
+        Ok(self)
+    }
+
+    fn meta(&self) -> RasterMeta {
+        RasterMeta {
+            nodata: self.nodata,
+            ..RasterMeta::new(self.sample_type)
+        }
     }
 
     /// The detailed configuration this one stands for on `grid`.
     ///
     /// # Errors
-    /// [`Error::InvalidConfig`] for a target out of range (not finite, negative, or a
-    /// range fraction on a grid without valid cells).
+    /// [`Error::InvalidInput`] for [`Target::MaxErrorOfRange`] on a grid without valid
+    /// cells.
     pub fn detailed(&self, grid: &Grid) -> Result<CompressConfig> {
+        self.detailed_with(Some(grid))
+    }
+
+    /// [`Self::detailed`]; without a grid, a range of 1 stands for the grid's (the
+    /// target's check in [`Self::new`]).
+    fn detailed_with(&self, grid: Option<&Grid>) -> Result<CompressConfig> {
         let lattice =
-            CompressConfig::default().with_method(Method::Lattice(LatticeParams::default()));
-        let mut c = CompressConfig::default();
-        match self.target {
-            Target::MaxError(e) => c = lattice.with_max_error(e),
+            CompressConfig::default().with_method(Method::Lattice(LatticeParams::default()))?;
+        let c = CompressConfig::default();
+        Ok(match self.target {
+            Target::MaxError(e) => lattice.with_max_error(e)?,
             Target::MaxErrorOfRange(f) => {
                 if !(f.is_finite() && f >= 0.0) {
                     return Err(Error::config(format!(
                         "the error as a fraction of the range must be finite and >= 0 (was {f})"
                     )));
                 }
-                let (lo, hi) = grid
-                    .range()
-                    .ok_or_else(|| Error::input("every cell is void (nodata)"))?;
-                c = lattice.with_max_error(f * (hi - lo));
+                let range = match grid {
+                    Some(g) => {
+                        let (lo, hi) = g
+                            .range()
+                            .ok_or_else(|| Error::input("every cell is void (nodata)"))?;
+                        hi - lo
+                    }
+                    None => 1.0,
+                };
+                lattice.with_max_error(f * range)?
             }
-            Target::Bytes(n) => {
-                c = lattice;
-                c.bytes = Some(n);
-            }
-            Target::Rms(m) => c = lattice.with_max_rms(m),
-            Target::RelativeRms(f) => c.stop.rel_rms = Some(f),
-            Target::Points(n) => c = c.with_points(n),
-        }
-        Ok(c)
+            Target::Bytes(n) => lattice.with_bytes(n)?,
+            Target::Rms(m) => lattice.with_max_rms(m)?,
+            Target::RelativeRms(f) => c.with_rel_rms(f)?,
+            Target::Points(n) => c.with_points(n)?,
+        })
     }
 }
 
@@ -128,7 +170,7 @@ impl Config {
 /// use odetlap::{compress, decompress, Config, Grid, Target};
 ///
 /// let grid = Grid::from_fn(60, 80, |r, c| 300.0 + 40.0 * (r as f64 / 9.0).sin() * (c as f64 / 13.0).cos());
-/// let bytes = compress(&grid, &Config::new(Target::MaxError(0.5))).unwrap();
+/// let bytes = compress(&grid, &Config::new(Target::MaxError(0.5)).unwrap()).unwrap();
 /// let back = decompress(&bytes).unwrap();
 /// assert!(grid.values().iter().zip(back.values()).all(|(a, b)| (a - b).abs() <= 0.5));
 /// ```
@@ -137,10 +179,7 @@ impl Config {
 /// [`Error::InvalidConfig`] for targets out of range, [`Error::InvalidInput`] for grids
 /// without valid cells or with infinite values, and what the detailed API gives.
 pub fn compress(grid: &Grid, config: &Config) -> Result<Vec<u8>> {
-    let meta = RasterMeta {
-        nodata: config.nodata,
-        ..RasterMeta::new(config.sample_type)
-    };
+    let meta = config.meta();
     let detailed = config.detailed(grid)?;
     Ok(crate::compress::compress(grid, &meta, &detailed, &mut |_| {})?.bytes)
 }

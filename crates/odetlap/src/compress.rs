@@ -119,36 +119,17 @@ fn compress_lattice(
 ) -> Result<Compressed> {
     use crate::lattice::search::{Goal, Job, Output, Search};
     use crate::lattice::tiled::{plan, Tiled};
+    // The lattice method's rules on its settings: `CompressConfig::validate`.
     config.validate()?;
     let stop = config.stop;
-    if stop.rel_rms.is_some() || stop.iterations.is_some() {
-        return Err(Error::config(
-            "the lattice method stops on an error bound, a byte budget, an RMS error or a point count, not on a relative RMS or iterations",
-        ));
-    }
     let goal = Goal {
         bound: config.max_error,
         budget: config.bytes,
         rms: stop.max_rms,
     };
-    if goal.budget.is_some() && goal.rms.is_some() {
-        return Err(Error::config(
-            "a byte budget and an RMS target both choose the file: give one of them",
-        ));
-    }
-    if params.detail_step.is_some() && (goal.budget.is_some() || goal.rms.is_some()) {
-        return Err(Error::config(
-            "the detail step is searched under a byte budget or an RMS target: leave it out or give neither",
-        ));
-    }
     let layout = plan(grid.rows(), grid.cols(), config.tiles)?;
     let mut params = *params;
     if let Some(n) = stop.points {
-        if params.spacing.is_some() {
-            return Err(Error::config(
-                "a point count and a lattice spacing both choose the lattice: give one of them",
-            ));
-        }
         params.spacing = Some(crate::lattice::spacing_for_points(
             grid.rows(),
             grid.cols(),

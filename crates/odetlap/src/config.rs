@@ -1,5 +1,7 @@
-//! Compression settings: plain data with documented defaults and a `validate()` that runs
-//! before any work.
+//! Compression settings with documented defaults. Every rule on them lives in one place,
+//! the `validate()` of each type: the setters that take a value with a restricted range
+//! run it and return `Result`, so a configuration out of range cannot be built (the
+//! fields are read through getters), and the library runs it again before any work.
 
 use crate::codec::PointScheme;
 use crate::error::{Error, Result};
@@ -73,40 +75,64 @@ pub enum Method {
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 #[non_exhaustive]
 pub struct LatticeParams {
-    /// Cells between lattice nodes, odd, at least 1. Default: `None`: searched under an
-    /// error bound or a byte budget, else [`LatticeParams::DEFAULT_SPACING`].
-    pub spacing: Option<usize>,
-    /// Quantisation step of the node values (grid units). Default: `None`: searched
-    /// under an error bound or a byte budget, else twice the fitted surface's RMS error.
-    pub value_step: Option<f64>,
-    /// Base quantisation step of a detail layer (grid units: wavelet coefficients of what
-    /// the lattice leaves, see `docs/format.md`). Default: `None`: searched under a byte
-    /// budget or an RMS target, else no detail layer.
-    pub detail_step: Option<f64>,
+    pub(crate) spacing: Option<usize>,
+    pub(crate) value_step: Option<f64>,
+    pub(crate) detail_step: Option<f64>,
 }
 
 impl LatticeParams {
     /// Spacing when none is given and nothing is searched.
     pub const DEFAULT_SPACING: usize = 5;
 
-    /// Sets the spacing.
-    pub fn with_spacing(mut self, cells: usize) -> Self {
-        self.spacing = Some(cells);
-        self
+    /// Cells between lattice nodes, odd, at least 1. Default: `None`: searched under an
+    /// error bound or a byte budget, else [`LatticeParams::DEFAULT_SPACING`].
+    pub fn spacing(&self) -> Option<usize> {
+        self.spacing
     }
-    /// Sets the value step.
-    pub fn with_value_step(mut self, q: f64) -> Self {
-        self.value_step = Some(q);
-        self
+    /// Quantisation step of the node values (grid units). Default: `None`: searched
+    /// under an error bound or a byte budget, else twice the fitted surface's RMS error.
+    pub fn value_step(&self) -> Option<f64> {
+        self.value_step
     }
-    /// Sets the detail layer's base step.
-    pub fn with_detail_step(mut self, d: f64) -> Self {
-        self.detail_step = Some(d);
-        self
+    /// Base quantisation step of a detail layer (grid units: wavelet coefficients of what
+    /// the lattice leaves, see `docs/format.md`). Default: `None`: searched under a byte
+    /// budget or an RMS target, else no detail layer.
+    pub fn detail_step(&self) -> Option<f64> {
+        self.detail_step
     }
 
-    /// Checks every field.
-    pub fn validate(&self) -> Result<()> {
+    /// Sets the spacing.
+    ///
+    /// # Errors
+    /// [`Error::InvalidConfig`] unless `cells` is odd and at most 1,023.
+    pub fn with_spacing(mut self, cells: usize) -> Result<Self> {
+        self.spacing = Some(cells);
+        self.checked()
+    }
+    /// Sets the value step.
+    ///
+    /// # Errors
+    /// [`Error::InvalidConfig`] unless `q` is finite and > 0.
+    pub fn with_value_step(mut self, q: f64) -> Result<Self> {
+        self.value_step = Some(q);
+        self.checked()
+    }
+    /// Sets the detail layer's base step.
+    ///
+    /// # Errors
+    /// [`Error::InvalidConfig`] unless `d` is finite and > 0.
+    pub fn with_detail_step(mut self, d: f64) -> Result<Self> {
+        self.detail_step = Some(d);
+        self.checked()
+    }
+
+    fn checked(self) -> Result<Self> {
+        self.validate()?;
+        Ok(self)
+    }
+
+    /// Checks every field (the setters' rules).
+    pub(crate) fn validate(&self) -> Result<()> {
         if let Some(s) = self.spacing {
             if s % 2 == 0 || s > crate::codec::lattice::MAX_SPACING {
                 return Err(Error::config(format!(
@@ -131,21 +157,12 @@ impl LatticeParams {
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[non_exhaustive]
 pub struct FitParams {
-    /// Cells between lattice lines (the lines at the borders included), at least 1.
-    /// Default: `None`: [`FitParams::DEFAULT_SPACING`], or searched when a byte budget or
-    /// an error bound is set (and then the extra points scale with the lattice).
-    pub spacing: Option<f64>,
-    /// Extra points, in cells of the largest error. Default: 400.
-    pub extras: usize,
-    /// Rounds in which the extra points are added, values refitted after each. Default: 2.
-    pub rounds: usize,
-    /// Forbidden zone among the extra points of one round (Chebyshev cells). Default: 3.
-    pub zone: usize,
-    /// Quantisation step of the fitted values, in grid units. Default: `None`, twice the
-    /// RMS error of the fitted surface (so the quantisation adds little error).
-    pub value_step: Option<f64>,
-    /// Conjugate-gradient iterations per fit, at most. Default: 15.
-    pub fit_iterations: usize,
+    pub(crate) spacing: Option<f64>,
+    pub(crate) extras: usize,
+    pub(crate) rounds: usize,
+    pub(crate) zone: usize,
+    pub(crate) value_step: Option<f64>,
+    pub(crate) fit_iterations: usize,
 }
 
 impl Default for FitParams {
@@ -165,29 +182,80 @@ impl FitParams {
     /// Lattice spacing when none is given and nothing is searched.
     pub const DEFAULT_SPACING: f64 = 6.0;
 
+    /// Cells between lattice lines (the lines at the borders included), at least 1.
+    /// Default: `None`: [`FitParams::DEFAULT_SPACING`], or searched when a byte budget or
+    /// an error bound is set (and then the extra points scale with the lattice).
+    pub fn spacing(&self) -> Option<f64> {
+        self.spacing
+    }
+    /// Extra points, in cells of the largest error. Default: 400.
+    pub fn extras(&self) -> usize {
+        self.extras
+    }
+    /// Rounds in which the extra points are added, values refitted after each. Default: 2.
+    pub fn rounds(&self) -> usize {
+        self.rounds
+    }
+    /// Forbidden zone among the extra points of one round (Chebyshev cells). Default: 3.
+    pub fn zone(&self) -> usize {
+        self.zone
+    }
+    /// Quantisation step of the fitted values, in grid units. Default: `None`, twice the
+    /// RMS error of the fitted surface (so the quantisation adds little error).
+    pub fn value_step(&self) -> Option<f64> {
+        self.value_step
+    }
+    /// Conjugate-gradient iterations per fit, at most. Default: 15.
+    pub fn fit_iterations(&self) -> usize {
+        self.fit_iterations
+    }
+
     /// Sets the lattice spacing (cells between lines).
-    pub fn with_spacing(mut self, cells: f64) -> Self {
+    ///
+    /// # Errors
+    /// [`Error::InvalidConfig`] unless `cells` is finite and at least 1.
+    pub fn with_spacing(mut self, cells: f64) -> Result<Self> {
         self.spacing = Some(cells);
-        self
+        self.checked()
     }
     /// Sets the number of extra points.
-    pub fn with_extras(mut self, n: usize) -> Self {
+    ///
+    /// # Errors
+    /// [`Error::InvalidConfig`] for extra points without a round (set the rounds first).
+    pub fn with_extras(mut self, n: usize) -> Result<Self> {
         self.extras = n;
-        self
+        self.checked()
     }
     /// Sets the rounds of extra points.
-    pub fn with_rounds(mut self, n: usize) -> Self {
+    ///
+    /// # Errors
+    /// [`Error::InvalidConfig`] for no round while there are extra points (set the extra
+    /// points to 0 first).
+    pub fn with_rounds(mut self, n: usize) -> Result<Self> {
         self.rounds = n;
+        self.checked()
+    }
+    /// Sets the forbidden zone among the extra points of one round.
+    pub fn with_zone(mut self, cells: usize) -> Self {
+        self.zone = cells;
         self
     }
     /// Sets the quantisation step of the values.
-    pub fn with_value_step(mut self, q: f64) -> Self {
+    ///
+    /// # Errors
+    /// [`Error::InvalidConfig`] unless `q` is finite and > 0.
+    pub fn with_value_step(mut self, q: f64) -> Result<Self> {
         self.value_step = Some(q);
-        self
+        self.checked()
     }
 
-    /// Checks every field.
-    pub fn validate(&self) -> Result<()> {
+    fn checked(self) -> Result<Self> {
+        self.validate()?;
+        Ok(self)
+    }
+
+    /// Checks every field (the setters' rules).
+    pub(crate) fn validate(&self) -> Result<()> {
         if let Some(s) = self.spacing {
             if !(s.is_finite() && s >= 1.0) {
                 return Err(Error::config(format!(
@@ -242,25 +310,39 @@ impl Tiles {
 }
 
 /// When the refinement loop stops. The loop stops at the first rule that holds; when no
-/// rule is set, [`StopRules::DEFAULT_POINTS`] points is the budget.
+/// rule is set, [`StopRules::DEFAULT_POINTS`] points is the budget. Set through
+/// [`CompressConfig`]'s setters.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct StopRules {
-    /// Stop once the RMS error is at most this (grid units). Default: unset.
-    pub max_rms: Option<f64>,
-    /// Stop once the RMS error divided by the first approximation's is at most this.
-    /// Default: unset.
-    pub rel_rms: Option<f64>,
-    /// Stop once this many points are stored (the total, initial points included).
-    /// Default: unset, or 1000 when no rule is set.
-    pub points: Option<usize>,
-    /// Stop after this many refinement iterations (0: keep the initial set only).
-    /// Default: unset.
-    pub iterations: Option<usize>,
+    pub(crate) max_rms: Option<f64>,
+    pub(crate) rel_rms: Option<f64>,
+    pub(crate) points: Option<usize>,
+    pub(crate) iterations: Option<usize>,
 }
 
 impl StopRules {
     /// The point budget when no stopping rule is given (the paper's Table 2).
     pub const DEFAULT_POINTS: usize = 1000;
+
+    /// Stop once the RMS error is at most this (grid units). Default: unset.
+    pub fn max_rms(&self) -> Option<f64> {
+        self.max_rms
+    }
+    /// Stop once the RMS error divided by the first approximation's is at most this.
+    /// Default: unset.
+    pub fn rel_rms(&self) -> Option<f64> {
+        self.rel_rms
+    }
+    /// Stop once this many points are stored (the total, initial points included).
+    /// Default: unset, or 1000 when no rule is set.
+    pub fn points(&self) -> Option<usize> {
+        self.points
+    }
+    /// Stop after this many refinement iterations (0: keep the initial set only).
+    /// Default: unset.
+    pub fn iterations(&self) -> Option<usize> {
+        self.iterations
+    }
 
     /// The rules in force: these, or a budget of [`Self::DEFAULT_POINTS`] when none is set.
     pub fn effective(&self) -> StopRules {
@@ -279,49 +361,27 @@ impl StopRules {
     }
 }
 
-/// Settings of [`crate::compress`]. Defaults follow the paper's Table 2, with a random
-/// initial set.
+/// Settings of [`crate::compress_with`] and [`crate::refine()`]. Defaults follow the
+/// paper's Table 2, with a random initial set. Built from [`CompressConfig::default`]
+/// with the `with_*` setters (those whose value has a restricted range return `Result`),
+/// read with the getters of the same names.
 #[derive(Debug, Clone, PartialEq)]
 #[non_exhaustive]
 pub struct CompressConfig {
-    /// Smoothness weight R of the Laplacian equations against the point equations.
-    /// Default: 0.01.
-    pub r: f64,
-    /// How the initial points are chosen. Default: [`InitialSelection::Random`].
-    pub initial: InitialSelection,
-    /// Number of initial points. Default: 100. Capped at the point budget.
-    pub initial_points: usize,
-    /// Points added per refinement iteration (k). Default: 10.
-    pub per_iteration: usize,
-    /// Forbidden zone F: a candidate within Chebyshev distance F of a point added in the
-    /// same iteration is skipped. 0 turns the zone off. Default: 5.
-    pub forbidden_zone: usize,
-    /// Seed of the random generator. Default: 1.
-    pub seed: u64,
-    /// When to stop. Default: 1000 points.
-    pub stop: StopRules,
-    /// Quantisation step of the stored elevations. `None`: 1 for integer rasters (exact),
-    /// 0.01 for float rasters. Default: `None`.
-    pub z_step: Option<f64>,
-    /// How the point set is sorted and predicted before bzip2 (paper section 5).
-    /// Default: scheme 3.
-    pub scheme: PointScheme,
-    /// How the loop solves between iterations. Default: [`LoopSolves::Exact`].
-    pub solves: LoopSolves,
-    /// Whether the grid is cut into tiles. Default: [`Tiles::Auto`].
-    pub tiles: Tiles,
-    /// How points are chosen and stored. Default: [`Method::Paper`].
-    pub method: Method,
-    /// Largest error allowed on any valid cell ([`Method::Fitted`] only): a correction
-    /// layer brings every cell within it, checked by decoding. Default: unset.
-    pub max_error: Option<f64>,
-    /// Largest file in bytes ([`Method::Lattice`] and [`Method::Fitted`]): the lattice
-    /// spacing, its value step (or the extra points), the detail and correction layers
-    /// are searched for the best balance of errors that fits (lattice: of the candidates
-    /// within 15% of the lowest RMS, the smallest RMS · max; fitted: the smallest
-    /// RMS² · max; with [`Self::max_error`]: the smallest RMS within that bound).
-    /// Default: unset.
-    pub bytes: Option<usize>,
+    pub(crate) r: f64,
+    pub(crate) initial: InitialSelection,
+    pub(crate) initial_points: usize,
+    pub(crate) per_iteration: usize,
+    pub(crate) forbidden_zone: usize,
+    pub(crate) seed: u64,
+    pub(crate) stop: StopRules,
+    pub(crate) z_step: Option<f64>,
+    pub(crate) scheme: PointScheme,
+    pub(crate) solves: LoopSolves,
+    pub(crate) tiles: Tiles,
+    pub(crate) method: Method,
+    pub(crate) max_error: Option<f64>,
+    pub(crate) bytes: Option<usize>,
 }
 
 impl Default for CompressConfig {
@@ -349,6 +409,74 @@ impl CompressConfig {
     /// Default step for float rasters (metres for DEMs).
     pub const DEFAULT_FLOAT_Z_STEP: f64 = 0.01;
 
+    /// Smoothness weight R of the Laplacian equations against the point equations.
+    /// Default: 0.01.
+    pub fn r(&self) -> f64 {
+        self.r
+    }
+    /// How the initial points are chosen. Default: [`InitialSelection::Random`].
+    pub fn initial(&self) -> InitialSelection {
+        self.initial
+    }
+    /// Number of initial points. Default: 100. Capped at the point budget.
+    pub fn initial_points(&self) -> usize {
+        self.initial_points
+    }
+    /// Points added per refinement iteration (k). Default: 10.
+    pub fn per_iteration(&self) -> usize {
+        self.per_iteration
+    }
+    /// Forbidden zone F: a candidate within Chebyshev distance F of a point added in the
+    /// same iteration is skipped. 0 turns the zone off. Default: 5.
+    pub fn forbidden_zone(&self) -> usize {
+        self.forbidden_zone
+    }
+    /// Seed of the random generator. Default: 1.
+    pub fn seed(&self) -> u64 {
+        self.seed
+    }
+    /// When to stop. Default: no rule set (1000 points).
+    pub fn stop(&self) -> StopRules {
+        self.stop
+    }
+    /// Quantisation step of the stored elevations. `None`: 1 for integer rasters (exact),
+    /// 0.01 for float rasters. Default: `None`.
+    pub fn z_step(&self) -> Option<f64> {
+        self.z_step
+    }
+    /// How the point set is sorted and predicted before bzip2 (paper section 5).
+    /// Default: scheme 3.
+    pub fn scheme(&self) -> PointScheme {
+        self.scheme
+    }
+    /// How the loop solves between iterations. Default: [`LoopSolves::Exact`].
+    pub fn solves(&self) -> LoopSolves {
+        self.solves
+    }
+    /// Whether the grid is cut into tiles. Default: [`Tiles::Auto`].
+    pub fn tiles(&self) -> Tiles {
+        self.tiles
+    }
+    /// How points are chosen and stored. Default: [`Method::Paper`].
+    pub fn method(&self) -> Method {
+        self.method
+    }
+    /// Largest error allowed on any valid cell ([`Method::Fitted`] and
+    /// [`Method::Lattice`]): a correction layer brings every cell within it, checked by
+    /// decoding. Default: unset.
+    pub fn max_error(&self) -> Option<f64> {
+        self.max_error
+    }
+    /// Largest file in bytes ([`Method::Lattice`] and [`Method::Fitted`]): the lattice
+    /// spacing, its value step (or the extra points), the detail and correction layers
+    /// are searched for the best balance of errors that fits (lattice: of the candidates
+    /// within 15% of the lowest RMS, the smallest RMS · max; fitted: the smallest
+    /// RMS² · max; with [`Self::max_error`]: the smallest RMS within that bound).
+    /// Default: unset.
+    pub fn bytes(&self) -> Option<usize> {
+        self.bytes
+    }
+
     /// The quantisation step for a raster of `sample_type`: [`Self::z_step`], or 1 for
     /// integer types and [`Self::DEFAULT_FLOAT_Z_STEP`] for floats.
     pub fn z_step_for(&self, sample_type: crate::meta::SampleType) -> f64 {
@@ -359,10 +487,18 @@ impl CompressConfig {
         })
     }
 
+    fn checked(self) -> Result<Self> {
+        self.validate()?;
+        Ok(self)
+    }
+
     /// Sets the point budget.
-    pub fn with_points(mut self, n: usize) -> Self {
+    ///
+    /// # Errors
+    /// [`Error::InvalidConfig`] for 0.
+    pub fn with_points(mut self, n: usize) -> Result<Self> {
         self.stop.points = Some(n);
-        self
+        self.checked()
     }
     /// Sets the number of refinement iterations.
     pub fn with_iterations(mut self, n: usize) -> Self {
@@ -370,19 +506,44 @@ impl CompressConfig {
         self
     }
     /// Sets the absolute RMS target.
-    pub fn with_max_rms(mut self, rms: f64) -> Self {
+    ///
+    /// # Errors
+    /// [`Error::InvalidConfig`] unless `rms` is finite and >= 0.
+    pub fn with_max_rms(mut self, rms: f64) -> Result<Self> {
         self.stop.max_rms = Some(rms);
-        self
+        self.checked()
+    }
+    /// Sets the RMS target relative to the first approximation's.
+    ///
+    /// # Errors
+    /// [`Error::InvalidConfig`] unless `fraction` is finite and > 0.
+    pub fn with_rel_rms(mut self, fraction: f64) -> Result<Self> {
+        self.stop.rel_rms = Some(fraction);
+        self.checked()
+    }
+    /// Sets how the initial points are chosen.
+    ///
+    /// # Errors
+    /// [`Error::InvalidConfig`] for a level-set slice that is not finite and > 0.
+    pub fn with_initial(mut self, initial: InitialSelection) -> Result<Self> {
+        self.initial = initial;
+        self.checked()
     }
     /// Sets the number of initial points.
-    pub fn with_initial_points(mut self, n: usize) -> Self {
+    ///
+    /// # Errors
+    /// [`Error::InvalidConfig`] for 0.
+    pub fn with_initial_points(mut self, n: usize) -> Result<Self> {
         self.initial_points = n;
-        self
+        self.checked()
     }
     /// Sets the points added per iteration.
-    pub fn with_per_iteration(mut self, k: usize) -> Self {
+    ///
+    /// # Errors
+    /// [`Error::InvalidConfig`] for 0.
+    pub fn with_per_iteration(mut self, k: usize) -> Result<Self> {
         self.per_iteration = k;
-        self
+        self.checked()
     }
     /// Sets the forbidden zone.
     pub fn with_forbidden_zone(mut self, f: usize) -> Self {
@@ -390,14 +551,34 @@ impl CompressConfig {
         self
     }
     /// Sets R.
-    pub fn with_r(mut self, r: f64) -> Self {
+    ///
+    /// # Errors
+    /// [`Error::InvalidConfig`] unless `r` is finite and > 0.
+    pub fn with_r(mut self, r: f64) -> Result<Self> {
         self.r = r;
+        self.checked()
+    }
+    /// Sets the quantisation step of the stored elevations (the paper's method).
+    ///
+    /// # Errors
+    /// [`Error::InvalidConfig`] unless `step` is finite and > 0.
+    pub fn with_z_step(mut self, step: f64) -> Result<Self> {
+        self.z_step = Some(step);
+        self.checked()
+    }
+    /// Sets the point scheme.
+    pub fn with_scheme(mut self, scheme: PointScheme) -> Self {
+        self.scheme = scheme;
         self
     }
     /// Sets how the loop solves.
-    pub fn with_solves(mut self, solves: LoopSolves) -> Self {
+    ///
+    /// # Errors
+    /// [`Error::InvalidConfig`] for a window under 5 cells or an exact solve every 0
+    /// iterations.
+    pub fn with_solves(mut self, solves: LoopSolves) -> Result<Self> {
         self.solves = solves;
-        self
+        self.checked()
     }
     /// The tiling this configuration gives a `rows` x `cols` grid, if any. [`Tiles::Auto`]
     /// takes [`Tiling::SMALL`] when no point budget is shared between the tiles: an RMS
@@ -424,10 +605,14 @@ impl CompressConfig {
         self.tiles.for_grid_with(rows, cols, auto)
     }
 
-    /// Sets the tiling.
-    pub fn with_tiles(mut self, tiles: Tiles) -> Self {
+    /// Sets the tiling (a [`Tiling`] is valid by construction).
+    ///
+    /// # Errors
+    /// [`Error::InvalidConfig`] for tiles with a margin under [`Method::Lattice`] (its
+    /// tiles do not overlap).
+    pub fn with_tiles(mut self, tiles: Tiles) -> Result<Self> {
         self.tiles = tiles;
-        self
+        self.checked()
     }
     /// Sets the seed.
     pub fn with_seed(mut self, seed: u64) -> Self {
@@ -437,31 +622,45 @@ impl CompressConfig {
     /// Sets the byte budget (switching a [`Method::Paper`] config to [`Method::Fitted`]
     /// with default settings; refused on a grid that would be tiled, as
     /// [`Self::with_max_error`]).
-    pub fn with_bytes(mut self, n: usize) -> Self {
+    ///
+    /// # Errors
+    /// [`Error::InvalidConfig`] for 0.
+    pub fn with_bytes(mut self, n: usize) -> Result<Self> {
         self.bytes = Some(n);
         if self.method == Method::Paper {
             self.method = Method::Fitted(FitParams::default());
         }
-        self
+        self.checked()
     }
     /// Sets the method.
-    pub fn with_method(mut self, method: Method) -> Self {
+    ///
+    /// # Errors
+    /// [`Error::InvalidConfig`] for [`Method::Paper`] while an error bound or a byte
+    /// budget is set (the paper's format has no correction layer, its loop no budget).
+    pub fn with_method(mut self, method: Method) -> Result<Self> {
         self.method = method;
-        self
+        self.checked()
     }
     /// Sets the error bound (switching a [`Method::Paper`] config to [`Method::Fitted`]
     /// with default settings; the fitted method does not tile, so on a grid that would be
     /// tiled it is refused: take [`Method::Lattice`] there).
-    pub fn with_max_error(mut self, e: f64) -> Self {
+    ///
+    /// # Errors
+    /// [`Error::InvalidConfig`] unless `e` is finite and >= 0.
+    pub fn with_max_error(mut self, e: f64) -> Result<Self> {
         self.max_error = Some(e);
         if self.method == Method::Paper {
             self.method = Method::Fitted(FitParams::default());
         }
+        self.checked()
+    }
+    /// Drops the error bound.
+    pub fn without_max_error(mut self) -> Self {
+        self.max_error = None;
         self
     }
-
-    /// Checks every field against its allowed range.
-    pub fn validate(&self) -> Result<()> {
+    /// Checks every field against its allowed range: the one place of these rules.
+    pub(crate) fn validate(&self) -> Result<()> {
         let positive = |name: &str, v: f64| -> Result<()> {
             if v.is_finite() && v > 0.0 {
                 Ok(())
@@ -513,7 +712,7 @@ impl CompressConfig {
         }
         match self.method {
             Method::Fitted(f) => f.validate()?,
-            Method::Lattice(l) => l.validate()?,
+            Method::Lattice(l) => self.validate_lattice(&l)?,
             Method::Paper => {}
         }
         if let Some(e) = self.max_error {
@@ -536,6 +735,43 @@ impl CompressConfig {
             }
             if n == 0 {
                 return Err(Error::config("the byte budget must be > 0"));
+            }
+        }
+        Ok(())
+    }
+
+    /// The rules of [`Method::Lattice`]: its settings, the stopping rules it honours, and
+    /// one choice of the lattice and the file at a time.
+    fn validate_lattice(&self, l: &LatticeParams) -> Result<()> {
+        l.validate()?;
+        let stop = self.stop;
+        if stop.rel_rms.is_some() || stop.iterations.is_some() {
+            return Err(Error::config(
+                "the lattice method stops on an error bound, a byte budget, an RMS error or a point count, not on a relative RMS or iterations",
+            ));
+        }
+        let searched = self.bytes.is_some() || stop.max_rms.is_some();
+        if self.bytes.is_some() && stop.max_rms.is_some() {
+            return Err(Error::config(
+                "a byte budget and an RMS target both choose the file: give one of them",
+            ));
+        }
+        if l.detail_step.is_some() && searched {
+            return Err(Error::config(
+                "the detail step is searched under a byte budget or an RMS target: leave it out or give neither",
+            ));
+        }
+        if stop.points.is_some() && l.spacing.is_some() {
+            return Err(Error::config(
+                "a point count and a lattice spacing both choose the lattice: give one of them",
+            ));
+        }
+        if let Tiles::Always(t) = self.tiles {
+            if t.margin != 0 {
+                return Err(Error::config(format!(
+                    "lattice tiles do not overlap: the margin must be 0 (was {})",
+                    t.margin
+                )));
             }
         }
         Ok(())

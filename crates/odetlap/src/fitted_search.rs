@@ -41,6 +41,7 @@ pub(crate) fn compress_fitted(
     let mut solver = Solver::new(grid.rows(), grid.cols(), config.r)?;
     let mut history = Vec::new();
     let st = meta.sample_type;
+    let largest = grid.range().map_or(0.0, |(lo, hi)| lo.abs().max(hi.abs()));
     let mut base_for = |spacing: f64, history: &mut Vec<IterationStats>| -> Result<Base> {
         let mut p = *params;
         if p.spacing.is_none() && (config.bytes.is_some() || config.max_error.is_some()) {
@@ -56,7 +57,7 @@ pub(crate) fn compress_fitted(
         let fitted_rms = history.last().map_or(0.0, |h| h.stats.rms);
         let q = p
             .value_step
-            .unwrap_or_else(|| (2.0 * fitted_rms).max(if st.is_integer() { 1.0 } else { 1e-3 }));
+            .unwrap_or_else(|| (2.0 * fitted_rms).max(crate::points::finest_step(st, largest)));
         let points = PointSet::from_values(set.cells, &set.values, q, "fitted value")?;
         let surface = solver.solve(&points.solver_input())?;
         Ok(Base {

@@ -11,13 +11,12 @@
 
 use crate::error::{Error, Result};
 
-/// How a grid is cut into tiles.
+/// How a grid is cut into tiles: built by [`Tiling::new`], which refuses sizes no
+/// layout can have.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Tiling {
-    /// Side of a tile's core, in cells (at least 16).
-    pub size: usize,
-    /// Cells each tile's solve reaches beyond its core (at most `size / 2`).
-    pub margin: usize,
+    pub(crate) size: usize,
+    pub(crate) margin: usize,
 }
 
 impl Tiling {
@@ -35,8 +34,32 @@ impl Tiling {
         margin: 8,
     };
 
-    /// Checks the sizes.
-    pub fn validate(&self) -> Result<()> {
+    /// Cores of about `size` x `size` cells, each solve reaching `margin` cells beyond its
+    /// core.
+    ///
+    /// # Errors
+    /// [`Error::InvalidConfig`] unless `size` is at least 16 and `margin` at most
+    /// `size / 2`.
+    pub fn new(size: usize, margin: usize) -> Result<Tiling> {
+        let t = Tiling { size, margin };
+        t.validate()?;
+        Ok(t)
+    }
+    /// Side of a tile's core, in cells (at least 16).
+    pub fn size(&self) -> usize {
+        self.size
+    }
+    /// Cells each tile's solve reaches beyond its core (at most `size / 2`).
+    pub fn margin(&self) -> usize {
+        self.margin
+    }
+    /// The same cores without margins.
+    pub fn without_margin(self) -> Tiling {
+        Tiling { margin: 0, ..self }
+    }
+
+    /// Checks the sizes (the rule of [`Tiling::new`]).
+    pub(crate) fn validate(&self) -> Result<()> {
         if self.size < 16 || self.margin > self.size / 2 {
             return Err(Error::config(format!(
                 "tiles need size >= 16 and margin <= size / 2 (were {} and {})",
@@ -131,7 +154,7 @@ impl Layout {
     /// The layout of `tiling` on a `rows` x `cols` grid.
     ///
     /// # Errors
-    /// [`Error::InvalidConfig`] when the tiling fails [`Tiling::validate`] (a size of 0
+    /// [`Error::InvalidConfig`] when the tiling fails the rule of [`Tiling::new`] (a size of 0
     /// included), so no layout with empty tiles exists.
     pub fn new(rows: usize, cols: usize, tiling: Tiling) -> Result<Layout> {
         tiling.validate()?;

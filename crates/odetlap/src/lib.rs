@@ -15,10 +15,11 @@
 //! use odetlap::{compress, decompress, Config, Grid, SampleType, Target};
 //!
 //! let grid = Grid::from_fn(40, 50, |r, c| (100.0 + 30.0 * (r as f64 / 7.0).sin() * (c as f64 / 9.0).cos()).round());
-//! let config = Config::new(Target::MaxError(2.0)).with_sample_type(SampleType::I16);
-//! let bytes = compress(&grid, &config).unwrap();
-//! let back = decompress(&bytes).unwrap();
+//! let config = Config::new(Target::MaxError(2.0))?.with_sample_type(SampleType::I16)?;
+//! let bytes = compress(&grid, &config)?;
+//! let back = decompress(&bytes)?;
 //! assert!(grid.values().iter().zip(back.values()).all(|(a, b)| (a - b).abs() <= 2.0));
+//! # Ok::<(), odetlap::Error>(())
 //! ```
 //!
 //! The detailed API: every setting, the progress of the loop, the error measured.
@@ -28,11 +29,12 @@
 //!
 //! let grid = Grid::from_fn(40, 50, |r, c| (100.0 + 30.0 * (r as f64 / 7.0).sin() * (c as f64 / 9.0).cos()).round());
 //! let meta = RasterMeta::new(SampleType::I16);
-//! let config = CompressConfig::default().with_points(200);
-//! let out = compress_with(&grid, &meta, &config, &mut |_| {}).unwrap();
+//! let config = CompressConfig::default().with_points(200)?;
+//! let out = compress_with(&grid, &meta, &config, &mut |_| {})?;
 //! assert_eq!(out.points, 200);
-//! let back = decompress_with(&out.bytes, &DecodeLimits::default()).unwrap();
+//! let back = decompress_with(&out.bytes, &DecodeLimits::default())?;
 //! assert_eq!((back.grid.rows(), back.grid.cols()), (40, 50));
+//! # Ok::<(), odetlap::Error>(())
 //! ```
 //!
 //! The library never prints and never touches a file: it takes and returns grids and

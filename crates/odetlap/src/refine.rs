@@ -274,7 +274,7 @@ mod tests {
     #[test]
     fn error_falls_as_points_are_added() {
         let g = hills(50, 50);
-        let r = run(&g, &CompressConfig::default().with_points(400));
+        let r = run(&g, &CompressConfig::default().with_points(400).unwrap());
         let first = r.history.first().unwrap().stats;
         let last = r.history.last().unwrap().stats;
         assert!(last.rms < 0.5 * first.rms, "{first:?} -> {last:?}");
@@ -282,16 +282,18 @@ mod tests {
     }
 
     fn windowed(window: usize, exact_every: usize) -> CompressConfig {
-        CompressConfig::default().with_solves(LoopSolves::Windowed {
-            window,
-            exact_every,
-        })
+        CompressConfig::default()
+            .with_solves(LoopSolves::Windowed {
+                window,
+                exact_every,
+            })
+            .unwrap()
     }
 
     #[test]
     fn a_windowed_loop_ends_on_the_exact_surface_of_its_points() {
         let g = hills(60, 64);
-        let r = run(&g, &windowed(15, 7).with_points(500));
+        let r = run(&g, &windowed(15, 7).with_points(500).unwrap());
         assert_eq!(r.points.len(), 500);
         let exact = crate::solver::Solver::new(60, 64, 0.01)
             .unwrap()
@@ -299,7 +301,7 @@ mod tests {
             .unwrap();
         assert_eq!(r.approx, exact, "the last surface is a fresh exact solve");
         // And it refines about as well as the exact loop.
-        let e = run(&g, &CompressConfig::default().with_points(500));
+        let e = run(&g, &CompressConfig::default().with_points(500).unwrap());
         let (w_rms, e_rms) = (
             r.history.last().unwrap().stats.rms,
             e.history.last().unwrap().stats.rms,
@@ -311,9 +313,9 @@ mod tests {
     fn a_windowed_loop_trusts_an_error_target_only_on_an_exact_surface() {
         let g = hills(60, 64);
         // Find an RMS the loop reaches partway, then ask for it.
-        let full = run(&g, &windowed(15, 1000).with_points(600));
+        let full = run(&g, &windowed(15, 1000).with_points(600).unwrap());
         let target = full.history[30].stats.rms;
-        let r = run(&g, &windowed(15, 1000).with_max_rms(target));
+        let r = run(&g, &windowed(15, 1000).with_max_rms(target).unwrap());
         assert_eq!(r.stop, StopReason::MaxRms);
         let exact = crate::solver::Solver::new(60, 64, 0.01)
             .unwrap()
@@ -331,15 +333,32 @@ mod tests {
     #[test]
     fn windowed_settings_are_checked() {
         let g = hills(20, 20);
-        for c in [windowed(4, 10), windowed(15, 0)] {
-            assert!(refine(&g, SampleType::I16, &c, 1.0, &mut |_| {}).is_err());
+        for (window, exact_every) in [(4, 10), (15, 0)] {
+            let solves = LoopSolves::Windowed {
+                window,
+                exact_every,
+            };
+            // Refused by the setter, and by the loop when the field is set behind the
+            // setters' back (only the crate can).
+            assert!(matches!(
+                CompressConfig::default().with_solves(solves),
+                Err(Error::InvalidConfig(_))
+            ));
+            let c = CompressConfig {
+                solves,
+                ..CompressConfig::default()
+            };
+            assert!(matches!(
+                refine(&g, SampleType::I16, &c, 1.0, &mut |_| {}),
+                Err(Error::InvalidConfig(_))
+            ));
         }
     }
 
     #[test]
     fn order_lists_the_cells_as_they_were_chosen() {
         let g = hills(30, 30);
-        let r = run(&g, &CompressConfig::default().with_points(140));
+        let r = run(&g, &CompressConfig::default().with_points(140).unwrap());
         assert_eq!(r.order.len(), 140);
         assert!(
             r.order[..100].windows(2).all(|w| w[0] < w[1]),
@@ -366,7 +385,7 @@ mod tests {
     fn stops_at_rms_targets() {
         let g = hills(40, 40);
         let target = 5.0;
-        let r = run(&g, &CompressConfig::default().with_max_rms(target));
+        let r = run(&g, &CompressConfig::default().with_max_rms(target).unwrap());
         assert_eq!(r.stop, StopReason::MaxRms);
         assert!(r.history.last().unwrap().stats.rms <= target);
         assert!(r.history[r.history.len() - 2].stats.rms > target);
@@ -382,7 +401,7 @@ mod tests {
     #[test]
     fn last_iteration_fills_the_budget_exactly() {
         let g = hills(30, 30);
-        let r = run(&g, &CompressConfig::default().with_points(125));
+        let r = run(&g, &CompressConfig::default().with_points(125).unwrap());
         assert_eq!(r.points.len(), 125);
         assert_eq!(r.history.len(), 4);
     }
@@ -390,7 +409,7 @@ mod tests {
     #[test]
     fn same_seed_same_points_other_seed_other_points() {
         let g = hills(30, 30);
-        let c = CompressConfig::default().with_points(200);
+        let c = CompressConfig::default().with_points(200).unwrap();
         assert_eq!(run(&g, &c).points, run(&g, &c).points);
         assert_ne!(run(&g, &c).points, run(&g, &c.clone().with_seed(99)).points);
     }
@@ -403,7 +422,7 @@ mod tests {
                 g.values_mut()[r * 30 + c] = f64::NAN;
             }
         }
-        let r = run(&g, &CompressConfig::default().with_points(300));
+        let r = run(&g, &CompressConfig::default().with_points(300).unwrap());
         assert!(r.points.cells().iter().all(|&i| g.is_valid(i)));
         assert_eq!(r.history[0].stats.cells, 900 - 200);
     }
@@ -413,7 +432,9 @@ mod tests {
         let g = hills(40, 40);
         let c = CompressConfig::default()
             .with_initial_points(20)
+            .unwrap()
             .with_per_iteration(8)
+            .unwrap()
             .with_forbidden_zone(4)
             .with_iterations(1);
         let r = run(&g, &c);
@@ -440,17 +461,33 @@ mod tests {
         let err =
             |c: CompressConfig| refine(&g, SampleType::I16, &c, 1.0, &mut |_| {}).unwrap_err();
         assert!(matches!(
-            err(CompressConfig::default().with_points(101)),
+            err(CompressConfig::default().with_points(101).unwrap()),
             Error::InvalidConfig(_)
         ));
-        assert!(matches!(
-            err(CompressConfig::default().with_r(-1.0)),
-            Error::InvalidConfig(_)
-        ));
-        assert!(matches!(
-            err(CompressConfig::default().with_max_rms(f64::NAN)),
-            Error::InvalidConfig(_)
-        ));
+        // Out of range: refused by the setters, and by the loop for a configuration
+        // built behind their back (only the crate can).
+        for r in [-1.0, 0.0, f64::NAN, f64::INFINITY] {
+            assert!(matches!(
+                CompressConfig::default().with_r(r),
+                Err(Error::InvalidConfig(_))
+            ));
+            assert!(matches!(
+                err(CompressConfig {
+                    r,
+                    ..CompressConfig::default()
+                }),
+                Error::InvalidConfig(_)
+            ));
+        }
+        for m in [-1.0, f64::NAN, f64::INFINITY] {
+            assert!(matches!(
+                CompressConfig::default().with_max_rms(m),
+                Err(Error::InvalidConfig(_))
+            ));
+        }
+        let mut c = CompressConfig::default();
+        c.stop.max_rms = Some(f64::NAN);
+        assert!(matches!(err(c), Error::InvalidConfig(_)));
         let tiny = Grid::from_fn(1, 5, |_, c| c as f64);
         assert!(matches!(
             refine(

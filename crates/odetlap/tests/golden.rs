@@ -23,10 +23,9 @@ fn grid(rows: usize, cols: usize) -> Grid {
 }
 
 /// The tiles of the tiled golden files: 16-cell cores, 4-cell margins.
-const TILES16: Tiles = Tiles::Always(Tiling {
-    size: 16,
-    margin: 4,
-});
+fn tiles16() -> Tiles {
+    Tiles::Always(Tiling::new(16, 4).unwrap())
+}
 
 /// Int16 with the SRTM nodata value.
 fn i16_meta() -> RasterMeta {
@@ -44,9 +43,13 @@ fn lattice_file(rows: usize, cols: usize, spacing: usize, step: f64, e: f64) -> 
         .with_method(Method::Lattice(
             LatticeParams::default()
                 .with_spacing(spacing)
-                .with_value_step(step),
+                .unwrap()
+                .with_value_step(step)
+                .unwrap(),
         ))
-        .with_max_error(e);
+        .unwrap()
+        .with_max_error(e)
+        .unwrap();
     compress_with(&grid(rows, cols), &meta, &config, &mut |_| {})
         .unwrap()
         .bytes
@@ -90,7 +93,7 @@ fn version_1_file_decodes_as_written() {
         compress_with(
             &grid(24, 30),
             &meta,
-            &CompressConfig::default().with_points(80),
+            &CompressConfig::default().with_points(80).unwrap(),
             &mut |_| {},
         )
         .unwrap()
@@ -109,7 +112,9 @@ fn version_2_tiled_file_decodes_as_written() {
         };
         let c = CompressConfig::default()
             .with_points(200)
-            .with_tiles(TILES16);
+            .unwrap()
+            .with_tiles(tiles16())
+            .unwrap();
         compress_with(&grid(40, 50), &meta, &c, &mut |_| {})
             .unwrap()
             .bytes
@@ -126,10 +131,16 @@ fn version_3_fitted_file_with_corrections_decodes_as_written() {
             nodata: Some(-32768.0),
             ..RasterMeta::new(SampleType::I16)
         };
-        let p = FitParams::default().with_spacing(5.0).with_extras(12);
+        let p = FitParams::default()
+            .with_spacing(5.0)
+            .unwrap()
+            .with_extras(12)
+            .unwrap();
         let c = CompressConfig::default()
             .with_method(Method::Fitted(p))
-            .with_max_error(3.0);
+            .unwrap()
+            .with_max_error(3.0)
+            .unwrap();
         compress_with(&grid(24, 30), &meta, &c, &mut |_| {})
             .unwrap()
             .bytes
@@ -142,7 +153,7 @@ fn version_3_fitted_file_with_corrections_decodes_as_written() {
 }
 
 /// A tiled file with a correction layer: the paper's tiled points under the fitted
-/// method's bound (`CompressConfig::default().with_tiles(TILES16).with_max_error(2.0)` on
+/// method's bound (`CompressConfig::default().with_tiles(tiles16()).unwrap().with_max_error(2.0).unwrap()` on
 /// `grid(40, 50)`), written as version 3, then 4, by earlier releases. This release
 /// refuses the fitted method on tiles rather than write the paper's points for it, so
 /// the files are kept as written and only decoded.
@@ -170,7 +181,9 @@ fn version_4_tiled_file_decodes_as_written() {
         };
         let c = CompressConfig::default()
             .with_points(300)
-            .with_tiles(TILES16);
+            .unwrap()
+            .with_tiles(tiles16())
+            .unwrap();
         compress_with(&grid(530, 17), &meta, &c, &mut |_| {})
             .unwrap()
             .bytes
@@ -208,7 +221,7 @@ fn version_1_float_file_decodes_as_written() {
         compress_with(
             &grid,
             &meta,
-            &CompressConfig::default().with_points(70),
+            &CompressConfig::default().with_points(70).unwrap(),
             &mut |_| {},
         )
         .unwrap()
@@ -246,12 +259,14 @@ fn version_5_tiled_lattice_file_decodes_as_written() {
             }
         }
         let config = CompressConfig::default()
-            .with_method(Method::Lattice(LatticeParams::default().with_spacing(3)))
-            .with_tiles(Tiles::Always(Tiling {
-                size: 16,
-                margin: 0,
-            }))
-            .with_max_error(3.0);
+            .with_method(Method::Lattice(
+                LatticeParams::default().with_spacing(3).unwrap(),
+            ))
+            .unwrap()
+            .with_tiles(Tiles::Always(Tiling::new(16, 0).unwrap()))
+            .unwrap()
+            .with_max_error(3.0)
+            .unwrap();
         compress_with(&g, &meta, &config, &mut |_| {})
             .unwrap()
             .bytes
@@ -290,10 +305,15 @@ fn version_5_file_with_a_detail_layer_decodes_as_written() {
             .with_method(Method::Lattice(
                 LatticeParams::default()
                     .with_spacing(9)
+                    .unwrap()
                     .with_value_step(4.0)
-                    .with_detail_step(6.0),
+                    .unwrap()
+                    .with_detail_step(6.0)
+                    .unwrap(),
             ))
-            .with_max_error(3.0);
+            .unwrap()
+            .with_max_error(3.0)
+            .unwrap();
         compress_with(&grid(70, 75), &i16_meta(), &config, &mut |_| {})
             .unwrap()
             .bytes
@@ -338,9 +358,13 @@ fn version_6_file_with_georeferencing_decodes_as_written() {
             .with_method(Method::Lattice(
                 LatticeParams::default()
                     .with_spacing(5)
-                    .with_value_step(4.0),
+                    .unwrap()
+                    .with_value_step(4.0)
+                    .unwrap(),
             ))
-            .with_max_error(3.0);
+            .unwrap()
+            .with_max_error(3.0)
+            .unwrap();
         compress_with(&grid(29, 33), &meta, &config, &mut |_| {})
             .unwrap()
             .bytes

@@ -66,8 +66,11 @@ fn max_error_holds_on_every_fft_path() {
         for fraction in [0.01, 0.002] {
             let e = fraction * (hi - lo);
             let config = Config::new(Target::MaxError(e))
+                .unwrap()
                 .with_sample_type(st)
-                .with_nodata(raster.meta.nodata);
+                .unwrap()
+                .with_nodata(raster.meta.nodata)
+                .unwrap();
             let file = odetlap::compress(&raster.grid, &config).unwrap();
             let limits = DecodeLimits::default();
             let decode = |t| odetlap::decompress_with_transforms(&file, &limits, t).unwrap();

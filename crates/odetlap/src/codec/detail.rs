@@ -337,7 +337,9 @@ pub(crate) fn decode(payload: &[u8], rows: usize, cols: usize) -> Result<Vec<f64
     let delta = r.f64()?;
     let levels = usize::from(r.u8()?);
     let theta = r.u8()?;
-    if !(delta.is_finite() && delta > 0.0 && delta < 1e12) {
+    // Any finite positive step (grids of any magnitude take one); what it rebuilds is
+    // checked below.
+    if !(delta.is_finite() && delta > 0.0) {
         return Err(Error::corrupt(format!("detail layer: step {delta}")));
     }
     if levels > MAX_LEVELS || levels > wavelet::levels_for(rows, cols) || theta > 32 {
@@ -350,7 +352,13 @@ pub(crate) fn decode(payload: &[u8], rows: usize, cols: usize) -> Result<Vec<f64
     walk(&mut q, rows, cols, levels, |model, pred, _| {
         Ok(pred.saturating_add(dec.int(model)?))
     })?;
-    Ok(rebuild(&q, rows, cols, levels, delta, theta))
+    let x = rebuild(&q, rows, cols, levels, delta, theta);
+    if x.iter().any(|v| !v.is_finite()) {
+        return Err(Error::corrupt(format!(
+            "detail layer: step {delta} rebuilds values past the range of f64"
+        )));
+    }
+    Ok(x)
 }
 
 #[cfg(test)]
@@ -446,6 +454,18 @@ mod tests {
         let mut bad = bytes.clone();
         bad[..8].copy_from_slice(&f64::INFINITY.to_le_bytes());
         assert!(decode(&bad, rows, cols).is_err());
+        // A step so large that its coefficients rebuild past the range of f64: refused,
+        // where a step as large whose values stay finite decodes.
+        let mut bad = bytes.clone();
+        bad[..8].copy_from_slice(&f64::MAX.to_le_bytes());
+        let err = decode(&bad, rows, cols).map(|x| x.len()).unwrap_err();
+        assert!(err.to_string().contains("past the range"), "{err}");
+        let mut big = bytes.clone();
+        big[..8].copy_from_slice(&1e290f64.to_le_bytes());
+        assert!(decode(&big, rows, cols)
+            .unwrap()
+            .iter()
+            .all(|v| v.is_finite()));
         // Flipped stream bytes: an error or a grid of finite values, never a panic.
         for i in 10..bytes.len() {
             let mut b = bytes.clone();

@@ -255,7 +255,8 @@ pub(crate) fn tile_values(
 /// The fitted values of `fitted` as multiples of `step`.
 ///
 /// # Errors
-/// [`Error::InvalidInput`] when a value does not fit in 32 bits at that step.
+/// [`Error::InvalidConfig`] when a value does not fit in 32 bits at that step (a step
+/// too fine for the grid's magnitude: the searches take it as a file too large).
 pub(crate) fn quantise(fitted: &Fitted, step: f64) -> Result<LatticeValues> {
     let values = fitted
         .values
@@ -265,7 +266,7 @@ pub(crate) fn quantise(fitted: &Fitted, step: f64) -> Result<LatticeValues> {
             if q.abs() <= i32::MAX as f64 {
                 Ok(q as i64)
             } else {
-                Err(Error::input(format!(
+                Err(Error::config(format!(
                     "fitted value {v} does not fit in 32 bits at step {step}"
                 )))
             }

@@ -178,6 +178,8 @@ pub(crate) trait Candidates: Sync {
     fn fit_error(&self, fit: &Self::Fit) -> StatsAccumulator;
     /// The raster's sample type.
     fn sample_type(&self) -> SampleType;
+    /// The largest magnitude of a valid cell (0 without one).
+    fn largest(&self) -> f64;
     /// Rows and columns of the grid.
     fn shape(&self) -> (usize, usize);
     /// Valid cells.
@@ -533,6 +535,12 @@ impl Candidates for Job<'_> {
         self.sample_type
     }
 
+    fn largest(&self) -> f64 {
+        self.grid
+            .range()
+            .map_or(0.0, |(lo, hi)| lo.abs().max(hi.abs()))
+    }
+
     fn shape(&self) -> (usize, usize) {
         (self.grid.rows(), self.grid.cols())
     }
@@ -585,13 +593,10 @@ fn integer_errors(
 }
 
 /// A value step for `fit` when none is given and nothing is searched: twice the fit's
-/// RMS error (so quantisation adds little error), at least one unit for integer rasters.
+/// RMS error (so quantisation adds little error), at least
+/// [`finest_step`](crate::points::finest_step).
 fn default_step<C: Candidates>(job: &C, fit: &C::Fit) -> f64 {
-    let floor = if job.sample_type().is_integer() {
-        1.0
-    } else {
-        1e-3
-    };
+    let floor = crate::points::finest_step(job.sample_type(), job.largest());
     (2.0 * job.fit_error(fit).finish().rms).max(floor)
 }
 
@@ -1552,9 +1557,15 @@ pub(crate) trait Search: Candidates + Sized {
         // Without a layer the size needs no surface: the bisection writes the lattice
         // alone and the step it keeps is encoded (and measured) once.
         let size = |q: f64| -> Result<usize> {
-            match e {
+            let bytes = match e {
                 None => self.plain_size(fitted, q),
-                Some(_) => Ok(self.encode(fitted, q, e)?.bytes.len()),
+                Some(_) => self.encode(fitted, q, e).map(|c| c.bytes.len()),
+            };
+            match bytes {
+                // A step too fine for the values' magnitude (or a bound the raster's
+                // type cannot hold): no file of any size.
+                Err(Error::InvalidConfig(_)) => Ok(usize::MAX),
+                b => b,
             }
         };
         let base = default_step(self, fitted) / 2.0;

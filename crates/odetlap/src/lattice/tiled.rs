@@ -31,8 +31,8 @@ pub(crate) const AUTO_TILE: usize = 1024;
 /// The tiles of a `rows` x `cols` grid under `tiles`: `None` for one piece.
 ///
 /// # Errors
-/// [`Error::InvalidConfig`] for a tiling with a margin (lattice tiles do not overlap) or
-/// one [`Tiling::validate`] refuses.
+/// [`Error::InvalidConfig`] for a tiling [`Tiling::new`] refuses (a margin is
+/// refused before, by the configuration's check).
 pub(crate) fn plan(rows: usize, cols: usize, tiles: Tiles) -> Result<Option<Layout>> {
     let tiling = match tiles {
         Tiles::Never => return Ok(None),
@@ -41,15 +41,9 @@ pub(crate) fn plan(rows: usize, cols: usize, tiles: Tiles) -> Result<Option<Layo
             size: AUTO_TILE,
             margin: 0,
         },
-        Tiles::Always(t) => {
-            if t.margin != 0 {
-                return Err(Error::config(format!(
-                    "lattice tiles do not overlap: the margin must be 0 (was {})",
-                    t.margin
-                )));
-            }
-            t
-        }
+        // A margin is refused by `CompressConfig::validate` (lattice tiles do not
+        // overlap).
+        Tiles::Always(t) => t.without_margin(),
     };
     let layout = Layout::new(rows, cols, tiling)?;
     Ok((layout.count() > 1).then_some(layout))
@@ -310,6 +304,12 @@ impl Candidates for Tiled<'_> {
 
     fn sample_type(&self) -> SampleType {
         self.meta.sample_type
+    }
+
+    fn largest(&self) -> f64 {
+        self.grid
+            .range()
+            .map_or(0.0, |(lo, hi)| lo.abs().max(hi.abs()))
     }
 
     fn shape(&self) -> (usize, usize) {

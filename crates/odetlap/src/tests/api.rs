@@ -17,8 +17,10 @@ fn the_default_target_bounds_the_error_by_a_hundredth_of_the_range() {
     g.values_mut()[5] = f64::NAN;
     let config = Config::default()
         .with_sample_type(SampleType::I16)
-        .with_nodata(Some(-32768.0));
-    assert_eq!(config.target, Target::DEFAULT);
+        .unwrap()
+        .with_nodata(Some(-32768.0))
+        .unwrap();
+    assert_eq!(config.target(), Target::DEFAULT);
     let bytes = compress(&g, &config).unwrap();
     let info = inspect(&bytes).unwrap();
     assert_eq!(info.header.version, crate::codec::VERSION_COMPACT);
@@ -35,7 +37,16 @@ fn the_default_target_bounds_the_error_by_a_hundredth_of_the_range() {
 #[test]
 fn targets_choose_their_method() {
     let g = terrain();
-    let run = |t: Target| compress(&g, &Config::new(t).with_sample_type(SampleType::I16)).unwrap();
+    let run = |t: Target| {
+        compress(
+            &g,
+            &Config::new(t)
+                .unwrap()
+                .with_sample_type(SampleType::I16)
+                .unwrap(),
+        )
+        .unwrap()
+    };
     let bytes = run(Target::Bytes(1_500));
     assert!(bytes.len() <= 1_500);
     assert_eq!(
@@ -64,17 +75,42 @@ fn bad_targets_and_damaged_files_are_errors() {
         Target::MaxErrorOfRange(-0.1),
         Target::MaxErrorOfRange(f64::NAN),
         Target::MaxError(-1.0),
+        Target::MaxError(f64::INFINITY),
+        Target::Bytes(0),
+        Target::Rms(f64::NAN),
+        Target::RelativeRms(0.0),
         Target::Points(0),
     ] {
-        let err = compress(&g, &Config::new(t)).unwrap_err();
+        // No configuration is built for them.
+        let err = Config::new(t).unwrap_err();
         assert!(matches!(err, Error::InvalidConfig(_)), "{t:?}: {err}");
     }
+    // A nodata value the sample type cannot hold, in either order.
+    let err = Config::default()
+        .with_sample_type(SampleType::U16)
+        .unwrap()
+        .with_nodata(Some(-32768.0))
+        .unwrap_err();
+    assert!(matches!(err, Error::InvalidInput(_)), "{err}");
+    let err = Config::default()
+        .with_nodata(Some(-32768.0))
+        .unwrap()
+        .with_sample_type(SampleType::U16)
+        .unwrap_err();
+    assert!(matches!(err, Error::InvalidInput(_)), "{err}");
+    // A fraction of the range is taken on the grid: none without a valid cell.
+    let fraction = Config::new(Target::MaxErrorOfRange(0.01)).unwrap();
+    let void = Grid::from_fn(4, 4, |_, _| f64::NAN);
+    assert!(matches!(
+        compress(&void, &fraction),
+        Err(Error::InvalidInput(_))
+    ));
     let void = Grid::from_fn(4, 4, |_, _| f64::NAN);
     assert!(matches!(
         compress(&void, &Config::default()),
         Err(Error::InvalidInput(_))
     ));
-    let mut bytes = compress(&g, &Config::new(Target::MaxError(4.0))).unwrap();
+    let mut bytes = compress(&g, &Config::new(Target::MaxError(4.0)).unwrap()).unwrap();
     let n = bytes.len();
     bytes[n / 2] ^= 0x10;
     assert!(decompress(&bytes).is_err());
@@ -95,14 +131,16 @@ fn a_file_that_cannot_hold_its_metadata_is_refused_not_written_wrong() {
         ..RasterMeta::new(SampleType::I16)
     };
     // The paper's method writes version 1, whose tag count is 16 bits wide.
-    let config = CompressConfig::default().with_points(50);
+    let config = CompressConfig::default().with_points(50).unwrap();
     let err = compress_with(&g, &meta, &config, &mut |_| {}).unwrap_err();
     assert!(matches!(err, Error::InvalidInput(_)), "{err}");
     assert!(err.to_string().contains("16-bit field"), "{err}");
     // Version 6 counts them in a variable-length integer: all come back.
     let config = CompressConfig::default()
         .with_method(Method::Lattice(LatticeParams::default()))
-        .with_max_error(5.0);
+        .unwrap()
+        .with_max_error(5.0)
+        .unwrap();
     let bytes = compress_with(&g, &meta, &config, &mut |_| {})
         .unwrap()
         .bytes;

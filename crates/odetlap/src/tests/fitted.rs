@@ -12,8 +12,12 @@ fn terrain(rows: usize, cols: usize) -> Grid {
 fn fitted(spacing: f64, extras: usize) -> CompressConfig {
     let p = FitParams::default()
         .with_spacing(spacing)
-        .with_extras(extras);
-    CompressConfig::default().with_method(Method::Fitted(p))
+        .unwrap()
+        .with_extras(extras)
+        .unwrap();
+    CompressConfig::default()
+        .with_method(Method::Fitted(p))
+        .unwrap()
 }
 
 fn decode(bytes: &[u8]) -> Decompressed {
@@ -44,7 +48,9 @@ fn fitted_files_round_trip_with_voids_and_beat_the_paper() {
     // (values quantised as finely as the paper's) has a larger error than fitted values.
     let paper = CompressConfig::default()
         .with_points(out.points)
-        .with_initial_points(out.points / 2);
+        .unwrap()
+        .with_initial_points(out.points / 2)
+        .unwrap();
     let p = compress_with(&grid, &meta, &paper, &mut |_| {}).unwrap();
     assert!(
         out.bytes.len() < p.bytes.len(),
@@ -54,12 +60,17 @@ fn fitted_files_round_trip_with_voids_and_beat_the_paper() {
     );
     let fine = FitParams::default()
         .with_spacing(6.0)
+        .unwrap()
         .with_extras(40)
-        .with_value_step(1.0);
+        .unwrap()
+        .with_value_step(1.0)
+        .unwrap();
     let f = compress_with(
         &grid,
         &meta,
-        &CompressConfig::default().with_method(Method::Fitted(fine)),
+        &CompressConfig::default()
+            .with_method(Method::Fitted(fine))
+            .unwrap(),
         &mut |_| {},
     )
     .unwrap();
@@ -81,7 +92,7 @@ fn a_byte_budget_is_never_exceeded_and_more_bytes_buy_less_error() {
     let meta = RasterMeta::new(SampleType::I16);
     let mut last: Option<ErrorStats> = None;
     for budget in [400usize, 800, 1600, 3200] {
-        let c = CompressConfig::default().with_bytes(budget);
+        let c = CompressConfig::default().with_bytes(budget).unwrap();
         let out = compress_with(&grid, &meta, &c, &mut |_| {}).unwrap();
         assert!(out.bytes.len() <= budget, "{} > {budget}", out.bytes.len());
         assert!(
@@ -99,7 +110,7 @@ fn a_byte_budget_is_never_exceeded_and_more_bytes_buy_less_error() {
         }
         last = Some(out.stats);
     }
-    let tiny = CompressConfig::default().with_bytes(60);
+    let tiny = CompressConfig::default().with_bytes(60).unwrap();
     match compress_with(&grid, &meta, &tiny, &mut |_| {}) {
         Err(Error::InvalidConfig(msg)) => assert!(msg.contains("60 bytes"), "{msg}"),
         other => panic!("expected a clear error, got {other:?}"),
@@ -112,7 +123,7 @@ fn an_error_bound_holds_on_every_cell() {
     let meta = RasterMeta::new(SampleType::I16);
     let mut sizes = Vec::new();
     for e in [0.0, 0.5, 1.0, 2.0, 5.0, 20.0] {
-        let c = CompressConfig::default().with_max_error(e);
+        let c = CompressConfig::default().with_max_error(e).unwrap();
         let out = compress_with(&grid, &meta, &c, &mut |_| {}).unwrap();
         let back = represent(&decode(&out.bytes).grid, SampleType::I16);
         let worst = compare(&grid, &back).max_abs;
@@ -135,7 +146,7 @@ fn float_rasters_keep_small_bounds_after_rounding_to_f32() {
         let out = compress_with(
             &grid,
             &meta,
-            &CompressConfig::default().with_max_error(e),
+            &CompressConfig::default().with_max_error(e).unwrap(),
             &mut |_| {},
         )
         .unwrap();
@@ -150,7 +161,7 @@ fn bounds_and_budgets_together_or_tiled() {
     let grid = terrain(90, 100);
     let meta = RasterMeta::new(SampleType::I16);
     // Within 3 m and 6000 bytes: the RMS is the smallest the search found.
-    let mut c = CompressConfig::default().with_bytes(6000);
+    let mut c = CompressConfig::default().with_bytes(6000).unwrap();
     c.max_error = Some(3.0);
     let out = compress_with(&grid, &meta, &c, &mut |_| {}).unwrap();
     assert!(out.bytes.len() <= 6000 && out.stats.max_abs <= 3.0);
@@ -161,7 +172,9 @@ fn bounds_and_budgets_together_or_tiled() {
             size: 40,
             margin: 6,
         }))
-        .with_max_error(4.0);
+        .unwrap()
+        .with_max_error(4.0)
+        .unwrap();
     let err = compress_with(&grid, &meta, &c, &mut |_| {}).unwrap_err();
     assert!(matches!(err, Error::InvalidConfig(_)), "{err}");
     assert!(err.to_string().contains("does not tile"), "{err}");
@@ -191,7 +204,9 @@ fn bounds_and_budgets_together_or_tiled() {
             size: 40,
             margin: 6,
         }))
-        .with_bytes(3000);
+        .unwrap()
+        .with_bytes(3000)
+        .unwrap();
     assert!(matches!(
         compress_with(&grid, &meta, &c, &mut |_| {}),
         Err(Error::InvalidConfig(_))
@@ -205,7 +220,7 @@ fn damaged_fitted_files_give_errors_not_panics() {
     let out = compress_with(
         &grid,
         &meta,
-        &CompressConfig::default().with_max_error(3.0),
+        &CompressConfig::default().with_max_error(3.0).unwrap(),
         &mut |_| {},
     )
     .unwrap();
@@ -233,7 +248,7 @@ fn a_window_of_a_fitted_file_is_the_same_cells_of_the_whole() {
     let out = compress_with(
         &grid,
         &meta,
-        &fitted(5.0, 20).with_max_error(2.0),
+        &fitted(5.0, 20).with_max_error(2.0).unwrap(),
         &mut |_| {},
     )
     .unwrap();

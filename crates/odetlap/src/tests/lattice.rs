@@ -11,7 +11,9 @@ fn terrain(rows: usize, cols: usize) -> Grid {
 }
 
 fn lattice(params: LatticeParams) -> CompressConfig {
-    CompressConfig::default().with_method(Method::Lattice(params))
+    CompressConfig::default()
+        .with_method(Method::Lattice(params))
+        .unwrap()
 }
 
 fn decode(bytes: &[u8]) -> Decompressed {
@@ -36,7 +38,7 @@ fn every_valid_cell_is_within_the_bound_and_voids_stay_void() {
         let out = compress_with(
             &g,
             &meta,
-            &lattice(LatticeParams::default()).with_max_error(e),
+            &lattice(LatticeParams::default()).with_max_error(e).unwrap(),
             &mut |_| {},
         )
         .unwrap();
@@ -59,7 +61,7 @@ fn looser_bounds_give_smaller_files() {
         compress_with(
             &g,
             &meta,
-            &lattice(LatticeParams::default()).with_max_error(e),
+            &lattice(LatticeParams::default()).with_max_error(e).unwrap(),
             &mut |_| {},
         )
         .unwrap()
@@ -80,12 +82,71 @@ fn float_grids_keep_the_bound_as_written() {
     let out = compress_with(
         &g,
         &meta,
-        &lattice(LatticeParams::default()).with_max_error(0.05),
+        &lattice(LatticeParams::default())
+            .with_max_error(0.05)
+            .unwrap(),
         &mut |_| {},
     )
     .unwrap();
     let d = decode(&out.bytes);
     assert!(max_error(&g, &represent(&d.grid, SampleType::F32)) <= 0.05);
+}
+
+#[test]
+fn grids_of_any_magnitude_take_every_target() {
+    // One float32 terrain at scales 1 to 1e35 (from 1e15 its detail layers' steps pass
+    // 1e12, refused by the decoder of earlier releases, and a lattice that fits exactly
+    // once asked for a value step its values overflowed): the budget kept, the bound
+    // held, and the errors the same fraction of the range at every scale.
+    let shape = synthetic::fractal_terrain(40, 47, 500.0, 8);
+    let mut first: Option<(f64, f64)> = None;
+    for scale in [1.0, 1e3, 1e15, 1e25, 1e35] {
+        let g = represent(
+            &Grid::from_fn(40, 47, |r, c| {
+                (2.0 + shape.values()[r * 47 + c] / 500.0) * scale
+            }),
+            SampleType::F32,
+        );
+        let (lo, hi) = g.range().unwrap();
+        let config = |target| {
+            Config::new(target)
+                .unwrap()
+                .with_sample_type(SampleType::F32)
+                .unwrap()
+        };
+        let bytes = compress(&g, &config(Target::Bytes(1_500))).unwrap();
+        assert!(bytes.len() <= 1_500, "{scale:e}: {} bytes", bytes.len());
+        let back = decompress(&bytes).unwrap();
+        let errors = (
+            max_error(&g, &back) / (hi - lo),
+            compare(&g, &back).rms / (hi - lo),
+        );
+        let (max, rms) = *first.get_or_insert(errors);
+        assert!(
+            (errors.0 / max - 1.0).abs() < 0.02 && (errors.1 / rms - 1.0).abs() < 0.02,
+            "{scale:e}: {errors:?} of the range against {max}, {rms} at scale 1"
+        );
+        let within = decompress(&compress(&g, &config(Target::MaxErrorOfRange(0.01))).unwrap());
+        assert!(
+            max_error(&g, &within.unwrap()) <= 0.01 * (hi - lo),
+            "{scale:e}"
+        );
+        // The fitted method's search too.
+        let fitted = CompressConfig::default()
+            .with_method(Method::Fitted(FitParams::default()))
+            .unwrap()
+            .with_bytes(1_500)
+            .unwrap();
+        let meta = RasterMeta::new(SampleType::F32);
+        let out = compress_with(&g, &meta, &fitted, &mut |_| {}).unwrap();
+        assert!(out.bytes.len() <= 1_500, "{scale:e}: {}", out.bytes.len());
+        let rms_target = 0.005 * (hi - lo);
+        let rms_file = decompress(&compress(&g, &config(Target::Rms(rms_target))).unwrap());
+        assert!(
+            compare(&g, &rms_file.unwrap()).rms <= rms_target,
+            "{scale:e}"
+        );
+    }
 }
 
 #[test]
@@ -96,7 +157,7 @@ fn a_byte_budget_is_kept_and_a_larger_one_buys_accuracy() {
         let out = compress_with(
             &g,
             &meta,
-            &lattice(LatticeParams::default()).with_bytes(n),
+            &lattice(LatticeParams::default()).with_bytes(n).unwrap(),
             &mut |_| {},
         )
         .unwrap();
@@ -108,8 +169,10 @@ fn a_byte_budget_is_kept_and_a_larger_one_buys_accuracy() {
     // The candidates run on the pool: the same file for any number of threads, under a
     // budget and within a bound.
     for config in [
-        lattice(LatticeParams::default()).with_bytes(1_500),
-        lattice(LatticeParams::default()).with_max_error(4.0),
+        lattice(LatticeParams::default()).with_bytes(1_500).unwrap(),
+        lattice(LatticeParams::default())
+            .with_max_error(4.0)
+            .unwrap(),
     ] {
         let files: Vec<Vec<u8>> = [1, 3]
             .iter()
@@ -130,7 +193,7 @@ fn a_byte_budget_is_kept_and_a_larger_one_buys_accuracy() {
     let err = compress_with(
         &g,
         &meta,
-        &lattice(LatticeParams::default()).with_bytes(20),
+        &lattice(LatticeParams::default()).with_bytes(20).unwrap(),
         &mut |_| {},
     )
     .unwrap_err();
@@ -147,7 +210,9 @@ fn a_window_and_any_thread_count_decode_the_same_values() {
     let out = compress_with(
         &g,
         &RasterMeta::new(SampleType::I16),
-        &lattice(LatticeParams::default().with_spacing(7)).with_max_error(6.0),
+        &lattice(LatticeParams::default().with_spacing(7).unwrap())
+            .with_max_error(6.0)
+            .unwrap(),
         &mut |_| {},
     )
     .unwrap();
@@ -198,7 +263,9 @@ fn fixed_spacing_and_step_are_what_the_file_holds() {
         &lattice(
             LatticeParams::default()
                 .with_spacing(5)
-                .with_value_step(3.0),
+                .unwrap()
+                .with_value_step(3.0)
+                .unwrap(),
         ),
         &mut |_| {},
     )
@@ -213,38 +280,75 @@ fn fixed_spacing_and_step_are_what_the_file_holds() {
 fn settings_the_lattice_cannot_honour_are_refused() {
     let g = terrain(30, 30);
     let meta = RasterMeta::new(SampleType::I16);
-    let refused = |c: CompressConfig| compress_with(&g, &meta, &c, &mut |_| {}).unwrap_err();
-    let even = refused(lattice(LatticeParams::default().with_spacing(4)));
-    assert!(even.to_string().contains("odd"), "{even}");
-    let tiles =
-        refused(lattice(LatticeParams::default()).with_tiles(Tiles::Always(Tiling::DEFAULT)));
-    assert!(tiles.to_string().contains("margin must be 0"), "{tiles}");
-    let small = refused(
-        lattice(LatticeParams::default()).with_tiles(Tiles::Always(Tiling { size: 8, margin: 0 })),
+    // Each is refused by the setter that would make the configuration invalid, and by
+    // `compress_with` when the crate builds it behind the setters' back.
+    let refused = |built: Result<CompressConfig>, behind: CompressConfig| -> String {
+        let err = built.expect_err("the setter refuses it");
+        assert!(matches!(err, Error::InvalidConfig(_)), "{err}");
+        let again = compress_with(&g, &meta, &behind, &mut |_| {}).unwrap_err();
+        assert_eq!(again.to_string(), err.to_string());
+        err.to_string()
+    };
+    let with_method = |l: LatticeParams, c: CompressConfig| CompressConfig {
+        method: Method::Lattice(l),
+        ..c
+    };
+    let plain = LatticeParams::default();
+    let even = refused(
+        plain.with_spacing(4).map(lattice),
+        with_method(
+            LatticeParams {
+                spacing: Some(4),
+                ..plain
+            },
+            CompressConfig::default(),
+        ),
     );
-    assert!(small.to_string().contains("size >= 16"), "{small}");
-    let mut rel = lattice(LatticeParams::default());
+    assert!(even.contains("odd"), "{even}");
+    let margin = refused(
+        lattice(plain).with_tiles(Tiles::Always(Tiling::DEFAULT)),
+        CompressConfig {
+            tiles: Tiles::Always(Tiling::DEFAULT),
+            ..lattice(plain)
+        },
+    );
+    assert!(margin.contains("margin must be 0"), "{margin}");
+    // A tiling is valid by construction.
+    let small = Tiling::new(8, 0).unwrap_err().to_string();
+    assert!(small.contains("size >= 16"), "{small}");
+    let mut rel = lattice(plain);
     rel.stop.rel_rms = Some(0.5);
-    assert!(refused(rel).to_string().contains("relative RMS"));
-    let both = refused(lattice(LatticeParams::default().with_spacing(5)).with_points(100));
-    assert!(
-        both.to_string()
-            .contains("point count and a lattice spacing"),
-        "{both}"
-    );
-    let few = refused(lattice(LatticeParams::default()).with_points(0));
-    assert!(few.to_string().contains("points"), "{few}");
+    let relative = refused(lattice(plain).with_rel_rms(0.5), rel);
+    assert!(relative.contains("relative RMS"), "{relative}");
+    let spaced = lattice(plain.with_spacing(5).unwrap());
+    let mut both = spaced.clone();
+    both.stop.points = Some(100);
+    let both = refused(spaced.with_points(100), both);
+    assert!(both.contains("point count and a lattice spacing"), "{both}");
+    let mut few = lattice(plain);
+    few.stop.points = Some(0);
+    let few = refused(lattice(plain).with_points(0), few);
+    assert!(few.contains("points"), "{few}");
+    let rms = lattice(plain).with_max_rms(5.0).unwrap();
     let rms_and_bytes = refused(
-        lattice(LatticeParams::default())
-            .with_max_rms(5.0)
-            .with_bytes(900),
+        rms.clone().with_bytes(900),
+        CompressConfig {
+            bytes: Some(900),
+            ..rms
+        },
     );
-    assert!(
-        rms_and_bytes.to_string().contains("give one"),
-        "{rms_and_bytes}"
+    assert!(rms_and_bytes.contains("give one"), "{rms_and_bytes}");
+    let step = refused(
+        plain.with_value_step(-1.0).map(lattice),
+        with_method(
+            LatticeParams {
+                value_step: Some(-1.0),
+                ..plain
+            },
+            CompressConfig::default(),
+        ),
     );
-    let step = refused(lattice(LatticeParams::default().with_value_step(-1.0)));
-    assert!(step.to_string().contains("value step"), "{step}");
+    assert!(step.contains("value step"), "{step}");
 }
 
 /// A grid with voids whose first tile of 32 cells is all voids.
@@ -266,11 +370,8 @@ fn tiled(
     meta: &RasterMeta,
     with: impl Fn(CompressConfig) -> CompressConfig,
 ) -> Compressed {
-    let tiles = Tiles::Always(Tiling {
-        size: 32,
-        margin: 0,
-    });
-    let config = with(lattice(LatticeParams::default()).with_tiles(tiles));
+    let tiles = Tiles::Always(Tiling::new(32, 0).unwrap());
+    let config = with(lattice(LatticeParams::default()).with_tiles(tiles).unwrap());
     compress_with(g, meta, &config, &mut |_| {}).unwrap()
 }
 
@@ -282,7 +383,7 @@ fn tiled_lattices_hold_the_bound_restore_voids_and_decode_alike_in_windows_and_t
         ..RasterMeta::new(SampleType::I16)
     };
     for e in [0.0, 3.0, 12.0] {
-        let out = tiled(&g, &meta, |c| c.with_max_error(e));
+        let out = tiled(&g, &meta, |c| c.with_max_error(e).unwrap());
         let info = inspect(&out.bytes).unwrap();
         assert_eq!(info.header.version, codec::VERSION_COMPACT);
         // 3 x 4 tiles of at most 32 cells (rows 0..30, 30..60, 60..90; columns 0..25,
@@ -317,7 +418,7 @@ fn tiled_lattices_hold_the_bound_restore_voids_and_decode_alike_in_windows_and_t
                 .num_threads(threads)
                 .build()
                 .unwrap();
-            let again = pool.install(|| tiled(&g, &meta, |c| c.with_max_error(e)));
+            let again = pool.install(|| tiled(&g, &meta, |c| c.with_max_error(e).unwrap()));
             assert_eq!(again.bytes, out.bytes, "{threads} threads");
             let back = pool.install(|| decode(&out.bytes));
             assert!(back
@@ -336,7 +437,7 @@ fn tiled_lattices_share_one_byte_budget() {
     let meta = RasterMeta::new(SampleType::I16);
     let mut last = f64::INFINITY;
     for budget in [900, 2_500, 6_000] {
-        let out = tiled(&g, &meta, |c| c.with_bytes(budget));
+        let out = tiled(&g, &meta, |c| c.with_bytes(budget).unwrap());
         assert!(out.bytes.len() <= budget, "{} > {budget}", out.bytes.len());
         assert_eq!(inspect(&out.bytes).unwrap().tiles.map(|t| t.1), Some(12));
         let d = represent(&decode(&out.bytes).grid, SampleType::I16);
@@ -353,7 +454,7 @@ fn an_rms_target_is_met_by_the_smallest_file_found() {
     let run = |c: CompressConfig| compress_with(&g, &meta, &c, &mut |_| {}).unwrap();
     let mut last = 0;
     for m in [12.0, 4.0, 1.5] {
-        let out = run(lattice(LatticeParams::default()).with_max_rms(m));
+        let out = run(lattice(LatticeParams::default()).with_max_rms(m).unwrap());
         let d = represent(&decode(&out.bytes).grid, SampleType::I16);
         assert_eq!(out.stats, compare(&g, &d));
         assert!(out.stats.rms <= m, "{m}: {:?}", out.stats);
@@ -364,7 +465,9 @@ fn an_rms_target_is_met_by_the_smallest_file_found() {
         // With a bound as well: both hold.
         let both = run(lattice(LatticeParams::default())
             .with_max_rms(m)
-            .with_max_error(3.0 * m));
+            .unwrap()
+            .with_max_error(3.0 * m)
+            .unwrap());
         assert!(
             both.stats.rms <= m && both.stats.max_abs <= 3.0 * m,
             "{:?}",
@@ -374,7 +477,7 @@ fn an_rms_target_is_met_by_the_smallest_file_found() {
     // A tiled grid: the target is the whole file's.
     let g = tiled_terrain();
     for m in [10.0, 3.0] {
-        let out = tiled(&g, &meta, |c| c.with_max_rms(m));
+        let out = tiled(&g, &meta, |c| c.with_max_rms(m).unwrap());
         assert_eq!(inspect(&out.bytes).unwrap().tiles.map(|t| t.1), Some(12));
         let d = represent(&decode(&out.bytes).grid, SampleType::I16);
         assert_eq!(out.stats, compare(&g, &d));
@@ -385,7 +488,7 @@ fn an_rms_target_is_met_by_the_smallest_file_found() {
     let out = compress_with(
         &f,
         &RasterMeta::new(SampleType::F32),
-        &lattice(LatticeParams::default()).with_max_rms(0.2),
+        &lattice(LatticeParams::default()).with_max_rms(0.2).unwrap(),
         &mut |_| {},
     )
     .unwrap();
@@ -401,7 +504,7 @@ fn a_point_count_chooses_the_finest_lattice_within_it() {
         let out = compress_with(
             &g,
             &meta,
-            &lattice(LatticeParams::default()).with_points(n),
+            &lattice(LatticeParams::default()).with_points(n).unwrap(),
             &mut |_| {},
         )
         .unwrap();
@@ -417,12 +520,12 @@ fn a_point_count_chooses_the_finest_lattice_within_it() {
     let out = compress_with(
         &g,
         &meta,
-        &lattice(LatticeParams::default()).with_points(100),
+        &lattice(LatticeParams::default()).with_points(100).unwrap(),
         &mut |_| {},
     )
     .unwrap();
     assert_eq!(out.points, 80);
     // Tiles count every tile's lattice.
-    let t = tiled(&tiled_terrain(), &meta, |c| c.with_points(300));
+    let t = tiled(&tiled_terrain(), &meta, |c| c.with_points(300).unwrap());
     assert!(t.points <= 300, "{}", t.points);
 }

@@ -215,8 +215,8 @@ proptest! {
         prop_assume!(grid.values().iter().any(|v| !v.is_nan()));
         let meta = RasterMeta { nodata: Some(-9999.0), ..RasterMeta::new(st) };
         let config = CompressConfig::default()
-            .with_method(Method::Lattice(LatticeParams::default()))
-            .with_max_error(e);
+            .with_method(Method::Lattice(LatticeParams::default())).unwrap()
+            .with_max_error(e).unwrap();
         let out = match compress_with(&grid, &meta, &config, &mut |_| {}) {
             Ok(out) => out,
             // A float32 raster cannot hold its values exactly: refused, and said.
@@ -250,13 +250,13 @@ proptest! {
         let meta = RasterMeta::new(SampleType::I16);
         // Tiled files of both kinds: the lattice method's tiles, the paper's points.
         let config = if paper {
-            CompressConfig::default().with_points(rows * cols / 20)
-                .with_tiles(Tiles::Always(Tiling { size, margin: 4 }))
+            CompressConfig::default().with_points(rows * cols / 20).unwrap()
+                .with_tiles(Tiles::Always(Tiling { size, margin: 4 })).unwrap()
         } else {
             CompressConfig::default()
-                .with_method(Method::Lattice(LatticeParams::default()))
-                .with_max_error(2.0)
-                .with_tiles(Tiles::Always(Tiling { size, margin: 0 }))
+                .with_method(Method::Lattice(LatticeParams::default())).unwrap()
+                .with_max_error(2.0).unwrap()
+                .with_tiles(Tiles::Always(Tiling { size, margin: 0 })).unwrap()
         };
         let bytes = in_pool(2, || compress_with(&grid, &meta, &config, &mut |_| {}).unwrap().bytes);
         let one = in_pool(1, || compress_with(&grid, &meta, &config, &mut |_| {}).unwrap().bytes);

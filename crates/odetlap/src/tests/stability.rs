@@ -17,7 +17,7 @@ fn sample_file() -> Vec<u8> {
     compress_with(
         &grid,
         &meta,
-        &CompressConfig::default().with_points(40),
+        &CompressConfig::default().with_points(40).unwrap(),
         &mut |_| {},
     )
     .unwrap()
@@ -54,7 +54,11 @@ fn kinds() -> Vec<(&'static str, Vec<u8>)> {
         }],
         ..RasterMeta::new(SampleType::F32)
     };
-    let fit = FitParams::default().with_spacing(5.0).with_extras(8);
+    let fit = FitParams::default()
+        .with_spacing(5.0)
+        .unwrap()
+        .with_extras(8)
+        .unwrap();
     // Tiles of at most 16 cells: the top-left one all voids, the next ones partly.
     let mut patchy = int(&terrain(34, 40));
     for r in 0..17 {
@@ -66,18 +70,30 @@ fn kinds() -> Vec<(&'static str, Vec<u8>)> {
         ("int with a void", sample_file()),
         (
             "float",
-            run(&float, &meta_f32, CompressConfig::default().with_points(50)),
+            run(
+                &float,
+                &meta_f32,
+                CompressConfig::default().with_points(50).unwrap(),
+            ),
         ),
         (
             "void block",
-            run(&block, &meta_i16, CompressConfig::default().with_points(45)),
+            run(
+                &block,
+                &meta_i16,
+                CompressConfig::default().with_points(45).unwrap(),
+            ),
         ),
         (
             "tiled",
             run(
                 &int(&terrain(36, 40)),
                 &meta_i16,
-                CompressConfig::default().with_points(120).with_tiles(tiled),
+                CompressConfig::default()
+                    .with_points(120)
+                    .unwrap()
+                    .with_tiles(tiled)
+                    .unwrap(),
             ),
         ),
         (
@@ -87,7 +103,9 @@ fn kinds() -> Vec<(&'static str, Vec<u8>)> {
                 &meta_i16,
                 CompressConfig::default()
                     .with_method(Method::Fitted(fit))
-                    .with_max_error(2.0),
+                    .unwrap()
+                    .with_max_error(2.0)
+                    .unwrap(),
             ),
         ),
         (
@@ -102,8 +120,12 @@ fn kinds() -> Vec<(&'static str, Vec<u8>)> {
                 &block,
                 &meta_i16,
                 CompressConfig::default()
-                    .with_method(Method::Lattice(LatticeParams::default().with_spacing(3)))
-                    .with_max_error(2.0),
+                    .with_method(Method::Lattice(
+                        LatticeParams::default().with_spacing(3).unwrap(),
+                    ))
+                    .unwrap()
+                    .with_max_error(2.0)
+                    .unwrap(),
             ),
         ),
         (
@@ -113,8 +135,12 @@ fn kinds() -> Vec<(&'static str, Vec<u8>)> {
                 &meta_f32,
                 // A spacing given: no detail layer, so the layer is the file's `CORR`.
                 CompressConfig::default()
-                    .with_method(Method::Lattice(LatticeParams::default().with_spacing(5)))
-                    .with_max_error(0.5),
+                    .with_method(Method::Lattice(
+                        LatticeParams::default().with_spacing(5).unwrap(),
+                    ))
+                    .unwrap()
+                    .with_max_error(0.5)
+                    .unwrap(),
             ),
         ),
         (
@@ -123,12 +149,17 @@ fn kinds() -> Vec<(&'static str, Vec<u8>)> {
                 &patchy,
                 &meta_i16,
                 CompressConfig::default()
-                    .with_method(Method::Lattice(LatticeParams::default().with_spacing(3)))
+                    .with_method(Method::Lattice(
+                        LatticeParams::default().with_spacing(3).unwrap(),
+                    ))
+                    .unwrap()
                     .with_tiles(Tiles::Always(Tiling {
                         size: 16,
                         margin: 0,
                     }))
-                    .with_max_error(2.0),
+                    .unwrap()
+                    .with_max_error(2.0)
+                    .unwrap(),
             ),
         ),
         (
@@ -140,13 +171,18 @@ fn kinds() -> Vec<(&'static str, Vec<u8>)> {
                     .with_method(Method::Lattice(
                         LatticeParams::default()
                             .with_spacing(5)
-                            .with_detail_step(3.0),
+                            .unwrap()
+                            .with_detail_step(3.0)
+                            .unwrap(),
                     ))
+                    .unwrap()
                     .with_tiles(Tiles::Always(Tiling {
                         size: 16,
                         margin: 0,
                     }))
-                    .with_max_error(2.0),
+                    .unwrap()
+                    .with_max_error(2.0)
+                    .unwrap(),
             ),
         ),
     ]

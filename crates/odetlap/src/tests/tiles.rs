@@ -11,14 +11,16 @@ fn terrain(rows: usize, cols: usize) -> Grid {
 }
 
 fn tiled(size: usize, margin: usize) -> CompressConfig {
-    CompressConfig::default().with_tiles(Tiles::Always(Tiling { size, margin }))
+    CompressConfig::default()
+        .with_tiles(Tiles::Always(Tiling { size, margin }))
+        .unwrap()
 }
 
 #[test]
 fn tiled_files_are_the_same_for_any_thread_count() {
     let grid = terrain(150, 170);
     let meta = RasterMeta::new(SampleType::I16);
-    let c = tiled(64, 12).with_points(900);
+    let c = tiled(64, 12).with_points(900).unwrap();
     let one = in_pool(1, || compress_with(&grid, &meta, &c, &mut |_| {}).unwrap());
     let two = in_pool(2, || compress_with(&grid, &meta, &c, &mut |_| {}).unwrap());
     assert_eq!(one.bytes, two.bytes);
@@ -44,9 +46,14 @@ fn tiled_files_are_the_same_for_any_thread_count() {
 fn a_window_decodes_to_the_same_cells_as_the_full_grid() {
     let grid = terrain(150, 170);
     let meta = RasterMeta::new(SampleType::I16);
-    let bytes = compress_with(&grid, &meta, &tiled(64, 12).with_points(700), &mut |_| {})
-        .unwrap()
-        .bytes;
+    let bytes = compress_with(
+        &grid,
+        &meta,
+        &tiled(64, 12).with_points(700).unwrap(),
+        &mut |_| {},
+    )
+    .unwrap()
+    .bytes;
     let full = decompress_with(&bytes, &DecodeLimits::default())
         .unwrap()
         .grid;
@@ -118,7 +125,13 @@ fn tiles_keep_voids_and_cope_with_a_tile_that_is_all_void() {
         nodata: Some(-32768.0),
         ..RasterMeta::new(SampleType::I16)
     };
-    let out = compress_with(&grid, &meta, &tiled(64, 16).with_points(500), &mut |_| {}).unwrap();
+    let out = compress_with(
+        &grid,
+        &meta,
+        &tiled(64, 16).with_points(500).unwrap(),
+        &mut |_| {},
+    )
+    .unwrap();
     let back = decompress_with(&out.bytes, &DecodeLimits::default()).unwrap();
     assert_eq!(back.grid.void_mask(), grid.void_mask());
     assert!(out.stats.max_abs.is_finite());
@@ -132,12 +145,17 @@ fn tiled_reconstruction_is_close_to_the_whole_one_and_has_no_seams() {
     let whole = compress_with(
         &grid,
         &meta,
-        &CompressConfig::default().with_points(1200),
+        &CompressConfig::default().with_points(1200).unwrap(),
         &mut |_| {},
     )
     .unwrap();
-    let tiled =
-        compress_with(&grid, &meta, &tiled(100, 24).with_points(1200), &mut |_| {}).unwrap();
+    let tiled = compress_with(
+        &grid,
+        &meta,
+        &tiled(100, 24).with_points(1200).unwrap(),
+        &mut |_| {},
+    )
+    .unwrap();
     assert!(
         tiled.stats.rms < 1.15 * whole.stats.rms,
         "tiled {:?} vs whole {:?}",
@@ -177,9 +195,14 @@ fn reseal(b: &mut [u8]) {
 fn damaged_tiled_files_are_errors() {
     let grid = terrain(70, 80);
     let meta = RasterMeta::new(SampleType::I16);
-    let bytes = compress_with(&grid, &meta, &tiled(32, 8).with_points(200), &mut |_| {})
-        .unwrap()
-        .bytes;
+    let bytes = compress_with(
+        &grid,
+        &meta,
+        &tiled(32, 8).with_points(200).unwrap(),
+        &mut |_| {},
+    )
+    .unwrap()
+    .bytes;
     for n in 0..bytes.len() {
         assert!(decompress_with(&bytes[..n], &DecodeLimits::default()).is_err());
     }
@@ -219,9 +242,14 @@ fn damaged_tiled_files_are_errors() {
 fn decoding_reports_tile_progress_up_to_the_tiles_it_needs() {
     let grid = terrain(100, 100);
     let meta = RasterMeta::new(SampleType::I16);
-    let bytes = compress_with(&grid, &meta, &tiled(32, 8).with_points(300), &mut |_| {})
-        .unwrap()
-        .bytes;
+    let bytes = compress_with(
+        &grid,
+        &meta,
+        &tiled(32, 8).with_points(300).unwrap(),
+        &mut |_| {},
+    )
+    .unwrap()
+    .bytes;
     let mut seen = Vec::new();
     let d = decompress_with_progress(&bytes, &DecodeLimits::default(), None, &mut |a, b| {
         seen.push((a, b))
@@ -255,9 +283,14 @@ fn grouped_streams_hold_the_same_points_as_one_stream_a_tile() {
     // 600 rows of 16-cell tiles make two groups down (32 tiles a side each).
     let grid = terrain(600, 40);
     let meta = RasterMeta::new(SampleType::I16);
-    let bytes = compress_with(&grid, &meta, &tiled(16, 4).with_points(500), &mut |_| {})
-        .unwrap()
-        .bytes;
+    let bytes = compress_with(
+        &grid,
+        &meta,
+        &tiled(16, 4).with_points(500).unwrap(),
+        &mut |_| {},
+    )
+    .unwrap()
+    .bytes;
     let info = inspect(&bytes).unwrap();
     assert_eq!(info.header.version, codec::VERSION_GROUPED);
     assert!(info.sections.iter().any(|s| s.0 == "TGRP"));
@@ -288,28 +321,49 @@ fn auto_tiles_are_small_when_every_tile_stops_on_its_own() {
     let tiling = |c: CompressConfig, (r, k): (usize, usize)| c.tiling(r, k);
     // A point budget (the default one included) is shared: large tiles.
     assert_eq!(tiling(c(), big), Some(Tiling::DEFAULT));
-    assert_eq!(tiling(c().with_points(5000), big), Some(Tiling::DEFAULT));
     assert_eq!(
-        tiling(c().with_max_rms(5.0).with_points(5000), big),
+        tiling(c().with_points(5000).unwrap(), big),
         Some(Tiling::DEFAULT)
     );
     assert_eq!(
-        tiling(c().with_max_error(3.0).with_points(5000), big),
+        tiling(
+            c().with_max_rms(5.0).unwrap().with_points(5000).unwrap(),
+            big
+        ),
+        Some(Tiling::DEFAULT)
+    );
+    assert_eq!(
+        tiling(
+            c().with_max_error(3.0).unwrap().with_points(5000).unwrap(),
+            big
+        ),
         Some(Tiling::DEFAULT)
     );
     // Each tile stops on its own: small tiles.
-    assert_eq!(tiling(c().with_max_rms(5.0), big), Some(Tiling::SMALL));
+    assert_eq!(
+        tiling(c().with_max_rms(5.0).unwrap(), big),
+        Some(Tiling::SMALL)
+    );
     assert_eq!(tiling(c().with_iterations(20), big), Some(Tiling::SMALL));
-    assert_eq!(tiling(c().with_max_error(3.0), big), Some(Tiling::SMALL));
+    assert_eq!(
+        tiling(c().with_max_error(3.0).unwrap(), big),
+        Some(Tiling::SMALL)
+    );
     // Small grids are one piece; explicit choices stand.
-    assert_eq!(tiling(c().with_max_rms(5.0), small), None);
-    assert_eq!(tiling(c().with_tiles(Tiles::Never), big), None);
+    assert_eq!(tiling(c().with_max_rms(5.0).unwrap(), small), None);
+    assert_eq!(tiling(c().with_tiles(Tiles::Never).unwrap(), big), None);
     let t = Tiling {
         size: 40,
         margin: 5,
     };
     assert_eq!(
-        tiling(c().with_max_rms(5.0).with_tiles(Tiles::Always(t)), small),
+        tiling(
+            c().with_max_rms(5.0)
+                .unwrap()
+                .with_tiles(Tiles::Always(t))
+                .unwrap(),
+            small
+        ),
         Some(t)
     );
 }
