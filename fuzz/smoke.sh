@@ -6,18 +6,19 @@
 # script and leaves the input under $FUZZ_OUT (default: a temporary folder). Longer runs:
 # fuzz/README.md.
 #
-#   bash fuzz/smoke.sh     # 30,000 inputs a target; 3,000 for roundtrip, 1,000 for hgt
+#   bash fuzz/smoke.sh     # 10,000 inputs a target; 1,000 for roundtrip, 300 for hgt
 #                          # (whole 1201x1201 tiles); FUZZ_RUNS=N: N for every target
 set -euo pipefail
 cd "$(dirname "$0")"
 
-# Inputs for `target`: about ten seconds to a minute each on a 2-core machine.
+# Inputs for `target`: 1 to 12 seconds each on a 2-core machine (CI's time is short; the
+# long runs are fuzz/README.md's).
 runs_for() {
   if [ -n "${FUZZ_RUNS:-}" ]; then echo "$FUZZ_RUNS"; return; fi
   case "$1" in
-    hgt) echo 1000 ;;
-    roundtrip) echo 3000 ;;
-    *) echo 30000 ;;
+    hgt) echo 300 ;;
+    roundtrip) echo 1000 ;;
+    *) echo 10000 ;;
   esac
 }
 out=${FUZZ_OUT:-$(mktemp -d)}

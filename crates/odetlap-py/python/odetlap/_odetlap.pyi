@@ -1,0 +1,34 @@
+from typing import Any, Literal, Optional, Tuple, TypeVar
+
+import numpy as np
+import numpy.typing as npt
+
+_A = TypeVar("_A", bound=np.ndarray)
+
+__version__: str
+
+class DecodeError(ValueError):
+    """The data is not an odetlap stream this release decodes."""
+
+def compress(
+    array: npt.NDArray[Any],
+    *,
+    max_error: Optional[float] = None,
+    bytes: Optional[int] = None,
+    max_rms: Optional[float] = None,
+    method: Optional[Literal["lattice", "fitted", "paper"]] = None,
+    nodata: Optional[float] = None,
+    threads: Optional[int] = None,
+) -> bytes:
+    """A 2-D int16, uint16, int32, float32 or float64 array as odetlap bytes."""
+
+def decompress(
+    data: bytes,
+    *,
+    window: Optional[Tuple[int, int, int, int]] = None,
+    out: Optional[_A] = None,
+) -> np.ndarray:
+    """The array odetlap bytes hold (or the cells of `window=(row, col, rows, cols)`)."""
+
+def info(data: bytes) -> dict[str, Any]:
+    """What odetlap bytes hold, without decoding them."""

@@ -1,0 +1,409 @@
+//! The `odetlap._odetlap` extension module: numpy arrays in and out of the odetlap
+//! library. The Python package (`python/odetlap`) re-exports these functions and adds
+//! the numcodecs and zarr codecs.
+//!
+//! Arguments are checked here and by the library's setters (a `ValueError` with the
+//! library's message); damaged data raises `odetlap.DecodeError`. The GIL is released
+//! while the library works.
+
+use numpy::{Element, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray2, PyUntypedArrayMethods};
+use odetlap::{
+    CompressConfig, Config, DecodeLimits, Error, FitParams, Grid, LatticeParams, Method,
+    RasterMeta, Rect, SampleType,
+};
+use pyo3::create_exception;
+use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::{PyBytes, PyDict};
+
+create_exception!(
+    _odetlap,
+    DecodeError,
+    PyValueError,
+    "The data is not an odetlap stream this release decodes: damaged, cut short, of \
+     another format version, or past the decoder's limits."
+);
+
+/// A library error as the Python exception it stands for.
+fn compress_error(e: Error) -> PyErr {
+    match e {
+        Error::InvalidConfig(_) | Error::InvalidInput(_) => PyValueError::new_err(e.to_string()),
+        // The encoder decodes its own file before returning it: a failure there is ours.
+        e => PyRuntimeError::new_err(e.to_string()),
+    }
+}
+
+fn decode_error(e: Error) -> PyErr {
+    match e {
+        Error::InvalidInput(_) | Error::InvalidConfig(_) => PyValueError::new_err(e.to_string()),
+        e => DecodeError::new_err(e.to_string()),
+    }
+}
+
+/// `f` on a pool of `threads` threads (`None`: rayon's global pool, one a core).
+fn on_threads<T: Send>(threads: Option<usize>, f: impl FnOnce() -> T + Send) -> PyResult<T> {
+    match threads {
+        None => Ok(f()),
+        Some(0) => Err(PyValueError::new_err("threads must be >= 1 (was 0)")),
+        Some(n) => {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(n)
+                .build()
+                .map_err(|e| PyRuntimeError::new_err(format!("thread pool: {e}")))?;
+            Ok(pool.install(f))
+        }
+    }
+}
+
+/// The sample types numpy arrays bring, with their numpy names.
+trait Sample: Element + Copy + Send + Sync {
+    const TYPE: SampleType;
+    fn to_f64(self) -> f64;
+    fn from_f64(v: f64) -> Self;
+}
+
+macro_rules! sample {
+    ($t:ty, $st:expr) => {
+        impl Sample for $t {
+            const TYPE: SampleType = $st;
+            fn to_f64(self) -> f64 {
+                self as f64
+            }
+            fn from_f64(v: f64) -> Self {
+                v as $t
+            }
+        }
+    };
+}
+sample!(i16, SampleType::I16);
+sample!(u16, SampleType::U16);
+sample!(i32, SampleType::I32);
+sample!(f32, SampleType::F32);
+sample!(f64, SampleType::F64);
+
+/// The grid of `array` (voids NaN) and the nodata value the file keeps.
+fn grid_of<T: Sample>(
+    array: &Bound<'_, PyAny>,
+    nodata: Option<f64>,
+) -> PyResult<Option<(Grid, Option<f64>)>> {
+    let Ok(a) = array.extract::<PyReadonlyArray2<'_, T>>() else {
+        return Ok(None);
+    };
+    let (rows, cols) = (a.shape()[0], a.shape()[1]);
+    let view = a.as_array();
+    if let Some(nd) = nodata {
+        if !(nd.is_nan() || T::TYPE.holds(nd)) {
+            return Err(PyValueError::new_err(format!(
+                "nodata {nd} is not a value of {}",
+                T::TYPE.name()
+            )));
+        }
+    }
+    let mut nan = false;
+    let mut values = Vec::with_capacity(rows * cols);
+    for &v in view.iter() {
+        let x = v.to_f64();
+        if x.is_nan() {
+            nan = true;
+            values.push(f64::NAN);
+        } else if nodata == Some(x) {
+            values.push(f64::NAN);
+        } else {
+            values.push(x);
+        }
+    }
+    let nodata = nodata.filter(|v| !v.is_nan());
+    if let (true, Some(nd)) = (nan, nodata) {
+        if view.iter().any(|v| v.to_f64() == nd) {
+            // Both would come back as the one nodata value the file keeps.
+            return Err(PyValueError::new_err(format!(
+                "the array has NaN cells and cells of nodata {nd}: both are voids, and \
+                 only one of them can come back; replace one by the other"
+            )));
+        }
+    }
+    let grid = Grid::new(rows, cols, values).map_err(compress_error)?;
+    Ok(Some((grid, if nan { None } else { nodata })))
+}
+
+/// The grid, the sample type and the nodata value of a 2-D numpy array.
+fn read_array(
+    array: &Bound<'_, PyAny>,
+    nodata: Option<f64>,
+) -> PyResult<(Grid, SampleType, Option<f64>)> {
+    macro_rules! try_type {
+        ($t:ty) => {
+            if let Some((g, nd)) = grid_of::<$t>(array, nodata)? {
+                return Ok((g, <$t as Sample>::TYPE, nd));
+            }
+        };
+    }
+    try_type!(i16);
+    try_type!(u16);
+    try_type!(i32);
+    try_type!(f32);
+    try_type!(f64);
+    let what = match array.getattr("dtype") {
+        Ok(d) => format!("an array of {d} with {} dimensions", array.getattr("ndim")?),
+        Err(_) => format!("a {}", array.get_type().name()?),
+    };
+    Err(PyTypeError::new_err(format!(
+        "expected a 2-D numpy array of int16, uint16, int32, float32 or float64, got {what}"
+    )))
+}
+
+/// The library configuration the keyword arguments ask for on `grid`.
+fn config_for(
+    grid: &Grid,
+    max_error: Option<f64>,
+    bytes: Option<usize>,
+    max_rms: Option<f64>,
+    method: Option<&str>,
+) -> odetlap::Result<CompressConfig> {
+    let targets = max_error.is_some() || bytes.is_some() || max_rms.is_some();
+    let base = match method {
+        None if !targets => return Config::default().detailed(grid),
+        None | Some("lattice") => {
+            CompressConfig::default().with_method(Method::Lattice(LatticeParams::default()))?
+        }
+        Some("fitted") => {
+            CompressConfig::default().with_method(Method::Fitted(FitParams::default()))?
+        }
+        Some("paper") => {
+            if max_error.is_some() || bytes.is_some() {
+                // The library's setters would switch it to the fitted method.
+                return Err(Error::InvalidConfig(
+                    "max_error and bytes need method 'lattice' or 'fitted' (the paper's \
+                     format has no correction layer and its loop no byte budget)"
+                        .into(),
+                ));
+            }
+            CompressConfig::default()
+        }
+        Some(other) => {
+            return Err(Error::InvalidConfig(format!(
+                "method must be 'lattice', 'fitted' or 'paper' (was {other:?})"
+            )))
+        }
+    };
+    let mut c = base;
+    if let Some(e) = max_error {
+        c = c.with_max_error(e)?;
+    }
+    if let Some(n) = bytes {
+        c = c.with_bytes(n)?;
+    }
+    if let Some(m) = max_rms {
+        c = c.with_max_rms(m)?;
+    }
+    Ok(c)
+}
+
+/// compress(array, *, max_error=None, bytes=None, max_rms=None, method=None, nodata=None, threads=None)
+/// --
+///
+/// Compresses a 2-D numpy array (int16, uint16, int32, float32 or float64) to odetlap
+/// bytes. NaN cells (floats) and cells equal to `nodata` are voids and come back as
+/// they went in.
+///
+/// With no target: every valid cell within 1% of the elevation range (the lattice
+/// method). `max_error`: every valid cell within it (checked by decoding before the
+/// bytes are returned); `bytes`: at most this many bytes, of the smallest error that
+/// fits (with `max_error`: the smallest RMS within that bound); `max_rms`: the smallest
+/// stream of at most that RMS error. `method`: 'lattice' (the default, any grid),
+/// 'fitted' (grids up to 512 cells a side) or 'paper' (the published method: a point
+/// budget of 1000, or `max_rms`). `threads`: worker threads (default: one a core); the
+/// bytes are the same for any count.
+///
+/// Raises ValueError for arguments out of range, TypeError for arrays of another kind.
+#[pyfunction]
+#[pyo3(signature = (array, *, max_error=None, bytes=None, max_rms=None, method=None, nodata=None, threads=None))]
+#[allow(clippy::too_many_arguments)]
+fn compress<'py>(
+    py: Python<'py>,
+    array: &Bound<'py, PyAny>,
+    max_error: Option<f64>,
+    bytes: Option<usize>,
+    max_rms: Option<f64>,
+    method: Option<&str>,
+    nodata: Option<f64>,
+    threads: Option<usize>,
+) -> PyResult<Bound<'py, PyBytes>> {
+    let (grid, sample_type, nodata) = read_array(array, nodata)?;
+    let config = config_for(&grid, max_error, bytes, max_rms, method).map_err(compress_error)?;
+    let meta = RasterMeta {
+        nodata,
+        ..RasterMeta::new(sample_type)
+    };
+    let out = py.detach(|| {
+        on_threads(threads, || {
+            odetlap::compress_with(&grid, &meta, &config, &mut |_| {})
+        })
+    })?;
+    let out = out.map_err(compress_error)?;
+    Ok(PyBytes::new(py, &out.bytes))
+}
+
+/// Writes the decoded `values` (voids NaN) as `T` into `out`, or a new array.
+fn write_out<'py, T: Sample>(
+    py: Python<'py>,
+    values: Vec<f64>,
+    (rows, cols): (usize, usize),
+    nodata: Option<f64>,
+    out: Option<&Bound<'py, PyAny>>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let void = match nodata {
+        Some(v) => v,
+        None if T::TYPE.is_integer() && values.iter().any(|v| v.is_nan()) => {
+            return Err(DecodeError::new_err(
+                "an integer stream with voids but no nodata value",
+            ))
+        }
+        None => f64::NAN,
+    };
+    let cast = |v: f64| T::from_f64(if v.is_nan() { void } else { v });
+    match out {
+        Some(o) => {
+            let a = o.cast::<PyArray2<T>>().map_err(|_| {
+                PyTypeError::new_err(format!(
+                    "out must be a 2-D numpy array of {} (the stream's type)",
+                    T::TYPE.name()
+                ))
+            })?;
+            if a.shape() != [rows, cols] {
+                return Err(PyValueError::new_err(format!(
+                    "out has shape {:?}, the data decodes to ({rows}, {cols})",
+                    a.shape()
+                )));
+            }
+            let mut rw = a
+                .try_readwrite()
+                .map_err(|e| PyValueError::new_err(e.to_string()))?;
+            let slice = rw
+                .as_slice_mut()
+                .map_err(|_| PyValueError::new_err("out must be C-contiguous"))?;
+            for (d, v) in slice.iter_mut().zip(values) {
+                *d = cast(v);
+            }
+            Ok(o.clone())
+        }
+        None => {
+            let data: Vec<T> = values.into_iter().map(cast).collect();
+            Ok(PyArray1::from_vec(py, data)
+                .reshape([rows, cols])?
+                .into_any())
+        }
+    }
+}
+
+/// decompress(data, *, window=None, out=None)
+/// --
+///
+/// Decodes odetlap bytes to a numpy array of the original's dtype and shape, voids as
+/// they went in (NaN, or the nodata value). `window=(row, col, rows, cols)` decodes
+/// those cells only (the same values as the same cells of the whole). `out`: an array of
+/// that dtype and shape to write into (C-contiguous), returned.
+///
+/// Raises odetlap.DecodeError for data that is not a stream this release decodes,
+/// ValueError for a window outside the grid.
+#[pyfunction]
+#[pyo3(signature = (data, *, window=None, out=None))]
+fn decompress<'py>(
+    py: Python<'py>,
+    data: &[u8],
+    window: Option<(usize, usize, usize, usize)>,
+    out: Option<&Bound<'py, PyAny>>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let limits = DecodeLimits::default();
+    let decoded = py.detach(|| match window {
+        None => odetlap::decompress_with(data, &limits),
+        Some((r0, c0, rows, cols)) => {
+            let rect = Rect {
+                r0,
+                r1: r0.saturating_add(rows),
+                c0,
+                c1: c0.saturating_add(cols),
+            };
+            odetlap::decompress_window(data, &limits, rect)
+        }
+    });
+    let d = decoded.map_err(decode_error)?;
+    let shape = (d.grid.rows(), d.grid.cols());
+    let nodata = d.meta.nodata;
+    let st = d.meta.sample_type;
+    let values = odetlap::represent(&d.grid, st).into_values();
+    match st {
+        SampleType::I16 => write_out::<i16>(py, values, shape, nodata, out),
+        SampleType::U16 => write_out::<u16>(py, values, shape, nodata, out),
+        SampleType::I32 => write_out::<i32>(py, values, shape, nodata, out),
+        SampleType::F32 => write_out::<f32>(py, values, shape, nodata, out),
+        _ => write_out::<f64>(py, values, shape, nodata, out),
+    }
+}
+
+/// The method a format version stands for.
+fn method_of(version: u16) -> &'static str {
+    match version {
+        1 | 2 | 4 => "paper",
+        3 => "fitted",
+        _ => "lattice",
+    }
+}
+
+/// info(data)
+/// --
+///
+/// What odetlap bytes hold, without decoding them: shape, dtype, nodata, method, format
+/// version, points (lattice nodes and extra points), total bytes and bytes per section,
+/// the tiles (count, core size, margin) and the lattices (row and column spacing and
+/// value step, per tile). The error bound a stream was written under is not stored in
+/// it (it would cost bytes); keep it beside the data, as the numcodecs codec's
+/// configuration does.
+///
+/// Raises odetlap.DecodeError for data that is not a stream this release reads.
+#[pyfunction]
+fn info<'py>(py: Python<'py>, data: &[u8]) -> PyResult<Bound<'py, PyDict>> {
+    let i = odetlap::inspect(data).map_err(decode_error)?;
+    let h = &i.header;
+    let d = PyDict::new(py);
+    d.set_item("shape", (h.rows, h.cols))?;
+    d.set_item("dtype", numpy_name(h.sample_type))?;
+    d.set_item("nodata", h.nodata)?;
+    d.set_item("method", method_of(h.version))?;
+    d.set_item("version", h.version)?;
+    d.set_item("points", h.points)?;
+    d.set_item("bytes", i.total_bytes)?;
+    let sections = PyDict::new(py);
+    for (tag, n) in &i.sections {
+        let before: usize = match sections.get_item(tag)? {
+            Some(v) => v.extract()?,
+            None => 0,
+        };
+        sections.set_item(tag, before + n)?;
+    }
+    d.set_item("sections", sections)?;
+    d.set_item("tiles", i.tiles.map(|(t, n)| (n, t.size(), t.margin())))?;
+    d.set_item("lattice", i.lattice.clone())?;
+    Ok(d)
+}
+
+fn numpy_name(t: SampleType) -> &'static str {
+    match t {
+        SampleType::I16 => "int16",
+        SampleType::U16 => "uint16",
+        SampleType::I32 => "int32",
+        SampleType::F32 => "float32",
+        _ => "float64",
+    }
+}
+
+/// The extension module.
+#[pymodule]
+fn _odetlap(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(compress, m)?)?;
+    m.add_function(wrap_pyfunction!(decompress, m)?)?;
+    m.add_function(wrap_pyfunction!(info, m)?)?;
+    m.add("DecodeError", m.py().get_type::<DecodeError>())?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}

@@ -1,0 +1,158 @@
+"""compress, decompress and info on numpy arrays: every dtype, voids, windows, errors."""
+
+import numpy as np
+import pytest
+
+import odetlap
+from conftest import terrain
+
+
+def max_error(a, b, void):
+    a, b = a.astype(float), b.astype(float)
+    return float(np.abs(a - b)[~void].max())
+
+
+@pytest.mark.parametrize("dtype", ["int16", "uint16", "int32", "float32", "float64"])
+def test_every_dtype_round_trips_within_the_bound(dtype):
+    dem = terrain().astype(dtype)
+    data = odetlap.compress(dem, max_error=1.5)
+    back = odetlap.decompress(data)
+    assert back.dtype == dem.dtype and back.shape == dem.shape
+    assert max_error(dem, back, np.zeros(dem.shape, bool)) <= 1.5
+    assert len(data) < 2 * dem.size / 25  # over 25:1 against 2 bytes a cell
+
+
+def test_int16_voids_come_back_as_nodata_and_float32_nans_as_nan():
+    dem = terrain().astype(np.int16)
+    dem[40:60, 30:90] = -32768
+    data = odetlap.compress(dem, max_error=2, nodata=-32768)
+    back = odetlap.decompress(data)
+    void = dem == -32768
+    assert np.array_equal(back == -32768, void)
+    assert max_error(dem, back, void) <= 2
+    assert odetlap.info(data)["nodata"] == -32768
+
+    dem = terrain().astype(np.float32)
+    dem[10:30, 100:140] = np.nan
+    back = odetlap.decompress(odetlap.compress(dem, max_error=0.5))
+    void = np.isnan(dem)
+    assert np.array_equal(np.isnan(back), void)
+    assert max_error(dem, back, void) <= 0.5
+
+
+def test_a_float_nodata_value_comes_back_and_mixing_it_with_nan_is_refused():
+    dem = terrain().astype(np.float32)
+    dem[0:5, 0:5] = -9999.0
+    back = odetlap.decompress(odetlap.compress(dem, max_error=1, nodata=-9999))
+    assert np.array_equal(back == -9999.0, dem == -9999.0)
+    dem[100, 100] = np.nan
+    with pytest.raises(ValueError, match="NaN cells and cells of nodata"):
+        odetlap.compress(dem, max_error=1, nodata=-9999)
+
+
+def test_targets_and_methods():
+    dem = terrain().astype(np.int16)
+    default = odetlap.compress(dem)
+    lo, hi = int(dem.min()), int(dem.max())
+    assert max_error(dem, odetlap.decompress(default), np.zeros(dem.shape, bool)) <= 0.01 * (hi - lo)
+    budget = odetlap.compress(dem, bytes=3000)
+    assert len(budget) <= 3000
+    rms = odetlap.compress(dem, max_rms=3.0)
+    back = odetlap.decompress(rms).astype(float)
+    assert np.sqrt(np.mean((back - dem) ** 2)) <= 3.0
+    for method, name in [("fitted", "fitted"), ("lattice", "lattice")]:
+        data = odetlap.compress(dem, max_error=2, method=method)
+        assert odetlap.info(data)["method"] == name
+        assert max_error(dem, odetlap.decompress(data), np.zeros(dem.shape, bool)) <= 2
+    paper = odetlap.compress(dem, method="paper")
+    assert odetlap.info(paper)["method"] == "paper"
+    assert odetlap.info(paper)["points"] == 1000
+
+
+def test_the_same_bytes_for_any_thread_count():
+    dem = terrain().astype(np.float32)
+    one = odetlap.compress(dem, max_error=0.7, threads=1)
+    assert one == odetlap.compress(dem, max_error=0.7, threads=2)
+    assert one == odetlap.compress(dem, max_error=0.7)
+
+
+def test_window_and_out():
+    dem = terrain(260, 300).astype(np.int16)
+    data = odetlap.compress(dem, max_error=1)
+    whole = odetlap.decompress(data)
+    part = odetlap.decompress(data, window=(17, 40, 100, 120))
+    assert np.array_equal(part, whole[17:117, 40:160])
+    out = np.empty_like(dem)
+    assert odetlap.decompress(data, out=out) is out
+    assert np.array_equal(out, whole)
+    with pytest.raises(ValueError):
+        odetlap.decompress(data, window=(250, 0, 20, 10))
+    with pytest.raises(TypeError):
+        odetlap.decompress(data, out=np.empty(dem.shape, np.float32))
+    with pytest.raises(ValueError):
+        odetlap.decompress(data, out=np.empty((3, 3), np.int16))
+
+
+def test_info_tells_shape_dtype_method_and_sections():
+    dem = terrain().astype(np.float32)
+    data = odetlap.compress(dem, max_error=0.5)
+    i = odetlap.info(data)
+    assert i["shape"] == dem.shape and i["dtype"] == "float32"
+    assert i["method"] == "lattice" and i["bytes"] == len(data)
+    assert sum(i["sections"].values()) < len(data)
+    assert i["lattice"] and all(step > 0 for _, _, step in i["lattice"])
+
+
+def test_bad_arguments_are_value_or_type_errors():
+    dem = terrain().astype(np.int16)
+    for kwargs in [
+        {"max_error": -1},
+        {"max_error": float("nan")},
+        {"bytes": 0},
+        {"max_rms": float("inf")},
+        {"method": "wavelet"},
+        {"method": "paper", "max_error": 2},
+        {"threads": 0},
+        {"nodata": 1e9},
+        {"max_rms": 2, "bytes": 900},
+    ]:
+        with pytest.raises(ValueError):
+            odetlap.compress(dem, **kwargs)
+    with pytest.raises(TypeError):
+        odetlap.compress(dem.astype(np.int8))
+    with pytest.raises(TypeError):
+        odetlap.compress(np.zeros((4, 5, 6), np.float32))
+    with pytest.raises(ValueError):
+        odetlap.compress(np.full((20, 20), np.nan))
+    with pytest.raises(ValueError):
+        odetlap.compress(np.array([[1.0, np.inf], [2.0, 3.0]] * 8))
+
+
+def test_damaged_data_is_a_decode_error():
+    data = bytearray(odetlap.compress(terrain().astype(np.int16), max_error=2))
+    assert issubclass(odetlap.DecodeError, ValueError)
+    for bad in [b"", b"not odetlap", bytes(data[: len(data) // 2])]:
+        with pytest.raises(odetlap.DecodeError):
+            odetlap.decompress(bad)
+        with pytest.raises(odetlap.DecodeError):
+            odetlap.info(bad)
+    data[len(data) // 2] ^= 0x20
+    with pytest.raises(odetlap.DecodeError):
+        odetlap.decompress(bytes(data))
+
+
+def test_the_gil_is_released_while_compressing():
+    # While a thread compresses, this one keeps running Python: it counts. Were the GIL
+    # held, the count would stop for the whole compression (a few tenths of a second).
+    import threading
+
+    dem = terrain(300, 300).astype(np.float32)
+    result = []
+    worker = threading.Thread(target=lambda: result.append(odetlap.compress(dem, max_error=0.5)))
+    count = 0
+    worker.start()
+    while worker.is_alive():
+        count += 1
+    worker.join()
+    assert result and odetlap.decompress(result[0]).shape == dem.shape
+    assert count > 100_000, count

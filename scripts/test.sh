@@ -1,0 +1,34 @@
+#!/usr/bin/env bash
+# The tests, Rust and Python, in one command:
+#   1. `cargo test --workspace --locked` (the library, the raster crate, the CLI);
+#   2. the Python package built into a virtual environment (`target/py-test-venv`, or
+#      $ODETLAP_VENV) with what its tests need from PyPI (tests/requirements.txt; pip
+#      fetches maturin to build it), then its tests under pytest.
+# The extension is built with the dev profile into the workspace's target folder, so it
+# reuses what step 1 compiled (`pip install ./crates/odetlap-py` builds the release one).
+# Tests that need the shared DEM corpus read ODETLAP_DATA and are skipped without it.
+# Arguments go to `cargo test` (e.g. `bash scripts/test.sh -p odetlap`); ODETLAP_SKIP_PY=1
+# runs the Rust tests only.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+echo "== cargo test --workspace"
+cargo test --workspace --locked "$@"
+
+if [ -n "${ODETLAP_SKIP_PY:-}" ]; then
+  echo "== Python tests skipped (ODETLAP_SKIP_PY)"
+  exit 0
+fi
+echo "== Python package (crates/odetlap-py)"
+python=${PYTHON:-python3}
+venv=${ODETLAP_VENV:-target/py-test-venv}
+if [ ! -x "$venv/bin/python" ]; then
+  "$python" -m venv "$venv"
+fi
+"$venv/bin/python" -m pip install -q --upgrade pip
+"$venv/bin/python" -m pip install -q -r crates/odetlap-py/tests/requirements.txt
+export CARGO_TARGET_DIR="$PWD/target"
+MATURIN_PEP517_ARGS="--profile dev --locked" \
+  "$venv/bin/python" -m pip install -q --force-reinstall --no-deps ./crates/odetlap-py
+echo "== pytest"
+"$venv/bin/python" -m pytest crates/odetlap-py/tests -ra
