@@ -34,10 +34,14 @@ esac
 flags="$flags --cfg fuzzing -Cdebug-assertions"
 
 echo "building the fuzz targets ($triple)"
-# Without debug info (fuzz/Cargo.toml keeps it for `cargo fuzz`): a faster build, and a
-# crash here is replayed from its input under `cargo fuzz run`.
+# Without debug info (fuzz/Cargo.toml keeps it for `cargo fuzz`) and with the
+# dependencies at opt-level 1 (odetlap's own crates at 3): a faster build for CI; a crash
+# here is replayed from its input under `cargo fuzz run`.
 RUSTFLAGS="$flags" CARGO_PROFILE_RELEASE_DEBUG=false cargo build --release --locked \
-  --target "$triple" --bins --target-dir target/smoke
+  --target "$triple" --bins --target-dir target/smoke \
+  --config 'profile.release.package."*".opt-level=1' \
+  --config 'profile.release.package.odetlap.opt-level=3' \
+  --config 'profile.release.package.odetlap-raster.opt-level=3'
 bin=target/smoke/$triple/release
 
 # Seed corpora, copied so libFuzzer never writes into the repository.

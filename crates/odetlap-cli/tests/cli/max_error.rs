@@ -64,11 +64,20 @@ fn fitted_bounds_hold(input: &Path, bounds: &[f64], lattice: &str) {
 
 const BOUNDS: [f64; 5] = [1.0, 2.0, 5.0, 10.0, 20.0];
 
+/// The tiles' bounds: the tightest, a middle and the loosest of [`BOUNDS`] (each
+/// fitted-method file takes about 9 s here; the lattice method's own test and the LIDAR
+/// DEM's below take every bound).
+const TILE_BOUNDS: [f64; 3] = [1.0, 5.0, 20.0];
+
 fn tile(name: &str) {
     let Some(data) = data_dir(&format!("max_error_{name}")) else {
         return;
     };
-    fitted_bounds_hold(&data.join(format!("tiles400/{name}.tif")), &BOUNDS, "8");
+    fitted_bounds_hold(
+        &data.join(format!("tiles400/{name}.tif")),
+        &TILE_BOUNDS,
+        "8",
+    );
 }
 
 #[test]
