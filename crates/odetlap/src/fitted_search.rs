@@ -41,7 +41,7 @@ pub(crate) fn compress_fitted(
     let mut solver = Solver::new(grid.rows(), grid.cols(), config.r)?;
     let mut history = Vec::new();
     let st = meta.sample_type;
-    let largest = grid.range().map_or(0.0, |(lo, hi)| lo.abs().max(hi.abs()));
+    let largest = crate::fit::largest_magnitude(grid);
     let mut base_for = |spacing: f64, history: &mut Vec<IterationStats>| -> Result<Base> {
         let mut p = *params;
         if p.spacing.is_none() && (config.bytes.is_some() || config.max_error.is_some()) {

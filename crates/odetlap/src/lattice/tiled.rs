@@ -307,9 +307,7 @@ impl Candidates for Tiled<'_> {
     }
 
     fn largest(&self) -> f64 {
-        self.grid
-            .range()
-            .map_or(0.0, |(lo, hi)| lo.abs().max(hi.abs()))
+        crate::fit::largest_magnitude(self.grid)
     }
 
     fn shape(&self) -> (usize, usize) {
