@@ -34,14 +34,19 @@ esac
 flags="$flags --cfg fuzzing -Cdebug-assertions"
 
 echo "building the fuzz targets ($triple)"
-# Without debug info (fuzz/Cargo.toml keeps it for `cargo fuzz`) and with the
-# dependencies at opt-level 1 (odetlap's own crates at 3): a faster build for CI; a crash
-# here is replayed from its input under `cargo fuzz run`.
+# Without debug info (fuzz/Cargo.toml keeps it for `cargo fuzz`), at opt-level 1 but for
+# odetlap's own crates (3), and faer's kernels for scalar types odetlap never uses at 0: a
+# faster build for CI; a crash here is replayed from its input under `cargo fuzz run`.
+no_opt=""
+for p in nano-gemm-f32 nano-gemm-c32 nano-gemm-c64 gemm-f32 gemm-c32 gemm-c64; do
+  no_opt="$no_opt --config profile.release.package.$p.opt-level=0"
+done
+# shellcheck disable=SC2086
 RUSTFLAGS="$flags" CARGO_PROFILE_RELEASE_DEBUG=false cargo build --release --locked \
   --target "$triple" --bins --target-dir target/smoke \
-  --config 'profile.release.package."*".opt-level=1' \
-  --config 'profile.release.package.odetlap.opt-level=3' \
-  --config 'profile.release.package.odetlap-raster.opt-level=3'
+  --config profile.release.opt-level=1 \
+  --config profile.release.package.odetlap.opt-level=3 \
+  --config profile.release.package.odetlap-raster.opt-level=3 $no_opt
 bin=target/smoke/$triple/release
 
 # Seed corpora, copied so libFuzzer never writes into the repository.

@@ -3,7 +3,6 @@
 //! (`assets/`), so nothing depends on fonts installed on the machine.
 
 use anyhow::{anyhow, Result};
-use image::ImageEncoder;
 use odetlap::Grid;
 use plotters::prelude::*;
 use plotters::style::FontStyle;
@@ -32,9 +31,16 @@ fn plot_err<E: std::fmt::Display>(e: E) -> anyhow::Error {
 /// Encodes an RGB buffer as PNG.
 pub fn encode_png(rgb: &[u8], width: u32, height: u32) -> Result<Vec<u8>> {
     let mut out = Vec::new();
-    image::codecs::png::PngEncoder::new(&mut out)
-        .write_image(rgb, width, height, image::ExtendedColorType::Rgb8)
+    let mut encoder = png::Encoder::new(&mut out, width, height);
+    encoder.set_color(png::ColorType::Rgb);
+    encoder.set_depth(png::BitDepth::Eight);
+    let mut writer = encoder
+        .write_header()
         .map_err(|e| anyhow!("encoding PNG: {e}"))?;
+    writer
+        .write_image_data(rgb)
+        .map_err(|e| anyhow!("encoding PNG: {e}"))?;
+    writer.finish().map_err(|e| anyhow!("encoding PNG: {e}"))?;
     Ok(out)
 }
 
@@ -489,10 +495,36 @@ where
 mod tests {
     use super::*;
 
-    fn decode(png: &[u8]) -> image::RgbImage {
-        image::load_from_memory_with_format(png, image::ImageFormat::Png)
-            .unwrap()
-            .to_rgb8()
+    /// A decoded 8-bit RGB picture.
+    struct Rgb {
+        width: u32,
+        height: u32,
+        data: Vec<u8>,
+    }
+
+    impl Rgb {
+        fn pixel(&self, x: u32, y: u32) -> [u8; 3] {
+            let i = 3 * (y as usize * self.width as usize + x as usize);
+            [self.data[i], self.data[i + 1], self.data[i + 2]]
+        }
+
+        fn pixels(&self) -> impl Iterator<Item = [u8; 3]> + '_ {
+            self.data.chunks_exact(3).map(|p| [p[0], p[1], p[2]])
+        }
+    }
+
+    fn decode(bytes: &[u8]) -> Rgb {
+        let reader = png::Decoder::new(std::io::Cursor::new(bytes));
+        let mut reader = reader.read_info().unwrap();
+        let mut data = vec![0; reader.output_buffer_size().unwrap()];
+        let info = reader.next_frame(&mut data).unwrap();
+        assert_eq!(info.color_type, png::ColorType::Rgb);
+        data.truncate(info.buffer_size());
+        Rgb {
+            width: info.width,
+            height: info.height,
+            data,
+        }
     }
 
     #[test]
@@ -500,16 +532,16 @@ mod tests {
         let shade = Grid::from_fn(400, 400, |_, _| 0.5);
         let png = hillshade_png(&shade, "test", &[(200, 100)]).unwrap();
         let img = decode(&png);
-        assert!(img.width() >= 400 + 2 * PAD && img.height() == 400 + TITLE_H + PAD);
+        assert!(img.width >= 400 + 2 * PAD && img.height == 400 + TITLE_H + PAD);
         // Mid grey away from the point, red at it.
-        let g = img.get_pixel(PAD + 300, TITLE_H + 300).0;
+        let g = img.pixel(PAD + 300, TITLE_H + 300);
         assert_eq!(g, grey(0.5));
-        let p = img.get_pixel(PAD + 100, TITLE_H + 200).0;
+        let p = img.pixel(PAD + 100, TITLE_H + 200);
         assert!(p[0] > 200 && p[1] < 60, "{p:?}");
         // The title drew dark pixels in the band above the map.
-        let dark = (0..img.width())
+        let dark = (0..img.width)
             .flat_map(|x| (0..TITLE_H).map(move |y| (x, y)))
-            .filter(|&(x, y)| img.get_pixel(x, y).0[0] < 100)
+            .filter(|&(x, y)| img.pixel(x, y)[0] < 100)
             .count();
         assert!(dark > 20, "no title text drawn");
     }
@@ -521,8 +553,8 @@ mod tests {
         let img = decode(&error_png(&a, &b, "err", "m").unwrap());
         let f = MapScale::for_grid(10, 10).f as u32;
         assert_eq!(f, 40);
-        let left = img.get_pixel(PAD + f, TITLE_H + f).0;
-        let right = img.get_pixel(PAD + 8 * f, TITLE_H + f).0;
+        let left = img.pixel(PAD + f, TITLE_H + f);
+        let right = img.pixel(PAD + 8 * f, TITLE_H + f);
         assert_eq!(left, diverging(-1.0));
         assert_eq!(right, diverging(1.0));
     }
@@ -549,7 +581,7 @@ mod tests {
         let img = decode(&chart_png("t", &[panel]).unwrap());
         let blue = img
             .pixels()
-            .filter(|p| p.0 == [PALETTE[0].0, PALETTE[0].1, PALETTE[0].2])
+            .filter(|p| *p == [PALETTE[0].0, PALETTE[0].1, PALETTE[0].2])
             .count();
         assert!(blue > 100, "{blue} line pixels");
     }

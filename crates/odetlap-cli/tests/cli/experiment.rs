@@ -17,14 +17,11 @@ fn csv_rows(path: &std::path::Path) -> Vec<Vec<String>> {
 /// The file is a PNG chart with lines in more than one colour.
 #[track_caller]
 fn assert_png(path: &std::path::Path) {
-    let img = image::open(path).expect("a PNG").to_rgb8();
-    assert!(img.width() >= 500 && img.height() >= 400);
-    let coloured = img
-        .pixels()
-        .filter(|p| {
-            let [r, g, b] = p.0;
-            r.max(g).max(b) - r.min(g).min(b) > 60
-        })
+    let (width, height, pixels) = read_png(path);
+    assert!(width >= 500 && height >= 400);
+    let coloured = pixels
+        .iter()
+        .filter(|&&[r, g, b]| r.max(g).max(b) - r.min(g).min(b) > 60)
         .count();
     assert!(coloured > 200, "{coloured} coloured pixels: no lines drawn");
 }

@@ -92,7 +92,8 @@ fn contours_in_map_coordinates_on_an_extent_and_on_a_template() {
         png
     ]);
     assert!(text.contains("0 points, 2 lines"), "{text}");
-    assert!(image::open(&png).is_ok());
+    let (width, height, _) = read_png(&png);
+    assert!(width > 0 && height > 0);
     let r = read_raster(&out);
     assert_eq!((r.grid.rows(), r.grid.cols()), (40, 50));
     let gt = GeoTransform::from_meta(&r.meta).unwrap();

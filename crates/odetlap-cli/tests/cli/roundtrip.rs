@@ -276,9 +276,9 @@ fn eval_reports_slope_error_and_draws_pictures() {
         ]
     );
     for n in &names {
-        let img = image::open(pics.join(n)).unwrap();
+        let (width, height, _) = read_png(&pics.join(n));
         // 50x60 cells drawn 6 pixels a cell, plus title band and margins.
-        assert!(img.width() >= 360 && img.height() >= 300, "{n}");
+        assert!(width >= 360 && height >= 300, "{n}");
     }
     // Pictures are not overwritten without --force.
     fails(

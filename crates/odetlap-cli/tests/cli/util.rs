@@ -142,3 +142,15 @@ pub fn data_dir(test: &str) -> Option<PathBuf> {
         }
     }
 }
+
+/// A PNG file's size and 8-bit RGB pixels (the pictures odetlap draws are RGB).
+pub fn read_png(path: &Path) -> (u32, u32, Vec<[u8; 3]>) {
+    let file = std::io::BufReader::new(std::fs::File::open(path).unwrap());
+    let mut reader = png::Decoder::new(file).read_info().expect("a PNG");
+    let mut data = vec![0; reader.output_buffer_size().unwrap()];
+    let info = reader.next_frame(&mut data).expect("a PNG");
+    assert_eq!(info.color_type, png::ColorType::Rgb, "{}", path.display());
+    data.truncate(info.buffer_size());
+    let pixels = data.chunks_exact(3).map(|p| [p[0], p[1], p[2]]).collect();
+    (info.width, info.height, pixels)
+}
