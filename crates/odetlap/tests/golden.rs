@@ -296,28 +296,32 @@ fn version_5_lattice_file_with_block_flags_decodes_as_written() {
     assert_eq!(bytes[at + 16], 3);
 }
 
+/// A 70 x 75 int16 grid as one lattice every 9 cells (value step 4) under a detail layer
+/// (base step 6), every valid cell within 3.
+fn detail_file() -> Vec<u8> {
+    let config = CompressConfig::default()
+        .with_method(Method::Lattice(
+            LatticeParams::default()
+                .with_spacing(9)
+                .unwrap()
+                .with_value_step(4.0)
+                .unwrap()
+                .with_detail_step(6.0)
+                .unwrap(),
+        ))
+        .unwrap()
+        .with_max_error(3.0)
+        .unwrap();
+    compress_with(&grid(70, 75), &i16_meta(), &config, &mut |_| {})
+        .unwrap()
+        .bytes
+}
+
 #[test]
 fn version_5_file_with_a_detail_layer_decodes_as_written() {
     // One tile of payload kind 3: a lattice every 9 cells, a detail layer (CDF 9/7, 3
     // levels on 70 x 75) and a correction layer within 3, all in the tile's payload.
-    check("v5-detail", || {
-        let config = CompressConfig::default()
-            .with_method(Method::Lattice(
-                LatticeParams::default()
-                    .with_spacing(9)
-                    .unwrap()
-                    .with_value_step(4.0)
-                    .unwrap()
-                    .with_detail_step(6.0)
-                    .unwrap(),
-            ))
-            .unwrap()
-            .with_max_error(3.0)
-            .unwrap();
-        compress_with(&grid(70, 75), &i16_meta(), &config, &mut |_| {})
-            .unwrap()
-            .bytes
-    });
+    check("v5-detail", detail_file);
     let bytes = std::fs::read(dir().join("v5-detail.odtl")).unwrap();
     let info = inspect(&bytes).unwrap();
     assert_eq!(info.header.version, 5);
@@ -325,6 +329,21 @@ fn version_5_file_with_a_detail_layer_decodes_as_written() {
     // The directory: one tile (layout 0, count 1) of payload kind 3.
     let at = bytes.windows(4).position(|w| w == b"TDIR").unwrap();
     assert_eq!(&bytes[at + 8..at + 11], &[0, 1, 3]);
+}
+
+#[test]
+fn version_6_file_with_a_mixed_detail_layer_decodes_as_written() {
+    // One tile of payload kind 4: the v5-detail recipe, its detail layer coded by the
+    // mixed coder, in the compact container.
+    check("v6-detail-mixed", detail_file);
+    let bytes = std::fs::read(dir().join("v6-detail-mixed.odtl")).unwrap();
+    let info = inspect(&bytes).unwrap();
+    assert_eq!(info.header.version, 6);
+    assert!(!info.sections.iter().any(|s| s.0 == "CORR"));
+    // The directory (its length as LEB128 after the tag): one tile (layout 0, count 1)
+    // of payload kind 4.
+    let at = bytes.windows(4).position(|w| w == b"TDIR").unwrap() + 5;
+    assert_eq!(&bytes[at..at + 3], &[0, 1, 4]);
 }
 
 #[test]

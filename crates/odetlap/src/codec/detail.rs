@@ -15,9 +15,20 @@
 //! with a context from its band (orientation, level) and the magnitudes of its coded
 //! neighbours (west, north, north-west, north-east) and its parent (the coefficient at
 //! half its position in the same orientation one level up).
+//!
+//! Two coders of the stream exist; the tile's payload kind says which
+//! ([`Coder`]). The first (payload kind 3) is the one above. The second (kind 4) codes
+//! the `LL` band the same way and each detail coefficient with three context models
+//! mixed in the logistic domain ([`Mixer`]), chosen by (a) the magnitudes of its
+//! neighbours within two cells in the band (14 classes), (b) its parent and the parent's
+//! four neighbours (8 classes) with the magnitude of the co-located coefficients of the
+//! level's bands coded before it (0, 1, 2 or more), and (c) the first coder's context;
+//! each by its band class too. Its sign is coded apart, with a context of the signs of
+//! its west and north neighbours and its band's orientation.
 
 use super::bytes::{Reader, Writer};
-use super::entropy::{Decoder, Encoder, IntModel};
+use super::entropy::{bucket, BitModel, Decoder, Encoder, IntModel};
+use super::mixing::{decode_int_with_sign, encode_int_with_sign, Mixer};
 use crate::error::{Error, Result};
 use crate::wavelet::{self, HIGH, LOW, MAX_LEVELS};
 
@@ -26,6 +37,12 @@ use crate::wavelet::{self, HIGH, LOW, MAX_LEVELS};
 /// `N44W072.hgt` at 148 KB: RMS 2.185 with 0.5, 2.049 with 0.4, 2.074 with 0.35 and
 /// 2.077 with 0.3 (offset 0).
 const TAU: f64 = 0.4;
+/// The same at level 1 (the finest bands), for the mixed coder: on the six 400x400 tiles
+/// (a lattice every 27 cells under the layer, bytes of the layer and the lattice) the
+/// geometric mean of the RMS at 20,000 bytes 1.346 against 1.359 with 0.4 everywhere,
+/// at 1,500 to 5,000 bytes within 0.2% (0.3 at levels 1 and 2: 0.4% lower at 1,500,
+/// 1% higher at 20,000; 0.35 or 0.45 everywhere: higher at every budget).
+const TAU_FINEST: f64 = 0.3;
 /// Reconstruction offset written, in 64ths of a step: 0, the bin's lower end plus τ (with τ 0.4, offsets of 2, 4 and 8 gave RMS 2.058, 2.073 and 2.111).
 const THETA_64THS: u8 = 0;
 
@@ -65,6 +82,8 @@ struct Band {
     level: usize,
     ll: bool,
     hh: bool,
+    /// 0 `HL`, 1 `LH`, 2 `HH` (0 for `LL`).
+    orient: usize,
     r0: usize,
     c0: usize,
     h: usize,
@@ -81,6 +100,7 @@ fn bands(rows: usize, cols: usize, levels: usize) -> Vec<Band> {
         level: l,
         ll: true,
         hh: false,
+        orient: 0,
         r0: 0,
         c0: 0,
         h: rs[l],
@@ -99,6 +119,7 @@ fn bands(rows: usize, cols: usize, levels: usize) -> Vec<Band> {
                 level: l,
                 ll: false,
                 hh: orient == 2,
+                orient,
                 r0,
                 c0,
                 h,
@@ -141,7 +162,6 @@ fn walk(
 ) -> Result<()> {
     let all = bands(rows, cols, levels);
     let mut m = Models::new();
-    let at = |q: &[i64], r: usize, c: usize| q[r * cols + c];
     for (bi, b) in all.iter().enumerate() {
         // The parent band: same orientation, one level up (none at the top).
         let parent = (!b.ll && b.level < levels).then(|| all[bi - 3]);
@@ -183,26 +203,41 @@ fn walk(
             continue;
         }
         // The `LL` band: each value against the median predictor.
-        for i in 0..b.h {
-            for j in 0..b.w {
-                let (r, c) = (b.r0 + i, b.c0 + j);
-                let w = (j > 0).then(|| at(q, r, c - 1));
-                let n = (i > 0).then(|| at(q, r - 1, c));
-                let nw = (i > 0 && j > 0).then(|| at(q, r - 1, c - 1));
-                let ne = (i > 0 && j + 1 < b.w).then(|| at(q, r - 1, c + 1));
-                let (pw, pn, pnw) = (
-                    w.or(n).unwrap_or(0),
-                    n.or(w).unwrap_or(0),
-                    nw.or(n).or(w).unwrap_or(0),
-                );
-                let pred = median(pw, pn, pw + pn - pnw);
-                let g = pw.abs_diff(pnw) + pn.abs_diff(pnw) + ne.map_or(0, |e| pn.abs_diff(e));
-                let v = code(&mut m.ll[class(g)], pred, q[r * cols + c])?;
-                if v.unsigned_abs() > MAX_MAGNITUDE {
-                    return Err(Error::corrupt(format!("detail layer: coefficient {v}")));
-                }
-                q[r * cols + c] = v;
+        ll_band(q, cols, b, &mut m.ll, &mut code)?;
+    }
+    Ok(())
+}
+
+/// Walks the `LL` band `b` of `q`: each value coded by `code(model, prediction, held)`
+/// against the median predictor of its west and north neighbours and their planar
+/// combination, with the model of the class of its local gradient (one of `models`).
+fn ll_band(
+    q: &mut [i64],
+    cols: usize,
+    b: &Band,
+    models: &mut [IntModel],
+    mut code: impl FnMut(&mut IntModel, i64, i64) -> Result<i64>,
+) -> Result<()> {
+    let at = |q: &[i64], r: usize, c: usize| q[r * cols + c];
+    for i in 0..b.h {
+        for j in 0..b.w {
+            let (r, c) = (b.r0 + i, b.c0 + j);
+            let w = (j > 0).then(|| at(q, r, c - 1));
+            let n = (i > 0).then(|| at(q, r - 1, c));
+            let nw = (i > 0 && j > 0).then(|| at(q, r - 1, c - 1));
+            let ne = (i > 0 && j + 1 < b.w).then(|| at(q, r - 1, c + 1));
+            let (pw, pn, pnw) = (
+                w.or(n).unwrap_or(0),
+                n.or(w).unwrap_or(0),
+                nw.or(n).or(w).unwrap_or(0),
+            );
+            let pred = median(pw, pn, pw + pn - pnw);
+            let g = pw.abs_diff(pnw) + pn.abs_diff(pnw) + ne.map_or(0, |e| pn.abs_diff(e));
+            let v = code(&mut models[class(g)], pred, q[r * cols + c])?;
+            if v.unsigned_abs() > MAX_MAGNITUDE {
+                return Err(Error::corrupt(format!("detail layer: coefficient {v}")));
             }
+            q[r * cols + c] = v;
         }
     }
     Ok(())
@@ -210,6 +245,141 @@ fn walk(
 
 fn median(a: i64, b: i64, c: i64) -> i64 {
     a.max(b).min(a.min(b).max(c))
+}
+
+/// How a detail layer's stream is coded: chosen by the tile's payload kind.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Coder {
+    /// Payload kind 3: one model per context ([`walk`]).
+    Single,
+    /// Payload kind 4: three mixed models, signs apart ([`walk_mixed`]).
+    Mixed,
+}
+
+/// Upper ends of the classes of the mixed coder's neighbourhood sum (a).
+const LOCAL_UPPER: [u64; 13] = [0, 1, 2, 3, 4, 6, 8, 11, 15, 20, 28, 40, 60];
+const LOCAL: usize = LOCAL_UPPER.len() + 1;
+/// Upper ends of the classes of its parent sum (b).
+const TREE_UPPER: [u64; 7] = [0, 1, 2, 4, 7, 12, 20];
+const TREE: usize = TREE_UPPER.len() + 1;
+/// Sign contexts: orientation x west's sign x north's sign (each −, 0 or +).
+const SIGNS: usize = 27;
+
+/// The mixed coder's models.
+struct MixedModels {
+    ll: Vec<IntModel>,
+    local: Vec<IntModel>,
+    tree: Vec<IntModel>,
+    near: Vec<IntModel>,
+    signs: Vec<BitModel>,
+    mixer: Mixer<3>,
+}
+
+impl MixedModels {
+    fn new() -> Self {
+        Self {
+            ll: vec![IntModel::default(); CLASSES],
+            local: vec![IntModel::default(); LOCAL * BAND_CLASSES],
+            tree: vec![IntModel::default(); TREE * 3 * BAND_CLASSES],
+            near: vec![IntModel::default(); CLASSES * BAND_CLASSES],
+            signs: vec![BitModel::default(); SIGNS],
+            mixer: Mixer::new(),
+        }
+    }
+}
+
+/// What [`walk_mixed`] asks its coder to code: an `LL` value against its prediction with
+/// one model, or a detail coefficient with three mixed models and a sign model.
+enum Site<'a> {
+    Ll(&'a mut IntModel, i64),
+    Detail([&'a mut IntModel; 3], &'a mut BitModel, &'a mut Mixer<3>),
+}
+
+/// [`walk`] for the mixed coder: `code(site, held)` codes (or decodes) each coefficient
+/// at its [`Site`] and returns it.
+fn walk_mixed(
+    q: &mut [i64],
+    rows: usize,
+    cols: usize,
+    levels: usize,
+    mut code: impl FnMut(Site<'_>, i64) -> Result<i64>,
+) -> Result<()> {
+    let all = bands(rows, cols, levels);
+    let mut m = MixedModels::new();
+    for (bi, b) in all.iter().enumerate() {
+        if b.ll {
+            ll_band(q, cols, b, &mut m.ll, |model, pred, held| {
+                code(Site::Ll(model, pred), held)
+            })?;
+            continue;
+        }
+        let parent = (b.level < levels).then(|| all[bi - 3]);
+        // The bands of this level coded before this one, co-located.
+        let siblings = &all[bi - b.orient..bi];
+        let bc = if b.hh { 3 } else { 0 } + (b.level - 1).min(2);
+        for i in 0..b.h {
+            for j in 0..b.w {
+                let k = (b.r0 + i) * cols + b.c0 + j;
+                let a = |k: usize| q[k].unsigned_abs();
+                let sign = |k: usize| (q[k].signum() + 1) as usize;
+                let (w, ww, sw) = match j {
+                    0 => (0, 0, 1),
+                    1 => (a(k - 1), 0, sign(k - 1)),
+                    _ => (a(k - 1), a(k - 2), sign(k - 1)),
+                };
+                let (n, nw, ne, nn, sn) = if i > 0 {
+                    let u = k - cols;
+                    (
+                        a(u),
+                        if j > 0 { a(u - 1) } else { 0 },
+                        if j + 1 < b.w { a(u + 1) } else { 0 },
+                        if i > 1 { a(u - cols) } else { 0 },
+                        sign(u),
+                    )
+                } else {
+                    (0, 0, 0, 0, 1)
+                };
+                let (p, around) = parent.map_or((0, 0), |pb| {
+                    let (pi, pj) = ((i / 2).min(pb.h - 1), (j / 2).min(pb.w - 1));
+                    let at = |r: usize, c: usize| a((pb.r0 + r) * cols + pb.c0 + c);
+                    let mut s = 0;
+                    if pi > 0 {
+                        s += at(pi - 1, pj);
+                    }
+                    if pi + 1 < pb.h {
+                        s += at(pi + 1, pj);
+                    }
+                    if pj > 0 {
+                        s += at(pi, pj - 1);
+                    }
+                    if pj + 1 < pb.w {
+                        s += at(pi, pj + 1);
+                    }
+                    (at(pi, pj), s)
+                });
+                let sib: u64 = siblings
+                    .iter()
+                    .filter(|sb| i < sb.h && j < sb.w)
+                    .map(|sb| a((sb.r0 + i) * cols + sb.c0 + j))
+                    .sum();
+                let local = bc * LOCAL + bucket(2 * (w + n) + nw + ne + ww + nn, &LOCAL_UPPER);
+                let tree =
+                    (bc * 3 + sib.min(2) as usize) * TREE + bucket(2 * p + around, &TREE_UPPER);
+                let near = bc * CLASSES + class(2 * (w + n) + nw + ne + 2 * p);
+                let site = Site::Detail(
+                    [&mut m.local[local], &mut m.tree[tree], &mut m.near[near]],
+                    &mut m.signs[b.orient * 9 + sw * 3 + sn],
+                    &mut m.mixer,
+                );
+                let v = code(site, q[k])?;
+                if v.unsigned_abs() > MAX_MAGNITUDE {
+                    return Err(Error::corrupt(format!("detail layer: coefficient {v}")));
+                }
+                q[k] = v;
+            }
+        }
+    }
+    Ok(())
 }
 
 /// The grid that quantised coefficients `q` (Mallat layout) rebuild.
@@ -259,13 +429,18 @@ impl Transform {
         }
     }
 
-    /// The detail layer at base step `delta`: its payload and its quantised coefficients
-    /// (for [`Self::rebuild`]).
+    /// The detail layer at base step `delta`, coded by the mixed coder (what this release
+    /// writes): its payload and its quantised coefficients (for [`Self::rebuild`]).
     ///
     /// # Errors
     /// [`Error::InvalidConfig`] for a step that is not finite and positive or a
     /// coefficient too large to code at it.
     pub(crate) fn encode(&self, delta: f64) -> Result<(Vec<u8>, Vec<i64>)> {
+        self.encode_with(delta, Coder::Mixed)
+    }
+
+    /// [`Self::encode`] with either coder.
+    pub(crate) fn encode_with(&self, delta: f64, coder: Coder) -> Result<(Vec<u8>, Vec<i64>)> {
         if !(delta.is_finite() && delta > 0.0) {
             return Err(Error::config(format!("detail step {delta}")));
         }
@@ -273,11 +448,16 @@ impl Transform {
         let mut q = vec![0i64; rows * cols];
         for b in bands(rows, cols, levels) {
             let step = delta / b.norm;
+            let tau = match (b.ll, coder, b.level) {
+                (true, _, _) => 0.5,
+                (false, Coder::Mixed, 1) => TAU_FINEST,
+                _ => TAU,
+            };
             for i in 0..b.h {
                 for j in 0..b.w {
                     let k = (b.r0 + i) * cols + b.c0 + j;
                     // Not negative: its floor is its whole part (no library call).
-                    let a = x[k].abs() / step + if b.ll { 0.5 } else { TAU };
+                    let a = x[k].abs() / step + tau;
                     if a.is_nan() || a >= MAX_MAGNITUDE as f64 {
                         return Err(Error::config(format!(
                             "detail step {delta} is too fine for a coefficient of {}",
@@ -291,10 +471,21 @@ impl Transform {
         let mut enc = Encoder::default();
         // The walk's contexts read only coefficients already walked, which the encoder
         // knows: it walks `q` itself, each coefficient left as it is.
-        walk(&mut q, rows, cols, levels, |model, pred, x| {
-            enc.int(model, x - pred);
-            Ok(x)
-        })?;
+        match coder {
+            Coder::Single => walk(&mut q, rows, cols, levels, |model, pred, x| {
+                enc.int(model, x - pred);
+                Ok(x)
+            })?,
+            Coder::Mixed => walk_mixed(&mut q, rows, cols, levels, |site, x| {
+                match site {
+                    Site::Ll(model, pred) => enc.int(model, x - pred),
+                    Site::Detail(mut models, sign, mixer) => {
+                        encode_int_with_sign(&mut enc, mixer, &mut models, Some(sign), x);
+                    }
+                }
+                Ok(x)
+            })?,
+        }
         let mut w = Writer::default();
         w.f64(delta);
         w.u8(levels as u8);
@@ -309,8 +500,8 @@ impl Transform {
     }
 }
 
-/// The detail layer of `residual` (`rows` x `cols`, finite) at base step `delta`: its
-/// payload and the grid it decodes to.
+/// The detail layer of `residual` (`rows` x `cols`, finite) at base step `delta` by
+/// `coder`: its payload and the grid it decodes to.
 ///
 /// # Errors
 /// [`Error::InvalidConfig`] for a step that is not finite and positive or a coefficient
@@ -321,18 +512,19 @@ pub(crate) fn encode(
     rows: usize,
     cols: usize,
     delta: f64,
+    coder: Coder,
 ) -> Result<(Vec<u8>, Vec<f64>)> {
     let t = Transform::new(residual, rows, cols);
-    let (bytes, q) = t.encode(delta)?;
+    let (bytes, q) = t.encode_with(delta, coder)?;
     let decoded = t.rebuild(&q, delta);
     Ok((bytes, decoded))
 }
 
-/// The grid a detail payload decodes to (`rows` x `cols`).
+/// The grid a detail payload coded by `coder` decodes to (`rows` x `cols`).
 ///
 /// # Errors
 /// [`Error::Corrupt`] for a payload that is not one.
-pub(crate) fn decode(payload: &[u8], rows: usize, cols: usize) -> Result<Vec<f64>> {
+pub(crate) fn decode(payload: &[u8], rows: usize, cols: usize, coder: Coder) -> Result<Vec<f64>> {
     let mut r = Reader::new(payload, "detail layer");
     let delta = r.f64()?;
     let levels = usize::from(r.u8()?);
@@ -349,9 +541,17 @@ pub(crate) fn decode(payload: &[u8], rows: usize, cols: usize) -> Result<Vec<f64
     }
     let mut dec = Decoder::new(r.take(r.remaining())?, "detail layer")?;
     let mut q = vec![0i64; rows * cols];
-    walk(&mut q, rows, cols, levels, |model, pred, _| {
-        Ok(pred.saturating_add(dec.int(model)?))
-    })?;
+    match coder {
+        Coder::Single => walk(&mut q, rows, cols, levels, |model, pred, _| {
+            Ok(pred.saturating_add(dec.int(model)?))
+        })?,
+        Coder::Mixed => walk_mixed(&mut q, rows, cols, levels, |site, _| match site {
+            Site::Ll(model, pred) => Ok(pred.saturating_add(dec.int(model)?)),
+            Site::Detail(mut models, sign, mixer) => {
+                decode_int_with_sign(&mut dec, mixer, &mut models, Some(sign))
+            }
+        })?,
+    }
     let x = rebuild(&q, rows, cols, levels, delta, theta);
     if x.iter().any(|v| !v.is_finite()) {
         return Err(Error::corrupt(format!(
@@ -373,6 +573,8 @@ mod tests {
             .collect()
     }
 
+    const CODERS: [Coder; 2] = [Coder::Single, Coder::Mixed];
+
     #[test]
     fn the_class_table_is_the_buckets() {
         for m in 0..200u64 {
@@ -386,28 +588,36 @@ mod tests {
 
     #[test]
     fn the_decoder_rebuilds_the_encoders_grid_bit_for_bit() {
-        for (rows, cols) in [(1, 1), (1, 9), (7, 5), (16, 16), (40, 33), (70, 129)] {
-            let x = residual(rows, cols);
-            for delta in [0.5, 3.0, 40.0] {
-                let (bytes, mine) = encode(&x, rows, cols, delta).unwrap();
-                let theirs = decode(&bytes, rows, cols).unwrap();
-                assert!(
-                    mine.iter()
-                        .zip(&theirs)
-                        .all(|(a, b)| a.to_bits() == b.to_bits()),
-                    "{rows}x{cols} at {delta}"
-                );
+        for coder in CODERS {
+            for (rows, cols) in [(1, 1), (1, 9), (7, 5), (16, 16), (40, 33), (70, 129)] {
+                let x = residual(rows, cols);
+                for delta in [0.5, 3.0, 40.0] {
+                    let (bytes, mine) = encode(&x, rows, cols, delta, coder).unwrap();
+                    let theirs = decode(&bytes, rows, cols, coder).unwrap();
+                    assert!(
+                        mine.iter()
+                            .zip(&theirs)
+                            .all(|(a, b)| a.to_bits() == b.to_bits()),
+                        "{coder:?} {rows}x{cols} at {delta}"
+                    );
+                }
             }
         }
     }
 
     #[test]
     fn finer_steps_cost_more_and_err_less() {
+        for coder in CODERS {
+            finer_steps_cost_more_and_err_less_with(coder);
+        }
+    }
+
+    fn finer_steps_cost_more_and_err_less_with(coder: Coder) {
         let (rows, cols) = (64, 80);
         let x = residual(rows, cols);
         let mut last: Option<(usize, f64)> = None;
         for delta in [16.0, 8.0, 4.0, 2.0, 1.0, 0.5] {
-            let (bytes, y) = encode(&x, rows, cols, delta).unwrap();
+            let (bytes, y) = encode(&x, rows, cols, delta, coder).unwrap();
             let rms = (x
                 .iter()
                 .zip(&y)
@@ -427,7 +637,7 @@ mod tests {
             last = Some((bytes.len(), rms));
         }
         // Nothing to code costs a few bytes.
-        let (bytes, y) = encode(&vec![0.0; rows * cols], rows, cols, 1.0).unwrap();
+        let (bytes, y) = encode(&vec![0.0; rows * cols], rows, cols, 1.0, coder).unwrap();
         assert!(
             bytes.len() < 24 && y.iter().all(|&v| v == 0.0),
             "{}",
@@ -437,32 +647,43 @@ mod tests {
 
     #[test]
     fn damaged_payloads_are_refused_or_decode_finite() {
+        for coder in CODERS {
+            damaged_payloads_with(coder);
+        }
+    }
+
+    fn damaged_payloads_with(coder: Coder) {
         let (rows, cols) = (33, 47);
-        let (bytes, _) = encode(&residual(rows, cols), rows, cols, 2.0).unwrap();
-        assert!(encode(&residual(rows, cols), rows, cols, 0.0).is_err());
-        assert!(encode(&residual(rows, cols), rows, cols, f64::NAN).is_err());
+        let (bytes, _) = encode(&residual(rows, cols), rows, cols, 2.0, coder).unwrap();
+        assert!(encode(&residual(rows, cols), rows, cols, 0.0, coder).is_err());
+        assert!(encode(&residual(rows, cols), rows, cols, f64::NAN, coder).is_err());
         // A header cut short (the stream's own damage is the container's CRC's to find).
         for cut in [0, 5, 9, 13] {
-            assert!(decode(&bytes[..cut], rows, cols).is_err(), "cut at {cut}");
+            assert!(
+                decode(&bytes[..cut], rows, cols, coder).is_err(),
+                "cut at {cut}"
+            );
         }
         let mut bad = bytes.clone();
         bad[8] = 9; // levels past the tile's
-        assert!(decode(&bad, rows, cols).is_err());
+        assert!(decode(&bad, rows, cols, coder).is_err());
         let mut bad = bytes.clone();
         bad[9] = 33; // reconstruction offset past half a step
-        assert!(decode(&bad, rows, cols).is_err());
+        assert!(decode(&bad, rows, cols, coder).is_err());
         let mut bad = bytes.clone();
         bad[..8].copy_from_slice(&f64::INFINITY.to_le_bytes());
-        assert!(decode(&bad, rows, cols).is_err());
+        assert!(decode(&bad, rows, cols, coder).is_err());
         // A step so large that its coefficients rebuild past the range of f64: refused,
         // where a step as large whose values stay finite decodes.
         let mut bad = bytes.clone();
         bad[..8].copy_from_slice(&f64::MAX.to_le_bytes());
-        let err = decode(&bad, rows, cols).map(|x| x.len()).unwrap_err();
+        let err = decode(&bad, rows, cols, coder)
+            .map(|x| x.len())
+            .unwrap_err();
         assert!(err.to_string().contains("past the range"), "{err}");
         let mut big = bytes.clone();
         big[..8].copy_from_slice(&1e290f64.to_le_bytes());
-        assert!(decode(&big, rows, cols)
+        assert!(decode(&big, rows, cols, coder)
             .unwrap()
             .iter()
             .all(|v| v.is_finite()));
@@ -470,9 +691,45 @@ mod tests {
         for i in 10..bytes.len() {
             let mut b = bytes.clone();
             b[i] ^= 0x5a;
-            if let Ok(g) = decode(&b, rows, cols) {
+            if let Ok(g) = decode(&b, rows, cols, coder) {
                 assert!(g.iter().all(|v| v.is_finite()));
             }
+        }
+    }
+
+    /// The mixed coder codes the same coefficients in fewer bytes than the single one: on
+    /// the six shared 400x400 tiles 5-7% fewer (`docs/algorithm.md`); on this fractal
+    /// terrain's residual, whose signs are less alike than real terrain's, 1-4%.
+    #[test]
+    fn the_mixed_coder_is_smaller_on_terrain() {
+        let (rows, cols) = (160, 144);
+        let g = crate::synthetic::fractal_terrain(rows, cols, 40.0, 5);
+        let smooth = crate::synthetic::fractal_terrain(rows, cols, 40.0, 2);
+        let x: Vec<f64> = (0..rows * cols)
+            .map(|i| g.values()[i] - smooth.values()[i])
+            .collect();
+        let t = Transform::new(&x, rows, cols);
+        for delta in [8.0, 2.0, 0.5] {
+            // The same coefficients (the level-1 dead zone aside: compare on one `q`).
+            let (single, q) = t.encode_with(delta, Coder::Single).unwrap();
+            let mut enc = Encoder::default();
+            let mut q2 = q.clone();
+            walk_mixed(&mut q2, rows, cols, t.levels, |site, v| {
+                match site {
+                    Site::Ll(model, pred) => enc.int(model, v - pred),
+                    Site::Detail(mut models, sign, mixer) => {
+                        encode_int_with_sign(&mut enc, mixer, &mut models, Some(sign), v);
+                    }
+                }
+                Ok(v)
+            })
+            .unwrap();
+            let mixed = enc.finish().len() + 10;
+            assert!(
+                (mixed as f64) < 0.995 * single.len() as f64,
+                "at {delta}: {mixed} against {}",
+                single.len()
+            );
         }
     }
 }

@@ -5,12 +5,15 @@
 //! Payload kinds: 0, nothing (a tile of voids only); 1, a block-centred lattice ([`lattice`](super::lattice)); 2, a lattice
 //! and the tile's own correction layer ([`corrections`](super::corrections)), so that a
 //! tile decodes from its bytes alone; 3, a lattice, its detail layer
-//! ([`detail`](super::detail)) and optionally its correction layer. A one-tile file of
+//! ([`detail`](super::detail)) and optionally its correction layer; 4, the same with the
+//! detail layer coded by the mixed coder ([`Coder::Mixed`]; what this release writes).
+//! A one-tile file of
 //! kind 1 may instead keep its layer in the file's `CORR` section (what this release
 //! writes for a grid in one piece without a detail layer).
 
 use super::bytes::{Reader, Writer};
 use super::corrections::{self, Model};
+use super::detail::Coder;
 use super::lattice::{self, LatticeValues};
 use super::Header;
 use crate::error::{Error, Result};
@@ -30,6 +33,8 @@ pub(crate) const PAYLOAD_CORRECTED: u8 = 2;
 /// Payload kind: a lattice, its detail layer and, when any bytes follow, its correction
 /// layer.
 pub(crate) const PAYLOAD_DETAILED: u8 = 3;
+/// Payload kind: as [`PAYLOAD_DETAILED`], the detail layer coded by the mixed coder.
+pub(crate) const PAYLOAD_DETAILED_MIXED: u8 = 4;
 
 /// One tile's payload as written: its kind and bytes.
 #[derive(Debug, Clone)]
@@ -41,7 +46,7 @@ pub(crate) struct TilePayload {
 }
 
 /// The payload of a tile `cols` wide holding `values`, when given its detail layer's
-/// payload and its correction layer (step, one multiple per cell of the tile, context
+/// payload (by the mixed coder) and its correction layer (step, one multiple per cell of the tile, context
 /// model); `void` is the tile's void mask.
 pub(crate) fn tile_payload(
     values: &LatticeValues,
@@ -61,7 +66,7 @@ pub(crate) fn tile_payload(
             w.bytes(&corrections::encode(step, k, cols, void, values, model));
         }
         return TilePayload {
-            kind: PAYLOAD_DETAILED,
+            kind: PAYLOAD_DETAILED_MIXED,
             bytes: w.buf,
             nodes: values.values.len(),
         };
@@ -102,8 +107,9 @@ pub(crate) fn void_payload() -> TilePayload {
 pub(crate) struct LatticeTile {
     pub rect: Rect,
     pub values: Option<LatticeValues>,
-    /// Its detail layer's payload ([`detail`](super::detail)), decoded on demand.
-    pub detail: Option<Vec<u8>>,
+    /// Its detail layer's payload ([`detail`](super::detail)) and how it is coded,
+    /// decoded on demand.
+    pub detail: Option<(Vec<u8>, Coder)>,
     pub corrections: Option<Vec<u8>>,
 }
 
@@ -199,7 +205,11 @@ pub(crate) fn decode(
             .ok()
             .filter(|&n| n <= data.remaining())
             .ok_or_else(|| Error::corrupt(format!("TDIR: tile {t} runs past TDAT")))?;
-        if (kind == PAYLOAD_CORRECTED || kind == PAYLOAD_DETAILED) && corr.is_some() {
+        if matches!(
+            kind,
+            PAYLOAD_CORRECTED | PAYLOAD_DETAILED | PAYLOAD_DETAILED_MIXED
+        ) && corr.is_some()
+        {
             return Err(Error::corrupt(
                 "a tile with its own correction layer and a CORR section",
             ));
@@ -237,7 +247,12 @@ pub(crate) fn read_tile(kind: u8, payload: &[u8], rect: Rect) -> Result<LatticeT
             });
         }
         PAYLOAD_LATTICE => (payload, None),
-        PAYLOAD_DETAILED => {
+        PAYLOAD_DETAILED | PAYLOAD_DETAILED_MIXED => {
+            let coder = if kind == PAYLOAD_DETAILED {
+                Coder::Single
+            } else {
+                Coder::Mixed
+            };
             let mut p = Reader::new(payload, "tile payload");
             let mut part = |what: &str| -> Result<&[u8]> {
                 let n = usize::try_from(p.varint()?)
@@ -254,7 +269,7 @@ pub(crate) fn read_tile(kind: u8, payload: &[u8], rect: Rect) -> Result<LatticeT
             return Ok(LatticeTile {
                 rect,
                 values: Some(lattice::decode_lattice(nodes, rect.rows(), rect.cols())?),
-                detail: Some(detail),
+                detail: Some((detail, coder)),
                 corrections: (!rest.is_empty()).then(|| rest.to_vec()),
             });
         }

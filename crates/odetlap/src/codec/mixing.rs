@@ -7,7 +7,7 @@
 //! kind of decision), and brought back (`squash`): the mix is as sharp as the sharpest
 //! context where it knows, without the dilution of one model per combination of contexts.
 
-use super::entropy::{code_nonzero, Decoder, Encoder, IntModel, Slot};
+use super::entropy::{code_nonzero, BitModel, Decoder, Encoder, IntModel, Slot};
 use crate::error::Result;
 
 /// `4096 / (1 + e^(−x))` at `x = (i − 16) / 2`, `i = 0..=32`, rounded.
@@ -117,6 +117,18 @@ pub(crate) fn encode_int<const N: usize>(
     models: &mut [&mut IntModel; N],
     v: i64,
 ) {
+    encode_int_with_sign(enc, mixer, models, None, v);
+}
+
+/// [`encode_int`], the sign coded with the model `sign` instead of the mix when one is
+/// given.
+pub(crate) fn encode_int_with_sign<const N: usize>(
+    enc: &mut Encoder,
+    mixer: &mut Mixer<N>,
+    models: &mut [&mut IntModel; N],
+    mut sign: Option<&mut BitModel>,
+    v: i64,
+) {
     // The zero flag first, outside the binarisation's closure (most
     // integers coded are zeros).
     let _ = mixer.bit(Slot::Zero, models, |p| {
@@ -128,14 +140,17 @@ pub(crate) fn encode_int<const N: usize>(
     }
     let _ = code_nonzero(Some(v), &mut |slot, b| {
         let b = b.expect("the encoder knows its bits");
-        if slot == Slot::Raw {
-            enc.bit_at(1 << 15, b);
-            return Ok(b);
+        match (slot, sign.as_deref_mut()) {
+            (Slot::Raw, _) => enc.bit_at(1 << 15, b),
+            (Slot::Sign, Some(model)) => enc.bit(model, b),
+            _ => {
+                return mixer.bit(slot, models, |p| {
+                    enc.bit_at(p, b);
+                    Ok(b)
+                })
+            }
         }
-        mixer.bit(slot, models, |p| {
-            enc.bit_at(p, b);
-            Ok(b)
-        })
+        Ok(b)
     });
 }
 
@@ -145,14 +160,23 @@ pub(crate) fn decode_int<const N: usize>(
     mixer: &mut Mixer<N>,
     models: &mut [&mut IntModel; N],
 ) -> Result<i64> {
+    decode_int_with_sign(dec, mixer, models, None)
+}
+
+/// Decodes an integer coded by [`encode_int_with_sign`] with the same models.
+pub(crate) fn decode_int_with_sign<const N: usize>(
+    dec: &mut Decoder,
+    mixer: &mut Mixer<N>,
+    models: &mut [&mut IntModel; N],
+    mut sign: Option<&mut BitModel>,
+) -> Result<i64> {
     if mixer.bit(Slot::Zero, models, |p| dec.bit_at(p))? {
         return Ok(0);
     }
-    code_nonzero(None, &mut |slot, _| {
-        if slot == Slot::Raw {
-            return dec.bit_at(1 << 15);
-        }
-        mixer.bit(slot, models, |p| dec.bit_at(p))
+    code_nonzero(None, &mut |slot, _| match (slot, sign.as_deref_mut()) {
+        (Slot::Raw, _) => dec.bit_at(1 << 15),
+        (Slot::Sign, Some(model)) => dec.bit(model),
+        _ => mixer.bit(slot, models, |p| dec.bit_at(p)),
     })
 }
 

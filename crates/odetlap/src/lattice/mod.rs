@@ -227,7 +227,7 @@ pub(crate) fn tile_values(
     let detail = || {
         tile.detail
             .as_ref()
-            .map(|d| crate::codec::detail::decode(d, rows, cols))
+            .map(|(d, coder)| crate::codec::detail::decode(d, rows, cols, *coder))
             .transpose()
     };
     // Split, the correction layer (the longest, and serial) starts at once on this

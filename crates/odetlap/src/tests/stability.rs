@@ -224,7 +224,8 @@ fn the_kinds_are_what_they_claim() {
     // The tile of voids holds no lattice; each other tile its own layer (no CORR).
     assert_eq!(tiled.lattice.len(), 8);
     assert!(!sections(&k[8].1).contains(&"CORR".to_string()));
-    // Payload kind 3 in every tile that is not all voids (the directory: layout 1, the
+    // Payload kind 4 (a detail layer by the mixed coder) in every tile that is not all
+    // voids (the directory: layout 1, the
     // tile size, the count, then kind and length per tile).
     let detail = &k[9].1;
     // Version 6: the tag, then its length as LEB128.
@@ -244,7 +245,7 @@ fn the_kinds_are_what_they_claim() {
         }
         i += 1;
     }
-    assert_eq!(kinds.iter().filter(|&&k| k == 3).count(), 8, "{kinds:?}");
+    assert_eq!(kinds.iter().filter(|&&k| k == 4).count(), 8, "{kinds:?}");
 }
 
 #[test]
