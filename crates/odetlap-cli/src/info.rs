@@ -46,6 +46,12 @@ pub fn run(opt: InfoOpt) -> Result<()> {
             "lattice": info.lattice.iter().map(|(sr, sc, step)| serde_json::json!({"spacing_rows": sr, "spacing_cols": sc, "value_step": step})).collect::<Vec<_>>(),
             "tiles": info.tiles.map(|(t, n)| serde_json::json!({"count": n, "size": t.size(), "margin": t.margin()})),
             "ratio": (cells * 2) as f64 / info.total_bytes as f64,
+            "summary": info.summary.map(|m| serde_json::json!({
+                "max_error_asked": m.max_error_asked,
+                "max_rms_asked": m.max_rms_asked,
+                "max_error": m.max_error,
+                "rms": m.rms,
+            })),
         });
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
@@ -93,6 +99,20 @@ pub fn run(opt: InfoOpt) -> Result<()> {
             );
         }
         println!("georef      {} tags", info.georef_tags);
+        if let Some(m) = info.summary {
+            let asked: Vec<String> = [
+                m.max_error_asked.map(|e| format!("every cell within {e}")),
+                m.max_rms_asked.map(|r| format!("RMS at most {r}")),
+            ]
+            .into_iter()
+            .flatten()
+            .collect();
+            println!("asked       {}", asked.join(", "));
+            println!(
+                "measured    max error {}, RMS {} (by the encoder, on every valid cell)",
+                m.max_error, m.rms
+            );
+        }
         if let Some((t, n)) = info.tiles {
             println!(
                 "tiles       {n}, cores of about {} cells a side, margin {}",

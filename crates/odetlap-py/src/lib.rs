@@ -356,9 +356,11 @@ fn method_of(version: u16) -> &'static str {
 /// What odetlap bytes hold, without decoding them: shape, dtype, nodata, method, format
 /// version, points (lattice nodes and extra points), total bytes and bytes per section,
 /// the tiles (count, core size, margin) and the lattices (row and column spacing and
-/// value step, per tile). The error bound a stream was written under is not stored in
-/// it (it would cost bytes); keep it beside the data, as the numcodecs codec's
-/// configuration does.
+/// value step, per tile), and the errors asked and measured: `max_error_asked` and
+/// `max_rms_asked` (what compress was given) and `max_error` and `rms` (what the encoder
+/// measured on every valid cell of the decoded array, as float32, the largest error
+/// rounded up). A stream written under a byte budget (or by an earlier release) holds
+/// none of them (its size is what was asked): those four are None.
 ///
 /// Raises odetlap.DecodeError for data that is not a stream this release reads.
 #[pyfunction]
@@ -384,6 +386,13 @@ fn info<'py>(py: Python<'py>, data: &[u8]) -> PyResult<Bound<'py, PyDict>> {
     d.set_item("sections", sections)?;
     d.set_item("tiles", i.tiles.map(|(t, n)| (n, t.size(), t.margin())))?;
     d.set_item("lattice", i.lattice.clone())?;
+    // The bound asked and the errors the encoder measured, when the stream holds them
+    // (written under max_error or max_rms without a byte budget; None otherwise).
+    let s = i.summary;
+    d.set_item("max_error_asked", s.and_then(|m| m.max_error_asked))?;
+    d.set_item("max_rms_asked", s.and_then(|m| m.max_rms_asked))?;
+    d.set_item("max_error", s.map(|m| m.max_error))?;
+    d.set_item("rms", s.map(|m| m.rms))?;
     Ok(d)
 }
 

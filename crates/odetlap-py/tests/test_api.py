@@ -101,6 +101,16 @@ def test_info_tells_shape_dtype_method_and_sections():
     assert i["method"] == "lattice" and i["bytes"] == len(data)
     assert sum(i["sections"].values()) < len(data)
     assert i["lattice"] and all(step > 0 for _, _, step in i["lattice"])
+    # The bound asked and the errors measured, the largest as decompress gives it.
+    back = odetlap.decompress(data)
+    worst = float(np.abs(back.astype(np.float64) - dem).max())
+    rms = float(np.sqrt(np.mean((back.astype(np.float64) - dem) ** 2)))
+    assert i["max_error_asked"] == 0.5 and i["max_rms_asked"] is None
+    assert worst <= i["max_error"] <= 0.5 and i["max_error"] - worst < 1e-6
+    assert abs(i["rms"] - rms) <= 1e-6 * max(rms, 1e-3)
+    # Under a byte budget the size is what was asked: nothing else is stored.
+    j = odetlap.info(odetlap.compress(dem, bytes=len(data)))
+    assert j["max_error_asked"] is None and j["max_error"] is None and j["rms"] is None
 
 
 def test_bad_arguments_are_value_or_type_errors():

@@ -126,7 +126,7 @@ impl Case {
         Ok(k.len())
     }
 
-    /// The container (format 6) around the lattice and the layer.
+    /// The container (format 7) around the lattice and the layer.
     pub fn write(&self) -> Result<Vec<u8>> {
         let meta = RasterMeta::new(self.sample_type);
         codec::write(

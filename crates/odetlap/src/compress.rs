@@ -164,8 +164,23 @@ fn compress_lattice(
     };
     let e = goal.bound;
     let stats = verified(&best.bytes, grid, meta.sample_type, &best.stats(), e)?;
+    // Under a bound or an RMS target the file says what it was asked and what it holds
+    // (under a byte budget its size is what was asked: nothing is added to it).
+    let bytes = if goal.budget.is_none() {
+        crate::codec::with_summary(
+            &best.bytes,
+            &crate::codec::Summary {
+                max_error_asked: goal.bound,
+                max_rms_asked: goal.rms,
+                max_error: stats.max_abs,
+                rms: stats.rms,
+            },
+        )?
+    } else {
+        best.bytes
+    };
     Ok(Compressed {
-        bytes: best.bytes,
+        bytes,
         points: best.nodes,
         history: Vec::new(),
         stop: StopReason::Settings,

@@ -65,7 +65,7 @@ pub enum Method {
     /// Beyond the paper: a block-centred lattice whose values are fitted by least squares
     /// over every valid cell, solved and fitted exactly in the DCT domain (cost linear in
     /// the cells, whatever the number of points), quantised and range coded, with an
-    /// optional correction layer (format version 6). Runs on any grid: in one piece, or
+    /// optional correction layer (format version 7). Runs on any grid: in one piece, or
     /// in tiles without margins that each hold their own lattice and layer (see
     /// [`Tiles`]: by default grids over 1,024 cells a side).
     Lattice(LatticeParams),

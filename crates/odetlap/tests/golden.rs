@@ -346,12 +346,10 @@ fn version_6_file_with_a_mixed_detail_layer_decodes_as_written() {
     assert_eq!(&bytes[at..at + 3], &[0, 1, 4]);
 }
 
-#[test]
-fn version_6_file_with_georeferencing_decodes_as_written() {
-    // Version 5's sections in the compact container: an int16 grid with a nodata value,
-    // UTM georeferencing (integers and fractions among the doubles) and a lattice with
-    // its correction layer.
-    let meta = RasterMeta {
+/// UTM georeferencing (integers and fractions among the doubles) on an int16 grid with
+/// a nodata value.
+fn utm_meta() -> RasterMeta {
+    RasterMeta {
         georef: vec![
             GeoTag {
                 code: 33550,
@@ -371,24 +369,34 @@ fn version_6_file_with_georeferencing_decodes_as_written() {
             },
         ],
         ..i16_meta()
-    };
-    let make = || {
-        let config = CompressConfig::default()
-            .with_method(Method::Lattice(
-                LatticeParams::default()
-                    .with_spacing(5)
-                    .unwrap()
-                    .with_value_step(4.0)
-                    .unwrap(),
-            ))
-            .unwrap()
-            .with_max_error(3.0)
-            .unwrap();
-        compress_with(&grid(29, 33), &meta, &config, &mut |_| {})
-            .unwrap()
-            .bytes
-    };
-    check("v6-georef", make);
+    }
+}
+
+/// A 29 x 33 grid with `utm_meta` as a lattice every 5 cells with its correction layer.
+fn georef_file() -> Vec<u8> {
+    let config = CompressConfig::default()
+        .with_method(Method::Lattice(
+            LatticeParams::default()
+                .with_spacing(5)
+                .unwrap()
+                .with_value_step(4.0)
+                .unwrap(),
+        ))
+        .unwrap()
+        .with_max_error(3.0)
+        .unwrap();
+    compress_with(&grid(29, 33), &utm_meta(), &config, &mut |_| {})
+        .unwrap()
+        .bytes
+}
+
+#[test]
+fn version_6_file_with_georeferencing_decodes_as_written() {
+    // Version 5's sections in the compact container: an int16 grid with a nodata value,
+    // UTM georeferencing (integers and fractions among the doubles) and a lattice with
+    // its correction layer.
+    let meta = utm_meta();
+    check("v6-georef", georef_file);
     let bytes = std::fs::read(dir().join("v6-georef.odtl")).unwrap();
     let info = inspect(&bytes).unwrap();
     assert_eq!(info.header.version, 6);
@@ -398,4 +406,27 @@ fn version_6_file_with_georeferencing_decodes_as_written() {
     let d = decompress_with(&bytes, &DecodeLimits::default()).unwrap();
     assert_eq!(d.meta.georef, meta.georef);
     assert_eq!(d.meta.nodata, Some(-32768.0));
+}
+
+#[test]
+fn version_7_file_with_georeferencing_decodes_as_written() {
+    // The v6-georef recipe in version 7's container: one-byte section ids, the header's
+    // numbers and the georeferencing's doubles as version-7 numbers, its keys by their
+    // structure.
+    check("v7-georef", georef_file);
+    let bytes = std::fs::read(dir().join("v7-georef.odtl")).unwrap();
+    let info = inspect(&bytes).unwrap();
+    assert_eq!(info.header.version, 7);
+    assert_eq!(info.header.nodata, Some(-32768.0));
+    let tags: Vec<&str> = info.sections.iter().map(|s| s.0.as_str()).collect();
+    assert_eq!(tags, ["GEOZ", "MASK", "TDIR", "TDAT", "CORR"]);
+    let d = decompress_with(&bytes, &DecodeLimits::default()).unwrap();
+    assert_eq!(d.meta.georef, utm_meta().georef);
+    let v6 = std::fs::read(dir().join("v6-georef.odtl")).unwrap();
+    assert!(
+        bytes.len() + 30 < v6.len(),
+        "{} against {}",
+        bytes.len(),
+        v6.len()
+    );
 }

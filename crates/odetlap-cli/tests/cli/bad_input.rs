@@ -101,11 +101,11 @@ fn damaged_odtl_files() {
 
     let version = dir.path("version.odtl");
     let mut b = good.clone();
-    b[8] = 7;
+    b[8] = 8;
     std::fs::write(&version, &b).unwrap();
     fails(
         args!["decompress", version, "-o", out],
-        &["version.odtl", "unsupported odetlap format version 7"],
+        &["version.odtl", "unsupported odetlap format version 8"],
     );
     assert!(!out.exists());
 

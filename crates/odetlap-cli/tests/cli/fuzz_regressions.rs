@@ -62,16 +62,23 @@ fn round_trip_inputs_from_fuzzing_keep_shape_voids_and_bound() {
     replay("roundtrip", checks::roundtrip);
 }
 
-/// The decode target's repair of a version-6 file: a file as written comes back byte for
-/// byte, and one whose length and checksum a mutation broke passes both checks again.
+/// The decode target's repair of a version-6 or -7 file: a file as written comes back
+/// byte for byte, and one whose length and checksum a mutation broke passes both checks
+/// again.
 #[test]
-fn the_decode_targets_repair_of_version_6_lengths_is_exact() {
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../odetlap/tests/golden/v6-georef.odtl"
+fn the_decode_targets_repair_of_compact_lengths_is_exact() {
+    for (name, version) in [("v6-georef", 6), ("v7-georef", 7)] {
+        repair_is_exact(name, version);
+    }
+}
+
+fn repair_is_exact(name: &str, version: u8) {
+    let path = format!(
+        "{}/../odetlap/tests/golden/{name}.odtl",
+        env!("CARGO_MANIFEST_DIR")
     );
     let file = std::fs::read(path).unwrap();
-    assert_eq!(file[8..10], [6, 0]);
+    assert_eq!(file[8..10], [version, 0]);
     assert_eq!(checks::with_compact_length(&file), file);
     // A payload byte more at the end (the length and the CRC now wrong), and the
     // length's first byte garbled.

@@ -31,4 +31,6 @@ def decompress(
     """The array odetlap bytes hold (or the cells of `window=(row, col, rows, cols)`)."""
 
 def info(data: bytes) -> dict[str, Any]:
-    """What odetlap bytes hold, without decoding them."""
+    """What odetlap bytes hold, without decoding them: shape, dtype, nodata, method,
+    version, points, bytes, sections, tiles, lattice, and max_error_asked,
+    max_rms_asked, max_error and rms (None for a stream written under a byte budget)."""

@@ -62,6 +62,40 @@ impl Writer {
             self.f64(x);
         }
     }
+    /// An f64 in version 7's coding, a superset of [`Self::number`]'s: an integer as
+    /// there, else the shortest of a decimal `m / 10^k` (`k` 1 to 15), a ratio `p / q`
+    /// (`q` 2 to 2²⁴) and the byte 1 with the value's 8 bytes, the first two only when the
+    /// IEEE division gives back the value bit for bit (so every machine decodes it so).
+    pub(crate) fn number7(&mut self, x: f64) {
+        if x.fract() == 0.0 && x.abs() < EXACT && !(x == 0.0 && x.is_sign_negative()) {
+            self.number(x);
+            return;
+        }
+        let mut best: Option<Writer> = None;
+        let mut offer = |w: Writer| {
+            if best.as_ref().is_none_or(|b| w.buf.len() < b.buf.len()) {
+                best = Some(w);
+            }
+        };
+        if let Some((m, k)) = decimal(x) {
+            let mut w = Writer::default();
+            w.varint(((zigzag(m) << 4 | k) << 2) | 3);
+            offer(w);
+        }
+        if let Some((p, q)) = ratio(x) {
+            let mut w = Writer::default();
+            w.varint(((zigzag(p) + 1) << 2) | 1);
+            w.varint(q);
+            offer(w);
+        }
+        match best {
+            Some(w) if w.buf.len() < 9 => self.bytes(&w.buf),
+            _ => {
+                self.u8(1);
+                self.f64(x);
+            }
+        }
+    }
     /// Unsigned LEB128.
     pub(crate) fn varint(&mut self, mut v: u64) {
         loop {
@@ -79,6 +113,64 @@ impl Writer {
 /// Integers below this size are held exactly by an f64 and coded as integers by
 /// [`Writer::number`].
 const EXACT: f64 = (1u64 << 52) as f64;
+
+/// Largest denominator of a [`Writer::number7`] ratio.
+const MAX_DENOMINATOR: u64 = 1 << 24;
+
+fn zigzag(i: i64) -> u64 {
+    ((i << 1) ^ (i >> 63)) as u64
+}
+
+fn unzigzag(z: u64) -> i64 {
+    (z >> 1) as i64 ^ -((z & 1) as i64)
+}
+
+/// Powers of ten exact in f64, 10⁰ to 10¹⁵.
+const TENS: [f64; 16] = [
+    1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15,
+];
+
+/// The `(m, k)` of the smallest `k` in 1..=15 with `m / 10^k == x` bit for bit (`|m|`
+/// below 2⁵²), if any.
+fn decimal(x: f64) -> Option<(i64, u64)> {
+    // Zeros are integers (−0 is coded raw).
+    if !x.is_finite() || x == 0.0 {
+        return None;
+    }
+    (1..16).find_map(|k| {
+        let m = (x * TENS[k]).round();
+        (m.abs() < EXACT && (m / TENS[k]).to_bits() == x.to_bits()).then_some((m as i64, k as u64))
+    })
+}
+
+/// The `(p, q)` of the first convergent of `x`'s continued fraction with `q` in
+/// 2..=2²⁴ and `p / q == x` bit for bit (`|p|` below 2⁵²), if any.
+fn ratio(x: f64) -> Option<(i64, u64)> {
+    if !x.is_finite() || x == 0.0 || x.abs() >= EXACT {
+        return None;
+    }
+    // Convergents h/k of x = a0 + 1/(a1 + 1/(a2 + ...)), in f64: the candidates need only
+    // be tried, the check is exact.
+    let (mut h0, mut h1, mut k0, mut k1) = (1.0f64, x.floor(), 0.0f64, 1.0f64);
+    let mut frac = x - x.floor();
+    for _ in 0..40 {
+        if frac == 0.0 {
+            return None;
+        }
+        let y = 1.0 / frac;
+        let a = y.floor();
+        frac = y - a;
+        let (h2, k2) = (a * h1 + h0, a * k1 + k0);
+        if k2 > MAX_DENOMINATOR as f64 || h2.abs() >= EXACT {
+            return None;
+        }
+        (h0, h1, k0, k1) = (h1, h2, k1, k2);
+        if k1 >= 2.0 && (h1 / k1).to_bits() == x.to_bits() {
+            return Some((h1 as i64, k1 as u64));
+        }
+    }
+    None
+}
 
 /// Reads little-endian values from a slice; every read fails cleanly past the end.
 pub(crate) struct Reader<'a> {
@@ -104,6 +196,31 @@ impl<'a> Reader<'a> {
                 Ok(((z >> 1) as i64 ^ -((z & 1) as i64)) as f64)
             }
             _ => Err(Error::corrupt(format!("{}: number malformed", self.what))),
+        }
+    }
+    /// Reads what [`Writer::number7`] wrote.
+    pub(crate) fn number7(&mut self) -> Result<f64> {
+        let bad = |what: &str| Error::corrupt(format!("{}: number malformed", what));
+        match self.varint()? {
+            1 => self.f64(),
+            v if v % 2 == 0 && v / 2 < (EXACT as u64) * 2 => Ok(unzigzag(v / 2) as f64),
+            v if v % 4 == 3 => {
+                let t = v >> 2;
+                let (m, k) = (unzigzag(t >> 4), (t & 15) as usize);
+                if k == 0 || m.unsigned_abs() >= EXACT as u64 {
+                    return Err(bad(self.what));
+                }
+                Ok(m as f64 / TENS[k])
+            }
+            v if v % 4 == 1 => {
+                let p = unzigzag((v >> 2) - 1);
+                let q = self.varint()?;
+                if p.unsigned_abs() >= EXACT as u64 || !(2..=MAX_DENOMINATOR).contains(&q) {
+                    return Err(bad(self.what));
+                }
+                Ok(p as f64 / q as f64)
+            }
+            _ => Err(bad(self.what)),
         }
     }
     pub(crate) fn remaining(&self) -> usize {
@@ -181,6 +298,66 @@ pub(crate) fn bunzip2(data: &[u8], max_len: usize, what: &str) -> Result<Vec<u8>
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn version_7_numbers_round_trip_bit_for_bit_in_few_bytes() {
+        let len = |x: f64| {
+            let mut w = Writer::default();
+            w.number7(x);
+            let mut r = Reader::new(&w.buf, "test");
+            let y = r.number7().unwrap();
+            assert_eq!(y.to_bits(), x.to_bits(), "{x:e}");
+            assert_eq!(r.remaining(), 0);
+            w.buf.len()
+        };
+        // GDAL's georeferencing and this release's header values.
+        for (x, most) in [
+            (0.01, 2),
+            (1.0 / 1200.0, 3),
+            (0.0008333333333333334, 3),
+            (50.66708333333333, 5),
+            (9.11625, 4),
+            (298.257223563, 7),
+            (6378137.0, 4),
+            (30.0, 1),
+            (-32768.0, 3),
+            (0.1, 2),
+            (-120.25, 3),
+        ] {
+            assert!(len(x) <= most, "{x}: {} bytes", len(x));
+        }
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut values = vec![-0.0, f64::NAN, f64::INFINITY, -f64::INFINITY, 5e-324, 1e300];
+        for _ in 0..5000 {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            values.push(f64::from_bits(state));
+            values.push((state >> 40) as f64 / 1000.0);
+            values.push((state >> 44) as f64 / 3600.0 - 180.0);
+        }
+        for x in values {
+            assert!(len(x) <= 9);
+        }
+    }
+
+    #[test]
+    fn malformed_version_7_numbers_are_refused() {
+        // A decimal with k = 0, a ratio with q = 1 or past 2^24, a decimal past 2^52.
+        let mut w = Writer::default();
+        w.varint(3);
+        assert!(Reader::new(&w.buf, "t").number7().is_err());
+        for q in [0u64, 1, (1 << 24) + 1] {
+            let mut w = Writer::default();
+            w.varint(5 + 4);
+            w.varint(q);
+            assert!(Reader::new(&w.buf, "t").number7().is_err(), "{q}");
+        }
+        let mut w = Writer::default();
+        w.varint(((zigzag(1 << 53) << 4 | 1) << 2) | 3);
+        assert!(Reader::new(&w.buf, "t").number7().is_err());
+        assert!(Reader::new(&[0x81], "t").number7().is_err());
+    }
 
     #[test]
     fn fixed_width_fields_refuse_what_they_cannot_hold() {

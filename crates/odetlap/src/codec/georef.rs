@@ -3,6 +3,12 @@
 //! codings: `GEOR` (fixed widths, versions 1 to 5) and `GEOZ` (version 6: counts and u16
 //! values as LEB128, f64 values as [`Writer::number`]s). A GDAL-written geographic
 //! grid's five tags take 196 bytes in `GEOR`, 129 in `GEOZ`.
+//!
+//! Version 7 codes its `GEOZ` section a third way ([`encode_keyed`]): a known GeoTIFF tag
+//! as one byte that implies its kind, doubles as version-7 numbers
+//! ([`Writer::number7`]: decimals and ratios in a few bytes), and a GeoKeyDirectory as its
+//! keys, each its id's step from the one before, its location and count in one LEB128 and
+//! its value: the same five tags take 78 bytes.
 
 use super::bytes::{Reader, Writer};
 use crate::error::{Error, Result};
@@ -17,12 +23,174 @@ enum Coding {
     Compact,
 }
 
+/// Known tags of version 7's coding, with their kinds (1 shorts, 2 doubles, 3 ASCII): a
+/// tag of one of these codes and kinds is written as its index.
+const KNOWN: [(u16, u8); 6] = [
+    (33550, 2),
+    (33922, 2),
+    (34264, 2),
+    (34735, 1),
+    (34736, 2),
+    (34737, 3),
+];
+/// The byte of a tag not in [`KNOWN`] (its code and kind follow).
+const OTHER: u8 = 255;
+/// GeoKeyDirectory.
+const KEY_DIRECTORY: u16 = 34735;
+/// Locations of a key's value other than the key itself, coded 1 and 2 (0: in the key).
+const LOCATIONS: [u16; 2] = [34736, 34737];
+
+/// Version 7's coding of `tags`.
+pub(crate) fn encode_keyed(tags: &[GeoTag]) -> Vec<u8> {
+    let mut w = Writer::default();
+    w.varint(tags.len() as u64);
+    for t in tags {
+        let kind = match &t.value {
+            TagValue::Shorts(_) => 1,
+            TagValue::Doubles(_) => 2,
+            TagValue::Ascii(_) => 3,
+        };
+        match KNOWN.iter().position(|&k| k == (t.code, kind)) {
+            Some(i) => w.u8(i as u8),
+            None => {
+                w.u8(OTHER);
+                w.u16(t.code);
+                w.u8(kind);
+            }
+        }
+        match &t.value {
+            TagValue::Shorts(v) => {
+                w.varint(v.len() as u64);
+                if t.code == KEY_DIRECTORY {
+                    // 1: the keys coded by their structure; 0: a plain list.
+                    let keyed =
+                        v.len() >= 4 && v.len() % 4 == 0 && usize::from(v[3]) == v.len() / 4 - 1;
+                    w.u8(keyed.into());
+                    if keyed {
+                        for &x in &v[..3] {
+                            w.varint(x.into());
+                        }
+                        let mut last = 0i64;
+                        for key in v[4..].chunks_exact(4) {
+                            let id = i64::from(key[0]);
+                            let step = id - last;
+                            w.varint(((step << 1) ^ (step >> 63)) as u64);
+                            last = id;
+                            let at = LOCATIONS.iter().position(|&l| l == key[1]);
+                            let loc = at.map_or(3, |i| i as u64 + 1);
+                            w.varint(u64::from(key[2]) << 2 | if key[1] == 0 { 0 } else { loc });
+                            if loc == 3 && key[1] != 0 {
+                                w.varint(key[1].into());
+                            }
+                            w.varint(key[3].into());
+                        }
+                        continue;
+                    }
+                }
+                for &x in v {
+                    w.varint(x.into());
+                }
+            }
+            TagValue::Doubles(v) => {
+                w.varint(v.len() as u64);
+                for &x in v {
+                    w.number7(x);
+                }
+            }
+            TagValue::Ascii(a) => {
+                w.varint(a.len() as u64);
+                w.bytes(a.as_bytes());
+            }
+        }
+    }
+    w.buf
+}
+
+/// Decodes version 7's coding.
+pub(crate) fn decode_keyed(data: &[u8]) -> Result<Vec<GeoTag>> {
+    let mut r = Reader::new(data, "georeferencing");
+    let count = r.varint()?;
+    // Each tag takes at least 2 bytes.
+    if count > (data.len() / 2) as u64 {
+        return Err(Error::corrupt("georeferencing: more tags than bytes"));
+    }
+    let short = |r: &mut Reader| {
+        u16::try_from(r.varint()?).map_err(|_| Error::corrupt("georeferencing value past u16"))
+    };
+    let mut tags = Vec::with_capacity(count as usize);
+    for _ in 0..count {
+        let (code, kind) = match r.u8()? {
+            OTHER => (r.u16()?, r.u8()?),
+            i => *KNOWN
+                .get(usize::from(i))
+                .ok_or_else(|| Error::corrupt(format!("georeferencing tag index {i} unknown")))?,
+        };
+        let n = r.varint()?;
+        let keyed = kind == 1
+            && code == KEY_DIRECTORY
+            && match r.u8()? {
+                0 => false,
+                1 => true,
+                f => return Err(Error::corrupt(format!("georeferencing: key coding {f}"))),
+            };
+        // Every value takes at least a byte, every key of a keyed directory three.
+        let least = if keyed { n / 4 * 3 } else { n };
+        if least > r.remaining() as u64 {
+            return Err(Error::corrupt("georeferencing tag too long"));
+        }
+        let n = n as usize;
+        let value = match kind {
+            1 => {
+                if keyed {
+                    if n < 4 || n % 4 != 0 {
+                        return Err(Error::corrupt("georeferencing: key directory length"));
+                    }
+                    let mut v = Vec::with_capacity(n);
+                    for _ in 0..3 {
+                        v.push(short(&mut r)?);
+                    }
+                    v.push(
+                        u16::try_from(n / 4 - 1)
+                            .map_err(|_| Error::corrupt("georeferencing: key count"))?,
+                    );
+                    let mut last = 0i64;
+                    for _ in 1..n / 4 {
+                        let z = r.varint()?;
+                        let id = last + ((z >> 1) as i64 ^ -((z & 1) as i64));
+                        last = id;
+                        let packed = r.varint()?;
+                        let loc = match packed & 3 {
+                            0 => 0,
+                            3 => short(&mut r)?,
+                            l => LOCATIONS[(l - 1) as usize],
+                        };
+                        let cnt = u16::try_from(packed >> 2)
+                            .map_err(|_| Error::corrupt("georeferencing value past u16"))?;
+                        let id = u16::try_from(id)
+                            .map_err(|_| Error::corrupt("georeferencing key id past u16"))?;
+                        v.extend([id, loc, cnt, short(&mut r)?]);
+                    }
+                    TagValue::Shorts(v)
+                } else {
+                    TagValue::Shorts((0..n).map(|_| short(&mut r)).collect::<Result<_>>()?)
+                }
+            }
+            2 => TagValue::Doubles((0..n).map(|_| r.number7()).collect::<Result<_>>()?),
+            3 => ascii(&mut r, n)?,
+            k => return Err(unknown_kind(k)),
+        };
+        tags.push(GeoTag { code, value });
+    }
+    finished(&r, tags)
+}
+
 /// The `GEOR` coding of `tags` (refused past its 16-bit tag count and 32-bit lengths).
 pub(crate) fn encode_georef(tags: &[GeoTag]) -> Result<Vec<u8>> {
     encode(tags, Coding::Fixed)
 }
 
-/// The `GEOZ` coding of `tags`.
+/// The `GEOZ` coding of `tags` (version 6's; this release writes [`encode_keyed`]).
+#[cfg(test)]
 pub(crate) fn encode_compact(tags: &[GeoTag]) -> Result<Vec<u8>> {
     encode(tags, Coding::Compact)
 }
@@ -131,18 +299,27 @@ fn decode(data: &[u8], coding: Coding) -> Result<Vec<GeoTag>> {
                     .map(|_| if compact { r.number() } else { r.f64() })
                     .collect::<Result<_>>()?,
             ),
-            3 => TagValue::Ascii(
-                String::from_utf8(r.take(n as usize)?.to_vec())
-                    .map_err(|_| Error::corrupt("georeferencing text is not UTF-8"))?,
-            ),
-            k => {
-                return Err(Error::corrupt(format!(
-                    "georeferencing tag kind {k} unknown"
-                )))
-            }
+            3 => ascii(&mut r, n as usize)?,
+            k => return Err(unknown_kind(k)),
         };
         tags.push(GeoTag { code, value });
     }
+    finished(&r, tags)
+}
+
+/// An ASCII tag's `n` bytes.
+fn ascii(r: &mut Reader, n: usize) -> Result<TagValue> {
+    String::from_utf8(r.take(n)?.to_vec())
+        .map(TagValue::Ascii)
+        .map_err(|_| Error::corrupt("georeferencing text is not UTF-8"))
+}
+
+fn unknown_kind(k: u8) -> Error {
+    Error::corrupt(format!("georeferencing tag kind {k} unknown"))
+}
+
+/// `tags`, once `r` has nothing left.
+fn finished(r: &Reader, tags: Vec<GeoTag>) -> Result<Vec<GeoTag>> {
     if r.remaining() != 0 {
         return Err(Error::corrupt("georeferencing: trailing bytes"));
     }
@@ -223,5 +400,95 @@ mod tests {
         assert!(decode_compact(&[1, 0, 0, 2, 1, 3]).is_err());
         assert!(decode_compact(&[1, 0, 0, 9, 0]).is_err());
         assert_eq!(decode_compact(&[0]).unwrap(), vec![]);
+    }
+
+    /// The five tags GDAL writes for a geographic grid (`tiles400/hill1.tif`'s).
+    fn gdal_geographic() -> Vec<GeoTag> {
+        vec![
+            GeoTag {
+                code: 33550,
+                value: TagValue::Doubles(vec![0.0008333333333333334, 0.0008333333333333334, 0.0]),
+            },
+            GeoTag {
+                code: 33922,
+                value: TagValue::Doubles(vec![0.0, 0.0, 0.0, 9.11625, 50.66708333333333, 0.0]),
+            },
+            GeoTag {
+                code: 34735,
+                value: TagValue::Shorts(vec![
+                    1, 1, 0, 7, 1024, 0, 1, 2, 1025, 0, 1, 1, 2048, 0, 1, 4326, 2049, 34737, 7, 0,
+                    2054, 0, 1, 9102, 2057, 34736, 1, 1, 2059, 34736, 1, 0,
+                ]),
+            },
+            GeoTag {
+                code: 34736,
+                value: TagValue::Doubles(vec![298.257223563, 6378137.0]),
+            },
+            GeoTag {
+                code: 34737,
+                value: TagValue::Ascii("WGS 84|".into()),
+            },
+        ]
+    }
+
+    #[test]
+    fn keyed_tags_round_trip_in_fewer_bytes() {
+        let tags = gdal_geographic();
+        let k = encode_keyed(&tags);
+        assert_eq!(decode_keyed(&k).unwrap(), tags);
+        let z = encode_compact(&tags).unwrap();
+        assert!(
+            k.len() == 78 && z.len() == 129,
+            "{} against {}",
+            k.len(),
+            z.len()
+        );
+        for cut in 0..k.len() {
+            assert!(decode_keyed(&k[..cut]).is_err(), "cut at {cut}");
+        }
+        // A directory that is not one (a key count that disagrees), keys out of order, a
+        // location of its own, an unknown tag and kinds other than the usual: all kept.
+        let odd = vec![
+            GeoTag {
+                code: 34735,
+                value: TagValue::Shorts(vec![1, 1, 1, 5, 3072, 0, 1, 32611]),
+            },
+            GeoTag {
+                code: 34735,
+                value: TagValue::Shorts(vec![1, 1, 1, 2, 3072, 0, 1, 32611, 1024, 33000, 2, 7]),
+            },
+            GeoTag {
+                code: 42113,
+                value: TagValue::Ascii("-9999".into()),
+            },
+            GeoTag {
+                code: 33550,
+                value: TagValue::Shorts(vec![3, 65535]),
+            },
+            GeoTag {
+                code: 34264,
+                value: TagValue::Doubles(vec![-0.0, f64::NAN, 1e300, -120.25]),
+            },
+        ];
+        let k = encode_keyed(&odd);
+        let back = decode_keyed(&k).unwrap();
+        assert_eq!(back.len(), odd.len());
+        for (a, b) in back.iter().zip(&odd) {
+            assert_eq!(a.code, b.code);
+            match (&a.value, &b.value) {
+                (TagValue::Doubles(x), TagValue::Doubles(y)) => assert_eq!(
+                    x.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+                    y.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+                ),
+                (x, y) => assert_eq!(x, y),
+            }
+        }
+        // A key coding flag other than 0 or 1, a tag index past the known ones.
+        let mut bad = encode_keyed(&tags[2..3]);
+        assert_eq!(bad[3], 1);
+        bad[3] = 2;
+        assert!(decode_keyed(&bad).is_err());
+        assert!(decode_keyed(&[1, 6, 0]).is_err());
+        assert_eq!(decode_keyed(&[0]).unwrap(), vec![]);
     }
 }

@@ -50,12 +50,124 @@ pub const VERSION_GROUPED: u16 = 4;
 /// directory `TDIR` and the payloads `TDAT`, see `docs/format.md`): block-centred lattices
 /// of fitted values, each with an optional correction layer.
 pub const VERSION_TILES: u16 = 5;
-/// Format version this release writes for lattice tiles: version 5's sections in a
-/// compact container (the header's fields and the section lengths as variable-length
-/// integers, the georeferencing as `GEOZ`; about 100 bytes less on a georeferenced file).
+/// Format version of lattice tiles in a compact container: version 5's sections, the
+/// header's fields and the section lengths as variable-length integers, the
+/// georeferencing as `GEOZ` (about 100 bytes less than version 5 on a georeferenced file).
 pub const VERSION_COMPACT: u16 = 6;
+/// Format version this release writes for lattice tiles: version 6 with each section's
+/// tag one byte, no unused header fields, version-7 numbers (decimals and ratios in a few
+/// bytes) and the georeferencing's keys coded by their structure (`docs/format.md`).
+pub const VERSION_LEAN: u16 = 7;
 /// Versions this release reads.
-const READS: &str = "1, 2, 3, 4, 5, 6";
+const READS: &str = "1, 2, 3, 4, 5, 6, 7";
+/// Version 7's section ids: the tag of section id `i + 1`.
+const LEAN_TAGS: [[u8; 4]; 6] = [
+    TAG_GEOREF_COMPACT,
+    TAG_MASK,
+    TAG_TILE_DIR,
+    TAG_TILE_DATA,
+    TAG_CORRECTIONS,
+    TAG_SUMMARY,
+];
+/// Version 7's summary: the errors asked and measured ([`Summary`]).
+const TAG_SUMMARY: [u8; 4] = *b"STAT";
+
+/// What a file was asked to meet and what its encoder measured on the decoded grid (the
+/// optional `STAT` section of version 7, written under an error bound or an RMS target
+/// without a byte budget: there the budget is the file's size).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Summary {
+    /// The error bound asked (every valid cell within it), if one was.
+    pub max_error_asked: Option<f64>,
+    /// The RMS target asked, if one was.
+    pub max_rms_asked: Option<f64>,
+    /// The largest error over the valid cells of the decoded grid, rounded up to an f32.
+    pub max_error: f64,
+    /// The RMS error over the valid cells of the decoded grid, rounded to an f32.
+    pub rms: f64,
+}
+
+impl Summary {
+    /// The section's payload: a flags byte (bit 0: a bound asked, bit 1: an RMS target
+    /// asked), those values as version-7 numbers, then the two errors as f32.
+    fn encode(&self) -> Vec<u8> {
+        let mut w = Writer::default();
+        w.u8(u8::from(self.max_error_asked.is_some()) | u8::from(self.max_rms_asked.is_some()) << 1);
+        for v in [self.max_error_asked, self.max_rms_asked]
+            .into_iter()
+            .flatten()
+        {
+            w.number7(v);
+        }
+        // The largest error is never understated: rounded up.
+        let mut max = self.max_error as f32;
+        if f64::from(max) < self.max_error {
+            // The next f32 up (errors are not negative; `f32::next_up` needs Rust 1.86).
+            max = f32::from_bits(max.to_bits() + 1);
+        }
+        w.bytes(&max.to_le_bytes());
+        w.bytes(&(self.rms as f32).to_le_bytes());
+        w.buf
+    }
+
+    fn decode(payload: &[u8]) -> Result<Self> {
+        let mut r = Reader::new(payload, "summary");
+        let flags = r.u8()?;
+        if flags > 3 {
+            return Err(Error::corrupt(format!("summary flags {flags}")));
+        }
+        let mut asked = |bit: u8| -> Result<Option<f64>> {
+            (flags & bit != 0).then(|| r.number7()).transpose()
+        };
+        let (max_error_asked, max_rms_asked) = (asked(1)?, asked(2)?);
+        let f32_of = |r: &mut Reader| -> Result<f64> {
+            Ok(f64::from(f32::from_le_bytes(
+                r.take(4)?.try_into().unwrap(),
+            )))
+        };
+        let (max_error, rms) = (f32_of(&mut r)?, f32_of(&mut r)?);
+        if r.remaining() != 0 {
+            return Err(Error::corrupt("summary: trailing bytes"));
+        }
+        Ok(Self {
+            max_error_asked,
+            max_rms_asked,
+            max_error,
+            rms,
+        })
+    }
+}
+
+/// `file` (version 7) with `summary` as its last section.
+///
+/// # Errors
+/// [`Error::Corrupt`] when `file` is not a version-7 file this release reads.
+pub(crate) fn with_summary(file: &[u8], summary: &Summary) -> Result<Vec<u8>> {
+    let (header, sections) = open(file, &DecodeLimits::default())?;
+    if header.version != VERSION_LEAN || sections.iter().any(|(t, _)| *t == TAG_SUMMARY) {
+        return Err(Error::corrupt(
+            "a summary goes on a version-7 file without one",
+        ));
+    }
+    let mut owned: Vec<([u8; 4], Vec<u8>)> =
+        sections.iter().map(|(t, p)| (*t, p.to_vec())).collect();
+    owned.push((TAG_SUMMARY, summary.encode()));
+    let fields = Fields {
+        flags: if header.nodata.is_some() {
+            FLAG_NODATA
+        } else {
+            0
+        },
+        rows: header.rows,
+        cols: header.cols,
+        r: header.r,
+        nodata: header.nodata.unwrap_or(0.0),
+        points: header.points,
+        sample: header.sample_type.code(),
+        scheme: header.scheme.number(),
+    };
+    compact_container(&fields, &owned)
+}
 /// Size of the fixed header in bytes.
 const HEADER_LEN: usize = 60;
 /// Header flag: the raster has a nodata value.
@@ -149,6 +261,9 @@ pub struct FileInfo {
     /// lattice rows and columns, and the quantisation step of the node values (empty for
     /// other versions).
     pub lattice: Vec<(usize, usize, f64)>,
+    /// What the file was asked to meet and the errors its encoder measured, when it holds
+    /// them (version 7 under an error bound or an RMS target without a byte budget).
+    pub summary: Option<Summary>,
 }
 
 /// A decoded file before the solve.
@@ -166,6 +281,8 @@ pub(crate) struct Parts {
     pub corrections: Option<(f64, Vec<i64>)>,
     /// For a version-5 file: its tiles.
     pub lattice: Option<directory::LatticeParts>,
+    /// A version-7 file's summary, if it has one.
+    pub summary: Option<Summary>,
 }
 
 /// What a file stores: one point set, or one per tile.
@@ -200,11 +317,11 @@ pub(crate) fn write(
     z_step: f64,
 ) -> Result<Vec<u8>> {
     let mut sections: Vec<([u8; 4], Vec<u8>)> = Vec::new();
-    // Lattice files are version 6, with its codings of the georeferencing and the mask.
+    // Lattice files are version 7, with its codings of the georeferencing and the mask.
     let compact = matches!(content, Content::Lattice(..) | Content::LatticeTiles(..));
     if !meta.georef.is_empty() {
         sections.push(if compact {
-            (TAG_GEOREF_COMPACT, georef::encode_compact(&meta.georef)?)
+            (TAG_GEOREF_COMPACT, georef::encode_keyed(&meta.georef))
         } else {
             (TAG_GEOREF, georef::encode_georef(&meta.georef)?)
         });
@@ -246,7 +363,7 @@ pub(crate) fn write(
             let (dir, data) = directory::encode(None, &[payload]);
             sections.push((TAG_TILE_DIR, dir));
             sections.push((TAG_TILE_DATA, data));
-            (VERSION_COMPACT, values.values.len())
+            (VERSION_LEAN, values.values.len())
         }
         Content::Lattice(values, None, corrections) => {
             let payload = directory::tile_payload(values, None, None, cols, mask);
@@ -259,13 +376,13 @@ pub(crate) fn write(
                     corrections::encode(step, k, cols, mask, values, model),
                 ));
             }
-            (VERSION_COMPACT, values.values.len())
+            (VERSION_LEAN, values.values.len())
         }
         Content::LatticeTiles(layout, tiles) => {
             let (dir, data) = directory::encode(Some(layout), tiles);
             sections.push((TAG_TILE_DIR, dir));
             sections.push((TAG_TILE_DATA, data));
-            (VERSION_COMPACT, tiles.iter().map(|t| t.nodes).sum())
+            (VERSION_LEAN, tiles.iter().map(|t| t.nodes).sum())
         }
     };
 
@@ -279,13 +396,12 @@ pub(crate) fn write(
         rows,
         cols,
         r,
-        z_step,
         nodata: meta.nodata.unwrap_or(0.0),
         points: n_points,
         sample: meta.sample_type.code(),
         scheme: scheme.number(),
     };
-    if version == VERSION_COMPACT {
+    if version == VERSION_LEAN {
         return compact_container(&fields, &sections);
     }
     let total = HEADER_LEN + sections.iter().map(|(_, p)| 8 + p.len()).sum::<usize>() + 4;
@@ -315,13 +431,13 @@ pub(crate) fn write(
     Ok(w.buf)
 }
 
-/// The header's fields after the length (every version holds the same ones).
+/// The header's fields after the length of the compact container (the z step, unused
+/// by its files, aside).
 struct Fields {
     flags: u16,
     rows: usize,
     cols: usize,
     r: f64,
-    z_step: f64,
     nodata: f64,
     points: usize,
     sample: u8,
@@ -335,17 +451,19 @@ fn compact_container(f: &Fields, sections: &[([u8; 4], Vec<u8>)]) -> Result<Vec<
     let mut rest = Writer::default();
     rest.varint(f.rows as u64);
     rest.varint(f.cols as u64);
-    rest.number(f.r);
-    rest.number(f.z_step);
+    rest.number7(f.r);
     if f.flags & FLAG_NODATA != 0 {
-        rest.number(f.nodata);
+        rest.number7(f.nodata);
     }
     rest.varint(f.points as u64);
     rest.u8(f.sample);
-    rest.u8(f.scheme);
     rest.varint(sections.len() as u64);
     for (tag, payload) in sections {
-        rest.bytes(tag);
+        let id = LEAN_TAGS
+            .iter()
+            .position(|t| t == tag)
+            .ok_or_else(|| Error::config("a section version 7 has no id for"))?;
+        rest.u8(id as u8 + 1);
         rest.varint(payload.len() as u64);
         rest.bytes(payload);
     }
@@ -357,7 +475,7 @@ fn compact_container(f: &Fields, sections: &[([u8; 4], Vec<u8>)]) -> Result<Vec<
     }
     let mut w = Writer::default();
     w.bytes(&MAGIC);
-    w.u16(VERSION_COMPACT);
+    w.u16(VERSION_LEAN);
     w.varint(f.flags.into());
     w.varint(total as u64);
     w.bytes(&rest.buf);
@@ -392,6 +510,7 @@ fn open<'a>(bytes: &'a [u8], limits: &DecodeLimits) -> Result<(Header, Sections<
         VERSION_GROUPED,
         VERSION_TILES,
         VERSION_COMPACT,
+        VERSION_LEAN,
     ]
     .contains(&version)
     {
@@ -400,7 +519,8 @@ fn open<'a>(bytes: &'a [u8], limits: &DecodeLimits) -> Result<(Header, Sections<
             supported: READS,
         });
     }
-    let compact = version == VERSION_COMPACT;
+    let compact = version >= VERSION_COMPACT;
+    let lean = version == VERSION_LEAN;
     let (flags, stated) = if compact {
         let flags =
             u16::try_from(r.varint()?).map_err(|_| Error::corrupt("header flags past 16 bits"))?;
@@ -434,18 +554,24 @@ fn open<'a>(bytes: &'a [u8], limits: &DecodeLimits) -> Result<(Header, Sections<
     let (rows, cols, rr, z_step, nodata, points, sample, scheme, n_sections) = if compact {
         let rows = r.varint()?;
         let cols = r.varint()?;
-        let rr = r.number()?;
-        let z_step = r.number()?;
+        let number = |r: &mut Reader| if lean { r.number7() } else { r.number() };
+        let rr = number(&mut r)?;
+        // Version 7 has no z step and no point scheme (version 6's are unused: 1 and 3).
+        let z_step = if lean { 1.0 } else { r.number()? };
         let nodata = if flags & FLAG_NODATA != 0 {
-            r.number()?
+            number(&mut r)?
         } else {
             0.0
         };
         let points = r.varint()?;
-        let (sample, scheme) = (r.u8()?, r.u8()?);
+        let (sample, scheme) = if lean {
+            (r.u8()?, PointScheme::XySortedDeltaXyz.number())
+        } else {
+            (r.u8()?, r.u8()?)
+        };
         let n_sections = r.varint()?;
-        // Each section takes at least 5 bytes.
-        if n_sections > (r.remaining() / 5) as u64 {
+        // Each section takes at least 5 bytes (2 in version 7).
+        if n_sections > (r.remaining() / if lean { 2 } else { 5 }) as u64 {
             return Err(Error::corrupt(format!("{n_sections} sections")));
         }
         let big = |v: u64| usize::try_from(v).unwrap_or(usize::MAX);
@@ -512,7 +638,14 @@ fn open<'a>(bytes: &'a [u8], limits: &DecodeLimits) -> Result<(Header, Sections<
     };
     let mut sections = Vec::new();
     for _ in 0..n_sections {
-        let tag: [u8; 4] = r.take(4)?.try_into().unwrap();
+        let tag: [u8; 4] = if lean {
+            let id = usize::from(r.u8()?);
+            *id.checked_sub(1)
+                .and_then(|i| LEAN_TAGS.get(i))
+                .ok_or_else(|| Error::corrupt(format!("unknown section id {id}")))?
+        } else {
+            r.take(4)?.try_into().unwrap()
+        };
         let len = if compact {
             usize::try_from(r.varint()?).unwrap_or(usize::MAX)
         } else {
@@ -568,6 +701,7 @@ pub(crate) fn read(bytes: &[u8], limits: &DecodeLimits) -> Result<Parts> {
             TAG_TILE_DATA,
             TAG_CORRECTIONS,
         ],
+        VERSION_LEAN => &LEAN_TAGS,
         _ => &[TAG_GEOREF, TAG_MASK, TAG_POINTS],
     };
     for (tag, _) in &sections {
@@ -581,12 +715,13 @@ pub(crate) fn read(bytes: &[u8], limits: &DecodeLimits) -> Result<Parts> {
     let georef = match (find(TAG_GEOREF), find(TAG_GEOREF_COMPACT)) {
         (Some(_), Some(_)) => return Err(Error::corrupt("both GEOR and GEOZ sections")),
         (Some(p), None) => georef::decode_georef(p)?,
+        (None, Some(p)) if header.version == VERSION_LEAN => georef::decode_keyed(p)?,
         (None, Some(p)) => georef::decode_compact(p)?,
         (None, None) => Vec::new(),
     };
     let cells = header.rows * header.cols;
     let mask = match find(TAG_MASK) {
-        Some(p) if header.version == VERSION_COMPACT => {
+        Some(p) if header.version >= VERSION_COMPACT => {
             Some(mask::decode_contexts(p, header.rows, header.cols)?)
         }
         Some(p) => Some(mask::decode_mask(p, cells)?),
@@ -694,8 +829,10 @@ pub(crate) fn read(bytes: &[u8], limits: &DecodeLimits) -> Result<Parts> {
         )?),
         (None, _) => None,
     };
+    let summary = find(TAG_SUMMARY).map(Summary::decode).transpose()?;
     Ok(Parts {
         lattice,
+        summary,
         corrections,
         sections: sections
             .iter()
@@ -746,7 +883,8 @@ pub fn inspect(bytes: &[u8]) -> Result<FileInfo> {
     let parts = read(bytes, &DecodeLimits::default())?;
     Ok(FileInfo {
         point_split: (parts.tiles.is_some()
-            || ![VERSION_FITTED, VERSION_TILES, VERSION_COMPACT].contains(&parts.header.version))
+            || ![VERSION_FITTED, VERSION_TILES, VERSION_COMPACT, VERSION_LEAN]
+                .contains(&parts.header.version))
         .then(|| scheme::split_sizes(&parts.points, parts.header.cols, parts.header.scheme)),
         georef_tags: parts.georef.len(),
         total_bytes: bytes.len(),
@@ -763,7 +901,53 @@ pub fn inspect(bytes: &[u8]) -> Result<FileInfo> {
                 .map(|v| (v.shape.sr, v.shape.sc, v.step))
                 .collect()
         }),
+        summary: parts.summary,
         header: parts.header,
         sections: parts.sections,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_summary_never_understates_the_largest_error() {
+        for (max, rms) in [
+            (0.1, 0.03),
+            (3.0, 1.25),
+            (1e-40, 1e-41),
+            (0.0, 0.0),
+            (7e30, 1e30),
+        ] {
+            for (asked_e, asked_r) in [(Some(0.1), None), (None, Some(2.5)), (Some(5.0), Some(1.0))]
+            {
+                let s = Summary {
+                    max_error_asked: asked_e,
+                    max_rms_asked: asked_r,
+                    max_error: max,
+                    rms,
+                };
+                let back = Summary::decode(&s.encode()).unwrap();
+                assert_eq!(
+                    (back.max_error_asked, back.max_rms_asked),
+                    (asked_e, asked_r)
+                );
+                assert!(back.max_error >= max && back.max_error <= max * (1.0 + 1e-6) + 1e-44);
+                assert!((back.rms - rms).abs() <= rms * 1e-7 + 1e-44);
+            }
+        }
+        let s = Summary {
+            max_error_asked: Some(1.0),
+            max_rms_asked: None,
+            max_error: 1.0,
+            rms: 0.5,
+        }
+        .encode();
+        for cut in 0..s.len() {
+            assert!(Summary::decode(&s[..cut]).is_err(), "cut at {cut}");
+        }
+        assert!(Summary::decode(&[s.as_slice(), &[0]].concat()).is_err());
+        assert!(Summary::decode(&[[4u8].as_slice(), &s[1..]].concat()).is_err());
+    }
 }

@@ -23,7 +23,7 @@ fn the_default_target_bounds_the_error_by_a_hundredth_of_the_range() {
     assert_eq!(config.target(), Target::DEFAULT);
     let bytes = compress(&g, &config).unwrap();
     let info = inspect(&bytes).unwrap();
-    assert_eq!(info.header.version, crate::codec::VERSION_COMPACT);
+    assert_eq!(info.header.version, crate::codec::VERSION_LEAN);
     assert_eq!(info.header.nodata, Some(-32768.0));
     let back = decompress(&bytes).unwrap();
     assert!(back.values()[5].is_nan());
@@ -51,7 +51,7 @@ fn targets_choose_their_method() {
     assert!(bytes.len() <= 1_500);
     assert_eq!(
         inspect(&bytes).unwrap().header.version,
-        crate::codec::VERSION_COMPACT
+        crate::codec::VERSION_LEAN
     );
     let within = run(Target::MaxError(3.0));
     assert!(max_error(&g, &decompress(&within).unwrap()) <= 3.0);
@@ -61,7 +61,7 @@ fn targets_choose_their_method() {
     let rms = run(Target::Rms(20.0));
     assert_eq!(
         inspect(&rms).unwrap().header.version,
-        crate::codec::VERSION_COMPACT
+        crate::codec::VERSION_LEAN
     );
     assert!(compare(&g, &decompress(&rms).unwrap()).rms <= 20.0);
     let rel = run(Target::RelativeRms(0.5));
@@ -146,4 +146,38 @@ fn a_file_that_cannot_hold_its_metadata_is_refused_not_written_wrong() {
         .bytes;
     let back = decompress_with(&bytes, &DecodeLimits::default()).unwrap();
     assert_eq!(back.meta.georef, meta.georef);
+}
+
+#[test]
+fn a_file_says_what_it_was_asked_and_what_it_holds() {
+    let g = terrain();
+    let (lo, hi) = g.range().unwrap();
+    let config = |t| {
+        Config::new(t)
+            .unwrap()
+            .with_sample_type(SampleType::I16)
+            .unwrap()
+    };
+    for (target, bound, rms) in [
+        (Target::MaxError(4.0), Some(4.0), None),
+        (Target::MaxErrorOfRange(0.01), Some(0.01 * (hi - lo)), None),
+        (Target::Rms(2.0), None, Some(2.0)),
+    ] {
+        let bytes = compress(&g, &config(target)).unwrap();
+        let back = decompress(&bytes).unwrap();
+        let s = inspect(&bytes).unwrap().summary.expect("a summary");
+        assert_eq!(
+            (s.max_error_asked, s.max_rms_asked),
+            (bound, rms),
+            "{target:?}"
+        );
+        // Integer errors: the f32 holds them exactly.
+        assert_eq!(s.max_error, max_error(&g, &back), "{target:?}");
+        let measured = metrics::compare(&g, &back).rms;
+        assert!((s.rms - measured).abs() <= 1e-6 * measured, "{target:?}");
+        assert!(bound.is_none_or(|b| s.max_error <= b) && rms.is_none_or(|r| s.rms <= r));
+    }
+    // Under a byte budget the size is what was asked: no summary.
+    let bytes = compress(&g, &config(Target::Bytes(2_000))).unwrap();
+    assert!(inspect(&bytes).unwrap().summary.is_none());
 }

@@ -43,7 +43,7 @@ fn every_valid_cell_is_within_the_bound_and_voids_stay_void() {
         )
         .unwrap();
         let d = decode(&out.bytes);
-        assert_eq!(d.header.version, codec::VERSION_COMPACT);
+        assert_eq!(d.header.version, codec::VERSION_LEAN);
         let written = represent(&d.grid, SampleType::I16);
         for (i, (t, v)) in g.values().iter().zip(written.values()).enumerate() {
             assert_eq!(t.is_nan(), v.is_nan(), "cell {i}");
@@ -94,13 +94,22 @@ fn float_grids_keep_the_bound_as_written() {
 
 #[test]
 fn grids_of_any_magnitude_take_every_target() {
-    // One float32 terrain at scales 1 to 1e35 (from 1e15 its detail layers' steps pass
+    // One float32 terrain at scales 1 to 8e34 (from 1e15 its detail layers' steps pass
     // 1e12, refused by the decoder of earlier releases, and a lattice that fits exactly
     // once asked for a value step its values overflowed): the budget kept, the bound
-    // held, and the errors the same fraction of the range at every scale.
+    // held, and the errors the same fraction of the range at every scale. The scales are
+    // powers of two, so the float32 grids are exactly proportional: at 1e3 the grid's
+    // own rounding to float32 moved the lattice step by 2e-8 of itself and the error of
+    // a near-lossless file by 2.8%, which is not the codec's doing.
     let shape = synthetic::fractal_terrain(40, 47, 500.0, 8);
     let mut first: Option<(f64, f64)> = None;
-    for scale in [1.0, 1e3, 1e15, 1e25, 1e35] {
+    for scale in [
+        1.0,
+        2f64.powi(10),
+        2f64.powi(50),
+        2f64.powi(83),
+        2f64.powi(116),
+    ] {
         let g = represent(
             &Grid::from_fn(40, 47, |r, c| {
                 (2.0 + shape.values()[r * 47 + c] / 500.0) * scale
@@ -385,7 +394,7 @@ fn tiled_lattices_hold_the_bound_restore_voids_and_decode_alike_in_windows_and_t
     for e in [0.0, 3.0, 12.0] {
         let out = tiled(&g, &meta, |c| c.with_max_error(e).unwrap());
         let info = inspect(&out.bytes).unwrap();
-        assert_eq!(info.header.version, codec::VERSION_COMPACT);
+        assert_eq!(info.header.version, codec::VERSION_LEAN);
         // 3 x 4 tiles of at most 32 cells (rows 0..30, 30..60, 60..90; columns 0..25,
         // 25..50, ...); the first all voids.
         assert_eq!(info.tiles.map(|t| t.1), Some(12));

@@ -213,7 +213,7 @@ fn the_kinds_are_what_they_claim() {
     for lattice in &k[6..8] {
         assert_eq!(
             inspect(&lattice.1).unwrap().header.version,
-            crate::codec::VERSION_COMPACT
+            crate::codec::VERSION_LEAN
         );
         assert!(sections(&lattice.1).contains(&"TDAT".to_string()));
         assert!(sections(&lattice.1).contains(&"CORR".to_string()));
@@ -225,27 +225,17 @@ fn the_kinds_are_what_they_claim() {
     assert_eq!(tiled.lattice.len(), 8);
     assert!(!sections(&k[8].1).contains(&"CORR".to_string()));
     // Payload kind 4 (a detail layer by the mixed coder) in every tile that is not all
-    // voids (the directory: layout 1, the
-    // tile size, the count, then kind and length per tile).
+    // voids: 3 x 3 tiles of 16 cells.
     let detail = &k[9].1;
-    // Version 6: the tag, then its length as LEB128.
-    let mut at = detail.windows(4).position(|w| w == b"TDIR").unwrap() + 4;
-    while detail[at] & 0x80 != 0 {
-        at += 1;
-    }
-    at += 1;
-    assert_eq!(&detail[at..at + 3], &[1, 16, 9]);
-    let mut kinds = Vec::new();
-    let mut i = at + 3;
-    for _ in 0..9 {
-        kinds.push(detail[i]);
-        i += 1;
-        while detail[i] & 0x80 != 0 {
-            i += 1;
-        }
-        i += 1;
-    }
-    assert_eq!(kinds.iter().filter(|&&k| k == 4).count(), 8, "{kinds:?}");
+    let info = inspect(detail).unwrap();
+    assert_eq!(info.tiles.map(|(t, n)| (t.size(), n)), Some((16, 9)));
+    let parts = crate::codec::read(detail, &DecodeLimits::default()).unwrap();
+    let tiles = parts.lattice.expect("lattice tiles").tiles;
+    let mixed = tiles
+        .iter()
+        .filter(|t| matches!(t.detail, Some((_, crate::codec::detail::Coder::Mixed))))
+        .count();
+    assert_eq!((tiles.len(), mixed), (9, 8));
 }
 
 #[test]
