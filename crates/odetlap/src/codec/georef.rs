@@ -8,7 +8,9 @@
 //! as one byte that implies its kind, doubles as version-7 numbers
 //! ([`Writer::number7`]: decimals and ratios in a few bytes), and a GeoKeyDirectory as its
 //! keys, each its id's step from the one before, its location and count in one LEB128 and
-//! its value: the same five tags take 78 bytes.
+//! its value (or, for the directories GDAL writes for geographic and projected grids, a
+//! template's number and the values that differ), and GDAL's WGS 84 double parameters as
+//! one byte: the same five tags take 78 bytes without the templates, 44 with them.
 
 use super::bytes::{Reader, Writer};
 use crate::error::{Error, Result};
@@ -39,6 +41,59 @@ const OTHER: u8 = 255;
 const KEY_DIRECTORY: u16 = 34735;
 /// Locations of a key's value other than the key itself, coded 1 and 2 (0: in the key).
 const LOCATIONS: [u16; 2] = [34736, 34737];
+/// GeoDoubleParams.
+const DOUBLE_PARAMS: u16 = 34736;
+/// The GeoDoubleParams GDAL writes for a WGS 84 grid: the ellipsoid's inverse flattening
+/// and semi-major axis.
+const WGS84_DOUBLES: [f64; 2] = [298.257223563, 6378137.0];
+/// A hole of a [`TEMPLATES`] entry: the value is in the stream.
+const HOLE: Option<u16> = None;
+/// The GeoKey directories GDAL writes for a geographic grid (model type 2; raster type,
+/// geographic type and citation length in the stream) and a projected one (model type
+/// 1; raster type, citation lengths and projected type in the stream), key by key.
+const TEMPLATES: [[[Option<u16>; 4]; 8]; 2] = {
+    const fn k(v: [u16; 4]) -> [Option<u16>; 4] {
+        [Some(v[0]), Some(v[1]), Some(v[2]), Some(v[3])]
+    }
+    [
+        [
+            k([1, 1, 0, 7]),
+            k([1024, 0, 1, 2]),
+            [Some(1025), Some(0), Some(1), HOLE],
+            [Some(2048), Some(0), Some(1), HOLE],
+            [Some(2049), Some(34737), HOLE, Some(0)],
+            k([2054, 0, 1, 9102]),
+            k([2057, 34736, 1, 1]),
+            k([2059, 34736, 1, 0]),
+        ],
+        [
+            k([1, 1, 0, 7]),
+            k([1024, 0, 1, 1]),
+            [Some(1025), Some(0), Some(1), HOLE],
+            [Some(1026), Some(34737), HOLE, Some(0)],
+            [Some(2049), Some(34737), HOLE, HOLE],
+            k([2054, 0, 1, 9102]),
+            [Some(3072), Some(0), Some(1), HOLE],
+            k([3076, 0, 1, 9001]),
+        ],
+    ]
+};
+
+/// The holes of template `t` that `v` fills, if `v` is the template with its holes filled.
+fn fill_of(t: &[[Option<u16>; 4]; 8], v: &[u16]) -> Option<Vec<u16>> {
+    if v.len() != 32 {
+        return None;
+    }
+    let mut holes = Vec::new();
+    for (want, got) in t.iter().flatten().zip(v) {
+        match want {
+            Some(w) if w != got => return None,
+            Some(_) => {}
+            None => holes.push(*got),
+        }
+    }
+    Some(holes)
+}
 
 /// Version 7's coding of `tags`.
 pub(crate) fn encode_keyed(tags: &[GeoTag]) -> Vec<u8> {
@@ -62,7 +117,19 @@ pub(crate) fn encode_keyed(tags: &[GeoTag]) -> Vec<u8> {
             TagValue::Shorts(v) => {
                 w.varint(v.len() as u64);
                 if t.code == KEY_DIRECTORY {
-                    // 1: the keys coded by their structure; 0: a plain list.
+                    // 2 + t: template t with its holes; 1: the keys coded by their
+                    // structure; 0: a plain list.
+                    if let Some((i, holes)) = TEMPLATES
+                        .iter()
+                        .enumerate()
+                        .find_map(|(i, t)| fill_of(t, v).map(|h| (i, h)))
+                    {
+                        w.u8(2 + i as u8);
+                        for h in holes {
+                            w.varint(h.into());
+                        }
+                        continue;
+                    }
                     let keyed =
                         v.len() >= 4 && v.len() % 4 == 0 && usize::from(v[3]) == v.len() / 4 - 1;
                     w.u8(keyed.into());
@@ -93,6 +160,17 @@ pub(crate) fn encode_keyed(tags: &[GeoTag]) -> Vec<u8> {
             }
             TagValue::Doubles(v) => {
                 w.varint(v.len() as u64);
+                if t.code == DOUBLE_PARAMS {
+                    // 1: GDAL's WGS 84 ellipsoid; 0: the values follow.
+                    let wgs84 = v.len() == 2
+                        && v.iter()
+                            .zip(WGS84_DOUBLES)
+                            .all(|(a, b)| a.to_bits() == b.to_bits());
+                    w.u8(wgs84.into());
+                    if wgs84 {
+                        continue;
+                    }
+                }
                 for &x in v {
                     w.number7(x);
                 }
@@ -126,13 +204,49 @@ pub(crate) fn decode_keyed(data: &[u8]) -> Result<Vec<GeoTag>> {
                 .ok_or_else(|| Error::corrupt(format!("georeferencing tag index {i} unknown")))?,
         };
         let n = r.varint()?;
-        let keyed = kind == 1
-            && code == KEY_DIRECTORY
-            && match r.u8()? {
-                0 => false,
-                1 => true,
-                f => return Err(Error::corrupt(format!("georeferencing: key coding {f}"))),
-            };
+        // The key directory's coding (0 plain, 1 keyed, 2 + t template t), the double
+        // parameters' (0 plain, 1 WGS 84's).
+        let coding = match (kind, code) {
+            (1, KEY_DIRECTORY) | (2, DOUBLE_PARAMS) => r.u8()?,
+            _ => 0,
+        };
+        let most = if kind == 1 {
+            2 + TEMPLATES.len() as u8
+        } else {
+            2
+        };
+        if coding >= most {
+            return Err(Error::corrupt(format!(
+                "georeferencing: coding {coding} of tag {code}"
+            )));
+        }
+        if coding >= 2 {
+            let t = &TEMPLATES[usize::from(coding - 2)];
+            if n != 32 {
+                return Err(Error::corrupt("georeferencing: a template's length"));
+            }
+            let v = t
+                .iter()
+                .flatten()
+                .map(|x| x.map_or_else(|| short(&mut r), Ok))
+                .collect::<Result<_>>()?;
+            tags.push(GeoTag {
+                code,
+                value: TagValue::Shorts(v),
+            });
+            continue;
+        }
+        if kind == 2 && coding == 1 {
+            if n != 2 {
+                return Err(Error::corrupt("georeferencing: WGS 84's doubles are two"));
+            }
+            tags.push(GeoTag {
+                code,
+                value: TagValue::Doubles(WGS84_DOUBLES.to_vec()),
+            });
+            continue;
+        }
+        let keyed = kind == 1 && coding == 1;
         // Every value takes at least a byte, every key of a keyed directory three.
         let least = if keyed { n / 4 * 3 } else { n };
         if least > r.remaining() as u64 {
@@ -431,6 +545,9 @@ mod tests {
         ]
     }
 
+    /// Bytes of [`gdal_geographic`] in version 7's coding.
+    const KEYED_GDAL_GEOGRAPHIC: usize = 44;
+
     #[test]
     fn keyed_tags_round_trip_in_fewer_bytes() {
         let tags = gdal_geographic();
@@ -438,11 +555,30 @@ mod tests {
         assert_eq!(decode_keyed(&k).unwrap(), tags);
         let z = encode_compact(&tags).unwrap();
         assert!(
-            k.len() == 78 && z.len() == 129,
+            k.len() == KEYED_GDAL_GEOGRAPHIC && z.len() == 129,
             "{} against {}",
             k.len(),
             z.len()
         );
+        // GDAL's projected directory (`tiles400/mtn3.tif`'s) fills the other template;
+        // near misses of both (another model type, one key more) take the keyed coding.
+        let utm = vec![
+            1, 1, 0, 7, 1024, 0, 1, 1, 1025, 0, 1, 1, 1026, 34737, 22, 0, 2049, 34737, 7, 22, 2054,
+            0, 1, 9102, 3072, 0, 1, 32611, 3076, 0, 1, 9001,
+        ];
+        let mut geo_as_projected = utm.clone();
+        geo_as_projected[7] = 2;
+        let mut longer = utm.clone();
+        longer[3] = 8;
+        longer.extend([4096, 0, 1, 5773]);
+        for (v, flag) in [(utm, 3), (geo_as_projected, 1), (longer, 1)] {
+            let t = vec![GeoTag {
+                code: 34735,
+                value: TagValue::Shorts(v),
+            }];
+            let k = encode_keyed(&t);
+            assert_eq!((k[3], decode_keyed(&k).unwrap()), (flag, t));
+        }
         for cut in 0..k.len() {
             assert!(decode_keyed(&k[..cut]).is_err(), "cut at {cut}");
         }
@@ -483,8 +619,15 @@ mod tests {
                 (x, y) => assert_eq!(x, y),
             }
         }
-        // A key coding flag other than 0 or 1, a tag index past the known ones.
-        let mut bad = encode_keyed(&tags[2..3]);
+        // A key coding past the templates, a template on a directory of another length,
+        // a double coding other than 0 or 1, a tag index past the known ones.
+        let mut bad = encode_keyed(&odd[1..2]);
+        assert_eq!(bad[3], 1);
+        bad[3] = 4;
+        assert!(decode_keyed(&bad).is_err());
+        bad[3] = 2;
+        assert!(decode_keyed(&bad).is_err());
+        let mut bad = encode_keyed(&tags[3..4]);
         assert_eq!(bad[3], 1);
         bad[3] = 2;
         assert!(decode_keyed(&bad).is_err());
