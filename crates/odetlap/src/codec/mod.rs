@@ -431,8 +431,8 @@ pub(crate) fn write(
     Ok(w.buf)
 }
 
-/// The header's fields after the length of the compact container (the z step, unused
-/// by its files, aside).
+/// The header's fields after the length (the fixed container writes the z step beside
+/// them; the compact one, version 7, writes neither the z step nor the point scheme).
 struct Fields {
     flags: u16,
     rows: usize,
