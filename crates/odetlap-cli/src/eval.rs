@@ -69,6 +69,7 @@ pub fn run(opt: EvalOpt) -> Result<()> {
     let slope = spacing
         .as_ref()
         .map(|(sp, _)| odetlap::terrain::compare_slope(ga, gb, sp));
+    let spikes = odetlap::terrain::spikes(ga, gb);
     if let Some(dir) = &opt.png {
         let sp = spacing.as_ref().map_or_else(
             || Spacing::uniform(ga.rows(), 1.0, 1.0),
@@ -102,6 +103,9 @@ pub fn run(opt: EvalOpt) -> Result<()> {
                 "dy": sp.dy,
             })),
             "cell_size_source": spacing.as_ref().map(|(_, src)| src.clone()),
+            "spike_cells": spikes.cells,
+            "spike_threshold": spikes.threshold,
+            "laplacian_max": spikes.largest,
         });
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
@@ -132,6 +136,10 @@ pub fn run(opt: EvalOpt) -> Result<()> {
             }
             _ => println!("slope      not measured: no georeferencing (give --cell-size METRES)"),
         }
+        println!(
+            "spikes     {} cells curved past the original's largest |Laplacian| {:.3} (the reconstruction's largest {:.3})",
+            spikes.cells, spikes.threshold, spikes.largest
+        );
         if lost > 0 || extra > 0 {
             println!("void cells differ: {lost} valid cells lost, {extra} void cells filled");
         }

@@ -46,7 +46,13 @@ impl Case {
         )?;
         let lattice = quantise(&fitted, step)?;
         let z = surface(&fitted.solver, &lattice, grid.rows(), grid.cols());
-        let (layer, _) = crate::fit::bounded_surface(&grid, &z, sample_type, Some(e))?;
+        let (layer, _) = crate::fit::bounded_surface(
+            &grid,
+            &z,
+            sample_type,
+            Some(e),
+            crate::fit::Rule::Nearest,
+        )?;
         let layer = layer.ok_or_else(|| crate::error::Error::config("no correction layer"))?;
         let void = Some(grid.void_mask()).filter(|m| m.iter().any(|&v| v));
         let layer_bytes = corrections::encode(
@@ -96,8 +102,13 @@ impl Case {
     /// The correction layer's multiples (every valid cell within `e` of the surface plus
     /// its correction).
     pub fn bound(&self) -> Result<usize> {
-        let (layer, _) =
-            crate::fit::bounded_surface(&self.grid, &self.z, self.sample_type, Some(self.e))?;
+        let (layer, _) = crate::fit::bounded_surface(
+            &self.grid,
+            &self.z,
+            self.sample_type,
+            Some(self.e),
+            crate::fit::Rule::Nearest,
+        )?;
         Ok(layer.map_or(0, |l| l.1.len()))
     }
 

@@ -127,6 +127,14 @@ fn compress_lattice(
         budget: config.bytes,
         rms: stop.max_rms,
     };
+    // Under a byte budget the file of the smallest error is asked for: corrected cells
+    // then move no farther than they must (no pits and bumps of twice the bound, at the
+    // same RMS); within a bound or an RMS target, the smallest layer.
+    let rule = if goal.budget.is_some() {
+        crate::fit::Rule::Least
+    } else {
+        crate::fit::Rule::Nearest
+    };
     let layout = plan(grid.rows(), grid.cols(), config.tiles)?;
     let mut params = *params;
     if let Some(n) = stop.points {
@@ -143,6 +151,7 @@ fn compress_lattice(
             sample_type: meta.sample_type,
             r: config.r,
             out: Output::File { meta, mask },
+            rule,
         }
         .run(&params, &goal)?,
         Some(layout) => {
@@ -152,6 +161,7 @@ fn compress_lattice(
                 mask,
                 r: config.r,
                 layout,
+                rule,
             };
             // Within a bound alone each tile is its own search; a budget or an RMS
             // target is the whole file's.

@@ -197,17 +197,56 @@ pub(crate) fn choose(
     })
 }
 
+/// How a correction layer picks the multiple of a cell that its surface leaves farther
+/// than the bound. The decoder adds `multiple · step` either way: the rule and the step
+/// are the encoder's choice.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub(crate) enum Rule {
+    /// The nearest multiple of a step twice the bound: the fewest and smallest multiples,
+    /// the smallest layer (what a file within a bound is asked for). A corrected cell
+    /// lands anywhere within the bound, often past the grid's value, and stands out of
+    /// its neighbours by up to twice the bound: a pit or a bump.
+    #[default]
+    Nearest,
+    /// The smallest multiple of a quarter of [`Rule::Nearest`]'s step ([`LEAST_STEP`])
+    /// that brings the cell within the bound: the cell moves no
+    /// farther than it must, plus at most a quarter of the layer's usual step, and stays
+    /// on its side of the grid's value. On the six 400x400 tiles under byte budgets of
+    /// 1,500 to 20,000 bytes the files' cells whose discrete Laplacian exceeds the
+    /// original's largest ([`crate::terrain::spikes`]) fell from 4,762 to 90 in all, at
+    /// the same RMS within 1%; within a bound the layer takes 3-11% more bytes, so
+    /// that goal keeps [`Rule::Nearest`].
+    Least,
+}
+
+/// [`Rule::Least`]'s step as a fraction of [`Rule::Nearest`]'s (on integer rasters
+/// rounded to a whole step, at least 1). Measured on the six tiles (candidates logged):
+/// at 1/2 the spikes were 1,199, at 1/4 90, at 1/10 39, the RMS at the same bytes the same
+/// within 1%.
+const LEAST_STEP: f64 = 0.25;
+
 /// The step of the correction layer for error bound `e` on a raster of `sample_type`
-/// whose largest magnitude is `max_abs`: odd whole steps for integers (rounding then keeps
-/// the bound), for floats `2e` less the rounding of the written type (and, for `f64`, less
-/// the decoders' [`PORTABLE_MARGIN`], which `f32` rounding dwarfs).
-pub(crate) fn correction_step(e: f64, sample_type: SampleType, max_abs: f64) -> Result<f64> {
-    let step = match sample_type {
+/// whose largest magnitude is `max_abs`, under `rule`. For [`Rule::Nearest`]: odd whole
+/// steps for integers (rounding then keeps the bound), for floats `2e` less the rounding
+/// of the written type (and, for `f64`, less the decoders' [`PORTABLE_MARGIN`], which
+/// `f32` rounding dwarfs); [`Rule::Least`]: [`LEAST_STEP`] of it.
+pub(crate) fn correction_step(
+    e: f64,
+    sample_type: SampleType,
+    max_abs: f64,
+    rule: Rule,
+) -> Result<f64> {
+    let nearest = match sample_type {
         SampleType::F32 => 2.0 * (e - 2.0 * max_abs * f32::EPSILON as f64),
         SampleType::F64 => {
             2.0 * (e - 2.0 * max_abs * f64::EPSILON - PORTABLE_MARGIN * (1.0 + max_abs))
         }
         _ => 2.0 * e.floor() + 1.0,
+    };
+    let step = match (rule, sample_type.is_integer()) {
+        (Rule::Nearest, _) => nearest,
+        (Rule::Least, true) => (nearest * LEAST_STEP).round().max(1.0),
+        (Rule::Least, false) => nearest * LEAST_STEP,
     };
     if step > 0.0 && step.is_finite() {
         Ok(step)
@@ -232,8 +271,8 @@ pub(crate) fn correction_step(e: f64, sample_type: SampleType, max_abs: f64) -> 
 /// DEM) and at the edge of the window can need another multiple.
 pub const PORTABLE_MARGIN: f64 = 1.0 / (1u64 << 40) as f64;
 
-/// The multiples of `step` that bring every valid cell of `surface` within `e` of `grid`
-/// once written as `sample_type`, also when the surface is decoded up to
+/// The multiples of `step` (picked by `rule`) that bring every valid cell of `surface`
+/// within `e` of `grid` once written as `sample_type`, also when the surface is decoded up to
 /// [`PORTABLE_MARGIN`] off (the raster's largest magnitude is `largest`), with the error
 /// of the corrected surface (gathered as the multiples are found, so the cells are
 /// written once), or an error naming a cell that cannot be brought within `e`.
@@ -244,6 +283,7 @@ pub(crate) fn corrections(
     e: f64,
     step: f64,
     largest: f64,
+    rule: Rule,
 ) -> Result<(Vec<i64>, crate::metrics::StatsAccumulator)> {
     // `slack`: how far a value moved by at most the margin can move as written, beyond
     // the margin itself.
@@ -259,13 +299,13 @@ pub(crate) fn corrections(
     };
     // The type's rounding chosen once, not per cell.
     match sample_type {
-        SampleType::F64 => corrections_with(grid, surface, step, bound, |v| v),
-        SampleType::F32 => {
-            corrections_with(grid, surface, step, bound, |v| SampleType::F32.represent(v))
-        }
+        SampleType::F64 => corrections_with(grid, surface, step, bound, rule, |v| v),
+        SampleType::F32 => corrections_with(grid, surface, step, bound, rule, |v| {
+            SampleType::F32.represent(v)
+        }),
         integer => {
             let (lo, hi) = integer.bounds();
-            corrections_with(grid, surface, step, bound, move |v| {
+            corrections_with(grid, surface, step, bound, rule, move |v| {
                 crate::meta::round(v).clamp(lo, hi)
             })
         }
@@ -289,6 +329,7 @@ fn corrections_with(
     surface: &[f64],
     step: f64,
     bound: Bound,
+    rule: Rule,
     written: impl Fn(f64) -> f64,
 ) -> Result<(Vec<i64>, crate::metrics::StatsAccumulator)> {
     let Bound { e, margin, slack } = bound;
@@ -299,7 +340,10 @@ fn corrections_with(
         if t.is_nan() {
             continue;
         }
-        let base = crate::meta::round((t - z) / step) as i64;
+        let base = match rule {
+            Rule::Nearest => crate::meta::round((t - z) / step) as i64,
+            Rule::Least => least_multiple(t - written(z), e, step),
+        };
         // `written(v)` when every value within the margin of `v` is written within `e`
         // (the rounding never decreases, so the margin's two ends tell).
         let within = |m: i64| {
@@ -327,7 +371,25 @@ fn corrections_with(
     Ok((k, acc))
 }
 
-/// The correction layer of `surface` within `e`: the multiples of `step`, or of
+/// [`Rule::Least`]'s multiple of `step` for a cell written `d` below the grid's value
+/// (above when negative): none within `e`, else the fewest steps towards the value that
+/// leave it within `e`, on the side it was (for a whole `step` on an integer raster,
+/// exactly; the caller checks).
+fn least_multiple(d: f64, e: f64, step: f64) -> i64 {
+    if d.abs() <= e {
+        0
+    } else {
+        // The cast saturates (a NaN, a void, is never asked).
+        let k = ((d.abs() - e) / step).ceil() as i64;
+        if d < 0.0 {
+            -k
+        } else {
+            k
+        }
+    }
+}
+
+/// The correction layer of `surface` within `e` under `rule`: the multiples of `step`, or of
 /// `step / 2` when some cell cannot be reached with `step`. (On integer rasters a surface
 /// value exactly halfway between two integers, at the edge of a window `step` wide,
 /// rounds out of it whichever multiple is added: with `e < 1` the step is 1 and any
@@ -339,12 +401,13 @@ pub(crate) fn layer(
     e: f64,
     step: f64,
     largest: f64,
+    rule: Rule,
 ) -> Result<(Layer, crate::metrics::StatsAccumulator)> {
-    match corrections(grid, surface, sample_type, e, step, largest) {
+    match corrections(grid, surface, sample_type, e, step, largest, rule) {
         Ok((k, acc)) => Ok(((step, k), acc)),
         Err(crate::error::Error::InvalidInput(_)) => {
             let half = step / 2.0;
-            let (k, acc) = corrections(grid, surface, sample_type, e, half, largest)?;
+            let (k, acc) = corrections(grid, surface, sample_type, e, half, largest, rule)?;
             Ok(((half, k), acc))
         }
         Err(err) => Err(err),
@@ -423,17 +486,19 @@ pub(crate) fn walk_smallest_from<T>(
 pub(crate) type Layer = (f64, Vec<i64>);
 
 /// The correction layer bringing every valid cell of `surface` within `e` when `e` is
-/// given, and the error of `surface` with it, as written in `sample_type`.
+/// given (its multiples picked by `rule`), and the error of `surface` with it, as written
+/// in `sample_type`.
 pub(crate) fn bounded_surface(
     grid: &Grid,
     surface: &[f64],
     sample_type: SampleType,
     e: Option<f64>,
+    rule: Rule,
 ) -> Result<(Option<Layer>, crate::metrics::StatsAccumulator)> {
     if let Some(e) = e {
         let largest = largest_magnitude(grid);
-        let step = correction_step(e, sample_type, largest)?;
-        let (layer, acc) = layer(grid, surface, sample_type, e, step, largest)?;
+        let step = correction_step(e, sample_type, largest, rule)?;
+        let (layer, acc) = layer(grid, surface, sample_type, e, step, largest, rule)?;
         return Ok((Some(layer), acc));
     }
     // The type's rounding chosen once, not per cell.
@@ -464,11 +529,13 @@ pub(crate) struct LayerRate {
     cols: usize,
     sample_type: SampleType,
     largest: f64,
+    rule: Rule,
 }
 
 impl LayerRate {
-    /// The residuals of `surface` against `grid` as `sample_type` writes it.
-    pub(crate) fn new(grid: &Grid, surface: &[f64], sample_type: SampleType) -> Self {
+    /// The residuals of `surface` against `grid` as `sample_type` writes it, for layers
+    /// under `rule`.
+    pub(crate) fn new(grid: &Grid, surface: &[f64], sample_type: SampleType, rule: Rule) -> Self {
         let residual = grid
             .values()
             .iter()
@@ -481,14 +548,15 @@ impl LayerRate {
             cols: grid.cols(),
             sample_type,
             largest: largest_magnitude(grid),
+            rule,
         }
     }
 
     /// The estimated bits of the layer within `e`
-    /// ([`estimate_bits_of`](crate::codec::rate::estimate_bits_of) of the nearest
-    /// multiples), `None` for a bound the raster's type cannot hold.
+    /// ([`estimate_bits_of`](crate::codec::rate::estimate_bits_of) of the multiples its
+    /// rule picks), `None` for a bound the raster's type cannot hold.
     pub(crate) fn bits(&self, e: f64, void: Option<&[bool]>) -> Option<f64> {
-        let step = correction_step(e, self.sample_type, self.largest).ok()?;
+        let step = correction_step(e, self.sample_type, self.largest, self.rule).ok()?;
         let width = self.cols + 4;
         let mut plane = vec![0i32; (self.rows + 2) * width];
         let mut nonzero = Vec::new();
@@ -502,8 +570,14 @@ impl LayerRate {
             {
                 // Nearest, ties away from zero; a NaN (a void) casts to 0, and the cast
                 // saturates.
-                let x = d * inv;
-                *k = (x + 0.5f64.copysign(x)) as i32;
+                *k = match self.rule {
+                    Rule::Nearest => {
+                        let x = d * inv;
+                        (x + 0.5f64.copysign(x)) as i32
+                    }
+                    Rule::Least if d.is_nan() => 0,
+                    Rule::Least => least_multiple(d, e, step) as i32,
+                };
                 if *k != 0 {
                     nonzero.push(start + c);
                 }
@@ -574,14 +648,93 @@ mod tests {
     }
 
     #[test]
+    fn the_least_rule_moves_a_cell_no_farther_than_it_must() {
+        // Residuals from far below to far above the bound, on an integer and a float
+        // raster: every cell within the bound, the ones within it untouched, the others
+        // left on their side of the grid's value, less than a step inside the bound.
+        let n = 401;
+        let t: Vec<f64> = (0..n).map(|i| ((i * 37) % 11) as f64).collect();
+        for (sample_type, shift) in [(SampleType::I16, 0.3), (SampleType::F32, 0.0)] {
+            let z: Vec<f64> = (0..n)
+                .map(|i| t[i] + (i as f64 - 200.0) * 0.35 + shift)
+                .map(|v| {
+                    if sample_type.is_integer() {
+                        v
+                    } else {
+                        sample_type.represent(v)
+                    }
+                })
+                .collect();
+            let g = Grid::new(1, n, t.clone()).unwrap();
+            let e = 7.0;
+            let ((step, k), acc) = bounded_surface(&g, &z, sample_type, Some(e), Rule::Least)
+                .map(|(l, a)| (l.unwrap(), a))
+                .unwrap();
+            let nearest = correction_step(e, sample_type, 10.0, Rule::Nearest).unwrap();
+            assert!(step < 0.3 * nearest, "{step} against {nearest}");
+            let mut moved = 0;
+            for i in 0..n {
+                let before = sample_type.represent(z[i]) - t[i];
+                let after = sample_type.represent(z[i] + step * k[i] as f64) - t[i];
+                assert!(after.abs() <= e, "cell {i}: {after}");
+                if before.abs() <= e {
+                    assert_eq!(k[i], 0, "cell {i} within the bound");
+                } else {
+                    moved += 1;
+                    assert!(after * before >= 0.0, "cell {i}: {before} -> {after}");
+                    assert!(
+                        after.abs() > e - step - 1e-9,
+                        "cell {i}: {before} -> {after}"
+                    );
+                }
+            }
+            assert!(moved > 100, "{moved} cells corrected");
+            assert_eq!(acc.finish().cells, n);
+            // The nearest multiples of the usual step put most corrected cells past the
+            // grid's value.
+            let ((_, kn), _) = bounded_surface(&g, &z, sample_type, Some(e), Rule::Nearest)
+                .map(|(l, a)| (l.unwrap(), a))
+                .unwrap();
+            let crossed = (0..n)
+                .filter(|&i| {
+                    let before = sample_type.represent(z[i]) - t[i];
+                    let after = sample_type.represent(z[i] + nearest * kn[i] as f64) - t[i];
+                    before.abs() > e && after * before < 0.0
+                })
+                .count();
+            assert!(crossed > moved / 2, "{crossed} of {moved}");
+        }
+    }
+
+    #[test]
+    fn the_rate_estimate_counts_the_multiples_the_rule_picks() {
+        // Estimated bits follow the layer each rule codes: the least rule's smaller steps
+        // take larger multiples.
+        let n = 300;
+        let t: Vec<f64> = (0..n).map(|i| ((i * 13) % 17) as f64).collect();
+        let z: Vec<f64> = (0..n)
+            .map(|i| t[i] + ((i * 7) % 41) as f64 - 20.0)
+            .collect();
+        let g = Grid::new(10, 30, t).unwrap();
+        let near = LayerRate::new(&g, &z, SampleType::I16, Rule::Nearest)
+            .bits(3.0, None)
+            .unwrap();
+        let least = LayerRate::new(&g, &z, SampleType::I16, Rule::Least)
+            .bits(3.0, None)
+            .unwrap();
+        assert!(least > near, "{least} bits against {near}");
+    }
+
+    #[test]
     fn surfaces_halfway_between_integers_are_still_corrected() {
         // Exact ties at the edge of the window: 0.5 (step 1, e = 0.5) and 1.5 (step 3,
         // e = 1) round out of it with every multiple of the step.
         let g = Grid::new(1, 4, vec![0.0, 0.0, 3.0, -2.0]).unwrap();
         for (e, z) in [(0.5, [0.5, -0.5, 3.5, -1.5]), (1.0, [1.5, -1.5, 4.5, -3.5])] {
-            let step = correction_step(e, SampleType::I16, 3.0).unwrap();
-            assert!(corrections(&g, &z, SampleType::I16, e, step, 3.0).is_err());
-            let ((s, k), acc) = layer(&g, &z, SampleType::I16, e, step, 3.0).unwrap();
+            let step = correction_step(e, SampleType::I16, 3.0, Rule::Nearest).unwrap();
+            assert!(corrections(&g, &z, SampleType::I16, e, step, 3.0, Rule::Nearest).is_err());
+            let ((s, k), acc) =
+                layer(&g, &z, SampleType::I16, e, step, 3.0, Rule::Nearest).unwrap();
             assert_eq!(s, step / 2.0);
             let mut max = 0.0f64;
             for ((&t, &z), &k) in g.values().iter().zip(&z).zip(&k) {
@@ -606,7 +759,7 @@ mod tests {
         let g = Grid::new(1, 3, vec![0.0, 0.0, 1.0]).unwrap();
         let z = [1.5 + margin / 10.0, -1.5 - margin / 10.0, 1.2];
         let e = 1.0;
-        let step = correction_step(e, SampleType::I16, largest).unwrap();
+        let step = correction_step(e, SampleType::I16, largest, Rule::Nearest).unwrap();
         assert_eq!(step, 3.0);
         // Nominally the nearest multiple holds: -1.5 + margin/10 writes -1.
         assert_eq!(
@@ -614,8 +767,8 @@ mod tests {
             -1.0,
             "the case is a nominal pass"
         );
-        assert!(corrections(&g, &z, SampleType::I16, e, step, largest).is_err());
-        let ((s, k), _) = layer(&g, &z, SampleType::I16, e, step, largest).unwrap();
+        assert!(corrections(&g, &z, SampleType::I16, e, step, largest, Rule::Nearest).is_err());
+        let ((s, k), _) = layer(&g, &z, SampleType::I16, e, step, largest, Rule::Nearest).unwrap();
         assert_eq!(s, step / 2.0);
         for ((&t, &z), &k) in g.values().iter().zip(&z).zip(&k) {
             for off in [-margin, 0.0, margin] {
@@ -626,14 +779,14 @@ mod tests {
         // Floats: the step leaves the margin inside the window, so the nearest multiple
         // always holds, the window's edges included.
         let e = 0.25;
-        let step = correction_step(e, SampleType::F64, 1.0).unwrap();
+        let step = correction_step(e, SampleType::F64, 1.0, Rule::Nearest).unwrap();
         let margin = PORTABLE_MARGIN * 2.0;
         let z: Vec<f64> = (-40..=40)
             .map(|i| i as f64 * step / 40.0)
             .chain([step / 2.0, -step / 2.0, step / 2.0 + 1e-17])
             .collect();
         let g = Grid::new(1, z.len(), vec![0.0; z.len()]).unwrap();
-        let (k, _) = corrections(&g, &z, SampleType::F64, e, step, 1.0).unwrap();
+        let (k, _) = corrections(&g, &z, SampleType::F64, e, step, 1.0, Rule::Nearest).unwrap();
         for (&z, &k) in z.iter().zip(&k) {
             for off in [-margin, 0.0, margin] {
                 let v = z + off + step * k as f64;

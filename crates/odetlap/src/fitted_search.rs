@@ -79,7 +79,7 @@ pub(crate) fn compress_fitted(
     };
     // The file of `base` with every cell brought within `e`, and its error.
     let bounded = |base: &Base, e: Option<f64>| -> Result<Candidate> {
-        let (layer, stats) = fit::bounded_surface(grid, &base.surface, st, e)?;
+        let (layer, stats) = fit::bounded_surface(grid, &base.surface, st, e, fit::Rule::Nearest)?;
         let stats = stats.finish();
         let bytes = file(base, layer.as_ref().map(|(s, k)| (*s, &k[..])))?;
         Ok(Candidate {

@@ -138,6 +138,80 @@ pub fn compare_slope(original: &Grid, recon: &Grid, spacing: &Spacing) -> ErrorS
     crate::metrics::compare_values(a.values(), b.values())
 }
 
+/// The spikes of a reconstruction ([`spikes`]): cells curved more sharply than any cell of
+/// the original.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Spikes {
+    /// Cells whose discrete Laplacian in the reconstruction exceeds [`Self::threshold`]
+    /// in magnitude.
+    pub cells: usize,
+    /// The largest magnitude of the original's discrete Laplacian (0 on a grid with none).
+    pub threshold: f64,
+    /// The largest magnitude of the reconstruction's, over the same cells.
+    pub largest: f64,
+}
+
+/// The discrete Laplacian of ODETLAP's smoothness equations at `(r, c)`, a cell off the
+/// grid's border: the mean of its 4-neighbours minus the cell; `None` when the cell or a
+/// neighbour is a void.
+fn laplacian(grid: &Grid, r: usize, c: usize) -> Option<f64> {
+    let v = grid.get(r, c);
+    let around = [
+        grid.get(r - 1, c),
+        grid.get(r + 1, c),
+        grid.get(r, c - 1),
+        grid.get(r, c + 1),
+    ];
+    let l = around.iter().sum::<f64>() / 4.0 - v;
+    // A void anywhere makes it NaN.
+    (!l.is_nan()).then_some(l)
+}
+
+/// The cells of `recon` curved more sharply than any cell of `original`: pits and bumps
+/// a reconstruction adds (a stored point or a corrected cell standing out of its
+/// neighbours), which hillshades show as dimples. The curvature is the discrete
+/// Laplacian of ODETLAP's smoothness equations (the mean of the 4-neighbours minus the
+/// cell), over the cells off the grid's border where both grids have it (no void in the
+/// cell or beside it; at the border the one-sided mean curves even a tilted plane); a
+/// spike is a cell whose magnitude in `recon` exceeds the largest in `original`.
+/// Wavelet codecs, which blur rather than dimple, leave none to ten on a 400x400 tile at
+/// 1,500 to 20,000 bytes (`docs/algorithm.md`).
+///
+/// # Panics
+/// When the grids differ in shape.
+#[track_caller]
+pub fn spikes(original: &Grid, recon: &Grid) -> Spikes {
+    assert!(
+        original.rows() == recon.rows() && original.cols() == recon.cols(),
+        "grids differ in shape"
+    );
+    let mut pairs = Vec::new();
+    let mut threshold = 0.0f64;
+    for r in 1..original.rows().saturating_sub(1) {
+        for c in 1..original.cols().saturating_sub(1) {
+            if let Some(a) = laplacian(original, r, c) {
+                threshold = threshold.max(a.abs());
+                if let Some(b) = laplacian(recon, r, c) {
+                    pairs.push(b.abs());
+                }
+            }
+        }
+    }
+    // Past the threshold by more than rounding: a surface shifted or tilted in floating
+    // point keeps its curvature only to within a few ulps of its elevations.
+    let scale = original
+        .values()
+        .iter()
+        .filter(|v| !v.is_nan())
+        .fold(0.0f64, |m, v| m.max(v.abs()));
+    let limit = threshold + 1e-9 * (1.0 + scale);
+    Spikes {
+        cells: pairs.iter().filter(|&&b| b > limit).count(),
+        threshold,
+        largest: pairs.iter().copied().fold(0.0, f64::max),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -209,5 +283,68 @@ mod tests {
         let flat = plane(8, 8, 0.0, 0.0, 1.0);
         let e = compare_slope(&g, &flat, &sp);
         assert!(e.rms > 0.0 && e.cells == 64);
+    }
+
+    #[test]
+    fn a_corrected_cell_standing_out_of_smooth_terrain_is_a_spike() {
+        // A gently curved bowl: its Laplacian is the same small value everywhere inside.
+        let (rows, cols) = (9, 11);
+        let bowl: Vec<f64> = (0..rows * cols)
+            .map(|i| {
+                let (r, c) = ((i / cols) as f64 - 4.0, (i % cols) as f64 - 5.0);
+                0.1 * (r * r + c * c)
+            })
+            .collect();
+        let g = Grid::new(rows, cols, bowl.clone()).unwrap();
+        let same = spikes(&g, &g);
+        assert_eq!(same.cells, 0);
+        assert!(
+            same.threshold > 0.09 && same.threshold < 1.0,
+            "{}",
+            same.threshold
+        );
+        // Shifting the whole surface or tilting it adds no curvature.
+        let tilted: Vec<f64> = bowl
+            .iter()
+            .enumerate()
+            .map(|(i, v)| v + 30.0 + 0.5 * (i % cols) as f64)
+            .collect();
+        assert_eq!(spikes(&g, &Grid::new(rows, cols, tilted).unwrap()).cells, 0);
+        // One cell raised by 2 (a correction of one cell): its Laplacian 0.1 - 2, its four
+        // neighbours' 0.1 + 2/4, all past the bowl's 0.1.
+        let mut bumped = bowl.clone();
+        bumped[4 * cols + 5] += 2.0;
+        let s = spikes(&g, &Grid::new(rows, cols, bumped).unwrap());
+        assert_eq!(s.cells, 5, "{s:?}");
+        assert!((s.largest - 1.9).abs() < 1e-9, "{s:?}");
+        // The same raise spread over the cell and its neighbours (2, 1 beside, 0.5 at the
+        // corners) curves the centre by 2 - 1 = 1 only: still past 0.1, but half.
+        let mut spread = bowl.clone();
+        for (dr, dc, h) in [
+            (0, 0, 2.0),
+            (-1, 0, 1.0),
+            (1, 0, 1.0),
+            (0, -1, 1.0),
+            (0, 1, 1.0),
+        ] {
+            spread[(4 + dr) as usize * cols + (5 + dc) as usize] += h;
+        }
+        let t = spikes(&g, &Grid::new(rows, cols, spread).unwrap());
+        assert!((t.largest - 1.0 + 0.1).abs() < 1e-9, "{t:?}");
+        assert!(t.largest < s.largest);
+    }
+
+    #[test]
+    fn spikes_skip_cells_beside_voids() {
+        let mut v = vec![1.0; 25];
+        v[12] = f64::NAN;
+        let g = Grid::new(5, 5, v.clone()).unwrap();
+        let mut r = v;
+        r[12] = 1.0;
+        r[7] = 50.0; // beside the void: not measured; 6 and 8 beside it are (2, on the
+                     // border, is not)
+        let s = spikes(&g, &Grid::new(5, 5, r).unwrap());
+        assert_eq!(s.threshold, 0.0);
+        assert_eq!(s.cells, 2, "{s:?}");
     }
 }

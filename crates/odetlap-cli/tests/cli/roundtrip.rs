@@ -243,6 +243,14 @@ fn eval_reports_slope_error_and_draws_pictures() {
     assert!((json["slope_rms_deg"].as_f64().unwrap() - want.rms).abs() < 1e-9);
     assert!((json["slope_max_abs_deg"].as_f64().unwrap() - want.max_abs).abs() < 1e-9);
     assert_eq!(json["cell_size_m"]["dy"].as_f64(), Some(30.0));
+    // The spike count is the core's, and an original against itself has none.
+    let spikes = odetlap::terrain::spikes(&original.grid, &back.grid);
+    assert_eq!(json["spike_cells"].as_u64(), Some(spikes.cells as u64));
+    assert_eq!(json["spike_threshold"].as_f64(), Some(spikes.threshold));
+    let itself: serde_json::Value =
+        serde_json::from_str(&ok(args!["eval", input, input, "--json"])).unwrap();
+    assert_eq!(itself["spike_cells"].as_u64(), Some(0));
+    assert!(itself["spike_threshold"].as_f64().unwrap() > 0.0);
     // Cells twice as far apart halve the gradients: a smaller slope error.
     let wide: serde_json::Value = serde_json::from_str(&ok(args![
         "eval",

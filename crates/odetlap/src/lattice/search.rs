@@ -16,7 +16,7 @@ use crate::codec::lattice::LatticeValues;
 use crate::codec::{self, Content, PointScheme};
 use crate::config::LatticeParams;
 use crate::error::{Error, Result};
-use crate::fit::{bounded_surface, LayerRate};
+use crate::fit::{bounded_surface, LayerRate, Rule};
 use crate::grid::Grid;
 use crate::meta::{RasterMeta, SampleType};
 use crate::metrics::{ErrorStats, StatsAccumulator};
@@ -90,6 +90,8 @@ pub(crate) struct Job<'a> {
     pub sample_type: SampleType,
     pub r: f64,
     pub out: Output<'a>,
+    /// How its correction layers pick their multiples.
+    pub rule: Rule,
 }
 
 /// What a search needs of the grid it encodes: fits per spacing, and complete candidates
@@ -237,14 +239,19 @@ impl Best {
 
 /// Of the candidates under a byte budget, how far above the lowest RMS the chosen file's
 /// RMS may be: among those within this fraction of it, the smallest `RMS · max` wins.
-/// Measured on the shared DEMs (candidates logged, rules compared offline): the smallest
-/// `RMS² · max` of all (the rule before) kept RMS low but let the max run up (GEBCO at
-/// 600,613 bytes: RMS 10.41, max 35, where SZ3 gives max 32.09 at those bytes; with this
-/// rule 11.10 and 32); the smallest `RMS · max` of all gave up too much RMS where the max
-/// was already low (GEBCO at 1,477,396 bytes: RMS 2.46 against 2.09, for max 5 against 6).
-/// On the six 400x400 tiles the geometric mean of RMS over the best peer's went from 1.097
-/// to 1.108 and of max from 0.737 to 0.725.
-const RMS_SLACK: f64 = 0.15;
+/// Measured on the shared DEMs (candidates logged, rules compared offline), with the
+/// correction layers of [`Rule::Least`] and the bounds of [`DETAIL_BOUNDS`]: on the six
+/// 400x400 tiles at 1,500 to 20,000 bytes (30 files) the geometric means of RMS over the
+/// best peer's were 1.013, 0.978, 0.967, 0.963, 0.951 with 3%, against 1.075, 1.030,
+/// 1.022, 1.008, 0.971 with 15% (the value before), and the largest max over the best
+/// peer's max 0.96 against 0.85; with 5% 1.020, 0.985, 0.972, 0.972, 0.961; with 2% one
+/// more tile's max past 0.9 of the best peer's. Other rules tried on the same candidates
+/// (the lowest RMS of those whose max is within 20% of the lowest max; the smallest
+/// `RMS · max^a`, a from 0.1 to 2) left as many files or more above the best peer's RMS
+/// or past 0.9 of its max. On the large DEMs at JPEG 2000's sizes for RMS 2 and 10 m, 3%
+/// takes the files of lowest RMS but one (`N44W072.hgt` at 16,424 bytes: 10.10, max 48,
+/// where 9.93 with max 57 was a candidate).
+const RMS_SLACK: f64 = 0.03;
 
 /// The candidates no other beats on both RMS and max error, in the order offered (a tie
 /// keeps the first): the files a byte budget chooses from.
@@ -325,15 +332,20 @@ const DETAIL_SPACINGS: [usize; 2] = [15, 27];
 /// finest that fits without one.
 const DETAIL_COARSER: [f64; 1] = [1.15];
 /// Correction bounds tried under a detail layer, as fractions of the largest error of the
-/// finest detail layer that fits without one (the base step then bisected again). 0.75
-/// was tried too and dropped: no file under a budget came from it (the six 400x400 tiles
-/// at 1,500 to 20,000 bytes and 7 other DEM budgets, candidates logged).
-const DETAIL_BOUNDS: [f64; 3] = [0.6, 0.5, 0.45];
+/// finest detail layer that fits without one (the base step then bisected again). 0.85
+/// and 0.75 (a light layer on the cells farthest off) give the files between the plain
+/// detail layers of lowest RMS and the tightly bounded ones: on the six 400x400 tiles at
+/// 1,500 to 20,000 bytes, with [`RMS_SLACK`], 12 of the 60 targets (RMS at most the best
+/// peer's, max at most 0.9 of the best peer's max) were missed without them and 9 with
+/// them, the largest max 1.36 and 0.96 of the best peer's; 0.9, 0.8, 0.7, 0.6, 0.5 and
+/// 0.85, 0.75, 0.65, 0.55, 0.45 missed as many.
+const DETAIL_BOUNDS: [f64; 5] = [0.85, 0.75, 0.6, 0.5, 0.45];
 
 /// Value steps tried with a correction layer under a byte budget, as multiples of the
 /// finest step that fits the best plain lattice. Steps of 1, 2 and 3 times, and the
 /// second best plain lattice's steps, were tried too and dropped: no file came from them
-/// (the same 37 budgets as [`DETAIL_BOUNDS`]); at 1 times a layer rarely fits at all.
+/// (the six 400x400 tiles at 1,500 to 20,000 bytes and 7 other DEM budgets, candidates
+/// logged); at 1 times a layer rarely fits at all.
 const LAYER_STEPS: [f64; 2] = [1.25, 1.5];
 
 /// Where the walk over detail steps within a bound `e` enters its points `e · 1.25^k`:
@@ -454,7 +466,7 @@ impl Candidates for Job<'_> {
     }
 
     fn encode_surface(&self, q: &Quantised, e: Option<f64>) -> Result<Encoded> {
-        let (layer, acc) = bounded_surface(self.grid, &q.z, self.sample_type, e)?;
+        let (layer, acc) = bounded_surface(self.grid, &q.z, self.sample_type, e, self.rule)?;
         // The layer's contexts mixed (model 2, smaller than either of the single
         // context sets on every DEM measured: on the GEBCO DEM within 20 m, 755,114 bytes
         // against 771,042 with the near and far contexts; a 400x400 tile within 5 m,
@@ -476,12 +488,18 @@ impl Candidates for Job<'_> {
         bounds: &[Option<f64>],
     ) -> Result<Vec<Option<StatsAccumulator>>> {
         if self.sample_type.is_integer() {
-            return Ok(integer_errors(self.grid, &q.z, self.sample_type, bounds));
+            return Ok(integer_errors(
+                self.grid,
+                &q.z,
+                self.sample_type,
+                bounds,
+                self.rule,
+            ));
         }
         bounds
             .iter()
             .map(
-                |&e| match bounded_surface(self.grid, &q.z, self.sample_type, e) {
+                |&e| match bounded_surface(self.grid, &q.z, self.sample_type, e, self.rule) {
                     Ok((_, acc)) => Ok(Some(acc)),
                     Err(Error::InvalidConfig(_)) => Ok(None),
                     Err(err) => Err(err),
@@ -491,7 +509,7 @@ impl Candidates for Job<'_> {
     }
 
     fn rate(&self, q: &Quantised) -> Result<LayerRate> {
-        Ok(LayerRate::new(self.grid, &q.z, self.sample_type))
+        Ok(LayerRate::new(self.grid, &q.z, self.sample_type, self.rule))
     }
 
     fn layer_bits(&self, rate: &LayerRate, e: f64) -> Result<Option<f64>> {
@@ -554,15 +572,18 @@ impl Candidates for Job<'_> {
 }
 
 /// The errors [`bounded_surface`] would give `surface` on an integer raster with each of
-/// `bounds`, from one histogram of the rounded residuals: with a bound `b` the layer's
-/// step is `2b + 1` and a residual `d` becomes the one of `d + k(2b + 1)` within `±b`.
-/// (Rounding ties and values clamped at the type's limits may differ from the layer's
-/// own figures: the searches measure with this and check what they keep.)
+/// `bounds` under `rule`, from one histogram of the rounded residuals: with a bound `b`
+/// [`Rule::Nearest`]'s step is `2b + 1` and a residual `d` becomes the one of
+/// `d + k(2b + 1)` within `±b`; [`Rule::Least`]'s is a whole step `s` and a residual
+/// beyond `±b` loses the fewest steps that bring it within. (Rounding ties and values
+/// clamped at the type's limits may differ from the layer's own figures: the searches
+/// measure with this and check what they keep.)
 fn integer_errors(
     grid: &Grid,
     surface: &[f64],
     sample_type: SampleType,
     bounds: &[Option<f64>],
+    rule: Rule,
 ) -> Vec<Option<StatsAccumulator>> {
     let mut residuals: std::collections::BTreeMap<i64, usize> = Default::default();
     for (&t, &z) in grid.values().iter().zip(surface) {
@@ -580,9 +601,20 @@ fn integer_errors(
                 Some(b) if b >= 0.0 && b.is_finite() => Some(b.floor() as i64),
                 Some(_) => return None,
             };
+            // The whole step of `rule` (`largest` plays no part on an integer raster).
+            let step = b.map(|b| {
+                crate::fit::correction_step(b as f64, sample_type, 0.0, rule)
+                    .map_or(2 * b + 1, |s| s as i64)
+            });
             let mut acc = StatsAccumulator::default();
             for (&d, &n) in &residuals {
-                let e = b.map_or(d, |b| (d + b).rem_euclid(2 * b + 1) - b);
+                let e = match (b, step, rule) {
+                    (Some(b), Some(s), Rule::Nearest) => (d + b).rem_euclid(s) - b,
+                    (Some(b), Some(s), Rule::Least) if d.abs() > b => {
+                        d.abs() - (d.abs() - b + s - 1) / s * s
+                    }
+                    _ => d,
+                };
                 acc.add_cells(e.unsigned_abs() as f64, n);
             }
             Some(acc)
@@ -1923,7 +1955,9 @@ fn side<C: Candidates>(c: &C) -> usize {
 
 #[cfg(test)]
 mod tests {
-    use super::{bisect_log, Bracket, Candidates, Encoded, Frontier, Job, Output, Search, Sizes};
+    use super::{
+        bisect_log, Bracket, Candidates, Encoded, Frontier, Job, Output, Rule, Search, Sizes,
+    };
     use crate::error::Error;
     use crate::grid::Grid;
     use crate::meta::{RasterMeta, SampleType};
@@ -1954,6 +1988,33 @@ mod tests {
     }
 
     #[test]
+    fn integer_errors_are_the_layers_own_under_either_rule() {
+        // The histogram shortcut gives each bound's error as the layer itself does (away
+        // from rounding ties, which the offsets' irrational-looking step avoids).
+        let g = crate::synthetic::fractal_terrain(40, 50, 300.0, 5);
+        let t = Grid::new(40, 50, g.values().iter().map(|v| v.round()).collect()).unwrap();
+        let z: Vec<f64> = g
+            .values()
+            .iter()
+            .enumerate()
+            .map(|(i, v)| v + ((i * 7919) % 61) as f64 * 0.3719 - 11.0)
+            .collect();
+        let bounds = [None, Some(0.0), Some(1.0), Some(3.0), Some(7.5), Some(20.0)];
+        for rule in [Rule::Nearest, Rule::Least] {
+            let quick = super::integer_errors(&t, &z, SampleType::I16, &bounds, rule);
+            for (b, q) in bounds.iter().zip(quick) {
+                let (_, acc) =
+                    crate::fit::bounded_surface(&t, &z, SampleType::I16, *b, rule).unwrap();
+                let (a, q) = (acc.finish(), q.unwrap().finish());
+                assert_eq!(a.max_abs, q.max_abs, "{rule:?} within {b:?}: {a:?} {q:?}");
+                assert!(
+                    (a.rms - q.rms).abs() <= 1e-12 * a.rms.max(1.0),
+                    "{rule:?} within {b:?}: {a:?} {q:?}"
+                );
+            }
+        }
+    }
+    #[test]
     fn the_guided_bound_is_the_bisected_one() {
         for (sample_type, seed) in [(SampleType::I16, 3), (SampleType::F32, 5)] {
             let g = crate::synthetic::fractal_terrain(120, 110, 400.0, seed);
@@ -1975,6 +2036,7 @@ mod tests {
                     meta: &meta,
                     mask: None,
                 },
+                rule: Rule::Nearest,
             };
             let fitted = job.fit(7, None).unwrap();
             let surface = job.surface(&fitted, 2.0).unwrap();

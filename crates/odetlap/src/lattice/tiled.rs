@@ -16,7 +16,7 @@ use crate::codec::directory::{self, TilePayload};
 use crate::codec::{self, Content, PointScheme};
 use crate::config::{LatticeParams, Tiles};
 use crate::error::{Error, Result};
-use crate::fit::LayerRate;
+use crate::fit::{LayerRate, Rule};
 use crate::grid::Grid;
 use crate::layout::{Layout, Rect, Tiling};
 use crate::meta::{RasterMeta, SampleType};
@@ -118,6 +118,7 @@ where
             out: Output::Tile {
                 void: void.as_deref(),
             },
+            rule: tiled.rule,
         };
         (self.f)(t, &job).map(Some)
     }
@@ -132,6 +133,8 @@ pub(crate) struct Tiled<'a> {
     pub mask: Option<&'a [bool]>,
     pub r: f64,
     pub layout: Layout,
+    /// How its tiles' correction layers pick their multiples.
+    pub rule: Rule,
 }
 
 impl Tiled<'_> {
