@@ -209,20 +209,24 @@ pub(crate) enum Rule {
     #[default]
     Nearest,
     /// The smallest multiple of a quarter of [`Rule::Nearest`]'s step ([`LEAST_STEP`])
-    /// that brings the cell within the bound: the cell moves no
-    /// farther than it must, plus at most a quarter of the layer's usual step, and stays
-    /// on its side of the grid's value. On the six 400x400 tiles under byte budgets of
-    /// 1,500 to 20,000 bytes the files' cells whose discrete Laplacian exceeds the
-    /// original's largest ([`crate::terrain::spikes`]) fell from 4,762 to 90 in all, at
-    /// the same RMS within 1%; within a bound the layer takes 3-11% more bytes, so
-    /// that goal keeps [`Rule::Nearest`].
+    /// that brings the cell within the bound: the cell moves no farther than it must,
+    /// plus less than that smaller step, and stays on its side of the grid's value. On
+    /// the six 400x400 tiles under byte budgets of 1,500 to 20,000 bytes (30 files, the
+    /// search otherwise the same) the cells whose discrete Laplacian exceeds the
+    /// original's largest ([`crate::terrain::spikes`]) went from 4,762 in all to 85, the
+    /// geometric means of the RMS over the best peer's within 1% of the nearest
+    /// multiples'. Within a bound the layer takes 3-11% more bytes (`N44W072.hgt` within
+    /// 20 m 35,061 -> 36,313, within 5 m 141,933 -> 157,817), so that goal keeps
+    /// [`Rule::Nearest`].
     Least,
 }
 
 /// [`Rule::Least`]'s step as a fraction of [`Rule::Nearest`]'s (on integer rasters
-/// rounded to a whole step, at least 1). Measured on the six tiles (candidates logged):
-/// at 1/2 the spikes were 1,199, at 1/4 90, at 1/10 39, the RMS at the same bytes the same
-/// within 1%.
+/// rounded to a whole step, at least 1). On the six tiles' 30 files, spikes at 1/2,
+/// 1/4 and 1/10: 1,199, 90 and 39 (a draft whose search still estimated the nearest
+/// multiples' errors); with the search's estimates of the rule's own, 1/10 against 1/4:
+/// 41 against 57 spikes (those left mostly at 1,500 bytes, from the detail layer), one
+/// more file past the targets.
 const LEAST_STEP: f64 = 0.25;
 
 /// The step of the correction layer for error bound `e` on a raster of `sample_type`
