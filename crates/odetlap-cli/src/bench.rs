@@ -56,7 +56,8 @@ fn peak_rss_mib() -> Option<f64> {
 /// Benchmarks other than the default table.
 #[derive(clap::Subcommand, Debug)]
 pub enum BenchMode {
-    /// Rate-distortion sweep of the fitted method under byte budgets, beside peer codecs.
+    /// Rate-distortion sweep under byte budgets (the method `compress --bytes` takes: the
+    /// lattice method unless the flags ask for another), beside peer codecs.
     Rd(crate::rd::RdOpt),
 }
 

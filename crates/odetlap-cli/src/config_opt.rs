@@ -209,12 +209,6 @@ pub enum Init {
 }
 
 impl ConfigOpt {
-    /// The library configuration these flags ask for (a value out of range is refused
-    /// by the library's setters).
-    pub fn to_config(&self) -> odetlap::Result<CompressConfig> {
-        self.to_config_with(None)
-    }
-
     /// The method the flags ask for, with a byte budget `bytes` when there is one; `None`
     /// when no flag asks for one (no method, no stopping rule, bound or budget, no
     /// setting of one method): `compress` then takes the default target.
@@ -315,7 +309,8 @@ impl ConfigOpt {
         Ok((c, bound))
     }
 
-    /// [`Self::to_config`] with a byte budget (`compress --bytes`).
+    /// The library configuration these flags ask for, with a byte budget `bytes` when
+    /// given (`compress --bytes`; a value out of range is refused by the library's setters).
     pub fn to_config_with(&self, bytes: Option<usize>) -> odetlap::Result<CompressConfig> {
         let mut c = CompressConfig::default()
             .with_initial_points(self.initial.unwrap_or(100))?

@@ -1,6 +1,7 @@
-//! `odetlap bench rd DEM... --bytes 1500,2750,...`: the rate–distortion sweep of the
-//! fitted method under byte budgets, beside the peer codecs measured by
-//! `shared/tools/peers.py`, as a table, a CSV and a chart.
+//! `odetlap bench rd DEM... --bytes 1500,2750,...`: the rate–distortion sweep under byte
+//! budgets of the method `compress --bytes` takes (the lattice method unless the flags ask
+//! for another), beside the peer codecs measured by `shared/tools/peers.py`, as a table,
+//! a CSV and a chart.
 
 use crate::config_opt::ConfigOpt;
 use crate::files::{self, stem};
@@ -173,11 +174,15 @@ pub fn run(opt: RdOpt) -> Result<()> {
             ));
         }
     }
+    // The method of the files swept (for the chart's title).
+    let mut method: Option<&str> = None;
     for path in &opt.inputs {
         let raster = files::read_raster(path)?;
         let name = stem(&path.display().to_string());
         for &target in &opt.bytes {
-            let config = opt.config.to_config()?.with_bytes(target)?;
+            // As `compress --bytes` reads the flags.
+            let config = opt.config.to_config_with(Some(target))?;
+            method = Some(method_name(config.method()));
             let t = Instant::now();
             let out = odetlap::compress_with(&raster.grid, &raster.meta, &config, &mut |_| {})
                 .with_context(|| format!("compressing {name} to {target} bytes"))?;
@@ -317,13 +322,26 @@ pub fn run(opt: RdOpt) -> Result<()> {
             }
         }
         let png = render::chart_png(
-            "Rate-distortion: odetlap (fitted) and peer codecs (peers over 2.5x our largest error not drawn)",
+            &format!(
+                "Rate-distortion: odetlap{} and peer codecs (peers over 2.5x our largest error not drawn)",
+                method.map_or(String::new(), |m| format!(" ({m})"))
+            ),
             &panels,
         )?;
         files::write_atomic(p, &png, opt.force)?;
         println!("wrote {}", p.display());
     }
     Ok(())
+}
+
+/// The method's name as `--method` spells it.
+fn method_name(m: odetlap::Method) -> &'static str {
+    match m {
+        odetlap::Method::Paper => "paper",
+        odetlap::Method::Fitted(_) => "fitted",
+        odetlap::Method::Lattice(_) => "lattice",
+        _ => "another method",
+    }
 }
 
 #[cfg(test)]
