@@ -28,7 +28,7 @@
 
 use super::bytes::{Reader, Writer};
 use super::entropy::{bucket, BitModel, Decoder, Encoder, IntModel};
-use super::mixing::{decode_int_with_sign, encode_int_with_sign, Mixer};
+use super::mixing::{bits_of_zero_and_one, decode_int_with_sign, encode_int_with_sign, Mixer};
 use crate::error::{Error, Result};
 use crate::wavelet::{self, HIGH, LOW, MAX_LEVELS};
 
@@ -45,6 +45,21 @@ const TAU: f64 = 0.4;
 const TAU_FINEST: f64 = 0.3;
 /// Reconstruction offset written, in 64ths of a step: 0, the bin's lower end plus τ (with τ 0.4, offsets of 2, 4 and 8 gave RMS 2.058, 2.073 and 2.111).
 const THETA_64THS: u8 = 0;
+
+/// The weight of bits against distortion when the mixed coder's encoder may code a 0 for
+/// a coefficient quantised to ±1: it does when what the ±1 saves in squared error (in
+/// squared base steps, `2u − 1` for `|c| = u` steps of its band) is less than this times
+/// the bits it costs over a 0, as the coder's models stand (an isolated ±1 in a quiet
+/// neighbourhood costs many bits; one among others, few). The decoder is the same.
+/// Measured on the six 400x400 tiles under budgets of 1,500 to 20,000 bytes (the
+/// search choosing the steps), geometric means of the RMS over the best peer's: 1.013,
+/// 0.978, 0.967, 0.963, 0.951 with none, 1.012, 0.981, 0.966, 0.963, 0.951 at 0.03, 1.007,
+/// 0.973, 0.954, 0.959, 0.952 at 0.05, 1.004, 0.970, 0.955, 0.951, 0.947 at 0.08, 1.014,
+/// 0.970, 0.956, 0.962, 0.943 at 0.12 with the slope RMS up 1-2% and the max past 0.9 of
+/// the best peer's on four files, 1.050 to 1.012 at 0.3; on `N44W072.hgt` at 16,424
+/// bytes RMS 10.10 with none, 10.02 at 0.05, 9.88 at 0.08. (The high-rate slope of a
+/// uniform quantiser's distortion, `2 ln 2 · Δ²/12` a bit, is 0.12.)
+const RDO_WEIGHT: f64 = 0.08;
 
 /// Magnitude classes of the neighbourhood sums.
 const CLASSES: usize = 8;
@@ -302,14 +317,14 @@ fn walk_mixed(
     rows: usize,
     cols: usize,
     levels: usize,
-    mut code: impl FnMut(Site<'_>, i64) -> Result<i64>,
+    mut code: impl FnMut(Site<'_>, usize, i64) -> Result<i64>,
 ) -> Result<()> {
     let all = bands(rows, cols, levels);
     let mut m = MixedModels::new();
     for (bi, b) in all.iter().enumerate() {
         if b.ll {
             ll_band(q, cols, b, &mut m.ll, |model, pred, held| {
-                code(Site::Ll(model, pred), held)
+                code(Site::Ll(model, pred), usize::MAX, held)
             })?;
             continue;
         }
@@ -371,7 +386,7 @@ fn walk_mixed(
                     &mut m.signs[b.orient * 9 + sw * 3 + sn],
                     &mut m.mixer,
                 );
-                let v = code(site, q[k])?;
+                let v = code(site, k, q[k])?;
                 if v.unsigned_abs() > MAX_MAGNITUDE {
                     return Err(Error::corrupt(format!("detail layer: coefficient {v}")));
                 }
@@ -439,13 +454,23 @@ impl Transform {
         self.encode_with(delta, Coder::Mixed)
     }
 
-    /// [`Self::encode`] with either coder.
+    /// [`Self::encode`] with either coder (the mixed one weighing its ±1s against 0s at
+    /// [`RDO_WEIGHT`]).
     pub(crate) fn encode_with(&self, delta: f64, coder: Coder) -> Result<(Vec<u8>, Vec<i64>)> {
+        self.encode_weighted(delta, coder, RDO_WEIGHT)
+    }
+
+    /// [`Self::encode_with`], the mixed coder's ±1s weighed at `kappa` (0: never coded
+    /// as 0; the single coder never weighs).
+    fn encode_weighted(&self, delta: f64, coder: Coder, kappa: f64) -> Result<(Vec<u8>, Vec<i64>)> {
         if !(delta.is_finite() && delta > 0.0) {
             return Err(Error::config(format!("detail step {delta}")));
         }
         let (rows, cols, levels, x) = (self.rows, self.cols, self.levels, &self.x);
         let mut q = vec![0i64; rows * cols];
+        // |c| / step of each coefficient quantised to 1 or -1 (else 0): what coding it
+        // saves in distortion, `2u - 1` squared base steps, against zero.
+        let mut unit = vec![0f32; rows * cols];
         for b in bands(rows, cols, levels) {
             let step = delta / b.norm;
             let tau = match (b.ll, coder, b.level) {
@@ -465,6 +490,9 @@ impl Transform {
                         )));
                     }
                     q[k] = if x[k] < 0.0 { -(a as i64) } else { a as i64 };
+                    if !b.ll && q[k].abs() == 1 {
+                        unit[k] = (a - tau) as f32;
+                    }
                 }
             }
         }
@@ -476,14 +504,26 @@ impl Transform {
                 enc.int(model, x - pred);
                 Ok(x)
             })?,
-            Coder::Mixed => walk_mixed(&mut q, rows, cols, levels, |site, x| {
-                match site {
-                    Site::Ll(model, pred) => enc.int(model, x - pred),
-                    Site::Detail(mut models, sign, mixer) => {
-                        encode_int_with_sign(&mut enc, mixer, &mut models, Some(sign), x);
-                    }
+            Coder::Mixed => walk_mixed(&mut q, rows, cols, levels, |site, k, x| match site {
+                Site::Ll(model, pred) => {
+                    enc.int(model, x - pred);
+                    Ok(x)
                 }
-                Ok(x)
+                Site::Detail(mut models, sign, mixer) => {
+                    let x = if x.abs() == 1 && kappa > 0.0 {
+                        let (b0, b1) = bits_of_zero_and_one(mixer, &mut models, sign, x < 0);
+                        let gain = 2.0 * f64::from(unit[k]) - 1.0;
+                        if gain < kappa * (b1 - b0) {
+                            0
+                        } else {
+                            x
+                        }
+                    } else {
+                        x
+                    };
+                    encode_int_with_sign(&mut enc, mixer, &mut models, Some(sign), x);
+                    Ok(x)
+                }
             })?,
         }
         let mut w = Writer::default();
@@ -545,7 +585,7 @@ pub(crate) fn decode(payload: &[u8], rows: usize, cols: usize, coder: Coder) -> 
         Coder::Single => walk(&mut q, rows, cols, levels, |model, pred, _| {
             Ok(pred.saturating_add(dec.int(model)?))
         })?,
-        Coder::Mixed => walk_mixed(&mut q, rows, cols, levels, |site, _| match site {
+        Coder::Mixed => walk_mixed(&mut q, rows, cols, levels, |site, _, _| match site {
             Site::Ll(model, pred) => Ok(pred.saturating_add(dec.int(model)?)),
             Site::Detail(mut models, sign, mixer) => {
                 decode_int_with_sign(&mut dec, mixer, &mut models, Some(sign))
@@ -602,6 +642,48 @@ mod tests {
                     );
                 }
             }
+        }
+    }
+
+    #[test]
+    fn weighing_ones_against_zeros_lowers_the_rate_distortion_cost() {
+        // Terrain-like residual with scattered single-cell bumps: many isolated ±1s at
+        // the finest level, each dear to code. Weighed, the layer is smaller and its
+        // cost D/Δ² + κ·bits (what the weighing minimises, decision by decision) lower.
+        let (rows, cols) = (64, 80);
+        for delta in [2.0, 4.0] {
+            let mut x: Vec<f64> = residual(rows, cols).iter().map(|v| v * 0.2).collect();
+            for k in (0..x.len()).step_by(37) {
+                x[k] += 1.2 * delta * if k % 2 == 0 { 1.0 } else { -1.0 };
+            }
+            let t = Transform::new(&x, rows, cols);
+            let cost = |kappa: f64| {
+                let (bytes, q) = t.encode_weighted(delta, Coder::Mixed, kappa).unwrap();
+                let y = t.rebuild(&q, delta);
+                let d: f64 = x.iter().zip(&y).map(|(a, b)| (a - b) * (a - b)).sum();
+                // The decoder rebuilds what the encoder kept.
+                let back = decode(&bytes, rows, cols, Coder::Mixed).unwrap();
+                assert!(back.iter().zip(&y).all(|(a, b)| a.to_bits() == b.to_bits()));
+                (
+                    bytes.len(),
+                    d / (delta * delta),
+                    q.iter().filter(|&&v| v != 0).count(),
+                )
+            };
+            let (plain_bytes, plain_d, plain_nonzero) = cost(0.0);
+            let (bytes, d, nonzero) = cost(RDO_WEIGHT);
+            assert!(
+                bytes < plain_bytes,
+                "{delta}: {bytes} B against {plain_bytes}"
+            );
+            assert!(nonzero < plain_nonzero && d > plain_d, "{delta}");
+            let j = |b: usize, d: f64| d + RDO_WEIGHT * 8.0 * b as f64;
+            assert!(
+                j(bytes, d) < j(plain_bytes, plain_d),
+                "{delta}: {} against {}",
+                j(bytes, d),
+                j(plain_bytes, plain_d)
+            );
         }
     }
 
@@ -714,7 +796,7 @@ mod tests {
             let (single, q) = t.encode_with(delta, Coder::Single).unwrap();
             let mut enc = Encoder::default();
             let mut q2 = q.clone();
-            walk_mixed(&mut q2, rows, cols, t.levels, |site, v| {
+            walk_mixed(&mut q2, rows, cols, t.levels, |site, _, v| {
                 match site {
                     Site::Ll(model, pred) => enc.int(model, v - pred),
                     Site::Detail(mut models, sign, mixer) => {

@@ -110,6 +110,40 @@ impl<const N: usize> Mixer<N> {
     }
 }
 
+impl<const N: usize> Mixer<N> {
+    /// The probability of a 1 (units of 1/4096) at which [`Self::bit`] would code a
+    /// decision of `slot` now; nothing adapts.
+    fn peek(&self, slot: Slot, models: &mut [&mut IntModel; N]) -> i32 {
+        let weights = &self.weights[set_of(slot)];
+        let mut dot = 0i64;
+        for (m, &w) in models.iter_mut().zip(weights) {
+            let p = (m.slot(slot).p1() >> 4).min(4095) as usize;
+            dot += i64::from(self.stretch[p]) * i64::from(w);
+        }
+        squash((dot >> 16).clamp(-2047, 2047) as i32)
+    }
+}
+
+/// The bits [`encode_int_with_sign`] would spend now on 0 and on 1 or −1 (`negative`)
+/// with these models and the sign model `sign`, estimated from their probabilities;
+/// nothing adapts. What the encoder weighs when it may code a 0 instead.
+pub(crate) fn bits_of_zero_and_one<const N: usize>(
+    mixer: &Mixer<N>,
+    models: &mut [&mut IntModel; N],
+    sign: &BitModel,
+    negative: bool,
+) -> (f64, f64) {
+    let bits = |p1: f64, bit: bool| -(if bit { p1 } else { 1.0 - p1 }).max(1e-6).log2();
+    let zero = f64::from(mixer.peek(Slot::Zero, models)) / 4096.0;
+    // A magnitude of 1: the Exp-Golomb prefix ends at once.
+    let end = f64::from(mixer.peek(Slot::Prefix(0), models)) / 4096.0;
+    let s = f64::from(sign.p1()) / 65536.0;
+    (
+        bits(zero, true),
+        bits(zero, false) + bits(s, negative) + bits(end, false),
+    )
+}
+
 /// Codes `v` with the mixed models of `models` (one per input).
 pub(crate) fn encode_int<const N: usize>(
     enc: &mut Encoder,
