@@ -430,3 +430,73 @@ fn version_7_file_with_georeferencing_decodes_as_written() {
         v6.len()
     );
 }
+
+/// GDAL's five tags of a geographic SRTM-style grid (`voids/N22W160.tif`'s).
+fn geographic_meta() -> RasterMeta {
+    RasterMeta {
+        georef: vec![
+            GeoTag {
+                code: 33550,
+                value: TagValue::Doubles(vec![1.0 / 1200.0, 1.0 / 1200.0, 0.0]),
+            },
+            GeoTag {
+                code: 33922,
+                value: TagValue::Doubles(vec![
+                    0.0,
+                    0.0,
+                    0.0,
+                    -160.00041666666667,
+                    23.000416666666666,
+                    0.0,
+                ]),
+            },
+            GeoTag {
+                code: 34735,
+                value: TagValue::Shorts(vec![
+                    1, 1, 0, 7, 1024, 0, 1, 2, 1025, 0, 1, 1, 2048, 0, 1, 4326, 2049, 34737, 7, 0,
+                    2054, 0, 1, 9102, 2057, 34736, 1, 1, 2059, 34736, 1, 0,
+                ]),
+            },
+            GeoTag {
+                code: 34736,
+                value: TagValue::Doubles(vec![298.257223563, 6378137.0]),
+            },
+            GeoTag {
+                code: 34737,
+                value: TagValue::Ascii("WGS 84|".into()),
+            },
+        ],
+        ..i16_meta()
+    }
+}
+
+#[test]
+fn version_7_file_with_sets_of_georeferencing_tags_decodes_as_written() {
+    // The v7-georef recipe with a GDAL-written geographic grid's tags: its placement (a
+    // cell of 1/1200 degree, the corner on the half-cell grid) and its WGS 84 set, one
+    // entry each.
+    let make = || {
+        let config = CompressConfig::default()
+            .with_method(Method::Lattice(
+                LatticeParams::default()
+                    .with_spacing(5)
+                    .unwrap()
+                    .with_value_step(4.0)
+                    .unwrap(),
+            ))
+            .unwrap()
+            .with_max_error(3.0)
+            .unwrap();
+        compress_with(&grid(29, 33), &geographic_meta(), &config, &mut |_| {})
+            .unwrap()
+            .bytes
+    };
+    check("v7-georef-sets", make);
+    let bytes = std::fs::read(dir().join("v7-georef-sets.odtl")).unwrap();
+    let info = inspect(&bytes).unwrap();
+    assert_eq!(info.header.version, 7);
+    let geoz = info.sections.iter().find(|s| s.0 == "GEOZ").unwrap();
+    assert!(geoz.1 <= 12, "GEOZ of {} bytes", geoz.1);
+    let d = decompress_with(&bytes, &DecodeLimits::default()).unwrap();
+    assert_eq!(d.meta.georef, geographic_meta().georef);
+}

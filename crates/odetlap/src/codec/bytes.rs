@@ -117,11 +117,11 @@ const EXACT: f64 = (1u64 << 52) as f64;
 /// Largest denominator of a [`Writer::number7`] ratio.
 const MAX_DENOMINATOR: u64 = 1 << 24;
 
-fn zigzag(i: i64) -> u64 {
+pub(crate) fn zigzag(i: i64) -> u64 {
     ((i << 1) ^ (i >> 63)) as u64
 }
 
-fn unzigzag(z: u64) -> i64 {
+pub(crate) fn unzigzag(z: u64) -> i64 {
     (z >> 1) as i64 ^ -((z & 1) as i64)
 }
 

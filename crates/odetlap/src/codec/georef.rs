@@ -10,7 +10,10 @@
 //! keys, each its id's step from the one before, its location and count in one LEB128 and
 //! its value (or, for the directories GDAL writes for geographic and projected grids, a
 //! template's number and the values that differ), and GDAL's WGS 84 double parameters as
-//! one byte: the same five tags take 78 bytes without the templates, 44 with them.
+//! one byte: the same five tags take 78 bytes without the templates, 44 with them. Two
+//! sets of tags in a row are one entry each: GDAL's WGS 84 geographic set (directory,
+//! ellipsoid, citation) and a grid's placement at a whole fraction of a unit (pixel scale
+//! `1/Q`, tiepoint on the half-cell grid): the five tags in 12 bytes.
 
 use super::bytes::{Reader, Writer};
 use crate::error::{Error, Result};
@@ -35,6 +38,24 @@ const KNOWN: [(u16, u8); 6] = [
     (34736, 2),
     (34737, 3),
 ];
+/// The byte of GDAL's WGS 84 geographic set: its GeoKeyDirectory (template 0 with
+/// geographic type 4326 and a citation of 7 characters; the raster type follows), its
+/// GeoDoubleParams ([`WGS84_DOUBLES`]) and its GeoAsciiParams `WGS 84|`, three tags in a
+/// row as one entry.
+const WGS84_SET: u8 = 6;
+/// The byte of a grid placed at a whole fraction of a unit: ModelPixelScale
+/// `(1/Q, 1/Q, 0)` and ModelTiepoint `(0, 0, 0, x/(2Q), y/(2Q), 0)`, two tags in a row as
+/// one entry of `Q`, `x` and `y` (the divisions giving back the values bit for bit), the
+/// layout of SRTM and GEBCO grids in degrees.
+const PLACEMENT: u8 = 7;
+/// GDAL's citation of WGS 84.
+const WGS84_CITATION: &str = "WGS 84|";
+/// ModelPixelScale and ModelTiepoint.
+const PIXEL_SCALE: u16 = 33550;
+const TIEPOINT: u16 = 33922;
+/// GeoAsciiParams.
+const ASCII_PARAMS: u16 = 34737;
+
 /// The byte of a tag not in [`KNOWN`] (its code and kind follow).
 const OTHER: u8 = 255;
 /// GeoKeyDirectory.
@@ -97,9 +118,33 @@ fn fill_of(t: &[[Option<u16>; 4]; 8], v: &[u16]) -> Option<Vec<u16>> {
 
 /// Version 7's coding of `tags`.
 pub(crate) fn encode_keyed(tags: &[GeoTag]) -> Vec<u8> {
+    // The entries: a tag, or a set of tags in a row coded as one.
+    let mut entries: Vec<(usize, Option<Set>)> = Vec::new();
+    let mut i = 0;
+    while i < tags.len() {
+        let set = set_at(&tags[i..]);
+        entries.push((i, set));
+        i += set.map_or(1, Set::tags);
+    }
     let mut w = Writer::default();
-    w.varint(tags.len() as u64);
-    for t in tags {
+    w.varint(entries.len() as u64);
+    for (i, set) in entries {
+        match set {
+            Some(Set::Wgs84 { raster_type }) => {
+                w.u8(WGS84_SET);
+                w.varint(raster_type.into());
+                continue;
+            }
+            Some(Set::Placement { q, x, y }) => {
+                w.u8(PLACEMENT);
+                w.varint(q);
+                w.varint(super::bytes::zigzag(x));
+                w.varint(super::bytes::zigzag(y));
+                continue;
+            }
+            None => {}
+        }
+        let t = &tags[i];
         let kind = match &t.value {
             TagValue::Shorts(_) => 1,
             TagValue::Doubles(_) => 2,
@@ -184,6 +229,129 @@ pub(crate) fn encode_keyed(tags: &[GeoTag]) -> Vec<u8> {
     w.buf
 }
 
+/// Tags in a row that version 7 codes as one entry.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Set {
+    /// [`WGS84_SET`], with the raster type (GTRasterTypeGeoKey) of its directory.
+    Wgs84 { raster_type: u16 },
+    /// [`PLACEMENT`]: the unit's fraction `q` and the tiepoint's `x` and `y` in halves of
+    /// a cell.
+    Placement { q: u64, x: i64, y: i64 },
+}
+
+impl Set {
+    /// The tags it holds.
+    fn tags(self) -> usize {
+        match self {
+            Set::Wgs84 { .. } => 3,
+            Set::Placement { .. } => 2,
+        }
+    }
+
+    /// Its tags, as [`set_at`] found them.
+    fn expand(self) -> Vec<GeoTag> {
+        match self {
+            Set::Wgs84 { raster_type } => {
+                let v = TEMPLATES[0]
+                    .iter()
+                    .flatten()
+                    .scan([raster_type, 4326, 7].into_iter(), |holes, x| {
+                        Some(x.or_else(|| holes.next()).unwrap_or(0))
+                    })
+                    .collect();
+                vec![
+                    GeoTag {
+                        code: KEY_DIRECTORY,
+                        value: TagValue::Shorts(v),
+                    },
+                    GeoTag {
+                        code: DOUBLE_PARAMS,
+                        value: TagValue::Doubles(WGS84_DOUBLES.to_vec()),
+                    },
+                    GeoTag {
+                        code: ASCII_PARAMS,
+                        value: TagValue::Ascii(WGS84_CITATION.into()),
+                    },
+                ]
+            }
+            Set::Placement { q, x, y } => {
+                let (s, half) = (1.0 / q as f64, 2.0 * q as f64);
+                vec![
+                    GeoTag {
+                        code: PIXEL_SCALE,
+                        value: TagValue::Doubles(vec![s, s, 0.0]),
+                    },
+                    GeoTag {
+                        code: TIEPOINT,
+                        value: TagValue::Doubles(vec![
+                            0.0,
+                            0.0,
+                            0.0,
+                            x as f64 / half,
+                            y as f64 / half,
+                            0.0,
+                        ]),
+                    },
+                ]
+            }
+        }
+    }
+}
+
+/// The set that begins `tags`, if one does: the tags it would give back are these, bit
+/// for bit.
+fn set_at(tags: &[GeoTag]) -> Option<Set> {
+    let same = |set: Set| {
+        let back = set.expand();
+        let n = back.len();
+        (tags.len() >= n
+            && back.iter().zip(&tags[..n]).all(|(a, b)| {
+                a.code == b.code
+                    && match (&a.value, &b.value) {
+                        (TagValue::Doubles(x), TagValue::Doubles(y)) => {
+                            x.len() == y.len()
+                                && x.iter().zip(y).all(|(p, q)| p.to_bits() == q.to_bits())
+                        }
+                        (x, y) => x == y,
+                    }
+            }))
+        .then_some(set)
+    };
+    match (&tags.first()?.code, &tags.first()?.value) {
+        (&KEY_DIRECTORY, TagValue::Shorts(v)) => {
+            let holes = fill_of(&TEMPLATES[0], v)?;
+            same(Set::Wgs84 {
+                raster_type: *holes.first()?,
+            })
+        }
+        (&PIXEL_SCALE, TagValue::Doubles(v)) => {
+            let t = match &tags.get(1)?.value {
+                TagValue::Doubles(t) if t.len() == 6 => t,
+                _ => return None,
+            };
+            let s = *v.first()?;
+            if !(s > 0.0 && s <= 1.0) {
+                return None;
+            }
+            let q = (1.0 / s).round();
+            let half = 2.0 * q;
+            let whole = |v: f64| {
+                let n = (v * half).round();
+                (n.abs() < (1u64 << 52) as f64).then_some(n as i64)
+            };
+            if !(1.0..=(1u64 << 24) as f64).contains(&q) {
+                return None;
+            }
+            same(Set::Placement {
+                q: q as u64,
+                x: whole(t[3])?,
+                y: whole(t[4])?,
+            })
+        }
+        _ => None,
+    }
+}
+
 /// Decodes version 7's coding.
 pub(crate) fn decode_keyed(data: &[u8]) -> Result<Vec<GeoTag>> {
     let mut r = Reader::new(data, "georeferencing");
@@ -199,6 +367,27 @@ pub(crate) fn decode_keyed(data: &[u8]) -> Result<Vec<GeoTag>> {
     for _ in 0..count {
         let (code, kind) = match r.u8()? {
             OTHER => (r.u16()?, r.u8()?),
+            WGS84_SET => {
+                let raster_type = short(&mut r)?;
+                tags.extend(Set::Wgs84 { raster_type }.expand());
+                continue;
+            }
+            PLACEMENT => {
+                let q = r.varint()?;
+                if !(1..=1 << 24).contains(&q) {
+                    return Err(Error::corrupt(format!("georeferencing: cell of 1/{q}")));
+                }
+                let mut half = || -> Result<i64> {
+                    let v = super::bytes::unzigzag(r.varint()?);
+                    if v.unsigned_abs() >= 1 << 52 {
+                        return Err(Error::corrupt("georeferencing: tiepoint past 2^52"));
+                    }
+                    Ok(v)
+                };
+                let (x, y) = (half()?, half()?);
+                tags.extend(Set::Placement { q, x, y }.expand());
+                continue;
+            }
             i => *KNOWN
                 .get(usize::from(i))
                 .ok_or_else(|| Error::corrupt(format!("georeferencing tag index {i} unknown")))?,
@@ -545,8 +734,9 @@ mod tests {
         ]
     }
 
-    /// Bytes of [`gdal_geographic`] in version 7's coding.
-    const KEYED_GDAL_GEOGRAPHIC: usize = 44;
+    /// Bytes of [`gdal_geographic`] in version 7's coding: two sets (placement, WGS 84)
+    /// of one entry each (44 bytes tag by tag).
+    const KEYED_GDAL_GEOGRAPHIC: usize = 12;
 
     #[test]
     fn keyed_tags_round_trip_in_fewer_bytes() {
@@ -606,19 +796,7 @@ mod tests {
                 value: TagValue::Doubles(vec![-0.0, f64::NAN, 1e300, -120.25]),
             },
         ];
-        let k = encode_keyed(&odd);
-        let back = decode_keyed(&k).unwrap();
-        assert_eq!(back.len(), odd.len());
-        for (a, b) in back.iter().zip(&odd) {
-            assert_eq!(a.code, b.code);
-            match (&a.value, &b.value) {
-                (TagValue::Doubles(x), TagValue::Doubles(y)) => assert_eq!(
-                    x.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
-                    y.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
-                ),
-                (x, y) => assert_eq!(x, y),
-            }
-        }
+        round_trip(&odd);
         // A key coding past the templates, a template on a directory of another length,
         // a double coding other than 0 or 1, a tag index past the known ones.
         let mut bad = encode_keyed(&odd[1..2]);
@@ -631,7 +809,90 @@ mod tests {
         assert_eq!(bad[3], 1);
         bad[3] = 2;
         assert!(decode_keyed(&bad).is_err());
-        assert!(decode_keyed(&[1, 6, 0]).is_err());
+        assert!(decode_keyed(&[1, 8, 0]).is_err());
         assert_eq!(decode_keyed(&[0]).unwrap(), vec![]);
+    }
+
+    /// `tags` back from version 7's coding bit for bit, and the coding's size.
+    fn round_trip(tags: &[GeoTag]) -> usize {
+        let k = encode_keyed(tags);
+        let back = decode_keyed(&k).unwrap();
+        assert_eq!(back.len(), tags.len());
+        for (a, b) in back.iter().zip(tags) {
+            assert_eq!(a.code, b.code);
+            match (&a.value, &b.value) {
+                (TagValue::Doubles(x), TagValue::Doubles(y)) => assert_eq!(
+                    x.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+                    y.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+                ),
+                (x, y) => assert_eq!(x, y),
+            }
+        }
+        k.len()
+    }
+
+    #[test]
+    fn sets_of_tags_come_back_bit_for_bit_or_are_coded_tag_by_tag() {
+        let tags = gdal_geographic();
+        // Each set alone, and in a row.
+        assert_eq!(round_trip(&tags), KEYED_GDAL_GEOGRAPHIC);
+        assert_eq!(round_trip(&tags[..2]), 10);
+        assert_eq!(round_trip(&tags[2..]), 3);
+        // West of Greenwich (`voids/N22W160.tif`'s, GDAL-written) and south of the
+        // equator: negative halves of a cell; one arc second (1/3600) and 15 (1/240).
+        for (s, x, y) in [
+            (1.0 / 1200.0, -160.00041666666667, 23.000416666666666),
+            (1.0 / 3600.0, -518_401.0 / 7200.0, -158_399.0 / 7200.0),
+            (1.0 / 240.0, 69.0, 43.5),
+        ] {
+            let mut t = tags.clone();
+            t[0].value = TagValue::Doubles(vec![s, s, 0.0]);
+            t[1].value = TagValue::Doubles(vec![0.0, 0.0, 0.0, x, y, 0.0]);
+            let n = round_trip(&t);
+            assert!(n <= 14, "{s} {x} {y}: {n} bytes");
+        }
+        // Near misses keep every value: a tiepoint off the half-cell grid, unequal
+        // scales, a -0.0, a scale past a unit, a tiepoint not at the raster's origin,
+        // another citation, the sets' tags apart or out of order.
+        let near: [fn(&mut Vec<GeoTag>); 8] = [
+            |t| t[1].value = TagValue::Doubles(vec![0.0, 0.0, 0.0, 9.116251, 50.5, 0.0]),
+            |t| {
+                t[0].value = TagValue::Doubles(vec![1.0 / 1200.0, 1.0 / 1201.0, 0.0]);
+            },
+            |t| t[1].value = TagValue::Doubles(vec![0.0, 0.0, -0.0, 9.11625, 50.5, 0.0]),
+            |t| t[0].value = TagValue::Doubles(vec![30.0, 30.0, 0.0]),
+            |t| t[1].value = TagValue::Doubles(vec![0.5, 0.5, 0.0, 9.11625, 50.5, 0.0]),
+            |t| t[4].value = TagValue::Ascii("WGS 84 / geographic|".into()),
+            |t| t.swap(0, 1),
+            |t| t.swap(2, 3),
+        ];
+        for (i, f) in near.iter().enumerate() {
+            let mut t = tags.clone();
+            f(&mut t);
+            let n = round_trip(&t);
+            assert!(n > KEYED_GDAL_GEOGRAPHIC, "near miss {i}: {n} bytes");
+        }
+        // A set's entry damaged: a cell of 1/0 or past 2^24, a tiepoint past 2^52, cut.
+        let k = encode_keyed(&tags[..2]);
+        assert_eq!(k[1], PLACEMENT);
+        assert!(decode_keyed(&[1, PLACEMENT, 0, 0, 0]).is_err());
+        let mut w = Writer::default();
+        w.varint(1);
+        w.u8(PLACEMENT);
+        w.varint((1 << 24) + 1);
+        w.varint(0);
+        w.varint(0);
+        assert!(decode_keyed(&w.buf).is_err());
+        let mut w = Writer::default();
+        w.varint(1);
+        w.u8(PLACEMENT);
+        w.varint(1200);
+        w.varint(super::super::bytes::zigzag(1 << 52));
+        w.varint(0);
+        assert!(decode_keyed(&w.buf).is_err());
+        for cut in 1..k.len() {
+            assert!(decode_keyed(&k[..cut]).is_err(), "cut at {cut}");
+        }
+        assert!(decode_keyed(&[1, WGS84_SET]).is_err());
     }
 }
