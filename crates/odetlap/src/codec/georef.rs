@@ -13,7 +13,8 @@
 //! one byte: the same five tags take 78 bytes without the templates, 44 with them. Two
 //! sets of tags in a row are one entry each: GDAL's WGS 84 geographic set (directory,
 //! ellipsoid, citation) and a grid's placement at a whole fraction of a unit (pixel scale
-//! `1/Q`, tiepoint on the half-cell grid): the five tags in 12 bytes.
+//! `1/Q`, tiepoint on the half-cell grid): the five tags in 12 bytes; and GDAL's WGS 84
+//! / UTM directory and citation as one entry of 3 bytes.
 
 use super::bytes::{Reader, Writer};
 use crate::error::{Error, Result};
@@ -48,6 +49,11 @@ const WGS84_SET: u8 = 6;
 /// one entry of `Q`, `x` and `y` (the divisions giving back the values bit for bit), the
 /// layout of SRTM and GEBCO grids in degrees.
 const PLACEMENT: u8 = 7;
+/// The byte of GDAL's WGS 84 / UTM set: its GeoKeyDirectory (template 1 with a UTM
+/// zone's projected type, 32601 to 32660 north, 32701 to 32760 south; the raster type
+/// and the type less 32600 follow) and its GeoAsciiParams `WGS 84 / UTM zone 11N|WGS
+/// 84|` (for zone 11 north), two tags in a row as one entry.
+const UTM_SET: u8 = 8;
 /// GDAL's citation of WGS 84.
 const WGS84_CITATION: &str = "WGS 84|";
 /// ModelPixelScale and ModelTiepoint.
@@ -133,6 +139,15 @@ pub(crate) fn encode_keyed(tags: &[GeoTag]) -> Vec<u8> {
             Some(Set::Wgs84 { raster_type }) => {
                 w.u8(WGS84_SET);
                 w.varint(raster_type.into());
+                continue;
+            }
+            Some(Set::Utm {
+                raster_type,
+                projected,
+            }) => {
+                w.u8(UTM_SET);
+                w.varint(raster_type.into());
+                w.varint(u64::from(projected - 32600));
                 continue;
             }
             Some(Set::Placement { q, x, y }) => {
@@ -237,6 +252,21 @@ enum Set {
     /// [`PLACEMENT`]: the unit's fraction `q` and the tiepoint's `x` and `y` in halves of
     /// a cell.
     Placement { q: u64, x: i64, y: i64 },
+    /// [`UTM_SET`], with the raster type and the projected type of its directory.
+    Utm { raster_type: u16, projected: u16 },
+}
+
+/// GDAL's citations of a WGS 84 / UTM projected type (`None` for another type): the
+/// projection's (ending in `|`) and the whole.
+fn utm_citation(projected: u16) -> Option<(String, String)> {
+    let (zone, hemisphere) = match projected {
+        32601..=32660 => (projected - 32600, 'N'),
+        32701..=32760 => (projected - 32700, 'S'),
+        _ => return None,
+    };
+    let first = format!("WGS 84 / UTM zone {zone}{hemisphere}|");
+    let whole = format!("{first}{WGS84_CITATION}");
+    Some((first, whole))
 }
 
 impl Set {
@@ -244,7 +274,7 @@ impl Set {
     fn tags(self) -> usize {
         match self {
             Set::Wgs84 { .. } => 3,
-            Set::Placement { .. } => 2,
+            Set::Placement { .. } | Set::Utm { .. } => 2,
         }
     }
 
@@ -271,6 +301,31 @@ impl Set {
                     GeoTag {
                         code: ASCII_PARAMS,
                         value: TagValue::Ascii(WGS84_CITATION.into()),
+                    },
+                ]
+            }
+            Set::Utm {
+                raster_type,
+                projected,
+            } => {
+                let (first, whole) = utm_citation(projected).unwrap_or_default();
+                let n = first.len() as u16;
+                let v = TEMPLATES[1]
+                    .iter()
+                    .flatten()
+                    .scan(
+                        [raster_type, n, WGS84_CITATION.len() as u16, n, projected].into_iter(),
+                        |holes, x| Some(x.or_else(|| holes.next()).unwrap_or(0)),
+                    )
+                    .collect();
+                vec![
+                    GeoTag {
+                        code: KEY_DIRECTORY,
+                        value: TagValue::Shorts(v),
+                    },
+                    GeoTag {
+                        code: ASCII_PARAMS,
+                        value: TagValue::Ascii(whole),
                     },
                 ]
             }
@@ -319,9 +374,17 @@ fn set_at(tags: &[GeoTag]) -> Option<Set> {
     };
     match (&tags.first()?.code, &tags.first()?.value) {
         (&KEY_DIRECTORY, TagValue::Shorts(v)) => {
-            let holes = fill_of(&TEMPLATES[0], v)?;
-            same(Set::Wgs84 {
-                raster_type: *holes.first()?,
+            if let Some(holes) = fill_of(&TEMPLATES[0], v) {
+                return same(Set::Wgs84 {
+                    raster_type: *holes.first()?,
+                });
+            }
+            let holes = fill_of(&TEMPLATES[1], v)?;
+            let projected = *holes.get(4)?;
+            utm_citation(projected)?;
+            same(Set::Utm {
+                raster_type: holes[0],
+                projected,
             })
         }
         (&PIXEL_SCALE, TagValue::Doubles(v)) => {
@@ -370,6 +433,23 @@ pub(crate) fn decode_keyed(data: &[u8]) -> Result<Vec<GeoTag>> {
             WGS84_SET => {
                 let raster_type = short(&mut r)?;
                 tags.extend(Set::Wgs84 { raster_type }.expand());
+                continue;
+            }
+            UTM_SET => {
+                let raster_type = short(&mut r)?;
+                let projected = r
+                    .varint()?
+                    .checked_add(32600)
+                    .and_then(|p| u16::try_from(p).ok())
+                    .filter(|&p| utm_citation(p).is_some())
+                    .ok_or_else(|| Error::corrupt("georeferencing: not a UTM zone"))?;
+                tags.extend(
+                    Set::Utm {
+                        raster_type,
+                        projected,
+                    }
+                    .expand(),
+                );
                 continue;
             }
             PLACEMENT => {
@@ -809,7 +889,7 @@ mod tests {
         assert_eq!(bad[3], 1);
         bad[3] = 2;
         assert!(decode_keyed(&bad).is_err());
-        assert!(decode_keyed(&[1, 8, 0]).is_err());
+        assert!(decode_keyed(&[1, 9, 0]).is_err());
         assert_eq!(decode_keyed(&[0]).unwrap(), vec![]);
     }
 
@@ -894,5 +974,45 @@ mod tests {
             assert!(decode_keyed(&k[..cut]).is_err(), "cut at {cut}");
         }
         assert!(decode_keyed(&[1, WGS84_SET]).is_err());
+    }
+
+    #[test]
+    fn gdal_utm_citations_are_one_entry() {
+        // `tiles400/mtn3.tif`'s directory and citation (zone 11 north), and a southern
+        // zone of one digit.
+        let utm = |p: u16, n: u16, text: &str| {
+            vec![
+                GeoTag {
+                    code: 34735,
+                    value: TagValue::Shorts(vec![
+                        1, 1, 0, 7, 1024, 0, 1, 1, 1025, 0, 1, 1, 1026, 34737, n, 0, 2049, 34737,
+                        7, n, 2054, 0, 1, 9102, 3072, 0, 1, p, 3076, 0, 1, 9001,
+                    ]),
+                },
+                GeoTag {
+                    code: 34737,
+                    value: TagValue::Ascii(text.into()),
+                },
+            ]
+        };
+        let mtn3 = utm(32611, 22, "WGS 84 / UTM zone 11N|WGS 84|");
+        assert_eq!(round_trip(&mtn3), 4);
+        assert_eq!(
+            round_trip(&utm(32707, 21, "WGS 84 / UTM zone 7S|WGS 84|")),
+            4
+        );
+        // Another datum's zone, a citation GDAL would not write, lengths that disagree:
+        // tag by tag.
+        for t in [
+            utm(26915, 22, "NAD83 / UTM zone 15N|NAD83|"),
+            utm(32611, 22, "WGS 84 / UTM zone 11N|WGS84|"),
+            utm(32611, 21, "WGS 84 / UTM zone 11N|WGS 84|"),
+        ] {
+            assert!(round_trip(&t) > 10);
+        }
+        // Not a zone: refused.
+        assert!(decode_keyed(&[1, UTM_SET, 1, 61]).is_err());
+        assert!(decode_keyed(&[1, UTM_SET, 1, 100]).is_err());
+        assert!(decode_keyed(&[1, UTM_SET, 1, 11]).is_ok());
     }
 }
