@@ -25,7 +25,7 @@ pub struct CompressOpt {
     pub quiet: bool,
     /// Largest file in bytes: the lattice (or fitted) method searches its spacing, value
     /// step, detail layer and error bound for the best balance of RMS and max error that
-    /// fits (of the files within 3% of the lowest RMS, the smallest RMS x max; with
+    /// fits (of the files within 3% of the lowest RMS, the smallest RMS^2 x max; with
     /// --max-error: the smallest RMS within the bound). Implies --method lattice unless
     /// another method is asked for.
     #[arg(long, value_name = "N")]

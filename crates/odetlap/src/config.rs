@@ -470,7 +470,7 @@ impl CompressConfig {
     /// Largest file in bytes ([`Method::Lattice`] and [`Method::Fitted`]): the lattice
     /// spacing, its value step (or the extra points), the detail and correction layers
     /// are searched for the best balance of errors that fits (lattice: of the candidates
-    /// within 3% of the lowest RMS, the smallest RMS · max, its corrected cells moved no
+    /// within 3% of the lowest RMS, the smallest RMS² · max, its corrected cells moved no
     /// farther than the bound needs; fitted: the smallest RMS² · max; with
     /// [`Self::max_error`]: the smallest RMS within that bound).
     /// Default: unset.

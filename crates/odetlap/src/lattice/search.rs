@@ -238,19 +238,20 @@ impl Best {
 }
 
 /// Of the candidates under a byte budget, how far above the lowest RMS the chosen file's
-/// RMS may be: among those within this fraction of it, the smallest `RMS · max` wins.
+/// RMS may be: among those within this fraction of it, the smallest `RMS² · max` wins.
 /// Measured on the shared DEMs (candidates logged, rules compared offline), with the
 /// correction layers of [`Rule::Least`] and the bounds of [`DETAIL_BOUNDS`]: on the six
 /// 400x400 tiles at 1,500 to 20,000 bytes (30 files) the geometric means of RMS over the
-/// best peer's were 1.013, 0.978, 0.967, 0.963, 0.951 with 3%, against 1.075, 1.030,
-/// 1.022, 1.008, 0.971 with 15% (the value before), and the largest max over the best
-/// peer's max 0.96 against 0.85; with 5% 1.020, 0.985, 0.972, 0.972, 0.961; with 2% one
-/// more tile's max past 0.9 of the best peer's. Other rules tried on the same candidates
-/// (the lowest RMS of those whose max is within 20% of the lowest max; the smallest
-/// `RMS · max^a`, a from 0.1 to 2) left as many files or more above the best peer's RMS
-/// or past 0.9 of its max. On the large DEMs at JPEG 2000's sizes for RMS 2 and 10 m, 3%
-/// takes the files of lowest RMS but one (`N44W072.hgt` at 16,424 bytes: 10.10, max 48,
-/// where 9.93 with max 57 was a candidate).
+/// best peer's were 1.013, 0.978, 0.967, 0.963, 0.951 with 3% and `RMS · max`, against
+/// 1.075, 1.030, 1.022, 1.008, 0.971 with 15% (the value before), and the largest max
+/// over the best peer's max 0.96 against 0.85; with 5% 1.020, 0.985, 0.972, 0.972, 0.961;
+/// with 2% one more tile's max past 0.9 of the best peer's. Other rules tried on the
+/// same candidates (the lowest RMS of those whose max is within 20% of the lowest max;
+/// the smallest `RMS · max^a`, a from 0.1 to 2) left as many files or more above the
+/// best peer's RMS or past 0.9 of its max. With the detail layer's weighing and the
+/// georeferencing's sets, `RMS² · max` (the walk's score) within 3% left 4 of those 60
+/// targets missed where `RMS · max` left 5 (`hill1` at 1,500 bytes: RMS 7.52, max 37
+/// against 7.65 and 36), the large DEMs' files the same.
 const RMS_SLACK: f64 = 0.03;
 
 /// The candidates no other beats on both RMS and max error, in the order offered (a tie
@@ -278,7 +279,7 @@ impl Frontier {
     }
 
     /// Of the candidates whose RMS is within `slack` of the lowest, the one of the
-    /// smallest `RMS · max` (the first offered of equal ones); with `slack` 0, the lowest
+    /// smallest `RMS² · max` (the first offered of equal ones); with `slack` 0, the lowest
     /// RMS.
     fn pick(self, slack: f64) -> Option<Encoded> {
         let lowest = self
@@ -292,7 +293,7 @@ impl Frontier {
             if r > lowest * (1.0 + slack) {
                 continue;
             }
-            let score = if slack == 0.0 { r } else { r * m };
+            let score = if slack == 0.0 { r } else { r * r * m };
             if out.as_ref().is_none_or(|o| score < o.0) {
                 out = Some((score, k));
             }
