@@ -374,6 +374,12 @@ fn utm_meta() -> RasterMeta {
 
 /// A 29 x 33 grid with `utm_meta` as a lattice every 5 cells with its correction layer.
 fn georef_file() -> Vec<u8> {
+    lattice5_file(&utm_meta())
+}
+
+/// A 29 x 33 grid with `meta` as a lattice every 5 cells at value step 4 with its
+/// correction layer within 3.
+fn lattice5_file(meta: &RasterMeta) -> Vec<u8> {
     let config = CompressConfig::default()
         .with_method(Method::Lattice(
             LatticeParams::default()
@@ -385,7 +391,7 @@ fn georef_file() -> Vec<u8> {
         .unwrap()
         .with_max_error(3.0)
         .unwrap();
-    compress_with(&grid(29, 33), &utm_meta(), &config, &mut |_| {})
+    compress_with(&grid(29, 33), meta, &config, &mut |_| {})
         .unwrap()
         .bytes
 }
@@ -475,22 +481,7 @@ fn version_7_file_with_sets_of_georeferencing_tags_decodes_as_written() {
     // The v7-georef recipe with a GDAL-written geographic grid's tags: its placement (a
     // cell of 1/1200 degree, the corner on the half-cell grid) and its WGS 84 set, one
     // entry each.
-    let make = || {
-        let config = CompressConfig::default()
-            .with_method(Method::Lattice(
-                LatticeParams::default()
-                    .with_spacing(5)
-                    .unwrap()
-                    .with_value_step(4.0)
-                    .unwrap(),
-            ))
-            .unwrap()
-            .with_max_error(3.0)
-            .unwrap();
-        compress_with(&grid(29, 33), &geographic_meta(), &config, &mut |_| {})
-            .unwrap()
-            .bytes
-    };
+    let make = || lattice5_file(&geographic_meta());
     check("v7-georef-sets", make);
     let bytes = std::fs::read(dir().join("v7-georef-sets.odtl")).unwrap();
     let info = inspect(&bytes).unwrap();

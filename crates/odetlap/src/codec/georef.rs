@@ -106,6 +106,15 @@ const TEMPLATES: [[[Option<u16>; 4]; 8]; 2] = {
     ]
 };
 
+/// Template `t` with its holes filled by `holes` in order (the inverse of [`fill_of`]).
+fn filled(t: &[[Option<u16>; 4]; 8], holes: &[u16]) -> Vec<u16> {
+    let mut holes = holes.iter().copied();
+    t.iter()
+        .flatten()
+        .map(|x| x.or_else(|| holes.next()).unwrap_or(0))
+        .collect()
+}
+
 /// The holes of template `t` that `v` fills, if `v` is the template with its holes filled.
 fn fill_of(t: &[[Option<u16>; 4]; 8], v: &[u16]) -> Option<Vec<u16>> {
     if v.len() != 32 {
@@ -282,17 +291,10 @@ impl Set {
     fn expand(self) -> Vec<GeoTag> {
         match self {
             Set::Wgs84 { raster_type } => {
-                let v = TEMPLATES[0]
-                    .iter()
-                    .flatten()
-                    .scan([raster_type, 4326, 7].into_iter(), |holes, x| {
-                        Some(x.or_else(|| holes.next()).unwrap_or(0))
-                    })
-                    .collect();
                 vec![
                     GeoTag {
                         code: KEY_DIRECTORY,
-                        value: TagValue::Shorts(v),
+                        value: TagValue::Shorts(filled(&TEMPLATES[0], &[raster_type, 4326, 7])),
                     },
                     GeoTag {
                         code: DOUBLE_PARAMS,
@@ -310,18 +312,11 @@ impl Set {
             } => {
                 let (first, whole) = utm_citation(projected).unwrap_or_default();
                 let n = first.len() as u16;
-                let v = TEMPLATES[1]
-                    .iter()
-                    .flatten()
-                    .scan(
-                        [raster_type, n, WGS84_CITATION.len() as u16, n, projected].into_iter(),
-                        |holes, x| Some(x.or_else(|| holes.next()).unwrap_or(0)),
-                    )
-                    .collect();
+                let holes = [raster_type, n, WGS84_CITATION.len() as u16, n, projected];
                 vec![
                     GeoTag {
                         code: KEY_DIRECTORY,
-                        value: TagValue::Shorts(v),
+                        value: TagValue::Shorts(filled(&TEMPLATES[1], &holes)),
                     },
                     GeoTag {
                         code: ASCII_PARAMS,
