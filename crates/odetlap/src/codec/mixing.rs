@@ -78,6 +78,21 @@ impl<const N: usize> Mixer<N> {
         }
     }
 
+    /// The inputs' probabilities of a 1 in the logistic domain and their mix (units of
+    /// 1/4096) for a decision of `slot`, at the weights as they stand.
+    #[inline]
+    fn mix(&self, slot: Slot, inputs: &[&mut BitModel; N]) -> ([i32; N], i32) {
+        let weights = &self.weights[set_of(slot)];
+        let mut st = [0i32; N];
+        let mut dot = 0i64;
+        for i in 0..N {
+            let p = (inputs[i].p1() >> 4).min(4095) as usize;
+            st[i] = i32::from(self.stretch[p]);
+            dot += i64::from(st[i]) * i64::from(weights[i]);
+        }
+        (st, squash((dot >> 16).clamp(-2047, 2047) as i32))
+    }
+
     /// Codes one decision of kind `slot`: `code(p)` codes (or decodes) it at the mixed
     /// probability `p` of a 1 (units of 2⁻¹⁶) from the inputs' models; then the weights
     /// and the models adapt to it.
@@ -88,18 +103,11 @@ impl<const N: usize> Mixer<N> {
         models: &mut [&mut IntModel; N],
         code: impl FnOnce(u32) -> Result<bool>,
     ) -> Result<bool> {
-        let weights = &mut self.weights[set_of(slot)];
         let inputs = models.each_mut().map(|m| m.slot(slot));
-        let mut st = [0i32; N];
-        let mut dot = 0i64;
-        for i in 0..N {
-            let p = (inputs[i].p1() >> 4).min(4095) as usize;
-            st[i] = i32::from(self.stretch[p]);
-            dot += i64::from(st[i]) * i64::from(weights[i]);
-        }
-        let p12 = squash((dot >> 16).clamp(-2047, 2047) as i32);
+        let (st, p12) = self.mix(slot, &inputs);
         let bit = code((p12 as u32) << 4)?;
         let err = ((bit as i64) << 12) - p12 as i64;
+        let weights = &mut self.weights[set_of(slot)];
         for i in 0..N {
             let w = &mut weights[i];
             *w = (i64::from(*w) + ((i64::from(st[i]) * err * RATE) >> 16))
@@ -108,19 +116,12 @@ impl<const N: usize> Mixer<N> {
         }
         Ok(bit)
     }
-}
 
-impl<const N: usize> Mixer<N> {
     /// The probability of a 1 (units of 1/4096) at which [`Self::bit`] would code a
     /// decision of `slot` now; nothing adapts.
     fn peek(&self, slot: Slot, models: &mut [&mut IntModel; N]) -> i32 {
-        let weights = &self.weights[set_of(slot)];
-        let mut dot = 0i64;
-        for (m, &w) in models.iter_mut().zip(weights) {
-            let p = (m.slot(slot).p1() >> 4).min(4095) as usize;
-            dot += i64::from(self.stretch[p]) * i64::from(w);
-        }
-        squash((dot >> 16).clamp(-2047, 2047) as i32)
+        let inputs = models.each_mut().map(|m| m.slot(slot));
+        self.mix(slot, &inputs).1
     }
 }
 
