@@ -79,6 +79,32 @@ pub fn raster(data: &[u8], file_name: &str) {
     }
 }
 
+/// The readers of the formats read only (DTED, USGS DEM, raw bands with a `.hdr`). The
+/// first byte picks one (`% 3`); for a raw band the next two (little-endian) say how many
+/// of the following bytes are its `.hdr`, the rest its cells.
+pub fn native(data: &[u8]) {
+    let Some((&head, rest)) = data.split_first() else {
+        return;
+    };
+    let read = match head % 3 {
+        0 => odetlap_raster::read(rest, "fuzz.dt1"),
+        1 => odetlap_raster::read(rest, "fuzz.dem"),
+        _ => {
+            if rest.len() < 2 {
+                return;
+            }
+            let n = (usize::from(u16::from_le_bytes([rest[0], rest[1]]))).min(rest.len() - 2);
+            let (hdr, cells) = rest[2..].split_at(n);
+            odetlap_raster::read_with(cells, "fuzz.bil", &mut |ext| {
+                (ext == "hdr").then(|| hdr.to_vec())
+            })
+        }
+    };
+    if let Ok(r) = read {
+        assert_eq!(r.grid.values().len(), r.grid.rows() * r.grid.cols());
+    }
+}
+
 /// `.hgt` reading with any name and length. The first byte says how long the name is (up
 /// to 15 bytes, then `.hgt`); if its top bit is set the rest is repeated to the length of
 /// a 1201x1201 tile, so the fuzzer reaches the reading of cells too.

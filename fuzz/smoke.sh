@@ -61,7 +61,7 @@ seeds() {
   echo "$dir"
 }
 
-for target in decode geotiff asc hgt roundtrip; do
+for target in decode geotiff asc hgt native roundtrip; do
   runs=$(runs_for "$target")
   corpus=$out/corpus-$target
   mkdir -p "$corpus" "$out/crash-$target"

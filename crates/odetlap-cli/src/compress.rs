@@ -12,7 +12,7 @@ use std::time::Instant;
 /// Flags of `compress`.
 #[derive(Args, Debug)]
 pub struct CompressOpt {
-    /// Input raster (.tif, .hgt, .asc).
+    /// Input raster (.tif, .hgt, .asc; read only: .bil/.bip/.bsq with their .hdr, .dt0-.dt2, .dem).
     pub input: PathBuf,
     /// Output .odtl file.
     #[arg(short, long)]

@@ -11,21 +11,36 @@ pub fn read_bytes(path: &Path) -> Result<Vec<u8>> {
     std::fs::read(path).with_context(|| format!("reading {}", path.display()))
 }
 
-/// Reads a raster in any supported format.
+/// Reads a raster in any supported format, with the sidecar files beside it that its
+/// format reads (a raw band's `.hdr` and `.prj`, the extension in either case).
 pub fn read_raster(path: &Path) -> Result<Raster> {
     let bytes = read_bytes(path)?;
     let name = path.to_string_lossy();
-    odetlap_raster::read(&bytes, &name).with_context(|| format!("reading {}", path.display()))
+    let mut sidecar = |ext: &str| {
+        [ext.to_ascii_lowercase(), ext.to_ascii_uppercase()]
+            .iter()
+            .find_map(|e| std::fs::read(path.with_extension(e)).ok())
+    };
+    odetlap_raster::read_with(&bytes, &name, &mut sidecar)
+        .with_context(|| format!("reading {}", path.display()))
 }
 
 /// The raster format for an output path, from its extension.
 pub fn output_format(path: &Path) -> Result<Format> {
-    Format::from_file_name(&path.to_string_lossy()).with_context(|| {
+    let format = Format::from_file_name(&path.to_string_lossy()).with_context(|| {
         format!(
             "{}: cannot tell the output format from the extension (use .tif, .hgt or .asc)",
             path.display()
         )
-    })
+    })?;
+    if !format.can_write() {
+        bail!(
+            "{}: {} files are read, not written (use .tif, .hgt or .asc)",
+            path.display(),
+            format.name()
+        );
+    }
+    Ok(format)
 }
 
 /// Fails early when `output` exists (without `force`) or is the input itself.

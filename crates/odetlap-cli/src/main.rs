@@ -31,7 +31,7 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Compress a GeoTIFF, SRTM .hgt or ESRI ASCII grid into an .odtl file.
+    /// Compress a GeoTIFF, SRTM .hgt, ESRI ASCII grid, EHdr/ENVI raw band, DTED or USGS DEM into an .odtl file.
     Compress(compress::CompressOpt),
     /// Rebuild a raster from an .odtl file (format from the output's extension).
     Decompress(decompress::DecompressOpt),

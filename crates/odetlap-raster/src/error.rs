@@ -8,7 +8,9 @@ pub type Result<T> = std::result::Result<T, RasterError>;
 #[non_exhaustive]
 pub enum RasterError {
     /// The format could not be told from the bytes or the name.
-    #[error("unknown raster format (expected .tif, .hgt or .asc): {0}")]
+    #[error(
+        "unknown raster format (expected .tif, .hgt, .asc, .bil/.bip/.bsq, .dt0-.dt2 or .dem): {0}"
+    )]
     UnknownFormat(String),
     /// The file is not valid in its format.
     #[error("invalid {format}: {message}")]

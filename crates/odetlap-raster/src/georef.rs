@@ -128,6 +128,54 @@ impl GeoTransform {
 /// Geographic WGS 84 (EPSG:4326) keys.
 pub(crate) const WGS84_KEYS: [(u16, u16); 2] = [(GT_MODEL_TYPE, 2), (GEOGRAPHIC_TYPE, 4326)];
 
+/// The keys of the geographic CRS EPSG:`code`.
+pub(crate) fn geographic_keys(code: u16) -> [(u16, u16); 2] {
+    [(GT_MODEL_TYPE, 2), (GEOGRAPHIC_TYPE, code)]
+}
+
+/// The keys of the projected CRS EPSG:`code`.
+pub(crate) fn projected_keys(code: u16) -> [(u16, u16); 2] {
+    [(GT_MODEL_TYPE, 1), (PROJECTED_CS_TYPE, code)]
+}
+
+/// A datum of the readers' headers.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Datum {
+    Wgs84,
+    Wgs72,
+    Nad83,
+    Nad27,
+}
+
+impl Datum {
+    /// The EPSG code of its geographic CRS.
+    pub(crate) fn geographic(self) -> u16 {
+        match self {
+            Datum::Wgs84 => 4326,
+            Datum::Wgs72 => 4322,
+            Datum::Nad83 => 4269,
+            Datum::Nad27 => 4267,
+        }
+    }
+
+    /// The EPSG code of its UTM zone `zone` (north or south), where EPSG defines one.
+    pub(crate) fn utm(self, zone: u32, north: bool) -> Option<u16> {
+        if !(1..=60).contains(&zone) {
+            return None;
+        }
+        let z = zone as u16;
+        match (self, north) {
+            (Datum::Wgs84, true) => Some(32600 + z),
+            (Datum::Wgs84, false) => Some(32700 + z),
+            (Datum::Wgs72, true) => Some(32200 + z),
+            (Datum::Wgs72, false) => Some(32300 + z),
+            (Datum::Nad83, true) if (1..=23).contains(&z) => Some(26900 + z),
+            (Datum::Nad27, true) if (3..=22).contains(&z) => Some(26700 + z),
+            _ => None,
+        }
+    }
+}
+
 /// The GTRasterTypeGeoKey value (1 = PixelIsArea, 2 = PixelIsPoint), if present.
 fn raster_type(meta: &RasterMeta) -> Option<u16> {
     geo_key(meta, GT_RASTER_TYPE)

@@ -1,18 +1,25 @@
 //! Raster file formats for odetlap: GeoTIFF, SRTM `.hgt` and ESRI ASCII grid, read into
 //! the core's [`Grid`] (NaN = void) and [`RasterMeta`] (sample type, nodata,
-//! georeferencing as GeoTIFF tags) and written back from them.
+//! georeferencing as GeoTIFF tags) and written back from them; EHdr/ENVI raw bands
+//! (`.bil`, `.bip`, `.bsq` with their `.hdr`), DTED (`.dt0`, `.dt1`, `.dt2`) and USGS
+//! ASCII DEM (`.dem`) read.
 //!
 //! Readers take the file's bytes and its name (the `.hgt` georeferencing lives in the
-//! name); writers append to a byte vector. Paths and I/O stay with the caller.
+//! name) and, for formats with sidecar files, a function that returns a sidecar's bytes
+//! by extension ([`read_with`]); writers append to a byte vector. Paths and I/O stay
+//! with the caller.
 
 #![deny(missing_docs)]
 
 mod ascii_grid;
+mod dted;
+mod ehdr;
 mod error;
 mod georef;
 mod geotiff;
 mod hgt;
 mod samples;
+mod usgs_dem;
 
 pub use error::{RasterError, Result};
 pub use georef::{ground_spacing, metres_per_degree, shift_georef, GeoTransform, SpacingSource};
@@ -39,6 +46,13 @@ pub enum Format {
     Hgt,
     /// ESRI ASCII grid (`.asc`).
     AsciiGrid,
+    /// A raw band (`.bil`, `.bip`, `.bsq`) with an ESRI EHdr or ENVI `.hdr` beside it
+    /// (and optionally a `.prj`): read only.
+    Ehdr,
+    /// DTED level 0, 1 or 2 (`.dt0`, `.dt1`, `.dt2`): read only.
+    Dted,
+    /// USGS ASCII DEM (`.dem`): read only.
+    UsgsDem,
 }
 
 impl Format {
@@ -49,11 +63,15 @@ impl Format {
             "tif" | "tiff" | "gtiff" => Some(Format::GeoTiff),
             "hgt" => Some(Format::Hgt),
             "asc" => Some(Format::AsciiGrid),
+            "bil" | "bip" | "bsq" => Some(Format::Ehdr),
+            "dt0" | "dt1" | "dt2" => Some(Format::Dted),
+            "dem" => Some(Format::UsgsDem),
             _ => None,
         }
     }
 
-    /// The format of a file from its first bytes (TIFF magic) or, failing that, its name.
+    /// The format of a file from its first bytes (TIFF magic, DTED's UHL, a USGS DEM's
+    /// type A record) or, failing that, its name.
     pub fn detect(name: &str, head: &[u8]) -> Option<Format> {
         if head.starts_with(b"II*\0")
             || head.starts_with(b"MM\0*")
@@ -62,7 +80,26 @@ impl Format {
         {
             return Some(Format::GeoTiff);
         }
+        if dted::is_dted(head) {
+            return Some(Format::Dted);
+        }
+        if usgs_dem::is_usgs_dem(head) && head.len() >= 1024 {
+            return Some(Format::UsgsDem);
+        }
         Self::from_file_name(name)
+    }
+
+    /// True for the formats [`write`] writes.
+    pub fn can_write(self) -> bool {
+        matches!(self, Format::GeoTiff | Format::Hgt | Format::AsciiGrid)
+    }
+
+    /// The extensions of the sidecar files it may read (see [`read_with`]).
+    pub fn sidecars(self) -> &'static [&'static str] {
+        match self {
+            Format::Ehdr => &["hdr", "prj"],
+            _ => &[],
+        }
     }
 
     /// Short name for messages.
@@ -71,6 +108,9 @@ impl Format {
             Format::GeoTiff => "GeoTIFF",
             Format::Hgt => "SRTM .hgt",
             Format::AsciiGrid => "ESRI ASCII grid",
+            Format::Ehdr => "EHdr/ENVI raw band",
+            Format::Dted => "DTED",
+            Format::UsgsDem => "USGS ASCII DEM",
         }
     }
 }
@@ -82,10 +122,36 @@ impl Format {
 /// [`RasterError::UnknownFormat`] when neither bytes nor name tell the format; a format
 /// error naming the problem otherwise.
 pub fn read(bytes: &[u8], file_name: &str) -> Result<Raster> {
+    read_with(bytes, file_name, &mut |_| None)
+}
+
+/// [`read`] for formats whose file comes with others beside it: `sidecar(ext)` returns
+/// the bytes of the file of the same name with extension `ext` (one of
+/// [`Format::sidecars`]: `hdr`, `prj`), or `None` when there is none.
+///
+/// # Errors
+/// As [`read`]; a raw band without its `.hdr` is refused.
+pub fn read_with(
+    bytes: &[u8],
+    file_name: &str,
+    sidecar: &mut dyn FnMut(&str) -> Option<Vec<u8>>,
+) -> Result<Raster> {
     match Format::detect(file_name, bytes) {
         Some(Format::GeoTiff) => geotiff::read(bytes),
         Some(Format::Hgt) => hgt::read(bytes, file_name),
         Some(Format::AsciiGrid) => ascii_grid::read(bytes),
+        Some(Format::Ehdr) => {
+            let hdr = sidecar("hdr").ok_or_else(|| {
+                RasterError::format(
+                    "EHdr/ENVI raw band",
+                    format!("{file_name}: no .hdr header beside it"),
+                )
+            })?;
+            let prj = sidecar("prj");
+            ehdr::read(bytes, &hdr, prj.as_deref())
+        }
+        Some(Format::Dted) => dted::read(bytes),
+        Some(Format::UsgsDem) => usgs_dem::read(bytes),
         None => Err(RasterError::UnknownFormat(file_name.to_string())),
     }
 }
@@ -100,6 +166,10 @@ pub fn write(raster: &Raster, format: Format, out: &mut Vec<u8>) -> Result<()> {
         Format::GeoTiff => geotiff::write(raster, out),
         Format::Hgt => hgt::write(raster, out),
         Format::AsciiGrid => ascii_grid::write(raster, out),
+        Format::Ehdr | Format::Dted | Format::UsgsDem => Err(RasterError::unsupported(
+            format.name(),
+            "writing it (odetlap reads it; write .tif, .hgt or .asc)",
+        )),
     }
 }
 

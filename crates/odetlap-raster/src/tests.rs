@@ -198,7 +198,12 @@ fn format_from_names_and_magic() {
     assert_eq!(Format::from_file_name("a/B.TIF"), Some(Format::GeoTiff));
     assert_eq!(Format::from_file_name("n44w072.hgt"), Some(Format::Hgt));
     assert_eq!(Format::from_file_name("x.asc"), Some(Format::AsciiGrid));
-    assert_eq!(Format::from_file_name("x.bil"), None);
+    assert_eq!(Format::from_file_name("x.bil"), Some(Format::Ehdr));
+    assert_eq!(Format::from_file_name("N44W072.DT1"), Some(Format::Dted));
+    assert_eq!(Format::from_file_name("q.dem"), Some(Format::UsgsDem));
+    assert_eq!(Format::from_file_name("x.img"), None);
+    assert!(!Format::Dted.can_write() && Format::GeoTiff.can_write());
+    assert_eq!(Format::detect("x.dat", b"UHL10720000W"), Some(Format::Dted));
     assert_eq!(Format::detect("x.dat", b"II*\0...."), Some(Format::GeoTiff));
 }
 

@@ -133,6 +133,95 @@ fn esri_ascii_grid() {
     );
 }
 
+/// The GeoKeys of a raster's CRS: (model type, the geographic or projected EPSG code).
+fn crs_keys(meta: &odetlap::RasterMeta) -> (u16, u16) {
+    let Some(odetlap::TagValue::Shorts(dir)) = meta.tag(odetlap::meta::tags::GEO_KEY_DIRECTORY)
+    else {
+        panic!("no GeoKeyDirectory");
+    };
+    let key = |id: u16| dir[4..].chunks(4).find(|k| k[0] == id).map(|k| k[3]);
+    let model = key(1024).expect("GTModelTypeGeoKey");
+    let code = key(if model == 1 { 3072 } else { 2048 }).expect("an EPSG code");
+    (model, code)
+}
+
+/// DTED, USGS DEM and an ENVI raw band with its `.hdr` (formats read, not written)
+/// compress and decompress to GeoTIFF with the georeferencing, type and nodata GDAL reads
+/// in the source (GDAL 3.x through rasterio: the geotransforms, EPSG codes and nodata
+/// below), within the bound; the DTED tile's elevations are the `.hgt` tile's and the
+/// USGS DEM's the 30 m Tujunga tile's, read by the other readers.
+#[test]
+fn dted_usgs_dem_and_raw_band_to_geotiff() {
+    let Some(data) = data_dir("dted_usgs_dem_and_raw_band_to_geotiff") else {
+        return;
+    };
+    let third = 1.0 / 1200.0;
+    let cases = [
+        (
+            "n44w072.dt1",
+            "5",
+            (-72.0 - third / 2.0, 45.0 + third / 2.0, third),
+            (2, 4326),
+            SampleType::I16,
+            -32767.0,
+        ),
+        (
+            "tujunga_subset_utm11.dem",
+            "5",
+            (397_313.655_454_263_5, 3_803_445.0, 30.0),
+            (1, 32611),
+            SampleType::I16,
+            -32767.0,
+        ),
+        (
+            "gabilan_lidar_1m.bil",
+            "0.1",
+            (696_282.0, 3_978_146.0, 1.0),
+            (1, 32611),
+            SampleType::F32,
+            -9999.0,
+        ),
+    ];
+    for (file, bound, (x0, y0, cell), crs, sample_type, nodata) in cases {
+        let input = data.join("native").join(file);
+        let source = read_raster(&input);
+        let gt = odetlap_raster::GeoTransform::from_meta(&source.meta).expect(file);
+        assert!(
+            (gt.x0 - x0).abs() < 1e-9 && (gt.y0 - y0).abs() < 1e-9,
+            "{file}: {gt:?}"
+        );
+        assert!(
+            (gt.dx - cell).abs() < 1e-15 && (gt.dy + cell).abs() < 1e-15,
+            "{file}: {gt:?}"
+        );
+        assert_eq!(crs_keys(&source.meta), crs, "{file}");
+        assert_eq!(source.meta.sample_type, sample_type, "{file}");
+        assert_eq!(source.meta.nodata, Some(nodata), "{file}");
+        // The decoded GeoTIFF's metadata equals the source's (round_trip checks), so
+        // GDAL reads the same geotransform, CRS and nodata from it.
+        let ((_, _), _, max) = round_trip_out(&input, &["--max-error", bound], "tif");
+        assert!(max <= bound.parse::<f64>().unwrap(), "{file}: max {max}");
+    }
+    let dted = read_raster(&data.join("native/n44w072.dt1"));
+    let hgt = read_raster(&data.join("native/N44W072.hgt"));
+    assert!(
+        dted.grid
+            .values()
+            .iter()
+            .zip(hgt.grid.values())
+            .all(|(a, b)| a == b || (a.is_nan() && b.is_nan())),
+        "the DTED tile holds the .hgt tile's elevations"
+    );
+    let dem = read_raster(&data.join("native/tujunga_subset_utm11.dem"));
+    let tile = read_raster(&data.join("tiles400/mtn3.tif"));
+    assert_eq!(dem.grid.valid_count(), 300 * 300, "one row of voids on top");
+    for r in 0..300 {
+        for c in 0..300 {
+            assert_eq!(dem.grid.get(r + 1, c), tile.grid.get(r, c), "({r}, {c})");
+        }
+    }
+}
+
 #[test]
 fn voids_geotiff() {
     let Some(data) = data_dir("voids_geotiff") else {

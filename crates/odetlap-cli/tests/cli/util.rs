@@ -87,10 +87,13 @@ pub fn fails(args: Vec<OsString>, needles: &[&str]) -> String {
     err
 }
 
-/// Reads a raster file.
+/// Reads a raster file (with the `.hdr` and `.prj` beside a raw band).
 pub fn read_raster(path: &Path) -> Raster {
     let bytes = std::fs::read(path).expect("read");
-    odetlap_raster::read(&bytes, &path.to_string_lossy()).expect("parse raster")
+    odetlap_raster::read_with(&bytes, &path.to_string_lossy(), &mut |ext| {
+        std::fs::read(path.with_extension(ext)).ok()
+    })
+    .expect("parse raster")
 }
 
 /// The value after `key` on the line of `text` that contains it (e.g. `RMS`).
