@@ -31,6 +31,10 @@ pub struct DecompressOpt {
     /// memory than the grid; tiled files are not limited by it) [default: 2^22].
     #[arg(long, value_name = "N")]
     pub max_solve_cells: Option<u64>,
+    /// Write a Cloud-Optimized GeoTIFF (.tif output only): 256x256 tiles, deflate with a
+    /// predictor, overviews by averaging, in the layout of GDAL's COG driver.
+    #[arg(long)]
+    pub cog: bool,
     /// Overwrite the output if it exists.
     #[arg(long)]
     pub force: bool,
@@ -41,6 +45,12 @@ pub struct DecompressOpt {
 
 pub fn run(opt: DecompressOpt) -> Result<()> {
     let format = files::output_format(&opt.output)?;
+    if opt.cog && format != Format::GeoTiff {
+        bail!(
+            "{}: --cog writes a GeoTIFF; name the output .tif",
+            opt.output.display()
+        );
+    }
     files::check_output(&opt.output, &opt.input, opt.force)?;
     let override_type = match &opt.sample_type {
         Some(name) => Some(SampleType::from_name(name).with_context(|| {
@@ -117,8 +127,12 @@ pub fn run(opt: DecompressOpt) -> Result<()> {
         meta,
     };
     let mut out = Vec::new();
-    odetlap_raster::write(&raster, format, &mut out)
-        .with_context(|| format!("writing {}", opt.output.display()))?;
+    if opt.cog {
+        odetlap_raster::write_cog(&raster, &mut out)
+    } else {
+        odetlap_raster::write(&raster, format, &mut out)
+    }
+    .with_context(|| format!("writing {}", opt.output.display()))?;
     files::write_atomic(&opt.output, &out, opt.force)?;
     println!(
         "wrote {} ({}x{} {}, {})",
@@ -126,7 +140,11 @@ pub fn run(opt: DecompressOpt) -> Result<()> {
         raster.grid.rows(),
         raster.grid.cols(),
         raster.meta.sample_type.name(),
-        format.name()
+        if opt.cog {
+            "Cloud-Optimized GeoTIFF"
+        } else {
+            format.name()
+        }
     );
     Ok(())
 }

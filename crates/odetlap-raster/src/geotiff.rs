@@ -271,19 +271,7 @@ pub(crate) fn write(raster: &Raster, out: &mut Vec<u8>) -> Result<()> {
     let nodata = output_nodata(meta, has_voids);
     let cells = to_cells(grid.values(), t, nodata);
     let (rows, cols) = (grid.rows(), grid.cols());
-    let (bits, format): (u16, u16) = match t {
-        SampleType::I16 => (16, 2),
-        SampleType::U16 => (16, 1),
-        SampleType::I32 => (32, 2),
-        SampleType::F32 => (32, 3),
-        SampleType::F64 => (64, 3),
-        _ => {
-            return Err(RasterError::unsupported(
-                FMT,
-                format!("writing {}", t.name()),
-            ))
-        }
-    };
+    let (bits, format) = bits_and_format(t, FMT)?;
     let row_bytes = cols * bits as usize / 8;
     let strip_rows = STRIP_BYTES.div_ceil(row_bytes.max(1)).clamp(1, rows.max(1));
     let strips: Vec<Vec<u8>> = cells
@@ -333,6 +321,24 @@ pub(crate) fn write(raster: &Raster, out: &mut Vec<u8>) -> Result<()> {
     }
     *out = cursor.into_inner();
     Ok(())
+}
+
+/// TIFF's BitsPerSample and SampleFormat of `t` (`what`: the format written, for the
+/// error).
+pub(crate) fn bits_and_format(t: SampleType, what: &'static str) -> Result<(u16, u16)> {
+    Ok(match t {
+        SampleType::I16 => (16, 2),
+        SampleType::U16 => (16, 1),
+        SampleType::I32 => (32, 2),
+        SampleType::F32 => (32, 3),
+        SampleType::F64 => (64, 3),
+        _ => {
+            return Err(RasterError::unsupported(
+                what,
+                format!("writing {}", t.name()),
+            ))
+        }
+    })
 }
 
 /// A strip's samples (whole rows of `cols` cells) in the machine's byte order, integers

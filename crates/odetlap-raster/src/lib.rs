@@ -12,6 +12,7 @@
 #![deny(missing_docs)]
 
 mod ascii_grid;
+mod cog;
 mod dted;
 mod ehdr;
 mod error;
@@ -171,6 +172,17 @@ pub fn write(raster: &Raster, format: Format, out: &mut Vec<u8>) -> Result<()> {
             "writing it (odetlap reads it; write .tif, .hgt or .asc)",
         )),
     }
+}
+
+/// Writes `raster` as a Cloud-Optimized GeoTIFF: 256x256 tiles, deflate with a
+/// predictor, overviews by averaging, every IFD before the tiles and the smallest
+/// overview's tiles first, as GDAL's COG driver lays them out (GDAL reports the file as
+/// `LAYOUT=COG`). Cells, voids and georeferencing as [`write`] writes a GeoTIFF.
+///
+/// # Errors
+/// [`RasterError::Unsupported`] for a file past 4 GiB (BigTIFF is not written).
+pub fn write_cog(raster: &Raster, out: &mut Vec<u8>) -> Result<()> {
+    cog::write(raster, out)
 }
 
 #[cfg(test)]

@@ -410,3 +410,47 @@ fn tiled_files_decode_by_window_with_shifted_georeferencing_and_any_threads() {
         &["tiles need size >= 16"],
     );
 }
+
+/// `decompress --cog` writes the cells, voids and georeferencing of the plain GeoTIFF in
+/// a tiled file with overviews; it refuses an output that is not a GeoTIFF.
+#[test]
+fn decompress_writes_a_cloud_optimized_geotiff() {
+    let dir = Dir::new();
+    let original = synthetic(300, 270, true);
+    let input = dir.write_raster("in.tif", &original);
+    let odtl = dir.path("in.odtl");
+    ok(args![
+        "compress",
+        input,
+        "-o",
+        odtl,
+        "--max-error",
+        "3",
+        "-q"
+    ]);
+    let (plain, cog) = (dir.path("plain.tif"), dir.path("cog.tif"));
+    ok(args!["decompress", odtl, "-o", plain, "-q"]);
+    let out = ok(args!["decompress", odtl, "-o", cog, "--cog"]);
+    assert!(out.contains("Cloud-Optimized GeoTIFF"), "{out}");
+    let (a, b) = (read_raster(&plain), read_raster(&cog));
+    assert_eq!(a.meta, b.meta);
+    assert_eq!(a.grid.void_mask(), b.grid.void_mask());
+    assert!(a
+        .grid
+        .values()
+        .iter()
+        .zip(b.grid.values())
+        .all(|(x, y)| x == y || (x.is_nan() && y.is_nan())));
+    let bytes = std::fs::read(&cog).unwrap();
+    assert!(bytes[8..].starts_with(b"GDAL_STRUCTURAL_METADATA_SIZE="));
+    // 300x270 has one overview, 150x135.
+    let mut dec = tiff::decoder::Decoder::new(std::io::Cursor::new(&bytes)).unwrap();
+    assert_eq!(dec.chunk_dimensions(), (256, 256));
+    dec.next_image().unwrap();
+    assert_eq!(dec.dimensions().unwrap(), (135, 150));
+    assert!(!dec.more_images());
+    fails(
+        args!["decompress", odtl, "-o", dir.path("x.asc"), "--cog"],
+        &["--cog", ".tif"],
+    );
+}
