@@ -12,14 +12,21 @@ pub fn read_bytes(path: &Path) -> Result<Vec<u8>> {
 }
 
 /// Reads a raster in any supported format, with the sidecar files beside it that its
-/// format reads (a raw band's `.hdr` and `.prj`, the extension in either case).
+/// format reads (a raw band's `.hdr` and `.prj`: `dem.hdr`, `dem.HDR`, or ENVI's
+/// `dem.bil.hdr`).
 pub fn read_raster(path: &Path) -> Result<Raster> {
     let bytes = read_bytes(path)?;
     let name = path.to_string_lossy();
     let mut sidecar = |ext: &str| {
-        [ext.to_ascii_lowercase(), ext.to_ascii_uppercase()]
-            .iter()
-            .find_map(|e| std::fs::read(path.with_extension(e)).ok())
+        let mut appended = path.as_os_str().to_owned();
+        appended.push(format!(".{ext}"));
+        [
+            path.with_extension(ext.to_ascii_lowercase()),
+            path.with_extension(ext.to_ascii_uppercase()),
+            appended.into(),
+        ]
+        .iter()
+        .find_map(|p| std::fs::read(p).ok())
     };
     odetlap_raster::read_with(&bytes, &name, &mut sidecar)
         .with_context(|| format!("reading {}", path.display()))

@@ -145,7 +145,7 @@ pub fn read_with(
             let hdr = sidecar("hdr").ok_or_else(|| {
                 RasterError::format(
                     "EHdr/ENVI raw band",
-                    format!("{file_name}: no .hdr header beside it"),
+                    "no .hdr header beside it (a raw band is described by its .hdr)",
                 )
             })?;
             let prj = sidecar("prj");

@@ -44,6 +44,48 @@ fn missing_and_unknown_inputs() {
     assert_eq!(dir.files(), ["picture.png"], "nothing written");
 }
 
+/// A raw band is read with its `.hdr` (as `dem.hdr` or ENVI's `dem.bil.hdr`) and refused
+/// without one; the formats read only are refused as outputs.
+#[test]
+fn raw_bands_need_their_header_and_read_only_formats_are_not_written() {
+    let dir = Dir::new();
+    let bil = dir.path("dem.bil");
+    let cells: Vec<u8> = (0..40 * 30)
+        .flat_map(|i| (500 + (i % 40) as i16 * 3 - (i / 40) as i16).to_le_bytes())
+        .collect();
+    std::fs::write(&bil, &cells).unwrap();
+    fails(
+        args!["compress", bil, "-o", dir.path("x.odtl")],
+        &["dem.bil", ".hdr"],
+    );
+    let header = "NROWS 30\nNCOLS 40\nNBITS 16\nPIXELTYPE SIGNEDINT\nBYTEORDER I\n";
+    std::fs::write(dir.path("dem.bil.hdr"), header).unwrap();
+    let odtl = dir.path("x.odtl");
+    ok(args!["compress", bil, "-o", odtl, "--max-error", "1", "-q"]);
+    std::fs::remove_file(dir.path("dem.bil.hdr")).unwrap();
+    std::fs::write(dir.path("dem.hdr"), header).unwrap();
+    ok(args![
+        "compress",
+        bil,
+        "-o",
+        odtl,
+        "--max-error",
+        "1",
+        "-q",
+        "--force"
+    ]);
+    let back = dir.path("back.tif");
+    ok(args!["decompress", odtl, "-o", back, "-q"]);
+    let (rms, _, max) = errors(&read_raster(&bil), &read_raster(&back));
+    assert!(max <= 1.0 && rms <= 1.0, "{rms} {max}");
+    for out in ["x.dt1", "x.dem", "x.bil"] {
+        fails(
+            args!["decompress", odtl, "-o", dir.path(out)],
+            &[out, "read, not written"],
+        );
+    }
+}
+
 #[test]
 fn truncated_or_corrupt_tiff() {
     let dir = Dir::new();
