@@ -90,7 +90,7 @@ impl Format {
         Self::from_file_name(name)
     }
 
-    /// True for the formats [`write`] writes.
+    /// True for the formats [`write()`] writes.
     pub fn can_write(self) -> bool {
         matches!(self, Format::GeoTiff | Format::Hgt | Format::AsciiGrid)
     }
@@ -177,7 +177,7 @@ pub fn write(raster: &Raster, format: Format, out: &mut Vec<u8>) -> Result<()> {
 /// Writes `raster` as a Cloud-Optimized GeoTIFF: 256x256 tiles, deflate with a
 /// predictor, overviews by averaging, every IFD before the tiles and the smallest
 /// overview's tiles first, as GDAL's COG driver lays them out (GDAL reports the file as
-/// `LAYOUT=COG`). Cells, voids and georeferencing as [`write`] writes a GeoTIFF.
+/// `LAYOUT=COG`). Cells, voids and georeferencing as [`write()`] writes a GeoTIFF.
 ///
 /// # Errors
 /// [`RasterError::Unsupported`] for a file past 4 GiB (BigTIFF is not written).
