@@ -41,18 +41,18 @@ fn angle(field: &[u8], what: &str) -> Result<f64> {
             ),
         )
     };
-    let text = std::str::from_utf8(field).map_err(|_| bad())?;
-    let (digits, hemi) = text.split_at(text.len() - 1);
-    let sign = match hemi {
-        "N" | "E" | "n" | "e" => 1.0,
-        "S" | "W" | "s" | "w" => -1.0,
+    // Bytes, not text: a field of any bytes is refused, never sliced inside a character.
+    let (&hemi, digits) = field.split_last().ok_or_else(bad)?;
+    let sign = match hemi.to_ascii_uppercase() {
+        b'N' | b'E' => 1.0,
+        b'S' | b'W' => -1.0,
         _ => return Err(bad()),
     };
-    if digits.len() != 7 || !digits.bytes().all(|b| b.is_ascii_digit()) {
+    if digits.len() != 7 || !digits.iter().all(u8::is_ascii_digit) {
         return Err(bad());
     }
-    let num = |s: &str| s.parse::<u32>().map_err(|_| bad());
-    let (d, m, s) = (num(&digits[..3])?, num(&digits[3..5])?, num(&digits[5..])?);
+    let num = |d: &[u8]| d.iter().fold(0u32, |n, &b| 10 * n + u32::from(b - b'0'));
+    let (d, m, s) = (num(&digits[..3]), num(&digits[3..5]), num(&digits[5..]));
     if m >= 60 || s >= 60 {
         return Err(bad());
     }
@@ -279,6 +279,10 @@ mod tests {
         assert!(message(&bad).contains("sentinel"));
         let mut bad = f.clone();
         bad[4..12].copy_from_slice(b"0729900W");
+        assert!(message(&bad).contains("DDDMMSSH"));
+        // A character of two bytes across the field's end (found by fuzzing: a panic).
+        let mut bad = f.clone();
+        bad[11..13].copy_from_slice("é".as_bytes());
         assert!(message(&bad).contains("DDDMMSSH"));
         // A header claiming 9,999 x 9,999 posts in a small file.
         let mut bad = f.clone();

@@ -42,6 +42,7 @@ fn raster_inputs_from_fuzzing_give_errors_or_right_shapes() {
     replay("geotiff", |d| checks::raster(d, "f.tif"));
     replay("asc", |d| checks::raster(d, "f.asc"));
     replay("hgt", checks::hgt);
+    replay("native", checks::native);
 }
 
 #[test]
