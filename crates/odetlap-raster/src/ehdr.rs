@@ -172,6 +172,12 @@ struct Layout {
     map_info: Option<Vec<String>>,
 }
 
+/// The bytes of `cols` cells, refused where they overflow.
+fn row_bytes(cols: usize, cell: Cell) -> Result<usize> {
+    cols.checked_mul(cell.size())
+        .ok_or_else(|| RasterError::format(FMT, format!("{cols} columns")))
+}
+
 fn esri_layout(h: &Header) -> Result<Layout> {
     let rows = h.need("nrows")?;
     let cols = h.need("ncols")?;
@@ -213,7 +219,10 @@ fn esri_layout(h: &Header) -> Result<Layout> {
         }
     };
     let skip = h.count("skipbytes")?.unwrap_or(0);
-    let stride = h.count("totalrowbytes")?.unwrap_or(cols * cell.size());
+    let stride = match h.count("totalrowbytes")? {
+        Some(n) => n,
+        None => row_bytes(cols, cell)?,
+    };
     let nodata = match h.get("nodata").or_else(|| h.get("nodata_value")) {
         Some(s) => Some(
             parse_nodata(s)
@@ -328,7 +337,7 @@ fn envi_layout(h: &Header) -> Result<Layout> {
         cell,
         big,
         skip: h.count("header offset")?.unwrap_or(0),
-        stride: cols * cell.size(),
+        stride: row_bytes(cols, cell)?,
         nodata,
         transform,
         map_info,
@@ -461,7 +470,8 @@ pub(crate) fn read(bytes: &[u8], hdr: &[u8], prj: Option<&[u8]>) -> Result<Raste
         esri_layout(&h)?
     };
     let size = l.cell.size();
-    if l.stride < l.cols * size {
+    let row = row_bytes(l.cols, l.cell)?;
+    if l.stride < row {
         return Err(RasterError::format(
             FMT,
             format!("rows of {} bytes hold {} cells of {size}", l.stride, l.cols),
@@ -472,7 +482,7 @@ pub(crate) fn read(bytes: &[u8], hdr: &[u8], prj: Option<&[u8]>) -> Result<Raste
         .checked_sub(1)
         .and_then(|r| r.checked_mul(l.stride))
         .and_then(|n| n.checked_add(l.skip))
-        .and_then(|n| n.checked_add(l.cols * size))
+        .and_then(|n| n.checked_add(row))
         .filter(|&n| n <= bytes.len())
         .ok_or_else(|| {
             RasterError::format(
@@ -489,8 +499,9 @@ pub(crate) fn read(bytes: &[u8], hdr: &[u8], prj: Option<&[u8]>) -> Result<Raste
     debug_assert!(end <= bytes.len());
     let mut values = Vec::with_capacity(l.rows * l.cols);
     for r in 0..l.rows {
-        let row = &bytes[l.skip + r * l.stride..l.skip + r * l.stride + l.cols * size];
-        values.extend(row.chunks_exact(size).map(|c| l.cell.value(c, l.big)));
+        let start = l.skip + r * l.stride;
+        let cells = &bytes[start..start + row];
+        values.extend(cells.chunks_exact(size).map(|c| l.cell.value(c, l.big)));
     }
     let sample_type = l.cell.sample_type();
     for v in values.iter_mut() {
@@ -653,6 +664,17 @@ mod tests {
             b"NROWS 99999999999\nNCOLS 99999999999\nNBITS 16\n"
         )
         .contains("need more than"));
+        // Columns whose bytes overflow (a panic where arithmetic is checked).
+        let huge = format!(
+            "NROWS 2\nNCOLS {}\nNBITS 32\nPIXELTYPE FLOAT\n",
+            usize::MAX / 2
+        );
+        assert!(message(&[0; 12], huge.as_bytes()).contains("columns"));
+        let huge = format!(
+            "ENVI\nsamples = {}\nlines = 2\ndata type = 5\n",
+            usize::MAX / 4
+        );
+        assert!(message(&[0; 12], huge.as_bytes()).contains("columns"));
         assert!(message(&[0; 12], b"NROWS 2\nNCOLS 3\nNBITS 8\nNODATA -9999\n").contains("nodata"));
         let envi = b"ENVI\nsamples = 3\nlines = 2\nbands = 1\ndata type = 6\n";
         assert!(message(&[0; 48], envi).contains("data type 6"));
