@@ -129,9 +129,12 @@ fn compress_lattice(
     };
     // Under a byte budget the file of the smallest error is asked for: corrected cells
     // then move no farther than they must (no pits and bumps of twice the bound, at the
-    // same RMS); within a bound or an RMS target, the smallest layer.
+    // same RMS), by steps under the grid's own curvature; within a bound or an RMS
+    // target, the smallest layer.
     let rule = if goal.budget.is_some() {
-        crate::fit::Rule::Least
+        crate::fit::Rule::Least {
+            cap: crate::fit::least_cap(grid),
+        }
     } else {
         crate::fit::Rule::Nearest
     };

@@ -167,6 +167,21 @@ fn laplacian(grid: &Grid, r: usize, c: usize) -> Option<f64> {
     (!l.is_nan()).then_some(l)
 }
 
+/// The largest magnitude of the discrete Laplacian of [`spikes`] over the cells of
+/// `grid` off its border with no void in or beside them (0 where there is none): the
+/// curvature past which [`spikes`] counts a reconstructed cell.
+pub fn largest_curvature(grid: &Grid) -> f64 {
+    let mut largest = 0.0f64;
+    for r in 1..grid.rows().saturating_sub(1) {
+        for c in 1..grid.cols().saturating_sub(1) {
+            if let Some(a) = laplacian(grid, r, c) {
+                largest = largest.max(a.abs());
+            }
+        }
+    }
+    largest
+}
+
 /// The cells of `recon` curved more sharply than any cell of `original`: pits and bumps
 /// a reconstruction adds (a stored point or a corrected cell standing out of its
 /// neighbours), which hillshades show as dimples. The curvature is the discrete

@@ -611,7 +611,7 @@ fn integer_errors(
             for (&d, &n) in &residuals {
                 let e = match (b, step, rule) {
                     (Some(b), Some(s), Rule::Nearest) => (d + b).rem_euclid(s) - b,
-                    (Some(b), Some(s), Rule::Least) if d.abs() > b => {
+                    (Some(b), Some(s), Rule::Least { .. }) if d.abs() > b => {
                         d.abs() - (d.abs() - b + s - 1) / s * s
                     }
                     _ => d,
@@ -2001,7 +2001,11 @@ mod tests {
             .map(|(i, v)| v + ((i * 7919) % 61) as f64 * 0.3719 - 11.0)
             .collect();
         let bounds = [None, Some(0.0), Some(1.0), Some(3.0), Some(7.5), Some(20.0)];
-        for rule in [Rule::Nearest, Rule::Least] {
+        for rule in [
+            Rule::Nearest,
+            Rule::Least { cap: f64::INFINITY },
+            Rule::Least { cap: 3.0 },
+        ] {
             let quick = super::integer_errors(&t, &z, SampleType::I16, &bounds, rule);
             for (b, q) in bounds.iter().zip(quick) {
                 let (_, acc) =
