@@ -5,7 +5,8 @@
 //! `samples`, `lines`, `bands`, `data type`, `byte order`, `header offset`, `data ignore
 //! value`, and `map info = {projection, reference pixel x, y (1-based, (1, 1) the
 //! top-left cell's corner), easting, northing, cell sizes, zone, North/South, datum}`).
-//! The CRS comes from a `.prj` (ESRI WKT) when there is one, else from ENVI's map info:
+//! The CRS comes from a `.prj` (ESRI WKT) when there is one, else from ENVI's
+//! `coordinate system string` (the same WKT), else from ENVI's map info:
 //! UTM or geographic on WGS 84, WGS 72, NAD 83 or NAD 27, as EPSG codes. One band only:
 //! a DEM has one.
 
@@ -516,9 +517,14 @@ pub(crate) fn read(bytes: &[u8], hdr: &[u8], prj: Option<&[u8]>) -> Result<Raste
                 .map_err(|_| RasterError::format(FMT, "the .prj is not text"))?;
             Some(prj_keys(t)?)
         }
-        None => match &l.map_info {
-            Some(f) => map_info_keys(f)?,
-            None => None,
+        // ENVI's WKT of the CRS, which GDAL reads before the map info.
+        None => match (
+            h.envi.then(|| h.get("coordinate system string")).flatten(),
+            &l.map_info,
+        ) {
+            (Some(wkt), _) if !wkt.trim().is_empty() => Some(prj_keys(wkt)?),
+            (_, Some(f)) => map_info_keys(f)?,
+            _ => None,
         },
     };
     let georef = match (l.transform, keys) {
@@ -613,6 +619,15 @@ mod tests {
         let r = read(&data, centred.as_bytes(), None).unwrap();
         let gt = GeoTransform::from_meta(&r.meta).unwrap();
         assert_eq!((gt.x0, gt.y0), (696_281.5, 3_978_146.5));
+        // The coordinate system string wins over the map info, as in GDAL.
+        let css = format!(
+            "{}coordinate system string = {{PROJCS[\"NAD_1983_UTM_Zone_10N\",GEOGCS[\"GCS_North_American_1983\"]]}}\n",
+            String::from_utf8_lossy(hdr)
+        );
+        assert_eq!(
+            epsg(&read(&data, css.as_bytes(), None).unwrap()),
+            Some(26910)
+        );
         // Geographic, NAD 83.
         let geo = String::from_utf8_lossy(hdr).replace(
             "{UTM, 1, 1, 696282, 3978146, 1, 1, 11, North,WGS-84}",
