@@ -114,8 +114,8 @@ pub(crate) fn read(bytes: &[u8]) -> Result<Raster> {
         ));
     }
     let line = LINE_HEAD + 2 * rows + CHECKSUM;
-    let need = cols
-        .checked_mul(line)
+    // Every record (row) within the file, checked before anything is allocated.
+    cols.checked_mul(line)
         .and_then(|n| n.checked_add(DATA_START))
         .filter(|&n| n <= bytes.len())
         .ok_or_else(|| {
@@ -127,7 +127,6 @@ pub(crate) fn read(bytes: &[u8]) -> Result<Raster> {
                 ),
             )
         })?;
-    debug_assert!(need <= bytes.len());
     let mut values = vec![0.0; rows * cols];
     for c in 0..cols {
         let rec = &bytes[DATA_START + c * line..DATA_START + (c + 1) * line];

@@ -478,7 +478,8 @@ pub(crate) fn read(bytes: &[u8], hdr: &[u8], prj: Option<&[u8]>) -> Result<Raste
             format!("rows of {} bytes hold {} cells of {size}", l.stride, l.cols),
         ));
     }
-    let end = l
+    // Every record (row) within the file, checked before anything is allocated.
+    l
         .rows
         .checked_sub(1)
         .and_then(|r| r.checked_mul(l.stride))
@@ -497,7 +498,6 @@ pub(crate) fn read(bytes: &[u8], hdr: &[u8], prj: Option<&[u8]>) -> Result<Raste
                 ),
             )
         })?;
-    debug_assert!(end <= bytes.len());
     let mut values = Vec::with_capacity(l.rows * l.cols);
     for r in 0..l.rows {
         let start = l.skip + r * l.stride;

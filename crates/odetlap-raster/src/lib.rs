@@ -95,14 +95,6 @@ impl Format {
         matches!(self, Format::GeoTiff | Format::Hgt | Format::AsciiGrid)
     }
 
-    /// The extensions of the sidecar files it may read (see [`read_with`]).
-    pub fn sidecars(self) -> &'static [&'static str] {
-        match self {
-            Format::Ehdr => &["hdr", "prj"],
-            _ => &[],
-        }
-    }
-
     /// Short name for messages.
     pub fn name(self) -> &'static str {
         match self {
@@ -127,8 +119,8 @@ pub fn read(bytes: &[u8], file_name: &str) -> Result<Raster> {
 }
 
 /// [`read`] for formats whose file comes with others beside it: `sidecar(ext)` returns
-/// the bytes of the file of the same name with extension `ext` (one of
-/// [`Format::sidecars`]: `hdr`, `prj`), or `None` when there is none.
+/// the bytes of the file of the same name with extension `ext` (a raw band's `hdr` and
+/// `prj`), or `None` when there is none.
 ///
 /// # Errors
 /// As [`read`]; a raw band without its `.hdr` is refused.
