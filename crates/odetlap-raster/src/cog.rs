@@ -250,18 +250,19 @@ pub(crate) fn write(raster: &Raster, dest: &mut Vec<u8>) -> Result<()> {
         cols: grid.cols(),
         cells: to_cells(grid.values(), t, nodata),
     }];
-    let mut values = grid.values().to_vec();
+    // Each level halves the one before (the grid's own values first, not a copy).
+    let mut last: Option<Vec<f64>> = None;
     let (mut rows, mut cols) = (grid.rows(), grid.cols());
     while rows > TILE || cols > TILE {
-        let (v, r, c) = halve(&values, rows, cols);
+        let (v, r, c) = halve(last.as_deref().unwrap_or(grid.values()), rows, cols);
         levels.push(Level {
             rows: r,
             cols: c,
             cells: to_cells(&v, t, nodata),
         });
-        (values, rows, cols) = (v, r, c);
+        (last, rows, cols) = (Some(v), r, c);
     }
-    drop(values);
+    drop(last);
     // Every level's tiles, compressed.
     let tiles: Vec<Vec<Vec<u8>>> = levels
         .iter()
