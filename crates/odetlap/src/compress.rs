@@ -129,15 +129,16 @@ fn compress_lattice(
     };
     // Under a byte budget the file of the smallest error is asked for: corrected cells
     // then move no farther than they must (no pits and bumps of twice the bound, at the
-    // same RMS), by steps under the grid's own curvature; within a bound or an RMS
-    // target, the smallest layer.
+    // same RMS); within a bound or an RMS target, the smallest layer.
     let rule = if goal.budget.is_some() {
-        crate::fit::Rule::Least {
-            cap: crate::fit::least_cap(grid),
-        }
+        crate::fit::Rule::Least
     } else {
         crate::fit::Rule::Nearest
     };
+    // No decoded cell curved more sharply than the grid's own most curved cell: the
+    // decoder moves such a cell towards its neighbours (a pit or a bump of the layers,
+    // which hillshades show), which never grows the largest error.
+    let curvature = Some(crate::terrain::largest_curvature(grid));
     let layout = plan(grid.rows(), grid.cols(), config.tiles)?;
     let mut params = *params;
     if let Some(n) = stop.points {
@@ -155,6 +156,7 @@ fn compress_lattice(
             r: config.r,
             out: Output::File { meta, mask },
             rule,
+            curvature,
         }
         .run(&params, &goal)?,
         Some(layout) => {
@@ -165,6 +167,7 @@ fn compress_lattice(
                 r: config.r,
                 layout,
                 rule,
+                curvature,
             };
             // Within a bound alone each tile is its own search; a budget or an RMS
             // target is the whole file's.

@@ -135,13 +135,7 @@ fn lattice_stats(
             .par_iter()
             .map(|t| {
                 let void = parts.mask.as_ref().map(|m| t.rect.cut(m, cols));
-                let z = tile_values(
-                    t,
-                    parts.header.r,
-                    void.as_deref(),
-                    split,
-                    Transforms::Fastest,
-                )?;
+                let z = limited_tile_values(t, parts, void.as_deref(), split, Transforms::Fastest)?;
                 Ok(z.iter()
                     .enumerate()
                     .map(|(i, &z)| {
@@ -172,6 +166,30 @@ fn lattice_stats(
         }
     }
     Ok((rows.finish(), tiles.finish()))
+}
+
+/// The values of tile `t` of a lattice file ([`tile_values`]); under the file's curvature
+/// limit, as its raster type holds them and limited within the tile
+/// ([`crate::terrain::limit_curvature`], voids NaN), as the encoder measured them.
+fn limited_tile_values(
+    t: &LatticeTile,
+    parts: &codec::Parts,
+    void: Option<&[bool]>,
+    split: bool,
+    transforms: Transforms,
+) -> Result<Vec<f64>> {
+    let mut z = tile_values(t, parts.header.r, void, split, transforms)?;
+    if let Some(limit) = parts.curvature {
+        if let Some(m) = void {
+            for (v, &m) in z.iter_mut().zip(m) {
+                if m {
+                    *v = f64::NAN;
+                }
+            }
+        }
+        crate::terrain::limit_curvature(&mut z, t.rect.cols(), parts.header.sample_type, limit);
+    }
+    Ok(z)
 }
 
 /// The tiles of a version-5 file in bands of one tile row (so a band's tiles are solved
@@ -205,7 +223,7 @@ fn lattice_window(
             .par_iter()
             .map(|t| {
                 let void = parts.mask.as_ref().map(|m| t.rect.cut(m, cols));
-                tile_values(t, parts.header.r, void.as_deref(), split, transforms)
+                limited_tile_values(t, parts, void.as_deref(), split, transforms)
             })
             .collect::<Result<_>>()?;
         for (t, z) in band.iter().zip(solved) {

@@ -208,8 +208,8 @@ pub(crate) enum Rule {
     /// its neighbours by up to twice the bound: a pit or a bump.
     #[default]
     Nearest,
-    /// The smallest multiple of a quarter of [`Rule::Nearest`]'s step ([`LEAST_STEP`]),
-    /// and of no more than `cap`, that brings the cell within the bound: the cell moves
+    /// The smallest multiple of a quarter of [`Rule::Nearest`]'s step ([`LEAST_STEP`])
+    /// that brings the cell within the bound: the cell moves
     /// no farther than it must, plus less than that smaller step, and stays on its side
     /// of the grid's value. On the six 400x400 tiles under byte budgets of 1,500 to
     /// 20,000 bytes (30 files, the search otherwise the same) the cells whose discrete
@@ -217,36 +217,17 @@ pub(crate) enum Rule {
     /// 4,762 in all to 85, the geometric means of the RMS over the best peer's within 1%
     /// of the nearest multiples'. Within a bound the layer takes 3-11% more bytes
     /// (`N44W072.hgt` within 20 m 35,061 -> 36,313, within 5 m 141,933 -> 157,817), so
-    /// that goal keeps [`Rule::Nearest`]. `cap` (see [`least_cap`]): a corrected cell
-    /// beside uncorrected ones moves its Laplacian by up to the step, so a step under
-    /// the grid's own largest curvature leaves no spike where one step does it.
-    Least {
-        /// The largest step, in the grid's units (infinite: none).
-        cap: f64,
-    },
+    /// that goal keeps [`Rule::Nearest`]. A corrected cell beside uncorrected ones still
+    /// moves its Laplacian by up to the step: the file's curvature limit
+    /// ([`crate::terrain::limit_curvature`]) takes the spikes left down. (Before it, a
+    /// step of at most 0.75 of the grid's largest curvature took the 12 spike cells of
+    /// the six tiles at 1,500 bytes to none; with the limit the steps need no cap, and
+    /// without one the RMS over the best peer's at 1,500 bytes is 0.988 against 0.991.)
+    Least,
 }
-
-/// [`Rule::Least`]'s cap for `grid`: [`LEAST_CAP`] of its largest curvature
-/// ([`crate::terrain::largest_curvature`]), none on a grid without curvature.
-pub(crate) fn least_cap(grid: &Grid) -> f64 {
-    let c = crate::terrain::largest_curvature(grid) * LEAST_CAP;
-    if c > 0.0 && c.is_finite() {
-        c
-    } else {
-        f64::INFINITY
-    }
-}
-
-/// [`Rule::Least`]'s cap as a fraction of the grid's largest curvature. On the six
-/// tiles under budgets (measured 2026-12-22, the search choosing), the spike cells at
-/// 1,500 bytes, 12 in the six files without a cap (where the wavelets leave none): 1 at
-/// 1.0, none at 0.9, 0.75 and 0.5, and the geometric mean of the RMS over the best peer's
-/// 0.986 -> 0.987, 0.984, 0.984, 0.984; at 2,750 bytes and over, where the bounds are
-/// tight, the files are the same.
-const LEAST_CAP: f64 = 0.75;
 
 /// [`Rule::Least`]'s step as a fraction of [`Rule::Nearest`]'s (on integer rasters
-/// rounded to a whole step, at least 1; then capped). On the six tiles' 30 files, spikes
+/// rounded to a whole step, at least 1). On the six tiles' 30 files, spikes
 /// at 1/2, 1/4 and 1/10: 1,199, 90 and 39 (a draft whose search still estimated the
 /// nearest multiples' errors); with the search's estimates of the rule's own, 1/10
 /// against 1/4: 41 against 57 spikes (those left mostly at 1,500 bytes), one more file
@@ -257,8 +238,8 @@ const LEAST_STEP: f64 = 0.25;
 /// whose largest magnitude is `max_abs`, under `rule`. For [`Rule::Nearest`]: odd whole
 /// steps for integers (rounding then keeps the bound), for floats `2e` less the rounding
 /// of the written type (and, for `f64`, less the decoders' [`PORTABLE_MARGIN`], which
-/// `f32` rounding dwarfs); [`Rule::Least`]: [`LEAST_STEP`] of it, at most its cap (on
-/// integer rasters a whole step, at least 1).
+/// `f32` rounding dwarfs); [`Rule::Least`]: [`LEAST_STEP`] of it (on integer rasters a
+/// whole step, at least 1).
 pub(crate) fn correction_step(
     e: f64,
     sample_type: SampleType,
@@ -274,8 +255,8 @@ pub(crate) fn correction_step(
     };
     let step = match (rule, sample_type.is_integer()) {
         (Rule::Nearest, _) => nearest,
-        (Rule::Least { cap }, true) => (nearest * LEAST_STEP).round().min(cap.floor()).max(1.0),
-        (Rule::Least { cap }, false) => (nearest * LEAST_STEP).min(cap),
+        (Rule::Least, true) => (nearest * LEAST_STEP).round().max(1.0),
+        (Rule::Least, false) => nearest * LEAST_STEP,
     };
     if step > 0.0 && step.is_finite() {
         Ok(step)
@@ -371,7 +352,7 @@ fn corrections_with(
         }
         let base = match rule {
             Rule::Nearest => crate::meta::round((t - z) / step) as i64,
-            Rule::Least { .. } => least_multiple(t - written(z), e, step),
+            Rule::Least => least_multiple(t - written(z), e, step),
         };
         // `written(v)` when every value within the margin of `v` is written within `e`
         // (the rounding never decreases, so the margin's two ends tell).
@@ -604,8 +585,8 @@ impl LayerRate {
                         let x = d * inv;
                         (x + 0.5f64.copysign(x)) as i32
                     }
-                    Rule::Least { .. } if d.is_nan() => 0,
-                    Rule::Least { .. } => least_multiple(d, e, step) as i32,
+                    Rule::Least if d.is_nan() => 0,
+                    Rule::Least => least_multiple(d, e, step) as i32,
                 };
                 if *k != 0 {
                     nonzero.push(start + c);
@@ -696,15 +677,9 @@ mod tests {
                 .collect();
             let g = Grid::new(1, n, t.clone()).unwrap();
             let e = 7.0;
-            let ((step, k), acc) = bounded_surface(
-                &g,
-                &z,
-                sample_type,
-                Some(e),
-                Rule::Least { cap: f64::INFINITY },
-            )
-            .map(|(l, a)| (l.unwrap(), a))
-            .unwrap();
+            let ((step, k), acc) = bounded_surface(&g, &z, sample_type, Some(e), Rule::Least)
+                .map(|(l, a)| (l.unwrap(), a))
+                .unwrap();
             let nearest = correction_step(e, sample_type, 10.0, Rule::Nearest).unwrap();
             assert!(step < 0.3 * nearest, "{step} against {nearest}");
             let mut moved = 0;
@@ -742,11 +717,12 @@ mod tests {
     }
 
     #[test]
-    fn the_capped_least_rule_leaves_no_spike_on_a_ridge_the_surface_cuts() {
+    fn the_curvature_limit_takes_down_the_corrections_standing_on_a_ridge() {
         // A plane surface under a ridge 7.5 m high (within the 8 m bound), but for a few
         // cells 8.5 m high: those alone are corrected, each among uncorrected
         // neighbours. The grid curves by at most 2.25 m (those cells); a quarter step of
-        // the usual (4 m) raises each by 4 m, past that; the cap (0.75 of it) by 1.69 m.
+        // the usual (4 m) raises each by 4 m, past that: a spike, which the curvature
+        // limit at the grid's 2.25 m lowers to the limit, still within the bound.
         let (rows, cols) = (21, 40);
         let plane = |r: usize| 0.5 * r as f64;
         let bump = |r: usize, c: usize| -> f64 {
@@ -762,51 +738,36 @@ mod tests {
             .map(|i| plane(i / cols) + bump(i / cols, i % cols))
             .collect();
         let z: Vec<f64> = (0..rows * cols).map(|i| plane(i / cols)).collect();
-        let g = Grid::new(rows, cols, t).unwrap();
+        let g = Grid::new(rows, cols, t.clone()).unwrap();
         let e = 8.0;
-        let run = |rule| {
-            let ((step, k), acc) = bounded_surface(&g, &z, SampleType::F32, Some(e), rule)
-                .map(|(l, a)| (l.unwrap(), a))
-                .unwrap();
-            let corrected: Vec<f64> = z
-                .iter()
-                .zip(&k)
-                .map(|(z, k)| z + step * *k as f64)
-                .collect();
-            let rec = Grid::new(rows, cols, corrected).unwrap();
-            let moved = k.iter().filter(|&&k| k != 0).count();
-            (
-                step,
-                moved,
-                acc.finish().max_abs,
-                crate::terrain::spikes(&g, &rec).cells,
-            )
-        };
-        let cap = least_cap(&g);
-        assert!((crate::terrain::largest_curvature(&g) - 2.25).abs() < 1e-12);
-        assert!((cap - 0.75 * 2.25).abs() < 1e-12);
-        let (free_step, free_moved, free_max, free) = run(Rule::Least { cap: f64::INFINITY });
-        let (step, moved, max, capped) = run(Rule::Least { cap });
-        assert!(
-            (free_step - 4.0).abs() < 1e-3 && step <= cap,
-            "{free_step} {step}"
-        );
+        let ((step, k), acc) = bounded_surface(&g, &z, SampleType::F32, Some(e), Rule::Least)
+            .map(|(l, a)| (l.unwrap(), a))
+            .unwrap();
+        let mut corrected: Vec<f64> = z
+            .iter()
+            .zip(&k)
+            .map(|(z, k)| z + step * *k as f64)
+            .collect();
+        assert!((step - 4.0).abs() < 1e-3, "{step}");
         assert_eq!(
-            (free_moved, moved),
-            (4, 4),
+            k.iter().filter(|&&k| k != 0).count(),
+            4,
             "the 8.5 m cells of rows 2, 7, 12, 17"
         );
-        assert!(free_max <= e && max <= e);
-        assert_eq!(
-            (free, capped),
-            (4, 0),
-            "spikes: each corrected cell, then none"
-        );
-        // A flat grid has no curvature to cap by.
-        assert_eq!(
-            least_cap(&Grid::new(3, 3, vec![5.0; 9]).unwrap()),
-            f64::INFINITY
-        );
+        assert!(acc.finish().max_abs <= e);
+        let spikes = |v: &[f64]| {
+            crate::terrain::spikes(&g, &Grid::new(rows, cols, v.to_vec()).unwrap()).cells
+        };
+        assert_eq!(spikes(&corrected), 4, "each corrected cell");
+        let limit = crate::terrain::largest_curvature(&g);
+        assert!((limit - 2.25).abs() < 1e-12);
+        let moved = crate::terrain::limit_curvature(&mut corrected, cols, SampleType::F32, limit);
+        assert_eq!((moved, spikes(&corrected)), (4, 0));
+        let max = t
+            .iter()
+            .zip(&corrected)
+            .fold(0.0f64, |m, (t, v)| m.max((t - v).abs()));
+        assert!(max <= e, "{max}");
     }
 
     #[test]
@@ -822,7 +783,7 @@ mod tests {
         let near = LayerRate::new(&g, &z, SampleType::I16, Rule::Nearest)
             .bits(3.0, None)
             .unwrap();
-        let least = LayerRate::new(&g, &z, SampleType::I16, Rule::Least { cap: f64::INFINITY })
+        let least = LayerRate::new(&g, &z, SampleType::I16, Rule::Least)
             .bits(3.0, None)
             .unwrap();
         assert!(least > near, "{least} bits against {near}");

@@ -182,6 +182,136 @@ pub fn largest_curvature(grid: &Grid) -> f64 {
     largest
 }
 
+/// Sweeps of [`limit_curvature`] at most (each a pass over the grid in row-major order,
+/// the last one moving nothing). A moved cell curves its neighbours by a quarter of its
+/// move, so a cluster of cells past the limit settles geometrically: the property test's
+/// grids of noise and spikes (every cell past the limit) took up to 53.
+const LIMIT_SWEEPS: usize = 100;
+
+/// `values` (a grid `cols` wide, row-major, NaN on voids) as a raster of `sample_type`
+/// holds them, and no cell curved more sharply than `limit`: each cell off the border
+/// with no void in or beside it whose discrete Laplacian (as [`spikes`] measures it)
+/// exceeds `limit` in magnitude is moved towards the mean of its 4-neighbours to the
+/// nearest value the type holds that brings it within `limit` (not moved when none
+/// does), in row-major sweeps until none moves (at most [`LIMIT_SWEEPS`]). Returns the
+/// cells moved.
+///
+/// With `limit` at least the original's largest curvature ([`largest_curvature`]) the
+/// largest error over the grid does not grow: a cell curved past the original's largest
+/// stands beyond its neighbours' mean by more than the original does, so the value
+/// brought within `limit` is off the original by at most the mean of its neighbours'
+/// errors (on an integer raster, that mean rounded outwards: at most the largest of
+/// them). The decoder runs the same function on the same values, so the encoder measures
+/// exactly what is written.
+pub(crate) fn limit_curvature(
+    values: &mut [f64],
+    cols: usize,
+    sample_type: crate::meta::SampleType,
+    limit: f64,
+) -> usize {
+    for v in values.iter_mut() {
+        *v = sample_type.represent(*v);
+    }
+    let rows = values.len().checked_div(cols).unwrap_or(0);
+    if rows < 3 || cols < 3 || limit.is_nan() || limit < 0.0 {
+        return 0;
+    }
+    // The next value the type holds above `v` (below for `down`; `f64::next_up` and
+    // `next_down` need Rust 1.86). `v` is finite: a value within reach of a finite mean.
+    let next = |v: f64, down: bool| -> f64 {
+        match sample_type {
+            crate::meta::SampleType::F64 => next_float(v, down),
+            crate::meta::SampleType::F32 => f64::from(next_f32(v as f32, down)),
+            _ => {
+                if down {
+                    v - 1.0
+                } else {
+                    v + 1.0
+                }
+            }
+        }
+    };
+    let mut moved = 0;
+    for _ in 0..LIMIT_SWEEPS {
+        let before = moved;
+        for r in 1..rows - 1 {
+            for c in 1..cols - 1 {
+                let i = r * cols + c;
+                let v = values[i];
+                let around = [
+                    values[i - cols],
+                    values[i + cols],
+                    values[i - 1],
+                    values[i + 1],
+                ];
+                // As `laplacian` computes it (a void makes it NaN, and NaN passes).
+                let mean = around.iter().sum::<f64>() / 4.0;
+                let within = |w: f64| (mean - w).abs() <= limit;
+                if within(v) || (mean - v).is_nan() {
+                    continue;
+                }
+                // The ends of the values within `limit` that the type holds: each end
+                // as the type writes it, stepped inwards while it is outside.
+                let end = |x: f64, inwards_down: bool| -> Option<f64> {
+                    let mut w = sample_type.represent(x);
+                    for _ in 0..4 {
+                        if within(w) {
+                            return Some(w);
+                        }
+                        w = next(w, inwards_down);
+                    }
+                    None
+                };
+                let (Some(lo), Some(hi)) = (end(mean - limit, false), end(mean + limit, true))
+                else {
+                    continue;
+                };
+                if lo > hi {
+                    continue;
+                }
+                let w = sample_type.represent(v.clamp(lo, hi));
+                if w != v && within(w) {
+                    values[i] = w;
+                    moved += 1;
+                }
+            }
+        }
+        if moved == before {
+            break;
+        }
+    }
+    moved
+}
+
+/// The next `f64` above `v` (below for `down`), for finite `v`.
+fn next_float(v: f64, down: bool) -> f64 {
+    if v == 0.0 {
+        let tiny = f64::from_bits(1);
+        return if down { -tiny } else { tiny };
+    }
+    // Away from zero when the step goes the way of the sign.
+    let away = (v > 0.0) != down;
+    f64::from_bits(if away {
+        v.to_bits() + 1
+    } else {
+        v.to_bits() - 1
+    })
+}
+
+/// The next `f32` above `v` (below for `down`), for finite `v`.
+fn next_f32(v: f32, down: bool) -> f32 {
+    if v == 0.0 {
+        let tiny = f32::from_bits(1);
+        return if down { -tiny } else { tiny };
+    }
+    let away = (v > 0.0) != down;
+    f32::from_bits(if away {
+        v.to_bits() + 1
+    } else {
+        v.to_bits() - 1
+    })
+}
+
 /// The cells of `recon` curved more sharply than any cell of `original`: pits and bumps
 /// a reconstruction adds (a stored point or a corrected cell standing out of its
 /// neighbours), which hillshades show as dimples. The curvature is the discrete

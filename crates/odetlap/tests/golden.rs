@@ -380,6 +380,11 @@ fn georef_file() -> Vec<u8> {
 /// A 29 x 33 grid with `meta` as a lattice every 5 cells at value step 4 with its
 /// correction layer within 3.
 fn lattice5_file(meta: &RasterMeta) -> Vec<u8> {
+    lattice5_within(meta, 3.0)
+}
+
+/// [`lattice5_file`] within `e`.
+fn lattice5_within(meta: &RasterMeta, e: f64) -> Vec<u8> {
     let config = CompressConfig::default()
         .with_method(Method::Lattice(
             LatticeParams::default()
@@ -389,7 +394,7 @@ fn lattice5_file(meta: &RasterMeta) -> Vec<u8> {
                 .unwrap(),
         ))
         .unwrap()
-        .with_max_error(3.0)
+        .with_max_error(e)
         .unwrap();
     compress_with(&grid(29, 33), meta, &config, &mut |_| {})
         .unwrap()
@@ -490,4 +495,23 @@ fn version_7_file_with_sets_of_georeferencing_tags_decodes_as_written() {
     assert!(geoz.1 <= 12, "GEOZ of {} bytes", geoz.1);
     let d = decompress_with(&bytes, &DecodeLimits::default()).unwrap();
     assert_eq!(d.meta.georef, geographic_meta().georef);
+}
+
+#[test]
+fn version_8_file_with_a_curvature_limit_decodes_as_written() {
+    // Version 7's sections and a curvature limit (`CURV`, the grid's largest), which the
+    // decoder applies: a lattice every 5 cells at value step 4 within 2, whose nearest
+    // multiples leave pits and bumps the limit takes down.
+    let make = || lattice5_within(&i16_meta(), 2.0);
+    check("v8-curvature", make);
+    let bytes = std::fs::read(dir().join("v8-curvature.odtl")).unwrap();
+    let info = inspect(&bytes).unwrap();
+    assert_eq!(info.header.version, 8);
+    let tags: Vec<&str> = info.sections.iter().map(|s| s.0.as_str()).collect();
+    assert_eq!(tags, ["MASK", "TDIR", "TDAT", "CORR", "CURV", "STAT"]);
+    let d = decompress_with(&bytes, &DecodeLimits::default()).unwrap();
+    let written = represent(&d.grid, SampleType::I16);
+    let original = grid(29, 33);
+    assert_eq!(terrain::spikes(&original, &written).cells, 0);
+    assert!(compare(&original, &written).max_abs <= 2.0);
 }

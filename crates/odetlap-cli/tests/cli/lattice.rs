@@ -126,7 +126,7 @@ fn an_rms_target_takes_the_lattice_method_unless_the_paper_is_asked_for() {
     let out = dir.path("t.odtl");
     let back_path = dir.path("back.tif");
     for (flags, version) in [
-        (&["--max-rms", "4"][..], 7),
+        (&["--max-rms", "4"][..], 8),
         (&["--max-rms", "4", "--method", "paper"], 1),
         (&["--max-rms", "4", "--init", "tin"], 1),
     ] {

@@ -54,21 +54,31 @@ pub const VERSION_TILES: u16 = 5;
 /// header's fields and the section lengths as variable-length integers, the
 /// georeferencing as `GEOZ` (about 100 bytes less than version 5 on a georeferenced file).
 pub const VERSION_COMPACT: u16 = 6;
-/// Format version this release writes for lattice tiles: version 6 with each section's
+/// Format version of lattice tiles until 2026-12 (version 8 adds a section): version 6 with each section's
 /// tag one byte, no unused header fields, version-7 numbers (decimals and ratios in a few
 /// bytes) and the georeferencing's keys coded by their structure (`docs/format.md`).
 pub const VERSION_LEAN: u16 = 7;
+/// Format version this release writes for lattice tiles: version 7 with an optional
+/// curvature limit (`CURV`), which the decoder applies to each tile as written
+/// ([`crate::terrain::limit_curvature`]).
+pub const VERSION_CURVED: u16 = 8;
 /// Versions this release reads.
-const READS: &str = "1, 2, 3, 4, 5, 6, 7";
-/// Version 7's section ids: the tag of section id `i + 1`.
-const LEAN_TAGS: [[u8; 4]; 6] = [
+const READS: &str = "1, 2, 3, 4, 5, 6, 7, 8";
+/// Version 7's and 8's section ids: the tag of section id `i + 1` (version 7 has the
+/// first six).
+const LEAN_TAGS: [[u8; 4]; 7] = [
     TAG_GEOREF_COMPACT,
     TAG_MASK,
     TAG_TILE_DIR,
     TAG_TILE_DATA,
     TAG_CORRECTIONS,
     TAG_SUMMARY,
+    TAG_CURVATURE,
 ];
+/// Section ids version 7 has.
+const LEAN_TAGS_7: usize = 6;
+/// Version 8's curvature limit: one version-7 number, finite and not negative.
+const TAG_CURVATURE: [u8; 4] = *b"CURV";
 /// Version 7's summary: the errors asked and measured ([`Summary`]).
 const TAG_SUMMARY: [u8; 4] = *b"STAT";
 
@@ -138,13 +148,13 @@ impl Summary {
     }
 }
 
-/// `file` (version 7) with `summary` as its last section.
+/// `file` (version 7 or 8) with `summary` as its last section, as version 8.
 ///
 /// # Errors
-/// [`Error::Corrupt`] when `file` is not a version-7 file this release reads.
+/// [`Error::Corrupt`] when `file` is not a version-7 or 8 file this release reads.
 pub(crate) fn with_summary(file: &[u8], summary: &Summary) -> Result<Vec<u8>> {
     let (header, sections) = open(file, &DecodeLimits::default())?;
-    if header.version != VERSION_LEAN || sections.iter().any(|(t, _)| *t == TAG_SUMMARY) {
+    if header.version < VERSION_LEAN || sections.iter().any(|(t, _)| *t == TAG_SUMMARY) {
         return Err(Error::corrupt(
             "a summary goes on a version-7 file without one",
         ));
@@ -152,22 +162,22 @@ pub(crate) fn with_summary(file: &[u8], summary: &Summary) -> Result<Vec<u8>> {
     let mut owned: Vec<([u8; 4], Vec<u8>)> =
         sections.iter().map(|(t, p)| (*t, p.to_vec())).collect();
     owned.push((TAG_SUMMARY, summary.encode()));
-    let fields = Fields {
-        flags: if header.nodata.is_some() {
-            FLAG_NODATA
-        } else {
-            0
-        },
-        rows: header.rows,
-        cols: header.cols,
-        r: header.r,
-        nodata: header.nodata.unwrap_or(0.0),
-        points: header.points,
-        sample: header.sample_type.code(),
-        scheme: header.scheme.number(),
-    };
+    let fields = Fields::of(&header);
     compact_container(&fields, &owned)
 }
+/// `file` (version 8) without its curvature limit: what the decoder gives without one.
+#[cfg(test)]
+pub(crate) fn without_curvature(file: &[u8]) -> Result<Vec<u8>> {
+    let (header, sections) = open(file, &DecodeLimits::default())?;
+    let kept: Vec<([u8; 4], Vec<u8>)> = sections
+        .iter()
+        .filter(|(t, _)| *t != TAG_CURVATURE)
+        .map(|(t, p)| (*t, p.to_vec()))
+        .collect();
+    let fields = Fields::of(&header);
+    compact_container(&fields, &kept)
+}
+
 /// Size of the fixed header in bytes.
 const HEADER_LEN: usize = 60;
 /// Header flag: the raster has a nodata value.
@@ -283,6 +293,8 @@ pub(crate) struct Parts {
     pub lattice: Option<directory::LatticeParts>,
     /// A version-7 file's summary, if it has one.
     pub summary: Option<Summary>,
+    /// A version-8 file's curvature limit, if it has one.
+    pub curvature: Option<f64>,
 }
 
 /// What a file stores: one point set, or one per tile.
@@ -293,16 +305,18 @@ pub(crate) enum Content<'a> {
     /// Version 3: a lattice and its points, and optionally a correction step with one
     /// multiple per cell.
     Fitted(&'a Lattice, &'a PointSet, Option<(f64, &'a [i64])>),
-    /// Version 5: one tile holding a lattice, optionally a detail layer's payload, and
-    /// optionally a correction step with one multiple per cell.
+    /// Version 8: one tile holding a lattice, optionally a detail layer's payload,
+    /// optionally a correction step with one multiple per cell, and optionally the
+    /// curvature limit the decoder applies.
     Lattice(
         &'a lattice::LatticeValues,
         Option<&'a [u8]>,
         Option<(f64, &'a [i64], corrections::Model)>,
+        Option<f64>,
     ),
-    /// Version 5: an even grid of tiles, each a lattice with or without its own
-    /// correction layer.
-    LatticeTiles(&'a Layout, &'a [directory::TilePayload]),
+    /// Version 8: an even grid of tiles, each a lattice with or without its own
+    /// correction layer, and optionally the curvature limit the decoder applies to each.
+    LatticeTiles(&'a Layout, &'a [directory::TilePayload], Option<f64>),
 }
 
 /// Writes a version-1 file (the paper's points, whole), a version-3 file (fitted), a
@@ -357,7 +371,7 @@ pub(crate) fn write(
             }
             (VERSION_FITTED, points.len())
         }
-        Content::Lattice(values, Some(detail), corrections) => {
+        Content::Lattice(values, Some(detail), corrections, _) => {
             // The detail layer's payload kind holds the correction layer too.
             let payload = directory::tile_payload(values, Some(detail), corrections, cols, mask);
             let (dir, data) = directory::encode(None, &[payload]);
@@ -365,7 +379,7 @@ pub(crate) fn write(
             sections.push((TAG_TILE_DATA, data));
             (VERSION_LEAN, values.values.len())
         }
-        Content::Lattice(values, None, corrections) => {
+        Content::Lattice(values, None, corrections, _) => {
             let payload = directory::tile_payload(values, None, None, cols, mask);
             let (dir, data) = directory::encode(None, &[payload]);
             sections.push((TAG_TILE_DIR, dir));
@@ -378,13 +392,21 @@ pub(crate) fn write(
             }
             (VERSION_LEAN, values.values.len())
         }
-        Content::LatticeTiles(layout, tiles) => {
+        Content::LatticeTiles(layout, tiles, _) => {
             let (dir, data) = directory::encode(Some(layout), tiles);
             sections.push((TAG_TILE_DIR, dir));
             sections.push((TAG_TILE_DATA, data));
             (VERSION_LEAN, tiles.iter().map(|t| t.nodes).sum())
         }
     };
+    if let Content::Lattice(.., Some(limit)) | Content::LatticeTiles(.., Some(limit)) = content {
+        if !(limit.is_finite() && limit >= 0.0) {
+            return Err(Error::config(format!("curvature limit {limit}")));
+        }
+        let mut w = Writer::default();
+        w.number7(limit);
+        sections.push((TAG_CURVATURE, w.buf));
+    }
 
     let flags = if meta.nodata.is_some() {
         FLAG_NODATA
@@ -444,7 +466,27 @@ struct Fields {
     scheme: u8,
 }
 
-/// Writes a version-6 file: magic and version, then the flags and the total length as
+impl Fields {
+    /// The fields of a file read back (`header`), to write its sections again.
+    fn of(header: &Header) -> Self {
+        Fields {
+            flags: if header.nodata.is_some() {
+                FLAG_NODATA
+            } else {
+                0
+            },
+            rows: header.rows,
+            cols: header.cols,
+            r: header.r,
+            nodata: header.nodata.unwrap_or(0.0),
+            points: header.points,
+            sample: header.sample_type.code(),
+            scheme: header.scheme.number(),
+        }
+    }
+}
+
+/// Writes a version-8 file: magic and version, then the flags and the total length as
 /// LEB128, the other fields (numbers as [`Writer::number`]), the section count, each
 /// section's tag, LEB128 length and payload, and the CRC32.
 fn compact_container(f: &Fields, sections: &[([u8; 4], Vec<u8>)]) -> Result<Vec<u8>> {
@@ -462,7 +504,7 @@ fn compact_container(f: &Fields, sections: &[([u8; 4], Vec<u8>)]) -> Result<Vec<
         let id = LEAN_TAGS
             .iter()
             .position(|t| t == tag)
-            .ok_or_else(|| Error::config("a section version 7 has no id for"))?;
+            .ok_or_else(|| Error::config("a section version 8 has no id for"))?;
         rest.u8(id as u8 + 1);
         rest.varint(payload.len() as u64);
         rest.bytes(payload);
@@ -475,7 +517,7 @@ fn compact_container(f: &Fields, sections: &[([u8; 4], Vec<u8>)]) -> Result<Vec<
     }
     let mut w = Writer::default();
     w.bytes(&MAGIC);
-    w.u16(VERSION_LEAN);
+    w.u16(VERSION_CURVED);
     w.varint(f.flags.into());
     w.varint(total as u64);
     w.bytes(&rest.buf);
@@ -511,6 +553,7 @@ fn open<'a>(bytes: &'a [u8], limits: &DecodeLimits) -> Result<(Header, Sections<
         VERSION_TILES,
         VERSION_COMPACT,
         VERSION_LEAN,
+        VERSION_CURVED,
     ]
     .contains(&version)
     {
@@ -520,7 +563,12 @@ fn open<'a>(bytes: &'a [u8], limits: &DecodeLimits) -> Result<(Header, Sections<
         });
     }
     let compact = version >= VERSION_COMPACT;
-    let lean = version == VERSION_LEAN;
+    let lean = version >= VERSION_LEAN;
+    let ids = if version == VERSION_LEAN {
+        LEAN_TAGS_7
+    } else {
+        LEAN_TAGS.len()
+    };
     let (flags, stated) = if compact {
         let flags =
             u16::try_from(r.varint()?).map_err(|_| Error::corrupt("header flags past 16 bits"))?;
@@ -641,7 +689,7 @@ fn open<'a>(bytes: &'a [u8], limits: &DecodeLimits) -> Result<(Header, Sections<
         let tag: [u8; 4] = if lean {
             let id = usize::from(r.u8()?);
             *id.checked_sub(1)
-                .and_then(|i| LEAN_TAGS.get(i))
+                .and_then(|i| LEAN_TAGS[..ids].get(i))
                 .ok_or_else(|| Error::corrupt(format!("unknown section id {id}")))?
         } else {
             r.take(4)?.try_into().unwrap()
@@ -701,7 +749,8 @@ pub(crate) fn read(bytes: &[u8], limits: &DecodeLimits) -> Result<Parts> {
             TAG_TILE_DATA,
             TAG_CORRECTIONS,
         ],
-        VERSION_LEAN => &LEAN_TAGS,
+        VERSION_LEAN => &LEAN_TAGS[..LEAN_TAGS_7],
+        VERSION_CURVED => &LEAN_TAGS,
         _ => &[TAG_GEOREF, TAG_MASK, TAG_POINTS],
     };
     for (tag, _) in &sections {
@@ -715,7 +764,7 @@ pub(crate) fn read(bytes: &[u8], limits: &DecodeLimits) -> Result<Parts> {
     let georef = match (find(TAG_GEOREF), find(TAG_GEOREF_COMPACT)) {
         (Some(_), Some(_)) => return Err(Error::corrupt("both GEOR and GEOZ sections")),
         (Some(p), None) => georef::decode_georef(p)?,
-        (None, Some(p)) if header.version == VERSION_LEAN => georef::decode_keyed(p)?,
+        (None, Some(p)) if header.version >= VERSION_LEAN => georef::decode_keyed(p)?,
         (None, Some(p)) => georef::decode_compact(p)?,
         (None, None) => Vec::new(),
     };
@@ -830,9 +879,20 @@ pub(crate) fn read(bytes: &[u8], limits: &DecodeLimits) -> Result<Parts> {
         (None, _) => None,
     };
     let summary = find(TAG_SUMMARY).map(Summary::decode).transpose()?;
+    let curvature = find(TAG_CURVATURE)
+        .map(|p| {
+            let mut r = Reader::new(p, "curvature limit");
+            let limit = r.number7()?;
+            if r.remaining() != 0 || !(limit.is_finite() && limit >= 0.0) {
+                return Err(Error::corrupt(format!("curvature limit {limit}")));
+            }
+            Ok(limit)
+        })
+        .transpose()?;
     Ok(Parts {
         lattice,
         summary,
+        curvature,
         corrections,
         sections: sections
             .iter()
@@ -883,8 +943,14 @@ pub fn inspect(bytes: &[u8]) -> Result<FileInfo> {
     let parts = read(bytes, &DecodeLimits::default())?;
     Ok(FileInfo {
         point_split: (parts.tiles.is_some()
-            || ![VERSION_FITTED, VERSION_TILES, VERSION_COMPACT, VERSION_LEAN]
-                .contains(&parts.header.version))
+            || ![
+                VERSION_FITTED,
+                VERSION_TILES,
+                VERSION_COMPACT,
+                VERSION_LEAN,
+                VERSION_CURVED,
+            ]
+            .contains(&parts.header.version))
         .then(|| scheme::split_sizes(&parts.points, parts.header.cols, parts.header.scheme)),
         georef_tags: parts.georef.len(),
         total_bytes: bytes.len(),
@@ -949,5 +1015,84 @@ mod tests {
         }
         assert!(Summary::decode(&[s.as_slice(), &[0]].concat()).is_err());
         assert!(Summary::decode(&[[4u8].as_slice(), &s[1..]].concat()).is_err());
+    }
+
+    #[test]
+    fn a_curvature_limit_is_read_from_version_8_only_and_checked() {
+        let grid = crate::Grid::from_fn(12, 14, |r, c| ((r * 7 + c * c) % 23) as f64);
+        let config = crate::CompressConfig::default()
+            .with_method(crate::Method::Lattice(crate::LatticeParams::default()))
+            .unwrap()
+            .with_max_error(2.0)
+            .unwrap();
+        let meta = RasterMeta::new(crate::SampleType::I16);
+        let file = crate::compress_with(&grid, &meta, &config, &mut |_| {})
+            .unwrap()
+            .bytes;
+        let parts = read(&file, &DecodeLimits::default()).unwrap();
+        assert_eq!(parts.header.version, VERSION_CURVED);
+        assert_eq!(
+            parts.curvature,
+            Some(crate::terrain::largest_curvature(&grid))
+        );
+        // The same sections with other limits, or in a version-7 container.
+        let (header, sections) = open(&file, &DecodeLimits::default()).unwrap();
+        let fields = Fields::of(&header);
+        let with_limit = |payload: Vec<u8>| {
+            let owned: Vec<([u8; 4], Vec<u8>)> = sections
+                .iter()
+                .map(|(t, p)| {
+                    (
+                        *t,
+                        if *t == TAG_CURVATURE {
+                            payload.clone()
+                        } else {
+                            p.to_vec()
+                        },
+                    )
+                })
+                .collect();
+            compact_container(&fields, &owned).unwrap()
+        };
+        let number = |v: f64| {
+            let mut w = Writer::default();
+            w.number7(v);
+            w.buf
+        };
+        for bad in [-0.5, f64::NAN, f64::INFINITY] {
+            let err = read(&with_limit(number(bad)), &DecodeLimits::default()).err();
+            assert!(matches!(err, Some(Error::Corrupt(_))), "{bad}: {err:?}");
+        }
+        let trailing = [number(1.0), vec![0]].concat();
+        assert!(read(&with_limit(trailing), &DecodeLimits::default()).is_err());
+        let fine = read(&with_limit(number(0.25)), &DecodeLimits::default()).unwrap();
+        assert_eq!(fine.curvature, Some(0.25));
+        // Version 7 has no section id 7.
+        let mut v7 = file.clone();
+        v7[MAGIC.len()..MAGIC.len() + 2].copy_from_slice(&VERSION_LEAN.to_le_bytes());
+        let n = v7.len() - 4;
+        let crc = crc32fast::hash(&v7[..n]);
+        v7[n..].copy_from_slice(&crc.to_le_bytes());
+        let err = read(&v7, &DecodeLimits::default()).err();
+        assert!(
+            matches!(&err, Some(Error::Corrupt(m)) if m.contains("section id 7")),
+            "{err:?}"
+        );
+        // A limit the writer cannot hold is refused, not written.
+        assert!(write(
+            (32, 32),
+            0.01,
+            &meta,
+            None,
+            Content::LatticeTiles(
+                &crate::layout::Layout::new(32, 32, crate::layout::Tiling::new(16, 0).unwrap())
+                    .unwrap(),
+                &[],
+                Some(-1.0)
+            ),
+            PointScheme::default(),
+            1.0
+        )
+        .is_err());
     }
 }

@@ -92,6 +92,9 @@ pub(crate) struct Job<'a> {
     pub out: Output<'a>,
     /// How its correction layers pick their multiples.
     pub rule: Rule,
+    /// The curvature limit its file holds and the decoder applies
+    /// ([`crate::terrain::limit_curvature`]), if any.
+    pub curvature: Option<f64>,
 }
 
 /// What a search needs of the grid it encodes: fits per spacing, and complete candidates
@@ -389,6 +392,38 @@ impl Job<'_> {
         self.write(&quantise(fitted, step)?, None, None)
     }
 
+    /// The error of `surface` with `layer` as the decoder writes it under the curvature
+    /// limit `limit` (the same values as [`crate::decompress`] gives, so the same
+    /// figures), or `None` when the limit moves no cell (the error is then the one
+    /// measured without it).
+    fn limited_error(
+        &self,
+        surface: &[f64],
+        layer: Option<&crate::fit::Layer>,
+        limit: f64,
+    ) -> Option<StatsAccumulator> {
+        let mut z: Vec<f64> = self
+            .grid
+            .values()
+            .iter()
+            .zip(surface)
+            .enumerate()
+            .map(|(i, (&t, &z))| match (t.is_nan(), layer) {
+                (true, _) => f64::NAN,
+                (false, Some((step, k))) => z + step * k[i] as f64,
+                (false, None) => z,
+            })
+            .collect();
+        if crate::terrain::limit_curvature(&mut z, self.grid.cols(), self.sample_type, limit) == 0 {
+            return None;
+        }
+        let mut acc = StatsAccumulator::default();
+        for (&t, &v) in self.grid.values().iter().zip(&z) {
+            acc.add(t, v);
+        }
+        Some(acc)
+    }
+
     /// The file (or the tile's payload) of `lattice` with `detail` and `layer`.
     pub(crate) fn write(
         &self,
@@ -405,7 +440,7 @@ impl Job<'_> {
                     self.r,
                     meta,
                     mask,
-                    Content::Lattice(lattice, detail, layer),
+                    Content::Lattice(lattice, detail, layer, self.curvature),
                     PointScheme::default(),
                     1.0,
                 )?,
@@ -467,7 +502,12 @@ impl Candidates for Job<'_> {
     }
 
     fn encode_surface(&self, q: &Quantised, e: Option<f64>) -> Result<Encoded> {
-        let (layer, acc) = bounded_surface(self.grid, &q.z, self.sample_type, e, self.rule)?;
+        let (layer, mut acc) = bounded_surface(self.grid, &q.z, self.sample_type, e, self.rule)?;
+        if let Some(limit) = self.curvature {
+            if let Some(limited) = self.limited_error(&q.z, layer.as_ref(), limit) {
+                acc = limited;
+            }
+        }
         // The layer's contexts mixed (model 2, smaller than either of the single
         // context sets on every DEM measured: on the GEBCO DEM within 20 m, 755,114 bytes
         // against 771,042 with the near and far contexts; a 400x400 tile within 5 m,
@@ -611,7 +651,7 @@ fn integer_errors(
             for (&d, &n) in &residuals {
                 let e = match (b, step, rule) {
                     (Some(b), Some(s), Rule::Nearest) => (d + b).rem_euclid(s) - b,
-                    (Some(b), Some(s), Rule::Least { .. }) if d.abs() > b => {
+                    (Some(b), Some(s), Rule::Least) if d.abs() > b => {
                         d.abs() - (d.abs() - b + s - 1) / s * s
                     }
                     _ => d,
@@ -2001,11 +2041,7 @@ mod tests {
             .map(|(i, v)| v + ((i * 7919) % 61) as f64 * 0.3719 - 11.0)
             .collect();
         let bounds = [None, Some(0.0), Some(1.0), Some(3.0), Some(7.5), Some(20.0)];
-        for rule in [
-            Rule::Nearest,
-            Rule::Least { cap: f64::INFINITY },
-            Rule::Least { cap: 3.0 },
-        ] {
+        for rule in [Rule::Nearest, Rule::Least] {
             let quick = super::integer_errors(&t, &z, SampleType::I16, &bounds, rule);
             for (b, q) in bounds.iter().zip(quick) {
                 let (_, acc) =
@@ -2042,6 +2078,7 @@ mod tests {
                     mask: None,
                 },
                 rule: Rule::Nearest,
+                curvature: None,
             };
             let fitted = job.fit(7, None).unwrap();
             let surface = job.surface(&fitted, 2.0).unwrap();

@@ -119,6 +119,7 @@ where
                 void: void.as_deref(),
             },
             rule: tiled.rule,
+            curvature: tiled.curvature,
         };
         (self.f)(t, &job).map(Some)
     }
@@ -135,6 +136,8 @@ pub(crate) struct Tiled<'a> {
     pub layout: Layout,
     /// How its tiles' correction layers pick their multiples.
     pub rule: Rule,
+    /// The curvature limit of the file, applied to each tile (see [`Job::curvature`]).
+    pub curvature: Option<f64>,
 }
 
 impl Tiled<'_> {
@@ -169,7 +172,7 @@ impl Tiled<'_> {
             self.r,
             self.meta,
             self.mask,
-            Content::LatticeTiles(&self.layout, &payloads),
+            Content::LatticeTiles(&self.layout, &payloads, self.curvature),
             PointScheme::default(),
             1.0,
         )?;

@@ -43,7 +43,7 @@ fn every_valid_cell_is_within_the_bound_and_voids_stay_void() {
         )
         .unwrap();
         let d = decode(&out.bytes);
-        assert_eq!(d.header.version, codec::VERSION_LEAN);
+        assert_eq!(d.header.version, codec::VERSION_CURVED);
         let written = represent(&d.grid, SampleType::I16);
         for (i, (t, v)) in g.values().iter().zip(written.values()).enumerate() {
             assert_eq!(t.is_nan(), v.is_nan(), "cell {i}");
@@ -51,6 +51,74 @@ fn every_valid_cell_is_within_the_bound_and_voids_stay_void() {
         assert!(max_error(&g, &written) <= e, "bound {e}");
         assert_eq!(out.stats.max_abs, max_error(&g, &written));
     }
+}
+
+#[test]
+fn the_curvature_limit_leaves_no_spike_and_never_grows_the_error() {
+    // Within a bound the nearest multiples move corrected cells by up to twice the
+    // bound: pits and bumps past the grid's own curvature, which the file's limit (the
+    // grid's largest) takes down; under a byte budget the same. The encoder's figures
+    // are the decoded grid's, the error within the bound, no larger than without the
+    // limit, and a window decodes to the same cells as the whole.
+    let mut g = terrain(90, 97);
+    for r in 40..47 {
+        for c in 20..33 {
+            g.values_mut()[r * 97 + c] = f64::NAN;
+        }
+    }
+    let meta = RasterMeta {
+        nodata: Some(-32768.0),
+        ..RasterMeta::new(SampleType::I16)
+    };
+    let limit = crate::terrain::largest_curvature(&g);
+    let configs = [
+        lattice(LatticeParams::default())
+            .with_max_error(2.0)
+            .unwrap(),
+        lattice(LatticeParams::default()).with_bytes(900).unwrap(),
+    ];
+    let mut taken = 0;
+    for config in configs {
+        let out = compress_with(&g, &meta, &config, &mut |_| {}).unwrap();
+        let info = inspect(&out.bytes).unwrap();
+        assert!(info.sections.iter().any(|s| s.0 == "CURV"), "{info:?}");
+        let limited = represent(&decode(&out.bytes).grid, SampleType::I16);
+        let free = represent(
+            &decode(&codec::without_curvature(&out.bytes).unwrap()).grid,
+            SampleType::I16,
+        );
+        let (s_limited, s_free) = (
+            crate::terrain::spikes(&g, &limited),
+            crate::terrain::spikes(&g, &free),
+        );
+        assert_eq!(s_limited.threshold, limit);
+        assert_eq!(s_limited.cells, 0, "{s_limited:?}");
+        taken += s_free.cells;
+        let (e_limited, e_free) = (max_error(&g, &limited), max_error(&g, &free));
+        assert!(e_limited <= e_free, "{e_limited} against {e_free}");
+        assert_eq!(out.stats.max_abs, e_limited);
+        assert_eq!(out.stats.rms, crate::metrics::compare(&g, &limited).rms);
+        if let Some(e) = config.max_error {
+            assert!(e_limited <= e);
+        }
+        let rect = crate::layout::Rect {
+            r0: 30,
+            r1: 61,
+            c0: 11,
+            c1: 70,
+        };
+        let win = decompress_window(&out.bytes, &DecodeLimits::default(), rect).unwrap();
+        for r in rect.r0..rect.r1 {
+            for c in rect.c0..rect.c1 {
+                let (a, b) = (
+                    SampleType::I16.represent(win.grid.get(r - rect.r0, c - rect.c0)),
+                    limited.get(r, c),
+                );
+                assert!(a == b || a.is_nan() && b.is_nan(), "({r}, {c}): {a} {b}");
+            }
+        }
+    }
+    assert!(taken > 0, "the test needs spikes to take down");
 }
 
 #[test]
@@ -394,7 +462,7 @@ fn tiled_lattices_hold_the_bound_restore_voids_and_decode_alike_in_windows_and_t
     for e in [0.0, 3.0, 12.0] {
         let out = tiled(&g, &meta, |c| c.with_max_error(e).unwrap());
         let info = inspect(&out.bytes).unwrap();
-        assert_eq!(info.header.version, codec::VERSION_LEAN);
+        assert_eq!(info.header.version, codec::VERSION_CURVED);
         // 3 x 4 tiles of at most 32 cells (rows 0..30, 30..60, 60..90; columns 0..25,
         // 25..50, ...); the first all voids.
         assert_eq!(info.tiles.map(|t| t.1), Some(12));

@@ -281,3 +281,58 @@ proptest! {
         }
     }
 }
+
+proptest! {
+    #![proptest_config(runner(256))]
+
+    /// The curvature limit ([`crate::terrain::limit_curvature`]) at the original's largest
+    /// curvature leaves no cell curved past it (where the type holds a value within it)
+    /// and never grows the largest error, on integer, float32 and float64 rasters with
+    /// noise, spikes and voids.
+    #[test]
+    fn the_curvature_limit_removes_spikes_and_never_grows_the_largest_error(
+        rows in 3usize..24,
+        cols in 3usize..24,
+        seed in any::<u64>(),
+        noise in prop::collection::vec(-6i32..=6, 24 * 24),
+        spikes in prop::collection::vec((0usize..24, 0usize..24, -80i32..=80), 0..12),
+        voids in prop::collection::vec((0usize..24, 0usize..24), 0..8),
+        kind in 0u8..3,
+        scale in prop::sample::select(vec![0.01, 1.0, 7.3]),
+    ) {
+        let st = [SampleType::I16, SampleType::F32, SampleType::F64][kind as usize];
+        let mut original = small_grid(rows, cols, seed, &voids, st);
+        for v in original.values_mut() {
+            *v = st.represent(*v * scale);
+        }
+        let limit = crate::terrain::largest_curvature(&original);
+        let mut recon: Vec<f64> = original
+            .values()
+            .iter()
+            .zip(&noise)
+            .map(|(&v, &n)| st.represent(v + f64::from(n) * scale))
+            .collect();
+        for &(r, c, h) in &spikes {
+            let i = (r % rows) * cols + c % cols;
+            recon[i] = st.represent(recon[i] + f64::from(h) * scale);
+        }
+        let largest = |z: &[f64]| {
+            original
+                .values()
+                .iter()
+                .zip(z)
+                .filter(|(t, _)| !t.is_nan())
+                .fold(0.0f64, |m, (t, v)| m.max((v - t).abs()))
+        };
+        let before = largest(&recon);
+        crate::terrain::limit_curvature(&mut recon, cols, st, limit);
+        prop_assert!(recon.iter().all(|&v| st.holds(v) || v.is_nan()));
+        prop_assert!(largest(&recon) <= before, "{} > {}", largest(&recon), before);
+        let after = crate::terrain::spikes(&original, &Grid::new(rows, cols, recon).unwrap());
+        // Floats always hold a value within the limit (the neighbours' mean, to an ulp);
+        // an integer raster may not (a mean of x.5 under a limit of 0.25).
+        if st != SampleType::I16 || limit >= 0.5 {
+            prop_assert_eq!(after.cells, 0, "{:?}", after);
+        }
+    }
+}

@@ -213,7 +213,7 @@ fn the_kinds_are_what_they_claim() {
     for lattice in &k[6..8] {
         assert_eq!(
             inspect(&lattice.1).unwrap().header.version,
-            crate::codec::VERSION_LEAN
+            crate::codec::VERSION_CURVED
         );
         assert!(sections(&lattice.1).contains(&"TDAT".to_string()));
         assert!(sections(&lattice.1).contains(&"CORR".to_string()));
