@@ -137,7 +137,7 @@ impl Case {
         Ok(k.len())
     }
 
-    /// The container (format 7) around the lattice and the layer.
+    /// The container (format 8) around the lattice, the layer and the curvature limit.
     pub fn write(&self) -> Result<Vec<u8>> {
         let meta = RasterMeta::new(self.sample_type);
         codec::write(
@@ -149,6 +149,7 @@ impl Case {
                 &self.lattice,
                 None,
                 Some((self.layer.0, &self.layer.1, corrections::Model::Blocks)),
+                Some(crate::terrain::largest_curvature(&self.grid)),
             ),
             codec::PointScheme::default(),
             1.0,

@@ -59,8 +59,8 @@ pub const VERSION_COMPACT: u16 = 6;
 /// bytes) and the georeferencing's keys coded by their structure (`docs/format.md`).
 pub const VERSION_LEAN: u16 = 7;
 /// Format version this release writes for lattice tiles: version 7 with an optional
-/// curvature limit (`CURV`), which the decoder applies to each tile as written
-/// ([`crate::terrain::limit_curvature`]).
+/// curvature limit (`CURV`), which the decoder applies to each tile as written (no cell
+/// curved past it: `docs/format.md`, *Version 8*).
 pub const VERSION_CURVED: u16 = 8;
 /// Versions this release reads.
 const READS: &str = "1, 2, 3, 4, 5, 6, 7, 8";

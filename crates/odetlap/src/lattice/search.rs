@@ -240,7 +240,7 @@ impl Best {
     }
 }
 
-/// Of the candidates under a byte budget, how far above the lowest RMS the chosen file's
+/// Of the candidates under a byte budget, at low rates ([`rms_slack`]), how far above the lowest RMS the chosen file's
 /// RMS may be: among those within this fraction of it, the smallest `RMS² · max` wins.
 /// Measured on the shared DEMs (candidates logged, rules compared offline), with the
 /// correction layers of [`Rule::Least`] and the bounds of [`DETAIL_BOUNDS`]: on the six
@@ -256,6 +256,32 @@ impl Best {
 /// targets missed where `RMS · max` left 5 (`hill1` at 1,500 bytes: RMS 7.52, max 37
 /// against 7.65 and 36), the large DEMs' files the same.
 const RMS_SLACK: f64 = 0.03;
+
+/// [`RMS_SLACK`] at high rates: from [`SLACK_RATES`]`.0` bits a valid cell the slack
+/// grows linearly to this at `.1` and stays there. At low rates the best peer's RMS is
+/// within 1-2% of the lowest candidate's and the choice must hold on to RMS; at high
+/// rates the lowest is 4-7% below it, while the largest error (in whole units on an
+/// integer raster: 3, 4 or 5 at 20,000 bytes on a 400x400 tile) moves by a quarter at a
+/// step, and the candidate one unit lower is 5% above the lowest RMS. On the six tiles'
+/// logged candidates (format 8, rules compared offline) the 90 targets (RMS at most the
+/// best peer's, max at most 0.9 of its max, slope RMS at most its) were missed 5 times
+/// with 3% everywhere (the max on `hill2` at 5,000 bytes, `hill3` at 10,000, `hill1` and
+/// `mtn3` at 20,000; the slope on `hill1` at 1,500), 5 with 5% everywhere (the RMS at
+/// 1,500 bytes on `hill1` and `mtn3` instead), 8 with 5.5%, and once (the slope) with
+/// this ramp, for ends of 5.5% to 7% and starts of 0.1 to 0.2 bits alike; the large
+/// DEMs' files under their budgets are the same as with 3%.
+const RMS_SLACK_HIGH: f64 = 0.06;
+
+/// Where [`RMS_SLACK`] starts growing and where it reaches [`RMS_SLACK_HIGH`], in bits
+/// of the budget a valid cell.
+const SLACK_RATES: (f64, f64) = (0.15, 1.0);
+
+/// The slack of [`Frontier::pick`] for a budget of `budget` bytes over `valid` cells.
+fn rms_slack(budget: usize, valid: usize) -> f64 {
+    let bits = budget as f64 * 8.0 / valid.max(1) as f64;
+    let x = ((bits - SLACK_RATES.0) / (SLACK_RATES.1 - SLACK_RATES.0)).clamp(0.0, 1.0);
+    RMS_SLACK + (RMS_SLACK_HIGH - RMS_SLACK) * x
+}
 
 /// The candidates no other beats on both RMS and max error, in the order offered (a tie
 /// keeps the first): the files a byte budget chooses from.
@@ -1128,7 +1154,7 @@ pub(crate) trait Search: Candidates + Sized {
     }
 
     /// The file within `budget` bytes of the best balance of errors ([`Frontier::pick`]
-    /// with [`RMS_SLACK`]; within `e` when given, the smallest RMS): for each spacing,
+    /// with [`rms_slack`]; within `e` when given, the smallest RMS): for each spacing,
     /// coarse to fine, the finest value step that fits (the two best fitted again in
     /// full); then, for the best, [`LAYER_STEPS`] with the tightest error bound whose
     /// correction layer still fits (a lattice alone stops gaining once its fit is as
@@ -1340,7 +1366,11 @@ pub(crate) trait Search: Candidates + Sized {
                 front.offer(c);
             }
         }
-        let slack = if e.is_some() { 0.0 } else { RMS_SLACK };
+        let slack = if e.is_some() {
+            0.0
+        } else {
+            rms_slack(budget, self.valid_count())
+        };
         front.pick(slack).ok_or_else(|| {
             Error::config(format!(
                 "no file fits in {budget} bytes{}: the smallest tried takes {smallest}",
@@ -1997,7 +2027,8 @@ fn side<C: Candidates>(c: &C) -> usize {
 #[cfg(test)]
 mod tests {
     use super::{
-        bisect_log, Bracket, Candidates, Encoded, Frontier, Job, Output, Rule, Search, Sizes,
+        bisect_log, rms_slack, Bracket, Candidates, Encoded, Frontier, Job, Output, Rule, Search,
+        Sizes, RMS_SLACK, RMS_SLACK_HIGH,
     };
     use crate::error::Error;
     use crate::grid::Grid;
@@ -2026,6 +2057,32 @@ mod tests {
             b.narrow(mid, fits);
         }
         found
+    }
+
+    #[test]
+    fn the_slack_grows_with_the_rate_between_its_ends() {
+        // A 400x400 tile: 1,500 bytes is 0.075 bits a cell, 20,000 bytes 1 bit.
+        let cells = 160_000;
+        assert_eq!(rms_slack(1_500, cells), RMS_SLACK);
+        assert_eq!(rms_slack(3_000, cells), RMS_SLACK);
+        assert!((rms_slack(20_000, cells) - RMS_SLACK_HIGH).abs() < 1e-12);
+        assert_eq!(rms_slack(200_000, cells), RMS_SLACK_HIGH);
+        let mut last = 0.0;
+        for budget in (1_000..30_000).step_by(500) {
+            let s = rms_slack(budget, cells);
+            assert!(
+                s >= last && (RMS_SLACK..=RMS_SLACK_HIGH).contains(&s),
+                "{budget}: {s}"
+            );
+            last = s;
+        }
+        let mid = rms_slack(11_500, cells);
+        assert!(
+            mid > RMS_SLACK + 0.01 && mid < RMS_SLACK_HIGH - 0.01,
+            "{mid}"
+        );
+        // No valid cell: the high end, not a division by zero.
+        assert_eq!(rms_slack(100, 0), RMS_SLACK_HIGH);
     }
 
     #[test]
