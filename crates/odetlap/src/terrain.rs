@@ -155,16 +155,25 @@ pub struct Spikes {
 /// grid's border: the mean of its 4-neighbours minus the cell; `None` when the cell or a
 /// neighbour is a void.
 fn laplacian(grid: &Grid, r: usize, c: usize) -> Option<f64> {
-    let v = grid.get(r, c);
-    let around = [
-        grid.get(r - 1, c),
-        grid.get(r + 1, c),
-        grid.get(r, c - 1),
-        grid.get(r, c + 1),
-    ];
-    let l = around.iter().sum::<f64>() / 4.0 - v;
+    let (cols, i) = (grid.cols(), r * grid.cols() + c);
+    let l = neighbours_mean(grid.values(), cols, i) - grid.values()[i];
     // A void anywhere makes it NaN.
     (!l.is_nan()).then_some(l)
+}
+
+/// The mean of the 4-neighbours of cell `i` (off the border) of a grid `cols` wide, in
+/// the order north, south, west, east: the one sum [`spikes`] and [`limit_curvature`]
+/// both take, so the limit leaves nothing the measure counts. NaN beside a void.
+fn neighbours_mean(values: &[f64], cols: usize, i: usize) -> f64 {
+    [
+        values[i - cols],
+        values[i + cols],
+        values[i - 1],
+        values[i + 1],
+    ]
+    .iter()
+    .sum::<f64>()
+        / 4.0
 }
 
 /// The largest magnitude of the discrete Laplacian of [`spikes`] over the cells of
@@ -238,14 +247,8 @@ pub(crate) fn limit_curvature(
             for c in 1..cols - 1 {
                 let i = r * cols + c;
                 let v = values[i];
-                let around = [
-                    values[i - cols],
-                    values[i + cols],
-                    values[i - 1],
-                    values[i + 1],
-                ];
                 // As `laplacian` computes it (a void makes it NaN, and NaN passes).
-                let mean = around.iter().sum::<f64>() / 4.0;
+                let mean = neighbours_mean(values, cols, i);
                 let within = |w: f64| (mean - w).abs() <= limit;
                 if within(v) || (mean - v).is_nan() {
                     continue;
