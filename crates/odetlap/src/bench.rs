@@ -127,7 +127,7 @@ impl Case {
 
     /// Its decoding.
     pub fn decode_layer(&self) -> Result<usize> {
-        let (_, k) = corrections::decode(
+        let (_, k, _) = corrections::decode(
             &self.layer_bytes,
             self.grid.rows(),
             self.grid.cols(),

@@ -295,18 +295,7 @@ pub(crate) fn corrections(
     largest: f64,
     rule: Rule,
 ) -> Result<(Vec<i64>, crate::metrics::StatsAccumulator)> {
-    // `slack`: how far a value moved by at most the margin can move as written, beyond
-    // the margin itself.
-    let slack = match sample_type {
-        SampleType::F64 => 0.0,
-        SampleType::F32 => 4.0 * (largest + e) * f32::EPSILON as f64,
-        _ => 1.0,
-    };
-    let bound = Bound {
-        e,
-        margin: PORTABLE_MARGIN * (1.0 + largest),
-        slack,
-    };
+    let bound = Bound::of(e, sample_type, largest);
     // The type's rounding chosen once, not per cell.
     match sample_type {
         SampleType::F64 => corrections_with(grid, surface, step, bound, rule, |v| v),
@@ -329,6 +318,24 @@ struct Bound {
     e: f64,
     margin: f64,
     slack: f64,
+}
+
+impl Bound {
+    /// The bound `e` on a raster of `sample_type` whose largest magnitude is `largest`.
+    fn of(e: f64, sample_type: SampleType, largest: f64) -> Self {
+        // `slack`: how far a value moved by at most the margin can move as written,
+        // beyond the margin itself.
+        let slack = match sample_type {
+            SampleType::F64 => 0.0,
+            SampleType::F32 => 4.0 * (largest + e) * f32::EPSILON as f64,
+            _ => 1.0,
+        };
+        Bound {
+            e,
+            margin: PORTABLE_MARGIN * (1.0 + largest),
+            slack,
+        }
+    }
 }
 
 /// [`corrections`] with `written(v)`, the value a cell holding `v` gets as written (a
@@ -379,6 +386,202 @@ fn corrections_with(
         acc.add(t, v);
     }
     Ok((k, acc))
+}
+
+/// A correction layer within `e` whose multiples count steps from a prediction
+/// ([`crate::codec::corrections::predict`], on the offsets of the cells before, in
+/// row-major order): each valid cell is written as `surface + offset` with `offset =
+/// prediction + step·k`, `k` the nearest multiple that writes it within `e` (with the
+/// margin of [`corrections`]). Returns the layer, the offsets and the error as written;
+/// the step is [`Rule::Nearest`]'s, halved where a cell cannot be brought within `e`.
+pub(crate) fn predicted_layer(
+    grid: &Grid,
+    surface: &[f64],
+    sample_type: SampleType,
+    e: f64,
+    prediction: crate::codec::corrections::Prediction,
+) -> Result<(Layer, Vec<f64>, StatsAccumulator)> {
+    let largest = largest_magnitude(grid);
+    let step = correction_step(e, sample_type, largest, Rule::Nearest)?;
+    let bound = Bound::of(e, sample_type, largest);
+    let run = |step: f64| match sample_type {
+        SampleType::F64 => predicted_with(grid, surface, step, bound, prediction, |v| v),
+        SampleType::F32 => predicted_with(grid, surface, step, bound, prediction, |v| {
+            SampleType::F32.represent(v)
+        }),
+        integer => {
+            let (lo, hi) = integer.bounds();
+            predicted_with(grid, surface, step, bound, prediction, move |v| {
+                crate::meta::round(v).clamp(lo, hi)
+            })
+        }
+    };
+    match run(step) {
+        Ok((k, offsets, acc)) => Ok(((step, k), offsets, acc)),
+        Err(crate::error::Error::InvalidInput(_)) => {
+            let (k, offsets, acc) = run(step / 2.0)?;
+            Ok(((step / 2.0, k), offsets, acc))
+        }
+        Err(err) => Err(err),
+    }
+}
+
+/// The taps of [`Prediction::Linear`](crate::codec::corrections::Prediction::Linear) for
+/// the residual `grid − surface`: the least-squares coefficients of its
+/// [`TAPS`](crate::codec::corrections::TAPS) neighbours over the valid cells whose taps
+/// are all valid and inside the grid, rounded to the taps' unit (`None` when too few
+/// cells or a singular system). The decoder predicts
+/// from decoded values, off by up to half the layer's `step` each: the fit counts that
+/// noise (variance `step²/12` on each tap: ridge regression), else it leans on taps the
+/// noise makes worse.
+// Index loops over the small normal equations read as the algebra does.
+#[allow(clippy::needless_range_loop)]
+pub(crate) fn fitted_taps(
+    grid: &Grid,
+    surface: &[f64],
+    step: f64,
+) -> Option<[f64; crate::codec::corrections::TAPS]> {
+    use crate::codec::corrections::{TAPS, TAP_UNIT};
+    let (rows, cols) = (grid.rows(), grid.cols());
+    let v = grid.values();
+    let y: Vec<f64> = v.iter().zip(surface).map(|(&t, &z)| t - z).collect();
+    let r = &y;
+    let mut t = [0.0; TAPS];
+    // A least-squares pass, then one weighted by the inverse of each cell's error under
+    // it (an L1 step: what the layer pays grows with the error's logarithm, not its
+    // square; on a rugged 512x512 GEBCO window within 50 m 0.3% smaller, more passes
+    // no better).
+    for pass in 0..2 {
+        let mut a = [[0.0f64; TAPS]; TAPS];
+        let mut b = [0.0f64; TAPS];
+        let (mut n, mut wsum) = (0usize, 0.0f64);
+        for row in 2..rows {
+            for c in 2..cols.saturating_sub(2) {
+                let i = row * cols + c;
+                let x = [
+                    r[i - 1],
+                    r[i - cols],
+                    r[i - cols - 1],
+                    r[i - cols + 1],
+                    r[i - 2],
+                    r[i - 2 * cols],
+                    r[i - cols - 2],
+                    r[i - 2 * cols + 1],
+                    r[i - cols + 2],
+                ];
+                if y[i].is_nan() || x.iter().any(|x| x.is_nan()) {
+                    continue;
+                }
+                let w = if pass == 0 {
+                    1.0
+                } else {
+                    let p: f64 = x.iter().zip(&t).map(|(x, c)| x * c).sum();
+                    1.0 / (y[i] - p).abs().max(step / 2.0)
+                };
+                for j in 0..TAPS {
+                    let wx = w * x[j];
+                    b[j] += wx * y[i];
+                    for k in j..TAPS {
+                        a[j][k] += wx * x[k];
+                    }
+                }
+                n += 1;
+                wsum += w;
+            }
+        }
+        if n < 16 * TAPS {
+            return None;
+        }
+        let noise = wsum * step * step / 12.0;
+        for j in 0..TAPS {
+            a[j][j] += noise;
+            for k in 0..j {
+                a[j][k] = a[k][j];
+            }
+        }
+        t = solve_small(a, b)?;
+    }
+    let limit = f64::from(i16::MAX) / TAP_UNIT;
+    t.iter()
+        .all(|c| c.is_finite())
+        .then(|| t.map(|c| (c.clamp(-limit, limit) * TAP_UNIT).round() / TAP_UNIT))
+}
+
+/// The solution of `a·x = b` by Gaussian elimination with partial pivoting (`None` for a
+/// singular `a`).
+#[allow(clippy::needless_range_loop)]
+fn solve_small<const N: usize>(mut a: [[f64; N]; N], mut b: [f64; N]) -> Option<[f64; N]> {
+    for col in 0..N {
+        let pivot = (col..N).max_by(|&x, &y| a[x][col].abs().total_cmp(&a[y][col].abs()))?;
+        if a[pivot][col] == 0.0 || !a[pivot][col].is_finite() {
+            return None;
+        }
+        a.swap(col, pivot);
+        b.swap(col, pivot);
+        for row in col + 1..N {
+            let f = a[row][col] / a[col][col];
+            for k in col..N {
+                a[row][k] -= f * a[col][k];
+            }
+            b[row] -= f * b[col];
+        }
+    }
+    let mut x = [0.0; N];
+    for row in (0..N).rev() {
+        let s: f64 = (row + 1..N).map(|k| a[row][k] * x[k]).sum();
+        x[row] = (b[row] - s) / a[row][row];
+    }
+    Some(x)
+}
+
+/// [`predicted_layer`] at `step` with `written(v)`, the value a cell holding `v` gets as
+/// written.
+#[inline]
+fn predicted_with(
+    grid: &Grid,
+    surface: &[f64],
+    step: f64,
+    bound: Bound,
+    prediction: crate::codec::corrections::Prediction,
+    written: impl Fn(f64) -> f64,
+) -> Result<(Vec<i64>, Vec<f64>, StatsAccumulator)> {
+    let Bound { e, margin, slack } = bound;
+    let sure = e - margin - slack;
+    let cols = grid.cols();
+    let mut k = vec![0i64; surface.len()];
+    let mut offsets = vec![0.0; surface.len()];
+    let mut acc = StatsAccumulator::default();
+    for (i, (&t, &z)) in grid.values().iter().zip(surface).enumerate() {
+        if t.is_nan() {
+            continue;
+        }
+        let p = crate::codec::corrections::predict(prediction, &offsets, cols, i);
+        let base = crate::meta::round((t - z - p) / step) as i64;
+        // As the decoder adds it: the offset, then the surface.
+        let within = |m: i64| {
+            let x = p + step * m as f64;
+            let v = z + x;
+            let w = written(v);
+            ((w - t).abs() <= sure
+                || ((written(v - margin) - t).abs() <= e && (written(v + margin) - t).abs() <= e))
+                .then_some((x, w))
+        };
+        let (m, (x, v)) = match within(base) {
+            Some(xv) => (base, xv),
+            None => [base.saturating_sub(1), base.saturating_add(1)]
+                .into_iter()
+                .find_map(|m| within(m).map(|xv| (m, xv)))
+                .ok_or_else(|| {
+                    crate::error::Error::input(format!(
+                        "cell {i} cannot be brought within {e} (value {t})"
+                    ))
+                })?,
+        };
+        k[i] = m;
+        offsets[i] = x;
+        acc.add(t, v);
+    }
+    Ok((k, offsets, acc))
 }
 
 /// [`Rule::Least`]'s multiple of `step` for a cell written `d` below the grid's value
@@ -609,6 +812,104 @@ mod tests {
             let (x, y) = (c as f64 / 6.0, r as f64 / 5.0);
             (200.0 + 60.0 * x.sin() * y.cos() + 25.0 * (0.5 * x + 0.3 * y).cos()).round()
         })
+    }
+
+    /// A rough grid: `hills` plus deterministic noise of about `amp` (a linear
+    /// congruential sequence), voids at every 37th cell.
+    fn rough(rows: usize, cols: usize, amp: f64) -> Grid {
+        let mut x = 12345u64;
+        let base = hills(rows, cols);
+        let mut g = Grid::from_fn(rows, cols, |r, c| {
+            x = x
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            let u = (x >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
+            let h = base.get(r, c);
+            (h + 4.0 * c as f64 + amp * u).round()
+        });
+        for i in (5..g.len()).step_by(37) {
+            g.values_mut()[i] = f64::NAN;
+        }
+        g
+    }
+
+    #[test]
+    fn a_predicted_layer_holds_the_bound_and_the_decoder_adds_what_the_encoder_wrote() {
+        use crate::codec::corrections::{offsets, Prediction};
+        let grid = rough(37, 41, 60.0);
+        let surface = vec![300.0; grid.len()];
+        let taps = fitted_taps(&grid, &surface, 11.0).expect("enough cells to fit");
+        for t in SampleType::ALL {
+            if !grid.values().iter().all(|&v| v.is_nan() || t.holds(v)) {
+                continue;
+            }
+            for e in [0.0, 2.0, 5.0, 20.0] {
+                for p in [
+                    Prediction::Weighted,
+                    Prediction::Median,
+                    Prediction::Linear(taps),
+                ] {
+                    let ((step, k), written_offsets, acc) =
+                        match predicted_layer(&grid, &surface, t, e, p) {
+                            Ok(l) => l,
+                            // A float raster cannot hold a bound of 0.
+                            Err(crate::error::Error::InvalidConfig(_)) if !t.is_integer() => {
+                                continue
+                            }
+                            Err(err) => panic!("{t:?} within {e}: {err}"),
+                        };
+                    // The decoder's offsets from the multiples alone, bit for bit.
+                    let void: Vec<bool> = grid.values().iter().map(|v| v.is_nan()).collect();
+                    let decoded = offsets(Some(p), step, &k, grid.cols(), Some(&void));
+                    assert_eq!(decoded, written_offsets, "{t:?} within {e}, {p:?}");
+                    let mut worst = 0.0f64;
+                    for (i, (&g, &z)) in grid.values().iter().zip(&surface).enumerate() {
+                        if g.is_nan() {
+                            assert_eq!(k[i], 0);
+                            continue;
+                        }
+                        worst = worst.max((t.represent(z + decoded[i]) - g).abs());
+                    }
+                    assert!(worst <= e, "{t:?} within {e}, {p:?}: {worst}");
+                    assert_eq!(acc.finish().max_abs, worst);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn fitted_taps_predict_a_rough_grid_better_than_the_fixed_predictors() {
+        use crate::codec::corrections::{predict, Prediction};
+        // An inclined noisy plane: the residual from a flat surface is the plane.
+        let grid = rough(60, 64, 30.0);
+        let surface = vec![0.0; grid.len()];
+        let taps = fitted_taps(&grid, &surface, 3.0).unwrap();
+        // The fitted coefficients sum to about one (the plane's level carries over).
+        let sum: f64 = taps.iter().sum();
+        assert!((sum - 1.0).abs() < 0.1, "{taps:?}");
+        let r: Vec<f64> = grid
+            .values()
+            .iter()
+            .map(|v| if v.is_nan() { 0.0 } else { *v })
+            .collect();
+        let err = |p: Prediction| -> f64 {
+            let mut s = 0.0;
+            for i in 0..r.len() {
+                if !grid.values()[i].is_nan() && i / grid.cols() >= 2 {
+                    s += (predict(p, &r, grid.cols(), i) - r[i]).powi(2);
+                }
+            }
+            s
+        };
+        let linear = err(Prediction::Linear(taps));
+        assert!(linear < err(Prediction::Weighted), "{linear}");
+        assert!(linear < err(Prediction::Median), "{linear}");
+        // Each a multiple of the unit.
+        for c in taps {
+            assert_eq!((c * crate::codec::corrections::TAP_UNIT).fract(), 0.0);
+        }
+        // Too few cells: none.
+        assert!(fitted_taps(&rough(6, 6, 30.0), &[0.0; 36], 3.0).is_none());
     }
 
     #[test]

@@ -41,6 +41,25 @@ pub fn fractal_terrain(rows: usize, cols: usize, relief: f64, seed: u64) -> Grid
     })
 }
 
+/// A rough terrain its neighbours predict: each cell the mean of its west and north
+/// neighbours' (500 m past the edges) plus uniform noise of up to `noise` / 2 metres either
+/// way (a linear congruential sequence from `seed`), rounded to whole metres.
+pub fn rough_terrain(rows: usize, cols: usize, noise: f64, seed: u64) -> Grid {
+    let mut x = seed;
+    let mut v = vec![500.0f64; rows * cols];
+    for i in 0..rows * cols {
+        x = x
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        let u = (x >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
+        let (r, c) = (i / cols, i % cols);
+        let w = if c > 0 { v[i - 1] } else { 500.0 };
+        let n = if r > 0 { v[i - cols] } else { 500.0 };
+        v[i] = ((w + n) / 2.0 + noise * u).round();
+    }
+    Grid::new(rows, cols, v).expect("rows x cols values")
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -53,5 +72,20 @@ mod tests {
         let (lo, hi) = a.range().unwrap();
         assert!(hi - lo > 200.0, "relief {lo}..{hi}");
         assert!(a.values().iter().all(|v| v.fract() == 0.0));
+    }
+
+    #[test]
+    fn rough_terrain_is_deterministic_and_integral() {
+        let a = rough_terrain(20, 30, 80.0, 99);
+        assert_eq!(a, rough_terrain(20, 30, 80.0, 99));
+        assert_ne!(a, rough_terrain(20, 30, 80.0, 98));
+        assert!(a.values().iter().all(|v| v.fract() == 0.0));
+        // Each cell within the noise of its neighbours' mean.
+        let v = a.values();
+        for i in 31..v.len() {
+            if i % 30 > 0 {
+                assert!((v[i] - (v[i - 1] + v[i - 30]) / 2.0).abs() <= 40.5);
+            }
+        }
     }
 }

@@ -515,3 +515,36 @@ fn version_8_file_with_a_curvature_limit_decodes_as_written() {
     assert_eq!(terrain::spikes(&original, &written).cells, 0);
     assert!(compare(&original, &written).max_abs <= 2.0);
 }
+
+/// A rough int16 grid its neighbours predict (`synthetic::rough_terrain`), a void at
+/// (1, 2).
+fn rough(rows: usize, cols: usize) -> Grid {
+    let mut g = synthetic::rough_terrain(rows, cols, 80.0, 99);
+    g.values_mut()[cols + 2] = f64::NAN;
+    g
+}
+
+#[test]
+fn version_9_file_with_a_predicted_layer_decodes_as_written() {
+    // The search within 5 m on a rough grid: one node and a correction layer whose
+    // multiples count steps from each cell's prediction by fitted taps.
+    let make = || {
+        let config = CompressConfig::default()
+            .with_method(Method::Lattice(LatticeParams::default()))
+            .unwrap()
+            .with_max_error(5.0)
+            .unwrap();
+        compress_with(&rough(31, 37), &i16_meta(), &config, &mut |_| {})
+            .unwrap()
+            .bytes
+    };
+    check("v9-predicted", make);
+    let bytes = std::fs::read(dir().join("v9-predicted.odtl")).unwrap();
+    let info = inspect(&bytes).unwrap();
+    assert_eq!(info.header.version, 9);
+    let tags: Vec<&str> = info.sections.iter().map(|s| s.0.as_str()).collect();
+    assert_eq!(tags, ["MASK", "TDIR", "TDAT", "CORR", "CURV", "STAT"]);
+    let d = decompress_with(&bytes, &DecodeLimits::default()).unwrap();
+    let written = represent(&d.grid, SampleType::I16);
+    assert!(compare(&rough(31, 37), &written).max_abs <= 5.0);
+}

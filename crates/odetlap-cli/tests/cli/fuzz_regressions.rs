@@ -63,12 +63,17 @@ fn round_trip_inputs_from_fuzzing_keep_shape_voids_and_bound() {
     replay("roundtrip", checks::roundtrip);
 }
 
-/// The decode target's repair of a version-6, -7 or -8 file: a file as written comes back
+/// The decode target's repair of a version-6 to -9 file: a file as written comes back
 /// byte for byte, and one whose length and checksum a mutation broke passes both checks
 /// again.
 #[test]
 fn the_decode_targets_repair_of_compact_lengths_is_exact() {
-    for (name, version) in [("v6-georef", 6), ("v7-georef", 7), ("v8-curvature", 8)] {
+    for (name, version) in [
+        ("v6-georef", 6),
+        ("v7-georef", 7),
+        ("v8-curvature", 8),
+        ("v9-predicted", 9),
+    ] {
         repair_is_exact(name, version);
     }
 }

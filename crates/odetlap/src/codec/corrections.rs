@@ -102,7 +102,7 @@ fn context(k: &[i64], cols: usize, r: usize, c: usize, steep: u8, model: Model) 
 }
 
 /// Which contexts a layer is coded with (the byte after the step).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) enum Model {
     /// The near neighbours and the steepness (675 models): learns fastest, for small
     /// grids.
@@ -118,6 +118,108 @@ pub(crate) enum Model {
     /// the first row of each band of blocks: a block whose flag is clear holds no
     /// correction and its cells are not coded (see [`Blocks`]).
     Blocks,
+    /// [`Model::Blocks`]' multiples, each a multiple of the step away from a prediction
+    /// from the decoded neighbours (format version 9; see [`offsets`]).
+    Predicted(Prediction),
+}
+
+/// How a layer of [`Model::Predicted`] predicts a cell's offset (what the layer adds to
+/// the surface) from the decoded offsets west `W`, north `N`, north-west `NW` and
+/// north-east `NE` ([`predict`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) enum Prediction {
+    /// `((2W + N) − NW + NE) / 3`, the lattice values' predictor.
+    Weighted,
+    /// The median edge detector of LOCO-I: `min(W, N)` when `NW ≥ max(W, N)`, `max(W, N)`
+    /// when `NW ≤ min(W, N)`, else `(W + N) − NW`.
+    Median,
+    /// `Σ c_j·x_j` over the [`TAPS`] taps `W, N, NW, NE, WW, NN, NWW, NNE, NEE` (`NWW`:
+    /// one row up, two columns west; `NNE`: two up, one east; `NEE`: one up, two east)
+    /// in that order, each
+    /// `c_j` a multiple of 1/4096 (the layer's own, fitted by least squares to the cells
+    /// it codes): where a tap lies past the grid's edge, [`Prediction::Weighted`].
+    Linear([f64; TAPS]),
+}
+
+/// Taps of [`Prediction::Linear`].
+pub(crate) const TAPS: usize = 9;
+/// The unit of [`Prediction::Linear`]'s coefficients.
+pub(crate) const TAP_UNIT: f64 = 4096.0;
+
+/// The prediction `p` of the offset of cell `i` of a `cols`-wide layer from the offsets
+/// decoded before it (0 on voids): 0 at the first cell, `W` along the first row, `N` down
+/// the first column, and `NE` taken as `N` in the last column.
+#[inline]
+pub(crate) fn predict(p: Prediction, offsets: &[f64], cols: usize, i: usize) -> f64 {
+    let (r, c) = (i / cols, i % cols);
+    if r == 0 {
+        return if c == 0 { 0.0 } else { offsets[i - 1] };
+    }
+    let n = offsets[i - cols];
+    if c == 0 {
+        return n;
+    }
+    let w = offsets[i - 1];
+    let nw = offsets[i - cols - 1];
+    let ne = if c + 1 < cols {
+        offsets[i - cols + 1]
+    } else {
+        n
+    };
+    match p {
+        Prediction::Linear(t) if r >= 2 && c >= 2 && c + 2 < cols => {
+            let x = [
+                w,
+                n,
+                nw,
+                ne,
+                offsets[i - 2],
+                offsets[i - 2 * cols],
+                offsets[i - cols - 2],
+                offsets[i - 2 * cols + 1],
+                offsets[i - cols + 2],
+            ];
+            x.iter().zip(&t).fold(0.0, |s, (x, c)| s + c * x)
+        }
+        Prediction::Weighted | Prediction::Linear(_) => ((2.0 * w + n) - nw + ne) / 3.0,
+        Prediction::Median => {
+            if nw >= w.max(n) {
+                w.min(n)
+            } else if nw <= w.min(n) {
+                w.max(n)
+            } else {
+                (w + n) - nw
+            }
+        }
+    }
+}
+
+/// What a layer of multiples `k` of `step` adds to each cell of a `cols`-wide grid: `step·k`
+/// without a prediction; with one, in row-major order, `predict(..) + step·k` (0 on
+/// voids).
+pub(crate) fn offsets(
+    prediction: Option<Prediction>,
+    step: f64,
+    k: &[i64],
+    cols: usize,
+    void: Option<&[bool]>,
+) -> Vec<f64> {
+    let Some(p) = prediction else {
+        return k.iter().map(|&k| step * k as f64).collect();
+    };
+    let mut out = vec![0.0; k.len()];
+    for i in 0..k.len() {
+        if void.is_some_and(|m| m[i]) {
+            continue;
+        }
+        out[i] = predict(p, &out, cols, i) + step * k[i] as f64;
+    }
+    out
+}
+
+/// The context model byte of a layer's payload, if it has one.
+pub(crate) fn model_code(payload: &[u8]) -> Option<u8> {
+    payload.get(8).copied()
 }
 
 /// Side of the blocks of [`Model::Blocks`].
@@ -161,12 +263,31 @@ impl Model {
             Model::NearFar => 1,
             Model::Mixed => 2,
             Model::Blocks => 3,
+            Model::Predicted(Prediction::Weighted) => 4,
+            Model::Predicted(Prediction::Median) => 5,
+            Model::Predicted(Prediction::Linear(_)) => 6,
+        }
+    }
+
+    /// The model its multiples are coded with.
+    fn coder(self) -> Model {
+        match self {
+            Model::Predicted(_) => Model::Blocks,
+            m => m,
+        }
+    }
+
+    /// Its prediction, if any.
+    pub(crate) fn prediction(self) -> Option<Prediction> {
+        match self {
+            Model::Predicted(p) => Some(p),
+            _ => None,
         }
     }
     fn contexts(self) -> usize {
         match self {
             Model::Near => CONTEXTS / FAR,
-            Model::NearFar | Model::Mixed | Model::Blocks => CONTEXTS,
+            _ => CONTEXTS,
         }
     }
 }
@@ -188,6 +309,9 @@ pub(crate) fn encode(
     model: Model,
 ) -> Vec<u8> {
     let steep = steepness(lattice, step);
+    let code = model.code();
+    let prediction = model.prediction().map(|p| (p, step));
+    let model = model.coder();
     let mut out = if matches!(model, Model::Mixed | Model::Blocks) {
         let mut w = Writer::default();
         w.f64(step);
@@ -202,8 +326,10 @@ pub(crate) fn encode(
             k,
             cols,
         };
-        code_mixed(&mut plane, void, lattice, &steep, model, &mut coder)
-            .expect("the encoder knows every value");
+        code_mixed(
+            &mut plane, void, lattice, &steep, model, prediction, &mut coder,
+        )
+        .expect("the encoder knows every value");
         w.bytes(&enc.finish());
         w.buf
     } else {
@@ -211,7 +337,14 @@ pub(crate) fn encode(
             context(k, cols, r, c, block_of(lattice, &steep, r, c), model)
         })
     };
-    out.insert(8, model.code());
+    out.insert(8, code);
+    if let Some((Prediction::Linear(t), _)) = prediction {
+        let taps: Vec<u8> = t
+            .iter()
+            .flat_map(|c| ((c * TAP_UNIT) as i16).to_le_bytes())
+            .collect();
+        out.splice(9..9, taps);
+    }
     out
 }
 
@@ -310,15 +443,18 @@ impl MixedCoder for Reading<'_> {
 
 /// The walk of [`Model::Mixed`] and [`Model::Blocks`] over `plane`, shared by the
 /// encoder and the decoder (`coder`): the block flags at the first row of each band of
-/// blocks, then each coded cell's multiple, which the plane then holds.
+/// blocks, then each coded cell's multiple, which the plane then holds. With a
+/// `prediction` (and the layer's step), the steepness contexts are the offsets' activity
+/// ([`activity_row`]) and the offsets ([`offsets`]) are returned.
 fn code_mixed(
     plane: &mut Plane,
     void: Option<&[bool]>,
     lattice: &LatticeValues,
     steep: &[u8],
     model: Model,
+    prediction: Option<(Prediction, f64)>,
     coder: &mut impl MixedCoder,
-) -> Result<()> {
+) -> Result<Option<Vec<f64>>> {
     let cols = plane.width - 4;
     let rows = plane.data.len() / plane.width - 2;
     let s = lattice.shape;
@@ -326,6 +462,8 @@ fn code_mixed(
     let mut m = MixedModels::new();
     let mut above = Above::new(cols);
     let mut blocks = (model == Model::Blocks).then(|| Blocks::new(rows, cols));
+    let mut offsets = prediction.map(|_| vec![0.0; rows * cols]);
+    let mut activity = vec![0u8; if prediction.is_some() { cols } else { 0 }];
     for r in 0..rows {
         if let Some(b) = blocks.as_mut() {
             if r % BLOCK == 0 {
@@ -337,6 +475,10 @@ fn code_mixed(
             }
         }
         let steep_row = &steep[(r / s.sr).min(s.mr - 1) * s.mc..][..s.mc];
+        // A predicted layer's steepness is the activity of the offsets of the row above.
+        if let (Some((_, step)), Some(o)) = (prediction, offsets.as_ref()) {
+            activity_row(o, r, cols, step, &mut activity);
+        }
         let start = plane.start(r);
         // The runs of columns whose blocks are coded (all of them without blocks).
         let runs: Vec<(usize, usize)> = match &blocks {
@@ -347,7 +489,11 @@ fn code_mixed(
                 .collect(),
         };
         for (c0, c1) in runs {
-            above.fill(plane, r, c0, c1, |c| steep_row[block_col[c]]);
+            if prediction.is_some() {
+                above.fill(plane, r, c0, c1, |c| activity[c]);
+            } else {
+                above.fill(plane, r, c0, c1, |c| steep_row[block_col[c]]);
+            }
             for c in c0..c1 {
                 if void.is_some_and(|v| v[r * cols + c]) {
                     continue;
@@ -358,9 +504,49 @@ fn code_mixed(
                 plane.data[at] = coder.value(mixer, &mut [a, b, cm], plane.data[at])?;
             }
         }
+        if let (Some((p, step)), Some(o)) = (prediction, offsets.as_mut()) {
+            for (c, &k) in plane.row(r).iter().enumerate() {
+                let i = r * cols + c;
+                if !void.is_some_and(|v| v[i]) {
+                    o[i] = predict(p, o, cols, i) + step * k as f64;
+                }
+            }
+        }
     }
-    Ok(())
+    Ok(offsets)
 }
+
+/// Activity buckets of a predicted layer's row `r` (its steepness contexts), from the
+/// offsets of the row above (none for the first row): `|N − NW| + |N − NE|` in steps,
+/// bucket 0 below [`ACTIVE`]`[0]`, 1 below [`ACTIVE`]`[1]`, else 2 (`NW` and `NE` taken
+/// as `N` past the edges).
+fn activity_row(offsets: &[f64], r: usize, cols: usize, step: f64, out: &mut [u8]) {
+    if r == 0 {
+        out.fill(0);
+        return;
+    }
+    let above = &offsets[(r - 1) * cols..r * cols];
+    let (t0, t1) = (ACTIVE[0] * step, ACTIVE[1] * step);
+    for (c, b) in out.iter_mut().enumerate() {
+        let n = above[c];
+        let nw = if c > 0 { above[c - 1] } else { n };
+        let ne = if c + 1 < cols { above[c + 1] } else { n };
+        let a = (n - nw).abs() + (n - ne).abs();
+        *b = if a < t0 {
+            0
+        } else if a < t1 {
+            1
+        } else {
+            2
+        };
+    }
+}
+
+/// The activity thresholds of [`activity_row`], in steps.
+/// (On the topobathy DEM within 5 m: 7,020 bytes without them; with thresholds 1 and 3,
+/// 6,988; 2 and 6, 6,968; 3 and 10, 6,952; 4 and 12, 6,944. On a rugged 512x512 GEBCO
+/// window within 50 m, 50,083 to 49,995 for all of them.)
+const ACTIVE: [f64; 2] = [3.0, 10.0];
 
 /// Clipped to `−2..=2` and shifted to `0..=4`.
 fn c2(v: i64) -> i64 {
@@ -501,15 +687,45 @@ impl MixedModels {
     }
 }
 
-/// Decodes the layer of a `rows` x `cols` grid: the step and one multiple per cell (0 on
-/// voids).
+/// Decodes the layer of a `rows` x `cols` grid: the step, one multiple per cell (0 on
+/// voids) and the model's prediction.
+#[cfg(any(test, feature = "bench"))]
 pub(crate) fn decode(
     payload: &[u8],
     rows: usize,
     cols: usize,
     void: Option<&[bool]>,
     lattice: &LatticeValues,
-) -> Result<(f64, Vec<i64>)> {
+) -> Result<(f64, Vec<i64>, Option<Prediction>)> {
+    let (step, k, prediction, _) = decode_all(payload, rows, cols, void, lattice)?;
+    Ok((step, k, prediction))
+}
+
+/// What the layer of a `rows` x `cols` grid adds to each cell (0 on voids):
+/// [`offsets`] of what [`decode`] gives, those of a predicted layer made as it decodes.
+pub(crate) fn decode_offsets(
+    payload: &[u8],
+    rows: usize,
+    cols: usize,
+    void: Option<&[bool]>,
+    lattice: &LatticeValues,
+) -> Result<Vec<f64>> {
+    let (step, k, prediction, offsets) = decode_all(payload, rows, cols, void, lattice)?;
+    Ok(match offsets {
+        Some(o) => o,
+        None => self::offsets(prediction, step, &k, cols, void),
+    })
+}
+
+/// [`decode`], with a predicted layer's offsets.
+#[allow(clippy::type_complexity)]
+fn decode_all(
+    payload: &[u8],
+    rows: usize,
+    cols: usize,
+    void: Option<&[bool]>,
+    lattice: &LatticeValues,
+) -> Result<(f64, Vec<i64>, Option<Prediction>, Option<Vec<f64>>)> {
     let (step, rest) = read_step(payload)?;
     let (&code, stream) = rest
         .split_first()
@@ -519,30 +735,50 @@ pub(crate) fn decode(
         1 => Model::NearFar,
         2 => Model::Mixed,
         3 => Model::Blocks,
+        4 => Model::Predicted(Prediction::Weighted),
+        5 => Model::Predicted(Prediction::Median),
+        6 => Model::Predicted(Prediction::Linear([0.0; TAPS])),
         _ => return Err(Error::corrupt(format!("CORR: context model {code}"))),
     };
+    let (model, stream) = match model {
+        Model::Predicted(Prediction::Linear(_)) => {
+            if stream.len() < 2 * TAPS {
+                return Err(Error::Truncated("CORR: the predictor's taps".into()));
+            }
+            let (taps, rest) = stream.split_at(2 * TAPS);
+            let mut t = [0.0; TAPS];
+            for (c, b) in t.iter_mut().zip(taps.chunks_exact(2)) {
+                *c = f64::from(i16::from_le_bytes([b[0], b[1]])) / TAP_UNIT;
+            }
+            (Model::Predicted(Prediction::Linear(t)), rest)
+        }
+        m => (m, stream),
+    };
+    let prediction = model.prediction();
+    let model = model.coder();
     let steep = steepness(lattice, step);
     if matches!(model, Model::Mixed | Model::Blocks) {
         let mut dec = Decoder::new(stream, "CORR stream")?;
         let mut plane = Plane::new(rows, cols);
-        code_mixed(
+        let offsets = code_mixed(
             &mut plane,
             void,
             lattice,
             &steep,
             model,
+            prediction.map(|p| (p, step)),
             &mut Reading(&mut dec),
         )?;
         let mut k = vec![0i64; rows * cols];
         for (r, line) in k.chunks_exact_mut(cols).enumerate() {
             line.copy_from_slice(plane.row(r));
         }
-        return Ok((step, k));
+        return Ok((step, k, prediction, offsets));
     }
     let k = decode_with(stream, rows, cols, void, model.contexts(), |k, r, c| {
         context(k, cols, r, c, block_of(lattice, &steep, r, c), model)
     })?;
-    Ok((step, k))
+    Ok((step, k, prediction, None))
 }
 
 /// A layer's payload: the step, then the multiples of the valid cells in row-major order,
@@ -692,17 +928,41 @@ mod tests {
                 }
             })
             .collect();
-        for model in [Model::Near, Model::NearFar, Model::Mixed, Model::Blocks] {
+        for model in [
+            Model::Near,
+            Model::NearFar,
+            Model::Mixed,
+            Model::Blocks,
+            Model::Predicted(Prediction::Weighted),
+            Model::Predicted(Prediction::Median),
+            Model::Predicted(Prediction::Linear([
+                1.25,
+                0.5,
+                -0.75,
+                0.125,
+                -0.25,
+                0.0,
+                4095.0 / 4096.0,
+                -7.5,
+                1.0 / 4096.0,
+            ])),
+        ] {
             let bytes = encode(2.5, &k, cols, Some(&void), &lattice, model);
+            assert_eq!(model_code(&bytes), Some(model.code()));
             assert_eq!(
                 decode(&bytes, rows, cols, Some(&void), &lattice).unwrap(),
-                (2.5, k.clone())
+                (2.5, k.clone(), model.prediction())
+            );
+            // What the decoder adds: the offsets of those multiples, bit for bit.
+            assert_eq!(
+                decode_offsets(&bytes, rows, cols, Some(&void), &lattice).unwrap(),
+                offsets(model.prediction(), 2.5, &k, cols, Some(&void))
             );
             for n in 0..bytes.len() {
                 let _ = decode(&bytes[..n], rows, cols, Some(&void), &lattice);
             }
             let mut bad = bytes.clone();
-            bad[8] = 4;
+            bad[8] = 7;
             assert!(decode(&bad, rows, cols, Some(&void), &lattice).is_err());
         }
     }
@@ -735,7 +995,7 @@ mod tests {
         assert_eq!(blocks[8], 3);
         assert_eq!(
             decode(&blocks, rows, cols, Some(&void), &lattice).unwrap(),
-            (1.5, k.clone())
+            (1.5, k.clone(), None)
         );
         assert!(
             blocks.len() <= mixed.len(),

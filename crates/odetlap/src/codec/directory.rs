@@ -91,6 +91,26 @@ pub(crate) fn tile_payload(
     }
 }
 
+/// Whether the tile payload of `kind` holds a correction layer that predicts its offsets
+/// (context model 4 or 5, format version 9); `false` for a payload it cannot parse.
+pub(crate) fn payload_predicted(kind: u8, payload: &[u8]) -> bool {
+    let mut p = Reader::new(payload, "tile payload");
+    let mut skip = || -> Result<()> {
+        let n = usize::try_from(p.varint()?).map_err(|_| Error::corrupt("length"))?;
+        p.take(n).map(|_| ())
+    };
+    let layer = match kind {
+        PAYLOAD_CORRECTED => skip().is_ok(),
+        PAYLOAD_DETAILED | PAYLOAD_DETAILED_MIXED => skip().is_ok() && skip().is_ok(),
+        _ => false,
+    };
+    layer
+        && p.take(p.remaining())
+            .ok()
+            .and_then(corrections::model_code)
+            .is_some_and(|c| c > 3)
+}
+
 /// The payload of a tile whose cells are all voids.
 pub(crate) fn void_payload() -> TilePayload {
     TilePayload {
@@ -114,15 +134,24 @@ pub(crate) struct LatticeTile {
 }
 
 impl LatticeTile {
-    /// The correction layer, if any: its step and one multiple per cell of the tile (0 on
-    /// voids; `void` is the tile's mask).
-    pub(crate) fn layer(&self, void: Option<&[bool]>) -> Result<Option<(f64, Vec<i64>)>> {
+    /// The correction layer, if any: what it adds to each cell of the tile (0 on voids;
+    /// `void` is the tile's mask), [`corrections::offsets`].
+    pub(crate) fn layer(&self, void: Option<&[bool]>) -> Result<Option<Vec<f64>>> {
         match (&self.values, self.corrections.as_deref()) {
             (Some(v), Some(p)) => {
-                corrections::decode(p, self.rect.rows(), self.rect.cols(), void, v).map(Some)
+                corrections::decode_offsets(p, self.rect.rows(), self.rect.cols(), void, v)
+                    .map(Some)
             }
             _ => Ok(None),
         }
+    }
+
+    /// Whether its correction layer predicts its offsets (format version 9).
+    pub(crate) fn predicted(&self) -> bool {
+        self.corrections
+            .as_deref()
+            .and_then(corrections::model_code)
+            .is_some_and(|c| c > 3)
     }
 
     /// Nodes of its lattice.
@@ -219,6 +248,12 @@ pub(crate) fn decode(
             tile.corrections = corr.map(<[u8]>::to_vec);
         } else if kind == PAYLOAD_VOID && corr.is_some() {
             return Err(Error::corrupt("a correction layer for a tile of voids"));
+        }
+        if tile.predicted() && header.version < super::VERSION_PREDICTED {
+            return Err(Error::corrupt(format!(
+                "a predicted correction layer (format version 9) in a version-{} file",
+                header.version
+            )));
         }
         tiles.push(tile);
     }

@@ -62,8 +62,13 @@ pub const VERSION_LEAN: u16 = 7;
 /// curvature limit (`CURV`), which the decoder applies to each tile as written (no cell
 /// curved past it: `docs/format.md`, *Version 8*).
 pub const VERSION_CURVED: u16 = 8;
+/// Format version this release writes for lattice tiles whose correction layers predict
+/// each cell's offset from its decoded neighbours' (context models 4 and 5 of `CORR`
+/// payloads, `docs/format.md`, *Version 9*): version 8 otherwise. Files without such a
+/// layer stay version 8, which earlier releases read.
+pub const VERSION_PREDICTED: u16 = 9;
 /// Versions this release reads.
-const READS: &str = "1, 2, 3, 4, 5, 6, 7, 8";
+const READS: &str = "1, 2, 3, 4, 5, 6, 7, 8, 9";
 /// Version 7's and 8's section ids: the tag of section id `i + 1` (version 7 has the
 /// first six).
 const LEAN_TAGS: [[u8; 4]; 7] = [
@@ -413,7 +418,20 @@ pub(crate) fn write(
     } else {
         0
     };
+    // Version 9 only where a correction layer predicts its offsets.
+    let predicted = match content {
+        Content::Lattice(_, _, Some((_, _, model)), _) => model.prediction().is_some(),
+        Content::LatticeTiles(_, tiles, _) => tiles
+            .iter()
+            .any(|t| directory::payload_predicted(t.kind, &t.bytes)),
+        _ => false,
+    };
     let fields = Fields {
+        version: if predicted {
+            VERSION_PREDICTED
+        } else {
+            VERSION_CURVED
+        },
         flags,
         rows,
         cols,
@@ -456,6 +474,8 @@ pub(crate) fn write(
 /// The header's fields after the length (the fixed container writes the z step beside
 /// them; the compact one, version 7, writes neither the z step nor the point scheme).
 struct Fields {
+    /// The version written (8 or 9: [`compact_container`]).
+    version: u16,
     flags: u16,
     rows: usize,
     cols: usize,
@@ -470,6 +490,7 @@ impl Fields {
     /// The fields of a file read back (`header`), to write its sections again.
     fn of(header: &Header) -> Self {
         Fields {
+            version: header.version.max(VERSION_CURVED),
             flags: if header.nodata.is_some() {
                 FLAG_NODATA
             } else {
@@ -517,7 +538,7 @@ fn compact_container(f: &Fields, sections: &[([u8; 4], Vec<u8>)]) -> Result<Vec<
     }
     let mut w = Writer::default();
     w.bytes(&MAGIC);
-    w.u16(VERSION_CURVED);
+    w.u16(f.version);
     w.varint(f.flags.into());
     w.varint(total as u64);
     w.bytes(&rest.buf);
@@ -554,6 +575,7 @@ fn open<'a>(bytes: &'a [u8], limits: &DecodeLimits) -> Result<(Header, Sections<
         VERSION_COMPACT,
         VERSION_LEAN,
         VERSION_CURVED,
+        VERSION_PREDICTED,
     ]
     .contains(&version)
     {
@@ -750,7 +772,7 @@ pub(crate) fn read(bytes: &[u8], limits: &DecodeLimits) -> Result<Parts> {
             TAG_CORRECTIONS,
         ],
         VERSION_LEAN => &LEAN_TAGS[..LEAN_TAGS_7],
-        VERSION_CURVED => &LEAN_TAGS,
+        VERSION_CURVED | VERSION_PREDICTED => &LEAN_TAGS,
         _ => &[TAG_GEOREF, TAG_MASK, TAG_POINTS],
     };
     for (tag, _) in &sections {
@@ -949,6 +971,7 @@ pub fn inspect(bytes: &[u8]) -> Result<FileInfo> {
                 VERSION_COMPACT,
                 VERSION_LEAN,
                 VERSION_CURVED,
+                VERSION_PREDICTED,
             ]
             .contains(&parts.header.version))
         .then(|| scheme::split_sizes(&parts.points, parts.header.cols, parts.header.scheme)),
@@ -1015,6 +1038,58 @@ mod tests {
         }
         assert!(Summary::decode(&[s.as_slice(), &[0]].concat()).is_err());
         assert!(Summary::decode(&[[4u8].as_slice(), &s[1..]].concat()).is_err());
+    }
+
+    #[test]
+    fn predicted_layers_are_version_9_and_refused_in_earlier_versions() {
+        let config = |e: f64| {
+            crate::CompressConfig::default()
+                .with_method(crate::Method::Lattice(crate::LatticeParams::default()))
+                .unwrap()
+                .with_max_error(e)
+                .unwrap()
+        };
+        let meta = RasterMeta::new(crate::SampleType::I16);
+        // A rough grid its neighbours predict: within 5 the predicted layer is smallest.
+        let rough = crate::synthetic::rough_terrain(40, 44, 80.0, 99);
+        let file = crate::compress_with(&rough, &meta, &config(5.0), &mut |_| {})
+            .unwrap()
+            .bytes;
+        let parts = read(&file, &DecodeLimits::default()).unwrap();
+        assert_eq!(parts.header.version, VERSION_PREDICTED);
+        let (_, sections) = open(&file, &DecodeLimits::default()).unwrap();
+        let corr = sections
+            .iter()
+            .find(|(t, _)| *t == TAG_CORRECTIONS)
+            .unwrap()
+            .1;
+        assert!(corrections::model_code(corr).unwrap() > 3);
+        let d = crate::decompress_with(&file, &DecodeLimits::default()).unwrap();
+        let written = crate::represent(&d.grid, crate::SampleType::I16);
+        assert!(crate::compare(&rough, &written).max_abs <= 5.0);
+        // The same file as version 8: its layer is refused, by name.
+        let mut v8 = file.clone();
+        v8[MAGIC.len()..MAGIC.len() + 2].copy_from_slice(&VERSION_CURVED.to_le_bytes());
+        let n = v8.len() - 4;
+        let crc = crc32fast::hash(&v8[..n]);
+        v8[n..].copy_from_slice(&crc.to_le_bytes());
+        let err = read(&v8, &DecodeLimits::default()).err();
+        assert!(
+            matches!(&err, Some(Error::Corrupt(m)) if m.contains("version 9")),
+            "{err:?}"
+        );
+        // A smooth grid keeps version 8, which earlier releases read.
+        let smooth = crate::Grid::from_fn(40, 44, |r, c| (3.0 * r as f64 + 2.0 * c as f64).round());
+        let file = crate::compress_with(&smooth, &meta, &config(5.0), &mut |_| {})
+            .unwrap()
+            .bytes;
+        assert_eq!(
+            read(&file, &DecodeLimits::default())
+                .unwrap()
+                .header
+                .version,
+            VERSION_CURVED
+        );
     }
 
     #[test]

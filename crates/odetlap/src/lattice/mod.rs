@@ -244,9 +244,9 @@ pub(crate) fn tile_values(
             *v += x;
         }
     }
-    if let Some((step, k)) = layer? {
-        for (v, &k) in z.iter_mut().zip(&k) {
-            *v += step * k as f64;
+    if let Some(offsets) = layer? {
+        for (v, x) in z.iter_mut().zip(offsets) {
+            *v += x;
         }
     }
     Ok(z)

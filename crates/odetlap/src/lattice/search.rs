@@ -9,14 +9,14 @@
 //! ([`Tiled`](super::tiled::Tiled)).
 
 use super::{fit_robust, fit_with, quantise, refilled, surface, Fitted, FILL_ROUNDS};
-use crate::codec::corrections::Model;
+use crate::codec::corrections::{Model, Prediction};
 use crate::codec::detail::Transform;
 use crate::codec::directory::{self, TilePayload};
 use crate::codec::lattice::LatticeValues;
 use crate::codec::{self, Content, PointScheme};
 use crate::config::LatticeParams;
 use crate::error::{Error, Result};
-use crate::fit::{bounded_surface, LayerRate, Rule};
+use crate::fit::{bounded_surface, predicted_layer, LayerRate, Rule};
 use crate::grid::Grid;
 use crate::meta::{RasterMeta, SampleType};
 use crate::metrics::{ErrorStats, StatsAccumulator};
@@ -194,6 +194,22 @@ pub(crate) trait Candidates: Sync {
     /// tiled grid), nor on a grid large enough for the copies to matter.
     fn spare_cores(&self) -> bool {
         false
+    }
+
+    /// Files within `e` whose correction layer predicts each cell's offset from its
+    /// decoded neighbours' over the coarsest lattice (one node): what a rough piece,
+    /// where the neighbours tell more than any lattice, is smallest as; none whose
+    /// layer's order-0 entropy exceeds [`PURE_SKIP`] times `beat` bytes (not coded).
+    /// None by default (a search over tiles sharing their parameters).
+    fn predicted_files(&self, _e: f64, _beat: Option<usize>) -> Result<Vec<Encoded>> {
+        Ok(Vec::new())
+    }
+
+    /// `surface` within `e` under a correction layer that predicts its offsets with
+    /// taps fitted to what the surface leaves ([`Self::predicted_files`]' layer), if
+    /// the piece has one: none by default.
+    fn predicted_on(&self, _surface: &Self::Surface, _e: f64) -> Result<Option<Encoded>> {
+        Ok(None)
     }
 }
 
@@ -385,6 +401,12 @@ const LAYER_STEPS: [f64; 2] = [1.25, 1.5];
 /// codings.
 const DETAIL_ENTRY: isize = 4;
 
+/// A layer predicted over one node is coded only when its order-0 entropy is at most this
+/// many times the smallest file found: its coded size came to 0.70 to 0.95 of that
+/// entropy on the shared DEMs' tiles, so one past 1.6 times is larger than the file
+/// found (`N44W072.hgt` within 20 m: none of its four coded, 0.5 s less).
+const PURE_SKIP: f64 = 1.6;
+
 /// Spacings tried by the searches, finest first.
 const SPACINGS: [usize; 12] = [3, 5, 7, 9, 11, 13, 15, 19, 23, 27, 33, 41];
 
@@ -416,6 +438,53 @@ impl Job<'_> {
     /// The file (or the tile's payload) of `fitted` at step `step` without a layer.
     pub(crate) fn write_plain(&self, fitted: &Fitted, step: f64) -> Result<TilePayload> {
         self.write(&quantise(fitted, step)?, None, None)
+    }
+
+    /// `q` within `e` under a correction layer that predicts each cell's offset with
+    /// `prediction` ([`predicted_layer`]), `None` for a bound the raster's type cannot
+    /// hold.
+    fn predicted_file(
+        &self,
+        q: &Quantised,
+        e: f64,
+        prediction: Prediction,
+        beat: Option<usize>,
+    ) -> Result<Option<Encoded>> {
+        let ((step, k), offsets, mut acc) =
+            match predicted_layer(self.grid, &q.z, self.sample_type, e, prediction) {
+                Ok(layer) => layer,
+                Err(Error::InvalidConfig(_)) => return Ok(None),
+                Err(err) => return Err(err),
+            };
+        if let Some(b) = beat {
+            let est = order0_bytes(&k, self.grid.values());
+            // The mixed coder's layers come to 0.70 to 0.95 of this on the shared DEMs.
+            if est > PURE_SKIP * b as f64 {
+                return Ok(None);
+            }
+        }
+        if let Some(limit) = self.curvature {
+            let z: Vec<f64> = q.z.iter().zip(&offsets).map(|(z, x)| z + x).collect();
+            if let Some(limited) = self.limited_error(&z, None, limit) {
+                acc = limited;
+            }
+        }
+        let layer = Some((step, &k[..], Model::Predicted(prediction)));
+        let p = self.write(&q.lattice, q.detail.as_deref(), layer)?;
+        Ok(Some(Encoded {
+            bytes: p.bytes,
+            kind: p.kind,
+            nodes: p.nodes,
+            acc,
+        }))
+    }
+
+    /// The linear prediction fitted to what `q` leaves within `e` (`None` for a bound
+    /// the raster's type cannot hold, or too few cells).
+    fn fitted_prediction(&self, q: &Quantised, e: f64) -> Option<Prediction> {
+        let largest = crate::fit::largest_magnitude(self.grid);
+        let step = crate::fit::correction_step(e, self.sample_type, largest, Rule::Nearest);
+        crate::fit::fitted_taps(self.grid, &q.z, step.ok()?).map(Prediction::Linear)
     }
 
     /// The error of `surface` with `layer` as the decoder writes it under the curvature
@@ -549,6 +618,13 @@ impl Candidates for Job<'_> {
         })
     }
 
+    fn predicted_on(&self, q: &Quantised, e: f64) -> Result<Option<Encoded>> {
+        match self.fitted_prediction(q, e) {
+            Some(p) => self.predicted_file(q, e, p, None),
+            None => Ok(None),
+        }
+    }
+
     fn measure_surface(
         &self,
         q: &Quantised,
@@ -632,10 +708,53 @@ impl Candidates for Job<'_> {
         self.grid.valid_count()
     }
 
+    fn predicted_files(&self, e: f64, beat: Option<usize>) -> Result<Vec<Encoded>> {
+        let (rows, cols) = (self.grid.rows(), self.grid.cols());
+        // The smallest odd spacing past both sides (one node, the valid cells' mean), at
+        // most the format's largest.
+        let spacing = (rows.max(cols) | 1).min(crate::codec::lattice::MAX_SPACING);
+        let fitted = fit_with(self.grid, (spacing, spacing), self.r, 0, None)?;
+        let q = self.surface(&fitted, default_step(self, &fitted))?;
+        // The fitted taps where there are enough cells to fit them (on every DEM measured
+        // they gave the smallest file of the three), else the two fixed predictors.
+        let predictions = match self.fitted_prediction(&q, e) {
+            Some(p) => vec![p],
+            None => vec![Prediction::Weighted, Prediction::Median],
+        };
+        let mut out = Vec::new();
+        for prediction in predictions {
+            out.extend(self.predicted_file(&q, e, prediction, beat)?);
+        }
+        Ok(out)
+    }
+
     /// A grid in one piece (its own file, not a tile) of at most 2^20 cells.
     fn spare_cores(&self) -> bool {
         matches!(self.out, Output::File { .. }) && self.grid.len() <= 1 << 20
     }
+}
+
+/// The order-0 entropy in bytes of the multiples `k` of the valid cells (`values` not
+/// NaN): what a layer of them costs at least without contexts, a quick bound to skip
+/// coding layers far larger than a file already found.
+fn order0_bytes(k: &[i64], values: &[f64]) -> f64 {
+    let mut counts: std::collections::HashMap<i64, usize> = Default::default();
+    let mut n = 0usize;
+    for (&k, v) in k.iter().zip(values) {
+        if !v.is_nan() {
+            *counts.entry(k).or_default() += 1;
+            n += 1;
+        }
+    }
+    let n = n as f64;
+    counts
+        .values()
+        .map(|&c| {
+            let c = c as f64;
+            -c * (c / n).log2()
+        })
+        .sum::<f64>()
+        / 8.0
 }
 
 /// The errors [`bounded_surface`] would give `surface` on an integer raster with each of
@@ -813,12 +932,12 @@ pub(crate) trait Search: Candidates + Sized {
                         .into_iter()
                         .filter(|&s| s <= side(self))
                         .collect();
-                    let found: Vec<Result<Encoded>> = spacings
+                    let found: Vec<Result<(Encoded, f64, Self::Surface)>> = spacings
                         .par_iter()
                         .map(|&s| {
                             let fitted = self.fit(s, Some(e))?;
                             let surface = self.surface(&fitted, default_step(self, &fitted))?;
-                            let (_, c) = crate::fit::walk_smallest_from(
+                            let (d, c) = crate::fit::walk_smallest_from(
                                 e,
                                 1.25,
                                 8,
@@ -827,11 +946,34 @@ pub(crate) trait Search: Candidates + Sized {
                                 |d| self.encode_surface(&self.detailed(&surface, d)?, Some(e)),
                                 |c| c.bytes.len(),
                             )?;
-                            Ok(c)
+                            Ok((c, d, surface))
                         })
                         .collect();
-                    for c in found {
-                        let c = c?;
+                    // The smallest walk's surface (the walk's step) under a predicted layer
+                    // instead: smaller wherever the layer is dense (GEBCO within 50 m:
+                    // 376,357 bytes without, 373,951 with; on every surface of the walks
+                    // 372,441, in 1.5 times the time; on the smaller walk's alone, the
+                    // same as on both walks' on the shared DEMs).
+                    let mut smallest: Option<(usize, f64, Self::Surface)> = None;
+                    for f in found {
+                        let (c, d, surface) = f?;
+                        let n = c.bytes.len();
+                        if smallest.as_ref().is_none_or(|w| n < w.0) {
+                            smallest = Some((n, d, surface));
+                        }
+                        best.offer(n as f64, c);
+                    }
+                    if let Some((_, d, surface)) = smallest {
+                        if let Some(p) = self.predicted_on(&self.detailed(&surface, d)?, e)? {
+                            best.offer(p.bytes.len() as f64, p);
+                        }
+                    }
+                }
+                // The neighbours' prediction over the coarsest lattice (when no step is
+                // given): smaller where the piece is rough at the bound's scale.
+                if params.value_step.is_none() {
+                    let beat = best.best.as_ref().map(|b| b.bytes.len());
+                    for c in self.predicted_files(e, beat)? {
                         best.offer(c.bytes.len() as f64, c);
                     }
                 }

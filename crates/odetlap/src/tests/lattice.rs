@@ -43,7 +43,12 @@ fn every_valid_cell_is_within_the_bound_and_voids_stay_void() {
         )
         .unwrap();
         let d = decode(&out.bytes);
-        assert_eq!(d.header.version, codec::VERSION_CURVED);
+        // Version 9 where a layer predicts its offsets (within 0 and 1 here).
+        assert!(
+            [codec::VERSION_CURVED, codec::VERSION_PREDICTED].contains(&d.header.version),
+            "within {e}: version {}",
+            d.header.version
+        );
         let written = represent(&d.grid, SampleType::I16);
         for (i, (t, v)) in g.values().iter().zip(written.values()).enumerate() {
             assert_eq!(t.is_nan(), v.is_nan(), "cell {i}");
@@ -462,7 +467,11 @@ fn tiled_lattices_hold_the_bound_restore_voids_and_decode_alike_in_windows_and_t
     for e in [0.0, 3.0, 12.0] {
         let out = tiled(&g, &meta, |c| c.with_max_error(e).unwrap());
         let info = inspect(&out.bytes).unwrap();
-        assert_eq!(info.header.version, codec::VERSION_CURVED);
+        assert!(
+            [codec::VERSION_CURVED, codec::VERSION_PREDICTED].contains(&info.header.version),
+            "within {e}: version {}",
+            info.header.version
+        );
         // 3 x 4 tiles of at most 32 cells (rows 0..30, 30..60, 60..90; columns 0..25,
         // 25..50, ...); the first all voids.
         assert_eq!(info.tiles.map(|t| t.1), Some(12));

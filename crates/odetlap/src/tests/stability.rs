@@ -330,10 +330,10 @@ fn magic_version_and_checksum_are_named() {
         Err(Error::BadMagic)
     ));
     let mut v = bytes.clone();
-    v[8] = 9;
+    v[8] = 10;
     assert!(matches!(
         decompress_with(&v, &DecodeLimits::default()),
-        Err(Error::UnsupportedVersion { found: 9, .. })
+        Err(Error::UnsupportedVersion { found: 10, .. })
     ));
     let mut c = bytes.clone();
     let last = c.len() - 10;
