@@ -2,12 +2,17 @@
 //! the shared corpus that odetlap reads, compressed within two bounds (1% and 0.2% of its
 //! elevation range), decodes within the bound with the lattice method's transforms on
 //! each of rustfft's code paths (the fastest this CPU has, SSE4.1, scalar), as CPUs
-//! without AVX or without SIMD decode it. The paths round differently, and the test
-//! insists that they do somewhere on the corpus (on a CPU with AVX and FMA), so it is
-//! not comparing a decode with itself.
+//! without AVX or without SIMD decode it; each float raster also as a lattice every 5
+//! cells written as float64 (a surface the transforms make in every cell, unrounded:
+//! thousands of cells differ there by up to about 1e-12). The paths round differently,
+//! and the test insists that they do somewhere on the corpus (on a CPU with AVX and
+//! FMA), so it is not comparing a decode with itself.
 
 use crate::util::*;
-use odetlap::{Config, DecodeLimits, Target, Transforms};
+use odetlap::{
+    CompressConfig, Config, DecodeLimits, LatticeParams, Method, RasterMeta, SampleType, Target,
+    Transforms,
+};
 use std::path::{Path, PathBuf};
 
 /// Every file under `dir`, sorted.
@@ -71,30 +76,60 @@ fn max_error_holds_on_every_fft_path() {
                 .unwrap()
                 .with_nodata(raster.meta.nodata)
                 .unwrap();
-            let file = odetlap::compress(&raster.grid, &config).unwrap();
-            let limits = DecodeLimits::default();
-            let decode = |t| odetlap::decompress_with_transforms(&file, &limits, t).unwrap();
-            let fastest = decode(Transforms::Fastest).grid;
-            for t in [Transforms::Fastest, Transforms::Sse, Transforms::Scalar] {
-                let grid = match t {
-                    Transforms::Fastest => fastest.clone(),
-                    _ => decode(t).grid,
+            let searched = odetlap::compress(&raster.grid, &config).unwrap();
+            let mut files = vec![("searched", searched, st)];
+            // On a float raster also a lattice every 5 cells under its layer, written as
+            // float64: a surface the transforms make in every cell, unrounded (the search
+            // may keep a single node under a predicted layer, whose surface no path
+            // rounds differently, and float32's rounding hides most differences).
+            if !st.is_integer() {
+                let lattice = CompressConfig::default()
+                    .with_method(Method::Lattice(
+                        LatticeParams::default().with_spacing(5).unwrap(),
+                    ))
+                    .unwrap()
+                    .with_max_error(e)
+                    .unwrap();
+                let meta = RasterMeta {
+                    sample_type: SampleType::F64,
+                    ..raster.meta.clone()
                 };
-                let (diff, cells) = difference(&grid, &fastest);
-                differed |= cells > 0;
-                let written = odetlap::represent(&grid, st);
-                let mut max = 0.0f64;
-                for (&o, &w) in raster.grid.values().iter().zip(written.values()) {
-                    assert_eq!(o.is_nan(), w.is_nan(), "{name}: voids");
-                    if !o.is_nan() {
-                        max = max.max((w - o).abs());
+                let out = odetlap::compress_with(&raster.grid, &meta, &lattice, &mut |_| {});
+                files.push((
+                    "every 5 cells, float64",
+                    out.unwrap().bytes,
+                    SampleType::F64,
+                ));
+            }
+            for (what, file, st) in &files {
+                let st = *st;
+                let limits = DecodeLimits::default();
+                let decode = |t| odetlap::decompress_with_transforms(file, &limits, t).unwrap();
+                let fastest = decode(Transforms::Fastest).grid;
+                for t in [Transforms::Fastest, Transforms::Sse, Transforms::Scalar] {
+                    let grid = match t {
+                        Transforms::Fastest => fastest.clone(),
+                        _ => decode(t).grid,
+                    };
+                    let (diff, cells) = difference(&grid, &fastest);
+                    differed |= cells > 0;
+                    let written = odetlap::represent(&grid, st);
+                    let mut max = 0.0f64;
+                    for (&o, &w) in raster.grid.values().iter().zip(written.values()) {
+                        assert_eq!(o.is_nan(), w.is_nan(), "{name}: voids");
+                        if !o.is_nan() {
+                            max = max.max((w - o).abs());
+                        }
                     }
+                    eprintln!(
+                        "{name} ({what}) within {e:.4}: {t:?} max error {max}, {cells} cells \
+                         off the fastest path's surface by up to {diff:.3e}"
+                    );
+                    assert!(
+                        max <= e,
+                        "{name} ({what}) within {e} on {t:?}: max error {max}"
+                    );
                 }
-                eprintln!(
-                    "{name} within {e:.4}: {t:?} max error {max}, {cells} cells off the \
-                     fastest path's surface by up to {diff:.3e}"
-                );
-                assert!(max <= e, "{name} within {e} on {t:?}: max error {max}");
             }
         }
     }
