@@ -336,6 +336,40 @@ impl Bound {
             slack,
         }
     }
+
+    /// The multiple for a cell of value `t` (cell `i`, for the error): `base` nearly
+    /// always, else the ones either side, in that order; the first whose value
+    /// (`value(m)`: something the caller keeps, and the value before writing) is written
+    /// within `e` with every value within the margin of it (the rounding `written` never
+    /// decreases, so the margin's two ends tell). Returns the multiple, what the caller
+    /// kept and the value as written.
+    #[inline]
+    fn pick<X>(
+        &self,
+        i: usize,
+        t: f64,
+        base: i64,
+        written: &impl Fn(f64) -> f64,
+        value: impl Fn(i64) -> (X, f64),
+    ) -> Result<(i64, X, f64)> {
+        let Bound { e, margin, slack } = *self;
+        let sure = e - margin - slack;
+        let within = |m: i64| {
+            let (x, v) = value(m);
+            let w = written(v);
+            ((w - t).abs() <= sure
+                || ((written(v - margin) - t).abs() <= e && (written(v + margin) - t).abs() <= e))
+                .then_some((m, x, w))
+        };
+        within(base)
+            .or_else(|| within(base.saturating_sub(1)))
+            .or_else(|| within(base.saturating_add(1)))
+            .ok_or_else(|| {
+                crate::error::Error::input(format!(
+                    "cell {i} cannot be brought within {e} (value {t})"
+                ))
+            })
+    }
 }
 
 /// [`corrections`] with `written(v)`, the value a cell holding `v` gets as written (a
@@ -349,8 +383,6 @@ fn corrections_with(
     rule: Rule,
     written: impl Fn(f64) -> f64,
 ) -> Result<(Vec<i64>, crate::metrics::StatsAccumulator)> {
-    let Bound { e, margin, slack } = bound;
-    let sure = e - margin - slack;
     let mut k = vec![0i64; surface.len()];
     let mut acc = crate::metrics::StatsAccumulator::default();
     for (i, ((&t, &z), k)) in grid.values().iter().zip(surface).zip(&mut k).enumerate() {
@@ -359,29 +391,9 @@ fn corrections_with(
         }
         let base = match rule {
             Rule::Nearest => crate::meta::round((t - z) / step) as i64,
-            Rule::Least => least_multiple(t - written(z), e, step),
+            Rule::Least => least_multiple(t - written(z), bound.e, step),
         };
-        // `written(v)` when every value within the margin of `v` is written within `e`
-        // (the rounding never decreases, so the margin's two ends tell).
-        let within = |m: i64| {
-            let v = z + m as f64 * step;
-            let w = written(v);
-            ((w - t).abs() <= sure
-                || ((written(v - margin) - t).abs() <= e && (written(v + margin) - t).abs() <= e))
-                .then_some(w)
-        };
-        // The nearest multiple nearly always; else the ones either side, in that order.
-        let (m, v) = match within(base) {
-            Some(v) => (base, v),
-            None => [base.saturating_sub(1), base.saturating_add(1)]
-                .into_iter()
-                .find_map(|m| within(m).map(|v| (m, v)))
-                .ok_or_else(|| {
-                    crate::error::Error::input(format!(
-                        "cell {i} cannot be brought within {e} (value {t})"
-                    ))
-                })?,
-        };
+        let (m, (), v) = bound.pick(i, t, base, &written, |m| ((), z + m as f64 * step))?;
         *k = m;
         acc.add(t, v);
     }
@@ -545,8 +557,6 @@ fn predicted_with(
     prediction: crate::codec::corrections::Prediction,
     written: impl Fn(f64) -> f64,
 ) -> Result<(Vec<i64>, Vec<f64>, StatsAccumulator)> {
-    let Bound { e, margin, slack } = bound;
-    let sure = e - margin - slack;
     let cols = grid.cols();
     let mut k = vec![0i64; surface.len()];
     let mut offsets = vec![0.0; surface.len()];
@@ -558,25 +568,10 @@ fn predicted_with(
         let p = crate::codec::corrections::predict(prediction, &offsets, cols, i);
         let base = crate::meta::round((t - z - p) / step) as i64;
         // As the decoder adds it: the offset, then the surface.
-        let within = |m: i64| {
+        let (m, x, v) = bound.pick(i, t, base, &written, |m| {
             let x = p + step * m as f64;
-            let v = z + x;
-            let w = written(v);
-            ((w - t).abs() <= sure
-                || ((written(v - margin) - t).abs() <= e && (written(v + margin) - t).abs() <= e))
-                .then_some((x, w))
-        };
-        let (m, (x, v)) = match within(base) {
-            Some(xv) => (base, xv),
-            None => [base.saturating_sub(1), base.saturating_add(1)]
-                .into_iter()
-                .find_map(|m| within(m).map(|xv| (m, xv)))
-                .ok_or_else(|| {
-                    crate::error::Error::input(format!(
-                        "cell {i} cannot be brought within {e} (value {t})"
-                    ))
-                })?,
-        };
+            (x, z + x)
+        })?;
         k[i] = m;
         offsets[i] = x;
         acc.add(t, v);
