@@ -3,7 +3,9 @@
 //!
 //! [`Case::new`] runs a whole one-piece encode of a grid (a robust fit, the quantised
 //! lattice and its surface, the correction layer within `e`, the container) and keeps
-//! each stage's input, so each stage can be timed alone.
+//! each stage's input, so each stage can be timed alone; [`DetailCase::new`] the same for
+//! a detail layer (what the lattice leaves, as wavelet coefficients) and the curvature
+//! limit of the surface it decodes to.
 
 use crate::codec::{self, corrections, lattice::LatticeValues, DecodeLimits};
 use crate::error::Result;
@@ -166,5 +168,74 @@ impl Case {
     /// The file [`Case::write`] makes.
     pub fn file(&self) -> &[u8] {
         &self.file
+    }
+}
+
+/// One grid's detail layer, stage by stage: a lattice surface (values unquantised) and the
+/// mixed coder's layer of what it leaves at a base step.
+pub struct DetailCase {
+    sample_type: SampleType,
+    cols: usize,
+    transform: codec::detail::Transform,
+    delta: f64,
+    payload: Vec<u8>,
+    nonzero: usize,
+    decoded: Vec<f64>,
+    limit: f64,
+}
+
+impl DetailCase {
+    /// `grid` (no voids) as a lattice every `spacing` cells (odd) and its detail layer at
+    /// base step `delta` (> 0).
+    pub fn new(grid: Grid, sample_type: SampleType, spacing: usize, delta: f64) -> Result<Self> {
+        let (rows, cols) = (grid.rows(), grid.cols());
+        if grid.valid_count() != rows * cols {
+            return Err(crate::error::Error::config("a detail case holds no voids"));
+        }
+        let fitted = fit_robust(&grid, (spacing, spacing), 0.01, None)?;
+        let lattice = quantise(&fitted, 1e-6)?;
+        let z = surface(&fitted.solver, &lattice, rows, cols);
+        let residual: Vec<f64> = grid.values().iter().zip(&z).map(|(g, z)| g - z).collect();
+        let transform = codec::detail::Transform::new(&residual, rows, cols);
+        let (payload, q) = transform.encode(delta)?;
+        let decoded: Vec<f64> = z
+            .iter()
+            .zip(transform.rebuild(&q, delta))
+            .map(|(z, x)| z + x)
+            .collect();
+        Ok(Self {
+            sample_type,
+            cols,
+            delta,
+            nonzero: q.iter().filter(|&&v| v != 0).count(),
+            payload,
+            decoded,
+            limit: crate::terrain::largest_curvature(&grid),
+            transform,
+        })
+    }
+
+    /// The coefficients the layer codes as nonzero, and its bytes.
+    pub fn size(&self) -> (usize, usize) {
+        (self.nonzero, self.payload.len())
+    }
+
+    /// The layer's quantisation and range coding (from the transform).
+    pub fn encode(&self) -> Result<usize> {
+        Ok(self.transform.encode(self.delta)?.0.len())
+    }
+
+    /// Its decoding: the range-coded coefficients and the inverse transform.
+    pub fn decode(&self) -> Result<usize> {
+        let rows = self.decoded.len() / self.cols;
+        let x = codec::detail::decode(&self.payload, rows, self.cols, codec::detail::Coder::Mixed)?;
+        Ok(x.len())
+    }
+
+    /// The curvature limit (at the grid's largest curvature) of what the lattice and the
+    /// layer decode to: the cells it moves.
+    pub fn limit(&self) -> usize {
+        let mut z = self.decoded.clone();
+        crate::terrain::limit_curvature(&mut z, self.cols, self.sample_type, self.limit)
     }
 }

@@ -218,6 +218,18 @@ pub(crate) fn limit_curvature(
     sample_type: crate::meta::SampleType,
     limit: f64,
 ) -> usize {
+    limit_curvature_sweeping(values, cols, sample_type, limit, false)
+}
+
+/// [`limit_curvature`]; with `every_cell`, each sweep looks at every cell (what the
+/// tests hold the skipping sweeps to).
+pub(crate) fn limit_curvature_sweeping(
+    values: &mut [f64],
+    cols: usize,
+    sample_type: crate::meta::SampleType,
+    limit: f64,
+    every_cell: bool,
+) -> usize {
     for v in values.iter_mut() {
         *v = sample_type.represent(*v);
     }
@@ -241,11 +253,29 @@ pub(crate) fn limit_curvature(
         }
     };
     let mut moved = 0;
+    // Which cells a sweep must look at: first those past the limit as the values stand;
+    // then only those beside a cell moved since they were last looked at. A cell's move
+    // depends on its value and its four neighbours' alone, and a cell just moved is
+    // within the limit of the neighbours it was moved against, so the cells skipped are
+    // the ones a sweep over every cell would leave as they are: the same values, in fewer
+    // steps.
+    let mut stale = vec![every_cell; values.len()];
+    if !every_cell {
+        for r in 1..rows - 1 {
+            for i in r * cols + 1..(r + 1) * cols - 1 {
+                // NaN (a void in reach) compares false: never moved.
+                stale[i] = (neighbours_mean(values, cols, i) - values[i]).abs() > limit;
+            }
+        }
+    }
     for _ in 0..LIMIT_SWEEPS {
         let before = moved;
         for r in 1..rows - 1 {
             for c in 1..cols - 1 {
                 let i = r * cols + c;
+                if !std::mem::replace(&mut stale[i], every_cell) {
+                    continue;
+                }
                 let v = values[i];
                 // As `laplacian` computes it (a void makes it NaN, and NaN passes).
                 let mean = neighbours_mean(values, cols, i);
@@ -276,6 +306,9 @@ pub(crate) fn limit_curvature(
                 if w != v && within(w) {
                     values[i] = w;
                     moved += 1;
+                    for j in [i - cols, i + cols, i - 1, i + 1] {
+                        stale[j] = true;
+                    }
                 }
             }
         }

@@ -18,7 +18,7 @@ const SQUASH: [i32; 33] = [
 
 /// The logistic function of `d` (units of 1/256), as a probability in units of 1/4096:
 /// linear between the points of [`SQUASH`].
-fn squash(d: i32) -> i32 {
+const fn squash(d: i32) -> i32 {
     if d >= 2047 {
         return 4095;
     }
@@ -31,21 +31,20 @@ fn squash(d: i32) -> i32 {
 }
 
 /// The inverse of [`squash`] on `0..4096`: the smallest `d` whose squash reaches `p`.
-fn stretch_table() -> Vec<i16> {
-    let mut t = vec![0i16; 4096];
+static STRETCH: [i16; 4096] = {
+    let mut t = [2047i16; 4096];
     let mut pi = 0usize;
-    for d in -2047..=2047 {
+    let mut d = -2047;
+    while d <= 2047 {
         let v = squash(d) as usize;
-        for slot in t.iter_mut().take(v + 1).skip(pi) {
-            *slot = d as i16;
+        while pi <= v {
+            t[pi] = d as i16;
+            pi += 1;
         }
-        pi = pi.max(v + 1);
-    }
-    for slot in t.iter_mut().skip(pi) {
-        *slot = 2047;
+        d += 1;
     }
     t
-}
+};
 
 /// Kinds of decision with their own weights: zero, sign, the first three prefix bits,
 /// the rest.
@@ -63,10 +62,9 @@ fn set_of(slot: Slot) -> usize {
 /// Learning rate of the weights (a weight of 1 is 2¹⁶).
 const RATE: i64 = 10;
 
-/// The weights of `N` inputs, one set per kind of decision, and the stretch table.
+/// The weights of `N` inputs, one set per kind of decision.
 pub(crate) struct Mixer<const N: usize> {
     weights: [[i32; N]; SETS],
-    stretch: Vec<i16>,
 }
 
 impl<const N: usize> Mixer<N> {
@@ -74,7 +72,6 @@ impl<const N: usize> Mixer<N> {
     pub(crate) fn new() -> Self {
         Self {
             weights: [[19_660; N]; SETS],
-            stretch: stretch_table(),
         }
     }
 
@@ -87,7 +84,7 @@ impl<const N: usize> Mixer<N> {
         let mut dot = 0i64;
         for i in 0..N {
             let p = (inputs[i].p1() >> 4).min(4095) as usize;
-            st[i] = i32::from(self.stretch[p]);
+            st[i] = i32::from(STRETCH[p]);
             dot += i64::from(st[i]) * i64::from(weights[i]);
         }
         (st, squash((dot >> 16).clamp(-2047, 2047) as i32))
@@ -221,7 +218,7 @@ mod tests {
 
     #[test]
     fn squash_and_stretch_are_monotone_inverses() {
-        let t = stretch_table();
+        let t = &STRETCH;
         assert!(t.windows(2).all(|w| w[0] <= w[1]));
         for p in [1usize, 100, 2048, 4000, 4095] {
             assert!((squash(t[p] as i32) - p as i32).abs() <= 2, "{p}");

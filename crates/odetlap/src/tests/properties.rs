@@ -288,7 +288,8 @@ proptest! {
     /// The curvature limit ([`crate::terrain::limit_curvature`]) at the original's largest
     /// curvature leaves no cell curved past it (where the type holds a value within it)
     /// and never grows the largest error, on integer, float32 and float64 rasters with
-    /// noise, spikes and voids.
+    /// noise, spikes and voids; its sweeps, skipping the cells no move reached, end where
+    /// sweeps over every cell do, bit for bit.
     #[test]
     fn the_curvature_limit_removes_spikes_and_never_grows_the_largest_error(
         rows in 3usize..24,
@@ -325,7 +326,14 @@ proptest! {
                 .fold(0.0f64, |m, (t, v)| m.max((v - t).abs()))
         };
         let before = largest(&recon);
-        crate::terrain::limit_curvature(&mut recon, cols, st, limit);
+        let mut swept = recon.clone();
+        let moved = crate::terrain::limit_curvature(&mut recon, cols, st, limit);
+        // Skipping the cells no move reached changes nothing: the same cells moved, to
+        // the same bits, as sweeps over every cell.
+        let moved_sweeping =
+            crate::terrain::limit_curvature_sweeping(&mut swept, cols, st, limit, true);
+        prop_assert_eq!(moved, moved_sweeping);
+        prop_assert!(recon.iter().zip(&swept).all(|(a, b)| a.to_bits() == b.to_bits()));
         prop_assert!(recon.iter().all(|&v| st.holds(v) || v.is_nan()));
         prop_assert!(largest(&recon) <= before, "{} > {}", largest(&recon), before);
         let after = crate::terrain::spikes(&original, &Grid::new(rows, cols, recon).unwrap());
