@@ -228,7 +228,7 @@ impl DetailCase {
     /// Its decoding: the range-coded coefficients and the inverse transform.
     pub fn decode(&self) -> Result<usize> {
         let rows = self.decoded.len() / self.cols;
-        let x = codec::detail::decode(&self.payload, rows, self.cols, codec::detail::Coder::Mixed)?;
+        let x = codec::detail::decode(&self.payload, rows, self.cols, codec::detail::Coder::Runs)?;
         Ok(x.len())
     }
 

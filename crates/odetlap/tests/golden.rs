@@ -299,6 +299,11 @@ fn version_5_lattice_file_with_block_flags_decodes_as_written() {
 /// A 70 x 75 int16 grid as one lattice every 9 cells (value step 4) under a detail layer
 /// (base step 6), every valid cell within 3.
 fn detail_file() -> Vec<u8> {
+    detail_file_at(6.0)
+}
+
+/// [`detail_file`] with the detail layer's base step `delta`.
+fn detail_file_at(delta: f64) -> Vec<u8> {
     let config = CompressConfig::default()
         .with_method(Method::Lattice(
             LatticeParams::default()
@@ -306,7 +311,7 @@ fn detail_file() -> Vec<u8> {
                 .unwrap()
                 .with_value_step(4.0)
                 .unwrap()
-                .with_detail_step(6.0)
+                .with_detail_step(delta)
                 .unwrap(),
         ))
         .unwrap()
@@ -547,4 +552,21 @@ fn version_9_file_with_a_predicted_layer_decodes_as_written() {
     let d = decompress_with(&bytes, &DecodeLimits::default()).unwrap();
     let written = represent(&d.grid, SampleType::I16);
     assert!(compare(&rough(31, 37), &written).max_abs <= 5.0);
+}
+
+#[test]
+fn version_10_file_with_a_run_coded_detail_layer_decodes_as_written() {
+    // One tile of payload kind 5: the v5-detail recipe at a detail step of 24, its
+    // layer coded by the run coder (most of the finest bands' runs flagged zero).
+    let make = || detail_file_at(24.0);
+    check("v10-detail-runs", make);
+    let bytes = std::fs::read(dir().join("v10-detail-runs.odtl")).unwrap();
+    let info = inspect(&bytes).unwrap();
+    // Version 10: written only for a tile of payload kind 5.
+    assert_eq!(info.header.version, 10);
+    let tags: Vec<&str> = info.sections.iter().map(|s| s.0.as_str()).collect();
+    assert_eq!(tags, ["MASK", "TDIR", "TDAT", "CURV", "STAT"]);
+    let d = decompress_with(&bytes, &DecodeLimits::default()).unwrap();
+    let written = represent(&d.grid, SampleType::I16);
+    assert!(compare(&grid(70, 75), &written).max_abs <= 3.0);
 }

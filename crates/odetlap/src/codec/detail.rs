@@ -29,6 +29,7 @@
 use super::bytes::{Reader, Writer};
 use super::entropy::{bucket, BitModel, Decoder, Encoder, IntModel};
 use super::mixing::{bits_of_zero_and_one, decode_int_with_sign, encode_int_with_sign, Mixer};
+use super::mixing::{decode_flag, encode_flag};
 use crate::error::{Error, Result};
 use crate::wavelet::{self, HIGH, LOW, MAX_LEVELS};
 
@@ -269,6 +270,9 @@ pub(crate) enum Coder {
     Single,
     /// Payload kind 4: three mixed models, signs apart ([`walk_mixed`]).
     Mixed,
+    /// Payload kind 5 (format version 10): the mixed coder with runs flagged zero
+    /// ([`walk_mixed`] with runs; what this release writes).
+    Runs,
 }
 
 /// Upper ends of the classes of the mixed coder's neighbourhood sum (a).
@@ -304,23 +308,60 @@ impl MixedModels {
 }
 
 /// What [`walk_mixed`] asks its coder to code: an `LL` value against its prediction with
-/// one model, or a detail coefficient with three mixed models and a sign model.
+/// one model, a detail coefficient with three mixed models and a sign model, or a run's
+/// flag.
 enum Site<'a> {
     Ll(&'a mut IntModel, i64),
     Detail([&'a mut IntModel; 3], &'a mut BitModel, &'a mut Mixer<3>),
+    /// A run's flag (1: some coefficient of it is not zero), three mixed models.
+    Flag([&'a mut IntModel; 3], &'a mut Mixer<3>),
 }
 
-/// [`walk`] for the mixed coder: `code(site, held)` codes (or decodes) each coefficient
-/// at its [`Site`] and returns it.
-fn walk_mixed(
+/// Length of the runs of a band row that the run coder may flag as all zero
+/// ([`walk_mixed`] with runs). Measured on the six 400x400 tiles under budgets of 1,500
+/// to 20,000 bytes (geometric means of the RMS over the best peer's at each budget; the
+/// mixed coder 0.9881, 0.9580, 0.9578, 0.9568, 0.9603): runs of 16 0.9865, 0.9531,
+/// 0.9560, 0.9571, 0.9575; of 8 0.9888, 0.9540, 0.9551, 0.9620, 0.9572; of 4 0.9902 at
+/// 1,500 and 0.9598 at 10,000; of 32 the same files as 16. Decoding `hill1` under 2,750
+/// bytes takes about half the time of the mixed coder.
+const RUN: usize = 16;
+/// Run-flag contexts (each by band class): the row two above, the parent's neighbours,
+/// the previous run of the row.
+const FLAG_NN: usize = 2;
+const FLAG_AROUND: usize = 3;
+const FLAG_PREV: usize = 3;
+
+/// The run coder's flag models.
+struct FlagModels {
+    nn: Vec<IntModel>,
+    around: Vec<IntModel>,
+    prev: Vec<IntModel>,
+    mixer: Mixer<3>,
+}
+
+/// [`walk`] for the mixed coder and, with `runs`, the run coder: `code(site, k, held)`
+/// codes (or decodes) each coefficient at its [`Site`] and returns it. With `runs`, where
+/// a run of [`RUN`] coefficients of a band row starts and everything around it already
+/// walked is zero (the row above from one west of it to one past its east end, the two
+/// west of it, its parents, the co-located coefficients of the bands of its level walked
+/// before), one flag says whether any of it is not zero; a run flagged zero is not walked
+/// further. Everything else is walked the same either way, with the same contexts.
+fn walk_mixed<C: FnMut(Site<'_>, usize, i64) -> Result<i64>>(
     q: &mut [i64],
     rows: usize,
     cols: usize,
     levels: usize,
-    mut code: impl FnMut(Site<'_>, usize, i64) -> Result<i64>,
+    runs: bool,
+    mut code: C,
 ) -> Result<()> {
     let all = bands(rows, cols, levels);
     let mut m = MixedModels::new();
+    let mut f = FlagModels {
+        nn: vec![IntModel::default(); FLAG_NN * BAND_CLASSES],
+        around: vec![IntModel::default(); FLAG_AROUND * BAND_CLASSES],
+        prev: vec![IntModel::default(); FLAG_PREV * BAND_CLASSES],
+        mixer: Mixer::new(),
+    };
     for (bi, b) in all.iter().enumerate() {
         if b.ll {
             ll_band(q, cols, b, &mut m.ll, |model, pred, held| {
@@ -333,9 +374,62 @@ fn walk_mixed(
         let siblings = &all[bi - b.orient..bi];
         let bc = if b.hh { 3 } else { 0 } + (b.level - 1).min(2);
         for i in 0..b.h {
+            // The previous run's flag in this row: none, zero, not zero.
+            let mut prev = 0usize;
+            let mut skip_to = 0usize;
             for j in 0..b.w {
                 let k = (b.r0 + i) * cols + b.c0 + j;
+                if j < skip_to {
+                    q[k] = 0;
+                    continue;
+                }
                 let a = |k: usize| q[k].unsigned_abs();
+                if runs && j % RUN == 0 && j + RUN <= b.w {
+                    let row = k;
+                    let west = (j > 0 && a(row - 1) != 0) || (j > 1 && a(row - 2) != 0);
+                    let above = i > 0 && {
+                        let u = row - cols;
+                        let lo = if j > 0 { u - 1 } else { u };
+                        let hi = (u + RUN + 1).min(u - j + b.w);
+                        q[lo..hi].iter().any(|&v| v != 0)
+                    };
+                    let sib = siblings.iter().any(|sb| {
+                        i < sb.h && {
+                            let s0 = (sb.r0 + i) * cols + sb.c0 + j;
+                            let s1 = (sb.r0 + i) * cols + sb.c0 + (j + RUN).min(sb.w);
+                            s0 < s1 && q[s0..s1].iter().any(|&v| v != 0)
+                        }
+                    });
+                    // The parents of the run, and the sum of their neighbours.
+                    let (own, around) = parent.map_or((0, 0), |pb| {
+                        let pi = (i / 2).min(pb.h - 1);
+                        let c1 = ((j + RUN - 1) / 2).min(pb.w - 1);
+                        parents(q, cols, &pb, pi, (j / 2).min(pb.w - 1), c1)
+                    });
+                    let pnz = own != 0;
+                    if !(west || above || sib || pnz) {
+                        let nn = i > 1 && {
+                            let u = row - 2 * cols;
+                            q[u..u + RUN].iter().any(|&v| v != 0)
+                        };
+                        let held = q[row..row + RUN].iter().any(|&v| v != 0);
+                        let site = Site::Flag(
+                            [
+                                &mut f.nn[bc * FLAG_NN + usize::from(nn)],
+                                &mut f.around[bc * FLAG_AROUND + around.min(2) as usize],
+                                &mut f.prev[bc * FLAG_PREV + prev],
+                            ],
+                            &mut f.mixer,
+                        );
+                        let set = code(site, usize::MAX, i64::from(held))? != 0;
+                        prev = 1 + usize::from(set);
+                        if !set {
+                            q[k] = 0;
+                            skip_to = j + RUN;
+                            continue;
+                        }
+                    }
+                }
                 let sign = |k: usize| (q[k].signum() + 1) as usize;
                 let (w, ww, sw) = match j {
                     0 => (0, 0, 1),
@@ -356,21 +450,7 @@ fn walk_mixed(
                 };
                 let (p, around) = parent.map_or((0, 0), |pb| {
                     let (pi, pj) = ((i / 2).min(pb.h - 1), (j / 2).min(pb.w - 1));
-                    let at = |r: usize, c: usize| a((pb.r0 + r) * cols + pb.c0 + c);
-                    let mut s = 0;
-                    if pi > 0 {
-                        s += at(pi - 1, pj);
-                    }
-                    if pi + 1 < pb.h {
-                        s += at(pi + 1, pj);
-                    }
-                    if pj > 0 {
-                        s += at(pi, pj - 1);
-                    }
-                    if pj + 1 < pb.w {
-                        s += at(pi, pj + 1);
-                    }
-                    (at(pi, pj), s)
+                    parents(q, cols, &pb, pi, pj, pj)
                 });
                 let sib: u64 = siblings
                     .iter()
@@ -395,6 +475,30 @@ fn walk_mixed(
         }
     }
     Ok(())
+}
+
+/// The sum of `|q|` over the places `c0..=c1` of row `pi` of band `pb`, and over their
+/// neighbours in the band (north and south of each, west of the first, east of the last).
+fn parents(q: &[i64], cols: usize, pb: &Band, pi: usize, c0: usize, c1: usize) -> (u64, u64) {
+    let at = |r: usize, c: usize| q[(pb.r0 + r) * cols + pb.c0 + c].unsigned_abs();
+    let mut own = 0;
+    let mut around = 0;
+    for c in c0..=c1 {
+        own += at(pi, c);
+        if pi > 0 {
+            around += at(pi - 1, c);
+        }
+        if pi + 1 < pb.h {
+            around += at(pi + 1, c);
+        }
+    }
+    if c0 > 0 {
+        around += at(pi, c0 - 1);
+    }
+    if c1 + 1 < pb.w {
+        around += at(pi, c1 + 1);
+    }
+    (own, around)
 }
 
 /// The grid that quantised coefficients `q` (Mallat layout) rebuild.
@@ -444,14 +548,14 @@ impl Transform {
         }
     }
 
-    /// The detail layer at base step `delta`, coded by the mixed coder (what this release
+    /// The detail layer at base step `delta`, coded by the run coder (what this release
     /// writes): its payload and its quantised coefficients (for [`Self::rebuild`]).
     ///
     /// # Errors
     /// [`Error::InvalidConfig`] for a step that is not finite and positive or a
     /// coefficient too large to code at it.
     pub(crate) fn encode(&self, delta: f64) -> Result<(Vec<u8>, Vec<i64>)> {
-        self.encode_with(delta, Coder::Mixed)
+        self.encode_with(delta, Coder::Runs)
     }
 
     /// [`Self::encode`] with either coder (the mixed one weighing its ±1s against 0s at
@@ -504,27 +608,38 @@ impl Transform {
                 enc.int(model, x - pred);
                 Ok(x)
             })?,
-            Coder::Mixed => walk_mixed(&mut q, rows, cols, levels, |site, k, x| match site {
-                Site::Ll(model, pred) => {
-                    enc.int(model, x - pred);
-                    Ok(x)
-                }
-                Site::Detail(mut models, sign, mixer) => {
-                    let x = if x.abs() == 1 && kappa > 0.0 {
-                        let (b0, b1) = bits_of_zero_and_one(mixer, &mut models, sign, x < 0);
-                        let gain = 2.0 * f64::from(unit[k]) - 1.0;
-                        if gain < kappa * (b1 - b0) {
-                            0
+            Coder::Mixed | Coder::Runs => walk_mixed(
+                &mut q,
+                rows,
+                cols,
+                levels,
+                coder == Coder::Runs,
+                |site, k, x| match site {
+                    Site::Ll(model, pred) => {
+                        enc.int(model, x - pred);
+                        Ok(x)
+                    }
+                    Site::Flag(mut models, mixer) => {
+                        encode_flag(&mut enc, mixer, &mut models, x != 0);
+                        Ok(x)
+                    }
+                    Site::Detail(mut models, sign, mixer) => {
+                        let x = if x.abs() == 1 && kappa > 0.0 {
+                            let (b0, b1) = bits_of_zero_and_one(mixer, &mut models, sign, x < 0);
+                            let gain = 2.0 * f64::from(unit[k]) - 1.0;
+                            if gain < kappa * (b1 - b0) {
+                                0
+                            } else {
+                                x
+                            }
                         } else {
                             x
-                        }
-                    } else {
-                        x
-                    };
-                    encode_int_with_sign(&mut enc, mixer, &mut models, Some(sign), x);
-                    Ok(x)
-                }
-            })?,
+                        };
+                        encode_int_with_sign(&mut enc, mixer, &mut models, Some(sign), x);
+                        Ok(x)
+                    }
+                },
+            )?,
         }
         let mut w = Writer::default();
         w.f64(delta);
@@ -585,12 +700,22 @@ pub(crate) fn decode(payload: &[u8], rows: usize, cols: usize, coder: Coder) -> 
         Coder::Single => walk(&mut q, rows, cols, levels, |model, pred, _| {
             Ok(pred.saturating_add(dec.int(model)?))
         })?,
-        Coder::Mixed => walk_mixed(&mut q, rows, cols, levels, |site, _, _| match site {
-            Site::Ll(model, pred) => Ok(pred.saturating_add(dec.int(model)?)),
-            Site::Detail(mut models, sign, mixer) => {
-                decode_int_with_sign(&mut dec, mixer, &mut models, Some(sign))
-            }
-        })?,
+        Coder::Mixed | Coder::Runs => walk_mixed(
+            &mut q,
+            rows,
+            cols,
+            levels,
+            coder == Coder::Runs,
+            |site, _, _| match site {
+                Site::Ll(model, pred) => Ok(pred.saturating_add(dec.int(model)?)),
+                Site::Flag(mut models, mixer) => {
+                    Ok(i64::from(decode_flag(&mut dec, mixer, &mut models)?))
+                }
+                Site::Detail(mut models, sign, mixer) => {
+                    decode_int_with_sign(&mut dec, mixer, &mut models, Some(sign))
+                }
+            },
+        )?,
     }
     let x = rebuild(&q, rows, cols, levels, delta, theta);
     if x.iter().any(|v| !v.is_finite()) {
@@ -613,7 +738,7 @@ mod tests {
             .collect()
     }
 
-    const CODERS: [Coder; 2] = [Coder::Single, Coder::Mixed];
+    const CODERS: [Coder; 3] = [Coder::Single, Coder::Mixed, Coder::Runs];
 
     #[test]
     fn the_class_table_is_the_buckets() {
@@ -796,12 +921,13 @@ mod tests {
             let (single, q) = t.encode_with(delta, Coder::Single).unwrap();
             let mut enc = Encoder::default();
             let mut q2 = q.clone();
-            walk_mixed(&mut q2, rows, cols, t.levels, |site, _, v| {
+            walk_mixed(&mut q2, rows, cols, t.levels, false, |site, _, v| {
                 match site {
                     Site::Ll(model, pred) => enc.int(model, v - pred),
                     Site::Detail(mut models, sign, mixer) => {
                         encode_int_with_sign(&mut enc, mixer, &mut models, Some(sign), v);
                     }
+                    Site::Flag(..) => unreachable!("the mixed walk flags no runs"),
                 }
                 Ok(v)
             })
@@ -812,6 +938,78 @@ mod tests {
                 "at {delta}: {mixed} against {}",
                 single.len()
             );
+        }
+    }
+
+    /// The run coder codes the coefficients the mixed coder codes, those of a run flagged
+    /// zero skipped (the decoder gets the same `q` back), in no more bytes where most are
+    /// zero; and it walks every coefficient as the mixed walk does where none is skipped.
+    #[test]
+    fn runs_code_the_same_coefficients_in_no_more_bytes_where_most_are_zero() {
+        let (rows, cols) = (320, 288);
+        let g = crate::synthetic::fractal_terrain(rows, cols, 40.0, 5);
+        let smooth = crate::synthetic::fractal_terrain(rows, cols, 40.0, 2);
+        let x: Vec<f64> = (0..rows * cols)
+            .map(|i| g.values()[i] - smooth.values()[i])
+            .collect();
+        let t = Transform::new(&x, rows, cols);
+        let code = |q: &[i64], runs: bool| -> (Vec<u8>, usize) {
+            let mut enc = Encoder::default();
+            let mut q2 = q.to_vec();
+            let mut flags = 0;
+            walk_mixed(&mut q2, rows, cols, t.levels, runs, |site, _, v| {
+                match site {
+                    Site::Ll(model, pred) => enc.int(model, v - pred),
+                    Site::Detail(mut models, sign, mixer) => {
+                        encode_int_with_sign(&mut enc, mixer, &mut models, Some(sign), v);
+                    }
+                    Site::Flag(mut models, mixer) => {
+                        flags += 1;
+                        encode_flag(&mut enc, mixer, &mut models, v != 0);
+                    }
+                }
+                Ok(v)
+            })
+            .unwrap();
+            assert_eq!(q2, q, "the walk leaves the coefficients as they are");
+            (enc.finish(), flags)
+        };
+        for delta in [80.0, 40.0, 16.0, 8.0, 0.5] {
+            let (_, q) = t.encode_with(delta, Coder::Single).unwrap();
+            let zeros = q.iter().filter(|&&v| v == 0).count() as f64 / q.len() as f64;
+            let (mixed, none) = code(&q, false);
+            let (runs, flags) = code(&q, true);
+            assert_eq!(none, 0);
+            // Decoded by the run walk: the same coefficients.
+            let mut dec = Decoder::new(&runs, "test").unwrap();
+            let mut back = vec![0i64; q.len()];
+            walk_mixed(
+                &mut back,
+                rows,
+                cols,
+                t.levels,
+                true,
+                |site, _, _| match site {
+                    Site::Ll(model, pred) => Ok(pred.saturating_add(dec.int(model)?)),
+                    Site::Flag(mut models, mixer) => {
+                        Ok(i64::from(decode_flag(&mut dec, mixer, &mut models)?))
+                    }
+                    Site::Detail(mut models, sign, mixer) => {
+                        decode_int_with_sign(&mut dec, mixer, &mut models, Some(sign))
+                    }
+                },
+            )
+            .unwrap();
+            assert_eq!(back, q, "at {delta}");
+            if zeros > 0.9 {
+                assert!(flags > 0, "at {delta}: no run flagged");
+                assert!(
+                    runs.len() <= mixed.len(),
+                    "at {delta} ({zeros:.3} zero): {} against {}",
+                    runs.len(),
+                    mixed.len()
+                );
+            }
         }
     }
 }

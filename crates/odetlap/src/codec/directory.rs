@@ -6,7 +6,8 @@
 //! and the tile's own correction layer ([`corrections`](super::corrections)), so that a
 //! tile decodes from its bytes alone; 3, a lattice, its detail layer
 //! ([`detail`](super::detail)) and optionally its correction layer; 4, the same with the
-//! detail layer coded by the mixed coder ([`Coder::Mixed`]; what this release writes).
+//! detail layer coded by the mixed coder ([`Coder::Mixed`]); 5 (format version 10), the
+//! same coded by the run coder ([`Coder::Runs`]; what this release writes).
 //! A one-tile file of
 //! kind 1 may instead keep its layer in the file's `CORR` section (what this release
 //! writes for a grid in one piece without a detail layer).
@@ -35,6 +36,9 @@ pub(crate) const PAYLOAD_CORRECTED: u8 = 2;
 pub(crate) const PAYLOAD_DETAILED: u8 = 3;
 /// Payload kind: as [`PAYLOAD_DETAILED`], the detail layer coded by the mixed coder.
 pub(crate) const PAYLOAD_DETAILED_MIXED: u8 = 4;
+/// Payload kind (format version 10): as [`PAYLOAD_DETAILED`], the detail layer coded by
+/// the run coder.
+pub(crate) const PAYLOAD_DETAILED_RUNS: u8 = 5;
 
 /// One tile's payload as written: its kind and bytes.
 #[derive(Debug, Clone)]
@@ -46,7 +50,7 @@ pub(crate) struct TilePayload {
 }
 
 /// The payload of a tile `cols` wide holding `values`, when given its detail layer's
-/// payload (by the mixed coder) and its correction layer (step, one multiple per cell of the tile, context
+/// payload (by the run coder) and its correction layer (step, one multiple per cell of the tile, context
 /// model); `void` is the tile's void mask.
 pub(crate) fn tile_payload(
     values: &LatticeValues,
@@ -66,7 +70,7 @@ pub(crate) fn tile_payload(
             w.bytes(&corrections::encode(step, k, cols, void, values, model));
         }
         return TilePayload {
-            kind: PAYLOAD_DETAILED_MIXED,
+            kind: PAYLOAD_DETAILED_RUNS,
             bytes: w.buf,
             nodes: values.values.len(),
         };
@@ -101,7 +105,9 @@ pub(crate) fn payload_predicted(kind: u8, payload: &[u8]) -> bool {
     };
     let layer = match kind {
         PAYLOAD_CORRECTED => skip().is_ok(),
-        PAYLOAD_DETAILED | PAYLOAD_DETAILED_MIXED => skip().is_ok() && skip().is_ok(),
+        PAYLOAD_DETAILED | PAYLOAD_DETAILED_MIXED | PAYLOAD_DETAILED_RUNS => {
+            skip().is_ok() && skip().is_ok()
+        }
         _ => false,
     };
     layer
@@ -236,7 +242,7 @@ pub(crate) fn decode(
             .ok_or_else(|| Error::corrupt(format!("TDIR: tile {t} runs past TDAT")))?;
         if matches!(
             kind,
-            PAYLOAD_CORRECTED | PAYLOAD_DETAILED | PAYLOAD_DETAILED_MIXED
+            PAYLOAD_CORRECTED | PAYLOAD_DETAILED | PAYLOAD_DETAILED_MIXED | PAYLOAD_DETAILED_RUNS
         ) && corr.is_some()
         {
             return Err(Error::corrupt(
@@ -252,6 +258,12 @@ pub(crate) fn decode(
         if tile.predicted() && header.version < super::VERSION_PREDICTED {
             return Err(Error::corrupt(format!(
                 "a predicted correction layer (format version 9) in a version-{} file",
+                header.version
+            )));
+        }
+        if kind == PAYLOAD_DETAILED_RUNS && header.version < super::VERSION_RUNS {
+            return Err(Error::corrupt(format!(
+                "a detail layer with runs (format version 10) in a version-{} file",
                 header.version
             )));
         }
@@ -282,11 +294,11 @@ pub(crate) fn read_tile(kind: u8, payload: &[u8], rect: Rect) -> Result<LatticeT
             });
         }
         PAYLOAD_LATTICE => (payload, None),
-        PAYLOAD_DETAILED | PAYLOAD_DETAILED_MIXED => {
-            let coder = if kind == PAYLOAD_DETAILED {
-                Coder::Single
-            } else {
-                Coder::Mixed
+        PAYLOAD_DETAILED | PAYLOAD_DETAILED_MIXED | PAYLOAD_DETAILED_RUNS => {
+            let coder = match kind {
+                PAYLOAD_DETAILED => Coder::Single,
+                PAYLOAD_DETAILED_MIXED => Coder::Mixed,
+                _ => Coder::Runs,
             };
             let mut p = Reader::new(payload, "tile payload");
             let mut part = |what: &str| -> Result<&[u8]> {

@@ -186,6 +186,29 @@ pub(crate) fn encode_int_with_sign<const N: usize>(
     });
 }
 
+/// Codes one binary decision with the mixed models (their zero slots): a run coder's
+/// flag.
+pub(crate) fn encode_flag<const N: usize>(
+    enc: &mut Encoder,
+    mixer: &mut Mixer<N>,
+    models: &mut [&mut IntModel; N],
+    bit: bool,
+) {
+    let _ = mixer.bit(Slot::Zero, models, |p| {
+        enc.bit_at(p, bit);
+        Ok(bit)
+    });
+}
+
+/// Decodes a decision coded by [`encode_flag`].
+pub(crate) fn decode_flag<const N: usize>(
+    dec: &mut Decoder,
+    mixer: &mut Mixer<N>,
+    models: &mut [&mut IntModel; N],
+) -> Result<bool> {
+    mixer.bit(Slot::Zero, models, |p| dec.bit_at(p))
+}
+
 /// Decodes an integer coded by [`encode_int`] with the same models and mixer.
 pub(crate) fn decode_int<const N: usize>(
     dec: &mut Decoder,

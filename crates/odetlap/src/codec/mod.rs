@@ -67,8 +67,12 @@ pub const VERSION_CURVED: u16 = 8;
 /// payloads, `docs/format.md`, *Version 9*): version 8 otherwise. Files without such a
 /// layer stay version 8, which earlier releases read.
 pub const VERSION_PREDICTED: u16 = 9;
+/// Format version this release writes for lattice tiles with a detail layer: version 9
+/// with the detail layer's payload kind 5, the run coder (`docs/format.md`, *Version
+/// 10*). Files without a detail layer stay version 8 or 9.
+pub const VERSION_RUNS: u16 = 10;
 /// Versions this release reads.
-const READS: &str = "1, 2, 3, 4, 5, 6, 7, 8, 9";
+const READS: &str = "1, 2, 3, 4, 5, 6, 7, 8, 9, 10";
 /// Version 7's and 8's section ids: the tag of section id `i + 1` (version 7 has the
 /// first six).
 const LEAN_TAGS: [[u8; 4]; 7] = [
@@ -426,8 +430,18 @@ pub(crate) fn write(
             .any(|t| directory::payload_predicted(t.kind, &t.bytes)),
         _ => false,
     };
+    // Version 10 only where a detail layer is coded with runs.
+    let runs = match content {
+        Content::Lattice(_, detail, _, _) => detail.is_some(),
+        Content::LatticeTiles(_, tiles, _) => tiles
+            .iter()
+            .any(|t| t.kind == directory::PAYLOAD_DETAILED_RUNS),
+        _ => false,
+    };
     let fields = Fields {
-        version: if predicted {
+        version: if runs {
+            VERSION_RUNS
+        } else if predicted {
             VERSION_PREDICTED
         } else {
             VERSION_CURVED
@@ -474,7 +488,7 @@ pub(crate) fn write(
 /// The header's fields after the length (the fixed container writes the z step beside
 /// them; the compact one, version 7, writes neither the z step nor the point scheme).
 struct Fields {
-    /// The version written (8 or 9: [`compact_container`]).
+    /// The version written (8, 9 or 10: [`compact_container`]).
     version: u16,
     flags: u16,
     rows: usize,
@@ -576,6 +590,7 @@ fn open<'a>(bytes: &'a [u8], limits: &DecodeLimits) -> Result<(Header, Sections<
         VERSION_LEAN,
         VERSION_CURVED,
         VERSION_PREDICTED,
+        VERSION_RUNS,
     ]
     .contains(&version)
     {
@@ -772,7 +787,7 @@ pub(crate) fn read(bytes: &[u8], limits: &DecodeLimits) -> Result<Parts> {
             TAG_CORRECTIONS,
         ],
         VERSION_LEAN => &LEAN_TAGS[..LEAN_TAGS_7],
-        VERSION_CURVED | VERSION_PREDICTED => &LEAN_TAGS,
+        VERSION_CURVED | VERSION_PREDICTED | VERSION_RUNS => &LEAN_TAGS,
         _ => &[TAG_GEOREF, TAG_MASK, TAG_POINTS],
     };
     for (tag, _) in &sections {
@@ -972,6 +987,7 @@ pub fn inspect(bytes: &[u8]) -> Result<FileInfo> {
                 VERSION_LEAN,
                 VERSION_CURVED,
                 VERSION_PREDICTED,
+                VERSION_RUNS,
             ]
             .contains(&parts.header.version))
         .then(|| scheme::split_sizes(&parts.points, parts.header.cols, parts.header.scheme)),

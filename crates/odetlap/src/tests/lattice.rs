@@ -43,9 +43,15 @@ fn every_valid_cell_is_within_the_bound_and_voids_stay_void() {
         )
         .unwrap();
         let d = decode(&out.bytes);
-        // Version 9 where a layer predicts its offsets (within 0 and 1 here).
+        // Version 9 where a layer predicts its offsets (within 0 and 1 here), 10 where a
+        // detail layer is coded.
         assert!(
-            [codec::VERSION_CURVED, codec::VERSION_PREDICTED].contains(&d.header.version),
+            [
+                codec::VERSION_CURVED,
+                codec::VERSION_PREDICTED,
+                codec::VERSION_RUNS
+            ]
+            .contains(&d.header.version),
             "within {e}: version {}",
             d.header.version
         );
@@ -203,9 +209,13 @@ fn grids_of_any_magnitude_take_every_target() {
             max_error(&g, &back) / (hi - lo),
             compare(&g, &back).rms / (hi - lo),
         );
+        // The RMS the same fraction at every scale, the largest error no larger. (The
+        // file's own numbers take a byte more or less at other magnitudes, so under the
+        // budget the search may pick another of two candidates of near-equal RMS: at 2¹⁰
+        // one whose largest error is 11% smaller.)
         let (max, rms) = *first.get_or_insert(errors);
         assert!(
-            (errors.0 / max - 1.0).abs() < 0.02 && (errors.1 / rms - 1.0).abs() < 0.02,
+            errors.0 / max < 1.02 && (errors.1 / rms - 1.0).abs() < 0.02,
             "{scale:e}: {errors:?} of the range against {max}, {rms} at scale 1"
         );
         let within = decompress(&compress(&g, &config(Target::MaxErrorOfRange(0.01))).unwrap());
@@ -468,7 +478,12 @@ fn tiled_lattices_hold_the_bound_restore_voids_and_decode_alike_in_windows_and_t
         let out = tiled(&g, &meta, |c| c.with_max_error(e).unwrap());
         let info = inspect(&out.bytes).unwrap();
         assert!(
-            [codec::VERSION_CURVED, codec::VERSION_PREDICTED].contains(&info.header.version),
+            [
+                codec::VERSION_CURVED,
+                codec::VERSION_PREDICTED,
+                codec::VERSION_RUNS
+            ]
+            .contains(&info.header.version),
             "within {e}: version {}",
             info.header.version
         );
