@@ -904,35 +904,53 @@ mod tests {
         }
     }
 
-    /// The mixed coder codes the same coefficients in fewer bytes than the single one: on
-    /// the six shared 400x400 tiles 5-7% fewer (`docs/algorithm.md`); on this fractal
-    /// terrain's residual, whose signs are less alike than real terrain's, 1-4%.
-    #[test]
-    fn the_mixed_coder_is_smaller_on_terrain() {
-        let (rows, cols) = (160, 144);
+    /// The transform of a fractal terrain's residual (`rows` x `cols`): one smooth
+    /// terrain less another.
+    fn residual_transform(rows: usize, cols: usize) -> Transform {
         let g = crate::synthetic::fractal_terrain(rows, cols, 40.0, 5);
         let smooth = crate::synthetic::fractal_terrain(rows, cols, 40.0, 2);
         let x: Vec<f64> = (0..rows * cols)
             .map(|i| g.values()[i] - smooth.values()[i])
             .collect();
-        let t = Transform::new(&x, rows, cols);
+        Transform::new(&x, rows, cols)
+    }
+
+    /// `q` coded by the mixed walk (with `runs`, the run coder) of `t`: the stream and the
+    /// runs flagged; the walk must leave `q` as it is.
+    fn code_walked(t: &Transform, q: &[i64], runs: bool) -> (Vec<u8>, usize) {
+        let mut enc = Encoder::default();
+        let mut q2 = q.to_vec();
+        let mut flags = 0;
+        walk_mixed(&mut q2, t.rows, t.cols, t.levels, runs, |site, _, v| {
+            match site {
+                Site::Ll(model, pred) => enc.int(model, v - pred),
+                Site::Detail(mut models, sign, mixer) => {
+                    encode_int_with_sign(&mut enc, mixer, &mut models, Some(sign), v);
+                }
+                Site::Flag(mut models, mixer) => {
+                    flags += 1;
+                    encode_flag(&mut enc, mixer, &mut models, v != 0);
+                }
+            }
+            Ok(v)
+        })
+        .unwrap();
+        assert_eq!(q2, q, "the walk leaves the coefficients as they are");
+        (enc.finish(), flags)
+    }
+
+    /// The mixed coder codes the same coefficients in fewer bytes than the single one: on
+    /// the six shared 400x400 tiles 5-7% fewer (`docs/algorithm.md`); on this fractal
+    /// terrain's residual, whose signs are less alike than real terrain's, 1-4%.
+    #[test]
+    fn the_mixed_coder_is_smaller_on_terrain() {
+        let t = residual_transform(160, 144);
         for delta in [8.0, 2.0, 0.5] {
             // The same coefficients (the level-1 dead zone aside: compare on one `q`).
             let (single, q) = t.encode_with(delta, Coder::Single).unwrap();
-            let mut enc = Encoder::default();
-            let mut q2 = q.clone();
-            walk_mixed(&mut q2, rows, cols, t.levels, false, |site, _, v| {
-                match site {
-                    Site::Ll(model, pred) => enc.int(model, v - pred),
-                    Site::Detail(mut models, sign, mixer) => {
-                        encode_int_with_sign(&mut enc, mixer, &mut models, Some(sign), v);
-                    }
-                    Site::Flag(..) => unreachable!("the mixed walk flags no runs"),
-                }
-                Ok(v)
-            })
-            .unwrap();
-            let mixed = enc.finish().len() + 10;
+            let (stream, flags) = code_walked(&t, &q, false);
+            assert_eq!(flags, 0, "the mixed walk flags no runs");
+            let mixed = stream.len() + 10;
             assert!(
                 (mixed as f64) < 0.995 * single.len() as f64,
                 "at {delta}: {mixed} against {}",
@@ -947,33 +965,8 @@ mod tests {
     #[test]
     fn runs_code_the_same_coefficients_in_no_more_bytes_where_most_are_zero() {
         let (rows, cols) = (320, 288);
-        let g = crate::synthetic::fractal_terrain(rows, cols, 40.0, 5);
-        let smooth = crate::synthetic::fractal_terrain(rows, cols, 40.0, 2);
-        let x: Vec<f64> = (0..rows * cols)
-            .map(|i| g.values()[i] - smooth.values()[i])
-            .collect();
-        let t = Transform::new(&x, rows, cols);
-        let code = |q: &[i64], runs: bool| -> (Vec<u8>, usize) {
-            let mut enc = Encoder::default();
-            let mut q2 = q.to_vec();
-            let mut flags = 0;
-            walk_mixed(&mut q2, rows, cols, t.levels, runs, |site, _, v| {
-                match site {
-                    Site::Ll(model, pred) => enc.int(model, v - pred),
-                    Site::Detail(mut models, sign, mixer) => {
-                        encode_int_with_sign(&mut enc, mixer, &mut models, Some(sign), v);
-                    }
-                    Site::Flag(mut models, mixer) => {
-                        flags += 1;
-                        encode_flag(&mut enc, mixer, &mut models, v != 0);
-                    }
-                }
-                Ok(v)
-            })
-            .unwrap();
-            assert_eq!(q2, q, "the walk leaves the coefficients as they are");
-            (enc.finish(), flags)
-        };
+        let t = residual_transform(rows, cols);
+        let code = |q: &[i64], runs: bool| code_walked(&t, q, runs);
         for delta in [80.0, 40.0, 16.0, 8.0, 0.5] {
             let (_, q) = t.encode_with(delta, Coder::Single).unwrap();
             let zeros = q.iter().filter(|&&v| v == 0).count() as f64 / q.len() as f64;
