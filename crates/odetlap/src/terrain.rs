@@ -7,6 +7,7 @@
 
 use crate::grid::Grid;
 use crate::metrics::ErrorStats;
+use rayon::prelude::*;
 
 /// Ground distance between cell centres, in the units of the elevations (metres).
 ///
@@ -230,9 +231,10 @@ pub(crate) fn limit_curvature_sweeping(
     limit: f64,
     every_cell: bool,
 ) -> usize {
-    for v in values.iter_mut() {
-        *v = sample_type.represent(*v);
-    }
+    values
+        .par_iter_mut()
+        .with_min_len(4096)
+        .for_each(|v| *v = sample_type.represent(*v));
     let rows = values.len().checked_div(cols).unwrap_or(0);
     if rows < 3 || cols < 3 || limit.is_nan() || limit < 0.0 {
         return 0;
@@ -260,17 +262,35 @@ pub(crate) fn limit_curvature_sweeping(
     // the ones a sweep over every cell would leave as they are: the same values, in fewer
     // steps.
     let mut stale = vec![every_cell; values.len()];
+    // Rows holding a stale cell: a sweep passes over the others at once.
+    let mut dirty = vec![every_cell; rows];
     if !every_cell {
-        for r in 1..rows - 1 {
-            for i in r * cols + 1..(r + 1) * cols - 1 {
-                // NaN (a void in reach) compares false: never moved.
-                stale[i] = (neighbours_mean(values, cols, i) - values[i]).abs() > limit;
-            }
-        }
+        // Rows at once (each reads the values, writes its own marks).
+        let v: &[f64] = values;
+        stale
+            .par_chunks_mut(cols)
+            .zip(dirty.par_iter_mut())
+            .enumerate()
+            .skip(1)
+            .take(rows - 2)
+            .with_min_len(16)
+            .for_each(|(r, (stale, dirty))| {
+                for (c, s) in stale.iter_mut().enumerate().take(cols - 1).skip(1) {
+                    // NaN (a void in reach) compares false: never moved.
+                    let i = r * cols + c;
+                    *s = (neighbours_mean(v, cols, i) - v[i]).abs() > limit;
+                    *dirty |= *s;
+                }
+            });
     }
     for _ in 0..LIMIT_SWEEPS {
         let before = moved;
         for r in 1..rows - 1 {
+            // A move in this row marks the row again (for the next sweep when the cell
+            // marked is behind, in this sweep when it is ahead).
+            if !std::mem::replace(&mut dirty[r], every_cell) {
+                continue;
+            }
             for c in 1..cols - 1 {
                 let i = r * cols + c;
                 if !std::mem::replace(&mut stale[i], every_cell) {
@@ -309,6 +329,9 @@ pub(crate) fn limit_curvature_sweeping(
                     for j in [i - cols, i + cols, i - 1, i + 1] {
                         stale[j] = true;
                     }
+                    dirty[r - 1] = true;
+                    dirty[r] = true;
+                    dirty[r + 1] = true;
                 }
             }
         }

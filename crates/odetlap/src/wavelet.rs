@@ -8,6 +8,8 @@
 //! operation is a fixed sequence of IEEE additions and multiplications, so the transform
 //! gives the same bits on every machine and for every thread count.
 
+use rayon::prelude::*;
+
 /// The lifting coefficients and the scaling of JPEG 2000 Part 1's 9/7 filter.
 const ALPHA: f64 = -1.586_134_342_059_924;
 const BETA: f64 = -0.052_980_118_572_961;
@@ -117,84 +119,138 @@ pub(crate) fn sides(n: usize, levels: usize) -> Vec<usize> {
     v
 }
 
-/// The forward transform of every column of the `rows` x `cols` block at the top left of
-/// `x` (`stride` cells a row), in place, a row at a time: the arithmetic of
-/// [`forward_line`] on each column; `tmp` holds `rows·cols`.
-fn forward_columns(x: &mut [f64], stride: usize, (rows, cols): (usize, usize), tmp: &mut [f64]) {
-    if rows < 2 {
-        return;
-    }
-    for (first, c) in [(1, ALPHA), (0, BETA), (1, GAMMA), (0, DELTA)] {
-        lift_rows(x, stride, (rows, cols), first, c);
-    }
-    let low = rows.div_ceil(2);
+/// Columns of a strip: the column transforms copy the columns out a strip at a time,
+/// lift them there and copy them back (strips in parallel, on as many threads as the
+/// pool lends). On a 400x400 grid against lifting whole rows of the grid in place (the
+/// transform before 2026-12-23): on one thread the inverse 1.1x the time, the forward
+/// 0.7x; on two, 0.65-0.7x and 0.45-0.5x. Strips of 64 columns (rows 512 bytes apart)
+/// were slower than 48 or 100 on both threads.
+const STRIP: usize = 100;
+/// Rows of a task of the row transforms and of the copies back.
+const ROWS_PER_TASK: usize = 16;
+
+/// The columns `c0..c0 + w` of the `rows` x `cols` block at the top left of `x`
+/// (`stride` cells a row) lifted by `steps` as [`lift`] lifts a line: rows taken from the
+/// block in the order `from` gives, each scaled by `scale`, lifted, and returned (`w`
+/// cells a row) for the caller to write back.
+fn lifted_strip(
+    x: &[f64],
+    stride: usize,
+    (rows, c0, w): (usize, usize, usize),
+    from: impl Fn(usize) -> (usize, Option<bool>),
+    steps: &[(usize, f64)],
+) -> Vec<f64> {
+    let mut strip = Vec::with_capacity(rows * w);
     for j in 0..rows {
-        let (to, src) = (
-            if j % 2 == 0 { j / 2 } else { low + j / 2 },
-            &x[j * stride..j * stride + cols],
-        );
-        let out = &mut tmp[to * cols..(to + 1) * cols];
-        if j % 2 == 0 {
-            out.iter_mut().zip(src).for_each(|(o, &v)| *o = v / K);
-        } else {
-            out.iter_mut().zip(src).for_each(|(o, &v)| *o = v * K);
+        let (r, scale) = from(j);
+        let src = &x[r * stride + c0..r * stride + c0 + w];
+        match scale {
+            None => strip.extend_from_slice(src),
+            Some(true) => strip.extend(src.iter().map(|&v| v * K)),
+            Some(false) => strip.extend(src.iter().map(|&v| v / K)),
         }
     }
-    for j in 0..rows {
-        x[j * stride..j * stride + cols].copy_from_slice(&tmp[j * cols..(j + 1) * cols]);
+    for &(first, c) in steps {
+        lift_rows(&mut strip, w, (rows, w), first, c);
+    }
+    strip
+}
+
+/// Where the sample of row (or column) `j` of `n` sits after a level: the even samples
+/// first (the low band), then the odd.
+fn interleaved(j: usize, n: usize) -> usize {
+    if j % 2 == 0 {
+        j / 2
+    } else {
+        n.div_ceil(2) + j / 2
     }
 }
 
-/// The inverse of [`forward_columns`].
-fn inverse_columns(x: &mut [f64], stride: usize, (rows, cols): (usize, usize), tmp: &mut [f64]) {
-    if rows < 2 {
-        return;
-    }
-    let low = rows.div_ceil(2);
-    for j in 0..rows {
-        let from = if j % 2 == 0 { j / 2 } else { low + j / 2 };
-        let src = &x[from * stride..from * stride + cols];
-        let out = &mut tmp[j * cols..(j + 1) * cols];
-        if j % 2 == 0 {
-            out.iter_mut().zip(src).for_each(|(o, &v)| *o = v * K);
-        } else {
-            out.iter_mut().zip(src).for_each(|(o, &v)| *o = v / K);
-        }
-    }
-    for j in 0..rows {
-        x[j * stride..j * stride + cols].copy_from_slice(&tmp[j * cols..(j + 1) * cols]);
-    }
-    for (first, c) in [(0, -DELTA), (1, -GAMMA), (0, -BETA), (1, -ALPHA)] {
-        lift_rows(x, stride, (rows, cols), first, c);
-    }
-}
-
-/// A transform of the columns of a block ([`forward_columns`], [`inverse_columns`]).
-type ColumnPass = fn(&mut [f64], usize, (usize, usize), &mut [f64]);
-
-/// One level: `line` on the rows (`rows` x `cols` at the top left of `x`, `stride` cells
-/// a row) and `columns` on the columns, the columns first when `columns_first`.
-fn rows_then_columns(
-    x: &mut [f64],
+/// The strips of the `rows` x `cols` block of `x` (`stride` cells a row) lifted by
+/// [`lifted_strip`], in order.
+fn strips(
+    x: &[f64],
     stride: usize,
     (rows, cols): (usize, usize),
-    line: fn(&mut [f64], &mut [f64]),
-    columns: ColumnPass,
-    columns_first: bool,
-) {
-    let mut tmp = vec![0.0; rows * cols];
-    let do_rows = |x: &mut [f64], tmp: &mut [f64]| {
-        for r in 0..rows {
-            line(&mut x[r * stride..r * stride + cols], tmp);
-        }
-    };
-    if columns_first {
-        columns(x, stride, (rows, cols), &mut tmp);
-        do_rows(x, &mut tmp);
-    } else {
-        do_rows(x, &mut tmp);
-        columns(x, stride, (rows, cols), &mut tmp);
+    from: impl Fn(usize) -> (usize, Option<bool>) + Sync,
+    steps: &[(usize, f64)],
+) -> Vec<Vec<f64>> {
+    (0..cols.div_ceil(STRIP))
+        .into_par_iter()
+        .map(|s| {
+            let (c0, w) = (s * STRIP, STRIP.min(cols - s * STRIP));
+            lifted_strip(x, stride, (rows, c0, w), &from, steps)
+        })
+        .collect()
+}
+
+/// One forward level of the `rows` x `cols` block at the top left of `x` (`stride` cells
+/// a row): each row by [`forward_line`], then each column the same way (lifted, its
+/// even samples divided by `K` to the top, its odd multiplied by `K` below). Each row
+/// and each column is transformed on its own, so the values do not depend on the
+/// threads.
+fn forward_level(x: &mut [f64], stride: usize, (rows, cols): (usize, usize)) {
+    x.par_chunks_mut(stride)
+        .take(rows)
+        .with_min_len(ROWS_PER_TASK)
+        .for_each_init(
+            || vec![0.0; cols],
+            |tmp, row| forward_line(&mut row[..cols], tmp),
+        );
+    if rows < 2 {
+        return;
     }
+    let steps = [(1, ALPHA), (0, BETA), (1, GAMMA), (0, DELTA)];
+    let lifted = strips(x, stride, (rows, cols), |j| (j, None), &steps);
+    // Row `r` of the result is row `j` of the strips, `r = interleaved(j)`.
+    let low = rows.div_ceil(2);
+    x.par_chunks_mut(stride)
+        .take(rows)
+        .enumerate()
+        .with_min_len(ROWS_PER_TASK)
+        .for_each(|(r, row)| {
+            let j = if r < low { 2 * r } else { 2 * (r - low) + 1 };
+            for (s, strip) in lifted.iter().enumerate() {
+                let (c0, w) = (s * STRIP, STRIP.min(cols - s * STRIP));
+                let src = &strip[j * w..(j + 1) * w];
+                let dst = &mut row[c0..c0 + w];
+                if j % 2 == 0 {
+                    dst.iter_mut().zip(src).for_each(|(o, &v)| *o = v / K);
+                } else {
+                    dst.iter_mut().zip(src).for_each(|(o, &v)| *o = v * K);
+                }
+            }
+        });
+}
+
+/// The inverse of [`forward_level`]: the columns (their samples back in place, the even
+/// multiplied by `K`, the odd divided, then lifted back), then each row by
+/// [`inverse_line`].
+fn inverse_level(x: &mut [f64], stride: usize, (rows, cols): (usize, usize)) {
+    let lifted = (rows >= 2).then(|| {
+        let steps = [(0, -DELTA), (1, -GAMMA), (0, -BETA), (1, -ALPHA)];
+        strips(
+            x,
+            stride,
+            (rows, cols),
+            |j| (interleaved(j, rows), Some(j % 2 == 0)),
+            &steps,
+        )
+    });
+    x.par_chunks_mut(stride)
+        .take(rows)
+        .enumerate()
+        .with_min_len(ROWS_PER_TASK)
+        .for_each_init(
+            || vec![0.0; cols],
+            |tmp, (j, row)| {
+                for (s, strip) in lifted.iter().flatten().enumerate() {
+                    let (c0, w) = (s * STRIP, STRIP.min(cols - s * STRIP));
+                    row[c0..c0 + w].copy_from_slice(&strip[j * w..(j + 1) * w]);
+                }
+                inverse_line(&mut row[..cols], tmp);
+            },
+        );
 }
 
 /// The `levels`-level forward transform of the `rows` x `cols` grid `x`, in place.
@@ -202,14 +258,7 @@ pub(crate) fn forward(x: &mut [f64], rows: usize, cols: usize, levels: usize) {
     debug_assert_eq!(x.len(), rows * cols);
     let (rs, cs) = (sides(rows, levels), sides(cols, levels));
     for l in 0..levels {
-        rows_then_columns(
-            x,
-            cols,
-            (rs[l], cs[l]),
-            forward_line,
-            forward_columns,
-            false,
-        );
+        forward_level(x, cols, (rs[l], cs[l]));
     }
 }
 
@@ -218,7 +267,7 @@ pub(crate) fn inverse(x: &mut [f64], rows: usize, cols: usize, levels: usize) {
     debug_assert_eq!(x.len(), rows * cols);
     let (rs, cs) = (sides(rows, levels), sides(cols, levels));
     for l in (0..levels).rev() {
-        rows_then_columns(x, cols, (rs[l], cs[l]), inverse_line, inverse_columns, true);
+        inverse_level(x, cols, (rs[l], cs[l]));
     }
 }
 

@@ -374,9 +374,6 @@ pub(crate) struct Goal {
 
 /// Spacings of the lattices under a detail layer tried under a byte budget.
 const DETAIL_SPACINGS: [usize; 2] = [15, 27];
-/// Base steps of the detail layer tried with a correction layer, as multiples of the
-/// finest that fits without one.
-const DETAIL_COARSER: [f64; 1] = [1.15];
 /// Correction bounds tried under a detail layer, as fractions of the largest error of the
 /// finest detail layer that fits without one (the base step then bisected again). 0.85
 /// and 0.75 (a light layer on the cells farthest off) give the files between the plain
@@ -1493,10 +1490,23 @@ pub(crate) trait Search: Candidates + Sized {
                 Ok(Vec::new())
             }
         };
-        // Independent: at once when there are cores to spare (the plain fits then live
+        // Under a budget alone, the detail layers first, and the plain lattices only when
+        // no detail layer fits: of the 37 budgets measured (the six 400x400 tiles at
+        // 1,500 to 20,000 bytes and the large DEMs' budgets of the README), a plain
+        // lattice was the file, or the candidate of lowest RMS, only where no detail
+        // layer fitted (the void DEM in 1,312 bytes); the files are the same and the
+        // tiles' compression takes 0.55-0.65 of the time. Within a bound as well, both:
+        // independent, at once when there are cores to spare (the plain fits then live
         // beside the detail layers' surfaces), else the plain ones first and done with
         // before the detail layers'; offered in this order either way.
-        let (plain, details) = if self.spare_cores() {
+        let (plain, details) = if e.is_none() {
+            let details = detail_part()?;
+            if details.iter().all(Vec::is_empty) {
+                (plain_part(), Ok(details))
+            } else {
+                (Ok((Frontier::default(), usize::MAX)), Ok(details))
+            }
+        } else if self.spare_cores() {
             rayon::join(plain_part, detail_part)
         } else {
             let p = plain_part()?;
@@ -1524,9 +1534,11 @@ pub(crate) trait Search: Candidates + Sized {
     /// The files of `fitted` at step `q` with a detail layer within `budget`: the finest
     /// base step that fits without a correction layer ([`Self::finest_detail_within`]);
     /// within `e`, the finest that fits with the layer ([`Self::scan_detail`]); without
-    /// a bound, a coarser step with the tightest correction bound that still fits, and
-    /// the finest steps that fit with a few bounds under the largest error (the layer
-    /// then takes the cells the detail layer leaves farthest off).
+    /// a bound, the finest steps that fit with a few bounds under the largest error (the
+    /// layer then takes the cells the detail layer leaves farthest off). (A step 1.15
+    /// times coarser with the tightest correction bound that fits was tried too, until
+    /// 2026-12-23: of the 37 budgets measured it was never the file nor the candidate of
+    /// lowest RMS, and it took 10-18% of a spacing's search on `hill1` under 2,750 bytes.)
     fn detail_candidates(
         &self,
         fitted: &Self::Fit,
@@ -1547,22 +1559,14 @@ pub(crate) trait Search: Candidates + Sized {
         }
         let m0 = c.stats().max_abs;
         let integer = self.sample_type().is_integer();
-        // Coarser detail steps with the tightest bound that fits (`Err`), and the finest
-        // steps that fit with bounds under the largest error (`Ok`): independent, on the
-        // pool when there are cores to spare, offered in this order.
-        let mut walks: Vec<std::result::Result<f64, f64>> = DETAIL_COARSER.map(Err).to_vec();
-        for f in DETAIL_BOUNDS {
-            let b = if integer { (m0 * f).floor() } else { m0 * f };
-            if !(b < 1.0 && integer || b <= 0.0) {
-                walks.push(Ok(b));
-            }
-        }
-        let walk = |w: &std::result::Result<f64, f64>| -> Result<Option<Encoded>> {
-            match *w {
-                Err(f) => self.tightest_bound_of(&detailed.at(delta * f)?.surface, budget),
-                Ok(b) => self.scan_detail(&detailed, b, budget, delta),
-            }
-        };
+        // The finest steps that fit with bounds under the largest error: independent, on
+        // the pool when there are cores to spare, offered in this order.
+        let walks: Vec<f64> = DETAIL_BOUNDS
+            .iter()
+            .map(|f| if integer { (m0 * f).floor() } else { m0 * f })
+            .filter(|&b| !(b < 1.0 && integer || b <= 0.0))
+            .collect();
+        let walk = |&b: &f64| self.scan_detail(&detailed, b, budget, delta);
         let found: Vec<Result<Option<Encoded>>> = if self.spare_cores() {
             walks.par_iter().map(walk).collect()
         } else {
