@@ -8,6 +8,8 @@
 use crate::grid::Grid;
 use crate::metrics::ErrorStats;
 use rayon::prelude::*;
+use std::cmp::Reverse;
+use std::collections::BinaryHeap;
 
 /// Ground distance between cell centres, in the units of the elevations (metres).
 ///
@@ -254,89 +256,109 @@ pub(crate) fn limit_curvature_sweeping(
             }
         }
     };
+    // One cell looked at: moved towards the mean of its neighbours (as `laplacian`
+    // measures it: a void makes it NaN, and NaN passes) when past the limit and the
+    // type holds a value that brings it within; whether it moved.
+    let look = |values: &mut [f64], i: usize| -> bool {
+        let v = values[i];
+        let mean = neighbours_mean(values, cols, i);
+        let within = |w: f64| (mean - w).abs() <= limit;
+        if within(v) || (mean - v).is_nan() {
+            return false;
+        }
+        // The ends of the values within `limit` that the type holds: each end as the
+        // type writes it, stepped inwards while it is outside.
+        let end = |x: f64, inwards_down: bool| -> Option<f64> {
+            let mut w = sample_type.represent(x);
+            for _ in 0..4 {
+                if within(w) {
+                    return Some(w);
+                }
+                w = next(w, inwards_down);
+            }
+            None
+        };
+        let (Some(lo), Some(hi)) = (end(mean - limit, false), end(mean + limit, true)) else {
+            return false;
+        };
+        if lo > hi {
+            return false;
+        }
+        let w = sample_type.represent(v.clamp(lo, hi));
+        if w != v && within(w) {
+            values[i] = w;
+            true
+        } else {
+            false
+        }
+    };
     let mut moved = 0;
+    if every_cell {
+        for _ in 0..LIMIT_SWEEPS {
+            let before = moved;
+            for r in 1..rows - 1 {
+                for i in r * cols + 1..(r + 1) * cols - 1 {
+                    moved += usize::from(look(values, i));
+                }
+            }
+            if moved == before {
+                break;
+            }
+        }
+        return moved;
+    }
     // Which cells a sweep must look at: first those past the limit as the values stand;
     // then only those beside a cell moved since they were last looked at. A cell's move
     // depends on its value and its four neighbours' alone, and a cell just moved is
     // within the limit of the neighbours it was moved against, so the cells skipped are
-    // the ones a sweep over every cell would leave as they are: the same values, in fewer
-    // steps.
-    let mut stale = vec![every_cell; values.len()];
-    // Rows holding a stale cell: a sweep passes over the others at once.
-    let mut dirty = vec![every_cell; rows];
-    if !every_cell {
+    // the ones a sweep over every cell would leave as they are. A sweep takes its cells
+    // in row-major order, a cell marked ahead of the one that moved in the same sweep,
+    // one behind it in the next: the same values as sweeps over every cell, in the same
+    // order.
+    let mut stale = vec![false; values.len()];
+    {
         // Rows at once (each reads the values, writes its own marks).
         let v: &[f64] = values;
         stale
             .par_chunks_mut(cols)
-            .zip(dirty.par_iter_mut())
             .enumerate()
             .skip(1)
             .take(rows - 2)
             .with_min_len(16)
-            .for_each(|(r, (stale, dirty))| {
+            .for_each(|(r, stale)| {
                 for (c, s) in stale.iter_mut().enumerate().take(cols - 1).skip(1) {
                     // NaN (a void in reach) compares false: never moved.
                     let i = r * cols + c;
                     *s = (neighbours_mean(v, cols, i) - v[i]).abs() > limit;
-                    *dirty |= *s;
                 }
             });
     }
+    let interior = |j: usize| {
+        let (r, c) = (j / cols, j % cols);
+        r >= 1 && r + 1 < rows && c >= 1 && c + 1 < cols
+    };
+    // The cells of the next sweep.
+    let mut queued: Vec<usize> = (0..values.len()).filter(|&i| stale[i]).collect();
     for _ in 0..LIMIT_SWEEPS {
-        let before = moved;
-        for r in 1..rows - 1 {
-            // A move in this row marks the row again (for the next sweep when the cell
-            // marked is behind, in this sweep when it is ahead).
-            if !std::mem::replace(&mut dirty[r], every_cell) {
+        if queued.is_empty() {
+            break;
+        }
+        let mut sweep: BinaryHeap<Reverse<usize>> = queued.drain(..).map(Reverse).collect();
+        while let Some(Reverse(i)) = sweep.pop() {
+            stale[i] = false;
+            if !look(values, i) {
                 continue;
             }
-            for c in 1..cols - 1 {
-                let i = r * cols + c;
-                if !std::mem::replace(&mut stale[i], every_cell) {
-                    continue;
-                }
-                let v = values[i];
-                // As `laplacian` computes it (a void makes it NaN, and NaN passes).
-                let mean = neighbours_mean(values, cols, i);
-                let within = |w: f64| (mean - w).abs() <= limit;
-                if within(v) || (mean - v).is_nan() {
-                    continue;
-                }
-                // The ends of the values within `limit` that the type holds: each end
-                // as the type writes it, stepped inwards while it is outside.
-                let end = |x: f64, inwards_down: bool| -> Option<f64> {
-                    let mut w = sample_type.represent(x);
-                    for _ in 0..4 {
-                        if within(w) {
-                            return Some(w);
-                        }
-                        w = next(w, inwards_down);
+            moved += 1;
+            for j in [i - cols, i + cols, i - 1, i + 1] {
+                if interior(j) && !std::mem::replace(&mut stale[j], true) {
+                    if j > i {
+                        sweep.push(Reverse(j));
+                    } else {
+                        queued.push(j);
                     }
-                    None
-                };
-                let (Some(lo), Some(hi)) = (end(mean - limit, false), end(mean + limit, true))
-                else {
-                    continue;
-                };
-                if lo > hi {
-                    continue;
-                }
-                let w = sample_type.represent(v.clamp(lo, hi));
-                if w != v && within(w) {
-                    values[i] = w;
-                    moved += 1;
-                    for j in [i - cols, i + cols, i - 1, i + 1] {
-                        stale[j] = true;
-                    }
-                    dirty[r - 1] = true;
-                    dirty[r] = true;
-                    dirty[r + 1] = true;
                 }
             }
-        }
-        if moved == before {
-            break;
         }
     }
     moved

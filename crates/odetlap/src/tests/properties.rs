@@ -336,10 +336,22 @@ proptest! {
         prop_assert!(recon.iter().zip(&swept).all(|(a, b)| a.to_bits() == b.to_bits()));
         prop_assert!(recon.iter().all(|&v| st.holds(v) || v.is_nan()));
         prop_assert!(largest(&recon) <= before, "{} > {}", largest(&recon), before);
+        // The type holds a value within the limit of any mean when the limit is at least
+        // half its spacing at the grid's magnitude: 1 on an integer raster (a mean of
+        // x.5 under a limit of 0.25 has none), an ulp of the largest value on a float
+        // one (a grid of f32 values near 3 whose largest curvature is 6e-8, below the
+        // half ulp of 1.8e-7, has none either: found with 3,000 cases).
+        let magnitude = recon
+            .iter()
+            .filter(|v| !v.is_nan())
+            .fold(0.0f64, |m, v| m.max(v.abs()));
+        let spacing = match st {
+            SampleType::F32 => magnitude * f64::from(f32::EPSILON),
+            SampleType::F64 => magnitude * f64::EPSILON,
+            _ => 1.0,
+        };
         let after = crate::terrain::spikes(&original, &Grid::new(rows, cols, recon).unwrap());
-        // Floats always hold a value within the limit (the neighbours' mean, to an ulp);
-        // an integer raster may not (a mean of x.5 under a limit of 0.25).
-        if st != SampleType::I16 || limit >= 0.5 {
+        if limit >= spacing / 2.0 {
             prop_assert_eq!(after.cells, 0, "{:?}", after);
         }
     }
