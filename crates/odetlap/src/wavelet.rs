@@ -129,10 +129,16 @@ const STRIP: usize = 100;
 /// Rows of a task of the row transforms and of the copies back.
 const ROWS_PER_TASK: usize = 16;
 
+/// The first column and the width of strip `s` of a block `cols` wide.
+fn strip_columns(s: usize, cols: usize) -> (usize, usize) {
+    (s * STRIP, STRIP.min(cols - s * STRIP))
+}
+
 /// The columns `c0..c0 + w` of the `rows` x `cols` block at the top left of `x`
-/// (`stride` cells a row) lifted by `steps` as [`lift`] lifts a line: rows taken from the
-/// block in the order `from` gives, each scaled by `scale`, lifted, and returned (`w`
-/// cells a row) for the caller to write back.
+/// (`stride` cells a row) lifted by `steps` as [`lift`] lifts a line: row `j` of the
+/// strip taken from row `r` of the block, `(r, scale) = from(j)`, multiplied by `K` when
+/// `scale` is `Some(true)`, divided by it when `Some(false)`, as it stands when `None`;
+/// then lifted and returned (`w` cells a row) for the caller to write back.
 fn lifted_strip(
     x: &[f64],
     stride: usize,
@@ -178,7 +184,7 @@ fn strips(
     (0..cols.div_ceil(STRIP))
         .into_par_iter()
         .map(|s| {
-            let (c0, w) = (s * STRIP, STRIP.min(cols - s * STRIP));
+            let (c0, w) = strip_columns(s, cols);
             lifted_strip(x, stride, (rows, c0, w), &from, steps)
         })
         .collect()
@@ -211,7 +217,7 @@ fn forward_level(x: &mut [f64], stride: usize, (rows, cols): (usize, usize)) {
         .for_each(|(r, row)| {
             let j = if r < low { 2 * r } else { 2 * (r - low) + 1 };
             for (s, strip) in lifted.iter().enumerate() {
-                let (c0, w) = (s * STRIP, STRIP.min(cols - s * STRIP));
+                let (c0, w) = strip_columns(s, cols);
                 let src = &strip[j * w..(j + 1) * w];
                 let dst = &mut row[c0..c0 + w];
                 if j % 2 == 0 {
@@ -245,7 +251,7 @@ fn inverse_level(x: &mut [f64], stride: usize, (rows, cols): (usize, usize)) {
             || vec![0.0; cols],
             |tmp, (j, row)| {
                 for (s, strip) in lifted.iter().flatten().enumerate() {
-                    let (c0, w) = (s * STRIP, STRIP.min(cols - s * STRIP));
+                    let (c0, w) = strip_columns(s, cols);
                     row[c0..c0 + w].copy_from_slice(&strip[j * w..(j + 1) * w]);
                 }
                 inverse_line(&mut row[..cols], tmp);

@@ -1495,10 +1495,10 @@ pub(crate) trait Search: Candidates + Sized {
         // 1,500 to 20,000 bytes and the large DEMs' budgets of the README), a plain
         // lattice was the file, or the candidate of lowest RMS, only where no detail
         // layer fitted (the void DEM in 1,312 bytes); the files are the same and the
-        // tiles' compression takes 0.55-0.65 of the time. Within a bound as well, both:
-        // independent, at once when there are cores to spare (the plain fits then live
-        // beside the detail layers' surfaces), else the plain ones first and done with
-        // before the detail layers'; offered in this order either way.
+        // tiles' compression takes 0.44-0.87 of the time (median 0.62). Within a bound
+        // as well, both: independent, at once when there are cores to spare (the plain
+        // fits then live beside the detail layers' surfaces), else the plain ones first
+        // and done with before the detail layers'; offered in this order either way.
         let (plain, details) = if e.is_none() {
             let details = detail_part()?;
             if details.iter().all(Vec::is_empty) {
