@@ -192,5 +192,5 @@ pub fn compress(grid: &Grid, config: &Config) -> Result<Vec<u8>> {
 /// What [`decompress_with`](crate::decompress_with) gives for damaged or hostile files.
 pub fn decompress(bytes: &[u8]) -> Result<Grid> {
     let d = crate::decompress::decompress(bytes, &crate::codec::DecodeLimits::default())?;
-    Ok(crate::decompress::represent(&d.grid, d.meta.sample_type))
+    Ok(crate::decompress::represented(d.grid, d.meta.sample_type))
 }

@@ -31,9 +31,15 @@ pub struct Decompressed {
 /// `grid` with every value as a raster of `sample_type` holds it (see
 /// [`SampleType::represent`]).
 pub fn represent(grid: &Grid, sample_type: SampleType) -> Grid {
-    Grid::from_fn(grid.rows(), grid.cols(), |r, c| {
-        sample_type.represent(grid.get(r, c))
-    })
+    represented(grid.clone(), sample_type)
+}
+
+/// [`represent`] in place: `grid`'s own values (a decoder's grid, no copy).
+pub(crate) fn represented(mut grid: Grid, sample_type: SampleType) -> Grid {
+    for v in grid.values_mut() {
+        *v = sample_type.represent(*v);
+    }
+    grid
 }
 
 /// The error of `bytes` as decoded, checked to be the encoder's own figure `expected`

@@ -697,7 +697,7 @@ pub(crate) fn decode(
     void: Option<&[bool]>,
     lattice: &LatticeValues,
 ) -> Result<(f64, Vec<i64>, Option<Prediction>)> {
-    let (step, k, prediction, _) = decode_all(payload, rows, cols, void, lattice)?;
+    let (step, k, prediction, _) = decode_all(payload, rows, cols, void, lattice, true)?;
     Ok((step, k, prediction))
 }
 
@@ -710,14 +710,15 @@ pub(crate) fn decode_offsets(
     void: Option<&[bool]>,
     lattice: &LatticeValues,
 ) -> Result<Vec<f64>> {
-    let (step, k, prediction, offsets) = decode_all(payload, rows, cols, void, lattice)?;
+    let (step, k, prediction, offsets) = decode_all(payload, rows, cols, void, lattice, false)?;
     Ok(match offsets {
         Some(o) => o,
         None => self::offsets(prediction, step, &k, cols, void),
     })
 }
 
-/// [`decode`], with a predicted layer's offsets.
+/// [`decode`], with a predicted layer's offsets; without `multiples`, the multiples of
+/// a layer of mixed contexts are not gathered (empty) and its offsets are given.
 #[allow(clippy::type_complexity)]
 fn decode_all(
     payload: &[u8],
@@ -725,6 +726,7 @@ fn decode_all(
     cols: usize,
     void: Option<&[bool]>,
     lattice: &LatticeValues,
+    multiples: bool,
 ) -> Result<(f64, Vec<i64>, Option<Prediction>, Option<Vec<f64>>)> {
     let (step, rest) = read_step(payload)?;
     let (&code, stream) = rest
@@ -769,6 +771,17 @@ fn decode_all(
             prediction.map(|p| (p, step)),
             &mut Reading(&mut dec),
         )?;
+        if !multiples && (offsets.is_some() || prediction.is_none()) {
+            // What `offsets` gives without a prediction, from the plane itself.
+            let offsets = offsets.unwrap_or_else(|| {
+                let mut o = Vec::with_capacity(rows * cols);
+                for r in 0..rows {
+                    o.extend(plane.row(r).iter().map(|&k| step * k as f64));
+                }
+                o
+            });
+            return Ok((step, Vec::new(), prediction, Some(offsets)));
+        }
         let mut k = vec![0i64; rows * cols];
         for (r, line) in k.chunks_exact_mut(cols).enumerate() {
             line.copy_from_slice(plane.row(r));

@@ -27,7 +27,7 @@
 //! its west and north neighbours and its band's orientation.
 
 use super::bytes::{Reader, Writer};
-use super::entropy::{bucket, BitModel, Decoder, Encoder, IntModel};
+use super::entropy::{bucket_of, bucket_table, BitModel, Decoder, Encoder, IntModel};
 use super::mixing::{bits_of_zero_and_one, decode_int_with_sign, encode_int_with_sign, Mixer};
 use super::mixing::{decode_flag, encode_flag};
 use crate::error::{Error, Result};
@@ -70,25 +70,11 @@ const BAND_CLASSES: usize = 6;
 /// The largest sums of each class but the last.
 const CLASS_UPPER: [u64; CLASSES - 1] = [0, 2, 4, 7, 11, 19, 39];
 
-/// The class of each sum up to the last bound (the buckets of [`CLASS_UPPER`]).
-const CLASS_OF: [u8; 40] = {
-    let mut t = [0u8; 40];
-    let mut m = 0;
-    while m < 40 {
-        let mut k = 0;
-        while k < CLASS_UPPER.len() && m as u64 > CLASS_UPPER[k] {
-            k += 1;
-        }
-        t[m] = k as u8;
-        m += 1;
-    }
-    t
-};
+/// The class of each sum (the buckets of [`CLASS_UPPER`]).
+const CLASS_OF: [u8; 41] = bucket_table(&CLASS_UPPER);
 
 fn class(m: u64) -> usize {
-    CLASS_OF
-        .get(m as usize)
-        .map_or(CLASSES - 1, |&k| usize::from(k))
+    bucket_of(m, &CLASS_OF)
 }
 
 /// One band: level (1-based; the `LL` band has its level `L`), whether it is `LL`,
@@ -278,9 +264,11 @@ pub(crate) enum Coder {
 /// Upper ends of the classes of the mixed coder's neighbourhood sum (a).
 const LOCAL_UPPER: [u64; 13] = [0, 1, 2, 3, 4, 6, 8, 11, 15, 20, 28, 40, 60];
 const LOCAL: usize = LOCAL_UPPER.len() + 1;
+const LOCAL_OF: [u8; 62] = bucket_table(&LOCAL_UPPER);
 /// Upper ends of the classes of its parent sum (b).
 const TREE_UPPER: [u64; 7] = [0, 1, 2, 4, 7, 12, 20];
 const TREE: usize = TREE_UPPER.len() + 1;
+const TREE_OF: [u8; 22] = bucket_table(&TREE_UPPER);
 /// Sign contexts: orientation x west's sign x north's sign (each −, 0 or +).
 const SIGNS: usize = 27;
 
@@ -376,38 +364,44 @@ fn walk_mixed<C: FnMut(Site<'_>, usize, i64) -> Result<i64>>(
         for i in 0..b.h {
             // The previous run's flag in this row: none, zero, not zero.
             let mut prev = 0usize;
-            let mut skip_to = 0usize;
-            for j in 0..b.w {
-                let k = (b.r0 + i) * cols + b.c0 + j;
-                if j < skip_to {
-                    q[k] = 0;
-                    continue;
-                }
+            // The parent place whose sums ([`parent_sums`]) were last taken, and they.
+            let mut held_parent = (usize::MAX, (0, 0));
+            let row0 = (b.r0 + i) * cols + b.c0;
+            let mut j = 0;
+            while j < b.w {
+                let k = row0 + j;
                 let a = |k: usize| q[k].unsigned_abs();
                 if runs && j % RUN == 0 && j + RUN <= b.w {
                     let row = k;
                     let west = (j > 0 && a(row - 1) != 0) || (j > 1 && a(row - 2) != 0);
-                    let above = i > 0 && {
-                        let u = row - cols;
-                        let lo = if j > 0 { u - 1 } else { u };
-                        let hi = (u + RUN + 1).min(u - j + b.w);
-                        q[lo..hi].iter().any(|&v| v != 0)
-                    };
-                    let sib = siblings.iter().any(|sb| {
-                        i < sb.h && {
-                            let s0 = (sb.r0 + i) * cols + sb.c0 + j;
-                            let s1 = (sb.r0 + i) * cols + sb.c0 + (j + RUN).min(sb.w);
-                            s0 < s1 && q[s0..s1].iter().any(|&v| v != 0)
+                    let above = || {
+                        i > 0 && {
+                            let u = row - cols;
+                            let lo = if j > 0 { u - 1 } else { u };
+                            let hi = (u + RUN + 1).min(u - j + b.w);
+                            q[lo..hi].iter().any(|&v| v != 0)
                         }
+                    };
+                    let sib = || {
+                        siblings.iter().any(|sb| {
+                            i < sb.h && {
+                                let s0 = (sb.r0 + i) * cols + sb.c0 + j;
+                                let s1 = (sb.r0 + i) * cols + sb.c0 + (j + RUN).min(sb.w);
+                                s0 < s1 && q[s0..s1].iter().any(|&v| v != 0)
+                            }
+                        })
+                    };
+                    // The parents of the run, and the sum of their neighbours (taken only
+                    // where nothing nearer rules the flag out).
+                    let quiet = !(west || above() || sib());
+                    let parents = quiet.then(|| {
+                        parent.map_or((0, 0), |pb| {
+                            let pi = (i / 2).min(pb.h - 1);
+                            let c1 = ((j + RUN - 1) / 2).min(pb.w - 1);
+                            parents(q, cols, &pb, pi, (j / 2).min(pb.w - 1), c1)
+                        })
                     });
-                    // The parents of the run, and the sum of their neighbours.
-                    let (own, around) = parent.map_or((0, 0), |pb| {
-                        let pi = (i / 2).min(pb.h - 1);
-                        let c1 = ((j + RUN - 1) / 2).min(pb.w - 1);
-                        parents(q, cols, &pb, pi, (j / 2).min(pb.w - 1), c1)
-                    });
-                    let pnz = own != 0;
-                    if !(west || above || sib || pnz) {
+                    if let Some((0, around)) = parents {
                         let nn = i > 1 && {
                             let u = row - 2 * cols;
                             q[u..u + RUN].iter().any(|&v| v != 0)
@@ -424,8 +418,8 @@ fn walk_mixed<C: FnMut(Site<'_>, usize, i64) -> Result<i64>>(
                         let set = code(site, usize::MAX, i64::from(held))? != 0;
                         prev = 1 + usize::from(set);
                         if !set {
-                            q[k] = 0;
-                            skip_to = j + RUN;
+                            q[k..k + RUN].fill(0);
+                            j += RUN;
                             continue;
                         }
                     }
@@ -448,18 +442,26 @@ fn walk_mixed<C: FnMut(Site<'_>, usize, i64) -> Result<i64>>(
                 } else {
                     (0, 0, 0, 0, 1)
                 };
-                let (p, around) = parent.map_or((0, 0), |pb| {
-                    let (pi, pj) = ((i / 2).min(pb.h - 1), (j / 2).min(pb.w - 1));
-                    parents(q, cols, &pb, pi, pj, pj)
-                });
+                // Two neighbours along the row share a parent (its band is walked).
+                let (p, around) = match &parent {
+                    None => (0, 0),
+                    Some(pb) => {
+                        let pj = (j / 2).min(pb.w - 1);
+                        if pj != held_parent.0 {
+                            let pi = (i / 2).min(pb.h - 1);
+                            held_parent = (pj, parent_sums(q, cols, pb, pi, pj));
+                        }
+                        held_parent.1
+                    }
+                };
                 let sib: u64 = siblings
                     .iter()
                     .filter(|sb| i < sb.h && j < sb.w)
                     .map(|sb| a((sb.r0 + i) * cols + sb.c0 + j))
                     .sum();
-                let local = bc * LOCAL + bucket(2 * (w + n) + nw + ne + ww + nn, &LOCAL_UPPER);
+                let local = bc * LOCAL + bucket_of(2 * (w + n) + nw + ne + ww + nn, &LOCAL_OF);
                 let tree =
-                    (bc * 3 + sib.min(2) as usize) * TREE + bucket(2 * p + around, &TREE_UPPER);
+                    (bc * 3 + sib.min(2) as usize) * TREE + bucket_of(2 * p + around, &TREE_OF);
                 let near = bc * CLASSES + class(2 * (w + n) + nw + ne + 2 * p);
                 let site = Site::Detail(
                     [&mut m.local[local], &mut m.tree[tree], &mut m.near[near]],
@@ -471,10 +473,33 @@ fn walk_mixed<C: FnMut(Site<'_>, usize, i64) -> Result<i64>>(
                     return Err(Error::corrupt(format!("detail layer: coefficient {v}")));
                 }
                 q[k] = v;
+                j += 1;
             }
         }
     }
     Ok(())
+}
+
+/// [`parents`] of the one place `(pi, pj)`: its `|q|` and the sum over its neighbours in
+/// the band.
+#[inline]
+fn parent_sums(q: &[i64], cols: usize, pb: &Band, pi: usize, pj: usize) -> (u64, u64) {
+    let k = (pb.r0 + pi) * cols + pb.c0 + pj;
+    let a = |k: usize| q[k].unsigned_abs();
+    let mut around = 0;
+    if pi > 0 {
+        around += a(k - cols);
+    }
+    if pi + 1 < pb.h {
+        around += a(k + cols);
+    }
+    if pj > 0 {
+        around += a(k - 1);
+    }
+    if pj + 1 < pb.w {
+        around += a(k + 1);
+    }
+    (a(k), around)
 }
 
 /// The sum of `|q|` over the places `c0..=c1` of row `pi` of band `pb`, and over their
@@ -501,22 +526,32 @@ fn parents(q: &[i64], cols: usize, pb: &Band, pi: usize, c0: usize, c1: usize) -
     (own, around)
 }
 
-/// The grid that quantised coefficients `q` (Mallat layout) rebuild.
-fn rebuild(q: &[i64], rows: usize, cols: usize, levels: usize, delta: f64, theta: u8) -> Vec<f64> {
-    let mut x = vec![0.0; rows * cols];
+/// The grid that quantised coefficients `q` (Mallat layout) rebuild, in `q`'s own
+/// memory (a decoder's coefficients are not needed after).
+fn rebuild(
+    q: Vec<i64>,
+    rows: usize,
+    cols: usize,
+    levels: usize,
+    delta: f64,
+    theta: u8,
+) -> Vec<f64> {
+    // Every |q| is at most MAX_MAGNITUDE < 2^53: exact as f64, so the values below are
+    // those of the integers.
+    let mut x: Vec<f64> = q.into_iter().map(|v| v as f64).collect();
     let off = f64::from(theta) / 64.0;
     for b in bands(rows, cols, levels) {
         let step = delta / b.norm;
         for i in 0..b.h {
-            for j in 0..b.w {
-                let k = (b.r0 + i) * cols + b.c0 + j;
-                let v = q[k];
-                x[k] = if v == 0 {
-                    0.0
-                } else if b.ll {
-                    v as f64 * step
+            let k = (b.r0 + i) * cols + b.c0;
+            for v in &mut x[k..k + b.w] {
+                if *v == 0.0 {
+                    continue;
+                }
+                *v = if b.ll {
+                    *v * step
                 } else {
-                    v.signum() as f64 * (v.unsigned_abs() as f64 - off) * step
+                    v.signum() * (v.abs() - off) * step
                 };
             }
         }
@@ -651,7 +686,14 @@ impl Transform {
 
     /// The grid that the layer of quantised coefficients `q` at step `delta` decodes to.
     pub(crate) fn rebuild(&self, q: &[i64], delta: f64) -> Vec<f64> {
-        rebuild(q, self.rows, self.cols, self.levels, delta, THETA_64THS)
+        rebuild(
+            q.to_vec(),
+            self.rows,
+            self.cols,
+            self.levels,
+            delta,
+            THETA_64THS,
+        )
     }
 }
 
@@ -717,7 +759,7 @@ pub(crate) fn decode(payload: &[u8], rows: usize, cols: usize, coder: Coder) -> 
             },
         )?,
     }
-    let x = rebuild(&q, rows, cols, levels, delta, theta);
+    let x = rebuild(q, rows, cols, levels, delta, theta);
     if x.iter().any(|v| !v.is_finite()) {
         return Err(Error::corrupt(format!(
             "detail layer: step {delta} rebuilds values past the range of f64"
@@ -741,13 +783,12 @@ mod tests {
     const CODERS: [Coder; 3] = [Coder::Single, Coder::Mixed, Coder::Runs];
 
     #[test]
-    fn the_class_table_is_the_buckets() {
-        for m in 0..200u64 {
-            assert_eq!(
-                class(m),
-                crate::codec::entropy::bucket(m, &CLASS_UPPER),
-                "{m}"
-            );
+    fn the_bucket_tables_are_the_buckets() {
+        use crate::codec::entropy::bucket;
+        for m in (0..200u64).chain([1 << 40, u64::MAX]) {
+            assert_eq!(class(m), bucket(m, &CLASS_UPPER), "{m}");
+            assert_eq!(bucket_of(m, &LOCAL_OF), bucket(m, &LOCAL_UPPER), "{m}");
+            assert_eq!(bucket_of(m, &TREE_OF), bucket(m, &TREE_UPPER), "{m}");
         }
     }
 

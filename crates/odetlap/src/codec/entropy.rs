@@ -244,6 +244,34 @@ pub(crate) fn bucket(t: u64, upper: &[u64]) -> usize {
     upper.iter().position(|&u| t <= u).unwrap_or(upper.len())
 }
 
+/// [`bucket`] as a table for [`bucket_of`]: entry `t` is `bucket(t, upper)`, for `t` up
+/// to one past the last bound (`N` is the last bound plus 2), whose bucket every larger
+/// `t` shares. (A walk's contexts look up two buckets a coefficient; the scan's exit is
+/// a branch the processor cannot predict.)
+pub(crate) const fn bucket_table<const N: usize>(upper: &[u64]) -> [u8; N] {
+    assert!(
+        N as u64 == upper[upper.len() - 1] + 2,
+        "one entry per sum to one past the last bound"
+    );
+    let mut t = [0u8; N];
+    let mut m = 0;
+    while m < N {
+        let mut k = 0;
+        while k < upper.len() && m as u64 > upper[k] {
+            k += 1;
+        }
+        t[m] = k as u8;
+        m += 1;
+    }
+    t
+}
+
+/// The bucket of `t` in a [`bucket_table`].
+#[inline]
+pub(crate) fn bucket_of<const N: usize>(t: u64, table: &[u8; N]) -> usize {
+    usize::from(table[t.min(N as u64 - 1) as usize])
+}
+
 /// Writes binary decisions and integers.
 pub(crate) struct Encoder {
     coder: DefaultRangeEncoder,

@@ -189,13 +189,14 @@ pub(crate) fn surface(
     rows: usize,
     cols: usize,
 ) -> Vec<f64> {
-    let z = solver.decode(&lattice.levels());
+    let mut z = solver.decode(&lattice.levels());
     let nc = solver.shape().cols();
-    let mut out = Vec::with_capacity(rows * cols);
-    for r in 0..rows {
-        out.extend_from_slice(&z[r * nc..r * nc + cols]);
+    // Each row moved down to its place in the cut grid (no second grid).
+    for r in 1..rows {
+        z.copy_within(r * nc..r * nc + cols, r * cols);
     }
-    out
+    z.truncate(rows * cols);
+    z
 }
 
 /// The decoded values of `tile`'s cells (row-major): its lattice's surface plus its
@@ -230,24 +231,28 @@ pub(crate) fn tile_values(
             .map(|(d, coder)| crate::codec::detail::decode(d, rows, cols, *coder))
             .transpose()
     };
-    // Split, the correction layer (the longest, and serial) starts at once on this
-    // thread; the other takes the detail layer, then the lattice, whose grid transforms
-    // this thread shares when the layer is done.
-    let (layer, (x, z)) = if split {
-        rayon::join(|| tile.layer(void), || rayon::join(detail, lattice))
+    // Split, the detail layer (the longest: a serial walk, then its inverse wavelet on
+    // the threads free by then) starts at once on this thread; another takes the
+    // correction layer, then the lattice.
+    let (x, (layer, z)) = if split {
+        rayon::join(detail, || rayon::join(|| tile.layer(void), lattice))
     } else {
-        (tile.layer(void), (detail(), lattice()))
+        (detail(), (tile.layer(void), lattice()))
     };
     let mut z = z?;
-    if let Some(x) = x? {
-        for (v, x) in z.iter_mut().zip(x) {
-            *v += x;
+    match (x?, layer?) {
+        (Some(x), Some(offsets)) => {
+            for ((v, x), o) in z.iter_mut().zip(x).zip(offsets) {
+                *v += x;
+                *v += o;
+            }
         }
-    }
-    if let Some(offsets) = layer? {
-        for (v, x) in z.iter_mut().zip(offsets) {
-            *v += x;
+        (Some(x), None) | (None, Some(x)) => {
+            for (v, x) in z.iter_mut().zip(x) {
+                *v += x;
+            }
         }
+        (None, None) => {}
     }
     Ok(z)
 }
