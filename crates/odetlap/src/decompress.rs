@@ -36,9 +36,7 @@ pub fn represent(grid: &Grid, sample_type: SampleType) -> Grid {
 
 /// [`represent`] in place: `grid`'s own values (a decoder's grid, no copy).
 pub(crate) fn represented(mut grid: Grid, sample_type: SampleType) -> Grid {
-    for v in grid.values_mut() {
-        *v = sample_type.represent(*v);
-    }
+    sample_type.represent_all(grid.values_mut());
     grid
 }
 

@@ -93,6 +93,25 @@ impl SampleType {
         }
     }
 
+    /// [`Self::represent`] of every value of `values`, in place (the type matched once,
+    /// not once a cell).
+    pub fn represent_all(self, values: &mut [f64]) {
+        let (lo, hi) = self.bounds();
+        match self {
+            SampleType::F64 => {}
+            SampleType::F32 => values.iter_mut().for_each(|v| {
+                if !v.is_nan() {
+                    *v = (v.clamp(lo, hi) as f32) as f64;
+                }
+            }),
+            // NaN stays NaN through both (the same bits): no branch, so the loop is
+            // vectorised.
+            SampleType::I16 | SampleType::U16 | SampleType::I32 => {
+                values.iter_mut().for_each(|v| *v = round(*v).clamp(lo, hi))
+            }
+        }
+    }
+
     /// True when `v` is exactly representable in this type.
     pub fn holds(self, v: f64) -> bool {
         self.represent(v) == v
@@ -205,6 +224,38 @@ pub(crate) fn round(x: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn representing_a_slice_is_representing_each_value() {
+        let xs = [
+            0.0,
+            -0.0,
+            0.5,
+            -2.5,
+            1e-300,
+            3.000_000_1,
+            -40_000.4,
+            70_000.6,
+            3e9,
+            -3e9,
+            1e39,
+            f64::MAX,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+        ];
+        for t in SampleType::ALL {
+            let mut all = xs;
+            t.represent_all(&mut all);
+            for (&x, &got) in xs.iter().zip(&all) {
+                let want = t.represent(x);
+                assert!(
+                    got.to_bits() == want.to_bits(),
+                    "{t:?} {x}: {got} against {want}"
+                );
+            }
+        }
+    }
 
     #[test]
     fn round_is_f64_round() {

@@ -234,9 +234,8 @@ pub(crate) fn limit_curvature_sweeping(
     every_cell: bool,
 ) -> usize {
     values
-        .par_iter_mut()
-        .with_min_len(4096)
-        .for_each(|v| *v = sample_type.represent(*v));
+        .par_chunks_mut(4096)
+        .for_each(|v| sample_type.represent_all(v));
     let rows = values.len().checked_div(cols).unwrap_or(0);
     if rows < 3 || cols < 3 || limit.is_nan() || limit < 0.0 {
         return 0;
