@@ -379,7 +379,7 @@ fn walk_mixed<C: FnMut(Site<'_>, usize, i64) -> Result<i64>>(
                             let u = row - cols;
                             let lo = if j > 0 { u - 1 } else { u };
                             let hi = (u + RUN + 1).min(u - j + b.w);
-                            q[lo..hi].iter().any(|&v| v != 0)
+                            nonzero(&q[lo..hi])
                         }
                     };
                     let sib = || {
@@ -387,7 +387,7 @@ fn walk_mixed<C: FnMut(Site<'_>, usize, i64) -> Result<i64>>(
                             i < sb.h && {
                                 let s0 = (sb.r0 + i) * cols + sb.c0 + j;
                                 let s1 = (sb.r0 + i) * cols + sb.c0 + (j + RUN).min(sb.w);
-                                s0 < s1 && q[s0..s1].iter().any(|&v| v != 0)
+                                s0 < s1 && nonzero(&q[s0..s1])
                             }
                         })
                     };
@@ -404,9 +404,9 @@ fn walk_mixed<C: FnMut(Site<'_>, usize, i64) -> Result<i64>>(
                     if let Some((0, around)) = parents {
                         let nn = i > 1 && {
                             let u = row - 2 * cols;
-                            q[u..u + RUN].iter().any(|&v| v != 0)
+                            nonzero(&q[u..u + RUN])
                         };
-                        let held = q[row..row + RUN].iter().any(|&v| v != 0);
+                        let held = nonzero(&q[row..row + RUN]);
                         let site = Site::Flag(
                             [
                                 &mut f.nn[bc * FLAG_NN + usize::from(nn)],
@@ -505,25 +505,36 @@ fn parent_sums(q: &[i64], cols: usize, pb: &Band, pi: usize, pj: usize) -> (u64,
 /// The sum of `|q|` over the places `c0..=c1` of row `pi` of band `pb`, and over their
 /// neighbours in the band (north and south of each, west of the first, east of the last).
 fn parents(q: &[i64], cols: usize, pb: &Band, pi: usize, c0: usize, c1: usize) -> (u64, u64) {
-    let at = |r: usize, c: usize| q[(pb.r0 + r) * cols + pb.c0 + c].unsigned_abs();
-    let mut own = 0;
+    let row = |r: usize| {
+        let s = (pb.r0 + r) * cols + pb.c0;
+        &q[s..s + pb.w]
+    };
+    let here = row(pi);
     let mut around = 0;
-    for c in c0..=c1 {
-        own += at(pi, c);
-        if pi > 0 {
-            around += at(pi - 1, c);
-        }
-        if pi + 1 < pb.h {
-            around += at(pi + 1, c);
-        }
+    if pi > 0 {
+        around += magnitude(&row(pi - 1)[c0..=c1]);
+    }
+    if pi + 1 < pb.h {
+        around += magnitude(&row(pi + 1)[c0..=c1]);
     }
     if c0 > 0 {
-        around += at(pi, c0 - 1);
+        around += here[c0 - 1].unsigned_abs();
     }
     if c1 + 1 < pb.w {
-        around += at(pi, c1 + 1);
+        around += here[c1 + 1].unsigned_abs();
     }
-    (own, around)
+    (magnitude(&here[c0..=c1]), around)
+}
+
+/// Whether any of `q` is not zero: every value looked at (an early exit is a branch
+/// mispredicted once a run).
+fn nonzero(q: &[i64]) -> bool {
+    q.iter().fold(0, |acc, &v| acc | v) != 0
+}
+
+/// The sum of `|q|`.
+fn magnitude(q: &[i64]) -> u64 {
+    q.iter().map(|v| v.unsigned_abs()).sum()
 }
 
 /// The grid that quantised coefficients `q` (Mallat layout) rebuild, in `q`'s own
