@@ -1,13 +1,14 @@
 //! Context-adaptive binary range coding (format version 3).
 //!
 //! Integers are binarised (a zero flag, a sign, an Exp-Golomb magnitude) and every binary
-//! decision is coded with an adaptive probability by constriction's range coder. Each
-//! [`IntModel`] learns its own statistics, so callers pick one per context.
+//! decision is coded with an adaptive probability by constriction's range coder (and
+//! decoded by its decoder's arithmetic specialised to binary symbols, [`BinaryDecoder`]).
+//! Each [`IntModel`] learns its own statistics, so callers pick one per context.
 
 use crate::error::{Error, Result};
-use constriction::stream::model::{DecoderModel, EncoderModel, EntropyModel};
-use constriction::stream::queue::{DefaultRangeDecoder, DefaultRangeEncoder};
-use constriction::stream::{Decode, Encode};
+use constriction::stream::model::{EncoderModel, EntropyModel};
+use constriction::stream::queue::DefaultRangeEncoder;
+use constriction::stream::Encode;
 use std::borrow::Borrow;
 use std::num::NonZeroU32;
 
@@ -109,7 +110,9 @@ impl EncoderModel<PRECISION> for Binary {
     }
 }
 
-impl DecoderModel<PRECISION> for Binary {
+/// constriction's own decoding, what [`BinaryDecoder`] is tested against.
+#[cfg(test)]
+impl constriction::stream::model::DecoderModel<PRECISION> for Binary {
     fn quantile_function(&self, quantile: u32) -> (bool, u32, NonZeroU32) {
         let p0 = ONE - self.0;
         // Both probabilities are kept within [FLOOR, ONE - FLOOR], never zero.
@@ -337,7 +340,7 @@ impl Encoder {
 
 /// Reads what an [`Encoder`] wrote, with the same models in the same order.
 pub(crate) struct Decoder {
-    coder: DefaultRangeDecoder,
+    coder: BinaryDecoder,
     what: &'static str,
 }
 
@@ -355,9 +358,10 @@ impl Decoder {
             .chunks_exact(4)
             .map(|c| u32::from_le_bytes(c.try_into().expect("chunks of 4")))
             .collect();
-        let coder = DefaultRangeDecoder::from_compressed(words)
-            .map_err(|_| Error::corrupt(format!("{what}: unreadable stream")))?;
-        Ok(Self { coder, what })
+        Ok(Self {
+            coder: BinaryDecoder::new(words),
+            what,
+        })
     }
 
     fn corrupt(&self) -> Error {
@@ -366,18 +370,13 @@ impl Decoder {
 
     /// Decodes one bit with `model` and adapts it.
     pub(crate) fn bit(&mut self, model: &mut BitModel) -> Result<bool> {
-        let b = self
-            .coder
-            .decode_symbol(Binary(model.p1()))
-            .map_err(|_| self.corrupt())?;
+        let b = self.coder.bit(model.p1()).ok_or_else(|| self.corrupt())?;
         model.update(b);
         Ok(b)
     }
 
     fn raw_bit(&mut self) -> Result<bool> {
-        self.coder
-            .decode_symbol(Binary(ONE / 2))
-            .map_err(|_| self.corrupt())
+        self.coder.bit(ONE / 2).ok_or_else(|| self.corrupt())
     }
 
     /// Decodes an integer coded by [`Encoder::int`] with the same models.
@@ -395,14 +394,110 @@ impl Decoder {
     /// Decodes a decision coded by [`Encoder::bit_at`] at the same probability.
     pub(crate) fn bit_at(&mut self, p1: u32) -> Result<bool> {
         self.coder
-            .decode_symbol(Binary(p1.clamp(FLOOR, ONE - FLOOR)))
-            .map_err(|_| self.corrupt())
+            .bit(p1.clamp(FLOOR, ONE - FLOOR))
+            .ok_or_else(|| self.corrupt())
+    }
+}
+
+/// constriction's range decoder (`DefaultRangeDecoder`: 32-bit words, a 64-bit state) for
+/// binary symbols only, without its division: where it takes the quantile
+/// `⌊(point − lower)/scale⌋` and compares it with the probability of a 0, this compares
+/// `point − lower` with `scale` times that probability, the same decision for integers;
+/// the state moves as there. Each decoded bit waited on a 64-bit division before, on
+/// the chain from one decision to the next: 2,000,000 bits whose probabilities each
+/// depend on the bit before decode in 13.6-14.0 ms instead of 18.9-19.5 (this machine,
+/// one thread). A test decodes random streams, valid and not, with both.
+struct BinaryDecoder {
+    words: std::vec::IntoIter<u32>,
+    lower: u64,
+    range: u64,
+    point: u64,
+}
+
+impl BinaryDecoder {
+    fn new(words: Vec<u32>) -> Self {
+        let mut words = words.into_iter();
+        // The first two words, the first on top (a missing one is zeros).
+        let point =
+            (u64::from(words.next().unwrap_or(0)) << 32) | u64::from(words.next().unwrap_or(0));
+        Self {
+            words,
+            lower: 0,
+            range: u64::MAX,
+            point,
+        }
+    }
+
+    /// The next bit at probability `p1` of a 1 (units of 2⁻¹⁶, in `1..2¹⁶`); `None` where
+    /// the stream cannot have been written so (constriction's `InvalidData`).
+    #[inline]
+    fn bit(&mut self, p1: u32) -> Option<bool> {
+        let scale = self.range >> PRECISION;
+        let offset = self.point.wrapping_sub(self.lower);
+        if offset >= scale << PRECISION {
+            return None;
+        }
+        let split = scale * u64::from(ONE - p1);
+        let bit = offset >= split;
+        if bit {
+            self.lower = self.lower.wrapping_add(split);
+            self.range = scale * u64::from(p1);
+        } else {
+            self.range = split;
+        }
+        if self.range < 1 << 32 {
+            self.lower <<= 32;
+            self.range <<= 32;
+            self.point = (self.point << 32) | u64::from(self.words.next().unwrap_or(0));
+        }
+        Some(bit)
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use constriction::stream::queue::DefaultRangeDecoder;
+    use constriction::stream::Decode;
+    use proptest::prelude::*;
+
+    proptest! {
+        /// [`BinaryDecoder`] decodes what constriction's decoder does, bit for bit, and
+        /// refuses where it does: on streams an encoder wrote (with the probabilities it
+        /// wrote them at) and on arbitrary words.
+        #[test]
+        fn the_binary_decoder_is_constrictions(
+            bits in proptest::collection::vec((any::<bool>(), 1u32..ONE), 0..400),
+            noise in proptest::collection::vec(any::<u32>(), 0..40),
+            written in any::<bool>(),
+        ) {
+            let words: Vec<u32> = if written {
+                let mut enc = Encoder::default();
+                for &(b, p) in &bits {
+                    enc.bit_at(p, b);
+                }
+                enc.finish()
+                    .chunks_exact(4)
+                    .map(|c| u32::from_le_bytes(c.try_into().unwrap()))
+                    .collect()
+            } else {
+                noise
+            };
+            let mut theirs = DefaultRangeDecoder::from_compressed(words.clone()).unwrap();
+            let mut mine = BinaryDecoder::new(words);
+            for &(b, p) in &bits {
+                let p = p.clamp(FLOOR, ONE - FLOOR);
+                let want = theirs.decode_symbol(Binary(p)).ok();
+                prop_assert_eq!(mine.bit(p), want);
+                if written {
+                    prop_assert_eq!(want, Some(b));
+                }
+                if want.is_none() {
+                    break;
+                }
+            }
+        }
+    }
 
     #[test]
     fn reciprocal_division_is_exact() {
