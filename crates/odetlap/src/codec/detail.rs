@@ -481,7 +481,8 @@ fn walk_mixed<C: FnMut(Site<'_>, usize, i64) -> Result<i64>>(
 }
 
 /// [`parents`] of the one place `(pi, pj)`: its `|q|` and the sum over its neighbours in
-/// the band.
+/// the band. (Once for every other coefficient walked: `parents` with `c0 = c1` takes
+/// 1.9 M more instructions to decode `hill3` under 2,750 bytes, 2% of the decode.)
 #[inline]
 fn parent_sums(q: &[i64], cols: usize, pb: &Band, pi: usize, pj: usize) -> (u64, u64) {
     let k = (pb.r0 + pi) * cols + pb.c0 + pj;
