@@ -104,8 +104,8 @@ impl SampleType {
                     *v = (v.clamp(lo, hi) as f32) as f64;
                 }
             }),
-            // NaN stays NaN through both (the same bits): no branch, so the loop is
-            // vectorised.
+            // NaN stays NaN through both (the same bits), so the loop has no branch but
+            // its own (cachegrind: about 16 instructions a cell; not vectorised).
             SampleType::I16 | SampleType::U16 | SampleType::I32 => {
                 values.iter_mut().for_each(|v| *v = round(*v).clamp(lo, hi))
             }
