@@ -701,6 +701,46 @@ pub(crate) fn decode(
     Ok((step, k, prediction))
 }
 
+/// What a correction layer adds to each cell of its grid (0 on voids), row by row:
+/// the offsets themselves, or (a layer that predicts nothing) its step and the plane of
+/// multiples it decoded into, each offset `step · multiple` made as it is read (a grid
+/// of `f64` fewer in memory).
+pub(crate) struct Offsets(Held);
+
+enum Held {
+    Cells(Vec<f64>, usize),
+    Plane(f64, Plane),
+}
+
+impl Offsets {
+    /// `add(r, offsets of row r)` for every row in order.
+    pub(crate) fn rows(&self, mut add: impl FnMut(usize, &[f64])) {
+        match &self.0 {
+            Held::Cells(o, cols) => o
+                .chunks_exact(*cols)
+                .enumerate()
+                .for_each(|(r, o)| add(r, o)),
+            Held::Plane(step, plane) => {
+                let mut row = vec![0.0; plane.width - 4];
+                for r in 0..plane.data.len() / plane.width - 2 {
+                    for (o, &k) in row.iter_mut().zip(plane.row(r)) {
+                        *o = step * k as f64;
+                    }
+                    add(r, &row);
+                }
+            }
+        }
+    }
+
+    /// Every cell's offset, row-major.
+    #[cfg(test)]
+    fn to_vec(&self) -> Vec<f64> {
+        let mut v = Vec::new();
+        self.rows(|_, o| v.extend_from_slice(o));
+        v
+    }
+}
+
 /// What the layer of a `rows` x `cols` grid adds to each cell (0 on voids):
 /// [`offsets`] of what [`decode`] gives, those of a predicted layer made as it decodes.
 pub(crate) fn decode_offsets(
@@ -709,12 +749,12 @@ pub(crate) fn decode_offsets(
     cols: usize,
     void: Option<&[bool]>,
     lattice: &LatticeValues,
-) -> Result<Vec<f64>> {
+) -> Result<Offsets> {
     let (step, k, prediction, offsets) = decode_all(payload, rows, cols, void, lattice, false)?;
-    Ok(match offsets {
+    Ok(Offsets(match offsets {
         Some(o) => o,
-        None => self::offsets(prediction, step, &k, cols, void),
-    })
+        None => Held::Cells(self::offsets(prediction, step, &k, cols, void), cols),
+    }))
 }
 
 /// [`decode`], with a predicted layer's offsets; without `multiples`, the multiples of
@@ -727,7 +767,7 @@ fn decode_all(
     void: Option<&[bool]>,
     lattice: &LatticeValues,
     multiples: bool,
-) -> Result<(f64, Vec<i64>, Option<Prediction>, Option<Vec<f64>>)> {
+) -> Result<(f64, Vec<i64>, Option<Prediction>, Option<Held>)> {
     let (step, rest) = read_step(payload)?;
     let (&code, stream) = rest
         .split_first()
@@ -771,22 +811,20 @@ fn decode_all(
             prediction.map(|p| (p, step)),
             &mut Reading(&mut dec),
         )?;
-        if !multiples && (offsets.is_some() || prediction.is_none()) {
-            // What `offsets` gives without a prediction, from the plane itself.
-            let offsets = offsets.unwrap_or_else(|| {
-                let mut o = Vec::with_capacity(rows * cols);
-                for r in 0..rows {
-                    o.extend(plane.row(r).iter().map(|&k| step * k as f64));
-                }
-                o
-            });
-            return Ok((step, Vec::new(), prediction, Some(offsets)));
+        let mut k = Vec::new();
+        if multiples {
+            k = vec![0i64; rows * cols];
+            for (r, line) in k.chunks_exact_mut(cols).enumerate() {
+                line.copy_from_slice(plane.row(r));
+            }
         }
-        let mut k = vec![0i64; rows * cols];
-        for (r, line) in k.chunks_exact_mut(cols).enumerate() {
-            line.copy_from_slice(plane.row(r));
-        }
-        return Ok((step, k, prediction, offsets));
+        // `code_mixed` gives offsets exactly when the layer predicts.
+        let held = match offsets {
+            Some(o) => Held::Cells(o, cols),
+            // What `offsets` gives without a prediction: the plane's multiples by step.
+            None => Held::Plane(step, plane),
+        };
+        return Ok((step, k, prediction, Some(held)));
     }
     let k = decode_with(stream, rows, cols, void, model.contexts(), |k, r, c| {
         context(k, cols, r, c, block_of(lattice, &steep, r, c), model)
@@ -968,7 +1006,9 @@ mod tests {
             );
             // What the decoder adds: the offsets of those multiples, bit for bit.
             assert_eq!(
-                decode_offsets(&bytes, rows, cols, Some(&void), &lattice).unwrap(),
+                decode_offsets(&bytes, rows, cols, Some(&void), &lattice)
+                    .unwrap()
+                    .to_vec(),
                 offsets(model.prediction(), 2.5, &k, cols, Some(&void))
             );
             for n in 0..bytes.len() {

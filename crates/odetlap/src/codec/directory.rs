@@ -142,7 +142,7 @@ pub(crate) struct LatticeTile {
 impl LatticeTile {
     /// The correction layer, if any: what it adds to each cell of the tile (0 on voids;
     /// `void` is the tile's mask), [`corrections::offsets`].
-    pub(crate) fn layer(&self, void: Option<&[bool]>) -> Result<Option<Vec<f64>>> {
+    pub(crate) fn layer(&self, void: Option<&[bool]>) -> Result<Option<corrections::Offsets>> {
         match (&self.values, self.corrections.as_deref()) {
             (Some(v), Some(p)) => {
                 corrections::decode_offsets(p, self.rect.rows(), self.rect.cols(), void, v)

@@ -240,14 +240,22 @@ pub(crate) fn tile_values(
         (detail(), (tile.layer(void), lattice()))
     };
     let mut z = z?;
-    match (x?, layer?) {
-        (Some(x), Some(offsets)) => {
-            for ((v, x), o) in z.iter_mut().zip(x).zip(offsets) {
+    let (x, layer) = (x?, layer?);
+    match (x, layer) {
+        (Some(x), Some(offsets)) => offsets.rows(|r, o| {
+            let at = r * cols..(r + 1) * cols;
+            for ((v, x), o) in z[at.clone()].iter_mut().zip(&x[at]).zip(o) {
                 *v += x;
                 *v += o;
             }
-        }
-        (Some(x), None) | (None, Some(x)) => {
+        }),
+        (None, Some(offsets)) => offsets.rows(|r, o| {
+            let at = r * cols..(r + 1) * cols;
+            for (v, o) in z[at].iter_mut().zip(o) {
+                *v += o;
+            }
+        }),
+        (Some(x), None) => {
             for (v, x) in z.iter_mut().zip(x) {
                 *v += x;
             }

@@ -29,7 +29,7 @@
 //! not diagonal in any such basis, which is why the nodes sit at the centres.
 
 use super::dct::{Lines, Planner, Transforms};
-use super::spectral::transpose;
+use super::spectral::{transpose, transpose_square};
 use crate::error::{Error, Result};
 use std::sync::OnceLock;
 
@@ -121,6 +121,20 @@ impl Dct2d {
         transpose(coef, data, self.cols, self.rows);
         self.along_rows.run(data, true);
     }
+
+    /// [`Self::inverse`] into `coef`'s own memory when the shape is square (the same
+    /// values: a transpose only moves them).
+    fn inverse_owned(&self, mut coef: Vec<f64>) -> Vec<f64> {
+        if self.rows != self.cols {
+            let mut data = vec![0.0; self.rows * self.cols];
+            self.inverse(&mut coef, &mut data);
+            return data;
+        }
+        self.along_cols.run(&mut coef, true);
+        transpose_square(&mut coef, self.rows);
+        self.along_rows.run(&mut coef, true);
+        coef
+    }
 }
 
 /// `2 − 2·cos(πk/n)` for every frequency `k` of `n` samples: the free-border Laplacian's
@@ -187,8 +201,14 @@ pub struct LatticeSolver {
     r: f64,
     grid: Dct2d,
     lattice: Dct2d,
-    /// Per grid coefficient (transposed layout): the DCT-III input factor of `G·b`.
-    g_weight: Vec<f64>,
+    /// Per grid row frequency: the Laplacian's eigenvalue along the rows ([`mu_table`]).
+    mu_r: Vec<f64>,
+    /// Per grid column frequency: the same along the columns.
+    mu_c: Vec<f64>,
+    /// Per grid coefficient (transposed layout): the DCT-III input factor of `G·b`
+    /// ([`Self::weights`]), tabled on the first fit: a decoder makes each line as it
+    /// needs it (a grid of `f64` fewer to fault in, the same values).
+    g_weight: OnceLock<Vec<f64>>,
     /// Per grid row frequency: the lattice row frequency it folds onto and the sign.
     fold_r: Vec<(usize, f64)>,
     /// Per grid column frequency: the lattice column frequency and the sign.
@@ -245,13 +265,9 @@ impl LatticeSolver {
         let r2 = r * r;
         let fold_r: Vec<(usize, f64)> = (0..nr).map(|k| signed_fold(k, mr)).collect();
         let fold_c: Vec<(usize, f64)> = (0..nc).map(|l| signed_fold(l, mc)).collect();
-        let mut g_weight = vec![0.0; nr * nc];
         // Σ 1/(‖φ‖²λ²) over the frequencies folding onto (q, p).
         let mut f1 = vec![0.0; mr * mc];
-        each_grid_frequency((nr, nc), (&fold_r, &fold_c), mr, |(k, l), t, _, folded| {
-            // rustdct's DCT-III halves the frequency-0 terms; double them back.
-            let half = (if k == 0 { 2.0 } else { 1.0 }) * (if l == 0 { 2.0 } else { 1.0 });
-            g_weight[l * nr + k] = t * half;
+        each_grid_frequency((nr, nc), (&fold_r, &fold_c), mr, |_, t, _, folded| {
             if let Some(i) = folded {
                 f1[i] += t;
             }
@@ -269,12 +285,47 @@ impl LatticeSolver {
             r,
             grid: Dct2d::new(nr, nc, &mut planner),
             lattice: Dct2d::new(mr, mc, &mut planner),
-            g_weight,
+            mu_r: mu_table(nr),
+            mu_c: mu_table(nc),
+            g_weight: OnceLock::new(),
             fold_r,
             fold_c,
             decode,
             kappa,
             fit: OnceLock::new(),
+        })
+    }
+
+    /// Column `l` of `G·b`'s DCT-III input factors (grid row frequencies `k`, `out` one
+    /// per row): `t·half`, `t = 1/(‖φ‖²λ²)` as [`each_grid_frequency`] gives it (0 for
+    /// the constant) and `half` doubling back the frequency-0 terms rustdct's DCT-III
+    /// halves.
+    fn weights(&self, l: usize, out: &mut [f64]) {
+        let (nr, nc) = (self.shape.rows(), self.shape.cols());
+        let (ml, nl) = (self.mu_c[l], norm(l, nc));
+        let hl = if l == 0 { 2.0 } else { 1.0 };
+        for (k, (o, &mk)) in out.iter_mut().zip(&self.mu_r).enumerate().skip(1) {
+            let lam = mk + ml;
+            let t = 1.0 / (norm(k, nr) * nl * lam * lam);
+            *o = t * hl;
+        }
+        out[0] = if l == 0 {
+            0.0
+        } else {
+            let lam = self.mu_r[0] + ml;
+            (1.0 / (norm(0, nr) * nl * lam * lam)) * (2.0 * hl)
+        };
+    }
+
+    /// [`Self::weights`] of every column (transposed layout), made on first use.
+    fn g_weight(&self) -> &[f64] {
+        self.g_weight.get_or_init(|| {
+            let nr = self.shape.rows();
+            let mut g = vec![0.0; nr * self.shape.cols()];
+            for (l, line) in g.chunks_exact_mut(nr).enumerate() {
+                self.weights(l, line);
+            }
+            g
         })
     }
 
@@ -339,24 +390,25 @@ impl LatticeSolver {
         wc.iter_mut().zip(&self.decode).for_each(|(x, d)| *x *= d);
         // The grid DCT-II of the zero-stuffed Pᵀ·w: the lattice's coefficients unfolded.
         let (nr, nc, mr) = (s.rows(), s.cols(), s.mr);
-        // Each coefficient written once (no zeroed buffer first).
-        let mut coef = Vec::with_capacity(nr * nc);
-        for (l, weights) in self.g_weight.chunks_exact(nr).enumerate() {
+        // Each column's weights from the table when a fit made it, else made in place.
+        let table = self.g_weight.get();
+        let mut coef = vec![0.0; nr * nc];
+        for (l, line) in coef.chunks_exact_mut(nr).enumerate() {
             let (p, b) = self.fold_c[l];
             if b == 0.0 {
-                coef.resize(coef.len() + nr, 0.0);
                 continue;
             }
+            match table {
+                Some(g) => line.copy_from_slice(&g[l * nr..(l + 1) * nr]),
+                None => self.weights(l, line),
+            }
             let lattice = &wc[p * mr..(p + 1) * mr];
-            coef.extend(
-                weights
-                    .iter()
-                    .zip(&self.fold_r)
-                    .map(|(&g, &(q, a))| a * b * g * lattice[q]),
-            );
+            for (x, &(q, a)) in line.iter_mut().zip(&self.fold_r) {
+                *x *= a * b;
+                *x *= lattice[q];
+            }
         }
-        let mut z = vec![0.0; nr * nc];
-        self.grid.inverse(&mut coef, &mut z);
+        let mut z = self.grid.inverse_owned(coef);
         z.iter_mut().for_each(|v| *v += c);
         z
     }
@@ -382,7 +434,7 @@ impl LatticeSolver {
         let mut folded = vec![0.0; s.nodes()];
         for (l, (line, weights)) in coef
             .chunks_exact(nr)
-            .zip(self.g_weight.chunks_exact(nr))
+            .zip(self.g_weight().chunks_exact(nr))
             .enumerate()
         {
             let (p, b) = self.fold_c[l];
@@ -544,6 +596,25 @@ mod tests {
         };
         let (up, down) = (at(0.1) - best, at(-0.1) - best);
         assert!(up > 0.0 && (up - down).abs() < 1e-6 * up, "{up} vs {down}");
+    }
+
+    #[test]
+    fn a_decode_is_the_same_with_or_without_the_fits_table() {
+        // A decoder makes each column's weights as it goes; after a fit they come from
+        // the table. Square and oblong grids (the square one transposed in place).
+        for (rows, cols, sr, sc) in [(45, 45, 5, 5), (40, 33, 3, 5), (21, 35, 7, 1)] {
+            let shape = LatticeShape::covering(rows, cols, sr, sc).unwrap();
+            let fresh = LatticeSolver::new(shape, 0.1).unwrap();
+            let fitted = LatticeSolver::new(shape, 0.1).unwrap();
+            let h = fitted.fit(&terrain(shape.rows(), shape.cols()));
+            assert!(fitted.g_weight.get().is_some() && fresh.g_weight.get().is_none());
+            let (a, b) = (fresh.decode(&h), fitted.decode(&h));
+            assert_eq!(a.len(), shape.rows() * shape.cols());
+            assert!(
+                a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()),
+                "{rows}x{cols} at {sr}x{sc}"
+            );
+        }
     }
 
     #[test]

@@ -367,10 +367,41 @@ pub(super) fn transpose(src: &[f64], dst: &mut [f64], rows: usize, cols: usize) 
     }
 }
 
+/// `a[c·n + r] ↔ a[r·n + c]`: the `n` x `n` square `a` transposed in place, in
+/// cache-sized blocks.
+pub(super) fn transpose_square(a: &mut [f64], n: usize) {
+    const B: usize = 32;
+    assert_eq!(a.len(), n * n, "a square of n x n values");
+    for r0 in (0..n).step_by(B) {
+        for c0 in (r0..n).step_by(B) {
+            for r in r0..(r0 + B).min(n) {
+                // Above the diagonal only: each pair swapped once.
+                for c in c0.max(r + 1)..(c0 + B).min(n) {
+                    a.swap(r * n + c, c * n + r);
+                }
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::solver::Solver;
+
+    #[test]
+    fn transposing_a_square_in_place_is_transposing_it() {
+        for n in [1, 2, 31, 32, 33, 70, 405] {
+            let a: Vec<f64> = (0..n * n).map(|i| (i * 7919 % 1013) as f64 - 0.5).collect();
+            let mut out = vec![0.0; n * n];
+            transpose(&a, &mut out, n, n);
+            let mut b = a.clone();
+            transpose_square(&mut b, n);
+            assert_eq!(b, out, "{n} x {n}");
+            transpose_square(&mut b, n);
+            assert_eq!(b, a, "twice is the identity ({n} x {n})");
+        }
+    }
 
     fn points(n: usize, m: usize, seed: usize) -> Vec<(usize, f64)> {
         let mut seen = vec![false; n];
