@@ -24,7 +24,12 @@ fn decode_once(data: &[u8]) {
 /// right, so mutations reach the section parsers: an error or a grid of the header's shape.
 pub fn decode(data: &[u8]) {
     decode_once(data);
-    if data.len() >= 16 && matches!(data[8..10], [6, 0] | [7, 0] | [8, 0] | [9, 0] | [10, 0]) {
+    if data.len() >= 16
+        && matches!(
+            data[8..10],
+            [6, 0] | [7, 0] | [8, 0] | [9, 0] | [10, 0] | [11, 0]
+        )
+    {
         decode_once(&with_compact_length(data));
     } else if data.len() >= 64 {
         let mut fixed = data.to_vec();
@@ -36,7 +41,7 @@ pub fn decode(data: &[u8]) {
     }
 }
 
-/// A version-6 to -10 file's bytes with the LEB128 length after the flags and the checksum made
+/// A version-6 to -11 file's bytes with the LEB128 length after the flags and the checksum made
 /// right (the length counts its own bytes, so it is rewritten until it holds).
 pub fn with_compact_length(data: &[u8]) -> Vec<u8> {
     let n = data.len();

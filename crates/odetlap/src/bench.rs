@@ -228,7 +228,8 @@ impl DetailCase {
     /// Its decoding: the range-coded coefficients and the inverse transform.
     pub fn decode(&self) -> Result<usize> {
         let rows = self.decoded.len() / self.cols;
-        let x = codec::detail::decode(&self.payload, rows, self.cols, codec::detail::Coder::Runs)?;
+        let x =
+            codec::detail::decode(&self.payload, rows, self.cols, codec::detail::Coder::Primed)?;
         Ok(x.len())
     }
 
@@ -237,5 +238,71 @@ impl DetailCase {
     pub fn limit(&self) -> usize {
         let mut z = self.decoded.clone();
         crate::terrain::limit_curvature(&mut z, self.cols, self.sample_type, self.limit)
+    }
+}
+
+/// The terrains (relief in metres and seed of [`crate::synthetic::fractal_terrain`],
+/// 400 x 400 cells) and each detail layer's base step, learned in this order: steps of
+/// 20 to 160 m, about 0.07 to 0.5 bits a cell on such terrain.
+const PRIOR_TERRAINS: [(f64, u64, f64); 10] = [
+    (400.0, 11, 40.0),
+    (1600.0, 12, 160.0),
+    (800.0, 13, 80.0),
+    (1200.0, 14, 20.0),
+    (600.0, 15, 80.0),
+    (1000.0, 16, 40.0),
+    (800.0, 17, 160.0),
+    (500.0, 18, 20.0),
+    (1400.0, 19, 80.0),
+    (800.0, 20, 40.0),
+];
+/// Cells a side of each terrain.
+const PRIOR_SIZE: usize = 400;
+/// The lattice under each layer.
+const PRIOR_SPACING: usize = 27;
+/// The most bits seen a starting state counts (on the six tiles: 16 left the RMS
+/// 0.2-0.7% higher at 1,500 to 10,000 bytes than 48; 128 and more no lower than 48).
+const PRIOR_CAP: u16 = 48;
+
+/// The starting states of the detail layer's primed run coder (`codec/detail_priors.bin`,
+/// format version 11), learned again as the codec's table was: ten synthetic terrains
+/// made in code (no DEM that a target is measured on, and the same table on any
+/// machine), each as a lattice every 27 cells and the detail layer of what it leaves at
+/// one base step, coded in turn by the run coder, each from the states the one before
+/// left, every model's confidence capped at 48 bits seen between them.
+/// `examples/train_priors.rs` writes the table; a test learns it again and compares.
+/// (Windows of a real DEM, `srtmgl3_boulder_co.asc`, gave a little more on the six
+/// tiles at 1,500 to 5,000 bytes, but that DEM is one of the targets under
+/// `--max-error`: `docs/algorithm.md`, *What the models pay to learn*.)
+///
+/// # Errors
+/// None expected (a lattice or step the codec refuses).
+pub fn detail_priors() -> Result<Vec<u8>> {
+    use crate::codec::detail::{Transform, WalkModels};
+    let mut models = WalkModels::fresh();
+    for (relief, seed, delta) in PRIOR_TERRAINS {
+        let n = PRIOR_SIZE;
+        let grid = crate::synthetic::fractal_terrain(n, n, relief, seed);
+        let fitted = fit_robust(&grid, (PRIOR_SPACING, PRIOR_SPACING), 0.01, None)?;
+        let lattice = quantise(&fitted, 1e-3)?;
+        let z = surface(&fitted.solver, &lattice, n, n);
+        let residual: Vec<f64> = grid.values().iter().zip(&z).map(|(g, z)| g - z).collect();
+        Transform::new(&residual, n, n).learn(delta, &mut models)?;
+        models = WalkModels::primed_from(&models.table(PRIOR_CAP));
+    }
+    Ok(models.table(PRIOR_CAP))
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn the_included_starting_states_are_the_ones_learned() {
+        let table = super::detail_priors().unwrap();
+        let included: &[u8] = include_bytes!("codec/detail_priors.bin");
+        assert_eq!(table.len(), included.len(), "one entry per model");
+        assert!(
+            table == included,
+            "the included table is not what `examples/train_priors.rs` learns"
+        );
     }
 }

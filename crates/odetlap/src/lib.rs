@@ -45,7 +45,7 @@
 /// The simple API: `compress(&grid, &config)`, `decompress(&bytes)`.
 mod api;
 /// The lattice method's stages one at a time, for the benches (not API).
-#[cfg(feature = "bench")]
+#[cfg(any(test, feature = "bench"))]
 #[doc(hidden)]
 pub mod bench;
 /// The `.odtl` container: header, sections, point schemes, limits.

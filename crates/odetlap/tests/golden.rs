@@ -570,3 +570,28 @@ fn version_10_file_with_a_run_coded_detail_layer_decodes_as_written() {
     let written = represent(&d.grid, SampleType::I16);
     assert!(compare(&grid(70, 75), &written).max_abs <= 3.0);
 }
+
+#[test]
+fn version_11_file_with_a_primed_detail_layer_decodes_as_written() {
+    // One tile of payload kind 6: the v10-detail-runs recipe, its layer coded by the
+    // run coder from the learned starting states.
+    let make = || detail_file_at(24.0);
+    check("v11-detail-primed", make);
+    let bytes = std::fs::read(dir().join("v11-detail-primed.odtl")).unwrap();
+    let info = inspect(&bytes).unwrap();
+    // Version 11: written only for a tile of payload kind 6.
+    assert_eq!(info.header.version, 11);
+    let tags: Vec<&str> = info.sections.iter().map(|s| s.0.as_str()).collect();
+    assert_eq!(tags, ["MASK", "TDIR", "TDAT", "CURV", "STAT"]);
+    let d = decompress_with(&bytes, &DecodeLimits::default()).unwrap();
+    let written = represent(&d.grid, SampleType::I16);
+    assert!(compare(&grid(70, 75), &written).max_abs <= 3.0);
+    // The same layer from ½ (version 10) is larger.
+    let runs = std::fs::read(dir().join("v10-detail-runs.odtl")).unwrap();
+    assert!(
+        bytes.len() < runs.len(),
+        "{} against {}",
+        bytes.len(),
+        runs.len()
+    );
+}

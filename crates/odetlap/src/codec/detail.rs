@@ -257,8 +257,18 @@ pub(crate) enum Coder {
     /// Payload kind 4: three mixed models, signs apart ([`walk_mixed`]).
     Mixed,
     /// Payload kind 5 (format version 10): the mixed coder with runs flagged zero
-    /// ([`walk_mixed`] with runs; what this release writes).
+    /// ([`walk_mixed`] with runs).
     Runs,
+    /// Payload kind 6 (format version 11): the run coder, its models starting from the
+    /// states of [`PRIMED`] instead of ½ (what this release writes).
+    Primed,
+}
+
+impl Coder {
+    /// Whether it flags runs of zeros.
+    fn runs(self) -> bool {
+        matches!(self, Self::Runs | Self::Primed)
+    }
 }
 
 /// Upper ends of the classes of the mixed coder's neighbourhood sum (a).
@@ -327,6 +337,81 @@ struct FlagModels {
     mixer: Mixer<3>,
 }
 
+/// Everything [`walk_mixed`] adapts as it walks: the mixed coder's models and the run
+/// coder's flag models.
+pub(crate) struct WalkModels {
+    mixed: MixedModels,
+    flags: FlagModels,
+}
+
+/// The starting states of the primed run coder ([`Coder::Primed`]): for every model of
+/// [`WalkModels::bits_mut`] in order, its probability of a 1 (units of 2⁻¹⁶, little-endian)
+/// and its confidence (bits seen, a byte; 0 for a model that starts at ½).
+/// Learned from terrains made in code (`bench::detail_priors`; `examples/train_priors.rs`
+/// writes it).
+pub(crate) const PRIMED: &[u8] = include_bytes!("detail_priors.bin");
+
+impl WalkModels {
+    /// Every model at ½, no confidence.
+    pub(crate) fn fresh() -> Self {
+        Self {
+            mixed: MixedModels::new(),
+            flags: FlagModels {
+                nn: vec![IntModel::default(); FLAG_NN * BAND_CLASSES],
+                around: vec![IntModel::default(); FLAG_AROUND * BAND_CLASSES],
+                prev: vec![IntModel::default(); FLAG_PREV * BAND_CLASSES],
+                mixer: Mixer::new(),
+            },
+        }
+    }
+
+    /// Every model at its starting state of `table` ([`PRIMED`]'s layout).
+    pub(crate) fn primed_from(table: &[u8]) -> Self {
+        let mut m = Self::fresh();
+        for (b, e) in m.bits_mut().zip(table.chunks_exact(3)) {
+            if e[2] > 0 {
+                *b = BitModel::primed(u16::from_le_bytes([e[0], e[1]]), u16::from(e[2]));
+            }
+        }
+        m
+    }
+
+    /// The models [`Coder`] starts from.
+    fn start(coder: Coder) -> Self {
+        match coder {
+            Coder::Primed => Self::primed_from(PRIMED),
+            _ => Self::fresh(),
+        }
+    }
+
+    /// Every binary model but the long prefixes', in a fixed order.
+    fn bits_mut(&mut self) -> impl Iterator<Item = &mut BitModel> {
+        let m = &mut self.mixed;
+        let f = &mut self.flags;
+        m.ll.iter_mut()
+            .chain(m.local.iter_mut())
+            .chain(m.tree.iter_mut())
+            .chain(m.near.iter_mut())
+            .chain(f.nn.iter_mut())
+            .chain(f.around.iter_mut())
+            .chain(f.prev.iter_mut())
+            .flat_map(IntModel::bits_mut)
+            .chain(m.signs.iter_mut())
+    }
+
+    /// Their states in [`PRIMED`]'s layout, each confidence capped at `cap` (≤ 255).
+    #[cfg(any(test, feature = "bench"))]
+    pub(crate) fn table(&mut self, cap: u16) -> Vec<u8> {
+        let mut t = Vec::new();
+        for b in self.bits_mut() {
+            let (p1, seen) = b.state();
+            t.extend_from_slice(&p1.to_le_bytes());
+            t.push(seen.min(cap).min(255) as u8);
+        }
+        t
+    }
+}
+
 /// [`walk`] for the mixed coder and, with `runs`, the run coder: `code(site, k, held)`
 /// codes (or decodes) each coefficient at its [`Site`] and returns it. With `runs`, where
 /// a run of [`RUN`] coefficients of a band row starts and everything around it already
@@ -334,22 +419,18 @@ struct FlagModels {
 /// west of it, its parents, the co-located coefficients of the bands of its level walked
 /// before), one flag says whether any of it is not zero; a run flagged zero is not walked
 /// further. Everything else is walked the same either way, with the same contexts.
+#[allow(clippy::too_many_arguments)]
 fn walk_mixed<C: FnMut(Site<'_>, usize, i64) -> Result<i64>>(
     q: &mut [i64],
     rows: usize,
     cols: usize,
     levels: usize,
     runs: bool,
+    models: &mut WalkModels,
     mut code: C,
 ) -> Result<()> {
     let all = bands(rows, cols, levels);
-    let mut m = MixedModels::new();
-    let mut f = FlagModels {
-        nn: vec![IntModel::default(); FLAG_NN * BAND_CLASSES],
-        around: vec![IntModel::default(); FLAG_AROUND * BAND_CLASSES],
-        prev: vec![IntModel::default(); FLAG_PREV * BAND_CLASSES],
-        mixer: Mixer::new(),
-    };
+    let WalkModels { mixed: m, flags: f } = models;
     for (bi, b) in all.iter().enumerate() {
         if b.ll {
             ll_band(q, cols, b, &mut m.ll, |model, pred, held| {
@@ -602,7 +683,7 @@ impl Transform {
     /// [`Error::InvalidConfig`] for a step that is not finite and positive or a
     /// coefficient too large to code at it.
     pub(crate) fn encode(&self, delta: f64) -> Result<(Vec<u8>, Vec<i64>)> {
-        self.encode_with(delta, Coder::Runs)
+        self.encode_with(delta, Coder::Primed)
     }
 
     /// [`Self::encode`] with either coder (the mixed one weighing its ±1s against 0s at
@@ -614,6 +695,30 @@ impl Transform {
     /// [`Self::encode_with`], the mixed coder's ±1s weighed at `kappa` (0: never coded
     /// as 0; the single coder never weighs).
     fn encode_weighted(&self, delta: f64, coder: Coder, kappa: f64) -> Result<(Vec<u8>, Vec<i64>)> {
+        self.encode_from(delta, coder, kappa, &mut WalkModels::start(coder))
+    }
+
+    /// Codes the layer by the run coder at step `delta` from `models` as they stand,
+    /// leaving them as the walk left them (how [`PRIMED`]'s states are learned).
+    ///
+    /// # Errors
+    /// As [`Self::encode`].
+    #[cfg(any(test, feature = "bench"))]
+    pub(crate) fn learn(&self, delta: f64, models: &mut WalkModels) -> Result<usize> {
+        Ok(self
+            .encode_from(delta, Coder::Runs, RDO_WEIGHT, models)?
+            .0
+            .len())
+    }
+
+    /// [`Self::encode_weighted`] from `models` (the mixed and run coders' walk).
+    fn encode_from(
+        &self,
+        delta: f64,
+        coder: Coder,
+        kappa: f64,
+        models: &mut WalkModels,
+    ) -> Result<(Vec<u8>, Vec<i64>)> {
         if !(delta.is_finite() && delta > 0.0) {
             return Err(Error::config(format!("detail step {delta}")));
         }
@@ -655,12 +760,13 @@ impl Transform {
                 enc.int(model, x - pred);
                 Ok(x)
             })?,
-            Coder::Mixed | Coder::Runs => walk_mixed(
+            Coder::Mixed | Coder::Runs | Coder::Primed => walk_mixed(
                 &mut q,
                 rows,
                 cols,
                 levels,
-                coder == Coder::Runs,
+                coder.runs(),
+                models,
                 |site, k, x| match site {
                     Site::Ll(model, pred) => {
                         enc.int(model, x - pred);
@@ -754,12 +860,13 @@ pub(crate) fn decode(payload: &[u8], rows: usize, cols: usize, coder: Coder) -> 
         Coder::Single => walk(&mut q, rows, cols, levels, |model, pred, _| {
             Ok(pred.saturating_add(dec.int(model)?))
         })?,
-        Coder::Mixed | Coder::Runs => walk_mixed(
+        Coder::Mixed | Coder::Runs | Coder::Primed => walk_mixed(
             &mut q,
             rows,
             cols,
             levels,
-            coder == Coder::Runs,
+            coder.runs(),
+            &mut WalkModels::start(coder),
             |site, _, _| match site {
                 Site::Ll(model, pred) => Ok(pred.saturating_add(dec.int(model)?)),
                 Site::Flag(mut models, mixer) => {
@@ -792,7 +899,7 @@ mod tests {
             .collect()
     }
 
-    const CODERS: [Coder; 3] = [Coder::Single, Coder::Mixed, Coder::Runs];
+    const CODERS: [Coder; 4] = [Coder::Single, Coder::Mixed, Coder::Runs, Coder::Primed];
 
     #[test]
     fn the_bucket_tables_are_the_buckets() {
@@ -896,10 +1003,14 @@ mod tests {
             }
             last = Some((bytes.len(), rms));
         }
-        // Nothing to code costs a few bytes.
+        // Nothing to code costs a few bytes: fewer than 24 from ½ (18 on this grid);
+        // from the learned states, which expect terrain's nonzero coefficients, at most
+        // 16 more (34; an empty layer is never the file: the search takes the lattice
+        // alone instead).
         let (bytes, y) = encode(&vec![0.0; rows * cols], rows, cols, 1.0, coder).unwrap();
+        let few = if coder == Coder::Primed { 24 + 16 } else { 24 };
         assert!(
-            bytes.len() < 24 && y.iter().all(|&v| v == 0.0),
+            bytes.len() < few && y.iter().all(|&v| v == 0.0),
             "{}",
             bytes.len()
         );
@@ -957,6 +1068,47 @@ mod tests {
         }
     }
 
+    #[test]
+    fn the_included_starting_states_fit_the_models_and_are_learned() {
+        // One entry (probability, confidence) per model, in the models' order.
+        let mut fresh = WalkModels::fresh();
+        assert_eq!(fresh.bits_mut().count() * 3, PRIMED.len());
+        assert!(fresh.table(255).chunks_exact(3).all(|e| e == [0, 128, 0]));
+        let mut primed = WalkModels::primed_from(PRIMED);
+        assert_eq!(
+            primed.table(255),
+            PRIMED,
+            "the states read back as included"
+        );
+        let learned = PRIMED.chunks_exact(3).filter(|e| e[2] > 0).count();
+        assert!(learned > 1000, "{learned} models with a learned state");
+    }
+
+    #[test]
+    fn a_layer_from_the_learned_states_is_smaller_at_low_rates() {
+        // A terrain-like residual: starting from states learned on terrain costs fewer
+        // bytes than learning from ½ where the layer is short.
+        let t = residual_transform(256, 256);
+        for delta in [40.0, 20.0] {
+            let (runs, q) = t.encode_with(delta, Coder::Runs).unwrap();
+            let (primed, qp) = t.encode_with(delta, Coder::Primed).unwrap();
+            assert!(
+                primed.len() < runs.len(),
+                "at {delta}: {} against {}",
+                primed.len(),
+                runs.len()
+            );
+            assert_eq!(
+                decode(&primed, 256, 256, Coder::Primed).unwrap(),
+                t.rebuild(&qp, delta)
+            );
+            assert_eq!(
+                decode(&runs, 256, 256, Coder::Runs).unwrap(),
+                t.rebuild(&q, delta)
+            );
+        }
+    }
+
     /// The transform of a fractal terrain's residual (`rows` x `cols`): one smooth
     /// terrain less another.
     fn residual_transform(rows: usize, cols: usize) -> Transform {
@@ -974,19 +1126,28 @@ mod tests {
         let mut enc = Encoder::default();
         let mut q2 = q.to_vec();
         let mut flags = 0;
-        walk_mixed(&mut q2, t.rows, t.cols, t.levels, runs, |site, _, v| {
-            match site {
-                Site::Ll(model, pred) => enc.int(model, v - pred),
-                Site::Detail(mut models, sign, mixer) => {
-                    encode_int_with_sign(&mut enc, mixer, &mut models, Some(sign), v);
+        let mut models = WalkModels::fresh();
+        walk_mixed(
+            &mut q2,
+            t.rows,
+            t.cols,
+            t.levels,
+            runs,
+            &mut models,
+            |site, _, v| {
+                match site {
+                    Site::Ll(model, pred) => enc.int(model, v - pred),
+                    Site::Detail(mut models, sign, mixer) => {
+                        encode_int_with_sign(&mut enc, mixer, &mut models, Some(sign), v);
+                    }
+                    Site::Flag(mut models, mixer) => {
+                        flags += 1;
+                        encode_flag(&mut enc, mixer, &mut models, v != 0);
+                    }
                 }
-                Site::Flag(mut models, mixer) => {
-                    flags += 1;
-                    encode_flag(&mut enc, mixer, &mut models, v != 0);
-                }
-            }
-            Ok(v)
-        })
+                Ok(v)
+            },
+        )
         .unwrap();
         assert_eq!(q2, q, "the walk leaves the coefficients as they are");
         (enc.finish(), flags)
@@ -1035,6 +1196,7 @@ mod tests {
                 cols,
                 t.levels,
                 true,
+                &mut WalkModels::fresh(),
                 |site, _, _| match site {
                     Site::Ll(model, pred) => Ok(pred.saturating_add(dec.int(model)?)),
                     Site::Flag(mut models, mixer) => {

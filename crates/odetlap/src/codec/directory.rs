@@ -7,7 +7,8 @@
 //! tile decodes from its bytes alone; 3, a lattice, its detail layer
 //! ([`detail`](super::detail)) and optionally its correction layer; 4, the same with the
 //! detail layer coded by the mixed coder ([`Coder::Mixed`]); 5 (format version 10), the
-//! same coded by the run coder ([`Coder::Runs`]; what this release writes).
+//! same coded by the run coder ([`Coder::Runs`]); 6 (format version 11), the run coder
+//! from trained starting states ([`Coder::Primed`]; what this release writes).
 //! A one-tile file of
 //! kind 1 may instead keep its layer in the file's `CORR` section (what this release
 //! writes for a grid in one piece without a detail layer).
@@ -39,6 +40,9 @@ pub(crate) const PAYLOAD_DETAILED_MIXED: u8 = 4;
 /// Payload kind (format version 10): as [`PAYLOAD_DETAILED`], the detail layer coded by
 /// the run coder.
 pub(crate) const PAYLOAD_DETAILED_RUNS: u8 = 5;
+/// Payload kind (format version 11): as [`PAYLOAD_DETAILED`], the detail layer coded by
+/// the run coder from trained starting states.
+pub(crate) const PAYLOAD_DETAILED_PRIMED: u8 = 6;
 
 /// One tile's payload as written: its kind and bytes.
 #[derive(Debug, Clone)]
@@ -70,7 +74,7 @@ pub(crate) fn tile_payload(
             w.bytes(&corrections::encode(step, k, cols, void, values, model));
         }
         return TilePayload {
-            kind: PAYLOAD_DETAILED_RUNS,
+            kind: PAYLOAD_DETAILED_PRIMED,
             bytes: w.buf,
             nodes: values.values.len(),
         };
@@ -105,9 +109,10 @@ pub(crate) fn payload_predicted(kind: u8, payload: &[u8]) -> bool {
     };
     let layer = match kind {
         PAYLOAD_CORRECTED => skip().is_ok(),
-        PAYLOAD_DETAILED | PAYLOAD_DETAILED_MIXED | PAYLOAD_DETAILED_RUNS => {
-            skip().is_ok() && skip().is_ok()
-        }
+        PAYLOAD_DETAILED
+        | PAYLOAD_DETAILED_MIXED
+        | PAYLOAD_DETAILED_RUNS
+        | PAYLOAD_DETAILED_PRIMED => skip().is_ok() && skip().is_ok(),
         _ => false,
     };
     layer
@@ -242,7 +247,11 @@ pub(crate) fn decode(
             .ok_or_else(|| Error::corrupt(format!("TDIR: tile {t} runs past TDAT")))?;
         if matches!(
             kind,
-            PAYLOAD_CORRECTED | PAYLOAD_DETAILED | PAYLOAD_DETAILED_MIXED | PAYLOAD_DETAILED_RUNS
+            PAYLOAD_CORRECTED
+                | PAYLOAD_DETAILED
+                | PAYLOAD_DETAILED_MIXED
+                | PAYLOAD_DETAILED_RUNS
+                | PAYLOAD_DETAILED_PRIMED
         ) && corr.is_some()
         {
             return Err(Error::corrupt(
@@ -264,6 +273,12 @@ pub(crate) fn decode(
         if kind == PAYLOAD_DETAILED_RUNS && header.version < super::VERSION_RUNS {
             return Err(Error::corrupt(format!(
                 "a detail layer with runs (format version 10) in a version-{} file",
+                header.version
+            )));
+        }
+        if kind == PAYLOAD_DETAILED_PRIMED && header.version < super::VERSION_PRIMED {
+            return Err(Error::corrupt(format!(
+                "a detail layer from trained states (format version 11) in a version-{} file",
                 header.version
             )));
         }
@@ -294,11 +309,15 @@ pub(crate) fn read_tile(kind: u8, payload: &[u8], rect: Rect) -> Result<LatticeT
             });
         }
         PAYLOAD_LATTICE => (payload, None),
-        PAYLOAD_DETAILED | PAYLOAD_DETAILED_MIXED | PAYLOAD_DETAILED_RUNS => {
+        PAYLOAD_DETAILED
+        | PAYLOAD_DETAILED_MIXED
+        | PAYLOAD_DETAILED_RUNS
+        | PAYLOAD_DETAILED_PRIMED => {
             let coder = match kind {
                 PAYLOAD_DETAILED => Coder::Single,
                 PAYLOAD_DETAILED_MIXED => Coder::Mixed,
-                _ => Coder::Runs,
+                PAYLOAD_DETAILED_RUNS => Coder::Runs,
+                _ => Coder::Primed,
             };
             let mut p = Reader::new(payload, "tile payload");
             let mut part = |what: &str| -> Result<&[u8]> {

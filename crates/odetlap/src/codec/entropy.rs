@@ -46,6 +46,21 @@ impl Default for BitModel {
 const FLOOR: u32 = 16;
 
 impl BitModel {
+    /// A model starting at probability `p1` of a 1 (units of 2⁻¹⁶, clamped to the
+    /// floor) as if it had seen `seen` bits: a starting state learned elsewhere.
+    pub(crate) fn primed(p1: u16, seen: u16) -> Self {
+        Self {
+            p1: u32::from(p1).clamp(FLOOR, ONE - FLOOR) as u16,
+            seen,
+        }
+    }
+
+    /// Its probability of a 1 (units of 2⁻¹⁶) and the bits it has seen.
+    #[cfg(any(test, feature = "bench"))]
+    pub(crate) fn state(&self) -> (u16, u16) {
+        (self.p1, self.seen)
+    }
+
     /// The probability of a 1, in units of 2⁻¹⁶.
     #[inline]
     pub(crate) fn p1(&self) -> u32 {
@@ -170,6 +185,16 @@ pub(crate) enum Slot {
 }
 
 impl IntModel {
+    /// Its models of the zero flag, the sign and the binarisation's first
+    /// [`HEAD`] prefix and suffix decisions, in a fixed order (the long prefixes' models,
+    /// made on first use, are not among them).
+    pub(crate) fn bits_mut(&mut self) -> impl Iterator<Item = &mut BitModel> {
+        [&mut self.zero, &mut self.sign]
+            .into_iter()
+            .chain(self.prefix.iter_mut())
+            .chain(self.suffix.iter_mut().flatten())
+    }
+
     /// The adaptive model of `slot` (not [`Slot::Raw`]). Inlined, so that a caller's
     /// constant slot (the zero flag, most of them) is one field.
     #[inline]

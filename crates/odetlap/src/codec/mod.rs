@@ -71,8 +71,12 @@ pub const VERSION_PREDICTED: u16 = 9;
 /// with the detail layer's payload kind 5, the run coder (`docs/format.md`, *Version
 /// 10*). Files without a detail layer stay version 8 or 9.
 pub const VERSION_RUNS: u16 = 10;
+/// Format version this release writes for lattice tiles with a detail layer: version 10
+/// with the detail layer's payload kind 6, the run coder from trained starting states
+/// (`docs/format.md`, *Version 11*). Files without a detail layer stay version 8 or 9.
+pub const VERSION_PRIMED: u16 = 11;
 /// Versions this release reads.
-const READS: &str = "1, 2, 3, 4, 5, 6, 7, 8, 9, 10";
+const READS: &str = "1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11";
 /// Version 7's and 8's section ids: the tag of section id `i + 1` (version 7 has the
 /// first six).
 const LEAN_TAGS: [[u8; 4]; 7] = [
@@ -430,17 +434,17 @@ pub(crate) fn write(
             .any(|t| directory::payload_predicted(t.kind, &t.bytes)),
         _ => false,
     };
-    // Version 10 only where a detail layer is coded with runs.
-    let runs = match content {
+    // Version 11 only where a detail layer is coded from trained states.
+    let primed = match content {
         Content::Lattice(_, detail, _, _) => detail.is_some(),
         Content::LatticeTiles(_, tiles, _) => tiles
             .iter()
-            .any(|t| t.kind == directory::PAYLOAD_DETAILED_RUNS),
+            .any(|t| t.kind == directory::PAYLOAD_DETAILED_PRIMED),
         _ => false,
     };
     let fields = Fields {
-        version: if runs {
-            VERSION_RUNS
+        version: if primed {
+            VERSION_PRIMED
         } else if predicted {
             VERSION_PREDICTED
         } else {
@@ -591,6 +595,7 @@ fn open<'a>(bytes: &'a [u8], limits: &DecodeLimits) -> Result<(Header, Sections<
         VERSION_CURVED,
         VERSION_PREDICTED,
         VERSION_RUNS,
+        VERSION_PRIMED,
     ]
     .contains(&version)
     {
@@ -787,7 +792,7 @@ pub(crate) fn read(bytes: &[u8], limits: &DecodeLimits) -> Result<Parts> {
             TAG_CORRECTIONS,
         ],
         VERSION_LEAN => &LEAN_TAGS[..LEAN_TAGS_7],
-        VERSION_CURVED | VERSION_PREDICTED | VERSION_RUNS => &LEAN_TAGS,
+        VERSION_CURVED | VERSION_PREDICTED | VERSION_RUNS | VERSION_PRIMED => &LEAN_TAGS,
         _ => &[TAG_GEOREF, TAG_MASK, TAG_POINTS],
     };
     for (tag, _) in &sections {
@@ -988,6 +993,7 @@ pub fn inspect(bytes: &[u8]) -> Result<FileInfo> {
                 VERSION_CURVED,
                 VERSION_PREDICTED,
                 VERSION_RUNS,
+                VERSION_PRIMED,
             ]
             .contains(&parts.header.version))
         .then(|| scheme::split_sizes(&parts.points, parts.header.cols, parts.header.scheme)),
