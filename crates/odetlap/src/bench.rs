@@ -171,6 +171,17 @@ impl Case {
     }
 }
 
+/// `grid` (no voids) fitted as a lattice every `spacing` cells (odd), its values in
+/// steps of `step`: the lattice's surface and what it leaves, the detail layer's input.
+fn lattice_residual(grid: &Grid, spacing: usize, step: f64) -> Result<(Vec<f64>, Vec<f64>)> {
+    let (rows, cols) = (grid.rows(), grid.cols());
+    let fitted = fit_robust(grid, (spacing, spacing), 0.01, None)?;
+    let lattice = quantise(&fitted, step)?;
+    let z = surface(&fitted.solver, &lattice, rows, cols);
+    let residual = grid.values().iter().zip(&z).map(|(g, z)| g - z).collect();
+    Ok((z, residual))
+}
+
 /// One grid's detail layer, stage by stage: a lattice surface (values unquantised) and the
 /// mixed coder's layer of what it leaves at a base step.
 pub struct DetailCase {
@@ -192,10 +203,7 @@ impl DetailCase {
         if grid.valid_count() != rows * cols {
             return Err(crate::error::Error::config("a detail case holds no voids"));
         }
-        let fitted = fit_robust(&grid, (spacing, spacing), 0.01, None)?;
-        let lattice = quantise(&fitted, 1e-6)?;
-        let z = surface(&fitted.solver, &lattice, rows, cols);
-        let residual: Vec<f64> = grid.values().iter().zip(&z).map(|(g, z)| g - z).collect();
+        let (z, residual) = lattice_residual(&grid, spacing, 1e-6)?;
         let transform = codec::detail::Transform::new(&residual, rows, cols);
         let (payload, q) = transform.encode(delta)?;
         let decoded: Vec<f64> = z
@@ -283,10 +291,7 @@ pub fn detail_priors() -> Result<Vec<u8>> {
     for (relief, seed, delta) in PRIOR_TERRAINS {
         let n = PRIOR_SIZE;
         let grid = crate::synthetic::fractal_terrain(n, n, relief, seed);
-        let fitted = fit_robust(&grid, (PRIOR_SPACING, PRIOR_SPACING), 0.01, None)?;
-        let lattice = quantise(&fitted, 1e-3)?;
-        let z = surface(&fitted.solver, &lattice, n, n);
-        let residual: Vec<f64> = grid.values().iter().zip(&z).map(|(g, z)| g - z).collect();
+        let (_, residual) = lattice_residual(&grid, PRIOR_SPACING, 1e-3)?;
         Transform::new(&residual, n, n).learn(delta, &mut models)?;
         models = WalkModels::primed_from(&models.table(PRIOR_CAP));
     }

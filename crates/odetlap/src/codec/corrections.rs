@@ -362,6 +362,10 @@ impl Plane {
             data: vec![0; (rows + 2) * (cols + 4)],
         }
     }
+    /// Rows of its grid.
+    fn rows(&self) -> usize {
+        self.data.len() / self.width - 2
+    }
     /// Where cell `(r, 0)` is.
     fn start(&self, r: usize) -> usize {
         (r + 2) * self.width + 2
@@ -456,7 +460,7 @@ fn code_mixed(
     coder: &mut impl MixedCoder,
 ) -> Result<Option<Vec<f64>>> {
     let cols = plane.width - 4;
-    let rows = plane.data.len() / plane.width - 2;
+    let rows = plane.rows();
     let s = lattice.shape;
     let block_col: Vec<usize> = (0..cols).map(|c| (c / s.sc).min(s.mc - 1)).collect();
     let mut m = MixedModels::new();
@@ -722,7 +726,7 @@ impl Offsets {
                 .for_each(|(r, o)| add(r, o)),
             Held::Plane(step, plane) => {
                 let mut row = vec![0.0; plane.width - 4];
-                for r in 0..plane.data.len() / plane.width - 2 {
+                for r in 0..plane.rows() {
                     for (o, &k) in row.iter_mut().zip(plane.row(r)) {
                         *o = step * k as f64;
                     }

@@ -419,7 +419,6 @@ impl WalkModels {
 /// west of it, its parents, the co-located coefficients of the bands of its level walked
 /// before), one flag says whether any of it is not zero; a run flagged zero is not walked
 /// further. Everything else is walked the same either way, with the same contexts.
-#[allow(clippy::too_many_arguments)]
 fn walk_mixed<C: FnMut(Site<'_>, usize, i64) -> Result<i64>>(
     q: &mut [i64],
     rows: usize,
