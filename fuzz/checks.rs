@@ -27,7 +27,7 @@ pub fn decode(data: &[u8]) {
     if data.len() >= 16
         && matches!(
             data[8..10],
-            [6, 0] | [7, 0] | [8, 0] | [9, 0] | [10, 0] | [11, 0]
+            [6, 0] | [7, 0] | [8, 0] | [9, 0] | [10, 0] | [11, 0] | [12, 0]
         )
     {
         decode_once(&with_compact_length(data));
@@ -41,7 +41,7 @@ pub fn decode(data: &[u8]) {
     }
 }
 
-/// A version-6 to -11 file's bytes with the LEB128 length after the flags and the checksum made
+/// A version-6 to -12 file's bytes with the LEB128 length after the flags and the checksum made
 /// right (the length counts its own bytes, so it is rewritten until it holds).
 pub fn with_compact_length(data: &[u8]) -> Vec<u8> {
     let n = data.len();

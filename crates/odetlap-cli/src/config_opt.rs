@@ -19,7 +19,7 @@ pub struct ConfigOpt {
     /// `paper`: the published method (format 1, or 4 tiled). `fitted`: a lattice plus
     /// extra points with least-squares values, range coded (format 3; not tiled).
     /// `lattice`: block-centred lattices fitted and solved in the DCT domain, any grid,
-    /// tiled past 1024 cells a side (format 8; 9 with a predicted correction layer, 11 with a
+    /// tiled past 1024 cells a side (format 8; 9 with a predicted correction layer, 12 with a
     /// detail layer).
     /// [default: `lattice` with --max-error, --bytes, --lattice or --value-step, with
     /// --max-rms unless a rule or a setting of the paper's loop comes with it, or with no

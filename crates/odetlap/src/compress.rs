@@ -138,7 +138,12 @@ fn compress_lattice(
     // No decoded cell curved more sharply than the grid's own most curved cell: the
     // decoder moves such a cell towards its neighbours (a pit or a bump of the layers,
     // which hillshades show), which never grows the largest error.
-    let curvature = Some(crate::terrain::largest_curvature(grid));
+    // To 12 significant bits, down (no cell of the decoded grid curved past the
+    // original's largest): 3 bytes in a version-12 file at any magnitude.
+    let curvature = Some(crate::codec::bytes::short(
+        crate::terrain::largest_curvature(grid),
+        true,
+    ));
     let layout = plan(grid.rows(), grid.cols(), config.tiles)?;
     let mut params = *params;
     if let Some(n) = stop.points {

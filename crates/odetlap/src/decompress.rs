@@ -19,7 +19,7 @@ use rayon::prelude::*;
 #[derive(Debug, Clone)]
 pub struct Decompressed {
     /// The reconstruction as solved, in `f64`; void cells are NaN. For a lattice file
-    /// holding a curvature limit (formats 8 to 11) the values are already as the raster's type
+    /// holding a curvature limit (formats 8 to 12) the values are already as the raster's type
     /// holds them, with no cell curved past the limit (`docs/format.md`, *Version 8*).
     pub grid: Grid,
     /// Sample type, nodata and georeferencing of the original.

@@ -239,7 +239,7 @@ const LEAST_STEP: f64 = 0.25;
 /// steps for integers (rounding then keeps the bound), for floats `2e` less the rounding
 /// of the written type (and, for `f64`, less the decoders' [`PORTABLE_MARGIN`], which
 /// `f32` rounding dwarfs); [`Rule::Least`]: [`LEAST_STEP`] of it (on integer rasters a
-/// whole step, at least 1).
+/// whole step, at least 1). A float step is cut to 12 significant bits.
 pub(crate) fn correction_step(
     e: f64,
     sample_type: SampleType,
@@ -253,10 +253,13 @@ pub(crate) fn correction_step(
         }
         _ => 2.0 * e.floor() + 1.0,
     };
+    // On floats, 12 significant bits, rounded down (the bound holds at any smaller step):
+    // 3 bytes in a version-12 tile instead of 8 (`codec::bytes::short`).
     let step = match (rule, sample_type.is_integer()) {
-        (Rule::Nearest, _) => nearest,
+        (Rule::Nearest, true) => nearest,
+        (Rule::Nearest, false) => crate::codec::bytes::short(nearest, true),
         (Rule::Least, true) => (nearest * LEAST_STEP).round().max(1.0),
-        (Rule::Least, false) => nearest * LEAST_STEP,
+        (Rule::Least, false) => crate::codec::bytes::short(nearest * LEAST_STEP, true),
     };
     if step > 0.0 && step.is_finite() {
         Ok(step)

@@ -595,3 +595,26 @@ fn version_11_file_with_a_primed_detail_layer_decodes_as_written() {
         runs.len()
     );
 }
+
+#[test]
+fn version_12_file_with_short_steps_decodes_as_written() {
+    // One tile of payload kind 7: the v11-detail-primed recipe, its lattice's, detail
+    // layer's and correction layer's steps (4, 24 and 7) in a byte each.
+    let make = || detail_file_at(24.0);
+    check("v12-detail-short", make);
+    let bytes = std::fs::read(dir().join("v12-detail-short.odtl")).unwrap();
+    let info = inspect(&bytes).unwrap();
+    // Version 12: written only for a tile of payload kind 7.
+    assert_eq!(info.header.version, 12);
+    let tags: Vec<&str> = info.sections.iter().map(|s| s.0.as_str()).collect();
+    assert_eq!(tags, ["MASK", "TDIR", "TDAT", "CURV", "STAT"]);
+    let d = decompress_with(&bytes, &DecodeLimits::default()).unwrap();
+    let written = represent(&d.grid, SampleType::I16);
+    assert!(compare(&grid(70, 75), &written).max_abs <= 3.0);
+    // The same layers as version 11, in 7 + 7 + 7 + 1 bytes fewer.
+    let primed = std::fs::read(dir().join("v11-detail-primed.odtl")).unwrap();
+    assert_eq!(primed.len() - bytes.len(), 22);
+    let old = decompress_with(&primed, &DecodeLimits::default()).unwrap();
+    let bits = |g: &odetlap::Grid| g.values().iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+    assert_eq!(bits(&old.grid), bits(&d.grid));
+}

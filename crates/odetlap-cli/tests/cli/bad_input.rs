@@ -143,11 +143,11 @@ fn damaged_odtl_files() {
 
     let version = dir.path("version.odtl");
     let mut b = good.clone();
-    b[8] = 12;
+    b[8] = 13;
     std::fs::write(&version, &b).unwrap();
     fails(
         args!["decompress", version, "-o", out],
-        &["version.odtl", "unsupported odetlap format version 12"],
+        &["version.odtl", "unsupported odetlap format version 13"],
     );
     assert!(!out.exists());
 

@@ -63,7 +63,7 @@ fn round_trip_inputs_from_fuzzing_keep_shape_voids_and_bound() {
     replay("roundtrip", checks::roundtrip);
 }
 
-/// The decode target's repair of a version-6 to -11 file: a file as written comes back
+/// The decode target's repair of a version-6 to -12 file: a file as written comes back
 /// byte for byte, and one whose length and checksum a mutation broke passes both checks
 /// again.
 #[test]
@@ -75,6 +75,7 @@ fn the_decode_targets_repair_of_compact_lengths_is_exact() {
         ("v9-predicted", 9),
         ("v10-detail-runs", 10),
         ("v11-detail-primed", 11),
+        ("v12-detail-short", 12),
     ] {
         repair_is_exact(name, version);
     }

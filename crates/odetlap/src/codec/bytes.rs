@@ -96,6 +96,19 @@ impl Writer {
             }
         }
     }
+    /// A step (version 12): one LEB128 `u = zigzag(e)·2^12 + m` for `x = m · 2^e` with `m`
+    /// from 1 to 4,095 (the smallest such `u`: an integer step below 128 takes a byte,
+    /// one of [`short`] at most 3 at any magnitude), or `u = 0` and the value's 8 bytes
+    /// for any other `x`. Bit-exact for every value.
+    pub(crate) fn step(&mut self, x: f64) {
+        match step_parts(x) {
+            Some((m, e)) => self.varint((zigzag(e) << STEP_BITS) | m),
+            None => {
+                self.varint(0);
+                self.f64(x);
+            }
+        }
+    }
     /// Unsigned LEB128.
     pub(crate) fn varint(&mut self, mut v: u64) {
         loop {
@@ -129,6 +142,70 @@ pub(crate) fn unzigzag(z: u64) -> i64 {
 const TENS: [f64; 16] = [
     1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15,
 ];
+
+/// Significant bits of a short step ([`short`], [`Writer::step`]).
+const STEP_BITS: u32 = 12;
+
+/// `x` to [`STEP_BITS`] significant bits (a relative change below 2⁻¹², 0.025%; with
+/// `down`, below 2⁻¹¹ and never up: a correction step that must not grow), a value
+/// [`Writer::step`] writes in at most 3 bytes at any magnitude from 2⁻²⁴⁴ to 2²⁵⁶ (a
+/// grid scaled by a power of two scales its steps exactly). `x` itself when it is not
+/// finite, positive and normal. What the encoders store as steps in version 12.
+pub(crate) fn short(x: f64, down: bool) -> f64 {
+    if !(x.is_finite() && x.is_normal() && x > 0.0) {
+        return x;
+    }
+    // The bits past the twelfth significant one, cleared (rounded half up unless down;
+    // a carry moves into the exponent).
+    let cut = 52 - (STEP_BITS - 1);
+    let mask = (1u64 << cut) - 1;
+    let bits = x.to_bits();
+    let bits = if down { bits } else { bits + (1 << (cut - 1)) };
+    let v = f64::from_bits(bits & !mask);
+    if v.is_finite() {
+        v
+    } else {
+        x
+    }
+}
+
+/// The `(m, e)` with `x = m · 2^e`, `m` below 2^[`STEP_BITS`], of the smallest
+/// [`Writer::step`] code, if any.
+fn step_parts(x: f64) -> Option<(u64, i64)> {
+    if !(x.is_finite() && x.is_normal() && x > 0.0) {
+        return None;
+    }
+    let bits = x.to_bits();
+    let cut = 52 - (STEP_BITS - 1);
+    if bits & ((1u64 << cut) - 1) != 0 {
+        return None;
+    }
+    let exp = ((bits >> 52) & 0x7ff) as i64 - 1023;
+    let m = ((bits & ((1u64 << 52) - 1)) | (1u64 << 52)) >> cut;
+    // Odd, then every shift that keeps it below 2^STEP_BITS: the smallest code wins.
+    let (mut m, mut e) = (m, exp - i64::from(STEP_BITS - 1));
+    while m % 2 == 0 {
+        m /= 2;
+        e += 1;
+    }
+    let code = |m: u64, e: i64| (zigzag(e) << STEP_BITS) | m;
+    let mut best = (m, e);
+    while m << 1 < 1 << STEP_BITS {
+        m <<= 1;
+        e -= 1;
+        if code(m, e) < code(best.0, best.1) {
+            best = (m, e);
+        }
+    }
+    Some(best)
+}
+
+/// `2^e` for an `e` of a normal f64, exactly.
+fn pow2(e: i64) -> Option<f64> {
+    (-1022..=1023)
+        .contains(&e)
+        .then(|| f64::from_bits(((e + 1023) as u64) << 52))
+}
 
 /// The `(m, k)` of the smallest `k` in 1..=15 with `m / 10^k == x` bit for bit (`|m|`
 /// below 2⁵²), if any.
@@ -196,6 +273,20 @@ impl<'a> Reader<'a> {
                 Ok(((z >> 1) as i64 ^ -((z & 1) as i64)) as f64)
             }
             _ => Err(Error::corrupt(format!("{}: number malformed", self.what))),
+        }
+    }
+    /// Reads what [`Writer::step`] wrote.
+    pub(crate) fn step(&mut self) -> Result<f64> {
+        let u = self.varint()?;
+        if u == 0 {
+            return self.f64();
+        }
+        let m = u & ((1 << STEP_BITS) - 1);
+        let e = unzigzag(u >> STEP_BITS);
+        // m · 2^e as 2^e's exponent allows (m below 2^12: exact).
+        match (m, pow2(e.clamp(-1023, 1024))) {
+            (1.., Some(p)) if (m as f64 * p).is_normal() => Ok(m as f64 * p),
+            _ => Err(Error::corrupt(format!("{}: step malformed", self.what))),
         }
     }
     /// Reads what [`Writer::number7`] wrote.
@@ -339,6 +430,77 @@ mod tests {
         for x in values {
             assert!(len(x) <= 9);
         }
+    }
+
+    #[test]
+    fn short_steps_round_trip_in_three_bytes_at_any_magnitude() {
+        let code = |x: f64| {
+            let mut w = Writer::default();
+            w.step(x);
+            let mut r = Reader::new(&w.buf, "test");
+            assert_eq!(r.step().unwrap().to_bits(), x.to_bits(), "{x:e}");
+            assert_eq!(r.remaining(), 0);
+            w.buf.len()
+        };
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        for i in 0..20_000 {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            // Steps from 2^-240 to 2^250, log-uniform, and a few of the searches' own.
+            let x = if i % 10 == 0 {
+                [
+                    0.2,
+                    17.0,
+                    1000.0,
+                    43.907_814_801_778_42,
+                    0.001_25,
+                    1.0,
+                    127.0,
+                    4095.0,
+                    5e-324,
+                    88.9,
+                ][i / 10 % 10]
+            } else {
+                2f64.powf((state >> 11) as f64 / (1u64 << 53) as f64 * 490.0 - 240.0)
+            };
+            if !x.is_normal() {
+                assert_eq!(short(x, false).to_bits(), x.to_bits());
+                assert_eq!(code(x), 9);
+                continue;
+            }
+            for down in [false, true] {
+                let y = short(x, down);
+                assert!(code(y) <= 3, "{x:e} -> {y:e}: {} bytes", code(y));
+                let rel = (y - x).abs() / x;
+                assert!(
+                    rel < if down { 2.0 } else { 1.0 } / 4096.0,
+                    "{x:e} -> {y:e}"
+                );
+                assert!(!down || y <= x, "{x:e} -> {y:e}");
+                assert_eq!(short(y, down), y, "{x:e} -> {y:e} is not a fixed point");
+                // A power-of-two scale moves the step by the same power exactly.
+                let z = short(x * 1024.0, down);
+                assert!(z == y * 1024.0 && code(z) <= 3, "{x:e}");
+            }
+            // Any other value: 9 bytes, bit for bit.
+            assert!(code(x) <= 9);
+        }
+        // Small integer steps take one byte.
+        for k in 1..128 {
+            assert_eq!(code(k as f64), 1, "{k}");
+        }
+        // Refused: m = 0 with an exponent, exponents past the f64 range, a raw value cut
+        // short.
+        let refused = |u: u64| {
+            let mut w = Writer::default();
+            w.varint(u);
+            Reader::new(&w.buf, "test").step().is_err()
+        };
+        assert!(refused(zigzag(3) << STEP_BITS));
+        assert!(refused((zigzag(2000) << STEP_BITS) | 1));
+        assert!(refused((zigzag(-1100) << STEP_BITS) | 1));
+        assert!(Reader::new(&[0, 1, 2], "test").step().is_err());
     }
 
     #[test]

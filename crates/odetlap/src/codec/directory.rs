@@ -8,7 +8,8 @@
 //! ([`detail`](super::detail)) and optionally its correction layer; 4, the same with the
 //! detail layer coded by the mixed coder ([`Coder::Mixed`]); 5 (format version 10), the
 //! same coded by the run coder ([`Coder::Runs`]); 6 (format version 11), the run coder
-//! from trained starting states ([`Coder::Primed`]; what this release writes).
+//! from trained starting states ([`Coder::Primed`]); 7 (format version 12), kind 6 with
+//! its steps in fewer bytes ([`shorten`]; what this release writes).
 //! A one-tile file of
 //! kind 1 may instead keep its layer in the file's `CORR` section (what this release
 //! writes for a grid in one piece without a detail layer).
@@ -43,6 +44,77 @@ pub(crate) const PAYLOAD_DETAILED_RUNS: u8 = 5;
 /// Payload kind (format version 11): as [`PAYLOAD_DETAILED`], the detail layer coded by
 /// the run coder from trained starting states.
 pub(crate) const PAYLOAD_DETAILED_PRIMED: u8 = 6;
+/// Payload kind (format version 12): as [`PAYLOAD_DETAILED_PRIMED`], its three steps
+/// (the lattice's values, the detail layer's base, the correction layer's) in short
+/// codes and the detail layer's levels and offset in one LEB128 ([`shorten`]).
+pub(crate) const PAYLOAD_DETAILED_SHORT: u8 = 7;
+
+/// The parts of a kind-6 payload with their steps short (kind 7): the lattice's `sr`,
+/// `sc` and value step (an `f64`) become `sr`, `sc` and the step's code
+/// ([`Writer::step`]: `m · 2^e` with `m` below 2¹² in one LEB128, else the `f64`); the
+/// detail layer's base step `Δ` (an `f64`), levels `L` and offset `θ` (a byte each)
+/// become `Δ`'s code and the LEB128 of `θ·16 + L`; the correction layer's step (an `f64`)
+/// becomes its code. The streams and every other byte are as they were. An encoder that
+/// stores steps of 12 significant bits ([`super::bytes::short`]) saves 5 bytes a step, 7
+/// for an integer one below 128.
+pub(crate) fn shorten(nodes: &[u8], detail: &[u8], layer: Option<&[u8]>) -> [Vec<u8>; 3] {
+    let expect = "the encoder's own parts";
+    let mut r = Reader::new(nodes, "lattice");
+    let mut w = Writer::default();
+    w.varint(r.varint().expect(expect));
+    w.varint(r.varint().expect(expect));
+    w.step(r.f64().expect(expect));
+    w.bytes(r.take(r.remaining()).expect(expect));
+    let nodes = w.buf;
+    let mut r = Reader::new(detail, "detail layer");
+    let mut w = Writer::default();
+    w.step(r.f64().expect(expect));
+    let levels = r.u8().expect(expect);
+    let theta = r.u8().expect(expect);
+    w.varint(u64::from(theta) * 16 + u64::from(levels));
+    w.bytes(r.take(r.remaining()).expect(expect));
+    let detail = w.buf;
+    let layer = layer.map_or(Vec::new(), |c| {
+        let mut r = Reader::new(c, "correction layer");
+        let mut w = Writer::default();
+        w.step(r.f64().expect(expect));
+        w.bytes(r.take(r.remaining()).expect(expect));
+        w.buf
+    });
+    [nodes, detail, layer]
+}
+
+/// The parts of a kind-7 payload as kind 6 lays them out (what [`shorten`] undoes); an
+/// empty layer stays empty.
+fn lengthen(nodes: &[u8], detail: &[u8], layer: &[u8]) -> Result<[Vec<u8>; 3]> {
+    let mut r = Reader::new(nodes, "lattice");
+    let mut w = Writer::default();
+    w.varint(r.varint()?);
+    w.varint(r.varint()?);
+    w.f64(r.step()?);
+    w.bytes(r.take(r.remaining())?);
+    let nodes = w.buf;
+    let mut r = Reader::new(detail, "detail layer");
+    let mut w = Writer::default();
+    w.f64(r.step()?);
+    let v = r.varint()?;
+    let theta = u8::try_from(v / 16)
+        .map_err(|_| Error::corrupt(format!("detail layer: offset {}/64", v / 16)))?;
+    w.u8((v % 16) as u8);
+    w.u8(theta);
+    w.bytes(r.take(r.remaining())?);
+    let detail = w.buf;
+    let layer = if layer.is_empty() {
+        Vec::new()
+    } else {
+        let mut r = Reader::new(layer, "correction layer");
+        let mut w = Writer::default();
+        w.f64(r.step()?);
+        w.bytes(r.take(r.remaining())?);
+        w.buf
+    };
+    Ok([nodes, detail, layer])
+}
 
 /// One tile's payload as written: its kind and bytes.
 #[derive(Debug, Clone)]
@@ -65,16 +137,17 @@ pub(crate) fn tile_payload(
 ) -> TilePayload {
     let nodes = lattice::encode_lattice(values);
     if let Some(d) = detail {
+        let layer =
+            layer.map(|(step, k, model)| corrections::encode(step, k, cols, void, values, model));
+        let [nodes, d, layer] = shorten(&nodes, d, layer.as_deref());
         let mut w = Writer::default();
         w.varint(nodes.len() as u64);
         w.bytes(&nodes);
         w.varint(d.len() as u64);
-        w.bytes(d);
-        if let Some((step, k, model)) = layer {
-            w.bytes(&corrections::encode(step, k, cols, void, values, model));
-        }
+        w.bytes(&d);
+        w.bytes(&layer);
         return TilePayload {
-            kind: PAYLOAD_DETAILED_PRIMED,
+            kind: PAYLOAD_DETAILED_SHORT,
             bytes: w.buf,
             nodes: values.values.len(),
         };
@@ -112,14 +185,20 @@ pub(crate) fn payload_predicted(kind: u8, payload: &[u8]) -> bool {
         PAYLOAD_DETAILED
         | PAYLOAD_DETAILED_MIXED
         | PAYLOAD_DETAILED_RUNS
-        | PAYLOAD_DETAILED_PRIMED => skip().is_ok() && skip().is_ok(),
+        | PAYLOAD_DETAILED_PRIMED
+        | PAYLOAD_DETAILED_SHORT => skip().is_ok() && skip().is_ok(),
         _ => false,
     };
-    layer
-        && p.take(p.remaining())
-            .ok()
-            .and_then(corrections::model_code)
-            .is_some_and(|c| c > 3)
+    let Ok(rest) = p.take(p.remaining()) else {
+        return false;
+    };
+    let code = if kind == PAYLOAD_DETAILED_SHORT {
+        let mut r = Reader::new(rest, "correction layer");
+        r.step().ok().and_then(|_| r.u8().ok())
+    } else {
+        corrections::model_code(rest)
+    };
+    layer && code.is_some_and(|c| c > 3)
 }
 
 /// The payload of a tile whose cells are all voids.
@@ -252,6 +331,7 @@ pub(crate) fn decode(
                 | PAYLOAD_DETAILED_MIXED
                 | PAYLOAD_DETAILED_RUNS
                 | PAYLOAD_DETAILED_PRIMED
+                | PAYLOAD_DETAILED_SHORT
         ) && corr.is_some()
         {
             return Err(Error::corrupt(
@@ -279,6 +359,12 @@ pub(crate) fn decode(
         if kind == PAYLOAD_DETAILED_PRIMED && header.version < super::VERSION_PRIMED {
             return Err(Error::corrupt(format!(
                 "a detail layer from trained states (format version 11) in a version-{} file",
+                header.version
+            )));
+        }
+        if kind == PAYLOAD_DETAILED_SHORT && header.version < super::VERSION_SHORT {
+            return Err(Error::corrupt(format!(
+                "a tile with short steps (format version 12) in a version-{} file",
                 header.version
             )));
         }
@@ -312,7 +398,8 @@ pub(crate) fn read_tile(kind: u8, payload: &[u8], rect: Rect) -> Result<LatticeT
         PAYLOAD_DETAILED
         | PAYLOAD_DETAILED_MIXED
         | PAYLOAD_DETAILED_RUNS
-        | PAYLOAD_DETAILED_PRIMED => {
+        | PAYLOAD_DETAILED_PRIMED
+        | PAYLOAD_DETAILED_SHORT => {
             let coder = match kind {
                 PAYLOAD_DETAILED => Coder::Single,
                 PAYLOAD_DETAILED_MIXED => Coder::Mixed,
@@ -330,13 +417,18 @@ pub(crate) fn read_tile(kind: u8, payload: &[u8], rect: Rect) -> Result<LatticeT
                 p.take(n)
             };
             let nodes = part("lattice")?;
-            let detail = part("detail layer")?.to_vec();
+            let detail = part("detail layer")?;
             let rest = p.take(p.remaining())?;
+            let [nodes, detail, rest] = if kind == PAYLOAD_DETAILED_SHORT {
+                lengthen(nodes, detail, rest)?
+            } else {
+                [nodes.to_vec(), detail.to_vec(), rest.to_vec()]
+            };
             return Ok(LatticeTile {
                 rect,
-                values: Some(lattice::decode_lattice(nodes, rect.rows(), rect.cols())?),
+                values: Some(lattice::decode_lattice(&nodes, rect.rows(), rect.cols())?),
                 detail: Some((detail, coder)),
-                corrections: (!rest.is_empty()).then(|| rest.to_vec()),
+                corrections: (!rest.is_empty()).then_some(rest),
             });
         }
         PAYLOAD_CORRECTED => {
@@ -402,5 +494,70 @@ mod tests {
         let dir = [LAYOUT_WHOLE, 1, PAYLOAD_VOID, 0];
         assert!(decode(&header(20, 20), &dir, &[], Some(&[0u8; 9])).is_err());
         assert!(decode(&header(20, 20), &dir, &[], None).is_ok());
+    }
+
+    /// A 20x20 tile's lattice at `step`, a detail payload of base step `delta` and a
+    /// correction layer of step `c` (what the parts of kind 6 hold).
+    fn long_parts(step: f64, delta: f64, c: f64) -> (LatticeValues, Vec<u8>, Vec<u8>) {
+        let shape = crate::solver::LatticeShape::covering(20, 20, 5, 5).unwrap();
+        let values = LatticeValues {
+            shape,
+            step,
+            values: (0..shape.nodes() as i64)
+                .map(|i| (i * 7) % 11 - 5)
+                .collect(),
+        };
+        let mut w = Writer::default();
+        w.f64(delta);
+        w.u8(2);
+        w.u8(0);
+        w.bytes(&[0x5a, 0x13, 0x77]);
+        let k: Vec<i64> = (0..400).map(|i| i64::from(i % 37 == 0)).collect();
+        let layer = corrections::encode(c, &k, 20, None, &values, Model::Blocks);
+        (values, w.buf, layer)
+    }
+
+    #[test]
+    fn short_steps_read_back_as_the_long_parts_and_only_from_version_12() {
+        let rect = Rect::whole(20, 20);
+        for (step, delta, c) in [(43.90625, 88.875, 17.0), (0.1, 1.0 / 3.0, 0.2)] {
+            let (values, detail, layer) = long_parts(step, delta, c);
+            let short = tile_payload(
+                &values,
+                Some(&detail),
+                Some((
+                    c,
+                    &(0..400).map(|i| i64::from(i % 37 == 0)).collect::<Vec<_>>(),
+                    Model::Blocks,
+                )),
+                20,
+                None,
+            );
+            assert_eq!(short.kind, PAYLOAD_DETAILED_SHORT);
+            // The same tile as kind 6 lays it out.
+            let nodes = lattice::encode_lattice(&values);
+            let mut w = Writer::default();
+            w.varint(nodes.len() as u64);
+            w.bytes(&nodes);
+            w.varint(detail.len() as u64);
+            w.bytes(&detail);
+            w.bytes(&layer);
+            let long = read_tile(PAYLOAD_DETAILED_PRIMED, &w.buf, rect).unwrap();
+            let back = read_tile(PAYLOAD_DETAILED_SHORT, &short.bytes, rect).unwrap();
+            assert_eq!(back.values, long.values);
+            assert_eq!(back.detail, long.detail);
+            assert_eq!(back.corrections, long.corrections);
+            // Steps of 12 bits save 5 bytes each (the integer correction step 7) and the
+            // levels' byte; others are written whole, a byte more each.
+            let saved = w.buf.len() as i64 - short.bytes.len() as i64;
+            assert_eq!(saved, if c == 17.0 { 5 + 5 + 1 + 7 } else { 1 - 3 });
+            // A kind-7 tile in a version-11 file is refused; in version 12 it reads.
+            let (dir, data) = encode(None, &[short]);
+            let mut h = header(20, 20);
+            h.version = crate::codec::VERSION_PRIMED;
+            assert!(decode(&h, &dir, &data, None).is_err());
+            h.version = crate::codec::VERSION_SHORT;
+            assert!(decode(&h, &dir, &data, None).is_ok());
+        }
     }
 }

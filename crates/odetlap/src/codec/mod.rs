@@ -75,8 +75,12 @@ pub const VERSION_RUNS: u16 = 10;
 /// with the detail layer's payload kind 6, the run coder from trained starting states
 /// (`docs/format.md`, *Version 11*). Files without a detail layer stay version 8 or 9.
 pub const VERSION_PRIMED: u16 = 11;
+/// Format version this release writes for lattice tiles with a detail layer: version 11
+/// with payload kind 7, kind 6 with its steps in fewer bytes (`docs/format.md`, *Version
+/// 12*). Files without a detail layer stay version 8 or 9.
+pub const VERSION_SHORT: u16 = 12;
 /// Versions this release reads.
-const READS: &str = "1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11";
+const READS: &str = "1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12";
 /// Version 7's and 8's section ids: the tag of section id `i + 1` (version 7 has the
 /// first six).
 const LEAN_TAGS: [[u8; 4]; 7] = [
@@ -344,6 +348,15 @@ pub(crate) fn write(
     z_step: f64,
 ) -> Result<Vec<u8>> {
     let mut sections: Vec<([u8; 4], Vec<u8>)> = Vec::new();
+    // Version 12 only where a detail layer is written (kind 7, its steps short; the
+    // curvature limit too).
+    let short = match content {
+        Content::Lattice(_, detail, _, _) => detail.is_some(),
+        Content::LatticeTiles(_, tiles, _) => tiles
+            .iter()
+            .any(|t| t.kind == directory::PAYLOAD_DETAILED_SHORT),
+        _ => false,
+    };
     // Lattice files are version 7, with its codings of the georeferencing and the mask.
     let compact = matches!(content, Content::Lattice(..) | Content::LatticeTiles(..));
     if !meta.georef.is_empty() {
@@ -417,7 +430,11 @@ pub(crate) fn write(
             return Err(Error::config(format!("curvature limit {limit}")));
         }
         let mut w = Writer::default();
-        w.number7(limit);
+        if short {
+            w.step(limit);
+        } else {
+            w.number7(limit);
+        }
         sections.push((TAG_CURVATURE, w.buf));
     }
 
@@ -434,17 +451,9 @@ pub(crate) fn write(
             .any(|t| directory::payload_predicted(t.kind, &t.bytes)),
         _ => false,
     };
-    // Version 11 only where a detail layer is coded from trained states.
-    let primed = match content {
-        Content::Lattice(_, detail, _, _) => detail.is_some(),
-        Content::LatticeTiles(_, tiles, _) => tiles
-            .iter()
-            .any(|t| t.kind == directory::PAYLOAD_DETAILED_PRIMED),
-        _ => false,
-    };
     let fields = Fields {
-        version: if primed {
-            VERSION_PRIMED
+        version: if short {
+            VERSION_SHORT
         } else if predicted {
             VERSION_PREDICTED
         } else {
@@ -596,6 +605,7 @@ fn open<'a>(bytes: &'a [u8], limits: &DecodeLimits) -> Result<(Header, Sections<
         VERSION_PREDICTED,
         VERSION_RUNS,
         VERSION_PRIMED,
+        VERSION_SHORT,
     ]
     .contains(&version)
     {
@@ -792,7 +802,9 @@ pub(crate) fn read(bytes: &[u8], limits: &DecodeLimits) -> Result<Parts> {
             TAG_CORRECTIONS,
         ],
         VERSION_LEAN => &LEAN_TAGS[..LEAN_TAGS_7],
-        VERSION_CURVED | VERSION_PREDICTED | VERSION_RUNS | VERSION_PRIMED => &LEAN_TAGS,
+        VERSION_CURVED | VERSION_PREDICTED | VERSION_RUNS | VERSION_PRIMED | VERSION_SHORT => {
+            &LEAN_TAGS
+        }
         _ => &[TAG_GEOREF, TAG_MASK, TAG_POINTS],
     };
     for (tag, _) in &sections {
@@ -924,7 +936,11 @@ pub(crate) fn read(bytes: &[u8], limits: &DecodeLimits) -> Result<Parts> {
     let curvature = find(TAG_CURVATURE)
         .map(|p| {
             let mut r = Reader::new(p, "curvature limit");
-            let limit = r.number7()?;
+            let limit = if header.version >= VERSION_SHORT {
+                r.step()?
+            } else {
+                r.number7()?
+            };
             if r.remaining() != 0 || !(limit.is_finite() && limit >= 0.0) {
                 return Err(Error::corrupt(format!("curvature limit {limit}")));
             }
@@ -994,6 +1010,7 @@ pub fn inspect(bytes: &[u8]) -> Result<FileInfo> {
                 VERSION_PREDICTED,
                 VERSION_RUNS,
                 VERSION_PRIMED,
+                VERSION_SHORT,
             ]
             .contains(&parts.header.version))
         .then(|| scheme::split_sizes(&parts.points, parts.header.cols, parts.header.scheme)),
@@ -1112,6 +1129,32 @@ mod tests {
                 .version,
             VERSION_CURVED
         );
+    }
+
+    #[test]
+    fn a_version_12_file_holds_its_curvature_limit_in_three_bytes_at_any_magnitude() {
+        for scale in [1.0, 2f64.powi(70)] {
+            let grid = crate::Grid::from_fn(40, 44, |r, c| {
+                (((r * 7 + c * c) % 23) as f64 + (r as f64 * 0.37).sin()) * scale
+            });
+            let config = crate::CompressConfig::default()
+                .with_method(crate::Method::Lattice(crate::LatticeParams::default()))
+                .unwrap()
+                .with_bytes(600)
+                .unwrap();
+            let meta = RasterMeta::new(crate::SampleType::F64);
+            let file = crate::compress_with(&grid, &meta, &config, &mut |_| {})
+                .unwrap()
+                .bytes;
+            let parts = read(&file, &DecodeLimits::default()).unwrap();
+            assert_eq!(parts.header.version, VERSION_SHORT);
+            let largest = crate::terrain::largest_curvature(&grid);
+            let limit = parts.curvature.unwrap();
+            assert!(limit <= largest && limit > largest * (1.0 - 1.0 / 2048.0));
+            let (_, sections) = open(&file, &DecodeLimits::default()).unwrap();
+            let curv = sections.iter().find(|(t, _)| *t == TAG_CURVATURE).unwrap();
+            assert!(curv.1.len() <= 3, "{scale:e}: {} bytes", curv.1.len());
+        }
     }
 
     #[test]

@@ -813,6 +813,19 @@ fn default_step<C: Candidates>(job: &C, fit: &C::Fit) -> f64 {
     (2.0 * job.fit_error(fit).finish().rms).max(floor)
 }
 
+/// [`default_step`] under a detail layer, as the file stores it ([`stored`]).
+fn detail_base_step<C: Candidates>(job: &C, fit: &C::Fit) -> f64 {
+    stored(default_step(job, fit))
+}
+
+/// A step the searches try under a detail layer (the lattice's value step, the detail
+/// layer's base step), as the file stores it: to 12 significant bits (0.025%), 3 bytes
+/// in version 12's payload instead of 8 ([`crate::codec::bytes::short`]; a step given in
+/// the parameters is kept as given).
+fn stored(step: f64) -> f64 {
+    crate::codec::bytes::short(step, false)
+}
+
 /// A spacing the byte search tried: its fit, the file of the finest value step that fits
 /// the budget (and that step), and the smallest size tried.
 type Tried<F> = (F, Option<(Encoded, f64)>, usize);
@@ -834,7 +847,7 @@ pub(crate) trait Search: Candidates + Sized {
             let fitted = self.fit(s, e)?;
             let q = params
                 .value_step
-                .unwrap_or_else(|| default_step(self, &fitted));
+                .unwrap_or_else(|| detail_base_step(self, &fitted));
             return self.encode_surface(&self.detailed(&self.surface(&fitted, q)?, d)?, e);
         }
         match (params.spacing, e) {
@@ -933,14 +946,19 @@ pub(crate) trait Search: Candidates + Sized {
                         .par_iter()
                         .map(|&s| {
                             let fitted = self.fit(s, Some(e))?;
-                            let surface = self.surface(&fitted, default_step(self, &fitted))?;
+                            let surface = self.surface(&fitted, detail_base_step(self, &fitted))?;
                             let (d, c) = crate::fit::walk_smallest_from(
                                 e,
                                 1.25,
                                 8,
                                 DETAIL_ENTRY,
                                 0.0,
-                                |d| self.encode_surface(&self.detailed(&surface, d)?, Some(e)),
+                                |d| {
+                                    self.encode_surface(
+                                        &self.detailed(&surface, stored(d))?,
+                                        Some(e),
+                                    )
+                                },
                                 |c| c.bytes.len(),
                             )?;
                             Ok((c, d, surface))
@@ -961,7 +979,9 @@ pub(crate) trait Search: Candidates + Sized {
                         best.offer(n as f64, c);
                     }
                     if let Some((_, d, surface)) = smallest {
-                        if let Some(p) = self.predicted_on(&self.detailed(&surface, d)?, e)? {
+                        if let Some(p) =
+                            self.predicted_on(&self.detailed(&surface, stored(d))?, e)?
+                        {
                             best.offer(p.bytes.len() as f64, p);
                         }
                     }
@@ -1030,7 +1050,7 @@ pub(crate) trait Search: Candidates + Sized {
             let sides = side(self);
             for s in DETAIL_SPACINGS.iter().copied().filter(|&s| s <= sides) {
                 let fitted = self.fit(s, e)?;
-                let surface = self.surface(&fitted, default_step(self, &fitted))?;
+                let surface = self.surface(&fitted, detail_base_step(self, &fitted))?;
                 if let Some(c) = self.coarsest_detail_within_rms(&surface, e, m)? {
                     best.offer(c.bytes.len() as f64, c);
                 }
@@ -1058,7 +1078,7 @@ pub(crate) trait Search: Candidates + Sized {
         };
         let top = top.finish().rms.max(1e-6);
         let rms = |d: f64| -> Result<Option<f64>> {
-            let s = self.detailed(surface, d)?;
+            let s = self.detailed(surface, stored(d))?;
             Ok(self.measure_surface(&s, &[e])?[0].map(|a| a.finish().rms))
         };
         // `lo` reaches `m`, `hi` does not (or is the coarsest tried).
@@ -1069,7 +1089,7 @@ pub(crate) trait Search: Candidates + Sized {
         let (lo, _) = bisect_log((lo, hi), 14, 1.02, |mid| {
             Ok(rms(mid)?.is_some_and(|r| r <= m))
         })?;
-        let c = self.encode_surface(&self.detailed(surface, lo)?, e)?;
+        let c = self.encode_surface(&self.detailed(surface, stored(lo))?, e)?;
         Ok((c.stats().rms <= m).then_some(c))
     }
 
@@ -1477,7 +1497,7 @@ pub(crate) trait Search: Candidates + Sized {
                     .collect();
                 let run = |s: usize| -> Result<Vec<Encoded>> {
                     let fitted = self.fit(s, None)?;
-                    let q = default_step(self, &fitted);
+                    let q = detail_base_step(self, &fitted);
                     self.detail_candidates(&fitted, q, e, budget)
                 };
                 let found: Vec<Result<Vec<Encoded>>> = if self.spare_cores() {
@@ -1709,7 +1729,7 @@ pub(crate) trait Search: Candidates + Sized {
         let rms = top.stats().rms.max(1e-6);
         let (lo, hi) = (rms / 256.0, rms * 16.0);
         let mut sizes = Sizes::default();
-        let mut size = |d: f64| self.detailed_size(detailed.base, d);
+        let mut size = |d: f64| self.detailed_size(detailed.base, stored(d));
         sizes.aim((lo * hi).sqrt(), (lo, hi), budget, &mut size)?;
         sizes.settle((lo, hi), (14, 1.02), budget, &mut size)?;
         let mut found = None;
@@ -1933,6 +1953,7 @@ impl<'a, C: Candidates> Detailing<'a, C> {
 
     /// The base surface with a detail layer of step `d`, probed.
     fn at(&self, d: f64) -> Result<Shared<C>> {
+        let d = stored(d);
         let key = d.to_bits();
         let lock = || {
             self.kept

@@ -23,8 +23,8 @@ fn the_default_target_bounds_the_error_by_a_hundredth_of_the_range() {
     assert_eq!(config.target(), Target::DEFAULT);
     let bytes = compress(&g, &config).unwrap();
     let info = inspect(&bytes).unwrap();
-    // A detail layer under the bound: the primed run coder's version.
-    assert_eq!(info.header.version, crate::codec::VERSION_PRIMED);
+    // A detail layer under the bound: the short steps' version.
+    assert_eq!(info.header.version, crate::codec::VERSION_SHORT);
     assert_eq!(info.header.nodata, Some(-32768.0));
     let back = decompress(&bytes).unwrap();
     assert!(back.values()[5].is_nan());
@@ -52,7 +52,7 @@ fn targets_choose_their_method() {
     assert!(bytes.len() <= 1_500);
     assert_eq!(
         inspect(&bytes).unwrap().header.version,
-        crate::codec::VERSION_PRIMED
+        crate::codec::VERSION_SHORT
     );
     let within = run(Target::MaxError(3.0));
     assert!(max_error(&g, &decompress(&within).unwrap()) <= 3.0);

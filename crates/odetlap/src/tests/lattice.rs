@@ -49,7 +49,7 @@ fn every_valid_cell_is_within_the_bound_and_voids_stay_void() {
             [
                 codec::VERSION_CURVED,
                 codec::VERSION_PREDICTED,
-                codec::VERSION_PRIMED
+                codec::VERSION_SHORT
             ]
             .contains(&d.header.version),
             "within {e}: version {}",
@@ -481,7 +481,7 @@ fn tiled_lattices_hold_the_bound_restore_voids_and_decode_alike_in_windows_and_t
             [
                 codec::VERSION_CURVED,
                 codec::VERSION_PREDICTED,
-                codec::VERSION_PRIMED
+                codec::VERSION_SHORT
             ]
             .contains(&info.header.version),
             "within {e}: version {}",

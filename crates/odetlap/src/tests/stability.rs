@@ -224,10 +224,11 @@ fn the_kinds_are_what_they_claim() {
     // The tile of voids holds no lattice; each other tile its own layer (no CORR).
     assert_eq!(tiled.lattice.len(), 8);
     assert!(!sections(&k[8].1).contains(&"CORR".to_string()));
-    // Payload kind 6 (a detail layer by the run coder from trained states) in every
-    // tile that is not all voids: 3 x 3 tiles of 16 cells.
+    // Payload kind 7 (a detail layer by the run coder from trained states, the steps
+    // short) in every tile that is not all voids: 3 x 3 tiles of 16 cells.
     let detail = &k[9].1;
     let info = inspect(detail).unwrap();
+    assert_eq!(info.header.version, crate::codec::VERSION_SHORT);
     assert_eq!(info.tiles.map(|(t, n)| (t.size(), n)), Some((16, 9)));
     let parts = crate::codec::read(detail, &DecodeLimits::default()).unwrap();
     let tiles = parts.lattice.expect("lattice tiles").tiles;
@@ -330,10 +331,10 @@ fn magic_version_and_checksum_are_named() {
         Err(Error::BadMagic)
     ));
     let mut v = bytes.clone();
-    v[8] = 12;
+    v[8] = 13;
     assert!(matches!(
         decompress_with(&v, &DecodeLimits::default()),
-        Err(Error::UnsupportedVersion { found: 12, .. })
+        Err(Error::UnsupportedVersion { found: 13, .. })
     ));
     let mut c = bytes.clone();
     let last = c.len() - 10;
