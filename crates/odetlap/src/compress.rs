@@ -138,12 +138,11 @@ fn compress_lattice(
     // No decoded cell curved more sharply than the grid's own most curved cell: the
     // decoder moves such a cell towards its neighbours (a pit or a bump of the layers,
     // which hillshades show), which never grows the largest error.
-    // To 12 significant bits, down (no cell of the decoded grid curved past the
-    // original's largest): 3 bytes in a version-12 file at any magnitude.
-    let curvature = Some(crate::codec::bytes::short(
-        crate::terrain::largest_curvature(grid),
-        true,
-    ));
+    // Exactly the original's (a version-12 file holds it in 1 to 3 bytes when it has 12
+    // significant bits, as an integer raster's quarters mostly do, else in 9 at any
+    // magnitude): a lower limit would move cells of the original's own curvature, and
+    // the bound with them; a higher one would let cells curve past it.
+    let curvature = Some(crate::terrain::largest_curvature(grid));
     let layout = plan(grid.rows(), grid.cols(), config.tiles)?;
     let mut params = *params;
     if let Some(n) = stop.points {

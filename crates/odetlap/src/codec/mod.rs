@@ -1132,29 +1132,44 @@ mod tests {
     }
 
     #[test]
-    fn a_version_12_file_holds_its_curvature_limit_in_three_bytes_at_any_magnitude() {
-        for scale in [1.0, 2f64.powi(70)] {
+    fn a_version_12_file_holds_its_curvature_limit_exactly_in_bytes_that_ignore_magnitude() {
+        // A float grid (its largest curvature of many bits) at two magnitudes, and an
+        // integer one (of quarters).
+        let mut sizes = Vec::new();
+        for (scale, st) in [
+            (1.0, crate::SampleType::F64),
+            (2f64.powi(70), crate::SampleType::F64),
+            (1.0, crate::SampleType::I16),
+        ] {
             let grid = crate::Grid::from_fn(40, 44, |r, c| {
-                (((r * 7 + c * c) % 23) as f64 + (r as f64 * 0.37).sin()) * scale
+                let v = ((r * 7 + c * c) % 23) as f64;
+                let v = if st.is_integer() {
+                    v
+                } else {
+                    v + (r as f64 * 0.37).sin()
+                };
+                v * scale
             });
             let config = crate::CompressConfig::default()
                 .with_method(crate::Method::Lattice(crate::LatticeParams::default()))
                 .unwrap()
                 .with_bytes(600)
                 .unwrap();
-            let meta = RasterMeta::new(crate::SampleType::F64);
+            let meta = RasterMeta::new(st);
             let file = crate::compress_with(&grid, &meta, &config, &mut |_| {})
                 .unwrap()
                 .bytes;
             let parts = read(&file, &DecodeLimits::default()).unwrap();
             assert_eq!(parts.header.version, VERSION_SHORT);
             let largest = crate::terrain::largest_curvature(&grid);
-            let limit = parts.curvature.unwrap();
-            assert!(limit <= largest && limit > largest * (1.0 - 1.0 / 2048.0));
+            assert_eq!(parts.curvature.map(f64::to_bits), Some(largest.to_bits()));
             let (_, sections) = open(&file, &DecodeLimits::default()).unwrap();
             let curv = sections.iter().find(|(t, _)| *t == TAG_CURVATURE).unwrap();
-            assert!(curv.1.len() <= 3, "{scale:e}: {} bytes", curv.1.len());
+            sizes.push(curv.1.len());
         }
+        // The same bytes at both magnitudes; an integer grid's quarters in a few.
+        assert_eq!(sizes[0], sizes[1]);
+        assert!(sizes[2] <= 3, "{sizes:?}");
     }
 
     #[test]
