@@ -145,6 +145,8 @@ const TENS: [f64; 16] = [
 
 /// Significant bits of a short step ([`short`], [`Writer::step`]).
 const STEP_BITS: u32 = 12;
+/// The bits of an f64's fraction past a short step's [`STEP_BITS`].
+const STEP_CUT: u32 = 52 - (STEP_BITS - 1);
 
 /// `x` to [`STEP_BITS`] significant bits (a relative change below 2⁻¹², 0.025%; with
 /// `down`, below 2⁻¹¹ and never up: a correction step that must not grow), a value
@@ -152,16 +154,18 @@ const STEP_BITS: u32 = 12;
 /// grid scaled by a power of two scales its steps exactly). `x` itself when it is not
 /// finite, positive and normal. What the encoders store as steps in version 12.
 pub(crate) fn short(x: f64, down: bool) -> f64 {
-    if !(x.is_finite() && x.is_normal() && x > 0.0) {
+    if !(x.is_normal() && x > 0.0) {
         return x;
     }
     // The bits past the twelfth significant one, cleared (rounded half up unless down;
     // a carry moves into the exponent).
-    let cut = 52 - (STEP_BITS - 1);
-    let mask = (1u64 << cut) - 1;
     let bits = x.to_bits();
-    let bits = if down { bits } else { bits + (1 << (cut - 1)) };
-    let v = f64::from_bits(bits & !mask);
+    let bits = if down {
+        bits
+    } else {
+        bits + (1 << (STEP_CUT - 1))
+    };
+    let v = f64::from_bits(bits & !((1u64 << STEP_CUT) - 1));
     if v.is_finite() {
         v
     } else {
@@ -172,16 +176,12 @@ pub(crate) fn short(x: f64, down: bool) -> f64 {
 /// The `(m, e)` with `x = m · 2^e`, `m` below 2^[`STEP_BITS`], of the smallest
 /// [`Writer::step`] code, if any.
 fn step_parts(x: f64) -> Option<(u64, i64)> {
-    if !(x.is_finite() && x.is_normal() && x > 0.0) {
-        return None;
-    }
     let bits = x.to_bits();
-    let cut = 52 - (STEP_BITS - 1);
-    if bits & ((1u64 << cut) - 1) != 0 {
+    if !(x.is_normal() && x > 0.0) || bits & ((1u64 << STEP_CUT) - 1) != 0 {
         return None;
     }
     let exp = ((bits >> 52) & 0x7ff) as i64 - 1023;
-    let m = ((bits & ((1u64 << 52) - 1)) | (1u64 << 52)) >> cut;
+    let m = ((bits & ((1u64 << 52) - 1)) | (1u64 << 52)) >> STEP_CUT;
     // Odd, then every shift that keeps it below 2^STEP_BITS: the smallest code wins.
     let (mut m, mut e) = (m, exp - i64::from(STEP_BITS - 1));
     while m % 2 == 0 {
