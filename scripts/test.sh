@@ -10,6 +10,12 @@
 # Arguments go to `cargo test` (e.g. `bash scripts/test.sh -p odetlap`); ODETLAP_SKIP_PY=1
 # runs the Rust tests only.
 set -euo pipefail
+# The tests run inside each crate's folder: a relative ODETLAP_DATA is made absolute
+# against the caller's folder before anything changes it.
+if [ -n "${ODETLAP_DATA:-}" ] && [ -d "$ODETLAP_DATA" ]; then
+  ODETLAP_DATA="$(cd "$ODETLAP_DATA" && pwd)"
+  export ODETLAP_DATA
+fi
 cd "$(dirname "$0")/.."
 
 echo "== cargo test --workspace"

@@ -20,7 +20,7 @@ pub struct CompressOpt {
     /// Overwrite the output if it exists.
     #[arg(long)]
     pub force: bool,
-    /// No progress bar.
+    /// Print nothing but errors (no progress bar, no summary).
     #[arg(short, long)]
     pub quiet: bool,
     /// Largest file in bytes: the lattice (or fitted) method searches its spacing, value
@@ -47,6 +47,9 @@ pub fn run(opt: CompressOpt) -> Result<()> {
         .with_context(|| format!("compressing {label}"))?;
     let seconds = start.elapsed().as_secs_f64();
     files::write_atomic(&opt.output, &out.bytes, opt.force)?;
+    if opt.quiet {
+        return Ok(());
+    }
     println!(
         "{label}: {}x{} {}, {} valid cells",
         raster.grid.rows(),
@@ -124,15 +127,11 @@ fn stop_text(s: StopReason) -> &'static str {
     }
 }
 
-/// The lines `compress` and `demo` print after compressing.
+/// The lines `compress` and `demo` print after compressing: what the method did, the
+/// size, the error and the time.
 pub fn print_summary(grid: &Grid, out: &Compressed, seconds: f64) {
     let raw = grid.len() * 2;
-    let iterations = out.history.len().saturating_sub(1);
-    println!(
-        "points {} after {iterations} iterations ({})",
-        out.points,
-        stop_text(out.stop)
-    );
+    println!("{}", method_line(out));
     println!(
         "bytes  {} (ratio {:.1}:1 against 2 bytes a cell)",
         out.bytes.len(),
@@ -140,6 +139,36 @@ pub fn print_summary(grid: &Grid, out: &Compressed, seconds: f64) {
     );
     print_errors(grid, &out.stats);
     println!("time   {seconds:.2} s");
+}
+
+/// What the method did: the lattices of a lattice file, the points and the loop's stop
+/// of the paper's method.
+fn method_line(out: &Compressed) -> String {
+    let info = odetlap::inspect(&out.bytes).ok();
+    let lattices = info.as_ref().map(|i| i.lattice.as_slice()).unwrap_or(&[]);
+    if let (Some(i), false) = (&info, lattices.is_empty()) {
+        let spacing = lattices.iter().map(|l| l.0.max(l.1));
+        let (lo, hi) = spacing.fold((usize::MAX, 0), |(a, b), s| (a.min(s), b.max(s)));
+        let every = if lo == hi {
+            format!("every {lo} cells")
+        } else {
+            format!("every {lo} to {hi} cells")
+        };
+        let tiles = i.tiles.map_or(1, |t| t.1);
+        return format!(
+            "method lattice: {} lattice{} {every} ({} nodes) in {tiles} tile{}",
+            lattices.len(),
+            if lattices.len() == 1 { "" } else { "s" },
+            out.points,
+            if tiles == 1 { "" } else { "s" },
+        );
+    }
+    let iterations = out.history.len().saturating_sub(1);
+    format!(
+        "points {} after {iterations} iterations ({})",
+        out.points,
+        stop_text(out.stop)
+    )
 }
 
 /// RMS / mean / max line with the elevation range.

@@ -24,9 +24,14 @@ pub struct DecompressOpt {
     #[arg(long, value_name = "ROW,COL,ROWS,COLS", value_delimiter = ',')]
     pub window: Option<Vec<usize>>,
     /// Largest grid, in cells, to accept: a file claiming more is refused before
-    /// anything is allocated for it [default: 2^28, 2 GiB as float64].
+    /// anything is allocated for it; the memory limit grows with it [default: 2^26,
+    /// 8192x8192, 512 MiB as float64].
     #[arg(long, value_name = "N")]
     pub max_cells: Option<u64>,
+    /// Largest memory, in bytes, the decode may take by the decoder's own upper
+    /// estimate (9 bytes a cell and 128 a cell of the largest tile) [default: 2 GiB].
+    #[arg(long, value_name = "BYTES")]
+    pub max_memory: Option<u64>,
     /// Largest untiled grid, in cells, to solve in one piece (its solve takes far more
     /// memory than the grid; tiled files are not limited by it) [default: 2^22].
     #[arg(long, value_name = "N")]
@@ -38,7 +43,7 @@ pub struct DecompressOpt {
     /// Overwrite the output if it exists.
     #[arg(long)]
     pub force: bool,
-    /// No progress bar.
+    /// Print nothing but errors (no progress bar, no summary).
     #[arg(short, long)]
     pub quiet: bool,
 }
@@ -89,14 +94,19 @@ pub fn run(opt: DecompressOpt) -> Result<()> {
         limits.max_solve_cells = n;
     }
     if let Some(n) = opt.max_cells {
-        limits.max_cells = n;
+        limits = limits.with_max_cells(n);
+    }
+    if let Some(n) = opt.max_memory {
+        limits.max_memory = n;
     }
     let decoded = odetlap::decompress_with_progress(&bytes, &limits, window, &mut |done, total| {
         bar.set_length(total as u64);
         bar.set_position(done as u64);
     });
     bar.finish_and_clear();
-    let decoded = decoded.with_context(|| format!("decoding {label}"))?;
+    let decoded = decoded
+        .map_err(limit_hint)
+        .with_context(|| format!("decoding {label}"))?;
     let mut meta = decoded.meta;
     if let Some(w) = &opt.window {
         meta.georef = odetlap_raster::shift_georef(&meta, w[0], w[1]);
@@ -134,6 +144,9 @@ pub fn run(opt: DecompressOpt) -> Result<()> {
     }
     .with_context(|| format!("writing {}", opt.output.display()))?;
     files::write_atomic(&opt.output, &out, opt.force)?;
+    if opt.quiet {
+        return Ok(());
+    }
     println!(
         "wrote {} ({}x{} {}, {})",
         opt.output.display(),
@@ -147,6 +160,19 @@ pub fn run(opt: DecompressOpt) -> Result<()> {
         }
     );
     Ok(())
+}
+
+/// A decoder limit's error with the flag that raises it.
+fn limit_hint(e: odetlap::Error) -> anyhow::Error {
+    match &e {
+        odetlap::Error::LimitExceeded(m) if m.contains("max_cells") => {
+            anyhow::anyhow!("{e}; raise the limit with --max-cells N")
+        }
+        odetlap::Error::LimitExceeded(m) if m.contains("max_memory") => {
+            anyhow::anyhow!("{e}; raise the limit with --max-memory BYTES")
+        }
+        _ => e.into(),
+    }
 }
 
 /// An `.hgt` file is georeferenced by its name alone: say so when the name will not carry

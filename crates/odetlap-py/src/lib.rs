@@ -36,6 +36,9 @@ fn compress_error(e: Error) -> PyErr {
 fn decode_error(e: Error) -> PyErr {
     match e {
         Error::InvalidInput(_) | Error::InvalidConfig(_) => PyValueError::new_err(e.to_string()),
+        Error::LimitExceeded(_) => {
+            DecodeError::new_err(format!("{e}; pass max_cells=N to decompress to raise it"))
+        }
         e => DecodeError::new_err(e.to_string()),
     }
 }
@@ -296,7 +299,7 @@ fn write_out<'py, T: Sample>(
     }
 }
 
-/// decompress(data, *, window=None, out=None)
+/// decompress(data, *, window=None, out=None, max_cells=None, shape=None, dtype=None, threads=None)
 /// --
 ///
 /// Decodes odetlap bytes to a numpy array of the original's dtype and shape, voids as
@@ -304,29 +307,65 @@ fn write_out<'py, T: Sample>(
 /// those cells only (the same values as the same cells of the whole). `out`: an array of
 /// that dtype and shape to write into (C-contiguous), returned.
 ///
-/// Raises odetlap.DecodeError for data that is not a stream this release decodes,
-/// ValueError for a window outside the grid.
+/// `max_cells`: the largest grid, in cells, to accept (default 2**26, 8192x8192); a
+/// stream claiming more is refused before anything is allocated for it. `shape` and
+/// `dtype`: the grid the caller expects (a zarr chunk's); a stream whose header says
+/// otherwise is refused before it is decoded, and the cell limit is then the shape's.
+/// `threads`: worker threads (default: one a core); the values do not depend on it.
+///
+/// Raises odetlap.DecodeError for data that is not a stream this release decodes, or
+/// past the limits, ValueError for a window outside the grid.
 #[pyfunction]
-#[pyo3(signature = (data, *, window=None, out=None))]
+#[pyo3(signature = (data, *, window=None, out=None, max_cells=None, shape=None, dtype=None, threads=None))]
+#[allow(clippy::too_many_arguments)]
 fn decompress<'py>(
     py: Python<'py>,
     data: &[u8],
     window: Option<(usize, usize, usize, usize)>,
     out: Option<&Bound<'py, PyAny>>,
+    max_cells: Option<u64>,
+    shape: Option<(usize, usize)>,
+    dtype: Option<&str>,
+    threads: Option<usize>,
 ) -> PyResult<Bound<'py, PyAny>> {
-    let limits = DecodeLimits::default();
-    let decoded = py.detach(|| match window {
-        None => odetlap::decompress_with(data, &limits),
-        Some((r0, c0, rows, cols)) => {
-            let rect = Rect {
-                r0,
-                r1: r0.saturating_add(rows),
-                c0,
-                c1: c0.saturating_add(cols),
-            };
-            odetlap::decompress_window(data, &limits, rect)
+    let mut limits = DecodeLimits::default();
+    if let Some(n) = max_cells {
+        limits = limits.with_max_cells(n);
+    }
+    if shape.is_some() || dtype.is_some() {
+        let h = odetlap::read_header(data, &limits).map_err(decode_error)?;
+        if let Some((rows, cols)) = shape {
+            if (h.rows, h.cols) != (rows, cols) {
+                return Err(DecodeError::new_err(format!(
+                    "the stream holds a {}x{} grid where {rows}x{cols} is expected",
+                    h.rows, h.cols
+                )));
+            }
+            limits.max_cells = limits.max_cells.min(rows as u64 * cols as u64);
         }
-    });
+        if let Some(want) = dtype {
+            let found = numpy_name(h.sample_type);
+            if found != want {
+                return Err(DecodeError::new_err(format!(
+                    "the stream holds {found} where {want} is expected"
+                )));
+            }
+        }
+    }
+    let decoded = py.detach(|| {
+        on_threads(threads, || match window {
+            None => odetlap::decompress_with(data, &limits),
+            Some((r0, c0, rows, cols)) => {
+                let rect = Rect {
+                    r0,
+                    r1: r0.saturating_add(rows),
+                    c0,
+                    c1: c0.saturating_add(cols),
+                };
+                odetlap::decompress_window(data, &limits, rect)
+            }
+        })
+    })?;
     let d = decoded.map_err(decode_error)?;
     let shape = (d.grid.rows(), d.grid.cols());
     let nodata = d.meta.nodata;

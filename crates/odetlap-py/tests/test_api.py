@@ -166,3 +166,21 @@ def test_the_gil_is_released_while_compressing():
     worker.join()
     assert result and odetlap.decompress(result[0]).shape == dem.shape
     assert count > 100_000, count
+
+
+def test_the_cell_limit_is_the_callers_and_an_unexpected_grid_is_refused():
+    dem = terrain(60, 70).astype(np.int16)
+    data = odetlap.compress(dem, max_error=2)
+    with pytest.raises(odetlap.DecodeError, match="max_cells"):
+        odetlap.decompress(data, max_cells=60 * 70 - 1)
+    assert np.array_equal(
+        odetlap.decompress(data, max_cells=60 * 70), odetlap.decompress(data)
+    )
+    assert np.array_equal(
+        odetlap.decompress(data, threads=1), odetlap.decompress(data, threads=2)
+    )
+    assert odetlap.decompress(data, shape=(60, 70), dtype="int16").shape == (60, 70)
+    with pytest.raises(odetlap.DecodeError, match="60x70 grid where 70x60"):
+        odetlap.decompress(data, shape=(70, 60))
+    with pytest.raises(odetlap.DecodeError, match="int16 where float32"):
+        odetlap.decompress(data, dtype="float32")

@@ -25,6 +25,13 @@ def test_numcodecs_finds_the_codec_by_its_id_and_it_round_trips():
     assert np.array_equal(out, back)
     with pytest.raises(ValueError):
         codec.encode(np.zeros(100, np.float32))
+    # A chunk whose stream says another shape or dtype is refused before it is decoded.
+    with pytest.raises(odetlap.DecodeError, match="expected"):
+        codec.decode(codec.encode(dem), out=np.empty((dem.shape[1], dem.shape[0]), np.int16))
+    with pytest.raises(odetlap.DecodeError, match="int16 where float32"):
+        codec.decode(codec.encode(dem), out=np.empty(dem.shape, np.float32))
+    with pytest.raises(odetlap.DecodeError, match="max_cells"):
+        codec.decode(codec.encode(dem), out=np.empty(dem.size - 1, np.int16))
 
 
 def test_the_codecs_pickle_and_rebuild_from_their_config():
@@ -67,3 +74,11 @@ def test_a_zarr3_array_chunked_512_round_trips_within_the_bound(tmp_path):
     assert np.array_equal(chunk, back[512:1024, 0:512], equal_nan=True)
     stored = sum(p.stat().st_size for p in (tmp_path / "dem.zarr").rglob("c/*/*"))
     assert 0 < stored < dem.nbytes / 20
+    # A chunk whose stream holds another shape is refused, and so is one of another dtype.
+    chunk_file = tmp_path / "dem.zarr" / "c" / "0" / "0"
+    chunk_file.write_bytes(odetlap.compress(terrain(100, 120).astype(np.float32), max_error=1))
+    with pytest.raises(odetlap.DecodeError, match="100x120 grid where 512x512"):
+        zarr.open_array(store, mode="r")[0:512, 0:512]
+    chunk_file.write_bytes(odetlap.compress(terrain(512, 512).astype(np.int16), max_error=1))
+    with pytest.raises(odetlap.DecodeError, match="int16 where float32"):
+        zarr.open_array(store, mode="r")[0:512, 0:512]

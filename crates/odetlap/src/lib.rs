@@ -94,7 +94,9 @@ pub mod tiles;
 mod wavelet;
 
 pub use api::{compress, decompress, Config, Target};
-pub use codec::{decode_points, inspect, DecodeLimits, FileInfo, Header, PointScheme, Summary};
+pub use codec::{
+    decode_points, inspect, read_header, DecodeLimits, FileInfo, Header, PointScheme, Summary,
+};
 pub use compress::{compress as compress_with, Compressed};
 pub use config::{
     CompressConfig, FitParams, InitialSelection, LatticeParams, LoopSolves, Method, StopRules,

@@ -154,7 +154,12 @@ fn damaged_odtl_files() {
     // A grid over --max-cells is refused before it is decoded; at the limit it decodes.
     fails(
         args!["decompress", odtl, "-o", out, "--max-cells", "575"],
-        &["dem.odtl", "24x24 has 576 cells, the limit is 575"],
+        &[
+            "dem.odtl",
+            "24x24 grid of 576 cells",
+            "limit of 575 cells",
+            "--max-cells",
+        ],
     );
     assert!(!out.exists());
     ok(args![

@@ -129,7 +129,7 @@ fn each_experiment_writes_its_table() {
     assert!(rows[0][5].parse::<usize>().unwrap() > 0 && rows[0][6].parse::<usize>().unwrap() > 0);
     // The total is the size of the file `compress --init tin` writes.
     let odtl = dir.path("t.odtl");
-    let out = ok(args!["compress", dem, "-o", odtl, "--init", "tin", "-q"]);
+    let out = ok(args!["compress", dem, "-o", odtl, "--init", "tin"]);
     assert_eq!(rows[0][7], field(&out, "bytes", "bytes"));
     assert_eq!(
         rows[0][2],

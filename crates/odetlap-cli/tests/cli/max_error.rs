@@ -21,7 +21,6 @@ pub fn bounds_hold(input: &Path, bounds: &[f64], extra: &[&str]) {
             input,
             "-o",
             odtl,
-            "-q",
             "--max-error",
             &es,
             "--force"
@@ -149,7 +148,7 @@ fn byte_budgets_are_kept_on_a_real_tile() {
     for n in ["2750", "5000"] {
         let odtl = dir.path(&format!("b{n}.odtl"));
         let out = ok(args![
-            "compress", &input, "-o", odtl, "-q", "--bytes", n, "--rounds", "1"
+            "compress", &input, "-o", odtl, "--bytes", n, "--rounds", "1"
         ]);
         let size = std::fs::metadata(&odtl).unwrap().len();
         assert!(size <= n.parse::<u64>().unwrap(), "{size} bytes over {n}");

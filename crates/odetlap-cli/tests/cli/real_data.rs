@@ -18,7 +18,7 @@ fn round_trip(input: &Path, flags: &[&str], ext: &str) -> (u64, f64) {
 fn round_trip_out(input: &Path, flags: &[&str], ext: &str) -> ((u64, f64), String, f64) {
     let dir = Dir::new();
     let odtl = dir.path("x.odtl");
-    let mut args = args!["compress", input, "-o", odtl, "-q"];
+    let mut args = args!["compress", input, "-o", odtl];
     args.extend(flags.iter().map(std::ffi::OsString::from));
     let out = ok(args);
     // Keep the input's name: an .hgt file is georeferenced by it.

@@ -195,8 +195,7 @@ fn every_initial_selection_gives_the_asked_count() {
             "--initial",
             "120",
             "--iters",
-            "0",
-            "-q"
+            "0"
         ]);
         assert_eq!(field(&out, "points", "points"), "120", "--init {init}");
         let decoded = dir.path(&format!("{init}.tif"));
@@ -326,8 +325,7 @@ fn windowed_loop_solves_from_the_command_line() {
         "--window",
         "15",
         "--exact-every",
-        "4",
-        "-q"
+        "4"
     ]);
     let decoded = dir.path("w.tif");
     ok(args!["decompress", odtl, "-o", decoded]);
@@ -453,4 +451,58 @@ fn decompress_writes_a_cloud_optimized_geotiff() {
         args!["decompress", odtl, "-o", dir.path("x.asc"), "--cog"],
         &["--cog", ".tif"],
     );
+}
+
+/// `-q` prints nothing at all; without it `compress` says what the lattice method did;
+/// `decompress --max-cells` under the grid's cells refuses the file and names the flag
+/// that raises the limit.
+#[test]
+fn quiet_runs_print_nothing_and_the_cell_limit_is_the_callers() {
+    let dir = Dir::new();
+    let input = dir.write_raster("in.tif", &synthetic(90, 80, false));
+    let odtl = dir.path("in.odtl");
+    let quiet = odetlap(args![
+        "compress",
+        input,
+        "-o",
+        odtl,
+        "--max-error",
+        "2",
+        "-q"
+    ]);
+    assert!(quiet.status.success());
+    assert_eq!((quiet.stdout.len(), quiet.stderr.len()), (0, 0));
+    let out = ok(args![
+        "compress",
+        input,
+        "-o",
+        dir.path("again.odtl"),
+        "--max-error",
+        "2"
+    ]);
+    assert!(out.contains("method lattice: 1 lattice every"), "{out}");
+    assert!(!out.contains("iterations"), "{out}");
+    let tif = dir.path("out.tif");
+    let quiet = odetlap(args!["decompress", odtl, "-o", tif, "-q"]);
+    assert!(quiet.status.success());
+    assert_eq!((quiet.stdout.len(), quiet.stderr.len()), (0, 0));
+    fails(
+        args![
+            "decompress",
+            odtl,
+            "-o",
+            dir.path("no.tif"),
+            "--max-cells",
+            "7199"
+        ],
+        &["90x80", "7200 cells", "--max-cells"],
+    );
+    ok(args![
+        "decompress",
+        odtl,
+        "-o",
+        dir.path("yes.tif"),
+        "--max-cells",
+        "7200"
+    ]);
 }

@@ -27,8 +27,14 @@ def decompress(
     *,
     window: Optional[Tuple[int, int, int, int]] = None,
     out: Optional[_A] = None,
+    max_cells: Optional[int] = None,
+    shape: Optional[Tuple[int, int]] = None,
+    dtype: Optional[str] = None,
+    threads: Optional[int] = None,
 ) -> np.ndarray:
-    """The array odetlap bytes hold (or the cells of `window=(row, col, rows, cols)`)."""
+    """The array odetlap bytes hold (or the cells of `window=(row, col, rows, cols)`);
+    refused past `max_cells` cells (default 2**26) or when the header disagrees with
+    the `shape` and `dtype` expected."""
 
 def info(data: bytes) -> dict[str, Any]:
     """What odetlap bytes hold, without decoding them: shape, dtype, nodata, method,

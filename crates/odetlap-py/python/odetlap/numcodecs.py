@@ -65,9 +65,22 @@ class Odetlap(Codec):
         return _odetlap.compress(np.ascontiguousarray(array), **self._settings())
 
     def decode(self, buf: Any, out: Any = None) -> Any:
-        array = _odetlap.decompress(ensure_bytes(buf))
+        data = ensure_bytes(buf)
         if out is None:
-            return array
+            return _odetlap.decompress(data)
+        # The stream's header is checked against the chunk's shape and dtype before
+        # anything is decoded (the decoder's cell limit is then the chunk's).
+        target = np.asarray(out)
+        if target.ndim == 2:
+            native = target.dtype.newbyteorder("=")
+            array = _odetlap.decompress(data, shape=target.shape, dtype=native.name)
+        else:
+            # A flat buffer of the chunk's size: its cells bound the grid.
+            array = _odetlap.decompress(data, max_cells=target.size)
+            if array.size != target.size:
+                raise _odetlap.DecodeError(
+                    f"a stream of {array.size} cells for a chunk of {target.size}"
+                )
         return ndarray_copy(array, out)
 
     def get_config(self) -> dict[str, Any]:

@@ -71,12 +71,13 @@ class OdetlapCodec(ArrayBytesCodec):
         return chunk_spec.prototype.buffer.from_bytes(data)
 
     def _decode_sync(self, chunk_bytes: "Buffer", chunk_spec: "ArraySpec") -> "NDBuffer":
-        array = _odetlap.decompress(chunk_bytes.to_bytes())
-        if array.shape != tuple(chunk_spec.shape):
-            raise _odetlap.DecodeError(
-                f"a chunk of shape {array.shape} where the array's chunks are "
-                f"{tuple(chunk_spec.shape)}"
-            )
+        # The stream's header is checked against the chunk's shape and dtype before
+        # anything is decoded (the decoder's cell limit is then the chunk's).
+        native = np.dtype(chunk_spec.dtype.to_native_dtype()).newbyteorder("=")
+        shape = tuple(chunk_spec.shape)
+        if len(shape) != 2:
+            raise _odetlap.DecodeError(f"odetlap chunks are 2-D, not of shape {shape}")
+        array = _odetlap.decompress(chunk_bytes.to_bytes(), shape=shape, dtype=native.name)
         return chunk_spec.prototype.nd_buffer.from_numpy_array(array)
 
     async def _encode_single(

@@ -278,6 +278,16 @@ pub(crate) fn encode(layout: Option<&Layout>, tiles: &[TilePayload]) -> (Vec<u8>
     (dir.buf, data)
 }
 
+/// The tile side of the directory `dir`: `None` for one tile holding the grid.
+pub(crate) fn tile_size(dir: &[u8]) -> Result<Option<usize>> {
+    let mut r = Reader::new(dir, "TDIR section");
+    match r.u8()? {
+        LAYOUT_WHOLE => Ok(None),
+        LAYOUT_GRID => Ok(Some(usize::try_from(r.varint()?).unwrap_or(usize::MAX))),
+        kind => Err(Error::corrupt(format!("tile layout kind {kind} unknown"))),
+    }
+}
+
 /// Reads the directory `dir` and the payloads `data` of a file with `header`; `corr` is
 /// the file's `CORR` section (allowed for one tile of kind 1 only).
 pub(crate) fn decode(

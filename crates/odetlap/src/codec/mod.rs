@@ -212,16 +212,34 @@ const TAG_CORRECTIONS: [u8; 4] = *b"CORR";
 const TAG_TILE_DIR: [u8; 4] = *b"TDIR";
 const TAG_TILE_DATA: [u8; 4] = *b"TDAT";
 
-/// Limits the decoder enforces before it allocates anything sized by the file.
+/// Limits the decoder enforces before it allocates anything sized by the file, so that a
+/// small file cannot make it allocate gigabytes (a 5 KB file can claim a 9000x12000
+/// grid of voids). A file past a limit is refused with [`Error::LimitExceeded`], whose
+/// message names the field to raise; the defaults take any grid up to 8192x8192.
+///
+/// ```
+/// use odetlap::DecodeLimits;
+///
+/// // A 20000x20000 DEM: raise the cell limit, and the memory limit with it.
+/// let limits = DecodeLimits::default().with_max_cells(400_000_000);
+/// assert_eq!(limits.max_cells, 400_000_000);
+/// assert!(limits.max_memory >= DecodeLimits::memory_for(20_000, 20_000, 1024 * 1024));
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct DecodeLimits {
-    /// Largest grid, in cells, the decoder accepts. Default: 2^28 (2 GiB as f64).
+    /// Largest grid, in cells, the decoder accepts. Default: 2^26 (67,108,864 cells,
+    /// 512 MiB as float64: 8192x8192).
     pub max_cells: u64,
-    /// Largest grid, in cells, solved in one piece (an untiled file; tiled files solve
-    /// tile by tile in bounded memory). One solve takes far more memory than its grid (the
-    /// sparse factor holds about 90 values a cell at 160x160, more on larger grids), so a
-    /// small file claiming a huge untiled grid is refused. Default: 2^22 (2048x2048); the
-    /// encoder tiles grids over 512 cells a side unless told not to.
+    /// Largest memory, in bytes, the decode may take by the decoder's own upper estimate
+    /// ([`DecodeLimits::memory_for`]): checked once the tile directory is read, before the
+    /// grid is allocated. Default: 2^31 (2 GiB).
+    pub max_memory: u64,
+    /// Largest grid, in cells, solved in one piece (an untiled file of the paper's
+    /// method; tiled files solve tile by tile in bounded memory). One solve takes far
+    /// more memory than its grid (the sparse factor holds about 90 values a cell at
+    /// 160x160, more on larger grids), so a small file claiming a huge untiled grid is
+    /// refused. Default: 2^22 (2048x2048); the encoder tiles grids over 512 cells a side
+    /// unless told not to.
     pub max_solve_cells: u64,
 }
 
@@ -229,16 +247,74 @@ impl DecodeLimits {
     /// No limits: for a file this process has just written from a grid it holds.
     pub const NONE: DecodeLimits = DecodeLimits {
         max_cells: u64::MAX,
+        max_memory: u64::MAX,
         max_solve_cells: u64::MAX,
     };
+    /// The defaults: 2^26 cells, 2 GiB, 2^22 cells solved in one piece.
+    pub const DEFAULT: DecodeLimits = DecodeLimits {
+        max_cells: 1 << 26,
+        max_memory: 1 << 31,
+        max_solve_cells: 1 << 22,
+    };
+    /// Bytes the decoder takes for a grid's own memory: the float64 grid it returns and
+    /// the void mask (9 bytes a cell).
+    const GRID_BYTES_PER_CELL: u64 = 9;
+    /// Bytes a cell of one tile being decoded takes at most beyond the grid: the
+    /// lattice's surface, the detail layer's coefficients and wavelet strips, the
+    /// correction offsets (a 400x400 tile's decode measured 7.3 MB, 46 bytes a cell).
+    const TILE_BYTES_PER_CELL: u64 = 64;
+
+    /// These limits with `max_cells` cells, and `max_memory` raised (never lowered) to
+    /// what a grid of that many cells takes ([`Self::memory_for`] with tiles of 2^20
+    /// cells).
+    pub fn with_max_cells(mut self, max_cells: u64) -> Self {
+        self.max_cells = max_cells;
+        let side = (max_cells as f64).sqrt().ceil() as u64;
+        self.max_memory = self.max_memory.max(Self::memory_for(side, side, 1 << 20));
+        self
+    }
+
+    /// The decoder's upper estimate of the memory a decode takes, in bytes: 9 bytes a
+    /// cell of a `rows` x `cols` grid and 64 bytes a cell of its largest tile
+    /// (`tile_cells`), for each of the two tiles a core decodes at once on a machine of
+    /// one core (saturating: never wraps).
+    pub fn memory_for(rows: u64, cols: u64, tile_cells: u64) -> u64 {
+        rows.saturating_mul(cols)
+            .saturating_mul(Self::GRID_BYTES_PER_CELL)
+            .saturating_add(tile_cells.saturating_mul(2 * Self::TILE_BYTES_PER_CELL))
+    }
+
+    /// Refuses a `rows` x `cols` grid of more than `max_cells` cells.
+    pub(crate) fn check_cells(&self, rows: usize, cols: usize) -> Result<u64> {
+        let cells = (rows as u64).saturating_mul(cols as u64);
+        if cells > self.max_cells {
+            return Err(Error::LimitExceeded(format!(
+                "the file claims a {rows}x{cols} grid of {cells} cells, over the decoder's \
+                 limit of {} cells (raise DecodeLimits::max_cells to decode it)",
+                self.max_cells
+            )));
+        }
+        Ok(cells)
+    }
+
+    /// Refuses a decode of a `rows` x `cols` grid whose largest tile has `tile_cells`
+    /// cells when [`Self::memory_for`] is over `max_memory`.
+    pub(crate) fn check_memory(&self, rows: usize, cols: usize, tile_cells: usize) -> Result<()> {
+        let need = Self::memory_for(rows as u64, cols as u64, tile_cells as u64);
+        if need > self.max_memory {
+            return Err(Error::LimitExceeded(format!(
+                "decoding the {rows}x{cols} grid takes up to {need} bytes, over the decoder's \
+                 limit of {} bytes (raise DecodeLimits::max_memory to decode it)",
+                self.max_memory
+            )));
+        }
+        Ok(())
+    }
 }
 
 impl Default for DecodeLimits {
     fn default() -> Self {
-        Self {
-            max_cells: 1 << 28,
-            max_solve_cells: 1 << 22,
-        }
+        Self::DEFAULT
     }
 }
 
@@ -702,16 +778,10 @@ fn open<'a>(bytes: &'a [u8], limits: &DecodeLimits) -> Result<(Header, Sections<
     if flags & !FLAG_NODATA != 0 {
         return Err(Error::corrupt(format!("unknown header flags {flags:#06x}")));
     }
-    let cells = (rows as u64).saturating_mul(cols as u64);
     if rows < 2 || cols < 2 {
         return Err(Error::corrupt(format!("grid {rows}x{cols} is under 2x2")));
     }
-    if cells > limits.max_cells {
-        return Err(Error::LimitExceeded(format!(
-            "grid {rows}x{cols} has {cells} cells, the limit is {}",
-            limits.max_cells
-        )));
-    }
+    let cells = limits.check_cells(rows, cols)?;
     if !(rr.is_finite() && rr > 0.0) {
         return Err(Error::corrupt(format!("r = {rr}")));
     }
@@ -822,7 +892,23 @@ pub(crate) fn read(bytes: &[u8], limits: &DecodeLimits) -> Result<Parts> {
         (None, Some(p)) => georef::decode_compact(p)?,
         (None, None) => Vec::new(),
     };
-    let cells = header.rows * header.cols;
+    // The grid's cells fit in memory's address range (`open` checked them against the
+    // limits, which may be none).
+    let cells = header.rows.checked_mul(header.cols).ok_or_else(|| {
+        Error::LimitExceeded(format!(
+            "a {}x{} grid does not fit in this machine's memory",
+            header.rows, header.cols
+        ))
+    })?;
+    // A tiled lattice's largest tile is known from its directory; anything else is one
+    // piece, or paper tiles of at most 1024x1024 (`max_solve_cells` bounds an untiled
+    // solve).
+    let largest_tile = match find(TAG_TILE_DIR).map(directory::tile_size).transpose()? {
+        Some(Some(side)) => side.saturating_mul(side).min(cells),
+        Some(None) => cells,
+        None => cells.min(1 << 20),
+    };
+    limits.check_memory(header.rows, header.cols, largest_tile)?;
     let mask = match find(TAG_MASK) {
         Some(p) if header.version >= VERSION_COMPACT => {
             Some(mask::decode_contexts(p, header.rows, header.cols)?)
@@ -989,6 +1075,16 @@ pub fn raw_matrix_bytes(points: &PointSet, order: &[usize], cols: usize) -> usiz
     bytes::bzip2(&raw).len()
 }
 
+/// Reads the header of a file alone (magic, version, length, checksum and the header's
+/// fields checked against `limits`), without decoding a section: what a caller that
+/// knows the grid to expect (a zarr chunk's shape and type) checks before decoding.
+///
+/// # Errors
+/// As [`crate::decompress_with`] for the header.
+pub fn read_header(bytes: &[u8], limits: &DecodeLimits) -> Result<Header> {
+    Ok(open(bytes, limits)?.0)
+}
+
 /// Reads the header and the stored points of a file (no solve): for pictures of where
 /// the points are, or to rebuild with other tools.
 pub fn decode_points(bytes: &[u8], limits: &DecodeLimits) -> Result<(Header, PointSet)> {
@@ -1038,6 +1134,107 @@ pub fn inspect(bytes: &[u8]) -> Result<FileInfo> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A lattice file of a small grid with voids, as the encoder writes it.
+    fn small_lattice_file() -> Vec<u8> {
+        let grid = crate::Grid::from_fn(60, 70, |r, c| {
+            if (r * 7 + c) % 31 == 0 {
+                f64::NAN
+            } else {
+                (200.0 + 30.0 * (r as f64 / 9.0).sin() * (c as f64 / 11.0).cos()).round()
+            }
+        });
+        let config = crate::Config::new(crate::Target::MaxError(2.0))
+            .unwrap()
+            .with_sample_type(SampleType::I16)
+            .unwrap()
+            .with_nodata(Some(-32768.0))
+            .unwrap();
+        crate::compress(&grid, &config).unwrap()
+    }
+
+    /// `file` with its header claiming a `rows` x `cols` grid, checksum made anew.
+    fn claiming(file: &[u8], rows: usize, cols: usize) -> Vec<u8> {
+        let (header, sections) = open(file, &DecodeLimits::NONE).unwrap();
+        let owned: Vec<([u8; 4], Vec<u8>)> =
+            sections.iter().map(|(t, p)| (*t, p.to_vec())).collect();
+        let mut fields = Fields::of(&header);
+        fields.rows = rows;
+        fields.cols = cols;
+        compact_container(&fields, &owned).unwrap()
+    }
+
+    #[test]
+    fn a_small_file_claiming_a_huge_grid_is_refused_before_anything_is_allocated() {
+        let file = small_lattice_file();
+        // 9000x12000 (1.08e8 cells) in a file of a few KB: refused by the header alone.
+        let forged = claiming(&file, 9000, 12000);
+        assert!(forged.len() < 20_000, "{}", forged.len());
+        let err = read(&forged, &DecodeLimits::default()).err().unwrap();
+        assert!(
+            matches!(&err, Error::LimitExceeded(m) if m.contains("9000x12000") && m.contains("max_cells")),
+            "{err}"
+        );
+        assert!(matches!(
+            read_header(&forged, &DecodeLimits::default()),
+            Err(Error::LimitExceeded(_))
+        ));
+        // Raised, the limits let the header through: the sections then disagree with it.
+        // (The forged file is one tile: a tile of 1.08e8 cells is past the memory
+        // limit too, which is raised with it here.)
+        let raised = DecodeLimits::default().with_max_cells(200_000_000);
+        let err = read(&forged, &raised).err().unwrap();
+        assert!(
+            matches!(&err, Error::LimitExceeded(m) if m.contains("max_memory")),
+            "{err}"
+        );
+        let raised = DecodeLimits {
+            max_memory: u64::MAX,
+            ..raised
+        };
+        let err = read(&forged, &raised).err().unwrap();
+        assert!(matches!(err, Error::Corrupt(_)), "{err}");
+        assert_eq!(read_header(&forged, &raised).unwrap().rows, 9000);
+        // The default takes 8192x8192, and no more.
+        assert!(DecodeLimits::default().check_cells(8192, 8192).is_ok());
+        assert!(DecodeLimits::default().check_cells(8192, 8193).is_err());
+        // Lowered, it refuses the file itself.
+        let low = DecodeLimits::default().with_max_cells(60 * 70 - 1);
+        assert!(matches!(
+            crate::decompress_with(&file, &low),
+            Err(Error::LimitExceeded(_))
+        ));
+        let exact = DecodeLimits::default().with_max_cells(60 * 70);
+        assert!(crate::decompress_with(&file, &exact).is_ok());
+    }
+
+    #[test]
+    fn the_memory_limit_refuses_a_decode_past_it() {
+        let file = small_lattice_file();
+        let need = DecodeLimits::memory_for(60, 70, 60 * 70);
+        let at = DecodeLimits {
+            max_memory: need,
+            ..DecodeLimits::default()
+        };
+        assert!(crate::decompress_with(&file, &at).is_ok());
+        let under = DecodeLimits {
+            max_memory: need - 1,
+            ..DecodeLimits::default()
+        };
+        let err = crate::decompress_with(&file, &under).err().unwrap();
+        assert!(
+            matches!(&err, Error::LimitExceeded(m) if m.contains("max_memory")),
+            "{err}"
+        );
+        // Raising the cells raises the memory with them, never lowers it.
+        let big = DecodeLimits::default().with_max_cells(1 << 30);
+        assert!(big.max_memory >= DecodeLimits::memory_for(1 << 15, 1 << 15, 1 << 20));
+        assert_eq!(
+            DecodeLimits::default().with_max_cells(4).max_memory,
+            DecodeLimits::default().max_memory
+        );
+        assert_eq!(DecodeLimits::memory_for(u64::MAX, 3, 5), u64::MAX);
+    }
 
     #[test]
     fn a_summary_never_understates_the_largest_error() {
