@@ -21,15 +21,11 @@ fn decode_once(data: &[u8]) {
 }
 
 /// The `.odtl` decoder on `data` as it is and with its length field and checksum made
-/// right, so mutations reach the section parsers: an error or a grid of the header's shape.
+/// right (a format-1 file, or a research container's fixed header), so mutations reach
+/// the section parsers: an error or a grid of the header's shape.
 pub fn decode(data: &[u8]) {
     decode_once(data);
-    if data.len() >= 16
-        && matches!(
-            data[8..10],
-            [6, 0] | [7, 0] | [8, 0] | [9, 0] | [10, 0] | [11, 0] | [12, 0]
-        )
-    {
+    if data.len() >= 16 && data[..8] == odetlap::codec::MAGIC {
         decode_once(&with_compact_length(data));
     } else if data.len() >= 64 {
         let mut fixed = data.to_vec();
@@ -41,8 +37,9 @@ pub fn decode(data: &[u8]) {
     }
 }
 
-/// A version-6 to -12 file's bytes with the LEB128 length after the flags and the checksum made
-/// right (the length counts its own bytes, so it is rewritten until it holds).
+/// A format-1 file's bytes with the LEB128 length after the required features and the
+/// checksum made right (the length counts its own bytes, so it is rewritten until it
+/// holds).
 pub fn with_compact_length(data: &[u8]) -> Vec<u8> {
     let n = data.len();
     // The end of the LEB128 starting at `i` (at most `n - 4`).

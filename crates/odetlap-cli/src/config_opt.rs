@@ -16,11 +16,11 @@ pub struct ConfigOpt {
     /// elevation range].
     #[arg(long, value_name = "E", allow_negative_numbers = true)]
     pub max_error: Option<f64>,
-    /// `paper`: the published method (format 1, or 4 tiled). `fitted`: a lattice plus
-    /// extra points with least-squares values, range coded (format 3; not tiled).
     /// `lattice`: block-centred lattices fitted and solved in the DCT domain, any grid,
-    /// tiled past 1024 cells a side (format 8; 9 with a predicted correction layer, 12 with a
-    /// detail layer).
+    /// tiled past 1024 cells a side: the `.odtl` format 1.0. Research, written in a
+    /// research container that only this tool reads (not the `.odtl` format): `paper`,
+    /// the published method; `fitted`, a lattice plus extra points with least-squares
+    /// values, range coded (not tiled).
     /// [default: `lattice` with --max-error, --bytes, --lattice or --value-step, with
     /// --max-rms unless a rule or a setting of the paper's loop comes with it, or with no
     /// flag at all (within 1% of the elevation range); `fitted` with --extras or

@@ -21,6 +21,13 @@ pub fn run(opt: InfoOpt) -> Result<()> {
         odetlap::inspect(&bytes).with_context(|| format!("reading {}", opt.input.display()))?;
     let h = &info.header;
     let cells = h.rows * h.cols;
+    let format = match h.format {
+        (0, v) => format!("research container {v} (not the .odtl format)"),
+        (major, minor) => format!("{major}.{minor}"),
+    };
+    let layers = h.layers.names();
+    let m = &info.metadata;
+    let encoder = m.encoder.map(|(a, b, c)| format!("odetlap {a}.{b}.{c}"));
     if opt.json {
         let sections: serde_json::Map<String, serde_json::Value> = info
             .sections
@@ -29,12 +36,15 @@ pub fn run(opt: InfoOpt) -> Result<()> {
             .collect();
         let v = serde_json::json!({
             "file": opt.input.display().to_string(),
-            "format_version": h.version,
+            "format_version": format,
+            "method": h.method.name(),
+            "layers": layers,
             "rows": h.rows,
             "cols": h.cols,
             "sample_type": h.sample_type.name(),
             "nodata": h.nodata,
             "points": h.points,
+            "nodes": info.nodes,
             "r": h.r,
             "z_step": h.z_step,
             "scheme": h.scheme.number(),
@@ -46,17 +56,23 @@ pub fn run(opt: InfoOpt) -> Result<()> {
             "lattice": info.lattice.iter().map(|(sr, sc, step)| serde_json::json!({"spacing_rows": sr, "spacing_cols": sc, "value_step": step})).collect::<Vec<_>>(),
             "tiles": info.tiles.map(|(t, n)| serde_json::json!({"count": n, "size": t.size(), "margin": t.margin()})),
             "ratio": (cells * 2) as f64 / info.total_bytes as f64,
-            "summary": info.summary.map(|m| serde_json::json!({
+            "metadata": {
+                "encoder": encoder,
+                "effort": m.effort,
                 "max_error_asked": m.max_error_asked,
                 "max_rms_asked": m.max_rms_asked,
                 "max_error": m.max_error,
                 "rms": m.rms,
-            })),
+                "tags": m.tags.iter().map(|(k, v)| serde_json::json!([k, v])).collect::<Vec<_>>(),
+            },
         });
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
         println!("file        {}", opt.input.display());
-        println!("format      .odtl version {}", h.version);
+        println!("format      .odtl {format}, method {}", h.method.name());
+        if !layers.is_empty() {
+            println!("layers      {}", layers.join(", "));
+        }
         println!("grid        {}x{} {}", h.rows, h.cols, h.sample_type.name());
         match h.nodata {
             Some(nd) => println!("nodata      {nd}"),
@@ -99,19 +115,26 @@ pub fn run(opt: InfoOpt) -> Result<()> {
             );
         }
         println!("georef      {} tags", info.georef_tags);
-        if let Some(m) = info.summary {
-            let asked: Vec<String> = [
-                m.max_error_asked.map(|e| format!("every cell within {e}")),
-                m.max_rms_asked.map(|r| format!("RMS at most {r}")),
-            ]
-            .into_iter()
-            .flatten()
-            .collect();
+        if let Some(e) = &encoder {
+            println!("encoder     {e}");
+        }
+        let asked: Vec<String> = [
+            m.max_error_asked.map(|e| format!("every cell within {e}")),
+            m.max_rms_asked.map(|r| format!("RMS at most {r}")),
+        ]
+        .into_iter()
+        .flatten()
+        .collect();
+        if !asked.is_empty() {
             println!("asked       {}", asked.join(", "));
+        }
+        if let (Some(max), Some(rms)) = (m.max_error, m.rms) {
             println!(
-                "measured    max error {}, RMS {} (by the encoder, on every valid cell)",
-                m.max_error, m.rms
+                "measured    max error {max}, RMS {rms} (by the encoder, on every valid cell)"
             );
+        }
+        for (k, v) in &m.tags {
+            println!("tag         {k} = {v}");
         }
         if let Some((t, n)) = info.tiles {
             println!(

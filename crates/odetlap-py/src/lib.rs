@@ -380,26 +380,18 @@ fn decompress<'py>(
     }
 }
 
-/// The method a format version stands for.
-fn method_of(version: u16) -> &'static str {
-    match version {
-        1 | 2 | 4 => "paper",
-        3 => "fitted",
-        _ => "lattice",
-    }
-}
-
 /// info(data)
 /// --
 ///
-/// What odetlap bytes hold, without decoding them: shape, dtype, nodata, method, format
-/// version, points (lattice nodes and extra points), total bytes and bytes per section,
-/// the tiles (count, core size, margin) and the lattices (row and column spacing and
-/// value step, per tile), and the errors asked and measured: `max_error_asked` and
+/// What odetlap bytes hold, without decoding them: shape, dtype, nodata, method,
+/// `format_version` ('1.0'), `layers` (the tiles' layers beside their lattices), points
+/// (lattice nodes), total bytes and bytes per section, the tiles (count, core size,
+/// margin) and the lattices (row and column spacing and value step, per tile), the
+/// encoder ('odetlap X.Y.Z') and the errors asked and measured: `max_error_asked` and
 /// `max_rms_asked` (what compress was given) and `max_error` and `rms` (what the encoder
 /// measured on every valid cell of the decoded array, as float32, the largest error
-/// rounded up). A stream written under a byte budget (or by an earlier release) holds
-/// none of them (its size is what was asked): those four are None.
+/// rounded up). A stream written under a byte budget holds none of them (its size is
+/// what was asked): those four are None.
 ///
 /// Raises odetlap.DecodeError for data that is not a stream this release reads.
 #[pyfunction]
@@ -410,8 +402,9 @@ fn info<'py>(py: Python<'py>, data: &[u8]) -> PyResult<Bound<'py, PyDict>> {
     d.set_item("shape", (h.rows, h.cols))?;
     d.set_item("dtype", numpy_name(h.sample_type))?;
     d.set_item("nodata", h.nodata)?;
-    d.set_item("method", method_of(h.version))?;
-    d.set_item("version", h.version)?;
+    d.set_item("method", h.method.name())?;
+    d.set_item("format_version", format!("{}.{}", h.format.0, h.format.1))?;
+    d.set_item("layers", h.layers.names())?;
     d.set_item("points", h.points)?;
     d.set_item("bytes", i.total_bytes)?;
     let sections = PyDict::new(py);
@@ -427,11 +420,15 @@ fn info<'py>(py: Python<'py>, data: &[u8]) -> PyResult<Bound<'py, PyDict>> {
     d.set_item("lattice", i.lattice.clone())?;
     // The bound asked and the errors the encoder measured, when the stream holds them
     // (written under max_error or max_rms without a byte budget; None otherwise).
-    let s = i.summary;
-    d.set_item("max_error_asked", s.and_then(|m| m.max_error_asked))?;
-    d.set_item("max_rms_asked", s.and_then(|m| m.max_rms_asked))?;
-    d.set_item("max_error", s.map(|m| m.max_error))?;
-    d.set_item("rms", s.map(|m| m.rms))?;
+    let m = &i.metadata;
+    d.set_item(
+        "encoder",
+        m.encoder.map(|(a, b, c)| format!("odetlap {a}.{b}.{c}")),
+    )?;
+    d.set_item("max_error_asked", m.max_error_asked)?;
+    d.set_item("max_rms_asked", m.max_rms_asked)?;
+    d.set_item("max_error", m.max_error)?;
+    d.set_item("rms", m.rms)?;
     Ok(d)
 }
 

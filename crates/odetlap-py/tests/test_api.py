@@ -99,6 +99,8 @@ def test_info_tells_shape_dtype_method_and_sections():
     i = odetlap.info(data)
     assert i["shape"] == dem.shape and i["dtype"] == "float32"
     assert i["method"] == "lattice" and i["bytes"] == len(data)
+    assert i["format_version"] == "1.0" and "correction" in i["layers"]
+    assert i["encoder"] == f"odetlap {odetlap.__version__}"
     assert sum(i["sections"].values()) < len(data)
     assert i["lattice"] and all(step > 0 for _, _, step in i["lattice"])
     # The bound asked and the errors measured, the largest as decompress gives it.

@@ -236,8 +236,7 @@ impl DetailCase {
     /// Its decoding: the range-coded coefficients and the inverse transform.
     pub fn decode(&self) -> Result<usize> {
         let rows = self.decoded.len() / self.cols;
-        let x =
-            codec::detail::decode(&self.payload, rows, self.cols, codec::detail::Coder::Primed)?;
+        let x = codec::detail::decode(&self.payload, rows, self.cols)?;
         Ok(x.len())
     }
 

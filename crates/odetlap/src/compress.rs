@@ -187,13 +187,14 @@ fn compress_lattice(
     // Under a bound or an RMS target the file says what it was asked and what it holds
     // (under a byte budget its size is what was asked: nothing is added to it).
     let bytes = if goal.budget.is_none() {
-        crate::codec::with_summary(
+        crate::codec::with_metadata(
             &best.bytes,
-            &crate::codec::Summary {
+            &crate::codec::Metadata {
                 max_error_asked: goal.bound,
                 max_rms_asked: goal.rms,
-                max_error: stats.max_abs,
-                rms: stats.rms,
+                max_error: Some(stats.max_abs),
+                rms: Some(stats.rms),
+                ..Default::default()
             },
         )?
     } else {

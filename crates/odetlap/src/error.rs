@@ -18,14 +18,19 @@ pub enum Error {
     /// The bytes do not start with the `.odtl` magic.
     #[error("not an odetlap file (bad magic bytes)")]
     BadMagic,
-    /// The file's format version is not one this release decodes.
-    #[error("unsupported odetlap format version {found} (this release reads {supported})")]
+    /// The file's format version is not one this release decodes (a later minor version
+    /// is a file of a newer release).
+    #[error("unsupported odetlap format version {found} (this release reads {supported}; a newer release may read it)")]
     UnsupportedVersion {
-        /// Version read from the file.
-        found: u16,
+        /// Version read from the file, as `major.minor`.
+        found: String,
         /// Versions this release reads.
         supported: &'static str,
     },
+    /// The file needs features (the bits of its header's required-features field) this
+    /// release does not know.
+    #[error("the file needs format features {0:#x} this release does not know (a newer release may read it)")]
+    UnsupportedFeatures(u64),
     /// The file ends before a structure it announces.
     #[error("truncated file: {0}")]
     Truncated(String),

@@ -95,7 +95,8 @@ mod wavelet;
 
 pub use api::{compress, decompress, Config, Target};
 pub use codec::{
-    decode_points, inspect, read_header, DecodeLimits, FileInfo, Header, PointScheme, Summary,
+    decode_points, inspect, read_header, DecodeLimits, FileInfo, Header, Layers, Metadata,
+    PointScheme, StoredMethod,
 };
 pub use compress::{compress as compress_with, Compressed};
 pub use config::{

@@ -19,7 +19,15 @@ fn small_dem(dir: &Dir) -> std::path::PathBuf {
 fn small_odtl(dir: &Dir) -> std::path::PathBuf {
     let input = small_dem(dir);
     let out = dir.path("dem.odtl");
-    ok(args!["compress", input, "-o", out, "--points", "60", "-q"]);
+    ok(args![
+        "compress",
+        input,
+        "-o",
+        out,
+        "--max-error",
+        "2",
+        "-q"
+    ]);
     out
 }
 
@@ -147,7 +155,11 @@ fn damaged_odtl_files() {
     std::fs::write(&version, &b).unwrap();
     fails(
         args!["decompress", version, "-o", out],
-        &["version.odtl", "unsupported odetlap format version 13"],
+        &[
+            "version.odtl",
+            "unsupported odetlap format version 13.0",
+            "reads 1.0",
+        ],
     );
     assert!(!out.exists());
 
@@ -345,7 +357,17 @@ fn a_killed_compress_leaves_nothing_behind_after_the_next_run() {
 #[test]
 fn an_untiled_grid_over_the_one_piece_limit_is_refused() {
     let dir = Dir::new();
-    let odtl = small_odtl(&dir);
+    // The paper's points, solved in one piece.
+    let odtl = dir.path("dem.odtl");
+    ok(args![
+        "compress",
+        small_dem(&dir),
+        "-o",
+        odtl,
+        "--points",
+        "60",
+        "-q"
+    ]);
     fails(
         args![
             "decompress",

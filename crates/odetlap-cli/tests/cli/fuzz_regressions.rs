@@ -63,31 +63,32 @@ fn round_trip_inputs_from_fuzzing_keep_shape_voids_and_bound() {
     replay("roundtrip", checks::roundtrip);
 }
 
-/// The decode target's repair of a version-6 to -12 file: a file as written comes back
-/// byte for byte, and one whose length and checksum a mutation broke passes both checks
-/// again.
+/// The decode target's repair of a format-1 file: a file as written comes back byte for
+/// byte, and one whose length and checksum a mutation broke passes both checks again.
 #[test]
 fn the_decode_targets_repair_of_compact_lengths_is_exact() {
-    for (name, version) in [
-        ("v6-georef", 6),
-        ("v7-georef", 7),
-        ("v8-curvature", 8),
-        ("v9-predicted", 9),
-        ("v10-detail-runs", 10),
-        ("v11-detail-primed", 11),
-        ("v12-detail-short", 12),
-    ] {
-        repair_is_exact(name, version);
+    let dir = format!("{}/../odetlap/tests/golden", env!("CARGO_MANIFEST_DIR"));
+    let mut names: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .filter_map(|e| {
+            let name = e.unwrap().file_name().to_string_lossy().into_owned();
+            name.strip_suffix(".odtl").map(str::to_string)
+        })
+        .collect();
+    names.sort();
+    assert!(names.len() >= 7, "{names:?}");
+    for name in names {
+        repair_is_exact(&name);
     }
 }
 
-fn repair_is_exact(name: &str, version: u8) {
+fn repair_is_exact(name: &str) {
     let path = format!(
         "{}/../odetlap/tests/golden/{name}.odtl",
         env!("CARGO_MANIFEST_DIR")
     );
     let file = std::fs::read(path).unwrap();
-    assert_eq!(file[8..10], [version, 0]);
+    assert_eq!(file[8..10], [1, 0], "{name}: format 1.0");
     assert_eq!(checks::with_compact_length(&file), file);
     // A payload byte more at the end (the length and the CRC now wrong), and the
     // length's first byte garbled.

@@ -125,17 +125,22 @@ fn an_rms_target_takes_the_lattice_method_unless_the_paper_is_asked_for() {
     let input = dir.write_raster("t.tif", &raster);
     let out = dir.path("t.odtl");
     let back_path = dir.path("back.tif");
-    for (flags, version) in [
-        (&["--max-rms", "4"][..], 8),
-        (&["--max-rms", "4", "--method", "paper"], 1),
-        (&["--max-rms", "4", "--init", "tin"], 1),
+    for (flags, method) in [
+        (&["--max-rms", "4"][..], "lattice"),
+        (&["--max-rms", "4", "--method", "paper"], "paper"),
+        (&["--max-rms", "4", "--init", "tin"], "paper"),
     ] {
         let mut a = args!["compress", &input, "-o", &out, "-q", "--force"];
         a.extend(flags.iter().map(std::ffi::OsString::from));
         ok(a);
         let info: serde_json::Value =
             serde_json::from_str(&ok(args!["info", &out, "--json"])).unwrap();
-        assert_eq!(info["format_version"], version, "{flags:?}");
+        assert_eq!(info["method"], method, "{flags:?}");
+        assert_eq!(
+            info["format_version"] == "1.0",
+            method == "lattice",
+            "{flags:?}"
+        );
         ok(args!["decompress", &out, "-o", &back_path, "--force"]);
         let back = read_raster(&back_path);
         let (rms, _, _) = errors(&raster, &back);

@@ -16,15 +16,7 @@ pub fn bounds_hold(input: &Path, bounds: &[f64], extra: &[&str]) {
     for &e in bounds {
         let odtl = dir.path(&format!("e{e}.odtl"));
         let es = e.to_string();
-        let mut a = args![
-            "compress",
-            input,
-            "-o",
-            odtl,
-            "--max-error",
-            &es,
-            "--force"
-        ];
+        let mut a = args!["compress", input, "-o", odtl, "--max-error", &es, "--force"];
         a.extend(extra.iter().map(std::ffi::OsString::from));
         let out = ok(a);
         let size = std::fs::metadata(&odtl).unwrap().len();

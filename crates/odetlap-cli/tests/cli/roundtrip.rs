@@ -363,7 +363,10 @@ fn tiled_files_decode_by_window_with_shifted_georeferencing_and_any_threads() {
         .collect());
     assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
     let info: serde_json::Value = serde_json::from_str(&ok(args!["info", a, "--json"])).unwrap();
-    assert_eq!(info["format_version"].as_u64(), Some(4));
+    assert_eq!(info["method"], "paper");
+    assert!(info["format_version"]
+        .as_str()
+        .is_some_and(|v| v.starts_with("research container 4")));
     assert_eq!(info["tiles"]["count"].as_u64(), Some(9));
 
     let full = dir.path("full.tif");

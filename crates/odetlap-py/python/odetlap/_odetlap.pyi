@@ -38,5 +38,5 @@ def decompress(
 
 def info(data: bytes) -> dict[str, Any]:
     """What odetlap bytes hold, without decoding them: shape, dtype, nodata, method,
-    version, points, bytes, sections, tiles, lattice, and max_error_asked,
+    format_version, layers, points, bytes, sections, tiles, lattice, encoder, and max_error_asked,
     max_rms_asked, max_error and rms (None for a stream written under a byte budget)."""

@@ -264,17 +264,6 @@ impl<'a> Reader<'a> {
     pub(crate) fn position(&self) -> usize {
         self.pos
     }
-    /// An f64 written by [`Writer::number`].
-    pub(crate) fn number(&mut self) -> Result<f64> {
-        match self.varint()? {
-            1 => self.f64(),
-            v if v % 2 == 0 && v / 2 < (EXACT as u64) * 2 => {
-                let z = v / 2;
-                Ok(((z >> 1) as i64 ^ -((z & 1) as i64)) as f64)
-            }
-            _ => Err(Error::corrupt(format!("{}: number malformed", self.what))),
-        }
-    }
     /// Reads what [`Writer::step`] wrote.
     pub(crate) fn step(&mut self) -> Result<f64> {
         let u = self.varint()?;

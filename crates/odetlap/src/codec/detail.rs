@@ -38,12 +38,6 @@ use crate::wavelet::{self, HIGH, LOW, MAX_LEVELS};
 /// `N44W072.hgt` at 148 KB: RMS 2.185 with 0.5, 2.049 with 0.4, 2.074 with 0.35 and
 /// 2.077 with 0.3 (offset 0).
 const TAU: f64 = 0.4;
-/// The same at level 1 (the finest bands), for the mixed coder: on the six 400x400 tiles
-/// (a lattice every 27 cells under the layer, bytes of the layer and the lattice) the
-/// geometric mean of the RMS at 20,000 bytes 1.346 against 1.359 with 0.4 everywhere,
-/// at 1,500 to 5,000 bytes within 0.2% (0.3 at levels 1 and 2: 0.4% lower at 1,500,
-/// 1% higher at 20,000; 0.35 or 0.45 everywhere: higher at every budget).
-const TAU_FINEST: f64 = 0.3;
 /// Reconstruction offset written, in 64ths of a step: 0, the bin's lower end plus τ (with τ 0.4, offsets of 2, 4 and 8 gave RMS 2.058, 2.073 and 2.111).
 const THETA_64THS: u8 = 0;
 
@@ -133,82 +127,8 @@ fn bands(rows: usize, cols: usize, levels: usize) -> Vec<Band> {
     v
 }
 
-/// The context models of a stream.
-struct Models {
-    ll: Vec<IntModel>,
-    detail: Vec<IntModel>,
-}
-
-impl Models {
-    fn new() -> Self {
-        Self {
-            ll: vec![IntModel::default(); CLASSES],
-            detail: vec![IntModel::default(); CLASSES * BAND_CLASSES],
-        }
-    }
-}
-
 /// Largest magnitude of a coefficient in a stream.
 const MAX_MAGNITUDE: u64 = 1 << 40;
-
-/// Walks every coefficient of `q` in coding order: `code(model, prediction, held)` codes
-/// (or decodes) the coefficient (`held`: what `q` holds there, the encoder's value) as
-/// its difference from `prediction` with `model` and returns it; the walk stores it for
-/// the contexts of those after it, which read only coefficients already walked.
-fn walk(
-    q: &mut [i64],
-    rows: usize,
-    cols: usize,
-    levels: usize,
-    mut code: impl FnMut(&mut IntModel, i64, i64) -> Result<i64>,
-) -> Result<()> {
-    let all = bands(rows, cols, levels);
-    let mut m = Models::new();
-    for (bi, b) in all.iter().enumerate() {
-        // The parent band: same orientation, one level up (none at the top).
-        let parent = (!b.ll && b.level < levels).then(|| all[bi - 3]);
-        if !b.ll {
-            let bc = if b.hh { 3 } else { 0 } + (b.level - 1).min(2);
-            let models = &mut m.detail[bc * CLASSES..(bc + 1) * CLASSES];
-            for i in 0..b.h {
-                let row = (b.r0 + i) * cols + b.c0;
-                // The parent's row (its last past its end) and its last column.
-                let up = parent.map(|p| ((p.r0 + (i / 2).min(p.h - 1)) * cols + p.c0, p.w - 1));
-                for j in 0..b.w {
-                    let k = row + j;
-                    let w = if j > 0 { q[k - 1].unsigned_abs() } else { 0 };
-                    let (n, nw, ne) = if i > 0 {
-                        let u = k - cols;
-                        (
-                            q[u].unsigned_abs(),
-                            if j > 0 { q[u - 1].unsigned_abs() } else { 0 },
-                            if j + 1 < b.w {
-                                q[u + 1].unsigned_abs()
-                            } else {
-                                0
-                            },
-                        )
-                    } else {
-                        (0, 0, 0)
-                    };
-                    let p = up.map_or(0, |(start, last)| {
-                        q[start + (j / 2).min(last)].unsigned_abs()
-                    });
-                    let s = 2 * (w + n) + nw + ne + 2 * p;
-                    let v = code(&mut models[class(s)], 0, q[k])?;
-                    if v.unsigned_abs() > MAX_MAGNITUDE {
-                        return Err(Error::corrupt(format!("detail layer: coefficient {v}")));
-                    }
-                    q[k] = v;
-                }
-            }
-            continue;
-        }
-        // The `LL` band: each value against the median predictor.
-        ll_band(q, cols, b, &mut m.ll, &mut code)?;
-    }
-    Ok(())
-}
 
 /// Walks the `LL` band `b` of `q`: each value coded by `code(model, prediction, held)`
 /// against the median predictor of its west and north neighbours and their planar
@@ -247,28 +167,6 @@ fn ll_band(
 
 fn median(a: i64, b: i64, c: i64) -> i64 {
     a.max(b).min(a.min(b).max(c))
-}
-
-/// How a detail layer's stream is coded: chosen by the tile's payload kind.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(crate) enum Coder {
-    /// Payload kind 3: one model per context ([`walk`]).
-    Single,
-    /// Payload kind 4: three mixed models, signs apart ([`walk_mixed`]).
-    Mixed,
-    /// Payload kind 5 (format version 10): the mixed coder with runs flagged zero
-    /// ([`walk_mixed`] with runs).
-    Runs,
-    /// Payload kind 6 (format version 11): the run coder, its models starting from the
-    /// states of [`PRIMED`] instead of ½ (what this release writes).
-    Primed,
-}
-
-impl Coder {
-    /// Whether it flags runs of zeros.
-    fn runs(self) -> bool {
-        matches!(self, Self::Runs | Self::Primed)
-    }
 }
 
 /// Upper ends of the classes of the mixed coder's neighbourhood sum (a).
@@ -344,7 +242,7 @@ pub(crate) struct WalkModels {
     flags: FlagModels,
 }
 
-/// The starting states of the primed run coder ([`Coder::Primed`]): for every model of
+/// The starting states of the run coder in a file: for every model of
 /// [`WalkModels::bits_mut`] in order, its probability of a 1 (units of 2⁻¹⁶, little-endian)
 /// and its confidence (bits seen, a byte; 0 for a model that starts at ½).
 /// Learned from terrains made in code (`bench::detail_priors`; `examples/train_priors.rs`
@@ -376,12 +274,9 @@ impl WalkModels {
         m
     }
 
-    /// The models [`Coder`] starts from.
-    fn start(coder: Coder) -> Self {
-        match coder {
-            Coder::Primed => Self::primed_from(PRIMED),
-            _ => Self::fresh(),
-        }
+    /// The models a layer of a file starts from: [`PRIMED`]'s states.
+    fn primed() -> Self {
+        Self::primed_from(PRIMED)
     }
 
     /// Every binary model but the long prefixes', in a fixed order.
@@ -412,8 +307,10 @@ impl WalkModels {
     }
 }
 
-/// [`walk`] for the mixed coder and, with `runs`, the run coder: `code(site, k, held)`
-/// codes (or decodes) each coefficient at its [`Site`] and returns it. With `runs`, where
+/// Walks every coefficient of `q` in coding order, the run coder: `code(site, k, held)`
+/// codes (or decodes) each coefficient at its [`Site`] (`held`: what `q` holds there, the
+/// encoder's value) and returns it; the walk stores it for the contexts of those after
+/// it, which read only coefficients already walked. Where
 /// a run of [`RUN`] coefficients of a band row starts and everything around it already
 /// walked is zero (the row above from one west of it to one past its east end, the two
 /// west of it, its parents, the co-located coefficients of the bands of its level walked
@@ -424,7 +321,6 @@ fn walk_mixed<C: FnMut(Site<'_>, usize, i64) -> Result<i64>>(
     rows: usize,
     cols: usize,
     levels: usize,
-    runs: bool,
     models: &mut WalkModels,
     mut code: C,
 ) -> Result<()> {
@@ -451,7 +347,7 @@ fn walk_mixed<C: FnMut(Site<'_>, usize, i64) -> Result<i64>>(
             while j < b.w {
                 let k = row0 + j;
                 let a = |k: usize| q[k].unsigned_abs();
-                if runs && j % RUN == 0 && j + RUN <= b.w {
+                if j % RUN == 0 && j + RUN <= b.w {
                     let row = k;
                     let west = (j > 0 && a(row - 1) != 0) || (j > 1 && a(row - 2) != 0);
                     let above = || {
@@ -682,19 +578,12 @@ impl Transform {
     /// [`Error::InvalidConfig`] for a step that is not finite and positive or a
     /// coefficient too large to code at it.
     pub(crate) fn encode(&self, delta: f64) -> Result<(Vec<u8>, Vec<i64>)> {
-        self.encode_with(delta, Coder::Primed)
+        self.encode_weighted(delta, RDO_WEIGHT)
     }
 
-    /// [`Self::encode`] with either coder (the mixed one weighing its ±1s against 0s at
-    /// [`RDO_WEIGHT`]).
-    pub(crate) fn encode_with(&self, delta: f64, coder: Coder) -> Result<(Vec<u8>, Vec<i64>)> {
-        self.encode_weighted(delta, coder, RDO_WEIGHT)
-    }
-
-    /// [`Self::encode_with`], the mixed coder's ±1s weighed at `kappa` (0: never coded
-    /// as 0; the single coder never weighs).
-    fn encode_weighted(&self, delta: f64, coder: Coder, kappa: f64) -> Result<(Vec<u8>, Vec<i64>)> {
-        self.encode_from(delta, coder, kappa, &mut WalkModels::start(coder))
+    /// [`Self::encode`], its ±1s weighed against 0s at `kappa` (0: never coded as 0).
+    fn encode_weighted(&self, delta: f64, kappa: f64) -> Result<(Vec<u8>, Vec<i64>)> {
+        self.encode_from(delta, kappa, &mut WalkModels::primed())
     }
 
     /// Codes the layer by the run coder at step `delta` from `models` as they stand,
@@ -704,17 +593,13 @@ impl Transform {
     /// As [`Self::encode`].
     #[cfg(any(test, feature = "bench"))]
     pub(crate) fn learn(&self, delta: f64, models: &mut WalkModels) -> Result<usize> {
-        Ok(self
-            .encode_from(delta, Coder::Runs, RDO_WEIGHT, models)?
-            .0
-            .len())
+        Ok(self.encode_from(delta, RDO_WEIGHT, models)?.0.len())
     }
 
-    /// [`Self::encode_weighted`] from `models` (the mixed and run coders' walk).
+    /// [`Self::encode_weighted`] from `models`.
     fn encode_from(
         &self,
         delta: f64,
-        coder: Coder,
         kappa: f64,
         models: &mut WalkModels,
     ) -> Result<(Vec<u8>, Vec<i64>)> {
@@ -728,11 +613,7 @@ impl Transform {
         let mut unit = vec![0f32; rows * cols];
         for b in bands(rows, cols, levels) {
             let step = delta / b.norm;
-            let tau = match (b.ll, coder, b.level) {
-                (true, _, _) => 0.5,
-                (false, Coder::Mixed, 1) => TAU_FINEST,
-                _ => TAU,
-            };
+            let tau = if b.ll { 0.5 } else { TAU };
             for i in 0..b.h {
                 for j in 0..b.w {
                     let k = (b.r0 + i) * cols + b.c0 + j;
@@ -754,45 +635,38 @@ impl Transform {
         let mut enc = Encoder::default();
         // The walk's contexts read only coefficients already walked, which the encoder
         // knows: it walks `q` itself, each coefficient left as it is.
-        match coder {
-            Coder::Single => walk(&mut q, rows, cols, levels, |model, pred, x| {
-                enc.int(model, x - pred);
-                Ok(x)
-            })?,
-            Coder::Mixed | Coder::Runs | Coder::Primed => walk_mixed(
-                &mut q,
-                rows,
-                cols,
-                levels,
-                coder.runs(),
-                models,
-                |site, k, x| match site {
-                    Site::Ll(model, pred) => {
-                        enc.int(model, x - pred);
-                        Ok(x)
-                    }
-                    Site::Flag(mut models, mixer) => {
-                        encode_flag(&mut enc, mixer, &mut models, x != 0);
-                        Ok(x)
-                    }
-                    Site::Detail(mut models, sign, mixer) => {
-                        let x = if x.abs() == 1 && kappa > 0.0 {
-                            let (b0, b1) = bits_of_zero_and_one(mixer, &mut models, sign, x < 0);
-                            let gain = 2.0 * f64::from(unit[k]) - 1.0;
-                            if gain < kappa * (b1 - b0) {
-                                0
-                            } else {
-                                x
-                            }
+        walk_mixed(
+            &mut q,
+            rows,
+            cols,
+            levels,
+            models,
+            |site, k, x| match site {
+                Site::Ll(model, pred) => {
+                    enc.int(model, x - pred);
+                    Ok(x)
+                }
+                Site::Flag(mut models, mixer) => {
+                    encode_flag(&mut enc, mixer, &mut models, x != 0);
+                    Ok(x)
+                }
+                Site::Detail(mut models, sign, mixer) => {
+                    let x = if x.abs() == 1 && kappa > 0.0 {
+                        let (b0, b1) = bits_of_zero_and_one(mixer, &mut models, sign, x < 0);
+                        let gain = 2.0 * f64::from(unit[k]) - 1.0;
+                        if gain < kappa * (b1 - b0) {
+                            0
                         } else {
                             x
-                        };
-                        encode_int_with_sign(&mut enc, mixer, &mut models, Some(sign), x);
-                        Ok(x)
-                    }
-                },
-            )?,
-        }
+                        }
+                    } else {
+                        x
+                    };
+                    encode_int_with_sign(&mut enc, mixer, &mut models, Some(sign), x);
+                    Ok(x)
+                }
+            },
+        )?;
         let mut w = Writer::default();
         w.f64(delta);
         w.u8(levels as u8);
@@ -814,8 +688,8 @@ impl Transform {
     }
 }
 
-/// The detail layer of `residual` (`rows` x `cols`, finite) at base step `delta` by
-/// `coder`: its payload and the grid it decodes to.
+/// The detail layer of `residual` (`rows` x `cols`, finite) at base step `delta`: its
+/// payload and the grid it decodes to.
 ///
 /// # Errors
 /// [`Error::InvalidConfig`] for a step that is not finite and positive or a coefficient
@@ -826,19 +700,28 @@ pub(crate) fn encode(
     rows: usize,
     cols: usize,
     delta: f64,
-    coder: Coder,
 ) -> Result<(Vec<u8>, Vec<f64>)> {
     let t = Transform::new(residual, rows, cols);
-    let (bytes, q) = t.encode_with(delta, coder)?;
+    let (bytes, q) = t.encode(delta)?;
     let decoded = t.rebuild(&q, delta);
     Ok((bytes, decoded))
 }
 
-/// The grid a detail payload coded by `coder` decodes to (`rows` x `cols`).
+/// The grid a detail payload decodes to (`rows` x `cols`).
 ///
 /// # Errors
 /// [`Error::Corrupt`] for a payload that is not one.
-pub(crate) fn decode(payload: &[u8], rows: usize, cols: usize, coder: Coder) -> Result<Vec<f64>> {
+pub(crate) fn decode(payload: &[u8], rows: usize, cols: usize) -> Result<Vec<f64>> {
+    decode_from(payload, rows, cols, &mut WalkModels::primed())
+}
+
+/// [`decode`] with the models starting from `models`.
+fn decode_from(
+    payload: &[u8],
+    rows: usize,
+    cols: usize,
+    models: &mut WalkModels,
+) -> Result<Vec<f64>> {
     let mut r = Reader::new(payload, "detail layer");
     let delta = r.f64()?;
     let levels = usize::from(r.u8()?);
@@ -855,28 +738,22 @@ pub(crate) fn decode(payload: &[u8], rows: usize, cols: usize, coder: Coder) -> 
     }
     let mut dec = Decoder::new(r.take(r.remaining())?, "detail layer")?;
     let mut q = vec![0i64; rows * cols];
-    match coder {
-        Coder::Single => walk(&mut q, rows, cols, levels, |model, pred, _| {
-            Ok(pred.saturating_add(dec.int(model)?))
-        })?,
-        Coder::Mixed | Coder::Runs | Coder::Primed => walk_mixed(
-            &mut q,
-            rows,
-            cols,
-            levels,
-            coder.runs(),
-            &mut WalkModels::start(coder),
-            |site, _, _| match site {
-                Site::Ll(model, pred) => Ok(pred.saturating_add(dec.int(model)?)),
-                Site::Flag(mut models, mixer) => {
-                    Ok(i64::from(decode_flag(&mut dec, mixer, &mut models)?))
-                }
-                Site::Detail(mut models, sign, mixer) => {
-                    decode_int_with_sign(&mut dec, mixer, &mut models, Some(sign))
-                }
-            },
-        )?,
-    }
+    walk_mixed(
+        &mut q,
+        rows,
+        cols,
+        levels,
+        models,
+        |site, _, _| match site {
+            Site::Ll(model, pred) => Ok(pred.saturating_add(dec.int(model)?)),
+            Site::Flag(mut models, mixer) => {
+                Ok(i64::from(decode_flag(&mut dec, mixer, &mut models)?))
+            }
+            Site::Detail(mut models, sign, mixer) => {
+                decode_int_with_sign(&mut dec, mixer, &mut models, Some(sign))
+            }
+        },
+    )?;
     let x = rebuild(q, rows, cols, levels, delta, theta);
     if x.iter().any(|v| !v.is_finite()) {
         return Err(Error::corrupt(format!(
@@ -898,8 +775,6 @@ mod tests {
             .collect()
     }
 
-    const CODERS: [Coder; 4] = [Coder::Single, Coder::Mixed, Coder::Runs, Coder::Primed];
-
     #[test]
     fn the_bucket_tables_are_the_buckets() {
         use crate::codec::entropy::bucket;
@@ -912,19 +787,17 @@ mod tests {
 
     #[test]
     fn the_decoder_rebuilds_the_encoders_grid_bit_for_bit() {
-        for coder in CODERS {
-            for (rows, cols) in [(1, 1), (1, 9), (7, 5), (16, 16), (40, 33), (70, 129)] {
-                let x = residual(rows, cols);
-                for delta in [0.5, 3.0, 40.0] {
-                    let (bytes, mine) = encode(&x, rows, cols, delta, coder).unwrap();
-                    let theirs = decode(&bytes, rows, cols, coder).unwrap();
-                    assert!(
-                        mine.iter()
-                            .zip(&theirs)
-                            .all(|(a, b)| a.to_bits() == b.to_bits()),
-                        "{coder:?} {rows}x{cols} at {delta}"
-                    );
-                }
+        for (rows, cols) in [(1, 1), (1, 9), (7, 5), (16, 16), (40, 33), (70, 129)] {
+            let x = residual(rows, cols);
+            for delta in [0.5, 3.0, 40.0] {
+                let (bytes, mine) = encode(&x, rows, cols, delta).unwrap();
+                let theirs = decode(&bytes, rows, cols).unwrap();
+                assert!(
+                    mine.iter()
+                        .zip(&theirs)
+                        .all(|(a, b)| a.to_bits() == b.to_bits()),
+                    "{rows}x{cols} at {delta}"
+                );
             }
         }
     }
@@ -942,11 +815,11 @@ mod tests {
             }
             let t = Transform::new(&x, rows, cols);
             let cost = |kappa: f64| {
-                let (bytes, q) = t.encode_weighted(delta, Coder::Mixed, kappa).unwrap();
+                let (bytes, q) = t.encode_weighted(delta, kappa).unwrap();
                 let y = t.rebuild(&q, delta);
                 let d: f64 = x.iter().zip(&y).map(|(a, b)| (a - b) * (a - b)).sum();
                 // The decoder rebuilds what the encoder kept.
-                let back = decode(&bytes, rows, cols, Coder::Mixed).unwrap();
+                let back = decode(&bytes, rows, cols).unwrap();
                 assert!(back.iter().zip(&y).all(|(a, b)| a.to_bits() == b.to_bits()));
                 (
                     bytes.len(),
@@ -973,17 +846,11 @@ mod tests {
 
     #[test]
     fn finer_steps_cost_more_and_err_less() {
-        for coder in CODERS {
-            finer_steps_cost_more_and_err_less_with(coder);
-        }
-    }
-
-    fn finer_steps_cost_more_and_err_less_with(coder: Coder) {
         let (rows, cols) = (64, 80);
         let x = residual(rows, cols);
         let mut last: Option<(usize, f64)> = None;
         for delta in [16.0, 8.0, 4.0, 2.0, 1.0, 0.5] {
-            let (bytes, y) = encode(&x, rows, cols, delta, coder).unwrap();
+            let (bytes, y) = encode(&x, rows, cols, delta).unwrap();
             let rms = (x
                 .iter()
                 .zip(&y)
@@ -1002,12 +869,11 @@ mod tests {
             }
             last = Some((bytes.len(), rms));
         }
-        // Nothing to code costs a few bytes: fewer than 24 from ½ (18 on this grid);
-        // from the learned states, which expect terrain's nonzero coefficients, at most
-        // 16 more (34; an empty layer is never the file: the search takes the lattice
-        // alone instead).
-        let (bytes, y) = encode(&vec![0.0; rows * cols], rows, cols, 1.0, coder).unwrap();
-        let few = if coder == Coder::Primed { 24 + 16 } else { 24 };
+        // Nothing to code costs a few bytes: from the learned states, which expect
+        // terrain's nonzero coefficients, under 40 (34; an empty layer is never the
+        // file: the search takes the lattice alone instead).
+        let (bytes, y) = encode(&vec![0.0; rows * cols], rows, cols, 1.0).unwrap();
+        let few = 24 + 16;
         assert!(
             bytes.len() < few && y.iter().all(|&v| v == 0.0),
             "{}",
@@ -1017,43 +883,32 @@ mod tests {
 
     #[test]
     fn damaged_payloads_are_refused_or_decode_finite() {
-        for coder in CODERS {
-            damaged_payloads_with(coder);
-        }
-    }
-
-    fn damaged_payloads_with(coder: Coder) {
         let (rows, cols) = (33, 47);
-        let (bytes, _) = encode(&residual(rows, cols), rows, cols, 2.0, coder).unwrap();
-        assert!(encode(&residual(rows, cols), rows, cols, 0.0, coder).is_err());
-        assert!(encode(&residual(rows, cols), rows, cols, f64::NAN, coder).is_err());
+        let (bytes, _) = encode(&residual(rows, cols), rows, cols, 2.0).unwrap();
+        assert!(encode(&residual(rows, cols), rows, cols, 0.0).is_err());
+        assert!(encode(&residual(rows, cols), rows, cols, f64::NAN).is_err());
         // A header cut short (the stream's own damage is the container's CRC's to find).
         for cut in [0, 5, 9, 13] {
-            assert!(
-                decode(&bytes[..cut], rows, cols, coder).is_err(),
-                "cut at {cut}"
-            );
+            assert!(decode(&bytes[..cut], rows, cols).is_err(), "cut at {cut}");
         }
         let mut bad = bytes.clone();
         bad[8] = 9; // levels past the tile's
-        assert!(decode(&bad, rows, cols, coder).is_err());
+        assert!(decode(&bad, rows, cols).is_err());
         let mut bad = bytes.clone();
         bad[9] = 33; // reconstruction offset past half a step
-        assert!(decode(&bad, rows, cols, coder).is_err());
+        assert!(decode(&bad, rows, cols).is_err());
         let mut bad = bytes.clone();
         bad[..8].copy_from_slice(&f64::INFINITY.to_le_bytes());
-        assert!(decode(&bad, rows, cols, coder).is_err());
+        assert!(decode(&bad, rows, cols).is_err());
         // A step so large that its coefficients rebuild past the range of f64: refused,
         // where a step as large whose values stay finite decodes.
         let mut bad = bytes.clone();
         bad[..8].copy_from_slice(&f64::MAX.to_le_bytes());
-        let err = decode(&bad, rows, cols, coder)
-            .map(|x| x.len())
-            .unwrap_err();
+        let err = decode(&bad, rows, cols).map(|x| x.len()).unwrap_err();
         assert!(err.to_string().contains("past the range"), "{err}");
         let mut big = bytes.clone();
         big[..8].copy_from_slice(&1e290f64.to_le_bytes());
-        assert!(decode(&big, rows, cols, coder)
+        assert!(decode(&big, rows, cols)
             .unwrap()
             .iter()
             .all(|v| v.is_finite()));
@@ -1061,7 +916,7 @@ mod tests {
         for i in 10..bytes.len() {
             let mut b = bytes.clone();
             b[i] ^= 0x5a;
-            if let Ok(g) = decode(&b, rows, cols, coder) {
+            if let Ok(g) = decode(&b, rows, cols) {
                 assert!(g.iter().all(|v| v.is_finite()));
             }
         }
@@ -1089,20 +944,19 @@ mod tests {
         // bytes than learning from ½ where the layer is short.
         let t = residual_transform(256, 256);
         for delta in [40.0, 20.0] {
-            let (runs, q) = t.encode_with(delta, Coder::Runs).unwrap();
-            let (primed, qp) = t.encode_with(delta, Coder::Primed).unwrap();
+            let (fresh, q) = t
+                .encode_from(delta, RDO_WEIGHT, &mut WalkModels::fresh())
+                .unwrap();
+            let (primed, qp) = t.encode(delta).unwrap();
             assert!(
-                primed.len() < runs.len(),
+                primed.len() < fresh.len(),
                 "at {delta}: {} against {}",
                 primed.len(),
-                runs.len()
+                fresh.len()
             );
+            assert_eq!(decode(&primed, 256, 256).unwrap(), t.rebuild(&qp, delta));
             assert_eq!(
-                decode(&primed, 256, 256, Coder::Primed).unwrap(),
-                t.rebuild(&qp, delta)
-            );
-            assert_eq!(
-                decode(&runs, 256, 256, Coder::Runs).unwrap(),
+                decode_from(&fresh, 256, 256, &mut WalkModels::fresh()).unwrap(),
                 t.rebuild(&q, delta)
             );
         }
@@ -1117,106 +971,5 @@ mod tests {
             .map(|i| g.values()[i] - smooth.values()[i])
             .collect();
         Transform::new(&x, rows, cols)
-    }
-
-    /// `q` coded by the mixed walk (with `runs`, the run coder) of `t`: the stream and the
-    /// runs flagged; the walk must leave `q` as it is.
-    fn code_walked(t: &Transform, q: &[i64], runs: bool) -> (Vec<u8>, usize) {
-        let mut enc = Encoder::default();
-        let mut q2 = q.to_vec();
-        let mut flags = 0;
-        let mut models = WalkModels::fresh();
-        walk_mixed(
-            &mut q2,
-            t.rows,
-            t.cols,
-            t.levels,
-            runs,
-            &mut models,
-            |site, _, v| {
-                match site {
-                    Site::Ll(model, pred) => enc.int(model, v - pred),
-                    Site::Detail(mut models, sign, mixer) => {
-                        encode_int_with_sign(&mut enc, mixer, &mut models, Some(sign), v);
-                    }
-                    Site::Flag(mut models, mixer) => {
-                        flags += 1;
-                        encode_flag(&mut enc, mixer, &mut models, v != 0);
-                    }
-                }
-                Ok(v)
-            },
-        )
-        .unwrap();
-        assert_eq!(q2, q, "the walk leaves the coefficients as they are");
-        (enc.finish(), flags)
-    }
-
-    /// The mixed coder codes the same coefficients in fewer bytes than the single one: on
-    /// the six shared 400x400 tiles 5-7% fewer (`docs/algorithm.md`); on this fractal
-    /// terrain's residual, whose signs are less alike than real terrain's, 1-4%.
-    #[test]
-    fn the_mixed_coder_is_smaller_on_terrain() {
-        let t = residual_transform(160, 144);
-        for delta in [8.0, 2.0, 0.5] {
-            // The same coefficients (the level-1 dead zone aside: compare on one `q`).
-            let (single, q) = t.encode_with(delta, Coder::Single).unwrap();
-            let (stream, flags) = code_walked(&t, &q, false);
-            assert_eq!(flags, 0, "the mixed walk flags no runs");
-            let mixed = stream.len() + 10;
-            assert!(
-                (mixed as f64) < 0.995 * single.len() as f64,
-                "at {delta}: {mixed} against {}",
-                single.len()
-            );
-        }
-    }
-
-    /// The run coder codes the coefficients the mixed coder codes, those of a run flagged
-    /// zero skipped (the decoder gets the same `q` back), in no more bytes where most are
-    /// zero; and it walks every coefficient as the mixed walk does where none is skipped.
-    #[test]
-    fn runs_code_the_same_coefficients_in_no_more_bytes_where_most_are_zero() {
-        let (rows, cols) = (320, 288);
-        let t = residual_transform(rows, cols);
-        let code = |q: &[i64], runs: bool| code_walked(&t, q, runs);
-        for delta in [80.0, 40.0, 16.0, 8.0, 0.5] {
-            let (_, q) = t.encode_with(delta, Coder::Single).unwrap();
-            let zeros = q.iter().filter(|&&v| v == 0).count() as f64 / q.len() as f64;
-            let (mixed, none) = code(&q, false);
-            let (runs, flags) = code(&q, true);
-            assert_eq!(none, 0);
-            // Decoded by the run walk: the same coefficients.
-            let mut dec = Decoder::new(&runs, "test").unwrap();
-            let mut back = vec![0i64; q.len()];
-            walk_mixed(
-                &mut back,
-                rows,
-                cols,
-                t.levels,
-                true,
-                &mut WalkModels::fresh(),
-                |site, _, _| match site {
-                    Site::Ll(model, pred) => Ok(pred.saturating_add(dec.int(model)?)),
-                    Site::Flag(mut models, mixer) => {
-                        Ok(i64::from(decode_flag(&mut dec, mixer, &mut models)?))
-                    }
-                    Site::Detail(mut models, sign, mixer) => {
-                        decode_int_with_sign(&mut dec, mixer, &mut models, Some(sign))
-                    }
-                },
-            )
-            .unwrap();
-            assert_eq!(back, q, "at {delta}");
-            if zeros > 0.9 {
-                assert!(flags > 0, "at {delta}: no run flagged");
-                assert!(
-                    runs.len() <= mixed.len(),
-                    "at {delta} ({zeros:.3} zero): {} against {}",
-                    runs.len(),
-                    mixed.len()
-                );
-            }
-        }
     }
 }

@@ -1,22 +1,16 @@
-//! Version 5's tile directory (`TDIR`) and tile payloads (`TDAT`): how the grid is cut
+//! Format 1's tile directory (`TDIR`) and tile payloads (`TDAT`): how the grid is cut
 //! (one tile, or an even grid of tiles without margins) and, per tile, which payload it
 //! holds and how long it is.
 //!
-//! Payload kinds: 0, nothing (a tile of voids only); 1, a block-centred lattice ([`lattice`](super::lattice)); 2, a lattice
-//! and the tile's own correction layer ([`corrections`](super::corrections)), so that a
-//! tile decodes from its bytes alone; 3, a lattice, its detail layer
-//! ([`detail`](super::detail)) and optionally its correction layer; 4, the same with the
-//! detail layer coded by the mixed coder ([`Coder::Mixed`]); 5 (format version 10), the
-//! same coded by the run coder ([`Coder::Runs`]); 6 (format version 11), the run coder
-//! from trained starting states ([`Coder::Primed`]); 7 (format version 12), kind 6 with
-//! its steps in fewer bytes ([`shorten`]; what this release writes).
-//! A one-tile file of
-//! kind 1 may instead keep its layer in the file's `CORR` section (what this release
-//! writes for a grid in one piece without a detail layer).
+//! Payload kinds: 0, nothing (a tile of voids only); 1, a block-centred lattice
+//! ([`lattice`](super::lattice)); 2, a lattice and the tile's correction layer
+//! ([`corrections`](super::corrections)); 3, a lattice, its detail layer
+//! ([`detail`](super::detail), the run coder from trained starting states) and optionally
+//! its correction layer, their steps in short codes ([`shorten`]). A tile decodes from
+//! its bytes alone.
 
 use super::bytes::{Reader, Writer};
 use super::corrections::{self, Model};
-use super::detail::Coder;
 use super::lattice::{self, LatticeValues};
 use super::Header;
 use crate::error::{Error, Result};
@@ -34,22 +28,10 @@ pub(crate) const PAYLOAD_LATTICE: u8 = 1;
 /// Payload kind: a lattice and its correction layer.
 pub(crate) const PAYLOAD_CORRECTED: u8 = 2;
 /// Payload kind: a lattice, its detail layer and, when any bytes follow, its correction
-/// layer.
+/// layer, their steps short.
 pub(crate) const PAYLOAD_DETAILED: u8 = 3;
-/// Payload kind: as [`PAYLOAD_DETAILED`], the detail layer coded by the mixed coder.
-pub(crate) const PAYLOAD_DETAILED_MIXED: u8 = 4;
-/// Payload kind (format version 10): as [`PAYLOAD_DETAILED`], the detail layer coded by
-/// the run coder.
-pub(crate) const PAYLOAD_DETAILED_RUNS: u8 = 5;
-/// Payload kind (format version 11): as [`PAYLOAD_DETAILED`], the detail layer coded by
-/// the run coder from trained starting states.
-pub(crate) const PAYLOAD_DETAILED_PRIMED: u8 = 6;
-/// Payload kind (format version 12): as [`PAYLOAD_DETAILED_PRIMED`], its three steps
-/// (the lattice's values, the detail layer's base, the correction layer's) in short
-/// codes and the detail layer's levels and offset in one LEB128 ([`shorten`]).
-pub(crate) const PAYLOAD_DETAILED_SHORT: u8 = 7;
 
-/// The parts of a kind-6 payload with their steps short (kind 7): the lattice's `sr`,
+/// The parts of a detailed payload with their steps short (kind 3): the lattice's `sr`,
 /// `sc` and value step (an `f64`) become `sr`, `sc` and the step's code
 /// ([`Writer::step`]: `m · 2^e` with `m` below 2¹² in one LEB128, else the `f64`); the
 /// detail layer's base step `Δ` (an `f64`), levels `L` and offset `θ` (a byte each)
@@ -84,8 +66,8 @@ pub(crate) fn shorten(nodes: &[u8], detail: &[u8], layer: Option<&[u8]>) -> [Vec
     [nodes, detail, layer]
 }
 
-/// The parts of a kind-7 payload as kind 6 lays them out (what [`shorten`] undoes); an
-/// empty layer stays empty.
+/// The parts of a kind-3 payload with their steps long (what [`shorten`] undoes): the
+/// layout the lattice, detail and correction decoders read; an empty layer stays empty.
 fn lengthen(nodes: &[u8], detail: &[u8], layer: &[u8]) -> Result<[Vec<u8>; 3]> {
     let mut r = Reader::new(nodes, "lattice");
     let mut w = Writer::default();
@@ -147,7 +129,7 @@ pub(crate) fn tile_payload(
         w.bytes(&d);
         w.bytes(&layer);
         return TilePayload {
-            kind: PAYLOAD_DETAILED_SHORT,
+            kind: PAYLOAD_DETAILED,
             bytes: w.buf,
             nodes: values.values.len(),
         };
@@ -172,33 +154,40 @@ pub(crate) fn tile_payload(
     }
 }
 
-/// Whether the tile payload of `kind` holds a correction layer that predicts its offsets
-/// (context model 4 or 5, format version 9); `false` for a payload it cannot parse.
-pub(crate) fn payload_predicted(kind: u8, payload: &[u8]) -> bool {
+/// The correction layer's bytes of the tile payload of `kind` (long steps: as the
+/// correction decoder reads it), if it has one; `None` for a payload it cannot parse.
+fn payload_layer(kind: u8, payload: &[u8]) -> Option<Vec<u8>> {
     let mut p = Reader::new(payload, "tile payload");
-    let mut skip = || -> Result<()> {
+    let mut part = || -> Result<&[u8]> {
         let n = usize::try_from(p.varint()?).map_err(|_| Error::corrupt("length"))?;
-        p.take(n).map(|_| ())
+        p.take(n)
     };
-    let layer = match kind {
-        PAYLOAD_CORRECTED => skip().is_ok(),
-        PAYLOAD_DETAILED
-        | PAYLOAD_DETAILED_MIXED
-        | PAYLOAD_DETAILED_RUNS
-        | PAYLOAD_DETAILED_PRIMED
-        | PAYLOAD_DETAILED_SHORT => skip().is_ok() && skip().is_ok(),
-        _ => false,
-    };
-    let Ok(rest) = p.take(p.remaining()) else {
-        return false;
-    };
-    let code = if kind == PAYLOAD_DETAILED_SHORT {
-        let mut r = Reader::new(rest, "correction layer");
-        r.step().ok().and_then(|_| r.u8().ok())
-    } else {
-        corrections::model_code(rest)
-    };
-    layer && code.is_some_and(|c| c > 3)
+    match kind {
+        PAYLOAD_CORRECTED => {
+            part().ok()?;
+            Some(p.take(p.remaining()).ok()?.to_vec())
+        }
+        PAYLOAD_DETAILED => {
+            let (nodes, detail) = (part().ok()?, part().ok()?);
+            let rest = p.take(p.remaining()).ok()?;
+            let [_, _, layer] = lengthen(nodes, detail, rest).ok()?;
+            (!layer.is_empty()).then_some(layer)
+        }
+        _ => None,
+    }
+}
+
+/// Whether the tile payload of `kind` holds a correction layer.
+pub(crate) fn payload_corrected(kind: u8, payload: &[u8]) -> bool {
+    payload_layer(kind, payload).is_some()
+}
+
+/// Whether the tile payload of `kind` holds a correction layer that predicts its offsets
+/// (context models 4 to 6); `false` for a payload it cannot parse.
+pub(crate) fn payload_predicted(kind: u8, payload: &[u8]) -> bool {
+    payload_layer(kind, payload)
+        .and_then(|l| corrections::model_code(&l))
+        .is_some_and(|c| c > 3)
 }
 
 /// The payload of a tile whose cells are all voids.
@@ -217,9 +206,8 @@ pub(crate) fn void_payload() -> TilePayload {
 pub(crate) struct LatticeTile {
     pub rect: Rect,
     pub values: Option<LatticeValues>,
-    /// Its detail layer's payload ([`detail`](super::detail)) and how it is coded,
-    /// decoded on demand.
-    pub detail: Option<(Vec<u8>, Coder)>,
+    /// Its detail layer's payload ([`detail`](super::detail)), decoded on demand.
+    pub detail: Option<Vec<u8>>,
     pub corrections: Option<Vec<u8>>,
 }
 
@@ -236,7 +224,7 @@ impl LatticeTile {
         }
     }
 
-    /// Whether its correction layer predicts its offsets (format version 9).
+    /// Whether its correction layer predicts its offsets (context models 4 to 6).
     pub(crate) fn predicted(&self) -> bool {
         self.corrections
             .as_deref()
@@ -288,14 +276,8 @@ pub(crate) fn tile_size(dir: &[u8]) -> Result<Option<usize>> {
     }
 }
 
-/// Reads the directory `dir` and the payloads `data` of a file with `header`; `corr` is
-/// the file's `CORR` section (allowed for one tile of kind 1 only).
-pub(crate) fn decode(
-    header: &Header,
-    dir: &[u8],
-    data: &[u8],
-    corr: Option<&[u8]>,
-) -> Result<LatticeParts> {
+/// Reads the directory `dir` and the payloads `data` of a file with `header`.
+pub(crate) fn decode(header: &Header, dir: &[u8], data: &[u8]) -> Result<LatticeParts> {
     let (rows, cols) = (header.rows, header.cols);
     let mut r = Reader::new(dir, "TDIR section");
     let layout = match r.u8()? {
@@ -317,11 +299,6 @@ pub(crate) fn decode(
             "TDIR: {count} tiles where the layout has {expected}"
         )));
     }
-    if layout.is_some() && corr.is_some() {
-        return Err(Error::corrupt(
-            "a CORR section in a file of several tiles (each tile holds its own layer)",
-        ));
-    }
     // Every entry takes at least 2 bytes of the directory: no more room than it can hold.
     let mut tiles = Vec::with_capacity(expected.min(r.remaining() / 2));
     let mut data = Reader::new(data, "TDAT section");
@@ -334,50 +311,7 @@ pub(crate) fn decode(
             .ok()
             .filter(|&n| n <= data.remaining())
             .ok_or_else(|| Error::corrupt(format!("TDIR: tile {t} runs past TDAT")))?;
-        if matches!(
-            kind,
-            PAYLOAD_CORRECTED
-                | PAYLOAD_DETAILED
-                | PAYLOAD_DETAILED_MIXED
-                | PAYLOAD_DETAILED_RUNS
-                | PAYLOAD_DETAILED_PRIMED
-                | PAYLOAD_DETAILED_SHORT
-        ) && corr.is_some()
-        {
-            return Err(Error::corrupt(
-                "a tile with its own correction layer and a CORR section",
-            ));
-        }
-        let mut tile = read_tile(kind, data.take(len)?, rect)?;
-        if kind == PAYLOAD_LATTICE {
-            tile.corrections = corr.map(<[u8]>::to_vec);
-        } else if kind == PAYLOAD_VOID && corr.is_some() {
-            return Err(Error::corrupt("a correction layer for a tile of voids"));
-        }
-        if tile.predicted() && header.version < super::VERSION_PREDICTED {
-            return Err(Error::corrupt(format!(
-                "a predicted correction layer (format version 9) in a version-{} file",
-                header.version
-            )));
-        }
-        if kind == PAYLOAD_DETAILED_RUNS && header.version < super::VERSION_RUNS {
-            return Err(Error::corrupt(format!(
-                "a detail layer with runs (format version 10) in a version-{} file",
-                header.version
-            )));
-        }
-        if kind == PAYLOAD_DETAILED_PRIMED && header.version < super::VERSION_PRIMED {
-            return Err(Error::corrupt(format!(
-                "a detail layer from trained states (format version 11) in a version-{} file",
-                header.version
-            )));
-        }
-        if kind == PAYLOAD_DETAILED_SHORT && header.version < super::VERSION_SHORT {
-            return Err(Error::corrupt(format!(
-                "a tile with short steps (format version 12) in a version-{} file",
-                header.version
-            )));
-        }
+        let tile = read_tile(kind, data.take(len)?, rect)?;
         tiles.push(tile);
     }
     if r.remaining() != 0 || data.remaining() != 0 {
@@ -405,17 +339,7 @@ pub(crate) fn read_tile(kind: u8, payload: &[u8], rect: Rect) -> Result<LatticeT
             });
         }
         PAYLOAD_LATTICE => (payload, None),
-        PAYLOAD_DETAILED
-        | PAYLOAD_DETAILED_MIXED
-        | PAYLOAD_DETAILED_RUNS
-        | PAYLOAD_DETAILED_PRIMED
-        | PAYLOAD_DETAILED_SHORT => {
-            let coder = match kind {
-                PAYLOAD_DETAILED => Coder::Single,
-                PAYLOAD_DETAILED_MIXED => Coder::Mixed,
-                PAYLOAD_DETAILED_RUNS => Coder::Runs,
-                _ => Coder::Primed,
-            };
+        PAYLOAD_DETAILED => {
             let mut p = Reader::new(payload, "tile payload");
             let mut part = |what: &str| -> Result<&[u8]> {
                 let n = usize::try_from(p.varint()?)
@@ -429,15 +353,11 @@ pub(crate) fn read_tile(kind: u8, payload: &[u8], rect: Rect) -> Result<LatticeT
             let nodes = part("lattice")?;
             let detail = part("detail layer")?;
             let rest = p.take(p.remaining())?;
-            let [nodes, detail, rest] = if kind == PAYLOAD_DETAILED_SHORT {
-                lengthen(nodes, detail, rest)?
-            } else {
-                [nodes.to_vec(), detail.to_vec(), rest.to_vec()]
-            };
+            let [nodes, detail, rest] = lengthen(nodes, detail, rest)?;
             return Ok(LatticeTile {
                 rect,
                 values: Some(lattice::decode_lattice(&nodes, rect.rows(), rect.cols())?),
-                detail: Some((detail, coder)),
+                detail: Some(detail),
                 corrections: (!rest.is_empty()).then_some(rest),
             });
         }
@@ -468,7 +388,11 @@ mod tests {
 
     fn header(rows: usize, cols: usize) -> Header {
         Header {
-            version: 5,
+            format: (1, 0),
+            required: 0,
+            method: crate::codec::StoredMethod::Lattice,
+            layers: crate::codec::Layers::default(),
+            version: 0,
             rows,
             cols,
             r: 0.01,
@@ -488,26 +412,28 @@ mod tests {
         w.u8(LAYOUT_GRID);
         w.varint(16);
         w.varint(1_048_576);
-        assert!(decode(&h, &w.buf, &[], None).is_err());
+        assert!(decode(&h, &w.buf, &[]).is_err());
         // A count that is not the layout's, a size under 16, an unknown layout.
         let mut w = Writer::default();
         w.u8(LAYOUT_GRID);
         w.varint(64);
         w.varint(3);
-        assert!(decode(&header(100, 100), &w.buf, &[], None).is_err());
+        assert!(decode(&header(100, 100), &w.buf, &[]).is_err());
         for bad in [[LAYOUT_GRID, 8, 1], [7, 1, 1]] {
-            assert!(decode(&header(100, 100), &bad, &[], None).is_err());
+            assert!(decode(&header(100, 100), &bad, &[]).is_err());
         }
-        // A tile of voids with a payload, and one claiming a CORR section.
+        // A tile of voids with a payload; kinds past 3 are unknown.
         let rect = Rect::whole(20, 20);
         assert!(read_tile(PAYLOAD_VOID, &[1], rect).is_err());
+        for kind in 4..=7 {
+            assert!(read_tile(kind, &[], rect).is_err());
+        }
         let dir = [LAYOUT_WHOLE, 1, PAYLOAD_VOID, 0];
-        assert!(decode(&header(20, 20), &dir, &[], Some(&[0u8; 9])).is_err());
-        assert!(decode(&header(20, 20), &dir, &[], None).is_ok());
+        assert!(decode(&header(20, 20), &dir, &[]).is_ok());
     }
 
     /// A 20x20 tile's lattice at `step`, a detail payload of base step `delta` and a
-    /// correction layer of step `c` (what the parts of kind 6 hold).
+    /// correction layer of step `c` (the parts with their steps long).
     fn long_parts(step: f64, delta: f64, c: f64) -> (LatticeValues, Vec<u8>, Vec<u8>) {
         let shape = crate::solver::LatticeShape::covering(20, 20, 5, 5).unwrap();
         let values = LatticeValues {
@@ -528,7 +454,7 @@ mod tests {
     }
 
     #[test]
-    fn short_steps_read_back_as_the_long_parts_and_only_from_version_12() {
+    fn short_steps_read_back_as_the_long_parts() {
         let rect = Rect::whole(20, 20);
         for (step, delta, c) in [(43.90625, 88.875, 17.0), (0.1, 1.0 / 3.0, 0.2)] {
             let (values, detail, layer) = long_parts(step, delta, c);
@@ -543,8 +469,8 @@ mod tests {
                 20,
                 None,
             );
-            assert_eq!(short.kind, PAYLOAD_DETAILED_SHORT);
-            // The same tile as kind 6 lays it out.
+            assert_eq!(short.kind, PAYLOAD_DETAILED);
+            // The parts as the decoders read them, steps long.
             let nodes = lattice::encode_lattice(&values);
             let mut w = Writer::default();
             w.varint(nodes.len() as u64);
@@ -552,22 +478,18 @@ mod tests {
             w.varint(detail.len() as u64);
             w.bytes(&detail);
             w.bytes(&layer);
-            let long = read_tile(PAYLOAD_DETAILED_PRIMED, &w.buf, rect).unwrap();
-            let back = read_tile(PAYLOAD_DETAILED_SHORT, &short.bytes, rect).unwrap();
-            assert_eq!(back.values, long.values);
-            assert_eq!(back.detail, long.detail);
-            assert_eq!(back.corrections, long.corrections);
+            let back = read_tile(PAYLOAD_DETAILED, &short.bytes, rect).unwrap();
+            assert_eq!(back.values.as_ref(), Some(&values));
+            assert_eq!(back.detail, Some(detail.clone()));
+            assert_eq!(back.corrections, Some(layer.clone()));
+            assert!(payload_corrected(short.kind, &short.bytes));
+            assert!(!payload_predicted(short.kind, &short.bytes));
             // Steps of 12 bits save 5 bytes each (the integer correction step 7) and the
             // levels' byte; others are written whole, a byte more each.
             let saved = w.buf.len() as i64 - short.bytes.len() as i64;
             assert_eq!(saved, if c == 17.0 { 5 + 5 + 1 + 7 } else { 1 - 3 });
-            // A kind-7 tile in a version-11 file is refused; in version 12 it reads.
             let (dir, data) = encode(None, &[short]);
-            let mut h = header(20, 20);
-            h.version = crate::codec::VERSION_PRIMED;
-            assert!(decode(&h, &dir, &data, None).is_err());
-            h.version = crate::codec::VERSION_SHORT;
-            assert!(decode(&h, &dir, &data, None).is_ok());
+            assert!(decode(&header(20, 20), &dir, &data).is_ok());
         }
     }
 }

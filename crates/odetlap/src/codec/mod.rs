@@ -1,12 +1,14 @@
-//! The `.odtl` container, format versions 1 to 6 (byte layout in `docs/format.md`).
+//! The `.odtl` container (byte layout in `docs/format.md`).
 //!
-//! Versions 1 to 5: a fixed 60-byte header, a list of tagged sections (`GEOR`
-//! georeferencing, `MASK` void mask, `PNTS` the point set, ...) and a CRC32 of everything
-//! before it. Version 6 holds the same fields and version 5's sections with
-//! variable-length integers (`compact_container`). New versions add sections or header
-//! fields; the reader dispatches on the version so every older file keeps decoding.
+//! Format 1 ([`container`](crate::codec::container)): the magic, the format version and the features a decoder
+//! must know, the header's fields, sections by id (`GEOZ` georeferencing, `MASK` void
+//! mask, `TDIR` and `TDAT` the tiles, `CURV` the curvature limit, `META` metadata) and a
+//! CRC32. The paper's method and the fitted method (research, not the format) write
+//! their points in a research container of their own: another magic, the fixed 60-byte
+//! header of their pre-release versions 1, 3 and 4.
 
 pub(crate) mod bytes;
+pub mod container;
 pub(crate) mod corrections;
 pub(crate) mod detail;
 pub(crate) mod directory;
@@ -15,11 +17,15 @@ pub(crate) mod fitted;
 mod georef;
 pub(crate) mod lattice;
 mod mask;
+mod metadata;
 mod mixing;
 mod point_tiles;
 pub(crate) mod rate;
 pub(crate) mod scheme;
 
+#[cfg(test)]
+pub(crate) use metadata::this_release as metadata_release;
+pub use metadata::Metadata;
 pub use scheme::PointScheme;
 
 use crate::error::{Error, Result};
@@ -27,177 +33,75 @@ use crate::layout::{Layout, Tiling};
 use crate::meta::{GeoTag, RasterMeta, SampleType};
 use crate::points::PointSet;
 use bytes::{Reader, Writer};
+use container::Sections;
 pub(crate) use fitted::Lattice;
-#[cfg(test)]
-pub(crate) use point_tiles::encode_tiles;
-pub(crate) use point_tiles::{decode_tile_groups, decode_tiles, encode_tile_groups};
+pub(crate) use point_tiles::{decode_tile_groups, encode_tile_groups};
 
 /// The first 8 bytes of every `.odtl` file.
 pub const MAGIC: [u8; 8] = *b"\x89ODTL\r\n\x1a";
-/// The format version this release writes for grids solved in one piece.
+/// The first 8 bytes of a research container (the paper's and the fitted method's
+/// points; not the `.odtl` format, which no other decoder reads).
+pub const RESEARCH_MAGIC: [u8; 8] = *b"\x89ODTR\r\n\x1a";
+/// Research container version of the paper's points, solved in one piece.
 pub const VERSION: u16 = 1;
-/// Format version of tiled grids with one point stream a tile (written before version 4;
-/// still read).
-pub const VERSION_TILED: u16 = 2;
-/// Format version of files with fitted values on a lattice plus extra points, coded by
-/// context-adaptive range coding, and an optional error-bounding correction layer (and,
-/// before version 4, of tiled files with a correction layer).
+/// Research container version of fitted values on a lattice plus extra points, coded by
+/// context-adaptive range coding, and an optional error-bounding correction layer.
 pub const VERSION_FITTED: u16 = 3;
-/// Format version this release writes for tiled grids: as versions 2 and 3, with the
-/// tiles' point streams grouped (several tiles to one compressed stream, `TGRP`).
+/// Research container version of the paper's points in tiles, grouped streams (`TGRP`).
 pub const VERSION_GROUPED: u16 = 4;
-/// Format version of files whose grid is held by tiles with typed payloads (a tile
-/// directory `TDIR` and the payloads `TDAT`, see `docs/format.md`): block-centred lattices
-/// of fitted values, each with an optional correction layer.
-pub const VERSION_TILES: u16 = 5;
-/// Format version of lattice tiles in a compact container: version 5's sections, the
-/// header's fields and the section lengths as variable-length integers, the
-/// georeferencing as `GEOZ` (about 100 bytes less than version 5 on a georeferenced file).
-pub const VERSION_COMPACT: u16 = 6;
-/// Format version of lattice tiles until 2026-12 (version 8 adds a section): version 6 with each section's
-/// tag one byte, no unused header fields, version-7 numbers (decimals and ratios in a few
-/// bytes) and the georeferencing's keys coded by their structure (`docs/format.md`).
-pub const VERSION_LEAN: u16 = 7;
-/// Format version this release writes for lattice tiles: version 7 with an optional
-/// curvature limit (`CURV`), which the decoder applies to each tile as written (no cell
-/// curved past it: `docs/format.md`, *Version 8*).
-pub const VERSION_CURVED: u16 = 8;
-/// Format version this release writes for lattice tiles whose correction layers predict
-/// each cell's offset from its decoded neighbours' (context models 4 and 5 of `CORR`
-/// payloads, `docs/format.md`, *Version 9*): version 8 otherwise. Files without such a
-/// layer stay version 8, which earlier releases read.
-pub const VERSION_PREDICTED: u16 = 9;
-/// Format version this release writes for lattice tiles with a detail layer: version 9
-/// with the detail layer's payload kind 5, the run coder (`docs/format.md`, *Version
-/// 10*). Files without a detail layer stay version 8 or 9.
-pub const VERSION_RUNS: u16 = 10;
-/// Format version this release writes for lattice tiles with a detail layer: version 10
-/// with the detail layer's payload kind 6, the run coder from trained starting states
-/// (`docs/format.md`, *Version 11*). Files without a detail layer stay version 8 or 9.
-pub const VERSION_PRIMED: u16 = 11;
-/// Format version this release writes for lattice tiles with a detail layer: version 11
-/// with payload kind 7, kind 6 with its steps in fewer bytes (`docs/format.md`, *Version
-/// 12*). Files without a detail layer stay version 8 or 9.
-pub const VERSION_SHORT: u16 = 12;
-/// Versions this release reads.
-const READS: &str = "1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12";
-/// Version 7's and 8's section ids: the tag of section id `i + 1` (version 7 has the
-/// first six).
-const LEAN_TAGS: [[u8; 4]; 7] = [
-    TAG_GEOREF_COMPACT,
-    TAG_MASK,
-    TAG_TILE_DIR,
-    TAG_TILE_DATA,
-    TAG_CORRECTIONS,
-    TAG_SUMMARY,
-    TAG_CURVATURE,
-];
-/// Section ids version 7 has.
-const LEAN_TAGS_7: usize = 6;
-/// Version 8's curvature limit: one version-7 number, finite and not negative.
+/// Research container versions this release reads.
+const READS: &str = "1, 3 and 4 (research containers)";
+/// Format 1's curvature limit: a step code, finite and not negative.
 const TAG_CURVATURE: [u8; 4] = *b"CURV";
-/// Version 7's summary: the errors asked and measured ([`Summary`]).
-const TAG_SUMMARY: [u8; 4] = *b"STAT";
+/// Format 1's metadata ([`Metadata`]).
+const TAG_METADATA: [u8; 4] = *b"META";
 
-/// What a file was asked to meet and what its encoder measured on the decoded grid (the
-/// optional `STAT` section of version 7, written under an error bound or an RMS target
-/// without a byte budget: there the budget is the file's size).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Summary {
-    /// The error bound asked (every valid cell within it), if one was.
-    pub max_error_asked: Option<f64>,
-    /// The RMS target asked, if one was.
-    pub max_rms_asked: Option<f64>,
-    /// The largest error over the valid cells of the decoded grid, rounded up to an f32.
-    pub max_error: f64,
-    /// The RMS error over the valid cells of the decoded grid, rounded to an f32.
-    pub rms: f64,
-}
-
-impl Summary {
-    /// The section's payload: a flags byte (bit 0: a bound asked, bit 1: an RMS target
-    /// asked), those values as version-7 numbers, then the two errors as f32.
-    fn encode(&self) -> Vec<u8> {
-        let mut w = Writer::default();
-        w.u8(u8::from(self.max_error_asked.is_some()) | u8::from(self.max_rms_asked.is_some()) << 1);
-        for v in [self.max_error_asked, self.max_rms_asked]
-            .into_iter()
-            .flatten()
-        {
-            w.number7(v);
-        }
-        // The largest error is never understated: rounded up.
-        let mut max = self.max_error as f32;
-        if f64::from(max) < self.max_error {
-            // The next f32 up (errors are not negative; `f32::next_up` needs Rust 1.86).
-            max = f32::from_bits(max.to_bits() + 1);
-        }
-        w.bytes(&max.to_le_bytes());
-        w.bytes(&(self.rms as f32).to_le_bytes());
-        w.buf
-    }
-
-    fn decode(payload: &[u8]) -> Result<Self> {
-        let mut r = Reader::new(payload, "summary");
-        let flags = r.u8()?;
-        if flags > 3 {
-            return Err(Error::corrupt(format!("summary flags {flags}")));
-        }
-        let mut asked = |bit: u8| -> Result<Option<f64>> {
-            (flags & bit != 0).then(|| r.number7()).transpose()
-        };
-        let (max_error_asked, max_rms_asked) = (asked(1)?, asked(2)?);
-        let f32_of = |r: &mut Reader| -> Result<f64> {
-            Ok(f64::from(f32::from_le_bytes(
-                r.take(4)?.try_into().unwrap(),
-            )))
-        };
-        let (max_error, rms) = (f32_of(&mut r)?, f32_of(&mut r)?);
-        if r.remaining() != 0 {
-            return Err(Error::corrupt("summary: trailing bytes"));
-        }
-        Ok(Self {
-            max_error_asked,
-            max_rms_asked,
-            max_error,
-            rms,
-        })
-    }
-}
-
-/// `file` (version 7 or 8) with `summary` as its last section, as version 8.
+/// `file` (format 1) with `more` merged into its metadata (each field `more` holds
+/// replaces the file's; tags are added).
 ///
 /// # Errors
-/// [`Error::Corrupt`] when `file` is not a version-7 or 8 file this release reads.
-pub(crate) fn with_summary(file: &[u8], summary: &Summary) -> Result<Vec<u8>> {
-    let (header, sections) = open(file, &DecodeLimits::default())?;
-    if header.version < VERSION_LEAN || sections.iter().any(|(t, _)| *t == TAG_SUMMARY) {
-        return Err(Error::corrupt(
-            "a summary goes on a version-7 file without one",
-        ));
+/// [`Error::Corrupt`] when `file` is not a format-1 file this release reads.
+pub(crate) fn with_metadata(file: &[u8], more: &Metadata) -> Result<Vec<u8>> {
+    let (header, sections) = open(file, &DecodeLimits::NONE)?;
+    if header.format.0 != container::FORMAT_MAJOR {
+        return Err(Error::corrupt("metadata goes on a format-1 file"));
     }
-    let mut owned: Vec<([u8; 4], Vec<u8>)> =
-        sections.iter().map(|(t, p)| (*t, p.to_vec())).collect();
-    owned.push((TAG_SUMMARY, summary.encode()));
-    let fields = Fields::of(&header);
-    compact_container(&fields, &owned)
+    let mut m = match sections.iter().find(|(t, _)| *t == TAG_METADATA) {
+        Some((_, p)) => Metadata::decode(p)?,
+        None => Metadata::default(),
+    };
+    m.encoder = more.encoder.or(m.encoder);
+    m.effort = more.effort.or(m.effort);
+    m.max_error_asked = more.max_error_asked.or(m.max_error_asked);
+    m.max_rms_asked = more.max_rms_asked.or(m.max_rms_asked);
+    m.max_error = more.max_error.or(m.max_error);
+    m.rms = more.rms.or(m.rms);
+    m.tags.extend(more.tags.iter().cloned());
+    let mut owned: Vec<([u8; 4], Vec<u8>)> = sections
+        .iter()
+        .filter(|(t, _)| *t != TAG_METADATA)
+        .map(|(t, p)| (*t, p.to_vec()))
+        .collect();
+    owned.push((TAG_METADATA, m.encode()));
+    container::write(&container::Fields::of(&header), &owned)
 }
-/// `file` (version 8) without its curvature limit: what the decoder gives without one.
+
+/// `file` (format 1) without its curvature limit: what the decoder gives without one.
 #[cfg(test)]
 pub(crate) fn without_curvature(file: &[u8]) -> Result<Vec<u8>> {
-    let (header, sections) = open(file, &DecodeLimits::default())?;
+    let (mut header, sections) = open(file, &DecodeLimits::default())?;
     let kept: Vec<([u8; 4], Vec<u8>)> = sections
         .iter()
         .filter(|(t, _)| *t != TAG_CURVATURE)
         .map(|(t, p)| (*t, p.to_vec()))
         .collect();
-    let fields = Fields::of(&header);
-    compact_container(&fields, &kept)
+    header.layers.curvature = false;
+    container::write(&container::Fields::of(&header), &kept)
 }
 
-/// Size of the fixed header in bytes.
+/// Size of the research container's fixed header in bytes.
 const HEADER_LEN: usize = 60;
-/// Header flag: the raster has a nodata value.
+/// Research header flag: the raster has a nodata value.
 const FLAG_NODATA: u16 = 1;
 
 const TAG_GEOREF: [u8; 4] = *b"GEOR";
@@ -205,7 +109,6 @@ const TAG_GEOREF_COMPACT: [u8; 4] = *b"GEOZ";
 const TAG_MASK: [u8; 4] = *b"MASK";
 const TAG_POINTS: [u8; 4] = *b"PNTS";
 const TAG_TILES: [u8; 4] = *b"TILE";
-const TAG_TILE_POINTS: [u8; 4] = *b"TPTS";
 const TAG_TILE_GROUPS: [u8; 4] = *b"TGRP";
 const TAG_FITTED: [u8; 4] = *b"FITD";
 const TAG_CORRECTIONS: [u8; 4] = *b"CORR";
@@ -318,11 +221,21 @@ impl Default for DecodeLimits {
     }
 }
 
-/// The fixed header of a file.
+/// What a file holds, from its header.
 #[non_exhaustive]
 #[derive(Debug, Clone, PartialEq)]
 pub struct Header {
-    /// Format version.
+    /// The format version, `(major, minor)`: `(1, 0)` for a file of this release's
+    /// format; `(0, v)` for a research container of version `v` (the paper's and the
+    /// fitted method's points).
+    pub format: (u8, u8),
+    /// The features the file needs a decoder to know (bits; none are defined in 1.0).
+    pub required: u64,
+    /// The method that wrote it.
+    pub method: StoredMethod,
+    /// The layers its tiles hold.
+    pub layers: Layers,
+    /// A research container's version (1, 3 or 4); 0 for a format-1 file.
     pub version: u16,
     /// Grid rows.
     pub rows: usize,
@@ -330,16 +243,70 @@ pub struct Header {
     pub cols: usize,
     /// Smoothness weight R the decoder solves with.
     pub r: f64,
-    /// Quantisation step of the stored elevations.
+    /// Quantisation step of the stored elevations (research containers; 1 otherwise).
     pub z_step: f64,
     /// Sample type of the original raster.
     pub sample_type: SampleType,
     /// Nodata value of the original raster.
     pub nodata: Option<f64>,
-    /// Number of stored points.
+    /// Number of stored points (research containers; lattice nodes are counted by
+    /// [`FileInfo::nodes`]).
     pub points: usize,
-    /// Point-coding scheme.
+    /// Point-coding scheme (research containers).
     pub scheme: PointScheme,
+}
+
+/// The method a file was written by.
+#[non_exhaustive]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StoredMethod {
+    /// The lattice method (format 1).
+    Lattice,
+    /// The paper's points (a research container).
+    Paper,
+    /// The fitted method (a research container).
+    Fitted,
+}
+
+impl StoredMethod {
+    /// Its name: `lattice`, `paper` or `fitted`.
+    pub fn name(self) -> &'static str {
+        match self {
+            StoredMethod::Lattice => "lattice",
+            StoredMethod::Paper => "paper",
+            StoredMethod::Fitted => "fitted",
+        }
+    }
+}
+
+/// The layers a format-1 file's tiles hold beside their lattices, as its header says.
+#[non_exhaustive]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Layers {
+    /// Some tile has a detail layer (wavelet coefficients of what the lattice misses).
+    pub detail: bool,
+    /// Some tile has a correction layer (a multiple of a step per cell: the bound).
+    pub correction: bool,
+    /// Some correction layer predicts its offsets from its decoded neighbours'.
+    pub predicted: bool,
+    /// The file has a curvature limit the decoder applies to each tile.
+    pub curvature: bool,
+}
+
+impl Layers {
+    /// The names of the layers it holds: `detail`, `correction`, `predicted`,
+    /// `curvature`, in that order.
+    pub fn names(&self) -> Vec<&'static str> {
+        [
+            (self.detail, "detail"),
+            (self.correction, "correction"),
+            (self.predicted, "predicted"),
+            (self.curvature, "curvature"),
+        ]
+        .into_iter()
+        .filter_map(|(on, name)| on.then_some(name))
+        .collect()
+    }
 }
 
 /// What `odetlap info` shows: the header and the size of every part.
@@ -354,19 +321,21 @@ pub struct FileInfo {
     pub georef_tags: usize,
     /// Bytes the point positions and the point values would take compressed each on its
     /// own under the point scheme (the paper's "XY size" and "Z size"; the file holds them
-    /// in one stream). `None` for fitted version-3 and lattice version-5 files, which do not use the schemes.
+    /// in one stream). `None` for lattice and fitted files, which do not use the schemes.
     pub point_split: Option<(usize, usize)>,
     /// Total file size in bytes.
     pub total_bytes: usize,
     /// For a tiled file: the tiling and the number of tiles.
     pub tiles: Option<(Tiling, usize)>,
-    /// For a lattice file (version 5 or 6), per tile holding a lattice, in row-major order: cells between
+    /// For a lattice file, per tile holding a lattice, in row-major order: cells between
     /// lattice rows and columns, and the quantisation step of the node values (empty for
     /// other versions).
     pub lattice: Vec<(usize, usize, f64)>,
-    /// What the file was asked to meet and the errors its encoder measured, when it holds
-    /// them (version 7 under an error bound or an RMS target without a byte budget).
-    pub summary: Option<Summary>,
+    /// Lattice nodes over all tiles (format 1).
+    pub nodes: usize,
+    /// Its metadata: the encoder, what it was asked to meet and the errors it measured,
+    /// the caller's tags.
+    pub metadata: Metadata,
 }
 
 /// A decoded file before the solve.
@@ -382,11 +351,11 @@ pub(crate) struct Parts {
     pub tiles: Option<(Layout, Vec<PointSet>)>,
     /// For a version-3 file with a correction layer: the step and one multiple per cell.
     pub corrections: Option<(f64, Vec<i64>)>,
-    /// For a version-5 file: its tiles.
+    /// For a format-1 file: its tiles.
     pub lattice: Option<directory::LatticeParts>,
-    /// A version-7 file's summary, if it has one.
-    pub summary: Option<Summary>,
-    /// A version-8 file's curvature limit, if it has one.
+    /// A format-1 file's metadata.
+    pub metadata: Metadata,
+    /// A format-1 file's curvature limit, if it has one.
     pub curvature: Option<f64>,
 }
 
@@ -412,8 +381,8 @@ pub(crate) enum Content<'a> {
     LatticeTiles(&'a Layout, &'a [directory::TilePayload], Option<f64>),
 }
 
-/// Writes a version-1 file (the paper's points, whole), a version-3 file (fitted), a
-/// version-4 file (the paper's points, tiled) or a version-5 file (lattice tiles).
+/// Writes a file: a format-1 file for the lattice method's content, a research
+/// container (version 1, 3 or 4) for the paper's and the fitted method's points.
 pub(crate) fn write(
     (rows, cols): (usize, usize),
     r: f64,
@@ -424,33 +393,15 @@ pub(crate) fn write(
     z_step: f64,
 ) -> Result<Vec<u8>> {
     let mut sections: Vec<([u8; 4], Vec<u8>)> = Vec::new();
-    // Version 12 only where a detail layer is written (kind 7, its steps short; the
-    // curvature limit too).
-    let short = match content {
-        Content::Lattice(_, detail, _, _) => detail.is_some(),
-        Content::LatticeTiles(_, tiles, _) => tiles
-            .iter()
-            .any(|t| t.kind == directory::PAYLOAD_DETAILED_SHORT),
-        _ => false,
-    };
-    // Lattice files are version 7, with its codings of the georeferencing and the mask.
-    let compact = matches!(content, Content::Lattice(..) | Content::LatticeTiles(..));
+    let lattice = matches!(content, Content::Lattice(..) | Content::LatticeTiles(..));
+    if lattice {
+        return write_lattice((rows, cols), r, meta, mask, content);
+    }
     if !meta.georef.is_empty() {
-        sections.push(if compact {
-            (TAG_GEOREF_COMPACT, georef::encode_keyed(&meta.georef))
-        } else {
-            (TAG_GEOREF, georef::encode_georef(&meta.georef)?)
-        });
+        sections.push((TAG_GEOREF, georef::encode_georef(&meta.georef)?));
     }
     if let Some(m) = mask {
-        sections.push((
-            TAG_MASK,
-            if compact {
-                mask::encode_contexts(m, cols)
-            } else {
-                mask::encode_mask(m)
-            },
-        ));
+        sections.push((TAG_MASK, mask::encode_mask(m)));
     }
     let (version, n_points) = match content {
         Content::Whole(points) => {
@@ -473,83 +424,16 @@ pub(crate) fn write(
             }
             (VERSION_FITTED, points.len())
         }
-        Content::Lattice(values, Some(detail), corrections, _) => {
-            // The detail layer's payload kind holds the correction layer too.
-            let payload = directory::tile_payload(values, Some(detail), corrections, cols, mask);
-            let (dir, data) = directory::encode(None, &[payload]);
-            sections.push((TAG_TILE_DIR, dir));
-            sections.push((TAG_TILE_DATA, data));
-            (VERSION_LEAN, values.values.len())
-        }
-        Content::Lattice(values, None, corrections, _) => {
-            let payload = directory::tile_payload(values, None, None, cols, mask);
-            let (dir, data) = directory::encode(None, &[payload]);
-            sections.push((TAG_TILE_DIR, dir));
-            sections.push((TAG_TILE_DATA, data));
-            if let Some((step, k, model)) = corrections {
-                sections.push((
-                    TAG_CORRECTIONS,
-                    corrections::encode(step, k, cols, mask, values, model),
-                ));
-            }
-            (VERSION_LEAN, values.values.len())
-        }
-        Content::LatticeTiles(layout, tiles, _) => {
-            let (dir, data) = directory::encode(Some(layout), tiles);
-            sections.push((TAG_TILE_DIR, dir));
-            sections.push((TAG_TILE_DATA, data));
-            (VERSION_LEAN, tiles.iter().map(|t| t.nodes).sum())
-        }
+        Content::Lattice(..) | Content::LatticeTiles(..) => unreachable!("written above"),
     };
-    if let Content::Lattice(.., Some(limit)) | Content::LatticeTiles(.., Some(limit)) = content {
-        if !(limit.is_finite() && limit >= 0.0) {
-            return Err(Error::config(format!("curvature limit {limit}")));
-        }
-        let mut w = Writer::default();
-        if short {
-            w.step(limit);
-        } else {
-            w.number7(limit);
-        }
-        sections.push((TAG_CURVATURE, w.buf));
-    }
-
     let flags = if meta.nodata.is_some() {
         FLAG_NODATA
     } else {
         0
     };
-    // Version 9 only where a correction layer predicts its offsets.
-    let predicted = match content {
-        Content::Lattice(_, _, Some((_, _, model)), _) => model.prediction().is_some(),
-        Content::LatticeTiles(_, tiles, _) => tiles
-            .iter()
-            .any(|t| directory::payload_predicted(t.kind, &t.bytes)),
-        _ => false,
-    };
-    let fields = Fields {
-        version: if short {
-            VERSION_SHORT
-        } else if predicted {
-            VERSION_PREDICTED
-        } else {
-            VERSION_CURVED
-        },
-        flags,
-        rows,
-        cols,
-        r,
-        nodata: meta.nodata.unwrap_or(0.0),
-        points: n_points,
-        sample: meta.sample_type.code(),
-        scheme: scheme.number(),
-    };
-    if version == VERSION_LEAN {
-        return compact_container(&fields, &sections);
-    }
     let total = HEADER_LEN + sections.iter().map(|(_, p)| 8 + p.len()).sum::<usize>() + 4;
     let mut w = Writer::default();
-    w.bytes(&MAGIC);
+    w.bytes(&RESEARCH_MAGIC);
     w.u16(version);
     w.u16(flags);
     w.u64(total as u64);
@@ -557,10 +441,10 @@ pub(crate) fn write(
     w.u32_of(cols, "the grid's columns")?;
     w.f64(r);
     w.f64(z_step);
-    w.f64(fields.nodata);
+    w.f64(meta.nodata.unwrap_or(0.0));
     w.u32_of(n_points, "the number of points")?;
-    w.u8(fields.sample);
-    w.u8(fields.scheme);
+    w.u8(meta.sample_type.code());
+    w.u8(scheme.number());
     w.u16_of(sections.len(), "the number of sections")?;
     debug_assert_eq!(w.buf.len(), HEADER_LEN);
     for (tag, payload) in &sections {
@@ -574,207 +458,105 @@ pub(crate) fn write(
     Ok(w.buf)
 }
 
-/// The header's fields after the length (the fixed container writes the z step beside
-/// them; the compact one, version 7, writes neither the z step nor the point scheme).
-struct Fields {
-    /// The version written (8, 9 or 10: [`compact_container`]).
-    version: u16,
-    flags: u16,
-    rows: usize,
-    cols: usize,
+/// Writes the lattice method's `content` as a format-1 file: `GEOZ`, `MASK`, `TDIR`,
+/// `TDAT`, `CURV` and `META` (the encoder's release) in that order.
+fn write_lattice(
+    (rows, cols): (usize, usize),
     r: f64,
-    nodata: f64,
-    points: usize,
-    sample: u8,
-    scheme: u8,
-}
-
-impl Fields {
-    /// The fields of a file read back (`header`), to write its sections again.
-    fn of(header: &Header) -> Self {
-        Fields {
-            version: header.version.max(VERSION_CURVED),
-            flags: if header.nodata.is_some() {
-                FLAG_NODATA
-            } else {
-                0
-            },
-            rows: header.rows,
-            cols: header.cols,
-            r: header.r,
-            nodata: header.nodata.unwrap_or(0.0),
-            points: header.points,
-            sample: header.sample_type.code(),
-            scheme: header.scheme.number(),
+    meta: &RasterMeta,
+    mask: Option<&[bool]>,
+    content: Content<'_>,
+) -> Result<Vec<u8>> {
+    let mut sections: Vec<([u8; 4], Vec<u8>)> = Vec::new();
+    if !meta.georef.is_empty() {
+        sections.push((TAG_GEOREF_COMPACT, georef::encode_keyed(&meta.georef)));
+    }
+    if let Some(m) = mask {
+        sections.push((TAG_MASK, mask::encode_contexts(m, cols)));
+    }
+    let (layout, tiles, limit) = match content {
+        Content::Lattice(values, detail, corrections, limit) => {
+            let payload = directory::tile_payload(values, detail, corrections, cols, mask);
+            (None, vec![payload], limit)
         }
-    }
-}
-
-/// Writes a version-8 file: magic and version, then the flags and the total length as
-/// LEB128, the other fields (numbers as [`Writer::number`]), the section count, each
-/// section's tag, LEB128 length and payload, and the CRC32.
-fn compact_container(f: &Fields, sections: &[([u8; 4], Vec<u8>)]) -> Result<Vec<u8>> {
-    let mut rest = Writer::default();
-    rest.varint(f.rows as u64);
-    rest.varint(f.cols as u64);
-    rest.number7(f.r);
-    if f.flags & FLAG_NODATA != 0 {
-        rest.number7(f.nodata);
-    }
-    rest.varint(f.points as u64);
-    rest.u8(f.sample);
-    rest.varint(sections.len() as u64);
-    for (tag, payload) in sections {
-        let id = LEAN_TAGS
+        Content::LatticeTiles(layout, tiles, limit) => (Some(layout), tiles.to_vec(), limit),
+        _ => unreachable!("lattice content"),
+    };
+    let layers = Layers {
+        detail: tiles.iter().any(|t| t.kind == directory::PAYLOAD_DETAILED),
+        correction: tiles
             .iter()
-            .position(|t| t == tag)
-            .ok_or_else(|| Error::config("a section version 8 has no id for"))?;
-        rest.u8(id as u8 + 1);
-        rest.varint(payload.len() as u64);
-        rest.bytes(payload);
+            .any(|t| directory::payload_corrected(t.kind, &t.bytes)),
+        predicted: tiles
+            .iter()
+            .any(|t| directory::payload_predicted(t.kind, &t.bytes)),
+        curvature: limit.is_some(),
+    };
+    let (dir, data) = directory::encode(layout, &tiles);
+    sections.push((TAG_TILE_DIR, dir));
+    sections.push((TAG_TILE_DATA, data));
+    if let Some(limit) = limit {
+        if !(limit.is_finite() && limit >= 0.0) {
+            return Err(Error::config(format!("curvature limit {limit}")));
+        }
+        let mut w = Writer::default();
+        w.step(limit);
+        sections.push((TAG_CURVATURE, w.buf));
     }
-    // The length counts its own bytes: the smallest LEB128 size that holds the total.
-    let fixed = MAGIC.len() + 2 + varint_len(f.flags.into()) + rest.buf.len() + 4;
-    let mut total = fixed + 1;
-    while fixed + varint_len(total as u64) != total {
-        total = fixed + varint_len(total as u64);
-    }
-    let mut w = Writer::default();
-    w.bytes(&MAGIC);
-    w.u16(f.version);
-    w.varint(f.flags.into());
-    w.varint(total as u64);
-    w.bytes(&rest.buf);
-    let crc = crc32fast::hash(&w.buf);
-    w.u32(crc);
-    debug_assert_eq!(w.buf.len(), total);
-    Ok(w.buf)
+    let m = Metadata {
+        encoder: Some(metadata::this_release()),
+        ..Metadata::default()
+    };
+    sections.push((TAG_METADATA, m.encode()));
+    let fields = container::Fields {
+        rows,
+        cols,
+        sample: meta.sample_type,
+        nodata: meta.nodata,
+        layers,
+        r,
+    };
+    container::write(&fields, &sections)
 }
 
-/// Bytes of the LEB128 coding of `v`.
-fn varint_len(v: u64) -> usize {
-    (64 - v.max(1).leading_zeros() as usize).div_ceil(7)
-}
-
-/// The sections of a file: tag and payload, in file order.
-type Sections<'a> = Vec<([u8; 4], &'a [u8])>;
-
-/// Checks magic, version and checksum, then parses the header and the section table.
+/// Checks the magic and opens the container it names: a format-1 file or a research
+/// container.
 fn open<'a>(bytes: &'a [u8], limits: &DecodeLimits) -> Result<(Header, Sections<'a>)> {
-    if bytes.len() < MAGIC.len() || bytes[..MAGIC.len()] != MAGIC {
-        if bytes.len() < MAGIC.len() && MAGIC.starts_with(bytes) && !bytes.is_empty() {
+    if bytes.len() < MAGIC.len() || (bytes[..8] != MAGIC && bytes[..8] != RESEARCH_MAGIC) {
+        if !bytes.is_empty()
+            && bytes.len() < MAGIC.len()
+            && (MAGIC.starts_with(bytes) || RESEARCH_MAGIC.starts_with(bytes))
+        {
             return Err(Error::Truncated(format!("only {} bytes", bytes.len())));
         }
         return Err(Error::BadMagic);
     }
+    if bytes[..8] == MAGIC {
+        container::open(bytes, limits)
+    } else {
+        open_research(bytes, limits)
+    }
+}
+
+/// Opens a research container: version, length and checksum, then the fixed header and
+/// the section table.
+fn open_research<'a>(bytes: &'a [u8], limits: &DecodeLimits) -> Result<(Header, Sections<'a>)> {
     let mut r = Reader::new(&bytes[MAGIC.len()..], "header");
     let version = r.u16()?;
-    if ![
-        VERSION,
-        VERSION_TILED,
-        VERSION_FITTED,
-        VERSION_GROUPED,
-        VERSION_TILES,
-        VERSION_COMPACT,
-        VERSION_LEAN,
-        VERSION_CURVED,
-        VERSION_PREDICTED,
-        VERSION_RUNS,
-        VERSION_PRIMED,
-        VERSION_SHORT,
-    ]
-    .contains(&version)
-    {
+    if ![VERSION, VERSION_FITTED, VERSION_GROUPED].contains(&version) {
         return Err(Error::UnsupportedVersion {
-            found: version,
+            found: format!("0.{version} (research)"),
             supported: READS,
         });
     }
-    let compact = version >= VERSION_COMPACT;
-    let lean = version >= VERSION_LEAN;
-    let ids = if version == VERSION_LEAN {
-        LEAN_TAGS_7
-    } else {
-        LEAN_TAGS.len()
-    };
-    let (flags, stated) = if compact {
-        let flags =
-            u16::try_from(r.varint()?).map_err(|_| Error::corrupt("header flags past 16 bits"))?;
-        (flags, r.varint()?)
-    } else {
-        (r.u16()?, r.u64()?)
-    };
-    // Where the fields after the length start; the smallest file is that and the CRC.
-    let after_length = MAGIC.len() + r.position();
-    let smallest = if compact { after_length } else { HEADER_LEN } + 4;
-    if (bytes.len() as u64) < stated {
-        return Err(Error::Truncated(format!(
-            "the file has {} of its {stated} bytes",
-            bytes.len()
-        )));
-    }
-    if stated < smallest as u64 || bytes.len() as u64 > stated {
-        return Err(Error::corrupt(format!(
-            "the header gives a length of {stated} bytes, the file has {}",
-            bytes.len()
-        )));
-    }
-    let (body, tail) = bytes.split_at(bytes.len() - 4);
-    let stored = u32::from_le_bytes(tail.try_into().unwrap());
-    let computed = crc32fast::hash(body);
-    if stored != computed {
-        return Err(Error::Checksum { stored, computed });
-    }
-    // The fields, and where the section table starts.
-    let mut r = Reader::new(&body[after_length..], "header");
-    let (rows, cols, rr, z_step, nodata, points, sample, scheme, n_sections) = if compact {
-        let rows = r.varint()?;
-        let cols = r.varint()?;
-        let number = |r: &mut Reader| if lean { r.number7() } else { r.number() };
-        let rr = number(&mut r)?;
-        // Version 7 has no z step and no point scheme (version 6's are unused: 1 and 3).
-        let z_step = if lean { 1.0 } else { r.number()? };
-        let nodata = if flags & FLAG_NODATA != 0 {
-            number(&mut r)?
-        } else {
-            0.0
-        };
-        let points = r.varint()?;
-        let (sample, scheme) = if lean {
-            (r.u8()?, PointScheme::XySortedDeltaXyz.number())
-        } else {
-            (r.u8()?, r.u8()?)
-        };
-        let n_sections = r.varint()?;
-        // Each section takes at least 5 bytes (2 in version 7).
-        if n_sections > (r.remaining() / if lean { 2 } else { 5 }) as u64 {
-            return Err(Error::corrupt(format!("{n_sections} sections")));
-        }
-        let big = |v: u64| usize::try_from(v).unwrap_or(usize::MAX);
-        (
-            big(rows),
-            big(cols),
-            rr,
-            z_step,
-            nodata,
-            big(points),
-            sample,
-            scheme,
-            n_sections as usize,
-        )
-    } else {
-        (
-            r.u32()? as usize,
-            r.u32()? as usize,
-            r.f64()?,
-            r.f64()?,
-            r.f64()?,
-            r.u32()? as usize,
-            r.u8()?,
-            r.u8()?,
-            r.u16()? as usize,
-        )
-    };
+    let (flags, stated) = (r.u16()?, r.u64()?);
+    let body = container::checked_body(bytes, stated, HEADER_LEN)?;
+    let mut r = Reader::new(&body[20..], "header");
+    let (rows, cols) = (r.u32()? as usize, r.u32()? as usize);
+    let (rr, z_step, nodata) = (r.f64()?, r.f64()?, r.f64()?);
+    let points = r.u32()? as usize;
+    let (sample, scheme) = (r.u8()?, r.u8()?);
+    let n_sections = r.u16()? as usize;
     if flags & !FLAG_NODATA != 0 {
         return Err(Error::corrupt(format!("unknown header flags {flags:#06x}")));
     }
@@ -796,6 +578,14 @@ fn open<'a>(bytes: &'a [u8], limits: &DecodeLimits) -> Result<(Header, Sections<
     let scheme = PointScheme::from_number(scheme)
         .ok_or_else(|| Error::corrupt(format!("point scheme {scheme} unknown")))?;
     let header = Header {
+        format: (0, version as u8),
+        required: 0,
+        method: if version == VERSION_FITTED {
+            StoredMethod::Fitted
+        } else {
+            StoredMethod::Paper
+        },
+        layers: Layers::default(),
         version,
         rows,
         cols,
@@ -808,19 +598,8 @@ fn open<'a>(bytes: &'a [u8], limits: &DecodeLimits) -> Result<(Header, Sections<
     };
     let mut sections = Vec::new();
     for _ in 0..n_sections {
-        let tag: [u8; 4] = if lean {
-            let id = usize::from(r.u8()?);
-            *id.checked_sub(1)
-                .and_then(|i| LEAN_TAGS[..ids].get(i))
-                .ok_or_else(|| Error::corrupt(format!("unknown section id {id}")))?
-        } else {
-            r.take(4)?.try_into().unwrap()
-        };
-        let len = if compact {
-            usize::try_from(r.varint()?).unwrap_or(usize::MAX)
-        } else {
-            r.u32()? as usize
-        };
+        let tag: [u8; 4] = r.take(4)?.try_into().unwrap();
+        let len = r.u32()? as usize;
         let payload = r.take(len)?;
         if sections.iter().any(|(t, _)| *t == tag) {
             return Err(Error::corrupt(format!(
@@ -838,18 +617,12 @@ fn open<'a>(bytes: &'a [u8], limits: &DecodeLimits) -> Result<(Header, Sections<
 
 /// Parses a file into its parts (no solve).
 pub(crate) fn read(bytes: &[u8], limits: &DecodeLimits) -> Result<Parts> {
-    let (header, sections) = open(bytes, limits)?;
+    let (mut header, sections) = open(bytes, limits)?;
     let find = |tag: [u8; 4]| sections.iter().find(|(t, _)| *t == tag).map(|(_, p)| *p);
+    let lattice_file = header.format.0 == container::FORMAT_MAJOR;
     let known: &[[u8; 4]] = match header.version {
-        VERSION_TILED => &[TAG_GEOREF, TAG_MASK, TAG_TILES, TAG_TILE_POINTS],
-        VERSION_FITTED => &[
-            TAG_GEOREF,
-            TAG_MASK,
-            TAG_FITTED,
-            TAG_TILES,
-            TAG_TILE_POINTS,
-            TAG_CORRECTIONS,
-        ],
+        _ if lattice_file => &container::SECTION_TAGS,
+        VERSION_FITTED => &[TAG_GEOREF, TAG_MASK, TAG_FITTED, TAG_CORRECTIONS],
         VERSION_GROUPED => &[
             TAG_GEOREF,
             TAG_MASK,
@@ -857,24 +630,6 @@ pub(crate) fn read(bytes: &[u8], limits: &DecodeLimits) -> Result<Parts> {
             TAG_TILE_GROUPS,
             TAG_CORRECTIONS,
         ],
-        VERSION_TILES => &[
-            TAG_GEOREF,
-            TAG_MASK,
-            TAG_TILE_DIR,
-            TAG_TILE_DATA,
-            TAG_CORRECTIONS,
-        ],
-        VERSION_COMPACT => &[
-            TAG_GEOREF_COMPACT,
-            TAG_MASK,
-            TAG_TILE_DIR,
-            TAG_TILE_DATA,
-            TAG_CORRECTIONS,
-        ],
-        VERSION_LEAN => &LEAN_TAGS[..LEAN_TAGS_7],
-        VERSION_CURVED | VERSION_PREDICTED | VERSION_RUNS | VERSION_PRIMED | VERSION_SHORT => {
-            &LEAN_TAGS
-        }
         _ => &[TAG_GEOREF, TAG_MASK, TAG_POINTS],
     };
     for (tag, _) in &sections {
@@ -886,11 +641,10 @@ pub(crate) fn read(bytes: &[u8], limits: &DecodeLimits) -> Result<Parts> {
         }
     }
     let georef = match (find(TAG_GEOREF), find(TAG_GEOREF_COMPACT)) {
-        (Some(_), Some(_)) => return Err(Error::corrupt("both GEOR and GEOZ sections")),
         (Some(p), None) => georef::decode_georef(p)?,
-        (None, Some(p)) if header.version >= VERSION_LEAN => georef::decode_keyed(p)?,
-        (None, Some(p)) => georef::decode_compact(p)?,
+        (None, Some(p)) => georef::decode_keyed(p)?,
         (None, None) => Vec::new(),
+        (Some(_), Some(_)) => unreachable!("no container holds both"),
     };
     // The grid's cells fit in memory's address range (`open` checked them against the
     // limits, which may be none).
@@ -910,25 +664,25 @@ pub(crate) fn read(bytes: &[u8], limits: &DecodeLimits) -> Result<Parts> {
     };
     limits.check_memory(header.rows, header.cols, largest_tile)?;
     let mask = match find(TAG_MASK) {
-        Some(p) if header.version >= VERSION_COMPACT => {
-            Some(mask::decode_contexts(p, header.rows, header.cols)?)
-        }
+        Some(p) if lattice_file => Some(mask::decode_contexts(p, header.rows, header.cols)?),
         Some(p) => Some(mask::decode_mask(p, cells)?),
         None => None,
     };
-    let tiled = header.version == VERSION_TILED
-        || header.version == VERSION_GROUPED
-        || (header.version == VERSION_FITTED && find(TAG_FITTED).is_none());
     let mut lattice = None;
-    let (points, tiles) = if header.version >= VERSION_TILES {
+    let (points, tiles) = if lattice_file {
         let dir = find(TAG_TILE_DIR).ok_or_else(|| Error::corrupt("no TDIR section"))?;
         let data = find(TAG_TILE_DATA).ok_or_else(|| Error::corrupt("no TDAT section"))?;
-        let parts = directory::decode(&header, dir, data, find(TAG_CORRECTIONS))?;
-        let nodes: usize = parts.tiles.iter().map(|t| t.nodes()).sum();
-        if nodes != header.points {
+        let parts = directory::decode(&header, dir, data)?;
+        let held = Layers {
+            detail: parts.tiles.iter().any(|t| t.detail.is_some()),
+            correction: parts.tiles.iter().any(|t| t.corrections.is_some()),
+            predicted: parts.tiles.iter().any(directory::LatticeTile::predicted),
+            curvature: find(TAG_CURVATURE).is_some(),
+        };
+        if held != header.layers {
             return Err(Error::corrupt(format!(
-                "the lattices have {nodes} nodes, the header {} points",
-                header.points
+                "the header's layers ({:?}) are not the tiles' ({held:?})",
+                header.layers
             )));
         }
         // The nodes inside the raster, as points (for pictures and `decode_points`).
@@ -957,17 +711,13 @@ pub(crate) fn read(bytes: &[u8], limits: &DecodeLimits) -> Result<Parts> {
             .unwrap_or(1.0);
         let (cells, quantised) = all.into_iter().unzip();
         let points = PointSet::new(cells, quantised, step)?;
+        header.points = parts.tiles.iter().map(directory::LatticeTile::nodes).sum();
         lattice = Some(parts);
         (points, None)
-    } else if tiled {
+    } else if header.version == VERSION_GROUPED {
         let dir = find(TAG_TILES).ok_or_else(|| Error::corrupt("no TILE section"))?;
-        let (layout, tiles) = if header.version == VERSION_GROUPED {
-            let data = find(TAG_TILE_GROUPS).ok_or_else(|| Error::corrupt("no TGRP section"))?;
-            decode_tile_groups(&header, dir, data)?
-        } else {
-            let data = find(TAG_TILE_POINTS).ok_or_else(|| Error::corrupt("no TPTS section"))?;
-            decode_tiles(&header, dir, data)?
-        };
+        let data = find(TAG_TILE_GROUPS).ok_or_else(|| Error::corrupt("no TGRP section"))?;
+        let (layout, tiles) = decode_tile_groups(&header, dir, data)?;
         let mut all: Vec<(usize, i64)> = tiles
             .iter()
             .flat_map(|t| t.cells().iter().copied().zip(t.quantised().iter().copied()))
@@ -1018,15 +768,14 @@ pub(crate) fn read(bytes: &[u8], limits: &DecodeLimits) -> Result<Parts> {
         )?),
         (None, _) => None,
     };
-    let summary = find(TAG_SUMMARY).map(Summary::decode).transpose()?;
+    let metadata = find(TAG_METADATA)
+        .map(Metadata::decode)
+        .transpose()?
+        .unwrap_or_default();
     let curvature = find(TAG_CURVATURE)
         .map(|p| {
             let mut r = Reader::new(p, "curvature limit");
-            let limit = if header.version >= VERSION_SHORT {
-                r.step()?
-            } else {
-                r.number7()?
-            };
+            let limit = r.step()?;
             if r.remaining() != 0 || !(limit.is_finite() && limit >= 0.0) {
                 return Err(Error::corrupt(format!("curvature limit {limit}")));
             }
@@ -1035,7 +784,7 @@ pub(crate) fn read(bytes: &[u8], limits: &DecodeLimits) -> Result<Parts> {
         .transpose()?;
     Ok(Parts {
         lattice,
-        summary,
+        metadata,
         curvature,
         corrections,
         sections: sections
@@ -1096,20 +845,8 @@ pub fn decode_points(bytes: &[u8], limits: &DecodeLimits) -> Result<(Header, Poi
 pub fn inspect(bytes: &[u8]) -> Result<FileInfo> {
     let parts = read(bytes, &DecodeLimits::default())?;
     Ok(FileInfo {
-        point_split: (parts.tiles.is_some()
-            || ![
-                VERSION_FITTED,
-                VERSION_TILES,
-                VERSION_COMPACT,
-                VERSION_LEAN,
-                VERSION_CURVED,
-                VERSION_PREDICTED,
-                VERSION_RUNS,
-                VERSION_PRIMED,
-                VERSION_SHORT,
-            ]
-            .contains(&parts.header.version))
-        .then(|| scheme::split_sizes(&parts.points, parts.header.cols, parts.header.scheme)),
+        point_split: (parts.header.method == StoredMethod::Paper)
+            .then(|| scheme::split_sizes(&parts.points, parts.header.cols, parts.header.scheme)),
         georef_tags: parts.georef.len(),
         total_bytes: bytes.len(),
         tiles: parts
@@ -1125,7 +862,10 @@ pub fn inspect(bytes: &[u8]) -> Result<FileInfo> {
                 .map(|v| (v.shape.sr, v.shape.sc, v.step))
                 .collect()
         }),
-        summary: parts.summary,
+        nodes: parts.lattice.as_ref().map_or(0, |l| {
+            l.tiles.iter().map(directory::LatticeTile::nodes).sum()
+        }),
+        metadata: parts.metadata,
         header: parts.header,
         sections: parts.sections,
     })
@@ -1158,10 +898,10 @@ mod tests {
         let (header, sections) = open(file, &DecodeLimits::NONE).unwrap();
         let owned: Vec<([u8; 4], Vec<u8>)> =
             sections.iter().map(|(t, p)| (*t, p.to_vec())).collect();
-        let mut fields = Fields::of(&header);
+        let mut fields = container::Fields::of(&header);
         fields.rows = rows;
         fields.cols = cols;
-        compact_container(&fields, &owned).unwrap()
+        container::write(&fields, &owned).unwrap()
     }
 
     #[test]
@@ -1236,48 +976,21 @@ mod tests {
         assert_eq!(DecodeLimits::memory_for(u64::MAX, 3, 5), u64::MAX);
     }
 
-    #[test]
-    fn a_summary_never_understates_the_largest_error() {
-        for (max, rms) in [
-            (0.1, 0.03),
-            (3.0, 1.25),
-            (1e-40, 1e-41),
-            (0.0, 0.0),
-            (7e30, 1e30),
-        ] {
-            for (asked_e, asked_r) in [(Some(0.1), None), (None, Some(2.5)), (Some(5.0), Some(1.0))]
-            {
-                let s = Summary {
-                    max_error_asked: asked_e,
-                    max_rms_asked: asked_r,
-                    max_error: max,
-                    rms,
-                };
-                let back = Summary::decode(&s.encode()).unwrap();
-                assert_eq!(
-                    (back.max_error_asked, back.max_rms_asked),
-                    (asked_e, asked_r)
-                );
-                assert!(back.max_error >= max && back.max_error <= max * (1.0 + 1e-6) + 1e-44);
-                assert!((back.rms - rms).abs() <= rms * 1e-7 + 1e-44);
-            }
-        }
-        let s = Summary {
-            max_error_asked: Some(1.0),
-            max_rms_asked: None,
-            max_error: 1.0,
-            rms: 0.5,
-        }
-        .encode();
-        for cut in 0..s.len() {
-            assert!(Summary::decode(&s[..cut]).is_err(), "cut at {cut}");
-        }
-        assert!(Summary::decode(&[s.as_slice(), &[0]].concat()).is_err());
-        assert!(Summary::decode(&[[4u8].as_slice(), &s[1..]].concat()).is_err());
+    /// `file` written again with `f` applied to its header's fields and sections.
+    fn rewritten(
+        file: &[u8],
+        f: impl FnOnce(&mut container::Fields, &mut Vec<([u8; 4], Vec<u8>)>),
+    ) -> Vec<u8> {
+        let (header, sections) = open(file, &DecodeLimits::NONE).unwrap();
+        let mut owned: Vec<([u8; 4], Vec<u8>)> =
+            sections.iter().map(|(t, p)| (*t, p.to_vec())).collect();
+        let mut fields = container::Fields::of(&header);
+        f(&mut fields, &mut owned);
+        container::write(&fields, &owned).unwrap()
     }
 
     #[test]
-    fn predicted_layers_are_version_9_and_refused_in_earlier_versions() {
+    fn the_header_says_which_layers_the_tiles_hold_and_is_held_to_it() {
         let config = |e: f64| {
             crate::CompressConfig::default()
                 .with_method(crate::Method::Lattice(crate::LatticeParams::default()))
@@ -1292,44 +1005,99 @@ mod tests {
             .unwrap()
             .bytes;
         let parts = read(&file, &DecodeLimits::default()).unwrap();
-        assert_eq!(parts.header.version, VERSION_PREDICTED);
-        let (_, sections) = open(&file, &DecodeLimits::default()).unwrap();
-        let corr = sections
-            .iter()
-            .find(|(t, _)| *t == TAG_CORRECTIONS)
-            .unwrap()
-            .1;
-        assert!(corrections::model_code(corr).unwrap() > 3);
+        assert_eq!(parts.header.format, (1, 0));
+        assert!(parts.header.layers.correction && parts.header.layers.predicted);
         let d = crate::decompress_with(&file, &DecodeLimits::default()).unwrap();
         let written = crate::represent(&d.grid, crate::SampleType::I16);
         assert!(crate::compare(&rough, &written).max_abs <= 5.0);
-        // The same file as version 8: its layer is refused, by name.
-        let mut v8 = file.clone();
-        v8[MAGIC.len()..MAGIC.len() + 2].copy_from_slice(&VERSION_CURVED.to_le_bytes());
-        let n = v8.len() - 4;
-        let crc = crc32fast::hash(&v8[..n]);
-        v8[n..].copy_from_slice(&crc.to_le_bytes());
-        let err = read(&v8, &DecodeLimits::default()).err();
-        assert!(
-            matches!(&err, Some(Error::Corrupt(m)) if m.contains("version 9")),
-            "{err:?}"
-        );
-        // A smooth grid keeps version 8, which earlier releases read.
+        // A header that says otherwise than the tiles is refused.
+        for flip in 0..4 {
+            let bad = rewritten(&file, |f, _| match flip {
+                0 => f.layers.predicted = false,
+                1 => f.layers.detail = !f.layers.detail,
+                2 => f.layers.curvature = !f.layers.curvature,
+                _ => {
+                    f.layers.correction = false;
+                    f.layers.predicted = false;
+                }
+            });
+            let err = read(&bad, &DecodeLimits::default()).err();
+            assert!(
+                matches!(&err, Some(Error::Corrupt(m)) if m.contains("layers")),
+                "{flip}: {err:?}"
+            );
+        }
+        // A smooth grid's layer, if any, does not predict.
         let smooth = crate::Grid::from_fn(40, 44, |r, c| (3.0 * r as f64 + 2.0 * c as f64).round());
         let file = crate::compress_with(&smooth, &meta, &config(5.0), &mut |_| {})
             .unwrap()
             .bytes;
-        assert_eq!(
-            read(&file, &DecodeLimits::default())
+        assert!(
+            !read(&file, &DecodeLimits::default())
                 .unwrap()
                 .header
-                .version,
-            VERSION_CURVED
+                .layers
+                .predicted
         );
     }
 
     #[test]
-    fn a_version_12_file_holds_its_curvature_limit_exactly_in_bytes_that_ignore_magnitude() {
+    fn later_versions_unknown_features_and_sections_are_refused_and_ancillary_ones_skipped() {
+        let grid = crate::Grid::from_fn(12, 14, |r, c| ((r * 7 + c * c) % 23) as f64);
+        let file = crate::compress(
+            &grid,
+            &crate::Config::new(crate::Target::MaxError(2.0)).unwrap(),
+        )
+        .unwrap();
+        let with_crc = |mut b: Vec<u8>| {
+            let n = b.len() - 4;
+            let crc = crc32fast::hash(&b[..n]);
+            b[n..].copy_from_slice(&crc.to_le_bytes());
+            b
+        };
+        // Format 1.1 and 2.0: a newer release's, named.
+        for (at, v, found) in [(9, 1, "1.1"), (8, 2, "2.0")] {
+            let mut b = file.clone();
+            b[at] = v;
+            let err = read(&with_crc(b), &DecodeLimits::default()).err().unwrap();
+            assert!(
+                matches!(&err, Error::UnsupportedVersion { found: f, .. } if f == found),
+                "{err}"
+            );
+            assert!(err.to_string().contains("newer release"), "{err}");
+        }
+        // A required feature this release does not know (the byte after the version).
+        let mut b = file.clone();
+        assert_eq!(b[10], 0);
+        b[10] = 4;
+        assert!(matches!(
+            read(&with_crc(b), &DecodeLimits::default()),
+            Err(Error::UnsupportedFeatures(4))
+        ));
+        // An unknown section: id 7 is corrupt, id 200 (ancillary) skipped.
+        let at_id = |id: u8| {
+            // The file's sections but its metadata, then a metadata section last (id 6,
+            // length 3, an effort of 0, before the checksum), its id byte made `id`.
+            let b = rewritten(&file, |_, owned| {
+                owned.retain(|(t, _)| *t != TAG_METADATA);
+                owned.push((TAG_METADATA, vec![2, 1, 0]));
+            });
+            let last = b.len() - 9;
+            assert_eq!(b[last..last + 5], [6, 3, 2, 1, 0]);
+            let mut b = b;
+            b[last] = id;
+            with_crc(b)
+        };
+        let err = read(&at_id(7), &DecodeLimits::default()).err();
+        assert!(
+            matches!(&err, Some(Error::Corrupt(m)) if m.contains("section id 7")),
+            "{err:?}"
+        );
+        assert!(read(&at_id(200), &DecodeLimits::default()).is_ok());
+    }
+
+    #[test]
+    fn a_file_holds_its_curvature_limit_exactly_in_bytes_that_ignore_magnitude() {
         // A float grid (its largest curvature of many bits) at two magnitudes, and an
         // integer one (of quarters).
         let mut sizes = Vec::new();
@@ -1357,7 +1125,7 @@ mod tests {
                 .unwrap()
                 .bytes;
             let parts = read(&file, &DecodeLimits::default()).unwrap();
-            assert_eq!(parts.header.version, VERSION_SHORT);
+            assert_eq!(parts.header.format, (1, 0));
             let largest = crate::terrain::largest_curvature(&grid);
             assert_eq!(parts.curvature.map(f64::to_bits), Some(largest.to_bits()));
             let (_, sections) = open(&file, &DecodeLimits::default()).unwrap();
@@ -1370,7 +1138,7 @@ mod tests {
     }
 
     #[test]
-    fn a_curvature_limit_is_read_from_version_8_only_and_checked() {
+    fn a_curvature_limit_is_checked() {
         let grid = crate::Grid::from_fn(12, 14, |r, c| ((r * 7 + c * c) % 23) as f64);
         let config = crate::CompressConfig::default()
             .with_method(crate::Method::Lattice(crate::LatticeParams::default()))
@@ -1382,14 +1150,14 @@ mod tests {
             .unwrap()
             .bytes;
         let parts = read(&file, &DecodeLimits::default()).unwrap();
-        assert_eq!(parts.header.version, VERSION_CURVED);
+        assert!(parts.header.layers.curvature);
         assert_eq!(
             parts.curvature,
             Some(crate::terrain::largest_curvature(&grid))
         );
-        // The same sections with other limits, or in a version-7 container.
+        // The same sections with other limits.
         let (header, sections) = open(&file, &DecodeLimits::default()).unwrap();
-        let fields = Fields::of(&header);
+        let fields = container::Fields::of(&header);
         let with_limit = |payload: Vec<u8>| {
             let owned: Vec<([u8; 4], Vec<u8>)> = sections
                 .iter()
@@ -1404,11 +1172,11 @@ mod tests {
                     )
                 })
                 .collect();
-            compact_container(&fields, &owned).unwrap()
+            container::write(&fields, &owned).unwrap()
         };
         let number = |v: f64| {
             let mut w = Writer::default();
-            w.number7(v);
+            w.step(v);
             w.buf
         };
         for bad in [-0.5, f64::NAN, f64::INFINITY] {
@@ -1419,17 +1187,6 @@ mod tests {
         assert!(read(&with_limit(trailing), &DecodeLimits::default()).is_err());
         let fine = read(&with_limit(number(0.25)), &DecodeLimits::default()).unwrap();
         assert_eq!(fine.curvature, Some(0.25));
-        // Version 7 has no section id 7.
-        let mut v7 = file.clone();
-        v7[MAGIC.len()..MAGIC.len() + 2].copy_from_slice(&VERSION_LEAN.to_le_bytes());
-        let n = v7.len() - 4;
-        let crc = crc32fast::hash(&v7[..n]);
-        v7[n..].copy_from_slice(&crc.to_le_bytes());
-        let err = read(&v7, &DecodeLimits::default()).err();
-        assert!(
-            matches!(&err, Some(Error::Corrupt(m)) if m.contains("section id 7")),
-            "{err:?}"
-        );
         // A limit the writer cannot hold is refused, not written.
         assert!(write(
             (32, 32),

@@ -1,7 +1,6 @@
-//! The point tiles of format versions 2 and 4: the `TILE` directory and the tiles' point
-//! streams, one stream a tile (`TPTS`, version 2) or one bzip2 stream a square group of
-//! tiles (`TGRP`, version 4, what the paper's tiled loop writes). Each tile's points are
-//! kept in its core's cells.
+//! The point tiles of the research container's version 4 (the paper's tiled loop): the
+//! `TILE` directory and one bzip2 stream of the tiles' points a square group of tiles
+//! (`TGRP`). Each tile's points are kept in its core's cells.
 
 use super::bytes::{self, Reader, Writer};
 use super::{scheme, Header, PointScheme};
@@ -13,37 +12,6 @@ use crate::points::PointSet;
 /// each stream of its own costs about 200 bytes of bzip2 tables and headers, so 1,120
 /// 64-cell tiles of the GEBCO DEM took 221 KB more than their points alone.
 const GROUP_CELLS: usize = 512;
-
-/// The version-2 `TILE` directory and `TPTS` streams: each tile's points in core-local
-/// cells, coded with `scheme`, one stream a tile. Releases since version 4 write grouped
-/// streams; this is kept to test that both decode alike.
-#[cfg(test)]
-pub(crate) fn encode_tiles(
-    layout: &Layout,
-    tiles: &[PointSet],
-    cols: usize,
-    scheme: PointScheme,
-    z_step: f64,
-) -> Result<(Vec<u8>, Vec<u8>)> {
-    let t = layout.tiling();
-    let mut dir = Writer::default();
-    dir.u32_of(t.size, "the tile size")?;
-    dir.u32_of(t.margin, "the tile margin")?;
-    dir.u32_of(tiles.len(), "the number of tiles")?;
-    let mut data = Vec::new();
-    for (i, set) in tiles.iter().enumerate() {
-        let stream = if set.is_empty() {
-            Vec::new()
-        } else {
-            let local = core_local(layout, i, set, cols, z_step);
-            scheme::encode_points(&local, layout.core(i).cols(), scheme)
-        };
-        dir.u32_of(set.len(), "a tile's points")?;
-        dir.u32_of(stream.len(), "a tile's stream")?;
-        data.extend_from_slice(&stream);
-    }
-    Ok((dir.buf, data))
-}
 
 /// A tile's points in its core's cells (row and column relative to the core's corner).
 fn core_local(layout: &Layout, t: usize, set: &PointSet, cols: usize, z_step: f64) -> PointSet {
@@ -237,54 +205,5 @@ pub(crate) fn decode_tile_groups(
         .into_iter()
         .map(|t| t.expect("every tile is in one group"))
         .collect();
-    Ok((layout, tiles))
-}
-
-/// Reads the version-2 directory and streams of [`encode_tiles`].
-pub(crate) fn decode_tiles(
-    header: &Header,
-    dir: &[u8],
-    data: &[u8],
-) -> Result<(Layout, Vec<PointSet>)> {
-    let (mut r, layout) = read_layout(header, dir)?;
-    let count = layout.count();
-    let mut tiles = Vec::with_capacity(count);
-    let (mut at, mut total) = (0usize, 0usize);
-    for t in 0..count {
-        let n = r.u32()? as usize;
-        let len = r.u32()? as usize;
-        let core = layout.core(t);
-        if n > core.rows() * core.cols() || (n == 0) != (len == 0) {
-            return Err(Error::corrupt(format!(
-                "tile {t}: {n} points in {len} bytes"
-            )));
-        }
-        let stream = data
-            .get(at..at.saturating_add(len))
-            .ok_or_else(|| Error::corrupt(format!("tile {t}: stream past the end")))?;
-        at += len;
-        total += n;
-        if total > header.points {
-            return Err(Error::corrupt("tiles hold more points than the header"));
-        }
-        let set = if n == 0 {
-            PointSet::new(Vec::new(), Vec::new(), header.z_step)?
-        } else {
-            let local = scheme::decode_points(
-                stream,
-                n,
-                core.rows(),
-                core.cols(),
-                header.scheme,
-                header.z_step,
-            )
-            .map_err(|e| Error::corrupt(format!("tile {t}: {e}")))?;
-            from_core_local(&layout, t, &local, header)?
-        };
-        tiles.push(set);
-    }
-    if r.remaining() != 0 || at != data.len() || total != header.points {
-        return Err(Error::corrupt("tile directory and streams disagree"));
-    }
     Ok((layout, tiles))
 }

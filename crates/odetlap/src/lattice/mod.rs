@@ -228,7 +228,7 @@ pub(crate) fn tile_values(
     let detail = || {
         tile.detail
             .as_ref()
-            .map(|(d, coder)| crate::codec::detail::decode(d, rows, cols, *coder))
+            .map(|d| crate::codec::detail::decode(d, rows, cols))
             .transpose()
     };
     // Split, the detail layer (the longest: a serial walk, then its inverse wavelet on

@@ -23,8 +23,9 @@ fn the_default_target_bounds_the_error_by_a_hundredth_of_the_range() {
     assert_eq!(config.target(), Target::DEFAULT);
     let bytes = compress(&g, &config).unwrap();
     let info = inspect(&bytes).unwrap();
-    // A detail layer under the bound: the short steps' version.
-    assert_eq!(info.header.version, crate::codec::VERSION_SHORT);
+    // A detail layer under the bound, in format 1.0.
+    assert_eq!(info.header.format, (1, 0));
+    assert!(info.header.layers.detail);
     assert_eq!(info.header.nodata, Some(-32768.0));
     let back = decompress(&bytes).unwrap();
     assert!(back.values()[5].is_nan());
@@ -51,19 +52,17 @@ fn targets_choose_their_method() {
     let bytes = run(Target::Bytes(1_500));
     assert!(bytes.len() <= 1_500);
     assert_eq!(
-        inspect(&bytes).unwrap().header.version,
-        crate::codec::VERSION_SHORT
+        inspect(&bytes).unwrap().header.method,
+        crate::StoredMethod::Lattice
     );
     let within = run(Target::MaxError(3.0));
     assert!(max_error(&g, &decompress(&within).unwrap()) <= 3.0);
     let points = run(Target::Points(150));
     let info = inspect(&points).unwrap();
     assert_eq!((info.header.version, info.header.points), (1, 150));
+    assert_eq!(info.header.method, crate::StoredMethod::Paper);
     let rms = run(Target::Rms(20.0));
-    assert_eq!(
-        inspect(&rms).unwrap().header.version,
-        crate::codec::VERSION_CURVED
-    );
+    assert_eq!(inspect(&rms).unwrap().header.format, (1, 0));
     assert!(compare(&g, &decompress(&rms).unwrap()).rms <= 20.0);
     let rel = run(Target::RelativeRms(0.5));
     assert_eq!(inspect(&rel).unwrap().header.version, 1);
@@ -166,19 +165,25 @@ fn a_file_says_what_it_was_asked_and_what_it_holds() {
     ] {
         let bytes = compress(&g, &config(target)).unwrap();
         let back = decompress(&bytes).unwrap();
-        let s = inspect(&bytes).unwrap().summary.expect("a summary");
+        let s = inspect(&bytes).unwrap().metadata;
         assert_eq!(
             (s.max_error_asked, s.max_rms_asked),
             (bound, rms),
             "{target:?}"
         );
+        assert_eq!(s.encoder, Some(crate::codec::metadata_release()));
+        let (max, measured_rms) = (s.max_error.unwrap(), s.rms.unwrap());
         // Integer errors: the f32 holds them exactly.
-        assert_eq!(s.max_error, max_error(&g, &back), "{target:?}");
+        assert_eq!(max, max_error(&g, &back), "{target:?}");
         let measured = metrics::compare(&g, &back).rms;
-        assert!((s.rms - measured).abs() <= 1e-6 * measured, "{target:?}");
-        assert!(bound.is_none_or(|b| s.max_error <= b) && rms.is_none_or(|r| s.rms <= r));
+        assert!(
+            (measured_rms - measured).abs() <= 1e-6 * measured,
+            "{target:?}"
+        );
+        assert!(bound.is_none_or(|b| max <= b) && rms.is_none_or(|r| measured_rms <= r));
     }
-    // Under a byte budget the size is what was asked: no summary.
+    // Under a byte budget the size is what was asked: the encoder alone.
     let bytes = compress(&g, &config(Target::Bytes(2_000))).unwrap();
-    assert!(inspect(&bytes).unwrap().summary.is_none());
+    let m = inspect(&bytes).unwrap().metadata;
+    assert!(m.encoder.is_some() && m.max_error.is_none() && m.max_error_asked.is_none());
 }

@@ -178,26 +178,6 @@ fn bounds_and_budgets_together_or_tiled() {
     let err = compress_with(&grid, &meta, &c, &mut |_| {}).unwrap_err();
     assert!(matches!(err, Error::InvalidConfig(_)), "{err}");
     assert!(err.to_string().contains("does not tile"), "{err}");
-    // What earlier releases wrote for it (tiled points under a correction layer, version
-    // 4) still decodes, and a window to the same cells as the whole.
-    let bytes = include_bytes!("../../tests/golden/v4-tiled-corrected.odtl");
-    let info = inspect(bytes).unwrap();
-    assert_eq!(info.header.version, codec::VERSION_GROUPED);
-    assert!(info.tiles.is_some());
-    assert!(info.sections.iter().any(|s| s.0 == "CORR"));
-    let full = decode(bytes);
-    let rect = Rect {
-        r0: 7,
-        r1: 33,
-        c0: 12,
-        c1: 45,
-    };
-    let win = decompress_window(bytes, &DecodeLimits::default(), rect).unwrap();
-    for r in rect.r0..rect.r1 {
-        for c in rect.c0..rect.c1 {
-            assert_eq!(win.grid.get(r - rect.r0, c - rect.c0), full.grid.get(r, c));
-        }
-    }
     // A budget on a tiled grid is refused with a reason.
     let c = CompressConfig::default()
         .with_tiles(Tiles::Always(Tiling {

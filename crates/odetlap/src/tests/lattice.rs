@@ -43,18 +43,7 @@ fn every_valid_cell_is_within_the_bound_and_voids_stay_void() {
         )
         .unwrap();
         let d = decode(&out.bytes);
-        // Version 9 where a layer predicts its offsets (within 0 and 1 here), 10 where a
-        // detail layer is coded.
-        assert!(
-            [
-                codec::VERSION_CURVED,
-                codec::VERSION_PREDICTED,
-                codec::VERSION_SHORT
-            ]
-            .contains(&d.header.version),
-            "within {e}: version {}",
-            d.header.version
-        );
+        assert_eq!(d.header.format, (1, 0), "within {e}");
         let written = represent(&d.grid, SampleType::I16);
         for (i, (t, v)) in g.values().iter().zip(written.values()).enumerate() {
             assert_eq!(t.is_nan(), v.is_nan(), "cell {i}");
@@ -477,16 +466,7 @@ fn tiled_lattices_hold_the_bound_restore_voids_and_decode_alike_in_windows_and_t
     for e in [0.0, 3.0, 12.0] {
         let out = tiled(&g, &meta, |c| c.with_max_error(e).unwrap());
         let info = inspect(&out.bytes).unwrap();
-        assert!(
-            [
-                codec::VERSION_CURVED,
-                codec::VERSION_PREDICTED,
-                codec::VERSION_SHORT
-            ]
-            .contains(&info.header.version),
-            "within {e}: version {}",
-            info.header.version
-        );
+        assert_eq!(info.header.format, (1, 0), "within {e}");
         // 3 x 4 tiles of at most 32 cells (rows 0..30, 30..60, 60..90; columns 0..25,
         // 25..50, ...); the first all voids.
         assert_eq!(info.tiles.map(|t| t.1), Some(12));

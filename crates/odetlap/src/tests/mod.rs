@@ -2,6 +2,7 @@
 
 mod api;
 mod fitted;
+mod golden;
 mod lattice;
 mod modules;
 mod properties;

@@ -59,14 +59,14 @@ proptest! {
             w.varint(v);
         }
         for &x in &numbers {
-            w.number(x);
+            w.number7(x);
         }
         let mut r = Reader::new(&w.buf, "test");
         for &v in &ints {
             prop_assert_eq!(r.varint().unwrap(), v);
         }
         for &x in &numbers {
-            let y = r.number().unwrap();
+            let y = r.number7().unwrap();
             prop_assert!(y.to_bits() == x.to_bits() || (x == 0.0 && y == 0.0), "{} -> {}", x, y);
         }
         prop_assert_eq!(r.remaining(), 0);

@@ -109,12 +109,6 @@ fn kinds() -> Vec<(&'static str, Vec<u8>)> {
             ),
         ),
         (
-            // Written by an earlier release (this one does not write version 4 with a
-            // correction layer): the golden file.
-            "tiled max-error layer",
-            include_bytes!("../../tests/golden/v4-tiled-corrected.odtl").to_vec(),
-        ),
-        (
             "lattice with a max-error layer",
             run(
                 &block,
@@ -208,34 +202,28 @@ fn the_kinds_are_what_they_claim() {
     assert!(inspect(&k[3].1).unwrap().tiles.is_some());
     assert!(sections(&k[4].1).contains(&"CORR".to_string()));
     assert!(sections(&k[4].1).contains(&"FITD".to_string()));
-    assert!(sections(&k[5].1).contains(&"CORR".to_string()));
-    assert!(inspect(&k[5].1).unwrap().tiles.is_some());
-    for lattice in &k[6..8] {
-        assert_eq!(
-            inspect(&lattice.1).unwrap().header.version,
-            crate::codec::VERSION_CURVED
-        );
+    for lattice in &k[5..7] {
+        let info = inspect(&lattice.1).unwrap();
+        assert_eq!(info.header.format, (1, 0));
+        assert!(info.header.layers.correction);
         assert!(sections(&lattice.1).contains(&"TDAT".to_string()));
-        assert!(sections(&lattice.1).contains(&"CORR".to_string()));
+        assert!(!sections(&lattice.1).contains(&"CORR".to_string()));
     }
-    let tiled = inspect(&k[8].1).unwrap();
+    let tiled = inspect(&k[7].1).unwrap();
     // 3 x 3 tiles (rows 0..11, 11..22, 22..34; columns 0..13, 13..26, 26..40).
     assert_eq!(tiled.tiles.map(|t| t.1), Some(9));
     // The tile of voids holds no lattice; each other tile its own layer (no CORR).
     assert_eq!(tiled.lattice.len(), 8);
-    assert!(!sections(&k[8].1).contains(&"CORR".to_string()));
-    // Payload kind 7 (a detail layer by the run coder from trained states, the steps
+    assert!(!sections(&k[7].1).contains(&"CORR".to_string()));
+    // Payload kind 3 (a detail layer by the run coder from trained states, the steps
     // short) in every tile that is not all voids: 3 x 3 tiles of 16 cells.
-    let detail = &k[9].1;
+    let detail = &k[8].1;
     let info = inspect(detail).unwrap();
-    assert_eq!(info.header.version, crate::codec::VERSION_SHORT);
+    assert!(info.header.layers.detail);
     assert_eq!(info.tiles.map(|(t, n)| (t.size(), n)), Some((16, 9)));
     let parts = crate::codec::read(detail, &DecodeLimits::default()).unwrap();
     let tiles = parts.lattice.expect("lattice tiles").tiles;
-    let runs = tiles
-        .iter()
-        .filter(|t| matches!(t.detail, Some((_, crate::codec::detail::Coder::Primed))))
-        .count();
+    let runs = tiles.iter().filter(|t| t.detail.is_some()).count();
     assert_eq!((tiles.len(), runs), (9, 8));
 }
 
@@ -288,9 +276,10 @@ fn bit_flips_behind_a_recomputed_checksum_give_errors_or_grids_of_the_right_shap
     let mut total = 0;
     for (kind, bytes) in kinds() {
         let n = bytes.len();
-        // Not the length field or the checksum: those are rewritten. The length is bytes
-        // 12..20 up to version 5; in version 6 a LEB128 after the flags' (one byte here).
-        let length = if bytes[8] == 6 {
+        // Not the length field or the checksum: those are rewritten. In a format-1 file
+        // the length is a LEB128 after the required features' (one byte here); in a
+        // research container bytes 12..20.
+        let length = if bytes[..8] == crate::codec::MAGIC {
             let end = 11 + bytes[11..].iter().position(|b| b & 0x80 == 0).unwrap() + 1;
             11..end
         } else {
@@ -334,7 +323,7 @@ fn magic_version_and_checksum_are_named() {
     v[8] = 13;
     assert!(matches!(
         decompress_with(&v, &DecodeLimits::default()),
-        Err(Error::UnsupportedVersion { found: 13, .. })
+        Err(Error::UnsupportedVersion { .. })
     ));
     let mut c = bytes.clone();
     let last = c.len() - 10;

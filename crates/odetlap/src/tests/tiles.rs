@@ -279,7 +279,7 @@ fn decoding_reports_tile_progress_up_to_the_tiles_it_needs() {
 }
 
 #[test]
-fn grouped_streams_hold_the_same_points_as_one_stream_a_tile() {
+fn grouped_streams_hold_the_tiles_points() {
     // 600 rows of 16-cell tiles make two groups down (32 tiles a side each).
     let grid = terrain(600, 40);
     let meta = RasterMeta::new(SampleType::I16);
@@ -300,18 +300,8 @@ fn grouped_streams_hold_the_same_points_as_one_stream_a_tile() {
     assert!(tiles.iter().all(|t| !t.is_empty()));
     let (h, cols) = (&parts.header, parts.header.cols);
     let (dir, data) = codec::encode_tile_groups(&layout, &tiles, cols, h.scheme, h.z_step).unwrap();
-    let (dir2, data2) = codec::encode_tiles(&layout, &tiles, cols, h.scheme, h.z_step).unwrap();
     let (_, grouped) = codec::decode_tile_groups(h, &dir, &data).unwrap();
-    let (_, single) = codec::decode_tiles(h, &dir2, &data2).unwrap();
     assert_eq!(grouped, tiles);
-    assert_eq!(single, tiles);
-    // Two group streams (plus their tables) against 114 streams of one tile each.
-    assert!(
-        data.len() * 3 < data2.len(),
-        "grouped {} bytes, one stream a tile {}",
-        data.len(),
-        data2.len()
-    );
 }
 
 #[test]
