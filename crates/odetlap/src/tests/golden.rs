@@ -1,6 +1,7 @@
 //! Golden files of format 1.0 (`tests/golden/f1-*.odtl`): one for every payload kind and
 //! sample type, voids, tiles, georeferencing and a curvature limit. Each decodes to the
-//! values written beside it (`.txt`) and its recipe re-encodes it byte for byte.
+//! values written beside it (`.txt`: the grid as its raster type holds it, one value a
+//! line, row-major, NaN for voids) and its recipe re-encodes it byte for byte.
 //!
 //! `ODETLAP_BLESS=1 cargo test -p odetlap --lib golden` writes the files that are missing
 //! (a new recipe); it never rewrites a committed one. The files' metadata names release
@@ -71,7 +72,8 @@ fn check(name: &str, make: impl FnOnce() -> Vec<u8>) -> Vec<u8> {
     let made = pinned(&make());
     if std::env::var_os("ODETLAP_BLESS").is_some() && !file.exists() {
         let d = decompress_with(&made, &DecodeLimits::default()).unwrap();
-        let text: String = d.grid.values().iter().map(|v| format!("{v:e}\n")).collect();
+        let grid = represent(&d.grid, d.meta.sample_type);
+        let text: String = grid.values().iter().map(|v| format!("{v:e}\n")).collect();
         std::fs::write(&file, &made).unwrap();
         std::fs::write(&expected, text).unwrap();
     }
@@ -88,9 +90,10 @@ fn check(name: &str, make: impl FnOnce() -> Vec<u8>) -> Vec<u8> {
         .map(|l| l.parse().unwrap())
         .collect();
     let got = decompress_with(&bytes, &DecodeLimits::default()).unwrap();
-    assert_eq!(got.grid.len(), want.len());
+    let grid = represent(&got.grid, got.meta.sample_type);
+    assert_eq!(grid.len(), want.len());
     let exact = got.meta.sample_type.is_integer();
-    for (i, (a, b)) in got.grid.values().iter().zip(&want).enumerate() {
+    for (i, (a, b)) in grid.values().iter().zip(&want).enumerate() {
         // Integer rasters decode to the same integers; float ones within 1e-6.
         let same = if exact {
             a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan())
