@@ -162,7 +162,7 @@ pub fn roundtrip(data: &[u8]) {
         nodata: Some(-32768.0),
         ..RasterMeta::new(t)
     };
-    let mut config = CompressConfig::default()
+    let mut config = CompressConfig::paper()
         .with_points((valid / 3).max(1))
         .unwrap();
     let max_error = (flags & 2 != 0).then_some(0.5 + *bound as f64);

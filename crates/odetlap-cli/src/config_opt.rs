@@ -314,7 +314,7 @@ impl ConfigOpt {
     /// The library configuration these flags ask for, with a byte budget `bytes` when
     /// given (`compress --bytes`; a value out of range is refused by the library's setters).
     pub fn to_config_with(&self, bytes: Option<usize>) -> odetlap::Result<CompressConfig> {
-        let mut c = CompressConfig::default()
+        let mut c = CompressConfig::paper()
             .with_initial_points(self.initial.unwrap_or(100))?
             .with_per_iteration(self.per_iter.unwrap_or(10))?
             .with_forbidden_zone(self.forbidden.unwrap_or(5))

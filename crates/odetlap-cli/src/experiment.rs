@@ -215,7 +215,7 @@ pub fn run_experiment(opt: ExperimentOpt) -> Result<()> {
         match opt.what {
             What::Table1 => {
                 for zone in [5, 0] {
-                    let c = CompressConfig::default()
+                    let c = CompressConfig::paper()
                         .with_initial_points(300)?
                         .with_per_iteration(50)?
                         .with_iterations(14)
@@ -234,7 +234,7 @@ pub fn run_experiment(opt: ExperimentOpt) -> Result<()> {
                 }
             }
             What::Table2 => {
-                let c = CompressConfig::default().with_initial(InitialSelection::Tin)?;
+                let c = CompressConfig::paper().with_initial(InitialSelection::Tin)?;
                 let out = odetlap::compress_with(grid, meta, &c, &mut |_| {}).with_context(ctx)?;
                 let info = odetlap::inspect(&out.bytes)?;
                 let split = info.point_split.unwrap_or_default();
@@ -260,7 +260,7 @@ pub fn run_experiment(opt: ExperimentOpt) -> Result<()> {
                             bar.inc(1);
                             continue;
                         }
-                        let c = CompressConfig::default()
+                        let c = CompressConfig::paper()
                             .with_initial_points(n)?
                             .with_iterations(0)
                             .with_initial(how)?;
@@ -279,7 +279,7 @@ pub fn run_experiment(opt: ExperimentOpt) -> Result<()> {
                 }
             }
             What::Fig7 => {
-                let r = run(grid, meta, &CompressConfig::default()).with_context(ctx)?;
+                let r = run(grid, meta, &CompressConfig::paper()).with_context(ctx)?;
                 let mut row = vec![
                     name.clone(),
                     r.points.len().to_string(),
@@ -294,7 +294,7 @@ pub fn run_experiment(opt: ExperimentOpt) -> Result<()> {
                 bar.inc(1);
             }
             What::Fig9 => {
-                let c = CompressConfig::default()
+                let c = CompressConfig::paper()
                     .with_initial_points(10)?
                     .with_per_iteration(1)?
                     .with_points(opt.fig9_points.min(grid.valid_count()))?

@@ -167,10 +167,10 @@ fn config_for(
     let base = match method {
         None if !targets => return Config::default().detailed(grid),
         None | Some("lattice") => {
-            CompressConfig::default().with_method(Method::Lattice(LatticeParams::default()))?
+            CompressConfig::paper().with_method(Method::Lattice(LatticeParams::default()))?
         }
         Some("fitted") => {
-            CompressConfig::default().with_method(Method::Fitted(FitParams::default()))?
+            CompressConfig::paper().with_method(Method::Fitted(FitParams::default()))?
         }
         Some("paper") => {
             if max_error.is_some() || bytes.is_some() {
@@ -181,7 +181,7 @@ fn config_for(
                         .into(),
                 ));
             }
-            CompressConfig::default()
+            CompressConfig::paper()
         }
         Some(other) => {
             return Err(Error::InvalidConfig(format!(

@@ -129,3 +129,23 @@ def test_cog_from_gebco_has_gdals_cog_layout(cli, data_dir, tmp_path):
         pad[:h, :w] = full
         mean = np.nanmean(pad.reshape(ov.shape[0], 2, ov.shape[1], 2), axis=(1, 3))
         assert float(np.abs(ov - np.round(mean)).max()) <= 1.0
+
+
+def test_no_options_give_the_cli_s_file(cli, tmp_path):
+    """The same grid with no options: the same bytes from Python and the command line
+    (and so from Rust's two tiers, which the CLI's tests compare)."""
+    import warnings
+
+    import odetlap
+
+    y, x = np.mgrid[0:70, 0:90]
+    a = (300 + 40 * np.sin(y / 9) * np.cos(x / 13) + (y * x % 7) * 0.1).astype(np.float64)
+    tif, odtl = tmp_path / "a.tif", tmp_path / "a.odtl"
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # not georeferenced, on purpose
+        with rasterio.open(tif, "w", driver="GTiff", height=70, width=90, count=1,
+                           dtype="float64") as dst:
+            dst.write(a, 1)
+    run(cli, "compress", tif, "-o", odtl, "-q")
+    assert odetlap.compress(a) == odtl.read_bytes()
+    assert odetlap.info(odtl.read_bytes())["method"] == "lattice"

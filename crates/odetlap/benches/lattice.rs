@@ -37,7 +37,7 @@ fn stages(c: &mut Criterion) {
             b.iter(|| black_box(solver.decode(&h)))
         });
         let meta = RasterMeta::new(SampleType::I16);
-        let config = CompressConfig::default()
+        let config = CompressConfig::paper()
             .with_method(Method::Lattice(LatticeParams::default()))
             .unwrap()
             .with_max_error(10.0)

@@ -47,7 +47,7 @@ fn solve(c: &mut Criterion) {
     let file = odetlap::compress_with(
         &grid,
         &meta,
-        &CompressConfig::default()
+        &CompressConfig::paper()
             .with_iterations(0)
             .with_initial_points(1000)
             .unwrap(),
@@ -65,8 +65,8 @@ fn refine(c: &mut Criterion) {
     let grid = terrain();
     let mut g = c.benchmark_group("400x400 loop, 1000 points");
     g.sample_size(10).measurement_time(Duration::from_secs(30));
-    let exact = CompressConfig::default();
-    let windowed = CompressConfig::default()
+    let exact = CompressConfig::paper();
+    let windowed = CompressConfig::paper()
         .with_solves(LoopSolves::Windowed {
             window: 41,
             exact_every: 10,

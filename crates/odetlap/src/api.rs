@@ -135,8 +135,8 @@ impl Config {
     /// target's check in [`Self::new`]).
     fn detailed_with(&self, grid: Option<&Grid>) -> Result<CompressConfig> {
         let lattice =
-            CompressConfig::default().with_method(Method::Lattice(LatticeParams::default()))?;
-        let c = CompressConfig::default();
+            CompressConfig::paper().with_method(Method::Lattice(LatticeParams::default()))?;
+        let c = CompressConfig::paper();
         Ok(match self.target {
             Target::MaxError(e) => lattice.with_max_error(e)?,
             Target::MaxErrorOfRange(f) => {

@@ -42,6 +42,18 @@ pub fn compress(
 ) -> Result<Compressed> {
     meta.validate()?;
     grid.check_compressible()?;
+    // The default target: within a fraction of the grid's elevation range.
+    let resolved;
+    let config = match config.range_fraction {
+        Some(f) => {
+            let (lo, hi) = grid
+                .range()
+                .ok_or_else(|| Error::input("every cell is void (nodata)"))?;
+            resolved = config.clone().with_max_error(f * (hi - lo))?;
+            &resolved
+        }
+        None => config,
+    };
     let z_step = config.z_step_for(meta.sample_type);
     let void = grid.void_mask();
     let mask = void.iter().any(|&v| v).then_some(&void[..]);

@@ -361,10 +361,12 @@ impl StopRules {
     }
 }
 
-/// Settings of [`crate::compress_with`] and [`crate::refine()`]. Defaults follow the
-/// paper's Table 2, with a random initial set. Built from [`CompressConfig::default`]
-/// with the `with_*` setters (those whose value has a restricted range return `Result`),
-/// read with the getters of the same names.
+/// Settings of [`crate::compress_with`] and [`crate::refine()`]. [`CompressConfig::default`]
+/// is what [`crate::compress`] and the command line take with no options: the lattice
+/// method, every valid cell within 1% of the grid's elevation range;
+/// [`CompressConfig::paper`] the paper's method with its Table 2's settings (research).
+/// Built with the `with_*` setters (those whose value has a restricted range return
+/// `Result`), read with the getters of the same names.
 #[derive(Debug, Clone, PartialEq)]
 #[non_exhaustive]
 pub struct CompressConfig {
@@ -382,10 +384,29 @@ pub struct CompressConfig {
     pub(crate) method: Method,
     pub(crate) max_error: Option<f64>,
     pub(crate) bytes: Option<usize>,
+    /// The default target: every valid cell within this fraction of the elevation range
+    /// (cleared by any other target or method).
+    pub(crate) range_fraction: Option<f64>,
 }
 
 impl Default for CompressConfig {
+    /// The lattice method, every valid cell within 1% of the grid's elevation range
+    /// ([`crate::Config::DEFAULT_RANGE_FRACTION`]): the same file as [`crate::compress`]
+    /// with [`crate::Config::default`] and `odetlap compress` with no options.
     fn default() -> Self {
+        Self {
+            method: Method::Lattice(LatticeParams::default()),
+            range_fraction: Some(crate::Config::DEFAULT_RANGE_FRACTION),
+            ..Self::paper()
+        }
+    }
+}
+
+impl CompressConfig {
+    /// The paper's method with the settings of its Table 2 (a random initial set of 100
+    /// points, 10 added an iteration, a forbidden zone of 5, R = 0.01, 1000 points):
+    /// research (its files are research containers, not the `.odtl` format).
+    pub fn paper() -> Self {
         Self {
             r: 0.01,
             initial: InitialSelection::Random,
@@ -401,7 +422,14 @@ impl Default for CompressConfig {
             method: Method::Paper,
             max_error: None,
             bytes: None,
+            range_fraction: None,
         }
+    }
+
+    /// The default target's fraction of the elevation range, if it stands (no other
+    /// target or method was set).
+    pub fn range_fraction(&self) -> Option<f64> {
+        self.range_fraction
     }
 }
 
@@ -457,7 +485,8 @@ impl CompressConfig {
     pub fn tiles(&self) -> Tiles {
         self.tiles
     }
-    /// How points are chosen and stored. Default: [`Method::Paper`].
+    /// How points are chosen and stored. Default: [`Method::Lattice`] ([`Self::paper`]:
+    /// [`Method::Paper`]).
     pub fn method(&self) -> Method {
         self.method
     }
@@ -498,11 +527,13 @@ impl CompressConfig {
     /// # Errors
     /// [`Error::InvalidConfig`] for 0.
     pub fn with_points(mut self, n: usize) -> Result<Self> {
+        self.range_fraction = None;
         self.stop.points = Some(n);
         self.checked()
     }
     /// Sets the number of refinement iterations.
     pub fn with_iterations(mut self, n: usize) -> Self {
+        self.range_fraction = None;
         self.stop.iterations = Some(n);
         self
     }
@@ -511,6 +542,7 @@ impl CompressConfig {
     /// # Errors
     /// [`Error::InvalidConfig`] unless `rms` is finite and >= 0.
     pub fn with_max_rms(mut self, rms: f64) -> Result<Self> {
+        self.range_fraction = None;
         self.stop.max_rms = Some(rms);
         self.checked()
     }
@@ -519,6 +551,7 @@ impl CompressConfig {
     /// # Errors
     /// [`Error::InvalidConfig`] unless `fraction` is finite and > 0.
     pub fn with_rel_rms(mut self, fraction: f64) -> Result<Self> {
+        self.range_fraction = None;
         self.stop.rel_rms = Some(fraction);
         self.checked()
     }
@@ -627,6 +660,7 @@ impl CompressConfig {
     /// # Errors
     /// [`Error::InvalidConfig`] for 0.
     pub fn with_bytes(mut self, n: usize) -> Result<Self> {
+        self.range_fraction = None;
         self.bytes = Some(n);
         if self.method == Method::Paper {
             self.method = Method::Fitted(FitParams::default());
@@ -639,6 +673,9 @@ impl CompressConfig {
     /// [`Error::InvalidConfig`] for [`Method::Paper`] while an error bound or a byte
     /// budget is set (the paper's format has no correction layer, its loop no budget).
     pub fn with_method(mut self, method: Method) -> Result<Self> {
+        if !matches!(method, Method::Lattice(_)) {
+            self.range_fraction = None;
+        }
         self.method = method;
         self.checked()
     }
@@ -649,6 +686,7 @@ impl CompressConfig {
     /// # Errors
     /// [`Error::InvalidConfig`] unless `e` is finite and >= 0.
     pub fn with_max_error(mut self, e: f64) -> Result<Self> {
+        self.range_fraction = None;
         self.max_error = Some(e);
         if self.method == Method::Paper {
             self.method = Method::Fitted(FitParams::default());

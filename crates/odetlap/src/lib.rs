@@ -29,7 +29,7 @@
 //!
 //! let grid = Grid::from_fn(40, 50, |r, c| (100.0 + 30.0 * (r as f64 / 7.0).sin() * (c as f64 / 9.0).cos()).round());
 //! let meta = RasterMeta::new(SampleType::I16);
-//! let config = CompressConfig::default().with_points(200)?;
+//! let config = CompressConfig::paper().with_points(200)?;
 //! let out = compress_with(&grid, &meta, &config, &mut |_| {})?;
 //! assert_eq!(out.points, 200);
 //! let back = decompress_with(&out.bytes, &DecodeLimits::default())?;

@@ -264,7 +264,7 @@ mod tests {
     #[test]
     fn default_budget_is_1000_points_in_91_solves() {
         let g = hills(60, 70);
-        let r = run(&g, &CompressConfig::default());
+        let r = run(&g, &CompressConfig::paper());
         assert_eq!(r.points.len(), 1000);
         assert_eq!(r.history.len(), 91);
         assert_eq!(r.stop, StopReason::Points);
@@ -274,7 +274,7 @@ mod tests {
     #[test]
     fn error_falls_as_points_are_added() {
         let g = hills(50, 50);
-        let r = run(&g, &CompressConfig::default().with_points(400).unwrap());
+        let r = run(&g, &CompressConfig::paper().with_points(400).unwrap());
         let first = r.history.first().unwrap().stats;
         let last = r.history.last().unwrap().stats;
         assert!(last.rms < 0.5 * first.rms, "{first:?} -> {last:?}");
@@ -282,7 +282,7 @@ mod tests {
     }
 
     fn windowed(window: usize, exact_every: usize) -> CompressConfig {
-        CompressConfig::default()
+        CompressConfig::paper()
             .with_solves(LoopSolves::Windowed {
                 window,
                 exact_every,
@@ -301,7 +301,7 @@ mod tests {
             .unwrap();
         assert_eq!(r.approx, exact, "the last surface is a fresh exact solve");
         // And it refines about as well as the exact loop.
-        let e = run(&g, &CompressConfig::default().with_points(500).unwrap());
+        let e = run(&g, &CompressConfig::paper().with_points(500).unwrap());
         let (w_rms, e_rms) = (
             r.history.last().unwrap().stats.rms,
             e.history.last().unwrap().stats.rms,
@@ -341,12 +341,12 @@ mod tests {
             // Refused by the setter, and by the loop when the field is set behind the
             // setters' back (only the crate can).
             assert!(matches!(
-                CompressConfig::default().with_solves(solves),
+                CompressConfig::paper().with_solves(solves),
                 Err(Error::InvalidConfig(_))
             ));
             let c = CompressConfig {
                 solves,
-                ..CompressConfig::default()
+                ..CompressConfig::paper()
             };
             assert!(matches!(
                 refine(&g, SampleType::I16, &c, 1.0, &mut |_| {}),
@@ -358,7 +358,7 @@ mod tests {
     #[test]
     fn order_lists_the_cells_as_they_were_chosen() {
         let g = hills(30, 30);
-        let r = run(&g, &CompressConfig::default().with_points(140).unwrap());
+        let r = run(&g, &CompressConfig::paper().with_points(140).unwrap());
         assert_eq!(r.order.len(), 140);
         assert!(
             r.order[..100].windows(2).all(|w| w[0] < w[1]),
@@ -375,7 +375,7 @@ mod tests {
     #[test]
     fn iterations_zero_keeps_the_initial_set() {
         let g = hills(30, 30);
-        let r = run(&g, &CompressConfig::default().with_iterations(0));
+        let r = run(&g, &CompressConfig::paper().with_iterations(0));
         assert_eq!(r.points.len(), 100);
         assert_eq!(r.history.len(), 1);
         assert_eq!(r.stop, StopReason::Iterations);
@@ -385,12 +385,12 @@ mod tests {
     fn stops_at_rms_targets() {
         let g = hills(40, 40);
         let target = 5.0;
-        let r = run(&g, &CompressConfig::default().with_max_rms(target).unwrap());
+        let r = run(&g, &CompressConfig::paper().with_max_rms(target).unwrap());
         assert_eq!(r.stop, StopReason::MaxRms);
         assert!(r.history.last().unwrap().stats.rms <= target);
         assert!(r.history[r.history.len() - 2].stats.rms > target);
 
-        let mut c = CompressConfig::default();
+        let mut c = CompressConfig::paper();
         c.stop.rel_rms = Some(0.25);
         let r = run(&g, &c);
         assert_eq!(r.stop, StopReason::RelRms);
@@ -401,7 +401,7 @@ mod tests {
     #[test]
     fn last_iteration_fills_the_budget_exactly() {
         let g = hills(30, 30);
-        let r = run(&g, &CompressConfig::default().with_points(125).unwrap());
+        let r = run(&g, &CompressConfig::paper().with_points(125).unwrap());
         assert_eq!(r.points.len(), 125);
         assert_eq!(r.history.len(), 4);
     }
@@ -409,7 +409,7 @@ mod tests {
     #[test]
     fn same_seed_same_points_other_seed_other_points() {
         let g = hills(30, 30);
-        let c = CompressConfig::default().with_points(200).unwrap();
+        let c = CompressConfig::paper().with_points(200).unwrap();
         assert_eq!(run(&g, &c).points, run(&g, &c).points);
         assert_ne!(run(&g, &c).points, run(&g, &c.clone().with_seed(99)).points);
     }
@@ -422,7 +422,7 @@ mod tests {
                 g.values_mut()[r * 30 + c] = f64::NAN;
             }
         }
-        let r = run(&g, &CompressConfig::default().with_points(300).unwrap());
+        let r = run(&g, &CompressConfig::paper().with_points(300).unwrap());
         assert!(r.points.cells().iter().all(|&i| g.is_valid(i)));
         assert_eq!(r.history[0].stats.cells, 900 - 200);
     }
@@ -430,7 +430,7 @@ mod tests {
     #[test]
     fn forbidden_zone_spreads_each_round() {
         let g = hills(40, 40);
-        let c = CompressConfig::default()
+        let c = CompressConfig::paper()
             .with_initial_points(20)
             .unwrap()
             .with_per_iteration(8)
@@ -461,31 +461,31 @@ mod tests {
         let err =
             |c: CompressConfig| refine(&g, SampleType::I16, &c, 1.0, &mut |_| {}).unwrap_err();
         assert!(matches!(
-            err(CompressConfig::default().with_points(101).unwrap()),
+            err(CompressConfig::paper().with_points(101).unwrap()),
             Error::InvalidConfig(_)
         ));
         // Out of range: refused by the setters, and by the loop for a configuration
         // built behind their back (only the crate can).
         for r in [-1.0, 0.0, f64::NAN, f64::INFINITY] {
             assert!(matches!(
-                CompressConfig::default().with_r(r),
+                CompressConfig::paper().with_r(r),
                 Err(Error::InvalidConfig(_))
             ));
             assert!(matches!(
                 err(CompressConfig {
                     r,
-                    ..CompressConfig::default()
+                    ..CompressConfig::paper()
                 }),
                 Error::InvalidConfig(_)
             ));
         }
         for m in [-1.0, f64::NAN, f64::INFINITY] {
             assert!(matches!(
-                CompressConfig::default().with_max_rms(m),
+                CompressConfig::paper().with_max_rms(m),
                 Err(Error::InvalidConfig(_))
             ));
         }
-        let mut c = CompressConfig::default();
+        let mut c = CompressConfig::paper();
         c.stop.max_rms = Some(f64::NAN);
         assert!(matches!(err(c), Error::InvalidConfig(_)));
         let tiny = Grid::from_fn(1, 5, |_, c| c as f64);
@@ -493,7 +493,7 @@ mod tests {
             refine(
                 &tiny,
                 SampleType::I16,
-                &CompressConfig::default(),
+                &CompressConfig::paper(),
                 1.0,
                 &mut |_| {}
             ),
@@ -504,7 +504,7 @@ mod tests {
             refine(
                 &void,
                 SampleType::I16,
-                &CompressConfig::default(),
+                &CompressConfig::paper(),
                 1.0,
                 &mut |_| {}
             ),

@@ -509,3 +509,37 @@ fn quiet_runs_print_nothing_and_the_cell_limit_is_the_callers() {
         "7200"
     ]);
 }
+
+/// The same grid with no options gives the same bytes from the command line, the simple
+/// API (`compress` with `Config::default()`) and the detailed one (`compress_with` with
+/// `CompressConfig::default()`): the lattice method within 1% of the elevation range.
+#[test]
+fn no_options_give_the_same_file_everywhere() {
+    let dir = Dir::new();
+    let grid = Grid::from_fn(70, 90, |r, c| {
+        300.0 + 40.0 * (r as f64 / 9.0).sin() * (c as f64 / 13.0).cos() + (r * c % 7) as f64 * 0.1
+    });
+    let raster = Raster {
+        grid: grid.clone(),
+        meta: RasterMeta::new(SampleType::F64),
+    };
+    let input = dir.write_raster("in.tif", &raster);
+    let odtl = dir.path("in.odtl");
+    ok(args!["compress", input, "-o", odtl, "-q"]);
+    let cli = std::fs::read(&odtl).unwrap();
+    let simple = odetlap::compress(&grid, &odetlap::Config::default()).unwrap();
+    let detailed = odetlap::compress_with(
+        &grid,
+        &RasterMeta::new(SampleType::F64),
+        &odetlap::CompressConfig::default(),
+        &mut |_| {},
+    )
+    .unwrap()
+    .bytes;
+    assert_eq!(cli, simple);
+    assert_eq!(simple, detailed);
+    let info = odetlap::inspect(&cli).unwrap();
+    assert_eq!(info.header.method, odetlap::StoredMethod::Lattice);
+    let (lo, hi) = grid.range().unwrap();
+    assert_eq!(info.metadata.max_error_asked, Some(0.01 * (hi - lo)));
+}

@@ -992,7 +992,7 @@ mod tests {
     #[test]
     fn the_header_says_which_layers_the_tiles_hold_and_is_held_to_it() {
         let config = |e: f64| {
-            crate::CompressConfig::default()
+            crate::CompressConfig::paper()
                 .with_method(crate::Method::Lattice(crate::LatticeParams::default()))
                 .unwrap()
                 .with_max_error(e)
@@ -1115,7 +1115,7 @@ mod tests {
                 };
                 v * scale
             });
-            let config = crate::CompressConfig::default()
+            let config = crate::CompressConfig::paper()
                 .with_method(crate::Method::Lattice(crate::LatticeParams::default()))
                 .unwrap()
                 .with_bytes(600)
@@ -1140,7 +1140,7 @@ mod tests {
     #[test]
     fn a_curvature_limit_is_checked() {
         let grid = crate::Grid::from_fn(12, 14, |r, c| ((r * 7 + c * c) % 23) as f64);
-        let config = crate::CompressConfig::default()
+        let config = crate::CompressConfig::paper()
             .with_method(crate::Method::Lattice(crate::LatticeParams::default()))
             .unwrap()
             .with_max_error(2.0)

@@ -131,12 +131,12 @@ fn a_file_that_cannot_hold_its_metadata_is_refused_not_written_wrong() {
         ..RasterMeta::new(SampleType::I16)
     };
     // The paper's method writes version 1, whose tag count is 16 bits wide.
-    let config = CompressConfig::default().with_points(50).unwrap();
+    let config = CompressConfig::paper().with_points(50).unwrap();
     let err = compress_with(&g, &meta, &config, &mut |_| {}).unwrap_err();
     assert!(matches!(err, Error::InvalidInput(_)), "{err}");
     assert!(err.to_string().contains("16-bit field"), "{err}");
     // Version 6 counts them in a variable-length integer: all come back.
-    let config = CompressConfig::default()
+    let config = CompressConfig::paper()
         .with_method(Method::Lattice(LatticeParams::default()))
         .unwrap()
         .with_max_error(5.0)
@@ -186,4 +186,31 @@ fn a_file_says_what_it_was_asked_and_what_it_holds() {
     let bytes = compress(&g, &config(Target::Bytes(2_000))).unwrap();
     let m = inspect(&bytes).unwrap().metadata;
     assert!(m.encoder.is_some() && m.max_error.is_none() && m.max_error_asked.is_none());
+}
+
+#[test]
+fn the_detailed_default_is_the_simple_default() {
+    let d = CompressConfig::default();
+    assert!(matches!(d.method(), Method::Lattice(_)));
+    assert_eq!(d.range_fraction(), Some(Config::DEFAULT_RANGE_FRACTION));
+    // Any other target or method replaces the default target.
+    assert_eq!(
+        d.clone().with_max_error(2.0).unwrap().range_fraction(),
+        None
+    );
+    assert_eq!(d.clone().with_bytes(900).unwrap().range_fraction(), None);
+    assert_eq!(d.clone().with_points(50).unwrap().range_fraction(), None);
+    let paper = d.clone().with_method(Method::Paper).unwrap();
+    assert_eq!(
+        (paper.range_fraction(), paper.method()),
+        (None, Method::Paper)
+    );
+    assert_eq!(CompressConfig::paper().method(), Method::Paper);
+    // The same file as the simple API's default, and every cell within 1% of the range.
+    let g = terrain();
+    let meta = RasterMeta::new(SampleType::F64);
+    let detailed = compress_with(&g, &meta, &d, &mut |_| {}).unwrap().bytes;
+    assert_eq!(detailed, compress(&g, &Config::default()).unwrap());
+    let (lo, hi) = g.range().unwrap();
+    assert!(max_error(&g, &decompress(&detailed).unwrap()) <= 0.01 * (hi - lo));
 }

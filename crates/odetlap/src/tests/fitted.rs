@@ -15,7 +15,7 @@ fn fitted(spacing: f64, extras: usize) -> CompressConfig {
         .unwrap()
         .with_extras(extras)
         .unwrap();
-    CompressConfig::default()
+    CompressConfig::paper()
         .with_method(Method::Fitted(p))
         .unwrap()
 }
@@ -46,7 +46,7 @@ fn fitted_files_round_trip_with_voids_and_beat_the_paper() {
     );
     // The same number of points stored as the paper stores them takes more bytes, and
     // (values quantised as finely as the paper's) has a larger error than fitted values.
-    let paper = CompressConfig::default()
+    let paper = CompressConfig::paper()
         .with_points(out.points)
         .unwrap()
         .with_initial_points(out.points / 2)
@@ -68,7 +68,7 @@ fn fitted_files_round_trip_with_voids_and_beat_the_paper() {
     let f = compress_with(
         &grid,
         &meta,
-        &CompressConfig::default()
+        &CompressConfig::paper()
             .with_method(Method::Fitted(fine))
             .unwrap(),
         &mut |_| {},
@@ -92,7 +92,7 @@ fn a_byte_budget_is_never_exceeded_and_more_bytes_buy_less_error() {
     let meta = RasterMeta::new(SampleType::I16);
     let mut last: Option<ErrorStats> = None;
     for budget in [400usize, 800, 1600, 3200] {
-        let c = CompressConfig::default().with_bytes(budget).unwrap();
+        let c = CompressConfig::paper().with_bytes(budget).unwrap();
         let out = compress_with(&grid, &meta, &c, &mut |_| {}).unwrap();
         assert!(out.bytes.len() <= budget, "{} > {budget}", out.bytes.len());
         assert!(
@@ -110,7 +110,7 @@ fn a_byte_budget_is_never_exceeded_and_more_bytes_buy_less_error() {
         }
         last = Some(out.stats);
     }
-    let tiny = CompressConfig::default().with_bytes(60).unwrap();
+    let tiny = CompressConfig::paper().with_bytes(60).unwrap();
     match compress_with(&grid, &meta, &tiny, &mut |_| {}) {
         Err(Error::InvalidConfig(msg)) => assert!(msg.contains("60 bytes"), "{msg}"),
         other => panic!("expected a clear error, got {other:?}"),
@@ -123,7 +123,7 @@ fn an_error_bound_holds_on_every_cell() {
     let meta = RasterMeta::new(SampleType::I16);
     let mut sizes = Vec::new();
     for e in [0.0, 0.5, 1.0, 2.0, 5.0, 20.0] {
-        let c = CompressConfig::default().with_max_error(e).unwrap();
+        let c = CompressConfig::paper().with_max_error(e).unwrap();
         let out = compress_with(&grid, &meta, &c, &mut |_| {}).unwrap();
         let back = represent(&decode(&out.bytes).grid, SampleType::I16);
         let worst = compare(&grid, &back).max_abs;
@@ -146,7 +146,7 @@ fn float_rasters_keep_small_bounds_after_rounding_to_f32() {
         let out = compress_with(
             &grid,
             &meta,
-            &CompressConfig::default().with_max_error(e).unwrap(),
+            &CompressConfig::paper().with_max_error(e).unwrap(),
             &mut |_| {},
         )
         .unwrap();
@@ -161,13 +161,13 @@ fn bounds_and_budgets_together_or_tiled() {
     let grid = terrain(90, 100);
     let meta = RasterMeta::new(SampleType::I16);
     // Within 3 m and 6000 bytes: the RMS is the smallest the search found.
-    let mut c = CompressConfig::default().with_bytes(6000).unwrap();
+    let mut c = CompressConfig::paper().with_bytes(6000).unwrap();
     c.max_error = Some(3.0);
     let out = compress_with(&grid, &meta, &c, &mut |_| {}).unwrap();
     assert!(out.bytes.len() <= 6000 && out.stats.max_abs <= 3.0);
     // The fitted method does not tile: a bound on a tiled grid is refused, not coded
     // with the paper's tiled points instead.
-    let c = CompressConfig::default()
+    let c = CompressConfig::paper()
         .with_tiles(Tiles::Always(Tiling {
             size: 40,
             margin: 6,
@@ -179,7 +179,7 @@ fn bounds_and_budgets_together_or_tiled() {
     assert!(matches!(err, Error::InvalidConfig(_)), "{err}");
     assert!(err.to_string().contains("does not tile"), "{err}");
     // A budget on a tiled grid is refused with a reason.
-    let c = CompressConfig::default()
+    let c = CompressConfig::paper()
         .with_tiles(Tiles::Always(Tiling {
             size: 40,
             margin: 6,
@@ -200,7 +200,7 @@ fn damaged_fitted_files_give_errors_not_panics() {
     let out = compress_with(
         &grid,
         &meta,
-        &CompressConfig::default().with_max_error(3.0).unwrap(),
+        &CompressConfig::paper().with_max_error(3.0).unwrap(),
         &mut |_| {},
     )
     .unwrap();

@@ -45,7 +45,7 @@ fn lattice(spacing: usize, step: f64, detail: Option<f64>) -> CompressConfig {
     if let Some(d) = detail {
         p = p.with_detail_step(d).unwrap();
     }
-    CompressConfig::default()
+    CompressConfig::paper()
         .with_method(Method::Lattice(p))
         .unwrap()
 }
@@ -201,7 +201,7 @@ fn a_predicted_correction_layer_int32() {
         compress_with(
             &synthetic::rough_terrain(40, 44, 80.0, 99),
             &meta(SampleType::I32, None),
-            &CompressConfig::default()
+            &CompressConfig::paper()
                 .with_method(Method::Lattice(LatticeParams::default()))
                 .unwrap()
                 .with_max_error(5.0)
@@ -316,7 +316,7 @@ fn georeferencing_under_a_byte_budget_float64() {
             georef: utm_tags(),
             ..meta(SampleType::F64, None)
         };
-        let config = CompressConfig::default()
+        let config = CompressConfig::paper()
             .with_method(Method::Lattice(LatticeParams::default()))
             .unwrap()
             .with_bytes(900)

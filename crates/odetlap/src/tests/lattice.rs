@@ -11,7 +11,7 @@ fn terrain(rows: usize, cols: usize) -> Grid {
 }
 
 fn lattice(params: LatticeParams) -> CompressConfig {
-    CompressConfig::default()
+    CompressConfig::paper()
         .with_method(Method::Lattice(params))
         .unwrap()
 }
@@ -213,7 +213,7 @@ fn grids_of_any_magnitude_take_every_target() {
             "{scale:e}"
         );
         // The fitted method's search too.
-        let fitted = CompressConfig::default()
+        let fitted = CompressConfig::paper()
             .with_method(Method::Fitted(FitParams::default()))
             .unwrap()
             .with_bytes(1_500)
@@ -382,7 +382,7 @@ fn settings_the_lattice_cannot_honour_are_refused() {
                 spacing: Some(4),
                 ..plain
             },
-            CompressConfig::default(),
+            CompressConfig::paper(),
         ),
     );
     assert!(even.contains("odd"), "{even}");
@@ -426,7 +426,7 @@ fn settings_the_lattice_cannot_honour_are_refused() {
                 value_step: Some(-1.0),
                 ..plain
             },
-            CompressConfig::default(),
+            CompressConfig::paper(),
         ),
     );
     assert!(step.contains("value step"), "{step}");

@@ -214,7 +214,7 @@ proptest! {
         let grid = small_grid(rows, cols, seed, &voids, st);
         prop_assume!(grid.values().iter().any(|v| !v.is_nan()));
         let meta = RasterMeta { nodata: Some(-9999.0), ..RasterMeta::new(st) };
-        let config = CompressConfig::default()
+        let config = CompressConfig::paper()
             .with_method(Method::Lattice(LatticeParams::default())).unwrap()
             .with_max_error(e).unwrap();
         let out = match compress_with(&grid, &meta, &config, &mut |_| {}) {
@@ -250,10 +250,10 @@ proptest! {
         let meta = RasterMeta::new(SampleType::I16);
         // Tiled files of both kinds: the lattice method's tiles, the paper's points.
         let config = if paper {
-            CompressConfig::default().with_points(rows * cols / 20).unwrap()
+            CompressConfig::paper().with_points(rows * cols / 20).unwrap()
                 .with_tiles(Tiles::Always(Tiling { size, margin: 4 })).unwrap()
         } else {
-            CompressConfig::default()
+            CompressConfig::paper()
                 .with_method(Method::Lattice(LatticeParams::default())).unwrap()
                 .with_max_error(2.0).unwrap()
                 .with_tiles(Tiles::Always(Tiling { size, margin: 0 })).unwrap()

@@ -31,7 +31,7 @@ fn squeeze(grid: &Grid, meta: &RasterMeta, points: usize) -> Compressed {
     compress_with(
         grid,
         meta,
-        &CompressConfig::default().with_points(points).unwrap(),
+        &CompressConfig::paper().with_points(points).unwrap(),
         &mut |_| {},
     )
     .unwrap()
@@ -91,7 +91,7 @@ fn float_rasters_use_a_fine_step() {
 fn same_input_same_bytes() {
     let grid = terrain(30, 40);
     let meta = RasterMeta::new(SampleType::I16);
-    let c = CompressConfig::default().with_points(150).unwrap();
+    let c = CompressConfig::paper().with_points(150).unwrap();
     let a = compress_with(&grid, &meta, &c, &mut |_| {}).unwrap();
     let b = compress_with(&grid, &meta, &c, &mut |_| {}).unwrap();
     assert_eq!(a.bytes, b.bytes);
@@ -103,7 +103,7 @@ fn every_scheme_decodes_to_the_same_grid() {
     let meta = RasterMeta::new(SampleType::I16);
     let mut grids = Vec::new();
     for s in PointScheme::ALL {
-        let mut c = CompressConfig::default().with_points(120).unwrap();
+        let mut c = CompressConfig::paper().with_points(120).unwrap();
         c.scheme = s;
         let out = compress_with(&grid, &meta, &c, &mut |_| {}).unwrap();
         assert_eq!(inspect(&out.bytes).unwrap().header.scheme, s);

@@ -17,7 +17,7 @@ fn sample_file() -> Vec<u8> {
     compress_with(
         &grid,
         &meta,
-        &CompressConfig::default().with_points(40).unwrap(),
+        &CompressConfig::paper().with_points(40).unwrap(),
         &mut |_| {},
     )
     .unwrap()
@@ -73,7 +73,7 @@ fn kinds() -> Vec<(&'static str, Vec<u8>)> {
             run(
                 &float,
                 &meta_f32,
-                CompressConfig::default().with_points(50).unwrap(),
+                CompressConfig::paper().with_points(50).unwrap(),
             ),
         ),
         (
@@ -81,7 +81,7 @@ fn kinds() -> Vec<(&'static str, Vec<u8>)> {
             run(
                 &block,
                 &meta_i16,
-                CompressConfig::default().with_points(45).unwrap(),
+                CompressConfig::paper().with_points(45).unwrap(),
             ),
         ),
         (
@@ -89,7 +89,7 @@ fn kinds() -> Vec<(&'static str, Vec<u8>)> {
             run(
                 &int(&terrain(36, 40)),
                 &meta_i16,
-                CompressConfig::default()
+                CompressConfig::paper()
                     .with_points(120)
                     .unwrap()
                     .with_tiles(tiled)
@@ -101,7 +101,7 @@ fn kinds() -> Vec<(&'static str, Vec<u8>)> {
             run(
                 &block,
                 &meta_i16,
-                CompressConfig::default()
+                CompressConfig::paper()
                     .with_method(Method::Fitted(fit))
                     .unwrap()
                     .with_max_error(2.0)
@@ -113,7 +113,7 @@ fn kinds() -> Vec<(&'static str, Vec<u8>)> {
             run(
                 &block,
                 &meta_i16,
-                CompressConfig::default()
+                CompressConfig::paper()
                     .with_method(Method::Lattice(
                         LatticeParams::default().with_spacing(3).unwrap(),
                     ))
@@ -128,7 +128,7 @@ fn kinds() -> Vec<(&'static str, Vec<u8>)> {
                 &float,
                 &meta_f32,
                 // A spacing given: no detail layer, so the layer is the file's `CORR`.
-                CompressConfig::default()
+                CompressConfig::paper()
                     .with_method(Method::Lattice(
                         LatticeParams::default().with_spacing(5).unwrap(),
                     ))
@@ -142,7 +142,7 @@ fn kinds() -> Vec<(&'static str, Vec<u8>)> {
             run(
                 &patchy,
                 &meta_i16,
-                CompressConfig::default()
+                CompressConfig::paper()
                     .with_method(Method::Lattice(
                         LatticeParams::default().with_spacing(3).unwrap(),
                     ))
@@ -161,7 +161,7 @@ fn kinds() -> Vec<(&'static str, Vec<u8>)> {
             run(
                 &patchy,
                 &meta_i16,
-                CompressConfig::default()
+                CompressConfig::paper()
                     .with_method(Method::Lattice(
                         LatticeParams::default()
                             .with_spacing(5)

@@ -11,7 +11,7 @@ fn terrain(rows: usize, cols: usize) -> Grid {
 }
 
 fn tiled(size: usize, margin: usize) -> CompressConfig {
-    CompressConfig::default()
+    CompressConfig::paper()
         .with_tiles(Tiles::Always(Tiling { size, margin }))
         .unwrap()
 }
@@ -145,7 +145,7 @@ fn tiled_reconstruction_is_close_to_the_whole_one_and_has_no_seams() {
     let whole = compress_with(
         &grid,
         &meta,
-        &CompressConfig::default().with_points(1200).unwrap(),
+        &CompressConfig::paper().with_points(1200).unwrap(),
         &mut |_| {},
     )
     .unwrap();
@@ -306,7 +306,7 @@ fn grouped_streams_hold_the_tiles_points() {
 
 #[test]
 fn auto_tiles_are_small_when_every_tile_stops_on_its_own() {
-    let c = CompressConfig::default;
+    let c = CompressConfig::paper;
     let (big, small) = ((600, 530), (512, 400));
     let tiling = |c: CompressConfig, (r, k): (usize, usize)| c.tiling(r, k);
     // A point budget (the default one included) is shared: large tiles.
