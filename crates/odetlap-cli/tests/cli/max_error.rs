@@ -1,7 +1,8 @@
-//! `--max-error E` on the shared corpus (skipped without `ODETLAP_DATA`): every valid cell
-//! of the decoded file, read back from disk, is within E of the original, on the six
-//! 400x400 tiles, the DEM with voids and the float LIDAR DEM; and `--bytes N` never
-//! writes more than N bytes.
+//! The default method under `--max-error E` and `--bytes N` on the shared corpus (skipped
+//! without `ODETLAP_DATA`): every valid cell of the decoded file, read back from disk, is
+//! within E of the original, on the six 400x400 tiles, the DEM with voids and the float
+//! LIDAR DEM; `--bytes N` never writes more than N bytes and prints the decoded file's
+//! figures; the fitted method (research) once each way.
 
 use crate::util::*;
 use std::path::Path;
@@ -55,20 +56,51 @@ fn fitted_bounds_hold(input: &Path, bounds: &[f64], lattice: &str) {
 
 const BOUNDS: [f64; 5] = [1.0, 2.0, 5.0, 10.0, 20.0];
 
-/// The tiles' bounds: the tightest, a middle and the loosest of [`BOUNDS`] (each
-/// fitted-method file takes about 9 s here; the lattice method's own test and the LIDAR
-/// DEM's below take every bound).
+/// The tiles' bounds: the tightest, a middle and the loosest of [`BOUNDS`].
 const TILE_BOUNDS: [f64; 3] = [1.0, 5.0, 20.0];
 
+/// A tile under every bound of [`TILE_BOUNDS`] and under byte budgets by the default
+/// method (no method flag), and under one bound by the fitted method (research).
 fn tile(name: &str) {
     let Some(data) = data_dir(&format!("max_error_{name}")) else {
         return;
     };
-    fitted_bounds_hold(
-        &data.join(format!("tiles400/{name}.tif")),
-        &TILE_BOUNDS,
-        "8",
-    );
+    let input = data.join(format!("tiles400/{name}.tif"));
+    bounds_hold(&input, &TILE_BOUNDS, &[]);
+    budgets_hold(&input, &[1500, 2750, 20000]);
+    if name == "hill1" {
+        fitted_bounds_hold(&input, &[5.0], "8");
+    }
+}
+
+/// `compress --bytes N` by the default method: at most N bytes, the printed figures
+/// those of the decoded file, and the error falling as the budget grows.
+fn budgets_hold(input: &Path, budgets: &[usize]) {
+    let dir = Dir::new();
+    let original = read_raster(input);
+    let mut last = f64::INFINITY;
+    for &n in budgets {
+        let odtl = dir.path(&format!("b{n}.odtl"));
+        let ns = n.to_string();
+        let out = ok(args!["compress", input, "-o", odtl, "--bytes", &ns]);
+        let size = std::fs::metadata(&odtl).unwrap().len();
+        assert!(size <= n as u64, "{size} bytes over {n}");
+        assert_eq!(field(&out, "bytes", "bytes"), size.to_string());
+        assert!(out.contains("method lattice"), "{out}");
+        let tif = dir.path(&format!("b{n}.tif"));
+        ok(args!["decompress", odtl, "-o", tif, "-q"]);
+        let (rms, _, max) = errors(&original, &read_raster(&tif));
+        let printed: f64 = field(&out, "error", "RMS").parse().unwrap();
+        assert!(
+            (printed - rms).abs() <= 5e-5,
+            "{n} bytes: {printed} against {rms}"
+        );
+        assert!(
+            max.is_finite() && rms < last,
+            "{n} bytes: RMS {rms} after {last}"
+        );
+        last = rms;
+    }
 }
 
 #[test]
@@ -127,23 +159,23 @@ fn max_error_on_the_float_lidar_dem() {
     };
     let mut bounds = vec![0.05];
     bounds.extend(BOUNDS);
-    fitted_bounds_hold(&data.join("float/lidar_dem_1m.tif"), &bounds, "8");
+    let input = data.join("float/lidar_dem_1m.tif");
+    bounds_hold(&input, &bounds, &[]);
+    budgets_hold(&input, &[2000, 20000]);
 }
 
 #[test]
-fn byte_budgets_are_kept_on_a_real_tile() {
-    let Some(data) = data_dir("byte_budgets_are_kept_on_a_real_tile") else {
+fn byte_budgets_are_kept_on_a_real_tile_by_the_fitted_method() {
+    let Some(data) = data_dir("byte_budgets_are_kept_on_a_real_tile_by_the_fitted_method") else {
         return;
     };
     let dir = Dir::new();
     let input = data.join("tiles400/mtn3.tif");
-    for n in ["2750", "5000"] {
-        let odtl = dir.path(&format!("b{n}.odtl"));
-        let out = ok(args![
-            "compress", &input, "-o", odtl, "--bytes", n, "--rounds", "1"
-        ]);
-        let size = std::fs::metadata(&odtl).unwrap().len();
-        assert!(size <= n.parse::<u64>().unwrap(), "{size} bytes over {n}");
-        assert_eq!(field(&out, "bytes", "bytes"), size.to_string());
-    }
+    let odtl = dir.path("b.odtl");
+    let out = ok(args![
+        "compress", &input, "-o", odtl, "--bytes", "2750", "--rounds", "1"
+    ]);
+    let size = std::fs::metadata(&odtl).unwrap().len();
+    assert!(size <= 2750, "{size} bytes over 2750");
+    assert_eq!(field(&out, "bytes", "bytes"), size.to_string());
 }
