@@ -59,13 +59,18 @@ fn targets_choose_their_method() {
     assert!(max_error(&g, &decompress(&within).unwrap()) <= 3.0);
     let points = run(Target::Points(150));
     let info = inspect(&points).unwrap();
-    assert_eq!((info.header.version, info.header.points), (1, 150));
-    assert_eq!(info.header.method, crate::StoredMethod::Paper);
+    assert_eq!(
+        (info.header.method, info.header.points),
+        (crate::StoredMethod::Paper, 150)
+    );
     let rms = run(Target::Rms(20.0));
     assert_eq!(inspect(&rms).unwrap().header.format, (1, 0));
     assert!(compare(&g, &decompress(&rms).unwrap()).rms <= 20.0);
     let rel = run(Target::RelativeRms(0.5));
-    assert_eq!(inspect(&rel).unwrap().header.version, 1);
+    assert_eq!(
+        inspect(&rel).unwrap().header.method,
+        crate::StoredMethod::Paper
+    );
 }
 
 #[test]
