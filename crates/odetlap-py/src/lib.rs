@@ -370,7 +370,9 @@ fn decompress<'py>(
     let shape = (d.grid.rows(), d.grid.cols());
     let nodata = d.meta.nodata;
     let st = d.meta.sample_type;
-    let values = odetlap::represent(&d.grid, st).into_values();
+    // As the raster's type holds them, in the decoded grid's own memory (no copy).
+    let mut values = d.grid.into_values();
+    st.represent_all(&mut values);
     match st {
         SampleType::I16 => write_out::<i16>(py, values, shape, nodata, out),
         SampleType::U16 => write_out::<u16>(py, values, shape, nodata, out),
