@@ -2,6 +2,8 @@
 //!
 //! A thin layer: parse flags, read and write files, print. The work is in the `odetlap`
 //! and `odetlap-raster` crates.
+// The one unsafe call is glibc's mallopt (`keep_freed_memory`); nothing else may be.
+#![deny(unsafe_code)]
 
 mod bench;
 mod compress;
@@ -112,6 +114,7 @@ fn keep_freed_memory() {
     #[cfg(all(target_os = "linux", target_env = "gnu"))]
     {
         use std::ffi::c_int;
+        #[allow(unsafe_code)]
         extern "C" {
             fn mallopt(param: c_int, value: c_int) -> c_int;
         }
@@ -120,6 +123,7 @@ fn keep_freed_memory() {
         const M_ARENA_MAX: c_int = -8;
         // SAFETY: mallopt only sets three of glibc's allocator parameters; it is called
         // before any other thread exists, and a refused value leaves the defaults.
+        #[allow(unsafe_code)]
         unsafe {
             mallopt(M_MMAP_THRESHOLD, 32 << 20);
             mallopt(M_TRIM_THRESHOLD, 1 << 30);

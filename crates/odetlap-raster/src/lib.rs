@@ -10,6 +10,7 @@
 //! with the caller.
 
 #![deny(missing_docs)]
+#![forbid(unsafe_code)]
 
 mod ascii_grid;
 mod cog;

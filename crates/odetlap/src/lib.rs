@@ -41,6 +41,7 @@
 //! bytes. File formats live in `odetlap-raster`, the command line in `odetlap-cli`.
 
 #![deny(missing_docs)]
+#![forbid(unsafe_code)]
 
 /// The simple API: `compress(&grid, &config)`, `decompress(&bytes)`.
 mod api;
