@@ -154,40 +154,31 @@ pub(crate) fn tile_payload(
     }
 }
 
-/// The correction layer's bytes of the tile payload of `kind` (long steps: as the
-/// correction decoder reads it), if it has one; `None` for a payload it cannot parse.
-fn payload_layer(kind: u8, payload: &[u8]) -> Option<Vec<u8>> {
+/// The context model code of the correction layer of the tile payload of `kind` (the
+/// byte after its step), read in place; `None` without a layer or for a payload it cannot
+/// parse.
+pub(crate) fn payload_layer_model(kind: u8, payload: &[u8]) -> Option<u8> {
     let mut p = Reader::new(payload, "tile payload");
-    let mut part = || -> Result<&[u8]> {
+    let mut skip = || -> Result<()> {
         let n = usize::try_from(p.varint()?).map_err(|_| Error::corrupt("length"))?;
-        p.take(n)
+        p.take(n).map(|_| ())
     };
     match kind {
         PAYLOAD_CORRECTED => {
-            part().ok()?;
-            Some(p.take(p.remaining()).ok()?.to_vec())
+            skip().ok()?;
+            p.f64().ok()?;
         }
         PAYLOAD_DETAILED => {
-            let (nodes, detail) = (part().ok()?, part().ok()?);
-            let rest = p.take(p.remaining()).ok()?;
-            let [_, _, layer] = lengthen(nodes, detail, rest).ok()?;
-            (!layer.is_empty()).then_some(layer)
+            skip().ok()?;
+            skip().ok()?;
+            if p.remaining() == 0 {
+                return None;
+            }
+            p.step().ok()?;
         }
-        _ => None,
+        _ => return None,
     }
-}
-
-/// Whether the tile payload of `kind` holds a correction layer.
-pub(crate) fn payload_corrected(kind: u8, payload: &[u8]) -> bool {
-    payload_layer(kind, payload).is_some()
-}
-
-/// Whether the tile payload of `kind` holds a correction layer that predicts its offsets
-/// (context models 4 to 6); `false` for a payload it cannot parse.
-pub(crate) fn payload_predicted(kind: u8, payload: &[u8]) -> bool {
-    payload_layer(kind, payload)
-        .and_then(|l| corrections::model_code(&l))
-        .is_some_and(|c| c > 3)
+    p.u8().ok()
 }
 
 /// The payload of a tile whose cells are all voids.
@@ -482,8 +473,10 @@ mod tests {
             assert_eq!(back.values.as_ref(), Some(&values));
             assert_eq!(back.detail, Some(detail.clone()));
             assert_eq!(back.corrections, Some(layer.clone()));
-            assert!(payload_corrected(short.kind, &short.bytes));
-            assert!(!payload_predicted(short.kind, &short.bytes));
+            assert_eq!(
+                payload_layer_model(short.kind, &short.bytes),
+                corrections::model_code(&layer)
+            );
             // Steps of 12 bits save 5 bytes each (the integer correction step 7) and the
             // levels' byte; others are written whole, a byte more each.
             let saved = w.buf.len() as i64 - short.bytes.len() as i64;

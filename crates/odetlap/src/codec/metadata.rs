@@ -67,6 +67,19 @@ impl Metadata {
         *self == Self::default()
     }
 
+    /// These entries with `more`'s over them: each field `more` holds replaces this
+    /// one's; its tags are added after these.
+    pub(crate) fn merged(mut self, more: &Metadata) -> Self {
+        self.encoder = more.encoder.or(self.encoder);
+        self.effort = more.effort.or(self.effort);
+        self.max_error_asked = more.max_error_asked.or(self.max_error_asked);
+        self.max_rms_asked = more.max_rms_asked.or(self.max_rms_asked);
+        self.max_error = more.max_error.or(self.max_error);
+        self.rms = more.rms.or(self.rms);
+        self.tags.extend(more.tags.iter().cloned());
+        self
+    }
+
     /// The section's payload: per entry the LEB128 key, the LEB128 length of its value
     /// and the value, in key order, tags last, to the section's end.
     pub(crate) fn encode(&self) -> Vec<u8> {

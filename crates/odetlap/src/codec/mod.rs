@@ -66,17 +66,11 @@ pub(crate) fn with_metadata(file: &[u8], more: &Metadata) -> Result<Vec<u8>> {
     if header.format.0 != container::FORMAT_MAJOR {
         return Err(Error::corrupt("metadata goes on a format-1 file"));
     }
-    let mut m = match sections.iter().find(|(t, _)| *t == TAG_METADATA) {
+    let m = match sections.iter().find(|(t, _)| *t == TAG_METADATA) {
         Some((_, p)) => Metadata::decode(p)?,
         None => Metadata::default(),
-    };
-    m.encoder = more.encoder.or(m.encoder);
-    m.effort = more.effort.or(m.effort);
-    m.max_error_asked = more.max_error_asked.or(m.max_error_asked);
-    m.max_rms_asked = more.max_rms_asked.or(m.max_rms_asked);
-    m.max_error = more.max_error.or(m.max_error);
-    m.rms = more.rms.or(m.rms);
-    m.tags.extend(more.tags.iter().cloned());
+    }
+    .merged(more);
     let mut owned: Vec<([u8; 4], Vec<u8>)> = sections
         .iter()
         .filter(|(t, _)| *t != TAG_METADATA)
@@ -482,14 +476,15 @@ fn write_lattice(
         Content::LatticeTiles(layout, tiles, limit) => (Some(layout), tiles.to_vec(), limit),
         _ => unreachable!("lattice content"),
     };
+    // Each tile's correction model, read from its payload once.
+    let models: Vec<Option<u8>> = tiles
+        .iter()
+        .map(|t| directory::payload_layer_model(t.kind, &t.bytes))
+        .collect();
     let layers = Layers {
         detail: tiles.iter().any(|t| t.kind == directory::PAYLOAD_DETAILED),
-        correction: tiles
-            .iter()
-            .any(|t| directory::payload_corrected(t.kind, &t.bytes)),
-        predicted: tiles
-            .iter()
-            .any(|t| directory::payload_predicted(t.kind, &t.bytes)),
+        correction: models.iter().any(Option::is_some),
+        predicted: models.iter().flatten().any(|&c| c > 3),
         curvature: limit.is_some(),
     };
     let (dir, data) = directory::encode(layout, &tiles);
