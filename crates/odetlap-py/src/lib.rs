@@ -36,7 +36,9 @@ fn compress_error(e: Error) -> PyErr {
 fn decode_error(e: Error) -> PyErr {
     match e {
         Error::InvalidInput(_) | Error::InvalidConfig(_) => PyValueError::new_err(e.to_string()),
-        Error::LimitExceeded(_) => {
+        // The cell limit is the caller's (`max_cells=`, which raises the memory limit
+        // with it); the other limits' messages name their own fields.
+        Error::LimitExceeded(ref m) if m.contains("max_cells") => {
             DecodeError::new_err(format!("{e}; pass max_cells=N to decompress to raise it"))
         }
         e => DecodeError::new_err(e.to_string()),
