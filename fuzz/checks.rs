@@ -2,9 +2,10 @@
 //! `regressions/` (`crates/odetlap-cli/tests/cli/fuzz_regressions.rs` includes this file).
 //! Each panics when the property fails and returns quietly otherwise.
 
+use odetlap::research::{compress, decompress};
 use odetlap::{
-    compress_with, decompress_with, inspect, represent, CompressConfig, DecodeLimits, Grid,
-    LatticeParams, Method, RasterMeta, SampleType, Tiles, Tiling,
+    inspect, represent, CompressConfig, DecodeLimits, Grid, LatticeParams, Method, RasterMeta,
+    SampleType, Tiles, Tiling,
 };
 
 fn decode_once(data: &[u8]) {
@@ -13,7 +14,7 @@ fn decode_once(data: &[u8]) {
         max_cells: 1 << 16,
         ..Default::default()
     };
-    if let Ok(d) = decompress_with(data, &limits) {
+    if let Ok(d) = decompress(data, &limits) {
         let info = inspect(data).expect("a file that decodes can be inspected");
         assert_eq!(d.grid.rows(), info.header.rows);
         assert_eq!(d.grid.cols(), info.header.cols);
@@ -183,7 +184,7 @@ pub fn roundtrip(data: &[u8]) {
             .with_tiles(Tiles::Always(Tiling::new(16, margin).unwrap()))
             .unwrap();
     }
-    let out = match compress_with(&grid, &meta, &config, &mut |_| {}) {
+    let out = match compress(&grid, &meta, &config, &mut |_| {}) {
         Ok(out) => out,
         // A grid with no valid cell has nothing to store; that is the only refusal.
         Err(e) => {
@@ -194,7 +195,7 @@ pub fn roundtrip(data: &[u8]) {
             return;
         }
     };
-    let back = decompress_with(&out.bytes, &DecodeLimits::default()).expect("own file decodes");
+    let back = decompress(&out.bytes, &DecodeLimits::default()).expect("own file decodes");
     assert_eq!((back.grid.rows(), back.grid.cols()), (rows, cols));
     for (i, (a, b)) in grid.values().iter().zip(back.grid.values()).enumerate() {
         assert_eq!(a.is_nan(), b.is_nan(), "cell {i}: void {a} against {b}");

@@ -110,14 +110,14 @@ pub fn run(opt: BenchOpt) -> Result<()> {
     );
     for (name, grid, meta) in cases {
         let t = Instant::now();
-        let out = odetlap::compress_with(&grid, &meta, &config, &mut |_| {})
+        let out = odetlap::research::compress(&grid, &meta, &config, &mut |_| {})
             .with_context(|| format!("compressing {name}"))?;
         let compress_s = t.elapsed().as_secs_f64();
         let compress_peak = peak_rss_mib();
         let mut decompress_s = f64::INFINITY;
         for _ in 0..opt.repeat.max(1) {
             let t = Instant::now();
-            let d = odetlap::decompress_with(&out.bytes, &DecodeLimits::NONE)?;
+            let d = odetlap::research::decompress(&out.bytes, &DecodeLimits::NONE)?;
             decompress_s = decompress_s.min(t.elapsed().as_secs_f64());
             std::hint::black_box(d);
         }
@@ -169,7 +169,7 @@ fn select(
     config: &odetlap::CompressConfig,
     cases: Vec<(String, odetlap::Grid, RasterMeta)>,
 ) -> Result<()> {
-    use odetlap::InitialSelection as I;
+    use odetlap::research::InitialSelection as I;
     let strategies = [
         ("random", I::Random),
         ("tin", I::Tin),
@@ -189,8 +189,12 @@ fn select(
             let mut n = 0;
             for _ in 0..opt.repeat.max(1) {
                 let t = Instant::now();
-                let cells =
-                    odetlap::initial_points(grid, how, config.initial_points(), config.seed());
+                let cells = odetlap::research::initial_points(
+                    grid,
+                    how,
+                    config.initial_points(),
+                    config.seed(),
+                );
                 best = best.min(t.elapsed().as_secs_f64());
                 n = cells.len();
                 std::hint::black_box(cells);

@@ -5,7 +5,8 @@ use crate::files;
 use anyhow::{Context, Result};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use odetlap::{Compressed, ErrorStats, Grid, IterationStats, StopReason};
+use odetlap::research::{Compressed, IterationStats, StopReason};
+use odetlap::{ErrorStats, Grid};
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -79,7 +80,7 @@ pub fn compress_with_progress(
     // An invalid tiling gets no bar; the library refuses it with its own error.
     let tiles = config
         .tiling(grid.rows(), grid.cols())
-        .and_then(|t| odetlap::tiles::Layout::new(grid.rows(), grid.cols(), t).ok())
+        .and_then(|t| odetlap::layout::Layout::new(grid.rows(), grid.cols(), t).ok())
         .map(|l| l.count());
     let bar = match (tiles, budget) {
         (Some(n), _) | (None, Some(n)) => ProgressBar::new(n as u64),
@@ -110,7 +111,7 @@ pub fn compress_with_progress(
             bar.set_message(format!("iteration {}  RMS {:.3}", s.iteration, s.stats.rms));
         }
     };
-    let out = odetlap::compress_with(grid, meta, config, &mut progress);
+    let out = odetlap::research::compress(grid, meta, config, &mut progress);
     bar.finish_and_clear();
     out
 }

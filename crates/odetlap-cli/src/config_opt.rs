@@ -1,10 +1,8 @@
 //! The compression flags and their one translation into a library `CompressConfig`.
 
 use clap::Args;
-use odetlap::{
-    CompressConfig, FitParams, InitialSelection, LatticeParams, LoopSolves, Method, PointScheme,
-    Tiles, Tiling,
-};
+use odetlap::research::{FitParams, InitialSelection, LoopSolves, PointScheme};
+use odetlap::{CompressConfig, LatticeParams, Method, Tiles, Tiling};
 
 /// Flags that shape the compression (with no method, rule, bound or budget: the lattice
 /// method within 1% of the elevation range; `--method paper` alone: the paper's Table 2).

@@ -44,7 +44,7 @@ pub fn run(opt: DemoOpt) -> Result<()> {
     println!("\ncompress");
     print_summary(&grid, &out, seconds);
     let start = Instant::now();
-    let back = odetlap::decompress_with(&out.bytes, &DecodeLimits::NONE)?;
+    let back = odetlap::research::decompress(&out.bytes, &DecodeLimits::NONE)?;
     let seconds = start.elapsed().as_secs_f64();
     let stats = odetlap::compare(&grid, &odetlap::represent(&back.grid, SampleType::I16));
     println!("\ndecompress");

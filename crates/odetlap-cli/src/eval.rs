@@ -205,8 +205,9 @@ fn pictures(opt: &EvalOpt, dir: &Path, a: &Grid, b: &Grid, sp: &Spacing) -> Resu
     )?;
     if let Some(odtl) = &opt.odtl {
         let bytes = files::read_bytes(odtl)?;
-        let (header, points) = odetlap::decode_points(&bytes, &odetlap::DecodeLimits::default())
-            .with_context(|| format!("reading {}", odtl.display()))?;
+        let (header, points) =
+            odetlap::research::decode_points(&bytes, &odetlap::DecodeLimits::default())
+                .with_context(|| format!("reading {}", odtl.display()))?;
         if (header.rows, header.cols) != (a.rows(), a.cols()) {
             bail!(
                 "{} is {}x{} but {} is {}x{}",

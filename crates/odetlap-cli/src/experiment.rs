@@ -16,7 +16,8 @@ use crate::render::{self, Panel, Series};
 use anyhow::{Context, Result};
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use odetlap::{codec, CompressConfig, Grid, InitialSelection, PointScheme, RasterMeta};
+use odetlap::research::{InitialSelection, PointScheme};
+use odetlap::{CompressConfig, Grid, RasterMeta};
 use std::path::PathBuf;
 
 /// The experiments.
@@ -139,9 +140,13 @@ fn f(v: f64) -> String {
 }
 
 /// The library's loop, quietly.
-fn run(grid: &Grid, meta: &RasterMeta, config: &CompressConfig) -> Result<odetlap::Refinement> {
+fn run(
+    grid: &Grid,
+    meta: &RasterMeta,
+    config: &CompressConfig,
+) -> Result<odetlap::research::Refinement> {
     let z_step = config.z_step_for(meta.sample_type);
-    Ok(odetlap::refine(
+    Ok(odetlap::research::refine(
         grid,
         meta.sample_type,
         config,
@@ -235,9 +240,13 @@ pub fn run_experiment(opt: ExperimentOpt) -> Result<()> {
             }
             What::Table2 => {
                 let c = CompressConfig::paper().with_initial(InitialSelection::Tin)?;
-                let out = odetlap::compress_with(grid, meta, &c, &mut |_| {}).with_context(ctx)?;
+                let out =
+                    odetlap::research::compress(grid, meta, &c, &mut |_| {}).with_context(ctx)?;
                 let info = odetlap::inspect(&out.bytes)?;
-                let split = info.point_split.unwrap_or_default();
+                let split = info
+                    .research
+                    .and_then(|r| r.point_split)
+                    .unwrap_or_default();
                 let (lo, hi) = grid.range().unwrap_or((0.0, 0.0));
                 let s = out.stats;
                 table.rows.push(vec![
@@ -283,13 +292,12 @@ pub fn run_experiment(opt: ExperimentOpt) -> Result<()> {
                 let mut row = vec![
                     name.clone(),
                     r.points.len().to_string(),
-                    codec::raw_matrix_bytes(&r.points, &r.order, grid.cols()).to_string(),
+                    odetlap::research::raw_matrix_bytes(&r.points, &r.order, grid.cols())
+                        .to_string(),
                 ];
-                row.extend(
-                    PointScheme::ALL
-                        .iter()
-                        .map(|&s| codec::point_stream_bytes(&r.points, grid.cols(), s).to_string()),
-                );
+                row.extend(PointScheme::ALL.iter().map(|&s| {
+                    odetlap::research::point_stream_bytes(&r.points, grid.cols(), s).to_string()
+                }));
                 table.rows.push(row);
                 bar.inc(1);
             }

@@ -26,6 +26,8 @@ pub fn run(opt: InfoOpt) -> Result<()> {
         (major, minor) => format!("{major}.{minor}"),
     };
     let layers = h.layers.names();
+    let research = info.research.as_ref();
+    let point_split = research.and_then(|r| r.point_split);
     let m = &info.metadata;
     let encoder = m.encoder.map(|(a, b, c)| format!("odetlap {a}.{b}.{c}"));
     if opt.json {
@@ -46,12 +48,12 @@ pub fn run(opt: InfoOpt) -> Result<()> {
             "points": h.points,
             "nodes": info.nodes,
             "r": h.r,
-            "z_step": h.z_step,
-            "scheme": h.scheme.number(),
+            "z_step": research.map(|r| r.header.z_step),
+            "scheme": research.map(|r| r.header.scheme.number()),
             "georef_tags": info.georef_tags,
             "section_bytes": sections,
-            "xy_bytes_alone": info.point_split.map(|s| s.0),
-            "z_bytes_alone": info.point_split.map(|s| s.1),
+            "xy_bytes_alone": point_split.map(|s| s.0),
+            "z_bytes_alone": point_split.map(|s| s.1),
             "total_bytes": info.total_bytes,
             "lattice": info.lattice.iter().map(|(sr, sc, step)| serde_json::json!({"spacing_rows": sr, "spacing_cols": sc, "value_step": step})).collect::<Vec<_>>(),
             "tiles": info.tiles.map(|(t, n)| serde_json::json!({"count": n, "size": t.size(), "margin": t.margin()})),
@@ -79,12 +81,12 @@ pub fn run(opt: InfoOpt) -> Result<()> {
             None => println!("nodata      none"),
         }
         println!("points      {}", h.points);
-        if info.point_split.is_some() {
+        if let (Some(r), Some(_)) = (research, point_split) {
             println!(
                 "parameters  R = {}, z step = {}, point scheme {}",
                 h.r,
-                h.z_step,
-                h.scheme.number()
+                r.header.z_step,
+                r.header.scheme.number()
             );
         } else if let [(sr, sc, step)] = info.lattice[..] {
             println!(
@@ -111,7 +113,8 @@ pub fn run(opt: InfoOpt) -> Result<()> {
         } else {
             println!(
                 "parameters  R = {}, fitted values in steps of {}",
-                h.r, h.z_step
+                h.r,
+                research.map_or(1.0, |r| r.header.z_step)
             );
         }
         println!("georef      {} tags", info.georef_tags);
@@ -146,7 +149,7 @@ pub fn run(opt: InfoOpt) -> Result<()> {
         for (tag, n) in &info.sections {
             println!("section     {tag}  {n} bytes");
         }
-        if let Some((xy, z)) = info.point_split {
+        if let Some((xy, z)) = point_split {
             println!("points      positions {xy} bytes, values {z} bytes (each compressed alone)");
         }
         println!(

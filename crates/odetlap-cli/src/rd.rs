@@ -184,13 +184,16 @@ pub fn run(opt: RdOpt) -> Result<()> {
             let config = opt.config.to_config_with(Some(target))?;
             method = Some(method_name(config.method()));
             let t = Instant::now();
-            let out = odetlap::compress_with(&raster.grid, &raster.meta, &config, &mut |_| {})
+            let out = odetlap::research::compress(&raster.grid, &raster.meta, &config, &mut |_| {})
                 .with_context(|| format!("compressing {name} to {target} bytes"))?;
             let encode_s = t.elapsed().as_secs_f64();
             let mut decode_s = f64::INFINITY;
             for _ in 0..opt.repeat.max(1) {
                 let t = Instant::now();
-                std::hint::black_box(odetlap::decompress_with(&out.bytes, &DecodeLimits::NONE)?);
+                std::hint::black_box(odetlap::research::decompress(
+                    &out.bytes,
+                    &DecodeLimits::NONE,
+                )?);
                 decode_s = decode_s.min(t.elapsed().as_secs_f64());
             }
             let s = &out.stats;

@@ -7,9 +7,10 @@
 //! while the library works.
 
 use numpy::{Element, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray2, PyUntypedArrayMethods};
+use odetlap::research::FitParams;
 use odetlap::{
-    CompressConfig, Config, DecodeLimits, Error, FitParams, Grid, LatticeParams, Method,
-    RasterMeta, Rect, SampleType,
+    CompressConfig, Config, DecodeLimits, Error, Grid, LatticeParams, Method, RasterMeta, Rect,
+    SampleType,
 };
 use pyo3::create_exception;
 use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
@@ -242,7 +243,7 @@ fn compress<'py>(
     };
     let out = py.detach(|| {
         on_threads(threads, || {
-            odetlap::compress_with(&grid, &meta, &config, &mut |_| {})
+            odetlap::research::compress(&grid, &meta, &config, &mut |_| {})
         })
     })?;
     let out = out.map_err(compress_error)?;
@@ -356,7 +357,7 @@ fn decompress<'py>(
     }
     let decoded = py.detach(|| {
         on_threads(threads, || match window {
-            None => odetlap::decompress_with(data, &limits),
+            None => odetlap::research::decompress(data, &limits),
             Some((r0, c0, rows, cols)) => {
                 let rect = Rect {
                     r0,
@@ -364,7 +365,12 @@ fn decompress<'py>(
                     c0,
                     c1: c0.saturating_add(cols),
                 };
-                odetlap::decompress_window(data, &limits, rect)
+                odetlap::research::decompress_with_progress(
+                    data,
+                    &limits,
+                    Some(rect),
+                    &mut |_, _| {},
+                )
             }
         })
     })?;

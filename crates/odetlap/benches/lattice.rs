@@ -37,27 +37,21 @@ fn stages(c: &mut Criterion) {
             b.iter(|| black_box(solver.decode(&h)))
         });
         let meta = RasterMeta::new(SampleType::I16);
-        let config = CompressConfig::paper()
+        let config = CompressConfig::lattice()
             .with_method(Method::Lattice(LatticeParams::default()))
             .unwrap()
             .with_max_error(10.0)
             .unwrap();
         g.bench_function("compress --max-error 10", |b| {
-            b.iter(|| {
-                black_box(odetlap::compress_with(&grid, &meta, &config, &mut |_| {}).unwrap())
-            })
+            b.iter(|| black_box(odetlap::compress_with(&grid, &meta, &config).unwrap()))
         });
         if n > 1024 {
             let whole = config.clone().with_tiles(odetlap::Tiles::Never).unwrap();
             g.bench_function("compress --max-error 10, one piece", |b| {
-                b.iter(|| {
-                    black_box(odetlap::compress_with(&grid, &meta, &whole, &mut |_| {}).unwrap())
-                })
+                b.iter(|| black_box(odetlap::compress_with(&grid, &meta, &whole).unwrap()))
             });
         }
-        let file = odetlap::compress_with(&grid, &meta, &config, &mut |_| {})
-            .unwrap()
-            .bytes;
+        let file = odetlap::compress_with(&grid, &meta, &config).unwrap().bytes;
         g.bench_function("decompress --max-error 10 file", |b| {
             b.iter(|| black_box(odetlap::decompress_with(&file, &DecodeLimits::default()).unwrap()))
         });
@@ -71,17 +65,9 @@ fn stages(c: &mut Criterion) {
                 .unwrap();
             g.bench_function(
                 "compress --bytes 20000 (lattice, detail and correction layers)",
-                |b| {
-                    b.iter(|| {
-                        black_box(
-                            odetlap::compress_with(&grid, &meta, &budget, &mut |_| {}).unwrap(),
-                        )
-                    })
-                },
+                |b| b.iter(|| black_box(odetlap::compress_with(&grid, &meta, &budget).unwrap())),
             );
-            let file = odetlap::compress_with(&grid, &meta, &budget, &mut |_| {})
-                .unwrap()
-                .bytes;
+            let file = odetlap::compress_with(&grid, &meta, &budget).unwrap().bytes;
             g.bench_function("decompress --bytes 20000 file", |b| {
                 b.iter(|| {
                     black_box(odetlap::decompress_with(&file, &DecodeLimits::default()).unwrap())

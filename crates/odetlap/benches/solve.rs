@@ -5,8 +5,9 @@
 //! `cargo bench -p odetlap --bench solve` (the loop benches take a few minutes).
 
 use criterion::{criterion_group, criterion_main, Criterion};
+use odetlap::research::LoopSolves;
 use odetlap::solver::Solver;
-use odetlap::{CompressConfig, DecodeLimits, LoopSolves, RasterMeta, SampleType};
+use odetlap::{CompressConfig, DecodeLimits, RasterMeta, SampleType};
 use std::hint::black_box;
 use std::time::Duration;
 
@@ -17,7 +18,12 @@ fn terrain() -> odetlap::Grid {
 }
 
 fn points(grid: &odetlap::Grid) -> Vec<(usize, f64)> {
-    let cells = odetlap::initial_points(grid, odetlap::InitialSelection::Random, 1000, 1);
+    let cells = odetlap::research::initial_points(
+        grid,
+        odetlap::research::InitialSelection::Random,
+        1000,
+        1,
+    );
     cells
         .iter()
         .map(|&c| (c, grid.values()[c].round()))
@@ -51,7 +57,6 @@ fn solve(c: &mut Criterion) {
             .with_iterations(0)
             .with_initial_points(1000)
             .unwrap(),
-        &mut |_| {},
     )
     .unwrap()
     .bytes;
@@ -76,7 +81,8 @@ fn refine(c: &mut Criterion) {
         g.bench_function(name, |b| {
             b.iter(|| {
                 black_box(
-                    odetlap::refine(&grid, SampleType::I16, &config, 1.0, &mut |_| {}).unwrap(),
+                    odetlap::research::refine(&grid, SampleType::I16, &config, 1.0, &mut |_| {})
+                        .unwrap(),
                 )
             })
         });

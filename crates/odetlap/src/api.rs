@@ -1,11 +1,10 @@
 //! The simple API: a grid and a target in, bytes out; bytes in, a grid out.
 //!
-//! [`compress`] picks the method that wins for the target (the lattice method for an
-//! error bound, a byte budget or an RMS error, the paper's loop for point counts) with
-//! its default settings; [`compress_with`](crate::compress_with) and
+//! [`compress`] runs the lattice method for the target with its default settings;
+//! [`compress_with`](crate::compress_with) and
 //! [`decompress_with`](crate::decompress_with) are the detailed API behind it.
 
-use crate::config::{CompressConfig, LatticeParams, Method};
+use crate::config::CompressConfig;
 use crate::error::{Error, Result};
 use crate::grid::Grid;
 use crate::meta::{RasterMeta, SampleType};
@@ -26,10 +25,13 @@ pub enum Target {
     /// method: on a 1201x1201 SRTM tile within RMS 20 m, 6,103 bytes against the paper's
     /// loop's 48,504.
     Rms(f64),
-    /// The paper's loop until the RMS error is at most this fraction of the first
-    /// approximation's.
+    /// Research (the `research` feature): the paper's loop until the RMS error is at
+    /// most this fraction of the first approximation's.
+    #[cfg(feature = "research")]
     RelativeRms(f64),
-    /// The paper's loop until this many points are stored.
+    /// Research (the `research` feature): the paper's loop until this many points are
+    /// stored.
+    #[cfg(feature = "research")]
     Points(usize),
 }
 
@@ -134,9 +136,7 @@ impl Config {
     /// [`Self::detailed`]; without a grid, a range of 1 stands for the grid's (the
     /// target's check in [`Self::new`]).
     fn detailed_with(&self, grid: Option<&Grid>) -> Result<CompressConfig> {
-        let lattice =
-            CompressConfig::paper().with_method(Method::Lattice(LatticeParams::default()))?;
-        let c = CompressConfig::paper();
+        let lattice = CompressConfig::lattice();
         Ok(match self.target {
             Target::MaxError(e) => lattice.with_max_error(e)?,
             Target::MaxErrorOfRange(f) => {
@@ -158,8 +158,10 @@ impl Config {
             }
             Target::Bytes(n) => lattice.with_bytes(n)?,
             Target::Rms(m) => lattice.with_max_rms(m)?,
-            Target::RelativeRms(f) => c.with_rel_rms(f)?,
-            Target::Points(n) => c.with_points(n)?,
+            #[cfg(feature = "research")]
+            Target::RelativeRms(f) => CompressConfig::paper().with_rel_rms(f)?,
+            #[cfg(feature = "research")]
+            Target::Points(n) => CompressConfig::paper().with_points(n)?,
         })
     }
 }
@@ -181,7 +183,11 @@ impl Config {
 pub fn compress(grid: &Grid, config: &Config) -> Result<Vec<u8>> {
     let meta = config.meta();
     let detailed = config.detailed(grid)?;
-    Ok(crate::compress::compress(grid, &meta, &detailed, &mut |_| {})?.bytes)
+    #[cfg(feature = "research")]
+    if !matches!(detailed.method(), crate::Method::Lattice(_)) {
+        return Ok(crate::research::compress(grid, &meta, &detailed, &mut |_| {})?.bytes);
+    }
+    Ok(crate::compress::compress(grid, &meta, &detailed)?.bytes)
 }
 
 /// Decodes an `.odtl` file to its grid, every value as the original's sample type holds

@@ -48,12 +48,12 @@ impl Case {
         )?;
         let lattice = quantise(&fitted, step)?;
         let z = surface(&fitted.solver, &lattice, grid.rows(), grid.cols());
-        let (layer, _) = crate::fit::bounded_surface(
+        let (layer, _) = crate::correction::bounded_surface(
             &grid,
             &z,
             sample_type,
             Some(e),
-            crate::fit::Rule::Nearest,
+            crate::correction::Rule::Nearest,
         )?;
         let layer = layer.ok_or_else(|| crate::error::Error::config("no correction layer"))?;
         let void = Some(grid.void_mask()).filter(|m| m.iter().any(|&v| v));
@@ -104,12 +104,12 @@ impl Case {
     /// The correction layer's multiples (every valid cell within `e` of the surface plus
     /// its correction).
     pub fn bound(&self) -> Result<usize> {
-        let (layer, _) = crate::fit::bounded_surface(
+        let (layer, _) = crate::correction::bounded_surface(
             &self.grid,
             &self.z,
             self.sample_type,
             Some(self.e),
-            crate::fit::Rule::Nearest,
+            crate::correction::Rule::Nearest,
         )?;
         Ok(layer.map_or(0, |l| l.1.len()))
     }
@@ -153,8 +153,6 @@ impl Case {
                 Some((self.layer.0, &self.layer.1, corrections::Model::Blocks)),
                 Some(crate::terrain::largest_curvature(&self.grid)),
             ),
-            codec::PointScheme::default(),
-            1.0,
         )
     }
 

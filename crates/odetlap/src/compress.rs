@@ -1,16 +1,12 @@
 //! `compress`: the method a configuration asks for, run on the grid, its file decoded and
 //! checked before it is returned.
 
-use crate::codec::{self, Content};
 use crate::config::{CompressConfig, Method};
 use crate::decompress::verified;
 use crate::error::{Error, Result};
 use crate::grid::Grid;
-use crate::layout::Layout;
 use crate::meta::RasterMeta;
 use crate::metrics::ErrorStats;
-use crate::refine::{refine, IterationStats, StopReason};
-use crate::tiles;
 
 /// A compressed grid and what it cost.
 #[non_exhaustive]
@@ -18,12 +14,8 @@ use crate::tiles;
 pub struct Compressed {
     /// The `.odtl` file.
     pub bytes: Vec<u8>,
-    /// Points stored.
+    /// Lattice nodes stored, over all tiles.
     pub points: usize,
-    /// One entry per solve of the refinement loop.
-    pub history: Vec<IterationStats>,
-    /// Why the loop stopped.
-    pub stop: StopReason,
     /// Error of the decoded file (decoded from `bytes` and written as the original's
     /// sample type) against the original, over valid cells.
     pub stats: ErrorStats,
@@ -31,15 +23,25 @@ pub struct Compressed {
 
 /// Compresses `grid` (NaN = void) whose original raster is described by `meta`.
 ///
-/// `progress` is called after every solve of the refinement loop. The returned file is
-/// decoded once before it is returned, and [`Compressed::stats`] are measured on that
-/// decoding, so they are exactly what `decompress` will give.
-pub fn compress(
-    grid: &Grid,
-    meta: &RasterMeta,
-    config: &CompressConfig,
-    progress: &mut dyn FnMut(&IterationStats),
-) -> Result<Compressed> {
+/// The returned file is decoded once before it is returned, and [`Compressed::stats`]
+/// are measured on that decoding, so they are exactly what `decompress` will give; under
+/// an error bound a file past it is an error, never returned.
+///
+/// ```
+/// use odetlap::{compress_with, CompressConfig, Grid, RasterMeta, SampleType};
+///
+/// let grid = Grid::from_fn(50, 60, |r, c| (80.0 + 20.0 * (r as f64 / 8.0).cos() * (c as f64 / 5.0).sin()).round());
+/// let config = CompressConfig::default().with_max_error(0.5)?;
+/// let out = compress_with(&grid, &RasterMeta::new(SampleType::I16), &config)?;
+/// assert!(out.stats.max_abs <= 0.5);
+/// # Ok::<(), odetlap::Error>(())
+/// ```
+///
+/// # Errors
+/// [`Error::InvalidInput`] for a grid without valid cells or with infinite values, or a
+/// nodata value its sample type cannot hold; [`Error::InvalidConfig`] for settings the
+/// method does not take.
+pub fn compress(grid: &Grid, meta: &RasterMeta, config: &CompressConfig) -> Result<Compressed> {
     meta.validate()?;
     grid.check_compressible()?;
     // The default target: within a fraction of the grid's elevation range.
@@ -54,70 +56,16 @@ pub fn compress(
         }
         None => config,
     };
-    let z_step = config.z_step_for(meta.sample_type);
     let void = grid.void_mask();
     let mask = void.iter().any(|&v| v).then_some(&void[..]);
-    if let Method::Lattice(params) = config.method {
-        return compress_lattice(grid, meta, config, &params, mask);
+    match config.method {
+        Method::Lattice(params) => compress_lattice(grid, meta, config, &params, mask),
+        #[cfg(feature = "research")]
+        _ => Err(Error::config(
+            "the paper's and the fitted method write research containers: run them \
+             through odetlap::research::compress",
+        )),
     }
-    let tiling = config.tiling(grid.rows(), grid.cols());
-    if let (Method::Fitted(params), None) = (config.method, tiling) {
-        let f = crate::fitted_search::compress_fitted(grid, meta, config, &params, mask, progress)?;
-        return Ok(Compressed {
-            bytes: f.bytes,
-            points: f.points,
-            history: f.history,
-            stop: StopReason::Settings,
-            stats: f.stats,
-        });
-    }
-    if let (Method::Fitted(_), Some(_)) = (config.method, tiling) {
-        // Refused rather than the fitted settings dropped for the paper's tiled points.
-        return Err(Error::config(
-            "the fitted method does not tile: a grid over 512 cells a side takes the \
-             lattice method (which tiles) or no tiles",
-        ));
-    }
-    let (bytes, points, history, stop) = match tiling {
-        None => {
-            let refinement = refine(grid, meta.sample_type, config, z_step, progress)?;
-            let bytes = codec::write(
-                (grid.rows(), grid.cols()),
-                config.r,
-                meta,
-                mask,
-                Content::Whole(&refinement.points),
-                config.scheme,
-                z_step,
-            )?;
-            let n = refinement.points.len();
-            (bytes, n, refinement.history, refinement.stop)
-        }
-        Some(tiling) => {
-            let layout = Layout::new(grid.rows(), grid.cols(), tiling)?;
-            let tiled =
-                tiles::refine_tiles(grid, meta.sample_type, config, z_step, &layout, progress)?;
-            let bytes = codec::write(
-                (grid.rows(), grid.cols()),
-                config.r,
-                meta,
-                mask,
-                Content::Tiled(&layout, &tiled.points),
-                config.scheme,
-                z_step,
-            )?;
-            let n = tiled.points.iter().map(|p| p.len()).sum();
-            (bytes, n, tiled.history, tiled.stop)
-        }
-    };
-    let stats = crate::decompress::decoded_stats(&bytes, grid, meta.sample_type)?;
-    Ok(Compressed {
-        bytes,
-        points,
-        history,
-        stop,
-        stats,
-    })
 }
 
 /// [`compress`] with [`Method::Lattice`]: one piece, or tiles (see
@@ -143,9 +91,9 @@ fn compress_lattice(
     // then move no farther than they must (no pits and bumps of twice the bound, at the
     // same RMS); within a bound or an RMS target, the smallest layer.
     let rule = if goal.budget.is_some() {
-        crate::fit::Rule::Least
+        crate::correction::Rule::Least
     } else {
-        crate::fit::Rule::Nearest
+        crate::correction::Rule::Nearest
     };
     // No decoded cell curved more sharply than the grid's own most curved cell: the
     // decoder moves such a cell towards its neighbours (a pit or a bump of the layers,
@@ -215,8 +163,6 @@ fn compress_lattice(
     Ok(Compressed {
         bytes,
         points: best.nodes,
-        history: Vec::new(),
-        stop: StopReason::Settings,
         stats,
     })
 }

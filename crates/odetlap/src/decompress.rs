@@ -9,9 +9,8 @@ use crate::grid::Grid;
 use crate::lattice::tile_values;
 use crate::layout::Rect;
 use crate::meta::{RasterMeta, SampleType};
-use crate::metrics::{compare, ErrorStats, StatsAccumulator};
-use crate::solver::{Solver, Transforms};
-use crate::tiles;
+use crate::metrics::{ErrorStats, StatsAccumulator};
+use crate::solver::Transforms;
 use rayon::prelude::*;
 
 /// A decompressed grid with the metadata of its original.
@@ -49,16 +48,19 @@ pub(crate) fn verified(
     expected: &ErrorStats,
     bound: Option<f64>,
 ) -> Result<ErrorStats> {
-    let (stats, gathered) = match &codec::read(bytes, &DecodeLimits::NONE)? {
-        parts @ codec::Parts {
-            lattice: Some(lattice),
-            ..
-        } => lattice_stats(lattice, parts, grid, sample_type)?,
-        _ => {
-            let s = decoded_stats(bytes, grid, sample_type)?;
-            (s, s)
-        }
-    };
+    let parts = codec::read(bytes, &DecodeLimits::NONE)?;
+    let (stats, gathered) = lattice_stats(&parts, grid, sample_type)?;
+    checked(stats, gathered, expected, bound)
+}
+
+/// `stats` (gathered row-major) if the figures `gathered` as the encoder gathers them
+/// are `expected` and the largest error is within `bound`.
+pub(crate) fn checked(
+    stats: ErrorStats,
+    gathered: ErrorStats,
+    expected: &ErrorStats,
+    bound: Option<f64>,
+) -> Result<ErrorStats> {
     if gathered != *expected {
         return Err(Error::Solver(format!(
             "the decoded file differs from the encoder's surface (max error {} against {}): not written",
@@ -76,66 +78,18 @@ pub(crate) fn verified(
     Ok(stats)
 }
 
-/// The error figures of the file's decoding against `grid`, as written in `sample_type`:
-/// tiled files are decoded band by band, so no second full-size grid is held.
-pub(crate) fn decoded_stats(
-    bytes: &[u8],
-    grid: &Grid,
-    sample_type: SampleType,
-) -> Result<ErrorStats> {
-    // The encoder's own output, of a grid it has just solved in whatever size it had.
-    let limits = DecodeLimits::NONE;
-    let parts = codec::read(bytes, &limits)?;
-    if let Some(lattice) = &parts.lattice {
-        return Ok(lattice_stats(lattice, &parts, grid, sample_type)?.0);
-    }
-    let Some((layout, tiles)) = &parts.tiles else {
-        let decoded = decompress(bytes, &limits)?;
-        return Ok(compare(grid, &represent(&decoded.grid, sample_type)));
-    };
-    let h = &parts.header;
-    let full = Rect::whole(h.rows, h.cols);
-    let mut acc = StatsAccumulator::default();
-    tiles::solve_tile_rows(
-        layout,
-        h.r,
-        tiles,
-        full,
-        &mut |gr, row| {
-            for (c, &v) in row.iter().enumerate() {
-                let i = gr * h.cols + c;
-                let void = parts.mask.as_ref().is_some_and(|m| m[i]);
-                let v = match &parts.corrections {
-                    Some((step, k)) => v + step * k[i] as f64,
-                    None => v,
-                };
-                let v = if void {
-                    f64::NAN
-                } else {
-                    sample_type.represent(v)
-                };
-                acc.add(grid.values()[i], v);
-            }
-            Ok(())
-        },
-        &mut |_, _| {},
-    )?;
-    Ok(acc.finish())
-}
-
-/// The error figures of a version-5 file against `grid`: gathered row-major (the same
-/// figures as [`compare`] on the decoded grid) and gathered tile by tile (row-major
+/// The error figures of a format-1 file against `grid`: gathered row-major (the same
+/// figures as [`compare`](crate::compare) on the decoded grid) and gathered tile by tile (row-major
 /// within each) and merged in tile order, as the encoder gathers them. A band of tiles
 /// is solved at a time.
 fn lattice_stats(
-    lattice: &LatticeParts,
     parts: &codec::Parts,
     grid: &Grid,
     sample_type: SampleType,
 ) -> Result<(ErrorStats, ErrorStats)> {
     let cols = parts.header.cols;
     let (mut rows, mut tiles) = (StatsAccumulator::default(), StatsAccumulator::default());
-    for band in tile_bands(lattice) {
+    for band in tile_bands(&parts.lattice) {
         let split = band.len() < rayon::current_num_threads();
         let written: Vec<Vec<f64>> = band
             .par_iter()
@@ -208,14 +162,13 @@ fn tile_bands(lattice: &LatticeParts) -> Vec<&[LatticeTile]> {
 /// The cells of `win` of a version-5 file: each tile that reaches the window solved
 /// (a band of tiles at a time, in parallel), its cells in the window copied.
 fn lattice_window(
-    lattice: &LatticeParts,
     parts: &codec::Parts,
     win: Rect,
     transforms: Transforms,
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<Vec<f64>> {
     let cols = parts.header.cols;
-    let bands: Vec<Vec<&LatticeTile>> = tile_bands(lattice)
+    let bands: Vec<Vec<&LatticeTile>> = tile_bands(&parts.lattice)
         .into_iter()
         .map(|b| b.iter().filter(|t| t.rect.meets(&win)).collect::<Vec<_>>())
         .filter(|b| !b.is_empty())
@@ -304,17 +257,6 @@ pub fn decompress_window(
     )
 }
 
-/// The cells of `win` of a grid `cols` wide (`all`, row-major; itself when `win` is
-/// `full`).
-fn cut(all: Vec<f64>, cols: usize, win: Rect, full: Rect) -> Vec<f64> {
-    if win == full {
-        return all;
-    }
-    (win.r0..win.r1)
-        .flat_map(|r| all[r * cols + win.c0..r * cols + win.c1].to_vec())
-        .collect()
-}
-
 fn decode(
     bytes: &[u8],
     limits: &DecodeLimits,
@@ -324,55 +266,51 @@ fn decode(
 ) -> Result<Decompressed> {
     let parts = codec::read(bytes, limits)?;
     let h = &parts.header;
-    let full = Rect::whole(h.rows, h.cols);
-    let win = window.unwrap_or(full);
+    let win = checked_window(window, h)?;
+    let mut values = lattice_window(&parts, win, transforms, progress)?;
+    restore_voids(&mut values, parts.mask.as_deref(), win, h.cols);
+    decompressed(values, win, parts.header, parts.georef)
+}
+
+/// The decoded cells `values` of `win` (voids NaN), with the file's header and
+/// georeferencing, as a [`Decompressed`].
+pub(crate) fn decompressed(
+    values: Vec<f64>,
+    win: Rect,
+    header: Header,
+    georef: Vec<crate::meta::GeoTag>,
+) -> Result<Decompressed> {
+    Ok(Decompressed {
+        grid: Grid::new(win.rows(), win.cols(), values)?,
+        meta: RasterMeta {
+            sample_type: header.sample_type,
+            nodata: header.nodata,
+            georef,
+        },
+        header,
+    })
+}
+
+/// `window`, or the whole grid, checked to be a non-empty part of the grid `h` names.
+pub(crate) fn checked_window(window: Option<Rect>, h: &Header) -> Result<Rect> {
+    let win = window.unwrap_or(Rect::whole(h.rows, h.cols));
     if win.r0 >= win.r1 || win.c0 >= win.c1 || win.r1 > h.rows || win.c1 > h.cols {
         return Err(Error::input(format!(
             "window rows {}..{}, columns {}..{} is empty or leaves the {}x{} grid",
             win.r0, win.r1, win.c0, win.c1, h.rows, h.cols
         )));
     }
-    let mut values = match (&parts.tiles, &parts.lattice) {
-        (_, Some(lattice)) => lattice_window(lattice, &parts, win, transforms, progress)?,
-        (Some((layout, tiles)), None) => {
-            tiles::solve_tiles_progress(layout, h.r, tiles, win, progress)?
-        }
-        (None, None) => {
-            let cells = h.rows as u64 * h.cols as u64;
-            if cells > limits.max_solve_cells {
-                return Err(Error::LimitExceeded(format!(
-                    "the {}x{} grid is not tiled and would be solved in one piece of {cells} \
-                     cells; the limit for one piece is {}",
-                    h.rows, h.cols, limits.max_solve_cells
-                )));
-            }
-            let mut solver = Solver::new(h.rows, h.cols, h.r)?;
-            let all = solver.solve(&parts.points.solver_input())?;
-            cut(all, h.cols, win, full)
-        }
-    };
-    if let Some((step, k)) = &parts.corrections {
-        for (i, v) in values.iter_mut().enumerate() {
-            let (r, c) = (win.r0 + i / win.cols(), win.c0 + i % win.cols());
-            *v += step * k[r * h.cols + c] as f64;
-        }
-    }
-    if let Some(mask) = &parts.mask {
+    Ok(win)
+}
+
+/// NaN on the void cells of `values`, the cells of `win` of a grid `cols` wide.
+pub(crate) fn restore_voids(values: &mut [f64], mask: Option<&[bool]>, win: Rect, cols: usize) {
+    if let Some(mask) = mask {
         for (k, v) in values.iter_mut().enumerate() {
             let (r, c) = (win.r0 + k / win.cols(), win.c0 + k % win.cols());
-            if mask[r * h.cols + c] {
+            if mask[r * cols + c] {
                 *v = f64::NAN;
             }
         }
     }
-    let grid = Grid::new(win.rows(), win.cols(), values)?;
-    Ok(Decompressed {
-        grid,
-        meta: RasterMeta {
-            sample_type: h.sample_type,
-            nodata: h.nodata,
-            georef: parts.georef,
-        },
-        header: parts.header,
-    })
 }

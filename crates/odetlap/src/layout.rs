@@ -28,7 +28,7 @@ impl Tiling {
 
     /// The default tiling of large grids whose tiles each stop on their own (an RMS
     /// target, an iteration count, an error bound's lattice): 64-cell cores, 8-cell
-    /// margins (see [`CompressConfig::tiling`](crate::CompressConfig::tiling)).
+    /// margins (the research loop's; see `CompressConfig::tiling`).
     pub const SMALL: Tiling = Tiling {
         size: 64,
         margin: 8,
@@ -135,6 +135,7 @@ fn split(len: usize, n: usize, i: usize) -> (usize, usize) {
 }
 
 /// Weight along one axis of a cell at `x` for a core `[a, b)` with `margin`.
+#[cfg(feature = "research")]
 pub(crate) fn ramp(x: usize, a: usize, b: usize, margin: usize) -> f64 {
     let d = if x < a {
         a - x
@@ -169,10 +170,12 @@ impl Layout {
     }
 
     /// Columns of the grid.
+    #[cfg(feature = "research")]
     pub(crate) fn grid_cols(&self) -> usize {
         self.cols
     }
     /// Cells each tile's solve reaches beyond its core.
+    #[cfg(feature = "research")]
     pub(crate) fn margin(&self) -> usize {
         self.margin
     }
@@ -213,6 +216,7 @@ impl Layout {
         }
     }
 
+    #[cfg(feature = "research")]
     /// Blending weight of tile `t` at cell `(r, c)` (0 outside its domain). The blend in
     /// [`solve_tile_rows`] takes it as its two ramps, the column one computed once a tile.
     #[cfg(test)]
@@ -237,6 +241,7 @@ impl Layout {
         find(r, self.rows, self.tr) * self.tc + find(c, self.cols, self.tc)
     }
 
+    #[cfg(feature = "research")]
     /// Tiles whose cores meet domain of `t` (itself and its neighbours), in tile order.
     pub(crate) fn neighbours(&self, t: usize) -> impl Iterator<Item = usize> + '_ {
         let (i, j) = (t / self.tc, t % self.tc);
@@ -292,6 +297,7 @@ mod tests {
         }
     }
 
+    #[cfg(feature = "research")]
     #[test]
     fn weights_are_one_in_the_core_and_fall_across_the_margin() {
         let l = Layout::new(

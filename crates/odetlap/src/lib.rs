@@ -5,9 +5,10 @@
 //!
 //! A grid is represented by a small set of stored points; the decoder rebuilds every
 //! cell as the least-squares solution of "each cell is the mean of its neighbours" (weight
-//! R) and "each stored point keeps its elevation". The paper's encoder picks the points:
-//! an initial set, then repeatedly the cells of largest error; the lattice method fits
-//! the values of a regular lattice and bounds the error with a correction layer.
+//! R) and "each stored point keeps its elevation". The lattice method, this library's,
+//! fits the values of a regular lattice in the DCT domain, adds a wavelet detail layer
+//! and bounds the error with a correction layer, all range coded (`docs/algorithm.md`);
+//! its files are the `.odtl` format 1 (`docs/format.md`).
 //!
 //! The simple API: a grid and a [`Target`] in, bytes out.
 //!
@@ -22,20 +23,24 @@
 //! # Ok::<(), odetlap::Error>(())
 //! ```
 //!
-//! The detailed API: every setting, the progress of the loop, the error measured.
+//! The detailed API: every setting, the error measured, the file's header.
 //!
 //! ```
 //! use odetlap::{compress_with, decompress_with, CompressConfig, DecodeLimits, Grid, RasterMeta, SampleType};
 //!
 //! let grid = Grid::from_fn(40, 50, |r, c| (100.0 + 30.0 * (r as f64 / 7.0).sin() * (c as f64 / 9.0).cos()).round());
 //! let meta = RasterMeta::new(SampleType::I16);
-//! let config = CompressConfig::paper().with_points(200)?;
-//! let out = compress_with(&grid, &meta, &config, &mut |_| {})?;
-//! assert_eq!(out.points, 200);
+//! let config = CompressConfig::default().with_max_error(1.0)?;
+//! let out = compress_with(&grid, &meta, &config)?;
+//! assert!(out.stats.max_abs <= 1.0);
 //! let back = decompress_with(&out.bytes, &DecodeLimits::default())?;
 //! assert_eq!((back.grid.rows(), back.grid.cols()), (40, 50));
+//! assert_eq!(back.header.format, (1, 0));
 //! # Ok::<(), odetlap::Error>(())
 //! ```
+//!
+//! The paper's method and the fitted method, their point selection and their research
+//! container are in the `research` module with the `research` feature (`docs/reproduction.md`).
 //!
 //! The library never prints and never touches a file: it takes and returns grids and
 //! bytes. File formats live in `odetlap-raster`, the command line in `odetlap-cli`.
@@ -49,20 +54,20 @@ mod api;
 #[cfg(any(test, feature = "bench"))]
 #[doc(hidden)]
 pub mod bench;
-/// The `.odtl` container: header, sections, point schemes, limits.
+/// The `.odtl` container: header, sections, payloads, limits.
 pub mod codec;
 /// `compress`: the method a configuration asks for, its file checked.
 mod compress;
 /// Compression settings.
 pub mod config;
+/// The correction layer's encoder: the step and multiples that bound the error.
+mod correction;
 /// `decompress`: a file's parts solved, corrections added, voids restored.
 mod decompress;
 /// The library's error type.
 pub mod error;
-/// Least-squares point values.
-pub mod fit;
-/// The fitted method's encoder and searches.
-mod fitted_search;
+/// A file's header and parts, whichever container holds them.
+mod file;
 /// The elevation grid.
 pub mod grid;
 /// The lattice method's fit, quantisation and surface.
@@ -75,12 +80,10 @@ pub mod meta;
 pub mod metrics;
 /// The tiling layer: a per-tile encoder driven over a layout.
 mod pipeline;
-/// The stored point set.
-pub mod points;
-/// The refinement loop.
-pub mod refine;
-/// Point selection strategies.
-mod select;
+/// Research (the `research` feature): the paper's method, the fitted method, their
+/// container.
+#[cfg(feature = "research")]
+pub mod research;
 /// The ODETLAP least-squares solver.
 pub mod solver;
 /// Surfaces from scattered points and contours.
@@ -89,42 +92,24 @@ pub mod surface;
 pub mod synthetic;
 /// Slope, hillshade and slope error.
 pub mod terrain;
-/// Tiled compression of large grids.
-pub mod tiles;
 /// The CDF 9/7 wavelet of the detail layer.
 mod wavelet;
 
 pub use api::{compress, decompress, Config, Target};
-pub use codec::{
-    decode_points, inspect, read_header, DecodeLimits, FileInfo, Header, Layers, Metadata,
-    PointScheme, StoredMethod,
-};
+pub use codec::{DecodeLimits, Header, Layers, Metadata, StoredMethod};
 pub use compress::{compress as compress_with, Compressed};
-pub use config::{
-    CompressConfig, FitParams, InitialSelection, LatticeParams, LoopSolves, Method, StopRules,
-    Tiles,
-};
+pub use config::{CompressConfig, LatticeParams, Method, StopRules, Tiles};
 pub use decompress::{
     decompress as decompress_with, decompress_window, decompress_with_progress,
     decompress_with_transforms, represent, Decompressed,
 };
 pub use error::{Error, Result};
+pub use file::{inspect, read_header, FileInfo};
 pub use grid::Grid;
+pub use layout::{Rect, Tiling};
 pub use meta::{GeoTag, RasterMeta, SampleType, TagValue};
 pub use metrics::{compare, ErrorStats};
-pub use refine::{refine, Refinement};
 pub use solver::Transforms;
-pub use tiles::{Rect, Tiling};
-
-/// The initial point set of a strategy alone (paper 4.1): `count` distinct valid cells of
-/// `grid` (row-major indices, sorted), as the refinement loop would start from with the
-/// same `seed`. For timing and inspecting the strategies.
-pub fn initial_points(grid: &Grid, how: InitialSelection, count: usize, seed: u64) -> Vec<usize> {
-    let mut cells = select::initial(grid, how, count.min(grid.valid_count()), seed);
-    cells.sort_unstable();
-    cells
-}
-pub use refine::{IterationStats, StopReason};
 
 #[cfg(test)]
 mod tests;

@@ -221,6 +221,15 @@ pub(crate) fn round(x: f64) -> f64 {
     r.copysign(x)
 }
 
+/// The finest value step the encoders take on their own for a grid of `sample_type`
+/// whose largest magnitude is `largest`: a unit for integer rasters, a thousandth for
+/// floats, and never so fine that a value overflows the 32 bits it is coded in (a grid
+/// near 1e15 that a lattice fits exactly): 2^30 steps for the largest value.
+pub(crate) fn finest_step(sample_type: SampleType, largest: f64) -> f64 {
+    let floor: f64 = if sample_type.is_integer() { 1.0 } else { 1e-3 };
+    floor.max(largest / f64::from(1u32 << 30))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -26,6 +26,7 @@ pub(crate) enum Order {
     Independent,
     /// Four phases by the parity of the tile's row and column; a tile sees the outputs of
     /// the tiles of earlier phases (never of its own, so a phase runs in any order).
+    #[cfg(feature = "research")]
     Checkerboard,
 }
 
@@ -52,6 +53,7 @@ pub(crate) fn phases(layout: &Layout, order: Order) -> Vec<Vec<usize>> {
     let n = layout.count();
     match order {
         Order::Independent => vec![(0..n).collect()],
+        #[cfg(feature = "research")]
         Order::Checkerboard => {
             let cols = layout.tile_grid().1;
             [(0, 0), (0, 1), (1, 0), (1, 1)]
@@ -139,7 +141,7 @@ pub(crate) fn drive<E: TileEncoder>(
         .collect())
 }
 
-#[cfg(test)]
+#[cfg(all(test, feature = "research"))]
 mod tests {
     use super::{drive, phases, Order, TileEncoder};
     use crate::error::{Error, Result};

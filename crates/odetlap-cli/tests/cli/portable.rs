@@ -94,7 +94,7 @@ fn max_error_holds_on_every_fft_path() {
                     sample_type: SampleType::F64,
                     ..raster.meta.clone()
                 };
-                let out = odetlap::compress_with(&raster.grid, &meta, &lattice, &mut |_| {});
+                let out = odetlap::compress_with(&raster.grid, &meta, &lattice);
                 files.push((
                     "every 5 cells, float64",
                     out.unwrap().bytes,

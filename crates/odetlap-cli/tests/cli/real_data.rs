@@ -259,7 +259,12 @@ fn point_space_solve_matches_the_direct_solve_on_a_tile() {
     let (rows, cols) = (grid.rows(), grid.cols());
     let limit = odetlap::solver::Solver::spectral_limit(rows, cols);
     for count in [1000, limit] {
-        let cells = odetlap::initial_points(grid, odetlap::InitialSelection::Random, count, 3);
+        let cells = odetlap::research::initial_points(
+            grid,
+            odetlap::research::InitialSelection::Random,
+            count,
+            3,
+        );
         let points: Vec<(usize, f64)> = cells.iter().map(|&c| (c, grid.values()[c])).collect();
         let mut solver = odetlap::solver::Solver::new(rows, cols, 0.01).unwrap();
         let fast = solver.solve(&points).unwrap();

@@ -532,7 +532,6 @@ fn no_options_give_the_same_file_everywhere() {
         &grid,
         &RasterMeta::new(SampleType::F64),
         &odetlap::CompressConfig::default(),
-        &mut |_| {},
     )
     .unwrap()
     .bytes;

@@ -3,8 +3,10 @@
 //! allocation that the input has not paid for.
 
 use crate::error::{Error, Result};
+#[cfg(feature = "research")]
 use std::io::{Read, Write};
 
+#[cfg(feature = "research")]
 /// `v` in a field of `bits` bits, or an error naming `what` when it does not fit (a
 /// file that cannot hold it is refused, never written wrong).
 fn fixed<T: TryFrom<usize>>(v: usize, what: &str, bits: u32) -> Result<T> {
@@ -31,16 +33,19 @@ impl Writer {
     pub(crate) fn u32(&mut self, v: u32) {
         self.buf.extend_from_slice(&v.to_le_bytes());
     }
+    #[cfg(feature = "research")]
     /// `v` as a `u16`, refused past its range.
     pub(crate) fn u16_of(&mut self, v: usize, what: &str) -> Result<()> {
         self.u16(fixed(v, what, 16)?);
         Ok(())
     }
+    #[cfg(feature = "research")]
     /// `v` as a `u32`, refused past its range.
     pub(crate) fn u32_of(&mut self, v: usize, what: &str) -> Result<()> {
         self.u32(fixed(v, what, 32)?);
         Ok(())
     }
+    #[cfg(feature = "research")]
     pub(crate) fn u64(&mut self, v: u64) {
         self.buf.extend_from_slice(&v.to_le_bytes());
     }
@@ -325,9 +330,11 @@ impl<'a> Reader<'a> {
     pub(crate) fn u16(&mut self) -> Result<u16> {
         Ok(u16::from_le_bytes(self.take(2)?.try_into().unwrap()))
     }
+    #[cfg(feature = "research")]
     pub(crate) fn u32(&mut self) -> Result<u32> {
         Ok(u32::from_le_bytes(self.take(4)?.try_into().unwrap()))
     }
+    #[cfg(feature = "research")]
     pub(crate) fn u64(&mut self) -> Result<u64> {
         Ok(u64::from_le_bytes(self.take(8)?.try_into().unwrap()))
     }
@@ -354,6 +361,7 @@ impl<'a> Reader<'a> {
 }
 
 /// bzip2 at level 9.
+#[cfg(feature = "research")]
 pub(crate) fn bzip2(data: &[u8]) -> Vec<u8> {
     let mut enc = bzip2::write::BzEncoder::new(Vec::new(), bzip2::Compression::best());
     enc.write_all(data).expect("writing to a Vec cannot fail");
@@ -361,6 +369,7 @@ pub(crate) fn bzip2(data: &[u8]) -> Vec<u8> {
 }
 
 /// Inflates a bzip2 stream, refusing output longer than `max_len` bytes.
+#[cfg(feature = "research")]
 pub(crate) fn bunzip2(data: &[u8], max_len: usize, what: &str) -> Result<Vec<u8>> {
     let mut out = Vec::new();
     let dec = bzip2::read::BzDecoder::new(data);
@@ -510,6 +519,7 @@ mod tests {
         assert!(Reader::new(&[0x81], "t").number7().is_err());
     }
 
+    #[cfg(feature = "research")]
     #[test]
     fn fixed_width_fields_refuse_what_they_cannot_hold() {
         let mut w = Writer::default();
@@ -560,6 +570,7 @@ mod tests {
         ));
     }
 
+    #[cfg(feature = "research")]
     #[test]
     fn bzip2_round_trip_and_limit() {
         let data: Vec<u8> = (0..5000u32).map(|i| (i % 7) as u8).collect();

@@ -3,7 +3,7 @@
 //! CRC32.
 
 use super::bytes::{Reader, Writer};
-use super::{DecodeLimits, Header, Layers, PointScheme, StoredMethod, MAGIC};
+use super::{DecodeLimits, Header, Layers, StoredMethod, MAGIC};
 use crate::error::{Error, Result};
 use crate::meta::SampleType;
 
@@ -233,15 +233,12 @@ pub(crate) fn open<'a>(bytes: &'a [u8], limits: &DecodeLimits) -> Result<(Header
         required,
         method: StoredMethod::Lattice,
         layers,
-        version: 0,
         rows,
         cols,
         r: rr,
-        z_step: 1.0,
         sample_type,
         nodata,
         points: 0,
-        scheme: PointScheme::XySortedDeltaXyz,
     };
     Ok((header, sections))
 }

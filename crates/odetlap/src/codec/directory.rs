@@ -374,7 +374,6 @@ pub(crate) fn read_tile(kind: u8, payload: &[u8], rect: Rect) -> Result<LatticeT
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::codec::PointScheme;
     use crate::meta::SampleType;
 
     fn header(rows: usize, cols: usize) -> Header {
@@ -383,15 +382,12 @@ mod tests {
             required: 0,
             method: crate::codec::StoredMethod::Lattice,
             layers: crate::codec::Layers::default(),
-            version: 0,
             rows,
             cols,
             r: 0.01,
-            z_step: 1.0,
             sample_type: SampleType::I16,
             nodata: None,
             points: 0,
-            scheme: PointScheme::default(),
         }
     }
 

@@ -553,6 +553,7 @@ pub(crate) fn decode_keyed(data: &[u8]) -> Result<Vec<GeoTag>> {
     finished(&r, tags)
 }
 
+#[cfg(feature = "research")]
 /// The `GEOR` coding of `tags` (refused past its 16-bit tag count and 32-bit lengths).
 pub(crate) fn encode_georef(tags: &[GeoTag]) -> Result<Vec<u8>> {
     let mut w = Writer::default();
@@ -580,6 +581,7 @@ pub(crate) fn encode_georef(tags: &[GeoTag]) -> Result<Vec<u8>> {
     Ok(w.buf)
 }
 
+#[cfg(feature = "research")]
 /// Decodes a `GEOR` section.
 pub(crate) fn decode_georef(data: &[u8]) -> Result<Vec<GeoTag>> {
     let mut r = Reader::new(data, "georeferencing");
@@ -631,6 +633,7 @@ fn finished(r: &Reader, tags: Vec<GeoTag>) -> Result<Vec<GeoTag>> {
 mod tests {
     use super::*;
 
+    #[cfg(feature = "research")]
     #[test]
     fn tags_round_trip() {
         let tags = vec![
@@ -690,6 +693,7 @@ mod tests {
     /// of one entry each (44 bytes tag by tag).
     const KEYED_GDAL_GEOGRAPHIC: usize = 12;
 
+    #[cfg(feature = "research")]
     #[test]
     fn keyed_tags_round_trip_in_fewer_bytes() {
         let tags = gdal_geographic();

@@ -3,13 +3,12 @@
 //!
 //! Layout: `sr` and `sc` (LEB128 varints, odd, at most [`MAX_SPACING`]), the value step
 //! (f64), then one range-coded stream of the node residuals in row-major node order. Each
-//! node is predicted from the nodes already decoded ([`super::fitted::predict`]: `(2W + N
+//! node is predicted from the nodes already decoded ([`predict`]: `(2W + N
 //! − NW + NE)/3` inside, simpler rules at the edges) and its residual coded with the
 //! integer model of its context (see [`context`]).
 
 use super::bytes::{Reader, Writer};
 use super::entropy::{Decoder, Encoder, IntModel};
-use super::fitted::predict;
 use crate::error::{Error, Result};
 use crate::solver::LatticeShape;
 
@@ -120,6 +119,24 @@ pub(crate) fn decode_lattice(payload: &[u8], rows: usize, cols: usize) -> Result
         step,
         values,
     })
+}
+
+/// The prediction of node `(i, j)` from decoded nodes: `(2W + N − NW + NE) / 3` rounded to
+/// the nearest integer inside, `W + N − NW` on the last column, W on the first row, N on
+/// the first column, 0 at the corner. (On the shared tiles the inside rule codes the
+/// lattice 7–12% smaller than `W + N − NW` everywhere.)
+pub(crate) fn predict(values: &[i64], mc: usize, i: usize, j: usize) -> i64 {
+    let v = |i: usize, j: usize| values[i * mc + j];
+    match (i, j) {
+        (0, 0) => 0,
+        (0, _) => v(0, j - 1),
+        (_, 0) => v(i - 1, 0),
+        _ if j + 1 == mc => v(i, j - 1) + v(i - 1, j) - v(i - 1, j - 1),
+        _ => {
+            let x = 2 * v(i, j - 1) + v(i - 1, j) - v(i - 1, j - 1) + v(i - 1, j + 1);
+            (x + 1).div_euclid(3)
+        }
+    }
 }
 
 #[cfg(test)]

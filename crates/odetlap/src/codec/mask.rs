@@ -5,9 +5,12 @@
 //! rows up, two columns either side; past the grid's edge counts as valid), as JBIG's
 //! templates do (see [`Counts`] and [`CONTEXT_BITS`]).
 
+#[cfg(feature = "research")]
 use super::bytes::{bunzip2, bzip2, Reader, Writer};
 use super::entropy::{Decoder, Encoder};
-use crate::error::{Error, Result};
+#[cfg(feature = "research")]
+use crate::error::Error;
+use crate::error::Result;
 
 /// Bits of the context: the two cells west of the cell, the five of the row above from
 /// two columns west to two east, the three of the row two above from one west to one
@@ -120,6 +123,7 @@ pub(crate) fn decode_contexts(data: &[u8], rows: usize, cols: usize) -> Result<V
     Ok(mask)
 }
 
+#[cfg(feature = "research")]
 /// Compresses `void` (true = void cell).
 pub(crate) fn encode_mask(void: &[bool]) -> Vec<u8> {
     let mut w = Writer::default();
@@ -138,6 +142,7 @@ pub(crate) fn encode_mask(void: &[bool]) -> Vec<u8> {
     bzip2(&w.buf)
 }
 
+#[cfg(feature = "research")]
 /// Decodes a mask of exactly `cells` cells.
 pub(crate) fn decode_mask(data: &[u8], cells: usize) -> Result<Vec<bool>> {
     // Each run covers at least one cell (but the first), and a varint of a run takes at
@@ -180,10 +185,13 @@ mod tests {
             (0..1000).map(|i| i % 2 == 1).collect(),
         ];
         for m in cases {
-            let e = encode_mask(&m);
-            assert_eq!(decode_mask(&e, m.len()).unwrap(), m);
-            assert!(decode_mask(&e, m.len() + 1).is_err());
-            assert!(decode_mask(&e, m.len() - 1).is_err());
+            #[cfg(feature = "research")]
+            {
+                let e = encode_mask(&m);
+                assert_eq!(decode_mask(&e, m.len()).unwrap(), m);
+                assert!(decode_mask(&e, m.len() + 1).is_err());
+                assert!(decode_mask(&e, m.len() - 1).is_err());
+            }
             let cols = if m.len() % 25 == 0 { 25 } else { 5 };
             let c = encode_contexts(&m, cols);
             assert_eq!(decode_contexts(&c, m.len() / cols, cols).unwrap(), m);
@@ -203,14 +211,18 @@ mod tests {
                     || (r as usize * 7 + c as usize * 13) % 9973 == 0
             })
             .collect();
-        let (runs, ctx) = (encode_mask(&m), encode_contexts(&m, cols));
+        let ctx = encode_contexts(&m, cols);
         assert_eq!(decode_contexts(&ctx, rows, cols).unwrap(), m);
-        assert!(
-            ctx.len() * 3 < runs.len() * 2,
-            "{} against {}",
-            ctx.len(),
-            runs.len()
-        );
+        #[cfg(feature = "research")]
+        {
+            let runs = encode_mask(&m);
+            assert!(
+                ctx.len() * 3 < runs.len() * 2,
+                "{} against {}",
+                ctx.len(),
+                runs.len()
+            );
+        }
         for cut in [0, 3, ctx.len() / 2] {
             if let Ok(d) = decode_contexts(&ctx[..cut], rows, cols) {
                 assert_eq!(d.len(), rows * cols);

@@ -13,10 +13,10 @@ use crate::codec::corrections::{Model, Prediction};
 use crate::codec::detail::Transform;
 use crate::codec::directory::{self, TilePayload};
 use crate::codec::lattice::LatticeValues;
-use crate::codec::{self, Content, PointScheme};
+use crate::codec::{self, Content};
 use crate::config::LatticeParams;
+use crate::correction::{bounded_surface, predicted_layer, LayerRate, Rule};
 use crate::error::{Error, Result};
-use crate::fit::{bounded_surface, predicted_layer, LayerRate, Rule};
 use crate::grid::Grid;
 use crate::meta::{RasterMeta, SampleType};
 use crate::metrics::{ErrorStats, StatsAccumulator};
@@ -479,9 +479,9 @@ impl Job<'_> {
     /// The linear prediction fitted to what `q` leaves within `e` (`None` for a bound
     /// the raster's type cannot hold, or too few cells).
     fn fitted_prediction(&self, q: &Quantised, e: f64) -> Option<Prediction> {
-        let largest = crate::fit::largest_magnitude(self.grid);
-        let step = crate::fit::correction_step(e, self.sample_type, largest, Rule::Nearest);
-        crate::fit::fitted_taps(self.grid, &q.z, step.ok()?).map(Prediction::Linear)
+        let largest = crate::correction::largest_magnitude(self.grid);
+        let step = crate::correction::correction_step(e, self.sample_type, largest, Rule::Nearest);
+        crate::correction::fitted_taps(self.grid, &q.z, step.ok()?).map(Prediction::Linear)
     }
 
     /// The error of `surface` with `layer` as the decoder writes it under the curvature
@@ -491,7 +491,7 @@ impl Job<'_> {
     fn limited_error(
         &self,
         surface: &[f64],
-        layer: Option<&crate::fit::Layer>,
+        layer: Option<&crate::correction::Layer>,
         limit: f64,
     ) -> Option<StatsAccumulator> {
         let mut z: Vec<f64> = self
@@ -533,8 +533,6 @@ impl Job<'_> {
                     meta,
                     mask,
                     Content::Lattice(lattice, detail, layer, self.curvature),
-                    PointScheme::default(),
-                    1.0,
                 )?,
                 nodes: lattice.values.len(),
             },
@@ -694,7 +692,7 @@ impl Candidates for Job<'_> {
     }
 
     fn largest(&self) -> f64 {
-        crate::fit::largest_magnitude(self.grid)
+        crate::correction::largest_magnitude(self.grid)
     }
 
     fn shape(&self) -> (usize, usize) {
@@ -786,7 +784,7 @@ fn integer_errors(
             };
             // The whole step of `rule` (`largest` plays no part on an integer raster).
             let step = b.map(|b| {
-                crate::fit::correction_step(b as f64, sample_type, 0.0, rule)
+                crate::correction::correction_step(b as f64, sample_type, 0.0, rule)
                     .map_or(2 * b + 1, |s| s as i64)
             });
             let mut acc = StatsAccumulator::default();
@@ -807,9 +805,9 @@ fn integer_errors(
 
 /// A value step for `fit` when none is given and nothing is searched: twice the fit's
 /// RMS error (so quantisation adds little error), at least
-/// [`finest_step`](crate::points::finest_step).
+/// [`finest_step`](crate::meta::finest_step).
 fn default_step<C: Candidates>(job: &C, fit: &C::Fit) -> f64 {
-    let floor = crate::points::finest_step(job.sample_type(), job.largest());
+    let floor = crate::meta::finest_step(job.sample_type(), job.largest());
     (2.0 * job.fit_error(fit).finish().rms).max(floor)
 }
 
@@ -947,7 +945,7 @@ pub(crate) trait Search: Candidates + Sized {
                         .map(|&s| {
                             let fitted = self.fit(s, Some(e))?;
                             let surface = self.surface(&fitted, detail_base_step(self, &fitted))?;
-                            let (d, c) = crate::fit::walk_smallest_from(
+                            let (d, c) = crate::correction::walk_smallest_from(
                                 e,
                                 1.25,
                                 8,
@@ -1229,7 +1227,7 @@ pub(crate) trait Search: Candidates + Sized {
 
     /// The smallest predicted size of a file of `fitted` within `e` (as [`Guide`]
     /// predicts it before any is coded) along the walk over value steps `e · 1.25^k`
-    /// entered at `k = entry` ([`crate::fit::walk_smallest_from`]), its step and its `k`:
+    /// entered at `k = entry` ([`crate::correction::walk_smallest_from`]), its step and its `k`:
     /// for ranking spacings, nothing coded.
     fn predicted_step(
         &self,
@@ -1239,7 +1237,7 @@ pub(crate) trait Search: Candidates + Sized {
     ) -> Result<(f64, f64, isize)> {
         let guide = Guide::default();
         let start = e.max(step_floor(self));
-        let (q, n) = crate::fit::walk_smallest_from(
+        let (q, n) = crate::correction::walk_smallest_from(
             start,
             1.25,
             8,
@@ -1262,7 +1260,7 @@ pub(crate) trait Search: Candidates + Sized {
     }
 
     /// The smallest candidate within `e` along a walk from `start` by factors of 1.25
-    /// (as [`crate::fit::walk_smallest`]) over the surfaces `surface(x)`, the walk taken
+    /// (as [`crate::correction::walk_smallest`]) over the surfaces `surface(x)`, the walk taken
     /// on sizes [`Guide`] predicts from the first candidate, coded, and only the one it
     /// settles on coded: the smaller of the two, and its `x`.
     fn guided_smallest(
@@ -1274,7 +1272,7 @@ pub(crate) trait Search: Candidates + Sized {
         let mut guide = Guide::default();
         let first = self.coded(&mut guide, start, &self.probed(surface(start)?)?, e)?;
         // The walk keeps the smallest's surface (to code it without making it again).
-        let (x, (_, kept)) = crate::fit::walk_smallest(
+        let (x, (_, kept)) = crate::correction::walk_smallest(
             start,
             1.25,
             8,
@@ -1302,7 +1300,7 @@ pub(crate) trait Search: Candidates + Sized {
 
     /// [`Self::best_step_within`] walking from step `start`; the step and the file.
     fn best_step_from(&self, fitted: &Self::Fit, e: f64, start: f64) -> Result<(f64, Encoded)> {
-        crate::fit::walk_smallest(
+        crate::correction::walk_smallest(
             start.max(step_floor(self)),
             1.25,
             8,
@@ -2269,7 +2267,7 @@ mod tests {
             let quick = super::integer_errors(&t, &z, SampleType::I16, &bounds, rule);
             for (b, q) in bounds.iter().zip(quick) {
                 let (_, acc) =
-                    crate::fit::bounded_surface(&t, &z, SampleType::I16, *b, rule).unwrap();
+                    crate::correction::bounded_surface(&t, &z, SampleType::I16, *b, rule).unwrap();
                 let (a, q) = (acc.finish(), q.unwrap().finish());
                 assert_eq!(a.max_abs, q.max_abs, "{rule:?} within {b:?}: {a:?} {q:?}");
                 assert!(

@@ -13,10 +13,10 @@
 use super::search::{Candidates, Encoded, Goal, Job, Output, Quantised, Search};
 use super::Fitted;
 use crate::codec::directory::{self, TilePayload};
-use crate::codec::{self, Content, PointScheme};
+use crate::codec::{self, Content};
 use crate::config::{LatticeParams, Tiles};
+use crate::correction::{LayerRate, Rule};
 use crate::error::{Error, Result};
-use crate::fit::{LayerRate, Rule};
 use crate::grid::Grid;
 use crate::layout::{Layout, Rect, Tiling};
 use crate::meta::{RasterMeta, SampleType};
@@ -173,8 +173,6 @@ impl Tiled<'_> {
             self.meta,
             self.mask,
             Content::LatticeTiles(&self.layout, &payloads, self.curvature),
-            PointScheme::default(),
-            1.0,
         )?;
         Ok(Encoded {
             bytes,
@@ -313,7 +311,7 @@ impl Candidates for Tiled<'_> {
     }
 
     fn largest(&self) -> f64 {
-        crate::fit::largest_magnitude(self.grid)
+        crate::correction::largest_magnitude(self.grid)
     }
 
     fn shape(&self) -> (usize, usize) {

@@ -20,7 +20,7 @@ const PARALLEL_ABOVE: usize = 1 << 16;
 /// Which of rustfft's code paths the lattice method's transforms run. The paths round
 /// differently in the last bits (their sums are ordered differently), so a file decodes
 /// to slightly different values on CPUs that take different paths: the max-error
-/// guarantee keeps a margin for that (see [`crate::fit::PORTABLE_MARGIN`]), and
+/// guarantee keeps a margin for that (see `PORTABLE_MARGIN` in `docs/format.md`, *Conformance*), and
 /// [`decompress_with_transforms`](crate::decompress_with_transforms) checks it.
 #[non_exhaustive]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]

@@ -17,16 +17,20 @@
 //! machine with the same build, whatever the thread count.
 
 mod dct;
+#[cfg(feature = "research")]
 mod incremental;
 mod lattice;
 mod spectral;
 mod system;
+#[cfg(feature = "research")]
 mod window;
 
 pub use dct::Transforms;
+#[cfg(feature = "research")]
 pub use incremental::IncrementalSolver;
 pub use lattice::{LatticeShape, LatticeSolver};
 pub use spectral::Spectral;
+#[cfg(feature = "research")]
 pub use window::WindowedSolver;
 
 use crate::error::{Error, Result};

@@ -27,10 +27,13 @@ use std::sync::Arc;
 
 use crate::error::{Error, Result};
 use faer::linalg::solvers::Solve;
+#[cfg(feature = "research")]
 use faer::linalg::triangular_solve::{
     solve_lower_triangular_in_place, solve_upper_triangular_in_place,
 };
-use faer::{Mat, MatRef, Par, Side};
+#[cfg(feature = "research")]
+use faer::Par;
+use faer::{Mat, MatRef, Side};
 use rustdct::{DctPlanner, TransformType2And3};
 
 /// The point-space solver of one grid shape and `R`: the transforms and tables shared by
@@ -265,6 +268,7 @@ fn mean(points: &[(usize, f64)]) -> f64 {
 /// sides, `O(m²k)`, and a `k` x `k` factorization), and `L⁻¹h`, `L⁻¹1` with it. The factor
 /// lives in a square matrix whose side grows by half as the set outgrows it, never past
 /// the limit it was made with.
+#[cfg(feature = "research")]
 pub(crate) struct Growing {
     cells: Vec<usize>,
     /// Lower factor of `K` in the leading `m` x `m` block.
@@ -277,6 +281,7 @@ pub(crate) struct Growing {
     most: usize,
 }
 
+#[cfg(feature = "research")]
 impl Growing {
     /// An empty set whose factor is never allocated larger than `most` x `most` unless
     /// more points than that are added.
@@ -291,6 +296,7 @@ impl Growing {
     }
 }
 
+#[cfg(feature = "research")]
 impl Growing {
     /// Points in the set.
     #[cfg(test)]
@@ -492,6 +498,7 @@ mod tests {
         }
     }
 
+    #[cfg(feature = "research")]
     #[test]
     fn a_growing_set_matches_fresh_solves() {
         let (rows, cols) = (37, 41);

@@ -36,6 +36,7 @@ fn the_default_target_bounds_the_error_by_a_hundredth_of_the_range() {
     assert!(e > 0.0);
 }
 
+#[cfg(feature = "research")]
 #[test]
 fn targets_choose_their_method() {
     let g = terrain();
@@ -73,6 +74,7 @@ fn targets_choose_their_method() {
     );
 }
 
+#[cfg(feature = "research")]
 #[test]
 fn bad_targets_and_damaged_files_are_errors() {
     let g = terrain();
@@ -136,19 +138,20 @@ fn a_file_that_cannot_hold_its_metadata_is_refused_not_written_wrong() {
         ..RasterMeta::new(SampleType::I16)
     };
     // The paper's method writes version 1, whose tag count is 16 bits wide.
-    let config = CompressConfig::paper().with_points(50).unwrap();
-    let err = compress_with(&g, &meta, &config, &mut |_| {}).unwrap_err();
-    assert!(matches!(err, Error::InvalidInput(_)), "{err}");
-    assert!(err.to_string().contains("16-bit field"), "{err}");
+    #[cfg(feature = "research")]
+    {
+        let config = CompressConfig::paper().with_points(50).unwrap();
+        let err = crate::research::compress(&g, &meta, &config, &mut |_| {}).unwrap_err();
+        assert!(matches!(err, Error::InvalidInput(_)), "{err}");
+        assert!(err.to_string().contains("16-bit field"), "{err}");
+    }
     // Version 6 counts them in a variable-length integer: all come back.
-    let config = CompressConfig::paper()
+    let config = CompressConfig::lattice()
         .with_method(Method::Lattice(LatticeParams::default()))
         .unwrap()
         .with_max_error(5.0)
         .unwrap();
-    let bytes = compress_with(&g, &meta, &config, &mut |_| {})
-        .unwrap()
-        .bytes;
+    let bytes = compress_with(&g, &meta, &config).unwrap().bytes;
     let back = decompress_with(&bytes, &DecodeLimits::default()).unwrap();
     assert_eq!(back.meta.georef, meta.georef);
 }
@@ -193,6 +196,7 @@ fn a_file_says_what_it_was_asked_and_what_it_holds() {
     assert!(m.encoder.is_some() && m.max_error.is_none() && m.max_error_asked.is_none());
 }
 
+#[cfg(feature = "research")]
 #[test]
 fn the_detailed_default_is_the_simple_default() {
     let d = CompressConfig::default();
@@ -214,7 +218,7 @@ fn the_detailed_default_is_the_simple_default() {
     // The same file as the simple API's default, and every cell within 1% of the range.
     let g = terrain();
     let meta = RasterMeta::new(SampleType::F64);
-    let detailed = compress_with(&g, &meta, &d, &mut |_| {}).unwrap().bytes;
+    let detailed = compress_with(&g, &meta, &d).unwrap().bytes;
     assert_eq!(detailed, compress(&g, &Config::default()).unwrap());
     let (lo, hi) = g.range().unwrap();
     assert!(max_error(&g, &decompress(&detailed).unwrap()) <= 0.01 * (hi - lo));

@@ -1,5 +1,6 @@
 //! Format version 3: fitted values, byte budgets, error bounds, damage.
 
+use crate::research::*;
 use crate::*;
 
 fn terrain(rows: usize, cols: usize) -> Grid {
@@ -21,7 +22,7 @@ fn fitted(spacing: f64, extras: usize) -> CompressConfig {
 }
 
 fn decode(bytes: &[u8]) -> Decompressed {
-    decompress_with(bytes, &DecodeLimits::default()).unwrap()
+    crate::research::decompress(bytes, &DecodeLimits::default()).unwrap()
 }
 
 #[test]
@@ -34,9 +35,12 @@ fn fitted_files_round_trip_with_voids_and_beat_the_paper() {
     }
     let mut meta = RasterMeta::new(SampleType::I16);
     meta.nodata = Some(-32768.0);
-    let out = compress_with(&grid, &meta, &fitted(6.0, 40), &mut |_| {}).unwrap();
+    let out = crate::research::compress(&grid, &meta, &fitted(6.0, 40), &mut |_| {}).unwrap();
     let info = inspect(&out.bytes).unwrap();
-    assert_eq!(info.header.version, codec::VERSION_FITTED);
+    assert_eq!(
+        info.research.as_ref().unwrap().header.version,
+        crate::research::container::VERSION_FITTED
+    );
     let back = decode(&out.bytes);
     assert_eq!(back.meta.nodata, Some(-32768.0));
     assert!((0..grid.len()).all(|i| grid.is_valid(i) == back.grid.is_valid(i)));
@@ -51,7 +55,7 @@ fn fitted_files_round_trip_with_voids_and_beat_the_paper() {
         .unwrap()
         .with_initial_points(out.points / 2)
         .unwrap();
-    let p = compress_with(&grid, &meta, &paper, &mut |_| {}).unwrap();
+    let p = crate::research::compress(&grid, &meta, &paper, &mut |_| {}).unwrap();
     assert!(
         out.bytes.len() < p.bytes.len(),
         "{} vs {}",
@@ -65,7 +69,7 @@ fn fitted_files_round_trip_with_voids_and_beat_the_paper() {
         .unwrap()
         .with_value_step(1.0)
         .unwrap();
-    let f = compress_with(
+    let f = crate::research::compress(
         &grid,
         &meta,
         &CompressConfig::paper()
@@ -82,7 +86,7 @@ fn fitted_files_round_trip_with_voids_and_beat_the_paper() {
         p.stats.rms
     );
     // Deterministic.
-    let again = compress_with(&grid, &meta, &fitted(6.0, 40), &mut |_| {}).unwrap();
+    let again = crate::research::compress(&grid, &meta, &fitted(6.0, 40), &mut |_| {}).unwrap();
     assert_eq!(again.bytes, out.bytes);
 }
 
@@ -93,7 +97,7 @@ fn a_byte_budget_is_never_exceeded_and_more_bytes_buy_less_error() {
     let mut last: Option<ErrorStats> = None;
     for budget in [400usize, 800, 1600, 3200] {
         let c = CompressConfig::paper().with_bytes(budget).unwrap();
-        let out = compress_with(&grid, &meta, &c, &mut |_| {}).unwrap();
+        let out = crate::research::compress(&grid, &meta, &c, &mut |_| {}).unwrap();
         assert!(out.bytes.len() <= budget, "{} > {budget}", out.bytes.len());
         assert!(
             out.bytes.len() * 10 >= budget * 7,
@@ -111,7 +115,7 @@ fn a_byte_budget_is_never_exceeded_and_more_bytes_buy_less_error() {
         last = Some(out.stats);
     }
     let tiny = CompressConfig::paper().with_bytes(60).unwrap();
-    match compress_with(&grid, &meta, &tiny, &mut |_| {}) {
+    match crate::research::compress(&grid, &meta, &tiny, &mut |_| {}) {
         Err(Error::InvalidConfig(msg)) => assert!(msg.contains("60 bytes"), "{msg}"),
         other => panic!("expected a clear error, got {other:?}"),
     }
@@ -124,7 +128,7 @@ fn an_error_bound_holds_on_every_cell() {
     let mut sizes = Vec::new();
     for e in [0.0, 0.5, 1.0, 2.0, 5.0, 20.0] {
         let c = CompressConfig::paper().with_max_error(e).unwrap();
-        let out = compress_with(&grid, &meta, &c, &mut |_| {}).unwrap();
+        let out = crate::research::compress(&grid, &meta, &c, &mut |_| {}).unwrap();
         let back = represent(&decode(&out.bytes).grid, SampleType::I16);
         let worst = compare(&grid, &back).max_abs;
         assert!(worst <= e, "bound {e}: max error {worst}");
@@ -143,7 +147,7 @@ fn float_rasters_keep_small_bounds_after_rounding_to_f32() {
     });
     let meta = RasterMeta::new(SampleType::F32);
     for e in [0.05, 0.5] {
-        let out = compress_with(
+        let out = crate::research::compress(
             &grid,
             &meta,
             &CompressConfig::paper().with_max_error(e).unwrap(),
@@ -163,7 +167,7 @@ fn bounds_and_budgets_together_or_tiled() {
     // Within 3 m and 6000 bytes: the RMS is the smallest the search found.
     let mut c = CompressConfig::paper().with_bytes(6000).unwrap();
     c.max_error = Some(3.0);
-    let out = compress_with(&grid, &meta, &c, &mut |_| {}).unwrap();
+    let out = crate::research::compress(&grid, &meta, &c, &mut |_| {}).unwrap();
     assert!(out.bytes.len() <= 6000 && out.stats.max_abs <= 3.0);
     // The fitted method does not tile: a bound on a tiled grid is refused, not coded
     // with the paper's tiled points instead.
@@ -175,7 +179,7 @@ fn bounds_and_budgets_together_or_tiled() {
         .unwrap()
         .with_max_error(4.0)
         .unwrap();
-    let err = compress_with(&grid, &meta, &c, &mut |_| {}).unwrap_err();
+    let err = crate::research::compress(&grid, &meta, &c, &mut |_| {}).unwrap_err();
     assert!(matches!(err, Error::InvalidConfig(_)), "{err}");
     assert!(err.to_string().contains("does not tile"), "{err}");
     // A budget on a tiled grid is refused with a reason.
@@ -188,7 +192,7 @@ fn bounds_and_budgets_together_or_tiled() {
         .with_bytes(3000)
         .unwrap();
     assert!(matches!(
-        compress_with(&grid, &meta, &c, &mut |_| {}),
+        crate::research::compress(&grid, &meta, &c, &mut |_| {}),
         Err(Error::InvalidConfig(_))
     ));
 }
@@ -197,7 +201,7 @@ fn bounds_and_budgets_together_or_tiled() {
 fn damaged_fitted_files_give_errors_not_panics() {
     let grid = terrain(40, 44);
     let meta = RasterMeta::new(SampleType::I16);
-    let out = compress_with(
+    let out = crate::research::compress(
         &grid,
         &meta,
         &CompressConfig::paper().with_max_error(3.0).unwrap(),
@@ -207,7 +211,7 @@ fn damaged_fitted_files_give_errors_not_panics() {
     let bytes = &out.bytes;
     for n in (0..bytes.len()).step_by(7) {
         assert!(
-            decompress_with(&bytes[..n], &DecodeLimits::default()).is_err(),
+            crate::research::decompress(&bytes[..n], &DecodeLimits::default()).is_err(),
             "prefix {n}"
         );
     }
@@ -215,7 +219,7 @@ fn damaged_fitted_files_give_errors_not_panics() {
     for i in (0..bytes.len()).step_by(3) {
         let mut b = bytes.clone();
         b[i] ^= 1 << (i % 8);
-        if let Ok(d) = decompress_with(&b, &DecodeLimits::default()) {
+        if let Ok(d) = crate::research::decompress(&b, &DecodeLimits::default()) {
             assert_eq!((d.grid.rows(), d.grid.cols()), shape, "flip at {i}");
         }
     }
@@ -225,7 +229,7 @@ fn damaged_fitted_files_give_errors_not_panics() {
 fn a_window_of_a_fitted_file_is_the_same_cells_of_the_whole() {
     let grid = terrain(50, 64);
     let meta = RasterMeta::new(SampleType::I16);
-    let out = compress_with(
+    let out = crate::research::compress(
         &grid,
         &meta,
         &fitted(5.0, 20).with_max_error(2.0).unwrap(),
@@ -239,7 +243,13 @@ fn a_window_of_a_fitted_file_is_the_same_cells_of_the_whole() {
         c0: 20,
         c1: 63,
     };
-    let win = decompress_window(&out.bytes, &DecodeLimits::default(), w).unwrap();
+    let win = crate::research::decompress_with_progress(
+        &out.bytes,
+        &DecodeLimits::default(),
+        Some(w),
+        &mut |_, _| {},
+    )
+    .unwrap();
     assert_eq!((win.grid.rows(), win.grid.cols()), (24, 43));
     for r in w.r0..w.r1 {
         for c in w.c0..w.c1 {

@@ -45,7 +45,7 @@ fn lattice(spacing: usize, step: f64, detail: Option<f64>) -> CompressConfig {
     if let Some(d) = detail {
         p = p.with_detail_step(d).unwrap();
     }
-    CompressConfig::paper()
+    CompressConfig::lattice()
         .with_method(Method::Lattice(p))
         .unwrap()
 }
@@ -111,7 +111,6 @@ fn kinds(bytes: &[u8]) -> Vec<u8> {
     let parts = codec::read(bytes, &DecodeLimits::default()).unwrap();
     parts
         .lattice
-        .unwrap()
         .tiles
         .iter()
         .map(|t| match (&t.values, &t.detail, &t.corrections) {
@@ -131,7 +130,6 @@ fn a_lattice_alone_int16() {
             &grid(29, 33),
             &meta(SampleType::I16, Some(-32768.0)),
             &lattice(5, 4.0, None),
-            &mut |_| {},
         )
         .unwrap()
         .bytes
@@ -163,7 +161,6 @@ fn a_corrected_lattice_uint16_with_voids() {
             &g,
             &meta(SampleType::U16, Some(65535.0)),
             &lattice(5, 4.0, None).with_max_error(2.0).unwrap(),
-            &mut |_| {},
         )
         .unwrap()
         .bytes
@@ -184,7 +181,6 @@ fn a_detail_layer_int16() {
             &grid(70, 75),
             &meta(SampleType::I16, Some(-32768.0)),
             &lattice(9, 4.0, Some(6.0)).with_max_error(3.0).unwrap(),
-            &mut |_| {},
         )
         .unwrap()
         .bytes
@@ -201,12 +197,11 @@ fn a_predicted_correction_layer_int32() {
         compress_with(
             &synthetic::rough_terrain(40, 44, 80.0, 99),
             &meta(SampleType::I32, None),
-            &CompressConfig::paper()
+            &CompressConfig::lattice()
                 .with_method(Method::Lattice(LatticeParams::default()))
                 .unwrap()
                 .with_max_error(5.0)
                 .unwrap(),
-            &mut |_| {},
         )
         .unwrap()
         .bytes
@@ -235,7 +230,6 @@ fn tiles_with_a_void_tile_float32() {
                 .unwrap()
                 .with_max_error(0.75)
                 .unwrap(),
-            &mut |_| {},
         )
         .unwrap()
         .bytes
@@ -316,12 +310,12 @@ fn georeferencing_under_a_byte_budget_float64() {
             georef: utm_tags(),
             ..meta(SampleType::F64, None)
         };
-        let config = CompressConfig::paper()
+        let config = CompressConfig::lattice()
             .with_method(Method::Lattice(LatticeParams::default()))
             .unwrap()
             .with_bytes(900)
             .unwrap();
-        compress_with(&g, &m, &config, &mut |_| {}).unwrap().bytes
+        compress_with(&g, &m, &config).unwrap().bytes
     });
     assert!(b.len() <= 900);
     let d = decompress_with(&b, &DecodeLimits::default()).unwrap();
@@ -340,7 +334,6 @@ fn gdal_srtm_georeferencing_int16() {
             &grid(29, 33),
             &m,
             &lattice(5, 4.0, None).with_max_error(3.0).unwrap(),
-            &mut |_| {},
         )
         .unwrap()
         .bytes
@@ -362,7 +355,6 @@ fn pinning_the_encoder_changes_the_metadata_alone() {
         &grid(29, 33),
         &meta(SampleType::I16, None),
         &lattice(5, 4.0, None),
-        &mut |_| {},
     )
     .unwrap()
     .bytes;

@@ -11,7 +11,7 @@ fn terrain(rows: usize, cols: usize) -> Grid {
 }
 
 fn lattice(params: LatticeParams) -> CompressConfig {
-    CompressConfig::paper()
+    CompressConfig::lattice()
         .with_method(Method::Lattice(params))
         .unwrap()
 }
@@ -39,7 +39,6 @@ fn every_valid_cell_is_within_the_bound_and_voids_stay_void() {
             &g,
             &meta,
             &lattice(LatticeParams::default()).with_max_error(e).unwrap(),
-            &mut |_| {},
         )
         .unwrap();
         let d = decode(&out.bytes);
@@ -79,7 +78,7 @@ fn the_curvature_limit_leaves_no_spike_and_never_grows_the_error() {
     ];
     let mut taken = 0;
     for config in configs {
-        let out = compress_with(&g, &meta, &config, &mut |_| {}).unwrap();
+        let out = compress_with(&g, &meta, &config).unwrap();
         let info = inspect(&out.bytes).unwrap();
         assert!(info.sections.iter().any(|s| s.0 == "CURV"), "{info:?}");
         let limited = represent(&decode(&out.bytes).grid, SampleType::I16);
@@ -130,7 +129,6 @@ fn looser_bounds_give_smaller_files() {
             &g,
             &meta,
             &lattice(LatticeParams::default()).with_max_error(e).unwrap(),
-            &mut |_| {},
         )
         .unwrap()
         .bytes
@@ -153,7 +151,6 @@ fn float_grids_keep_the_bound_as_written() {
         &lattice(LatticeParams::default())
             .with_max_error(0.05)
             .unwrap(),
-        &mut |_| {},
     )
     .unwrap();
     let d = decode(&out.bytes);
@@ -213,14 +210,17 @@ fn grids_of_any_magnitude_take_every_target() {
             "{scale:e}"
         );
         // The fitted method's search too.
-        let fitted = CompressConfig::paper()
-            .with_method(Method::Fitted(FitParams::default()))
-            .unwrap()
-            .with_bytes(1_500)
-            .unwrap();
-        let meta = RasterMeta::new(SampleType::F32);
-        let out = compress_with(&g, &meta, &fitted, &mut |_| {}).unwrap();
-        assert!(out.bytes.len() <= 1_500, "{scale:e}: {}", out.bytes.len());
+        #[cfg(feature = "research")]
+        {
+            let fitted = CompressConfig::paper()
+                .with_method(Method::Fitted(crate::research::FitParams::default()))
+                .unwrap()
+                .with_bytes(1_500)
+                .unwrap();
+            let meta = RasterMeta::new(SampleType::F32);
+            let out = crate::research::compress(&g, &meta, &fitted, &mut |_| {}).unwrap();
+            assert!(out.bytes.len() <= 1_500, "{scale:e}: {}", out.bytes.len());
+        }
         let rms_target = 0.005 * (hi - lo);
         let rms_file = decompress(&compress(&g, &config(Target::Rms(rms_target))).unwrap());
         assert!(
@@ -239,7 +239,6 @@ fn a_byte_budget_is_kept_and_a_larger_one_buys_accuracy() {
             &g,
             &meta,
             &lattice(LatticeParams::default()).with_bytes(n).unwrap(),
-            &mut |_| {},
         )
         .unwrap();
         assert!(out.bytes.len() <= n, "{} > {n}", out.bytes.len());
@@ -262,11 +261,7 @@ fn a_byte_budget_is_kept_and_a_larger_one_buys_accuracy() {
                     .num_threads(threads)
                     .build()
                     .unwrap();
-                pool.install(|| {
-                    compress_with(&g, &meta, &config, &mut |_| {})
-                        .unwrap()
-                        .bytes
-                })
+                pool.install(|| compress_with(&g, &meta, &config).unwrap().bytes)
             })
             .collect();
         assert_eq!(files[0], files[1]);
@@ -275,7 +270,6 @@ fn a_byte_budget_is_kept_and_a_larger_one_buys_accuracy() {
         &g,
         &meta,
         &lattice(LatticeParams::default()).with_bytes(20).unwrap(),
-        &mut |_| {},
     )
     .unwrap_err();
     assert!(
@@ -294,7 +288,6 @@ fn a_window_and_any_thread_count_decode_the_same_values() {
         &lattice(LatticeParams::default().with_spacing(7).unwrap())
             .with_max_error(6.0)
             .unwrap(),
-        &mut |_| {},
     )
     .unwrap();
     let pool = |n: usize| {
@@ -348,7 +341,6 @@ fn fixed_spacing_and_step_are_what_the_file_holds() {
                 .with_value_step(3.0)
                 .unwrap(),
         ),
-        &mut |_| {},
     )
     .unwrap();
     // 8 x 9 blocks of 5 cells.
@@ -357,6 +349,7 @@ fn fixed_spacing_and_step_are_what_the_file_holds() {
     assert!(out.stats.rms > 0.0);
 }
 
+#[cfg(feature = "research")]
 #[test]
 fn settings_the_lattice_cannot_honour_are_refused() {
     let g = terrain(30, 30);
@@ -366,7 +359,7 @@ fn settings_the_lattice_cannot_honour_are_refused() {
     let refused = |built: Result<CompressConfig>, behind: CompressConfig| -> String {
         let err = built.expect_err("the setter refuses it");
         assert!(matches!(err, Error::InvalidConfig(_)), "{err}");
-        let again = compress_with(&g, &meta, &behind, &mut |_| {}).unwrap_err();
+        let again = compress_with(&g, &meta, &behind).unwrap_err();
         assert_eq!(again.to_string(), err.to_string());
         err.to_string()
     };
@@ -453,7 +446,7 @@ fn tiled(
 ) -> Compressed {
     let tiles = Tiles::Always(Tiling::new(32, 0).unwrap());
     let config = with(lattice(LatticeParams::default()).with_tiles(tiles).unwrap());
-    compress_with(g, meta, &config, &mut |_| {}).unwrap()
+    compress_with(g, meta, &config).unwrap()
 }
 
 #[test]
@@ -532,7 +525,7 @@ fn tiled_lattices_share_one_byte_budget() {
 fn an_rms_target_is_met_by_the_smallest_file_found() {
     let g = terrain(67, 83);
     let meta = RasterMeta::new(SampleType::I16);
-    let run = |c: CompressConfig| compress_with(&g, &meta, &c, &mut |_| {}).unwrap();
+    let run = |c: CompressConfig| compress_with(&g, &meta, &c).unwrap();
     let mut last = 0;
     for m in [12.0, 4.0, 1.5] {
         let out = run(lattice(LatticeParams::default()).with_max_rms(m).unwrap());
@@ -570,7 +563,6 @@ fn an_rms_target_is_met_by_the_smallest_file_found() {
         &f,
         &RasterMeta::new(SampleType::F32),
         &lattice(LatticeParams::default()).with_max_rms(0.2).unwrap(),
-        &mut |_| {},
     )
     .unwrap();
     let d = represent(&decode(&out.bytes).grid, SampleType::F32);
@@ -586,7 +578,6 @@ fn a_point_count_chooses_the_finest_lattice_within_it() {
             &g,
             &meta,
             &lattice(LatticeParams::default()).with_points(n).unwrap(),
-            &mut |_| {},
         )
         .unwrap();
         let info = inspect(&out.bytes).unwrap();
@@ -602,7 +593,6 @@ fn a_point_count_chooses_the_finest_lattice_within_it() {
         &g,
         &meta,
         &lattice(LatticeParams::default()).with_points(100).unwrap(),
-        &mut |_| {},
     )
     .unwrap();
     assert_eq!(out.points, 80);

@@ -4,10 +4,12 @@
 //! same cases (CI stays deterministic); a failure prints its shrunk input.
 
 use super::in_pool;
-use crate::codec::bytes::{Reader, Writer};
+use crate::codec::bytes::{unzigzag, zigzag, Reader, Writer};
 use crate::codec::entropy::{BitModel, Decoder, Encoder, IntModel};
-use crate::codec::scheme::{self, get_column, put_column, unzigzag, zigzag};
-use crate::points::PointSet;
+#[cfg(feature = "research")]
+use crate::research::codec::scheme::{self, get_column, put_column, PointScheme};
+#[cfg(feature = "research")]
+use crate::research::points::PointSet;
 use crate::*;
 use proptest::prelude::*;
 use proptest::test_runner::{Config as Runner, RngSeed};
@@ -80,6 +82,7 @@ proptest! {
         }
     }
 
+    #[cfg(feature = "research")]
     #[test]
     fn byte_planes_round_trip(col in prop::collection::vec(any::<u64>(), 0..200), small in any::<bool>()) {
         // Small values too, so narrow widths are tried.
@@ -123,6 +126,7 @@ proptest! {
         }
     }
 
+    #[cfg(feature = "research")]
     #[test]
     fn point_schemes_round_trip(
         rows in 1usize..60,
@@ -149,6 +153,7 @@ proptest! {
         }
     }
 
+    #[cfg(feature = "research")]
     #[test]
     fn point_sets_take_strictly_ascending_cells_only(
         cells in prop::collection::vec(0usize..1000, 0..50),
@@ -214,10 +219,10 @@ proptest! {
         let grid = small_grid(rows, cols, seed, &voids, st);
         prop_assume!(grid.values().iter().any(|v| !v.is_nan()));
         let meta = RasterMeta { nodata: Some(-9999.0), ..RasterMeta::new(st) };
-        let config = CompressConfig::paper()
+        let config = CompressConfig::lattice()
             .with_method(Method::Lattice(LatticeParams::default())).unwrap()
             .with_max_error(e).unwrap();
-        let out = match compress_with(&grid, &meta, &config, &mut |_| {}) {
+        let out = match compress_with(&grid, &meta, &config) {
             Ok(out) => out,
             // A float32 raster cannot hold its values exactly: refused, and said.
             Err(Error::InvalidConfig(m)) if float && e == 0.0 => {
@@ -249,27 +254,27 @@ proptest! {
         let grid = small_grid(rows, cols, seed, &[], SampleType::I16);
         let meta = RasterMeta::new(SampleType::I16);
         // Tiled files of both kinds: the lattice method's tiles, the paper's points.
-        let config = if paper {
-            CompressConfig::paper().with_points(rows * cols / 20).unwrap()
-                .with_tiles(Tiles::Always(Tiling { size, margin: 4 })).unwrap()
-        } else {
-            CompressConfig::paper()
+        let config = match paper {
+            #[cfg(feature = "research")]
+            true => CompressConfig::paper().with_points(rows * cols / 20).unwrap()
+                .with_tiles(Tiles::Always(Tiling { size, margin: 4 })).unwrap(),
+            _ => CompressConfig::lattice()
                 .with_method(Method::Lattice(LatticeParams::default())).unwrap()
                 .with_max_error(2.0).unwrap()
-                .with_tiles(Tiles::Always(Tiling { size, margin: 0 })).unwrap()
+                .with_tiles(Tiles::Always(Tiling { size, margin: 0 })).unwrap(),
         };
-        let bytes = in_pool(2, || compress_with(&grid, &meta, &config, &mut |_| {}).unwrap().bytes);
-        let one = in_pool(1, || compress_with(&grid, &meta, &config, &mut |_| {}).unwrap().bytes);
+        let bytes = in_pool(2, || super::any_compress(&grid, &meta, &config));
+        let one = in_pool(1, || super::any_compress(&grid, &meta, &config));
         prop_assert_eq!(&one, &bytes, "the file depends on the thread count");
         let limits = DecodeLimits::default();
-        let full = in_pool(1, || decompress_with(&bytes, &limits).unwrap().grid);
+        let full = in_pool(1, || super::any_decompress(&bytes, &limits, None));
         for threads in [2, 3] {
-            let g = in_pool(threads, || decompress_with(&bytes, &limits).unwrap().grid);
+            let g = in_pool(threads, || super::any_decompress(&bytes, &limits, None));
             prop_assert!(g == full, "{} threads decode other values", threads);
         }
         let (r0, c0) = (window.0.index(rows), window.1.index(cols));
         let win = Rect { r0, c0, r1: (r0 + window.2).min(rows), c1: (c0 + window.3).min(cols) };
-        let part = decompress_window(&bytes, &limits, win).unwrap().grid;
+        let part = super::any_decompress(&bytes, &limits, Some(win));
         for r in win.r0..win.r1 {
             for c in win.c0..win.c1 {
                 prop_assert_eq!(

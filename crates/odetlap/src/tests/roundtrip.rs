@@ -1,5 +1,6 @@
 //! compress → bytes → decompress keeps shape, voids, metadata and the reported error.
 
+use crate::research::*;
 use crate::*;
 
 fn terrain(rows: usize, cols: usize) -> Grid {
@@ -27,8 +28,8 @@ fn georef() -> Vec<GeoTag> {
 }
 
 /// The default configuration with a budget of `points`.
-fn squeeze(grid: &Grid, meta: &RasterMeta, points: usize) -> Compressed {
-    compress_with(
+fn squeeze(grid: &Grid, meta: &RasterMeta, points: usize) -> crate::research::Compressed {
+    crate::research::compress(
         grid,
         meta,
         &CompressConfig::paper().with_points(points).unwrap(),
@@ -45,7 +46,7 @@ fn decoded_error_equals_the_reported_error() {
         ..RasterMeta::new(SampleType::I16)
     };
     let out = squeeze(&grid, &meta, 300);
-    let back = decompress_with(&out.bytes, &DecodeLimits::default()).unwrap();
+    let back = crate::research::decompress(&out.bytes, &DecodeLimits::default()).unwrap();
     assert_eq!(back.meta, meta);
     let stats = compare(&grid, &represent(&back.grid, SampleType::I16));
     assert_eq!(stats, out.stats);
@@ -67,7 +68,7 @@ fn voids_come_back_in_the_same_cells() {
         ..RasterMeta::new(SampleType::I16)
     };
     let out = squeeze(&grid, &meta, 200);
-    let back = decompress_with(&out.bytes, &DecodeLimits::default()).unwrap();
+    let back = crate::research::decompress(&out.bytes, &DecodeLimits::default()).unwrap();
     assert_eq!(back.grid.void_mask(), grid.void_mask());
     assert_eq!(back.meta.nodata, Some(-32768.0));
     assert_eq!(out.stats.cells, grid.valid_count());
@@ -82,7 +83,10 @@ fn float_rasters_use_a_fine_step() {
     let meta = RasterMeta::new(SampleType::F32);
     let out = squeeze(&grid, &meta, 150);
     let info = inspect(&out.bytes).unwrap();
-    assert_eq!(info.header.z_step, CompressConfig::DEFAULT_FLOAT_Z_STEP);
+    assert_eq!(
+        info.research.as_ref().unwrap().header.z_step,
+        CompressConfig::DEFAULT_FLOAT_Z_STEP
+    );
     assert_eq!(info.header.sample_type, SampleType::F32);
     assert!(out.stats.rms < 0.1, "{:?}", out.stats);
 }
@@ -92,8 +96,8 @@ fn same_input_same_bytes() {
     let grid = terrain(30, 40);
     let meta = RasterMeta::new(SampleType::I16);
     let c = CompressConfig::paper().with_points(150).unwrap();
-    let a = compress_with(&grid, &meta, &c, &mut |_| {}).unwrap();
-    let b = compress_with(&grid, &meta, &c, &mut |_| {}).unwrap();
+    let a = crate::research::compress(&grid, &meta, &c, &mut |_| {}).unwrap();
+    let b = crate::research::compress(&grid, &meta, &c, &mut |_| {}).unwrap();
     assert_eq!(a.bytes, b.bytes);
 }
 
@@ -103,12 +107,17 @@ fn every_scheme_decodes_to_the_same_grid() {
     let meta = RasterMeta::new(SampleType::I16);
     let mut grids = Vec::new();
     for s in PointScheme::ALL {
-        let mut c = CompressConfig::paper().with_points(120).unwrap();
-        c.scheme = s;
-        let out = compress_with(&grid, &meta, &c, &mut |_| {}).unwrap();
-        assert_eq!(inspect(&out.bytes).unwrap().header.scheme, s);
+        let c = CompressConfig::paper()
+            .with_points(120)
+            .unwrap()
+            .with_scheme(s);
+        let out = crate::research::compress(&grid, &meta, &c, &mut |_| {}).unwrap();
+        assert_eq!(
+            inspect(&out.bytes).unwrap().research.unwrap().header.scheme,
+            s
+        );
         grids.push(
-            decompress_with(&out.bytes, &DecodeLimits::default())
+            crate::research::decompress(&out.bytes, &DecodeLimits::default())
                 .unwrap()
                 .grid,
         );
@@ -127,7 +136,7 @@ fn info_lists_the_sections() {
     let info = inspect(&out.bytes).unwrap();
     let tags: Vec<&str> = info.sections.iter().map(|(t, _)| t.as_str()).collect();
     assert_eq!(tags, ["GEOR", "PNTS"]);
-    let split = info.point_split.unwrap();
+    let split = info.research.as_ref().unwrap().point_split.unwrap();
     assert!(split.0 > 0 && split.1 > 0);
     assert_eq!(info.georef_tags, 3);
     assert_eq!(info.header.points, 50);
@@ -140,11 +149,12 @@ fn decoded_points_are_the_stored_points_and_agree_with_the_decoded_grid() {
     let grid = terrain(30, 40);
     let meta = RasterMeta::new(SampleType::I16);
     let out = squeeze(&grid, &meta, 150);
-    let (header, points) = crate::decode_points(&out.bytes, &DecodeLimits::default()).unwrap();
+    let (header, points) =
+        crate::research::decode_points(&out.bytes, &DecodeLimits::default()).unwrap();
     assert_eq!((header.rows, header.cols), (30, 40));
     assert_eq!(points.len(), out.points);
     // Every stored cell keeps (almost exactly) its stored value after the solve.
-    let back = decompress_with(&out.bytes, &DecodeLimits::default()).unwrap();
+    let back = crate::research::decompress(&out.bytes, &DecodeLimits::default()).unwrap();
     for (&cell, &(_, h)) in points.cells().iter().zip(&points.solver_input()) {
         assert!((back.grid.values()[cell] - h).abs() < 0.5, "cell {cell}");
         assert_eq!(

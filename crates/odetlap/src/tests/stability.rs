@@ -1,6 +1,7 @@
 //! Damaged files give errors, never panics or wrong grids: every truncated prefix, every
 //! single-bit flip, wrong magic and version, and limits.
 
+use crate::research::*;
 use crate::*;
 
 fn sample_file() -> Vec<u8> {
@@ -14,7 +15,7 @@ fn sample_file() -> Vec<u8> {
         }],
         ..RasterMeta::new(SampleType::I16)
     };
-    compress_with(
+    crate::research::compress(
         &grid,
         &meta,
         &CompressConfig::paper().with_points(40).unwrap(),
@@ -34,7 +35,9 @@ fn kinds() -> Vec<(&'static str, Vec<u8>)> {
         ..RasterMeta::new(SampleType::I16)
     };
     let run = |g: &Grid, meta: &RasterMeta, c: CompressConfig| {
-        compress_with(g, meta, &c, &mut |_| {}).unwrap().bytes
+        crate::research::compress(g, meta, &c, &mut |_| {})
+            .unwrap()
+            .bytes
     };
     let tiled = Tiles::Always(Tiling {
         size: 16,
@@ -222,7 +225,7 @@ fn the_kinds_are_what_they_claim() {
     assert!(info.header.layers.detail);
     assert_eq!(info.tiles.map(|(t, n)| (t.size(), n)), Some((16, 9)));
     let parts = crate::codec::read(detail, &DecodeLimits::default()).unwrap();
-    let tiles = parts.lattice.expect("lattice tiles").tiles;
+    let tiles = parts.lattice.tiles;
     let runs = tiles.iter().filter(|t| t.detail.is_some()).count();
     assert_eq!((tiles.len(), runs), (9, 8));
 }
@@ -231,7 +234,7 @@ fn the_kinds_are_what_they_claim() {
 fn every_truncated_prefix_of_every_kind_is_an_error() {
     for (kind, bytes) in kinds() {
         for n in 0..bytes.len() {
-            let r = decompress_with(&bytes[..n], &DecodeLimits::default());
+            let r = crate::research::decompress(&bytes[..n], &DecodeLimits::default());
             assert!(
                 matches!(r, Err(Error::Truncated(_) | Error::BadMagic)),
                 "{kind}: prefix of {n} bytes: {:?}",
@@ -241,7 +244,7 @@ fn every_truncated_prefix_of_every_kind_is_an_error() {
         let mut longer = bytes.clone();
         longer.push(0);
         assert!(matches!(
-            decompress_with(&longer, &DecodeLimits::default()),
+            crate::research::decompress(&longer, &DecodeLimits::default()),
             Err(Error::Corrupt(_))
         ));
     }
@@ -255,7 +258,7 @@ fn every_bit_flip_of_every_kind_is_an_error() {
                 let mut b = bytes.clone();
                 b[i] ^= 1 << bit;
                 assert!(
-                    decompress_with(&b, &DecodeLimits::default()).is_err(),
+                    crate::research::decompress(&b, &DecodeLimits::default()).is_err(),
                     "{kind}: flip of bit {bit} in byte {i} went unnoticed"
                 );
             }
@@ -292,7 +295,7 @@ fn bit_flips_behind_a_recomputed_checksum_give_errors_or_grids_of_the_right_shap
                 let crc = crc32fast::hash(&b[..n - 4]);
                 b[n - 4..].copy_from_slice(&crc.to_le_bytes());
                 total += 1;
-                if let Ok(d) = decompress_with(&b, &limits) {
+                if let Ok(d) = crate::research::decompress(&b, &limits) {
                     let h = inspect(&b).unwrap().header;
                     assert_eq!(
                         (d.grid.rows(), d.grid.cols()),
@@ -316,20 +319,20 @@ fn bit_flips_behind_a_recomputed_checksum_give_errors_or_grids_of_the_right_shap
 fn magic_version_and_checksum_are_named() {
     let bytes = sample_file();
     assert!(matches!(
-        decompress_with(b"GIF89a....", &DecodeLimits::default()),
+        crate::research::decompress(b"GIF89a....", &DecodeLimits::default()),
         Err(Error::BadMagic)
     ));
     let mut v = bytes.clone();
     v[8] = 13;
     assert!(matches!(
-        decompress_with(&v, &DecodeLimits::default()),
+        crate::research::decompress(&v, &DecodeLimits::default()),
         Err(Error::UnsupportedVersion { .. })
     ));
     let mut c = bytes.clone();
     let last = c.len() - 10;
     c[last] ^= 0x40;
     assert!(matches!(
-        decompress_with(&c, &DecodeLimits::default()),
+        crate::research::decompress(&c, &DecodeLimits::default()),
         Err(Error::Checksum { .. })
     ));
 }
@@ -337,7 +340,7 @@ fn magic_version_and_checksum_are_named() {
 #[test]
 fn grid_limit_is_enforced() {
     let bytes = sample_file();
-    let r = decompress_with(
+    let r = crate::research::decompress(
         &bytes,
         &DecodeLimits {
             max_cells: 100,
@@ -350,14 +353,14 @@ fn grid_limit_is_enforced() {
         max_solve_cells: n,
         ..Default::default()
     };
-    let r = decompress_with(&bytes, &one_piece(319));
+    let r = crate::research::decompress(&bytes, &one_piece(319));
     assert!(
         matches!(&r, Err(Error::LimitExceeded(m)) if m.contains("one piece of 320 cells")),
         "{:?}",
         r.map(|d| d.grid.len())
     );
-    assert!(decompress_with(&bytes, &one_piece(320)).is_ok());
+    assert!(crate::research::decompress(&bytes, &one_piece(320)).is_ok());
     // Tiled files are solved tile by tile, whatever the one-piece limit.
     let tiled = &kinds()[3].1;
-    assert!(decompress_with(tiled, &one_piece(64)).is_ok());
+    assert!(crate::research::decompress(tiled, &one_piece(64)).is_ok());
 }

@@ -21,18 +21,25 @@ fn tiled_files_are_the_same_for_any_thread_count() {
     let grid = terrain(150, 170);
     let meta = RasterMeta::new(SampleType::I16);
     let c = tiled(64, 12).with_points(900).unwrap();
-    let one = in_pool(1, || compress_with(&grid, &meta, &c, &mut |_| {}).unwrap());
-    let two = in_pool(2, || compress_with(&grid, &meta, &c, &mut |_| {}).unwrap());
+    let one = in_pool(1, || {
+        crate::research::compress(&grid, &meta, &c, &mut |_| {}).unwrap()
+    });
+    let two = in_pool(2, || {
+        crate::research::compress(&grid, &meta, &c, &mut |_| {}).unwrap()
+    });
     assert_eq!(one.bytes, two.bytes);
     assert_eq!(one.points, 900);
     let info = inspect(&one.bytes).unwrap();
-    assert_eq!(info.header.version, codec::VERSION_GROUPED);
+    assert_eq!(
+        info.research.as_ref().unwrap().header.version,
+        crate::research::container::VERSION_GROUPED
+    );
     assert_eq!(info.header.points, 900);
     let d1 = in_pool(1, || {
-        decompress_with(&one.bytes, &DecodeLimits::default()).unwrap()
+        crate::research::decompress(&one.bytes, &DecodeLimits::default()).unwrap()
     });
     let d2 = in_pool(2, || {
-        decompress_with(&one.bytes, &DecodeLimits::default()).unwrap()
+        crate::research::decompress(&one.bytes, &DecodeLimits::default()).unwrap()
     });
     assert_eq!(d1.grid, d2.grid);
     // What compress reported is what the decoder gives.
@@ -46,7 +53,7 @@ fn tiled_files_are_the_same_for_any_thread_count() {
 fn a_window_decodes_to_the_same_cells_as_the_full_grid() {
     let grid = terrain(150, 170);
     let meta = RasterMeta::new(SampleType::I16);
-    let bytes = compress_with(
+    let bytes = crate::research::compress(
         &grid,
         &meta,
         &tiled(64, 12).with_points(700).unwrap(),
@@ -54,7 +61,7 @@ fn a_window_decodes_to_the_same_cells_as_the_full_grid() {
     )
     .unwrap()
     .bytes;
-    let full = decompress_with(&bytes, &DecodeLimits::default())
+    let full = crate::research::decompress(&bytes, &DecodeLimits::default())
         .unwrap()
         .grid;
     for w in [
@@ -83,9 +90,14 @@ fn a_window_decodes_to_the_same_cells_as_the_full_grid() {
             c1: 170,
         },
     ] {
-        let part = decompress_window(&bytes, &DecodeLimits::default(), w)
-            .unwrap()
-            .grid;
+        let part = crate::research::decompress_with_progress(
+            &bytes,
+            &DecodeLimits::default(),
+            Some(w),
+            &mut |_, _| {},
+        )
+        .unwrap()
+        .grid;
         assert_eq!((part.rows(), part.cols()), (w.rows(), w.cols()));
         for r in 0..w.rows() {
             for c in 0..w.cols() {
@@ -103,14 +115,26 @@ fn a_window_decodes_to_the_same_cells_as_the_full_grid() {
         c0: 0,
         c1: 5,
     };
-    assert!(decompress_window(&bytes, &DecodeLimits::default(), bad).is_err());
+    assert!(crate::research::decompress_with_progress(
+        &bytes,
+        &DecodeLimits::default(),
+        Some(bad),
+        &mut |_, _| {}
+    )
+    .is_err());
     let outside = Rect {
         r0: 0,
         r1: 151,
         c0: 0,
         c1: 5,
     };
-    assert!(decompress_window(&bytes, &DecodeLimits::default(), outside).is_err());
+    assert!(crate::research::decompress_with_progress(
+        &bytes,
+        &DecodeLimits::default(),
+        Some(outside),
+        &mut |_, _| {}
+    )
+    .is_err());
 }
 
 #[test]
@@ -125,14 +149,14 @@ fn tiles_keep_voids_and_cope_with_a_tile_that_is_all_void() {
         nodata: Some(-32768.0),
         ..RasterMeta::new(SampleType::I16)
     };
-    let out = compress_with(
+    let out = crate::research::compress(
         &grid,
         &meta,
         &tiled(64, 16).with_points(500).unwrap(),
         &mut |_| {},
     )
     .unwrap();
-    let back = decompress_with(&out.bytes, &DecodeLimits::default()).unwrap();
+    let back = crate::research::decompress(&out.bytes, &DecodeLimits::default()).unwrap();
     assert_eq!(back.grid.void_mask(), grid.void_mask());
     assert!(out.stats.max_abs.is_finite());
     assert_eq!(inspect(&out.bytes).unwrap().header.points, 500);
@@ -142,14 +166,14 @@ fn tiles_keep_voids_and_cope_with_a_tile_that_is_all_void() {
 fn tiled_reconstruction_is_close_to_the_whole_one_and_has_no_seams() {
     let grid = terrain(200, 200);
     let meta = RasterMeta::new(SampleType::I16);
-    let whole = compress_with(
+    let whole = crate::research::compress(
         &grid,
         &meta,
         &CompressConfig::paper().with_points(1200).unwrap(),
         &mut |_| {},
     )
     .unwrap();
-    let tiled = compress_with(
+    let tiled = crate::research::compress(
         &grid,
         &meta,
         &tiled(100, 24).with_points(1200).unwrap(),
@@ -164,7 +188,7 @@ fn tiled_reconstruction_is_close_to_the_whole_one_and_has_no_seams() {
     );
     // Max error on the cells next to the tile border (rows and columns 98..102) against
     // the rest.
-    let back = decompress_with(&tiled.bytes, &DecodeLimits::default())
+    let back = crate::research::decompress(&tiled.bytes, &DecodeLimits::default())
         .unwrap()
         .grid;
     let (mut border, mut inner) = (0.0f64, 0.0f64);
@@ -195,7 +219,7 @@ fn reseal(b: &mut [u8]) {
 fn damaged_tiled_files_are_errors() {
     let grid = terrain(70, 80);
     let meta = RasterMeta::new(SampleType::I16);
-    let bytes = compress_with(
+    let bytes = crate::research::compress(
         &grid,
         &meta,
         &tiled(32, 8).with_points(200).unwrap(),
@@ -204,13 +228,13 @@ fn damaged_tiled_files_are_errors() {
     .unwrap()
     .bytes;
     for n in 0..bytes.len() {
-        assert!(decompress_with(&bytes[..n], &DecodeLimits::default()).is_err());
+        assert!(crate::research::decompress(&bytes[..n], &DecodeLimits::default()).is_err());
     }
     for i in 0..bytes.len() {
         let mut b = bytes.clone();
         b[i] ^= 0x10;
         assert!(
-            decompress_with(&b, &DecodeLimits::default()).is_err(),
+            crate::research::decompress(&b, &DecodeLimits::default()).is_err(),
             "byte {i}"
         );
     }
@@ -226,14 +250,14 @@ fn damaged_tiled_files_are_errors() {
             let mut b = bytes.clone();
             b[i] = v;
             reseal(&mut b);
-            let _ = decompress_with(&b, &DecodeLimits::default());
+            let _ = crate::research::decompress(&b, &DecodeLimits::default());
         }
     }
     let mut b = bytes.clone();
     b[dir] = 8; // tile size 8: below the minimum
     reseal(&mut b);
     assert!(matches!(
-        decompress_with(&b, &DecodeLimits::default()),
+        crate::research::decompress(&b, &DecodeLimits::default()),
         Err(Error::Corrupt(_))
     ));
 }
@@ -242,7 +266,7 @@ fn damaged_tiled_files_are_errors() {
 fn decoding_reports_tile_progress_up_to_the_tiles_it_needs() {
     let grid = terrain(100, 100);
     let meta = RasterMeta::new(SampleType::I16);
-    let bytes = compress_with(
+    let bytes = crate::research::compress(
         &grid,
         &meta,
         &tiled(32, 8).with_points(300).unwrap(),
@@ -251,15 +275,18 @@ fn decoding_reports_tile_progress_up_to_the_tiles_it_needs() {
     .unwrap()
     .bytes;
     let mut seen = Vec::new();
-    let d = decompress_with_progress(&bytes, &DecodeLimits::default(), None, &mut |a, b| {
-        seen.push((a, b))
-    })
+    let d = crate::research::decompress_with_progress(
+        &bytes,
+        &DecodeLimits::default(),
+        None,
+        &mut |a, b| seen.push((a, b)),
+    )
     .unwrap();
     assert_eq!(seen.last(), Some(&(16, 16)), "4x4 tiles: {seen:?}");
     assert!(seen.windows(2).all(|w| w[0].0 < w[1].0));
     assert_eq!(
         d.grid,
-        decompress_with(&bytes, &DecodeLimits::default())
+        crate::research::decompress(&bytes, &DecodeLimits::default())
             .unwrap()
             .grid
     );
@@ -271,9 +298,12 @@ fn decoding_reports_tile_progress_up_to_the_tiles_it_needs() {
         c1: 5,
     };
     seen.clear();
-    decompress_with_progress(&bytes, &DecodeLimits::default(), Some(w), &mut |a, b| {
-        seen.push((a, b))
-    })
+    crate::research::decompress_with_progress(
+        &bytes,
+        &DecodeLimits::default(),
+        Some(w),
+        &mut |a, b| seen.push((a, b)),
+    )
     .unwrap();
     assert_eq!(seen.last(), Some(&(1, 1)), "{seen:?}");
 }
@@ -283,7 +313,7 @@ fn grouped_streams_hold_the_tiles_points() {
     // 600 rows of 16-cell tiles make two groups down (32 tiles a side each).
     let grid = terrain(600, 40);
     let meta = RasterMeta::new(SampleType::I16);
-    let bytes = compress_with(
+    let bytes = crate::research::compress(
         &grid,
         &meta,
         &tiled(16, 4).with_points(500).unwrap(),
@@ -292,15 +322,19 @@ fn grouped_streams_hold_the_tiles_points() {
     .unwrap()
     .bytes;
     let info = inspect(&bytes).unwrap();
-    assert_eq!(info.header.version, codec::VERSION_GROUPED);
+    assert_eq!(
+        info.research.as_ref().unwrap().header.version,
+        crate::research::container::VERSION_GROUPED
+    );
     assert!(info.sections.iter().any(|s| s.0 == "TGRP"));
-    let parts = codec::read(&bytes, &DecodeLimits::default()).unwrap();
+    let parts = crate::research::container::read(&bytes, &DecodeLimits::default()).unwrap();
     let (layout, tiles) = parts.tiles.expect("a tiled file");
     assert_eq!(layout.tile_grid(), (38, 3));
     assert!(tiles.iter().all(|t| !t.is_empty()));
-    let (h, cols) = (&parts.header, parts.header.cols);
-    let (dir, data) = codec::encode_tile_groups(&layout, &tiles, cols, h.scheme, h.z_step).unwrap();
-    let (_, grouped) = codec::decode_tile_groups(h, &dir, &data).unwrap();
+    let (h, rh, cols) = (&parts.header, &parts.research, parts.header.cols);
+    use crate::research::codec::point_tiles::{decode_tile_groups, encode_tile_groups};
+    let (dir, data) = encode_tile_groups(&layout, &tiles, cols, rh.scheme, rh.z_step).unwrap();
+    let (_, grouped) = decode_tile_groups(h, rh, &dir, &data).unwrap();
     assert_eq!(grouped, tiles);
 }
 

@@ -2,16 +2,18 @@
 //! extra points, values fitted by conjugate gradients, and the searches over spacings and
 //! error bounds under a byte budget or an error bound.
 
-use crate::codec::{self, Content};
-use crate::config::{CompressConfig, FitParams};
-use crate::decompress::verified;
+use super::container::Content;
+use super::decode::verified;
+use super::fit;
+use crate::config::CompressConfig;
+use crate::correction;
 use crate::error::{Error, Result};
-use crate::fit;
 use crate::grid::Grid;
 use crate::meta::{RasterMeta, SampleType};
 use crate::metrics::ErrorStats;
-use crate::points::PointSet;
-use crate::refine::IterationStats;
+use crate::research::points::PointSet;
+use crate::research::refine::IterationStats;
+use crate::research::FitParams;
 use crate::solver::Solver;
 
 /// One encoding of the fitted method: its file and its error, as decoded and written.
@@ -23,7 +25,7 @@ struct Candidate {
 
 /// A fitted point set, quantised, with the surface the decoder will solve from it.
 struct Base {
-    lattice: crate::codec::Lattice,
+    lattice: crate::research::codec::fitted::Lattice,
     points: PointSet,
     surface: Vec<f64>,
 }
@@ -41,7 +43,7 @@ pub(crate) fn compress_fitted(
     let mut solver = Solver::new(grid.rows(), grid.cols(), config.r)?;
     let mut history = Vec::new();
     let st = meta.sample_type;
-    let largest = crate::fit::largest_magnitude(grid);
+    let largest = correction::largest_magnitude(grid);
     let mut base_for = |spacing: f64, history: &mut Vec<IterationStats>| -> Result<Base> {
         let mut p = *params;
         if p.spacing.is_none() && (config.bytes.is_some() || config.max_error.is_some()) {
@@ -57,7 +59,7 @@ pub(crate) fn compress_fitted(
         let fitted_rms = history.last().map_or(0.0, |h| h.stats.rms);
         let q = p
             .value_step
-            .unwrap_or_else(|| (2.0 * fitted_rms).max(crate::points::finest_step(st, largest)));
+            .unwrap_or_else(|| (2.0 * fitted_rms).max(crate::meta::finest_step(st, largest)));
         let points = PointSet::from_values(set.cells, &set.values, q, "fitted value")?;
         let surface = solver.solve(&points.solver_input())?;
         Ok(Base {
@@ -67,19 +69,20 @@ pub(crate) fn compress_fitted(
         })
     };
     let file = |base: &Base, corrections: Option<(f64, &[i64])>| {
-        codec::write(
+        super::container::write(
             (grid.rows(), grid.cols()),
             config.r,
             meta,
             mask,
             Content::Fitted(&base.lattice, &base.points, corrections),
-            config.scheme,
+            config.scheme(),
             base.points.z_step(),
         )
     };
     // The file of `base` with every cell brought within `e`, and its error.
     let bounded = |base: &Base, e: Option<f64>| -> Result<Candidate> {
-        let (layer, stats) = fit::bounded_surface(grid, &base.surface, st, e, fit::Rule::Nearest)?;
+        let (layer, stats) =
+            correction::bounded_surface(grid, &base.surface, st, e, correction::Rule::Nearest)?;
         let stats = stats.finish();
         let bytes = file(base, layer.as_ref().map(|(s, k)| (*s, &k[..])))?;
         Ok(Candidate {
@@ -223,7 +226,7 @@ fn smallest_within(
     bounded: &dyn Fn(&Base, Option<f64>) -> Result<Candidate>,
     history: &mut Vec<IterationStats>,
 ) -> Result<Candidate> {
-    fit::walk_smallest(
+    correction::walk_smallest(
         start,
         1.35,
         4,

@@ -2,11 +2,13 @@
 //! `TILE` directory and one bzip2 stream of the tiles' points a square group of tiles
 //! (`TGRP`). Each tile's points are kept in its core's cells.
 
-use super::bytes::{self, Reader, Writer};
-use super::{scheme, Header, PointScheme};
+use super::scheme::{self, PointScheme};
+use crate::codec::bytes::{self, Reader, Writer};
+use crate::codec::Header;
 use crate::error::{Error, Result};
 use crate::layout::{Layout, Tiling};
-use crate::points::PointSet;
+use crate::research::container::ResearchHeader;
+use crate::research::points::PointSet;
 
 /// Version 4 puts the tiles of a square of about this many cells a side into one stream:
 /// each stream of its own costs about 200 bytes of bzip2 tables and headers, so 1,120
@@ -30,15 +32,16 @@ fn from_core_local(
     layout: &Layout,
     t: usize,
     local: &PointSet,
-    header: &Header,
+    cols: usize,
+    z_step: f64,
 ) -> Result<PointSet> {
     let core = layout.core(t);
     let cells = local
         .cells()
         .iter()
-        .map(|&i| (core.r0 + i / core.cols()) * header.cols + core.c0 + i % core.cols())
+        .map(|&i| (core.r0 + i / core.cols()) * cols + core.c0 + i % core.cols())
         .collect();
-    PointSet::new(cells, local.quantised().to_vec(), header.z_step)
+    PointSet::new(cells, local.quantised().to_vec(), z_step)
 }
 
 /// Tiles a side of a version-4 group of `size`-cell tiles, and the groups down and across.
@@ -119,6 +122,7 @@ fn read_layout<'a>(header: &Header, dir: &'a [u8]) -> Result<(Reader<'a>, Layout
 /// Reads the version-4 directory and streams of [`encode_tile_groups`].
 pub(crate) fn decode_tile_groups(
     header: &Header,
+    research: &ResearchHeader,
     dir: &[u8],
     data: &[u8],
 ) -> Result<(Layout, Vec<PointSet>)> {
@@ -175,7 +179,7 @@ pub(crate) fn decode_tile_groups(
             let mut rd = Reader::new(&raw, "tile group");
             for &t in &members {
                 let set = if counts[t] == 0 {
-                    PointSet::new(Vec::new(), Vec::new(), header.z_step)?
+                    PointSet::new(Vec::new(), Vec::new(), research.z_step)?
                 } else {
                     let core = layout.core(t);
                     let local = scheme::parse_points(
@@ -183,11 +187,11 @@ pub(crate) fn decode_tile_groups(
                         counts[t],
                         core.rows(),
                         core.cols(),
-                        header.scheme,
-                        header.z_step,
+                        research.scheme,
+                        research.z_step,
                     )
                     .map_err(|e| Error::corrupt(format!("tile {t}: {e}")))?;
-                    from_core_local(&layout, t, &local, header)?
+                    from_core_local(&layout, t, &local, header.cols, research.z_step)?
                 };
                 tiles[t] = Some(set);
             }

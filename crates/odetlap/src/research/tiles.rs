@@ -22,8 +22,8 @@ use crate::layout::ramp;
 pub use crate::layout::{Layout, Rect, Tiling};
 use crate::meta::SampleType;
 use crate::pipeline::{drive, phases, Order, TileEncoder};
-use crate::points::PointSet;
-use crate::refine::{refine_with_fixed, IterationStats, StopReason};
+use crate::research::points::PointSet;
+use crate::research::refine::{refine_with_fixed, IterationStats, StopReason};
 use crate::solver::Solver;
 use rayon::prelude::*;
 use std::cell::RefCell;
@@ -123,8 +123,8 @@ fn adaptive_shares(
                 return Ok(0.0);
             }
             let mut c = config.clone();
-            c.initial = crate::config::InitialSelection::Lattice;
-            c.initial_points = flat[t].max(1);
+            c.research.initial = crate::research::InitialSelection::Lattice;
+            c.research.initial_points = flat[t].max(1);
             c.stop = Default::default();
             c.stop.iterations = Some(0);
             let r = refine_with_fixed(
@@ -200,7 +200,7 @@ impl TileEncoder for PaperTiles<'_> {
         c.stop = self.stop;
         c.stop.points = self.point_shares.as_ref().map(|s| s[t]);
         let cap = c.stop.points.unwrap_or(usize::MAX);
-        c.initial_points = self.initial_shares[t].clamp(1, cap);
+        c.research.initial_points = self.initial_shares[t].clamp(1, cap);
         // Tile t itself is not done yet: these are its earlier neighbours' points.
         let fixed = domain_points(layout, t, |u| done[u].as_ref().map(|d| &d.points));
         let r = refine_with_fixed(&sub, self.sample_type, &c, self.z_step, &fixed, &mut |_| {})?;
@@ -243,7 +243,7 @@ pub(crate) fn refine_tiles(
                 .sum()
         })
         .collect();
-    let (stop, initial) = crate::refine::check_input(grid, config)?;
+    let (stop, initial) = crate::research::refine::check_input(grid, config)?;
     let point_shares = match stop.points {
         None => None,
         Some(p) => Some(adaptive_shares(

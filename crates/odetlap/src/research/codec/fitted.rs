@@ -12,16 +12,17 @@
 //! `CORR` payload: `f64` step `s`, then one range-coded stream of one integer `k` per valid
 //! cell in row-major order; the decoded cell is the solved value plus `k·s`.
 
-use super::bytes::{Reader, Writer};
-use super::entropy::{BitModel, Decoder, Encoder, IntModel};
+use crate::codec::bytes::{Reader, Writer};
+use crate::codec::entropy::{BitModel, Decoder, Encoder, IntModel};
+use crate::codec::lattice::predict;
 use crate::error::{Error, Result};
-use crate::points::PointSet;
+use crate::research::points::PointSet;
 
 /// Contexts of the roughness buckets.
 const BUCKETS: usize = 4;
 
 fn bucket(v: u64) -> usize {
-    super::entropy::bucket(v, &[0, 2, 6])
+    crate::codec::entropy::bucket(v, &[0, 2, 6])
 }
 
 /// Row (or column) of lattice line `i` of `m` lines across `n` cells.
@@ -96,24 +97,6 @@ impl Lattice {
 struct NodeField {
     values: Vec<i64>,
     residual: Vec<u64>,
-}
-
-/// The prediction of node `(i, j)` from decoded nodes: `(2W + N − NW + NE) / 3` rounded to
-/// the nearest integer inside, `W + N − NW` on the last column, W on the first row, N on
-/// the first column, 0 at the corner. (On the shared tiles the inside rule codes the
-/// lattice 7–12% smaller than `W + N − NW` everywhere.)
-pub(crate) fn predict(values: &[i64], mc: usize, i: usize, j: usize) -> i64 {
-    let v = |i: usize, j: usize| values[i * mc + j];
-    match (i, j) {
-        (0, 0) => 0,
-        (0, _) => v(0, j - 1),
-        (_, 0) => v(i - 1, 0),
-        _ if j + 1 == mc => v(i, j - 1) + v(i - 1, j) - v(i - 1, j - 1),
-        _ => {
-            let x = 2 * v(i, j - 1) + v(i - 1, j) - v(i - 1, j - 1) + v(i - 1, j + 1);
-            (x + 1).div_euclid(3)
-        }
-    }
 }
 
 fn node_context(field: &NodeField, mc: usize, i: usize, j: usize) -> usize {
@@ -334,7 +317,7 @@ pub(crate) fn encode_corrections(
     cols: usize,
     void: Option<&[bool]>,
 ) -> Vec<u8> {
-    super::corrections::encode_with(step, k, cols, void, BUCKETS, |k, r, c| {
+    crate::codec::corrections::encode_with(step, k, cols, void, BUCKETS, |k, r, c| {
         correction_context(k, cols, r, c)
     })
 }
@@ -346,10 +329,11 @@ pub(crate) fn decode_corrections(
     cols: usize,
     void: Option<&[bool]>,
 ) -> Result<(f64, Vec<i64>)> {
-    let (step, stream) = super::corrections::read_step(payload)?;
-    let k = super::corrections::decode_with(stream, rows, cols, void, BUCKETS, |k, r, c| {
-        correction_context(k, cols, r, c)
-    })?;
+    let (step, stream) = crate::codec::corrections::read_step(payload)?;
+    let k =
+        crate::codec::corrections::decode_with(stream, rows, cols, void, BUCKETS, |k, r, c| {
+            correction_context(k, cols, r, c)
+        })?;
     Ok((step, k))
 }
 

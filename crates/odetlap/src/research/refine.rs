@@ -1,14 +1,14 @@
 //! The refinement loop (paper 3.2): solve, add the worst cells, solve again, until a
 //! stopping rule holds.
 
-use crate::config::LoopSolves;
 use crate::config::{CompressConfig, StopRules};
 use crate::error::{Error, Result};
 use crate::grid::Grid;
 use crate::meta::SampleType;
 use crate::metrics::{compare_values, ErrorStats};
-use crate::points::PointSet;
-use crate::select;
+use crate::research::points::PointSet;
+use crate::research::select;
+use crate::research::LoopSolves;
 use crate::solver::{IncrementalSolver, WindowedSolver};
 
 /// Error figures after one solve of the loop.
@@ -73,7 +73,9 @@ pub(crate) fn check_input(grid: &Grid, config: &CompressConfig) -> Result<(StopR
             )));
         }
     }
-    let initial = config.initial_points.min(stop.points.unwrap_or(usize::MAX));
+    let initial = config
+        .initial_points()
+        .min(stop.points.unwrap_or(usize::MAX));
     if initial > valid {
         return Err(Error::config(format!(
             "initial_points ({initial}) exceeds the {valid} valid cells of the grid"
@@ -107,7 +109,7 @@ pub(crate) fn refine_with_fixed(
 ) -> Result<Refinement> {
     let (stop, initial) = check_input(grid, config)?;
     let valid = grid.valid_count();
-    let mut cells = select::initial(grid, config.initial, initial, config.seed);
+    let mut cells = select::initial(grid, config.initial(), initial, config.seed());
     let mut order = cells.clone();
     let mut taken = vec![false; grid.len()];
     for &i in &cells {
@@ -161,12 +163,12 @@ pub(crate) fn refine_with_fixed(
             break (approx, reason);
         };
         let k = match stop.points {
-            Some(n) => config.per_iteration.min(n - cells.len().min(n)),
-            None => config.per_iteration,
+            Some(n) => config.per_iteration().min(n - cells.len().min(n)),
+            None => config.per_iteration(),
         };
         new = match reason {
             Some(_) => Vec::new(),
-            None => select::worst_cells(grid, &approx, &taken, k, config.forbidden_zone),
+            None => select::worst_cells(grid, &approx, &taken, k, config.forbidden_zone()),
         };
         if new.is_empty() {
             return Ok(Refinement {
@@ -196,7 +198,7 @@ enum LoopSolver {
 
 impl LoopSolver {
     fn new(rows: usize, cols: usize, config: &CompressConfig) -> Result<Self> {
-        Ok(match config.solves {
+        Ok(match config.solves() {
             LoopSolves::Exact => LoopSolver::Exact(
                 Box::new(IncrementalSolver::new(rows, cols, config.r)?),
                 Vec::new(),
@@ -344,10 +346,8 @@ mod tests {
                 CompressConfig::paper().with_solves(solves),
                 Err(Error::InvalidConfig(_))
             ));
-            let c = CompressConfig {
-                solves,
-                ..CompressConfig::paper()
-            };
+            let mut c = CompressConfig::paper();
+            c.research.solves = solves;
             assert!(matches!(
                 refine(&g, SampleType::I16, &c, 1.0, &mut |_| {}),
                 Err(Error::InvalidConfig(_))
@@ -367,8 +367,8 @@ mod tests {
         let mut sorted = r.order.clone();
         sorted.sort_unstable();
         assert_eq!(sorted, r.points.cells());
-        let raw = crate::codec::raw_matrix_bytes(&r.points, &r.order, 30);
-        let coded = crate::codec::point_stream_bytes(&r.points, 30, Default::default());
+        let raw = crate::research::raw_matrix_bytes(&r.points, &r.order, 30);
+        let coded = crate::research::point_stream_bytes(&r.points, 30, Default::default());
         assert!(raw > 0 && coded > 0);
     }
 
@@ -438,7 +438,7 @@ mod tests {
             .with_forbidden_zone(4)
             .with_iterations(1);
         let r = run(&g, &c);
-        let initial = crate::select::random_cells(&g, 20, c.seed);
+        let initial = crate::research::select::random_cells(&g, 20, c.seed());
         let added: Vec<usize> = r
             .points
             .cells()

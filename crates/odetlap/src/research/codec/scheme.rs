@@ -17,69 +17,11 @@
 //! interleaved or variable-length integers (measured: 6-10% smaller than LEB128).
 //! Signed columns (deltas, elevations) are zigzag-mapped first.
 
-use super::bytes::{bunzip2, bzip2, Reader};
+use crate::codec::bytes::{bunzip2, bzip2, Reader};
 use crate::error::{Error, Result};
-use crate::points::PointSet;
+use crate::research::points::PointSet;
 
-/// A sort/prediction scheme for the point set (paper section 5).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
-#[non_exhaustive]
-pub enum PointScheme {
-    /// 1: sort on {x, y}; no prediction.
-    XySorted,
-    /// 2: sort on {x, y}; predict z.
-    XySortedDeltaZ,
-    /// 3: sort on {x, y}; predict {x, y} and z (the default).
-    #[default]
-    XySortedDeltaXyz,
-    /// 4: sort on z; predict z.
-    ZSortedDeltaZ,
-    /// 5: sort on z; predict {x, y} and z.
-    ZSortedDeltaXyz,
-}
-
-impl PointScheme {
-    /// All schemes, by number.
-    pub const ALL: [PointScheme; 5] = [
-        PointScheme::XySorted,
-        PointScheme::XySortedDeltaZ,
-        PointScheme::XySortedDeltaXyz,
-        PointScheme::ZSortedDeltaZ,
-        PointScheme::ZSortedDeltaXyz,
-    ];
-
-    /// The scheme's number in the paper (1 to 5), also its header code.
-    pub fn number(self) -> u8 {
-        match self {
-            PointScheme::XySorted => 1,
-            PointScheme::XySortedDeltaZ => 2,
-            PointScheme::XySortedDeltaXyz => 3,
-            PointScheme::ZSortedDeltaZ => 4,
-            PointScheme::ZSortedDeltaXyz => 5,
-        }
-    }
-
-    /// The scheme with paper number `n`.
-    pub fn from_number(n: u8) -> Option<Self> {
-        Self::ALL.into_iter().find(|s| s.number() == n)
-    }
-
-    fn sort_on_z(self) -> bool {
-        matches!(
-            self,
-            PointScheme::ZSortedDeltaZ | PointScheme::ZSortedDeltaXyz
-        )
-    }
-    fn delta_xy(self) -> bool {
-        matches!(
-            self,
-            PointScheme::XySortedDeltaXyz | PointScheme::ZSortedDeltaXyz
-        )
-    }
-    fn delta_z(self) -> bool {
-        self != PointScheme::XySorted
-    }
-}
+pub use crate::config::research::PointScheme;
 
 pub(crate) fn zigzag(v: i64) -> u64 {
     ((v << 1) ^ (v >> 63)) as u64
