@@ -2,11 +2,26 @@
 //! `regressions/` (`crates/odetlap-cli/tests/cli/fuzz_regressions.rs` includes this file).
 //! Each panics when the property fails and returns quietly otherwise.
 
-use odetlap::research::{compress, decompress};
 use odetlap::{
     inspect, represent, CompressConfig, DecodeLimits, Grid, LatticeParams, Method, RasterMeta,
     SampleType, Tiles, Tiling,
 };
+
+/// Any file this build reads, decoded (research containers with the `research` feature).
+fn decompress(data: &[u8], limits: &DecodeLimits) -> odetlap::Result<odetlap::Decompressed> {
+    #[cfg(feature = "research")]
+    return odetlap::research::decompress(data, limits);
+    #[cfg(not(feature = "research"))]
+    odetlap::decompress_with(data, limits)
+}
+
+/// The file of `grid` under `config`, whatever its method.
+fn compress(grid: &Grid, meta: &RasterMeta, config: &CompressConfig) -> odetlap::Result<Vec<u8>> {
+    #[cfg(feature = "research")]
+    return odetlap::research::compress(grid, meta, config, &mut |_| {}).map(|c| c.bytes);
+    #[cfg(not(feature = "research"))]
+    odetlap::compress_with(grid, meta, config).map(|c| c.bytes)
+}
 
 fn decode_once(data: &[u8]) {
     // Small grids keep each run fast; the limit itself is under test too.
@@ -163,9 +178,12 @@ pub fn roundtrip(data: &[u8]) {
         nodata: Some(-32768.0),
         ..RasterMeta::new(t)
     };
-    let mut config = CompressConfig::paper()
-        .with_points((valid / 3).max(1))
-        .unwrap();
+    // The paper's points with the research feature, else a lattice of that many nodes.
+    #[cfg(feature = "research")]
+    let base = CompressConfig::paper();
+    #[cfg(not(feature = "research"))]
+    let base = CompressConfig::lattice();
+    let mut config = base.with_points((valid / 3).max(1)).unwrap();
     let max_error = (flags & 2 != 0).then_some(0.5 + *bound as f64);
     let tiled = flags & 4 != 0;
     if let Some(e) = max_error {
@@ -179,12 +197,16 @@ pub fn roundtrip(data: &[u8]) {
         config = config.with_max_error(e).unwrap();
     }
     if tiled {
-        let margin = if max_error.is_some() { 0 } else { 4 };
+        let margin = if max_error.is_some() || !cfg!(feature = "research") {
+            0
+        } else {
+            4
+        };
         config = config
             .with_tiles(Tiles::Always(Tiling::new(16, margin).unwrap()))
             .unwrap();
     }
-    let out = match compress(&grid, &meta, &config, &mut |_| {}) {
+    let out = match compress(&grid, &meta, &config) {
         Ok(out) => out,
         // A grid with no valid cell has nothing to store; that is the only refusal.
         Err(e) => {
@@ -195,7 +217,7 @@ pub fn roundtrip(data: &[u8]) {
             return;
         }
     };
-    let back = decompress(&out.bytes, &DecodeLimits::default()).expect("own file decodes");
+    let back = decompress(&out, &DecodeLimits::default()).expect("own file decodes");
     assert_eq!((back.grid.rows(), back.grid.cols()), (rows, cols));
     for (i, (a, b)) in grid.values().iter().zip(back.grid.values()).enumerate() {
         assert_eq!(a.is_nan(), b.is_nan(), "cell {i}: void {a} against {b}");

@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
 # The tests, Rust and Python, in one command:
-#   1. `cargo test --workspace --locked` (the library, the raster crate, the CLI);
+#   1. `cargo test` of the library and the CLI with the `research` feature (the paper's
+#      and the fitted method), then `cargo test --workspace --locked` (the library, the
+#      raster crate, the CLI as users get them: format 1 alone);
 #   2. the Python package built into a virtual environment (`target/py-test-venv`, or
 #      $ODETLAP_VENV) with what its tests need from PyPI (tests/requirements.txt; pip
 #      fetches maturin to build it), then its tests under pytest.
@@ -18,7 +20,10 @@ if [ -n "${ODETLAP_DATA:-}" ] && [ -d "$ODETLAP_DATA" ]; then
 fi
 cd "$(dirname "$0")/.."
 
-echo "== cargo test --workspace"
+echo "== cargo test, the library and the CLI with the research methods (--features odetlap-cli/research)"
+cargo test -p odetlap -p odetlap-cli --features odetlap-cli/research --locked "$@"
+# Last, so target/debug/odetlap (which the Python tests run) is the build users get.
+echo "== cargo test --workspace (the build users get: .odtl format 1 alone)"
 cargo test --workspace --locked "$@"
 
 if [ -n "${ODETLAP_SKIP_PY:-}" ]; then

@@ -5,7 +5,10 @@ use crate::files;
 use anyhow::{Context, Result};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+#[cfg(feature = "research")]
 use odetlap::research::{Compressed, IterationStats, StopReason};
+#[cfg(not(feature = "research"))]
+use odetlap::Compressed;
 use odetlap::{ErrorStats, Grid};
 use std::path::PathBuf;
 use std::time::Instant;
@@ -69,7 +72,32 @@ pub fn run(opt: CompressOpt) -> Result<()> {
     Ok(())
 }
 
-/// Runs the library's compress with an indicatif bar on a terminal.
+/// Runs the library's compress with an indicatif spinner on a terminal.
+#[cfg(not(feature = "research"))]
+pub fn compress_with_progress(
+    grid: &Grid,
+    meta: &odetlap::RasterMeta,
+    config: &odetlap::CompressConfig,
+    quiet: bool,
+) -> odetlap::Result<Compressed> {
+    let bar = ProgressBar::new_spinner();
+    bar.set_draw_target(if quiet {
+        ProgressDrawTarget::hidden()
+    } else {
+        ProgressDrawTarget::stderr()
+    });
+    bar.set_style(
+        ProgressStyle::with_template("{spinner} [{elapsed_precise}] compressing")
+            .expect("valid template"),
+    );
+    bar.enable_steady_tick(std::time::Duration::from_millis(200));
+    let out = odetlap::compress_with(grid, meta, config);
+    bar.finish_and_clear();
+    out
+}
+
+/// Runs the library's compress (any method) with an indicatif bar on a terminal.
+#[cfg(feature = "research")]
 pub fn compress_with_progress(
     grid: &Grid,
     meta: &odetlap::RasterMeta,
@@ -116,6 +144,7 @@ pub fn compress_with_progress(
     out
 }
 
+#[cfg(feature = "research")]
 fn stop_text(s: StopReason) -> &'static str {
     match s {
         StopReason::MaxRms => "RMS target reached",
@@ -164,12 +193,17 @@ fn method_line(out: &Compressed) -> String {
             if tiles == 1 { "" } else { "s" },
         );
     }
-    let iterations = out.history.len().saturating_sub(1);
-    format!(
-        "points {} after {iterations} iterations ({})",
-        out.points,
-        stop_text(out.stop)
-    )
+    #[cfg(feature = "research")]
+    {
+        let iterations = out.history.len().saturating_sub(1);
+        format!(
+            "points {} after {iterations} iterations ({})",
+            out.points,
+            stop_text(out.stop)
+        )
+    }
+    #[cfg(not(feature = "research"))]
+    format!("{} nodes", out.points)
 }
 
 /// RMS / mean / max line with the elevation range.

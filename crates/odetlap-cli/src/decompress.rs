@@ -99,11 +99,10 @@ pub fn run(opt: DecompressOpt) -> Result<()> {
     if let Some(n) = opt.max_memory {
         limits.max_memory = n;
     }
-    let decoded =
-        odetlap::research::decompress_with_progress(&bytes, &limits, window, &mut |done, total| {
-            bar.set_length(total as u64);
-            bar.set_position(done as u64);
-        });
+    let decoded = crate::files::decode(&bytes, &limits, window, &mut |done, total| {
+        bar.set_length(total as u64);
+        bar.set_position(done as u64);
+    });
     bar.finish_and_clear();
     let decoded = decoded
         .map_err(limit_hint)

@@ -44,14 +44,22 @@ pub fn run(opt: DemoOpt) -> Result<()> {
     println!("\ncompress");
     print_summary(&grid, &out, seconds);
     let start = Instant::now();
-    let back = odetlap::research::decompress(&out.bytes, &DecodeLimits::NONE)?;
+    let back = crate::files::decode(&out.bytes, &DecodeLimits::NONE, None, &mut |_, _| {})?;
     let seconds = start.elapsed().as_secs_f64();
     let stats = odetlap::compare(&grid, &odetlap::represent(&back.grid, SampleType::I16));
     println!("\ndecompress");
     print_errors(&grid, &stats);
     println!("time   {seconds:.2} s");
+    #[cfg(feature = "research")]
+    print_history(&out);
+    Ok(())
+}
+
+/// The research loop's progress, a tenth of its iterations (none for the lattice method).
+#[cfg(feature = "research")]
+fn print_history(out: &odetlap::research::Compressed) {
     if out.history.is_empty() {
-        return Ok(());
+        return;
     }
     println!(
         "\n{:>6} {:>7} {:>10} {:>10} {:>10}",
@@ -67,5 +75,4 @@ pub fn run(opt: DemoOpt) -> Result<()> {
             );
         }
     }
-    Ok(())
 }

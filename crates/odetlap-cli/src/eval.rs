@@ -205,9 +205,15 @@ fn pictures(opt: &EvalOpt, dir: &Path, a: &Grid, b: &Grid, sp: &Spacing) -> Resu
     )?;
     if let Some(odtl) = &opt.odtl {
         let bytes = files::read_bytes(odtl)?;
+        let limits = odetlap::DecodeLimits::default();
+        let read = |bytes: &[u8]| -> odetlap::Result<_> {
+            Ok((
+                odetlap::read_header(bytes, &limits)?,
+                odetlap::node_cells(bytes, &limits)?,
+            ))
+        };
         let (header, points) =
-            odetlap::research::decode_points(&bytes, &odetlap::DecodeLimits::default())
-                .with_context(|| format!("reading {}", odtl.display()))?;
+            read(&bytes).with_context(|| format!("reading {}", odtl.display()))?;
         if (header.rows, header.cols) != (a.rows(), a.cols()) {
             bail!(
                 "{} is {}x{} but {} is {}x{}",
@@ -220,7 +226,6 @@ fn pictures(opt: &EvalOpt, dir: &Path, a: &Grid, b: &Grid, sp: &Spacing) -> Resu
             );
         }
         let cells: Vec<(usize, usize)> = points
-            .cells()
             .iter()
             .map(|&i| (i / header.cols, i % header.cols))
             .collect();

@@ -144,13 +144,14 @@ fn remove_stale_temporaries(dir: &Path, prefix: &str) {
     }
 }
 
+#[cfg(feature = "research")]
 /// A file name without its folders and extension, for legends and tables.
 pub fn stem(name: &str) -> String {
     let base = name.rsplit(['/', '\\']).next().unwrap_or(name);
     base.rsplit_once('.').map_or(base, |(s, _)| s).to_string()
 }
 
-#[cfg(test)]
+#[cfg(all(test, feature = "research"))]
 mod tests {
     use super::stem;
 
@@ -160,4 +161,18 @@ mod tests {
         assert_eq!(stem("N44W072.hgt"), "N44W072");
         assert_eq!(stem("plain"), "plain");
     }
+}
+
+/// Decodes `bytes` (the cells of `window`, or all), whichever container this build reads:
+/// `.odtl` format 1, and research containers with the `research` feature.
+pub fn decode(
+    bytes: &[u8],
+    limits: &odetlap::DecodeLimits,
+    window: Option<odetlap::Rect>,
+    progress: &mut dyn FnMut(usize, usize),
+) -> odetlap::Result<odetlap::Decompressed> {
+    #[cfg(feature = "research")]
+    return odetlap::research::decompress_with_progress(bytes, limits, window, progress);
+    #[cfg(not(feature = "research"))]
+    odetlap::decompress_with_progress(bytes, limits, window, progress)
 }

@@ -26,8 +26,7 @@ pub fn run(opt: InfoOpt) -> Result<()> {
         (major, minor) => format!("{major}.{minor}"),
     };
     let layers = h.layers.names();
-    let research = info.research.as_ref();
-    let point_split = research.and_then(|r| r.point_split);
+    let (z_step, scheme, point_split) = research_fields(&info);
     let m = &info.metadata;
     let encoder = m.encoder.map(|(a, b, c)| format!("odetlap {a}.{b}.{c}"));
     if opt.json {
@@ -48,8 +47,8 @@ pub fn run(opt: InfoOpt) -> Result<()> {
             "points": h.points,
             "nodes": info.nodes,
             "r": h.r,
-            "z_step": research.map(|r| r.header.z_step),
-            "scheme": research.map(|r| r.header.scheme.number()),
+            "z_step": z_step,
+            "scheme": scheme,
             "georef_tags": info.georef_tags,
             "section_bytes": sections,
             "xy_bytes_alone": point_split.map(|s| s.0),
@@ -81,13 +80,8 @@ pub fn run(opt: InfoOpt) -> Result<()> {
             None => println!("nodata      none"),
         }
         println!("points      {}", h.points);
-        if let (Some(r), Some(_)) = (research, point_split) {
-            println!(
-                "parameters  R = {}, z step = {}, point scheme {}",
-                h.r,
-                r.header.z_step,
-                r.header.scheme.number()
-            );
+        if let (Some(z), Some(s), Some(_)) = (z_step, scheme, point_split) {
+            println!("parameters  R = {}, z step = {z}, point scheme {s}", h.r);
         } else if let [(sr, sc, step)] = info.lattice[..] {
             println!(
                 "parameters  R = {}, lattice every {sr}x{sc} cells, values in steps of {step}",
@@ -114,7 +108,7 @@ pub fn run(opt: InfoOpt) -> Result<()> {
             println!(
                 "parameters  R = {}, fitted values in steps of {}",
                 h.r,
-                research.map_or(1.0, |r| r.header.z_step)
+                z_step.unwrap_or(1.0)
             );
         }
         println!("georef      {} tags", info.georef_tags);
@@ -159,4 +153,19 @@ pub fn run(opt: InfoOpt) -> Result<()> {
         );
     }
     Ok(())
+}
+
+/// A research container's z step, point scheme and point-stream split (none for `.odtl`
+/// files, and in a build without the `research` feature).
+fn research_fields(info: &odetlap::FileInfo) -> (Option<f64>, Option<u8>, Option<(usize, usize)>) {
+    #[cfg(feature = "research")]
+    if let Some(r) = &info.research {
+        return (
+            Some(r.header.z_step),
+            Some(r.header.scheme.number()),
+            r.point_split,
+        );
+    }
+    let _ = info;
+    (None, None, None)
 }

@@ -5,16 +5,19 @@
 // The one unsafe call is glibc's mallopt (`keep_freed_memory`); nothing else may be.
 #![deny(unsafe_code)]
 
+#[cfg(feature = "research")]
 mod bench;
 mod compress;
 mod config_opt;
 mod decompress;
 mod demo;
 mod eval;
+#[cfg(feature = "research")]
 mod experiment;
 mod files;
 mod grid;
 mod info;
+#[cfg(feature = "research")]
 mod rd;
 mod render;
 
@@ -46,8 +49,10 @@ enum Command {
     /// Build a raster from scattered XYZ points and contour lines (or the paper's Figure 2).
     Grid(grid::GridOpt),
     /// Research: time compression and decompression (build with --release), RD sweeps.
+    #[cfg(feature = "research")]
     Bench(Box<bench::BenchOpt>),
     /// Research: the paper's experiments (Tables 1-3, Figures 7 and 9) on any DEMs.
+    #[cfg(feature = "research")]
     Experiment(experiment::ExperimentOpt),
 }
 
@@ -139,8 +144,10 @@ fn run(command: Command) -> anyhow::Result<()> {
         Command::Eval(o) => eval::run(o),
         Command::Info(o) => info::run(o),
         Command::Demo(o) => demo::run(o),
+        #[cfg(feature = "research")]
         Command::Bench(o) => bench::run(*o),
         Command::Grid(o) => grid::run(o),
+        #[cfg(feature = "research")]
         Command::Experiment(o) => experiment::run_experiment(o),
     }
 }

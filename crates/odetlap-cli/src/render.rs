@@ -342,6 +342,7 @@ fn nice_step(x: f64) -> f64 {
     }
 }
 
+#[cfg(feature = "research")]
 /// One line of a chart.
 pub struct Series {
     /// Legend entry.
@@ -350,6 +351,7 @@ pub struct Series {
     pub points: Vec<(f64, f64)>,
 }
 
+#[cfg(feature = "research")]
 /// One chart panel.
 pub struct Panel {
     /// Caption above the panel.
@@ -364,6 +366,7 @@ pub struct Panel {
     pub categories: Option<Vec<String>>,
 }
 
+#[cfg(feature = "research")]
 const PALETTE: [RGBColor; 8] = [
     RGBColor(31, 119, 180),
     RGBColor(255, 127, 14),
@@ -375,6 +378,7 @@ const PALETTE: [RGBColor; 8] = [
     RGBColor(127, 127, 127),
 ];
 
+#[cfg(feature = "research")]
 /// Panels side by side (up to three a row) under one title.
 pub fn chart_png(title: &str, panels: &[Panel]) -> Result<Vec<u8>> {
     let per_row = panels.len().clamp(1, 3);
@@ -397,6 +401,7 @@ pub fn chart_png(title: &str, panels: &[Panel]) -> Result<Vec<u8>> {
     encode_png(&buf, width, height)
 }
 
+#[cfg(feature = "research")]
 fn draw_panel<DB: DrawingBackend>(
     panel: &Panel,
     area: &DrawingArea<DB, plotters::coord::Shift>,
@@ -508,6 +513,7 @@ mod tests {
             [self.data[i], self.data[i + 1], self.data[i + 2]]
         }
 
+        #[cfg(feature = "research")]
         fn pixels(&self) -> impl Iterator<Item = [u8; 3]> + '_ {
             self.data.chunks_exact(3).map(|p| [p[0], p[1], p[2]])
         }
@@ -566,6 +572,7 @@ mod tests {
         assert_eq!(MapScale::for_grid(400, 400).size(), (400, 400));
     }
 
+    #[cfg(feature = "research")]
     #[test]
     fn a_chart_is_a_png_with_lines_in_the_palette_colours() {
         let panel = Panel {

@@ -7,11 +7,7 @@
 //! while the library works.
 
 use numpy::{Element, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray2, PyUntypedArrayMethods};
-use odetlap::research::FitParams;
-use odetlap::{
-    CompressConfig, Config, DecodeLimits, Error, Grid, LatticeParams, Method, RasterMeta, Rect,
-    SampleType,
-};
+use odetlap::{CompressConfig, Config, DecodeLimits, Error, Grid, RasterMeta, Rect, SampleType};
 use pyo3::create_exception;
 use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
@@ -169,26 +165,11 @@ fn config_for(
     let targets = max_error.is_some() || bytes.is_some() || max_rms.is_some();
     let base = match method {
         None if !targets => return Config::default().detailed(grid),
-        None | Some("lattice") => {
-            CompressConfig::paper().with_method(Method::Lattice(LatticeParams::default()))?
-        }
-        Some("fitted") => {
-            CompressConfig::paper().with_method(Method::Fitted(FitParams::default()))?
-        }
-        Some("paper") => {
-            if max_error.is_some() || bytes.is_some() {
-                // The library's setters would switch it to the fitted method.
-                return Err(Error::InvalidConfig(
-                    "max_error and bytes need method 'lattice' or 'fitted' (the paper's \
-                     format has no correction layer and its loop no byte budget)"
-                        .into(),
-                ));
-            }
-            CompressConfig::paper()
-        }
+        None | Some("lattice") => CompressConfig::lattice(),
         Some(other) => {
             return Err(Error::InvalidConfig(format!(
-                "method must be 'lattice', 'fitted' or 'paper' (was {other:?})"
+                "method must be 'lattice' (was {other:?}; the paper's and the fitted method \
+                 are research, in the Rust crate's `research` feature)"
             )))
         }
     };
@@ -216,10 +197,9 @@ fn config_for(
 /// method). `max_error`: every valid cell within it (checked by decoding before the
 /// bytes are returned); `bytes`: at most this many bytes, of the smallest error that
 /// fits (with `max_error`: the smallest RMS within that bound); `max_rms`: the smallest
-/// stream of at most that RMS error. `method`: 'lattice' (the default, any grid),
-/// 'fitted' (grids up to 512 cells a side) or 'paper' (the published method: a point
-/// budget of 1000, or `max_rms`). `threads`: worker threads (default: one a core); the
-/// bytes are the same for any count.
+/// stream of at most that RMS error. `method`: 'lattice' (the default and only one: the
+/// `.odtl` format 1). `threads`: worker threads (default: one a core); the bytes are the
+/// same for any count.
 ///
 /// Raises ValueError for arguments out of range, TypeError for arrays of another kind.
 #[pyfunction]
@@ -241,11 +221,8 @@ fn compress<'py>(
         nodata,
         ..RasterMeta::new(sample_type)
     };
-    let out = py.detach(|| {
-        on_threads(threads, || {
-            odetlap::research::compress(&grid, &meta, &config, &mut |_| {})
-        })
-    })?;
+    let out =
+        py.detach(|| on_threads(threads, || odetlap::compress_with(&grid, &meta, &config)))?;
     let out = out.map_err(compress_error)?;
     Ok(PyBytes::new(py, &out.bytes))
 }
@@ -357,7 +334,7 @@ fn decompress<'py>(
     }
     let decoded = py.detach(|| {
         on_threads(threads, || match window {
-            None => odetlap::research::decompress(data, &limits),
+            None => odetlap::decompress_with(data, &limits),
             Some((r0, c0, rows, cols)) => {
                 let rect = Rect {
                     r0,
@@ -365,12 +342,7 @@ fn decompress<'py>(
                     c0,
                     c1: c0.saturating_add(cols),
                 };
-                odetlap::research::decompress_with_progress(
-                    data,
-                    &limits,
-                    Some(rect),
-                    &mut |_, _| {},
-                )
+                odetlap::decompress_window(data, &limits, rect)
             }
         })
     })?;

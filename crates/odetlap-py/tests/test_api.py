@@ -60,13 +60,14 @@ def test_targets_and_methods():
     rms = odetlap.compress(dem, max_rms=3.0)
     back = odetlap.decompress(rms).astype(float)
     assert np.sqrt(np.mean((back - dem) ** 2)) <= 3.0
-    for method, name in [("fitted", "fitted"), ("lattice", "lattice")]:
-        data = odetlap.compress(dem, max_error=2, method=method)
-        assert odetlap.info(data)["method"] == name
-        assert max_error(dem, odetlap.decompress(data), np.zeros(dem.shape, bool)) <= 2
-    paper = odetlap.compress(dem, method="paper")
-    assert odetlap.info(paper)["method"] == "paper"
-    assert odetlap.info(paper)["points"] == 1000
+    data = odetlap.compress(dem, max_error=2, method="lattice")
+    assert odetlap.info(data)["method"] == "lattice"
+    assert odetlap.info(data)["format_version"] == "1.0"
+    assert max_error(dem, odetlap.decompress(data), np.zeros(dem.shape, bool)) <= 2
+    # The research methods are not in the package: refused by name.
+    for research in ["paper", "fitted"]:
+        with pytest.raises(ValueError, match="research"):
+            odetlap.compress(dem, method=research)
 
 
 def test_the_same_bytes_for_any_thread_count():
@@ -124,6 +125,7 @@ def test_bad_arguments_are_value_or_type_errors():
         {"max_rms": float("inf")},
         {"method": "wavelet"},
         {"method": "paper", "max_error": 2},
+        {"method": "fitted"},
         {"threads": 0},
         {"nodata": 1e9},
         {"max_rms": 2, "bytes": 900},

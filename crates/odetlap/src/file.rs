@@ -98,3 +98,34 @@ pub fn inspect(bytes: &[u8]) -> Result<FileInfo> {
         sections: parts.sections,
     })
 }
+
+/// The cells (row-major indices, ascending) of the lattice nodes a file stores inside
+/// its grid, over all tiles (no solve): for pictures of where the stored values are. A
+/// research container's stored points with the `research` feature.
+///
+/// # Errors
+/// As [`crate::decompress_with`] for a damaged file.
+pub fn node_cells(bytes: &[u8], limits: &DecodeLimits) -> Result<Vec<usize>> {
+    #[cfg(feature = "research")]
+    if crate::research::container::is_research(bytes) {
+        let parts = crate::research::container::read(bytes, limits)?;
+        return Ok(parts.points.cells().to_vec());
+    }
+    let parts = codec::read(bytes, limits)?;
+    let cols = parts.header.cols;
+    let mut cells = Vec::new();
+    for t in &parts.lattice.tiles {
+        let Some(v) = &t.values else { continue };
+        let s = v.shape;
+        for i in 0..s.mr {
+            for j in 0..s.mc {
+                let (r, c) = s.node_cell(i, j);
+                if r < t.rect.rows() && c < t.rect.cols() {
+                    cells.push((t.rect.r0 + r) * cols + t.rect.c0 + c);
+                }
+            }
+        }
+    }
+    cells.sort_unstable();
+    Ok(cells)
+}

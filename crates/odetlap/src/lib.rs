@@ -104,7 +104,7 @@ pub use decompress::{
     decompress_with_transforms, represent, Decompressed,
 };
 pub use error::{Error, Result};
-pub use file::{inspect, read_header, FileInfo};
+pub use file::{inspect, node_cells, read_header, FileInfo};
 pub use grid::Grid;
 pub use layout::{Rect, Tiling};
 pub use meta::{GeoTag, RasterMeta, SampleType, TagValue};

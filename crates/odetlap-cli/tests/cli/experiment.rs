@@ -26,6 +26,7 @@ fn assert_png(path: &std::path::Path) {
     assert!(coloured > 200, "{coloured} coloured pixels: no lines drawn");
 }
 
+#[cfg(feature = "research")]
 #[test]
 fn each_experiment_writes_its_table() {
     let dir = Dir::new();
@@ -137,6 +138,7 @@ fn each_experiment_writes_its_table() {
     );
 }
 
+#[cfg(feature = "research")]
 #[test]
 fn bench_rd_sweeps_budgets_beside_the_peers() {
     let dir = Dir::new();

@@ -129,7 +129,8 @@ fn every_flag_given_hostile_values_runs_or_fails_in_one_line() {
         }
     };
     let subs = subcommands();
-    assert!(subs.len() >= 8, "{subs:?}");
+    let all = if cfg!(feature = "research") { 8 } else { 6 };
+    assert!(subs.len() >= all, "{subs:?}");
     let mut runs = 0;
     let mut bad = Vec::new();
     for sub in &subs {
@@ -160,7 +161,11 @@ fn every_flag_given_hostile_values_runs_or_fails_in_one_line() {
             }
         }
     }
-    assert!(runs > 500, "only {runs} runs");
+    // (Fewer flags without the research methods: 384 runs, 700 and more with them.)
+    assert!(
+        runs > if cfg!(feature = "research") { 500 } else { 300 },
+        "only {runs} runs"
+    );
     assert!(
         bad.is_empty(),
         "{} of {runs} runs:\n{}",

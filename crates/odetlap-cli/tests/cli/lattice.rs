@@ -85,6 +85,7 @@ pub fn synthetic_i16(rows: usize, cols: usize) -> odetlap_raster::Raster {
     }
 }
 
+#[cfg(feature = "research")]
 #[test]
 fn lattice_flags_it_cannot_honour_are_refused() {
     let dir = Dir::new();
@@ -118,6 +119,7 @@ fn lattice_flags_it_cannot_honour_are_refused() {
     }
 }
 
+#[cfg(feature = "research")]
 #[test]
 fn an_rms_target_takes_the_lattice_method_unless_the_paper_is_asked_for() {
     let dir = Dir::new();

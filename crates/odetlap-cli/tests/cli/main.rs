@@ -6,6 +6,7 @@
 mod util;
 
 mod bad_input;
+#[cfg(feature = "research")]
 mod experiment;
 mod flags;
 mod fuzz_regressions;

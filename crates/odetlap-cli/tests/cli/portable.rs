@@ -83,7 +83,7 @@ fn max_error_holds_on_every_fft_path() {
             // may keep a single node under a predicted layer, whose surface no path
             // rounds differently, and float32's rounding hides most differences).
             if !st.is_integer() {
-                let lattice = CompressConfig::paper()
+                let lattice = CompressConfig::lattice()
                     .with_method(Method::Lattice(
                         LatticeParams::default().with_spacing(5).unwrap(),
                     ))

@@ -246,6 +246,7 @@ fn float_lidar() {
     assert!(rms < 0.5, "RMS {rms} m on a 31 m relief");
 }
 
+#[cfg(feature = "research")]
 /// The point-space solve the decoder uses for up to `Solver::spectral_limit` points gives
 /// the sparse direct solve's surface to 1e-6 m on a real tile, at 1,000 points (the
 /// default run's) and at the limit.

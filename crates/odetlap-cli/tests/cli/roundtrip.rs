@@ -42,6 +42,7 @@ fn synthetic(rows: usize, cols: usize, voids: bool) -> Raster {
     }
 }
 
+#[cfg(feature = "research")]
 #[test]
 fn printed_figures_agree_with_the_decoded_file() {
     let dir = Dir::new();
@@ -92,6 +93,7 @@ fn printed_figures_agree_with_the_decoded_file() {
     assert!(info["section_bytes"]["MASK"].as_u64().unwrap() > 0);
 }
 
+#[cfg(feature = "research")]
 #[test]
 fn ascii_output_and_type_override() {
     let dir = Dir::new();
@@ -122,6 +124,7 @@ fn ascii_output_and_type_override() {
     assert_eq!(a.grid.values(), t.grid.values());
 }
 
+#[cfg(feature = "research")]
 #[test]
 fn iters_zero_and_reproducible_output() {
     let dir = Dir::new();
@@ -139,6 +142,7 @@ fn iters_zero_and_reproducible_output() {
     );
 }
 
+#[cfg(feature = "research")]
 #[test]
 fn demo_prints_the_error_table() {
     let out = ok(args!["demo", "--size", "48", "--points", "150", "-q"]);
@@ -157,6 +161,7 @@ fn demo_prints_the_error_table() {
     assert!(out.contains("points 150"), "{out}");
 }
 
+#[cfg(feature = "research")]
 #[test]
 fn float_rasters_round_trip() {
     let dir = Dir::new();
@@ -179,6 +184,7 @@ fn float_rasters_round_trip() {
     assert!(rms < 0.05, "{rms}");
 }
 
+#[cfg(feature = "research")]
 #[test]
 fn every_initial_selection_gives_the_asked_count() {
     let dir = Dir::new();
@@ -307,6 +313,7 @@ fn eval_reports_slope_error_and_draws_pictures() {
     assert!(text.contains("slope      not measured"), "{text}");
 }
 
+#[cfg(feature = "research")]
 #[test]
 fn windowed_loop_solves_from_the_command_line() {
     let dir = Dir::new();
@@ -346,6 +353,7 @@ fn windowed_loop_solves_from_the_command_line() {
     );
 }
 
+#[cfg(feature = "research")]
 #[test]
 fn tiled_files_decode_by_window_with_shifted_georeferencing_and_any_threads() {
     let dir = Dir::new();

@@ -16,7 +16,7 @@ def compress(
     max_error: Optional[float] = None,
     bytes: Optional[int] = None,
     max_rms: Optional[float] = None,
-    method: Optional[Literal["lattice", "fitted", "paper"]] = None,
+    method: Optional[Literal["lattice"]] = None,
     nodata: Optional[float] = None,
     threads: Optional[int] = None,
 ) -> bytes:

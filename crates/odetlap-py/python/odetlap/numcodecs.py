@@ -23,7 +23,7 @@ class Odetlap(Codec):
     Parameters are those of :func:`odetlap.compress`, applied to every chunk: with none,
     every valid cell within 1% of the chunk's elevation range. ``max_error`` (grid
     units): every valid cell within it; ``bytes``: at most this many bytes a chunk;
-    ``max_rms``; ``method``: 'lattice', 'fitted' or 'paper'; ``nodata``: the value of
+    ``max_rms``; ``method``: 'lattice'; ``nodata``: the value of
     void cells (NaN cells of float arrays are voids too); ``threads``: worker threads a
     chunk (default: one a core; give 1 when the chunks themselves run in parallel).
     """
