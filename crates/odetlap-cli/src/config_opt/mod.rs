@@ -1,7 +1,7 @@
 //! The compression flags and their one translation into a library `CompressConfig`.
 //!
 //! A build with the `research` feature adds the research methods' flags
-//! ([`research::ResearchOpt`]: `--method paper|fitted`, the paper's loop); without it
+//! (`research::ResearchOpt`: `--method paper|fitted`, the paper's loop); without it
 //! every flag is the lattice method's and every file is `.odtl` format 1.
 
 #[cfg(feature = "research")]
@@ -146,7 +146,7 @@ impl ConfigOpt {
             || self.detail_step.is_some()
     }
 
-    /// The configuration `compress` runs on `grid`: [`Self::to_config_with`], or, when no
+    /// The configuration `compress` runs on `grid`: the one the flags ask for, or, when no
     /// flag asks for a target or a setting, the library's default target (the lattice
     /// method within [`odetlap::Config::DEFAULT_RANGE_FRACTION`] of the grid's elevation
     /// range). Returns the default bound when it was taken.

@@ -139,7 +139,7 @@ impl ConfigOpt {
     }
 
     /// The configuration of a research method when the flags ask for one (`None`: the
-    /// lattice method's, built by [`ConfigOpt::to_config_with`], or the default target).
+    /// lattice method's, or the default target).
     pub(super) fn research_config_for(
         &self,
         bytes: Option<usize>,
