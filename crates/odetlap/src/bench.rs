@@ -10,7 +10,7 @@
 use crate::codec::{self, corrections, lattice::LatticeValues, DecodeLimits};
 use crate::error::Result;
 use crate::grid::Grid;
-use crate::lattice::search::HUBER_ROUNDS;
+use crate::lattice::job::HUBER_ROUNDS;
 use crate::lattice::{fit_robust, quantise, surface, Fitted};
 use crate::meta::{RasterMeta, SampleType};
 

@@ -77,7 +77,8 @@ fn compress_lattice(
     params: &crate::config::LatticeParams,
     mask: Option<&[bool]>,
 ) -> Result<Compressed> {
-    use crate::lattice::search::{Goal, Job, Output, Search};
+    use crate::lattice::job::{Job, Output};
+    use crate::lattice::search::{Goal, Search};
     use crate::lattice::tiled::{plan, Tiled};
     // The lattice method's rules on its settings: `CompressConfig::validate`.
     config.validate()?;

@@ -10,7 +10,8 @@
 //! file's, not a share per tile. Tiles are encoded in parallel; the file does not depend
 //! on the number of threads.
 
-use super::search::{Candidates, Encoded, Goal, Job, Output, Quantised, Search};
+use super::job::{Candidates, Encoded, Job, Output, Quantised};
+use super::search::{Goal, Search};
 use super::Fitted;
 use crate::codec::directory::{self, TilePayload};
 use crate::codec::{self, Content};
