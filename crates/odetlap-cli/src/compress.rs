@@ -27,11 +27,10 @@ pub struct CompressOpt {
     /// Print nothing but errors (no progress bar, no summary).
     #[arg(short, long)]
     pub quiet: bool,
-    /// Largest file in bytes: the lattice (or fitted) method searches its spacing, value
-    /// step, detail layer and error bound for the best balance of RMS and max error that
-    /// fits (of the files within 3% of the lowest RMS, the smallest RMS^2 x max; with
-    /// --max-error: the smallest RMS within the bound). Implies --method lattice unless
-    /// another method is asked for.
+    /// Largest file in bytes: the lattice method searches its spacing, value step, detail
+    /// layer and error bound for the best balance of RMS and max error that fits (of the
+    /// files within 3% of the lowest RMS, the smallest RMS^2 x max; with --max-error: the
+    /// smallest RMS within the bound).
     #[arg(long, value_name = "N")]
     pub bytes: Option<usize>,
     #[command(flatten)]

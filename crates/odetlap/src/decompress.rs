@@ -202,9 +202,27 @@ fn lattice_window(
     Ok(out)
 }
 
-/// Decodes a `.odtl` file: reads the points and solves once (tile by tile for tiled
-/// files, tiles in parallel on the current rayon pool; the result does not depend on the
-/// number of threads).
+/// Decodes a `.odtl` file under `limits`: the grid as solved (`f64`; voids NaN), the
+/// original raster's metadata and the file's header (tiles in parallel on the current
+/// rayon pool; the result does not depend on the number of threads).
+///
+/// ```
+/// use odetlap::{compress, decompress_with, represent, Config, DecodeLimits, Grid, SampleType, Target};
+///
+/// let grid = Grid::from_fn(30, 30, |r, c| (r * 3 + c) as f64);
+/// let config = Config::new(Target::MaxError(1.0))?.with_sample_type(SampleType::I16)?;
+/// let d = decompress_with(&compress(&grid, &config)?, &DecodeLimits::default())?;
+/// assert_eq!((d.header.rows, d.meta.sample_type), (30, SampleType::I16));
+/// let written = represent(&d.grid, d.meta.sample_type); // as an int16 raster holds it
+/// assert!(written.values().iter().all(|v| v.fract() == 0.0));
+/// # Ok::<(), odetlap::Error>(())
+/// ```
+///
+/// # Errors
+/// [`Error::BadMagic`], [`Error::UnsupportedVersion`], [`Error::UnsupportedFeatures`],
+/// [`Error::ResearchContainer`], [`Error::Truncated`], [`Error::Checksum`] and
+/// [`Error::Corrupt`] for files this release does not read; [`Error::LimitExceeded`] for
+/// a file past `limits`.
 pub fn decompress(bytes: &[u8], limits: &DecodeLimits) -> Result<Decompressed> {
     decode(bytes, limits, None, Transforms::Fastest, &mut |_, _| {})
 }
@@ -237,9 +255,21 @@ pub fn decompress_with_progress(
 }
 
 /// Decodes the cells of `window` only: the same values as the same cells of
-/// [`decompress`], computed from the tiles that reach the window (for files that are not
-/// tiled, the whole grid is solved and cut). The returned metadata is the file's; shift
-/// its georeferencing to the window's origin before writing it.
+/// [`decompress`], computed from the tiles that reach the window. The returned metadata
+/// is the file's; shift its georeferencing to the window's origin before writing it.
+///
+/// ```
+/// use odetlap::{compress, decompress_window, decompress_with, Config, DecodeLimits, Grid, Rect, Target};
+///
+/// let grid = Grid::from_fn(60, 50, |r, c| ((r * 7 + c * 3) % 40) as f64);
+/// let file = compress(&grid, &Config::new(Target::MaxError(2.0))?)?;
+/// let limits = DecodeLimits::default();
+/// let part = decompress_window(&file, &limits, Rect { r0: 10, c0: 20, r1: 14, c1: 25 })?.grid;
+/// let all = decompress_with(&file, &limits)?.grid;
+/// assert_eq!((part.rows(), part.cols()), (4, 5));
+/// assert_eq!(part.get(1, 2), all.get(11, 22));
+/// # Ok::<(), odetlap::Error>(())
+/// ```
 ///
 /// # Errors
 /// As [`decompress`]; [`Error::InvalidInput`] when the window is empty or leaves the grid.

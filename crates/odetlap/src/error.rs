@@ -27,6 +27,10 @@ pub enum Error {
         /// Versions this release reads.
         supported: &'static str,
     },
+    /// A research container (the paper's or the fitted method's points), which a build
+    /// without the `research` feature does not read.
+    #[error("a research container (the paper's or the fitted method's points), not an .odtl file: a build with the research feature reads it")]
+    ResearchContainer,
     /// The file needs features (the bits of its header's required-features field) this
     /// release does not know.
     #[error("the file needs format features {0:#x} this release does not know (a newer release may read it)")]

@@ -59,6 +59,18 @@ pub fn read_header(bytes: &[u8], limits: &DecodeLimits) -> Result<Header> {
 /// Reads the header, section sizes, tiles and metadata of a file (no solve), with the
 /// default [`DecodeLimits`].
 ///
+/// ```
+/// use odetlap::{compress, inspect, Config, Grid};
+///
+/// let grid = Grid::from_fn(50, 60, |r, c| (r as f64 / 3.0).sin() * 40.0 + c as f64);
+/// let file = compress(&grid, &Config::default())?;
+/// let info = inspect(&file)?;
+/// assert_eq!((info.header.format, info.header.method.name()), ((1, 0), "lattice"));
+/// assert_eq!(info.total_bytes, file.len());
+/// assert_eq!(info.nodes, info.header.points);
+/// # Ok::<(), odetlap::Error>(())
+/// ```
+///
 /// # Errors
 /// As [`crate::decompress_with`] for a damaged file.
 pub fn inspect(bytes: &[u8]) -> Result<FileInfo> {

@@ -5,6 +5,16 @@ use crate::error::{Error, Result};
 /// A rectangular elevation grid in row-major order (row 0 is the top, north, row).
 ///
 /// Void cells (nodata) are `NaN`; every other value must be finite.
+///
+/// ```
+/// use odetlap::Grid;
+///
+/// let mut grid = Grid::from_fn(3, 4, |r, c| (10 * r + c) as f64);
+/// grid.values_mut()[5] = f64::NAN; // a void at row 1, column 1
+/// assert_eq!((grid.rows(), grid.cols(), grid.valid_count()), (3, 4, 11));
+/// assert_eq!(grid.get(2, 3), 23.0);
+/// assert!(Grid::new(2, 2, vec![0.0; 3]).is_err()); // 4 values needed
+/// ```
 #[derive(Debug, Clone, PartialEq)]
 pub struct Grid {
     rows: usize,

@@ -157,7 +157,24 @@ pub mod tags {
     pub const GDAL_NODATA: u16 = 42113;
 }
 
-/// Everything about a raster except its cell values.
+/// Everything about a raster except its cell values: it goes into the file and comes
+/// back out of it.
+///
+/// ```
+/// use odetlap::{compress_with, decompress_with, CompressConfig, DecodeLimits, GeoTag, Grid, RasterMeta, SampleType, TagValue};
+///
+/// let meta = RasterMeta {
+///     nodata: Some(-32768.0),
+///     georef: vec![GeoTag { code: 33550, value: TagValue::Doubles(vec![30.0, 30.0, 0.0]) }],
+///     ..RasterMeta::new(SampleType::I16)
+/// };
+/// let grid = Grid::from_fn(20, 30, |r, c| if r == c { f64::NAN } else { (r + 2 * c) as f64 });
+/// let file = compress_with(&grid, &meta, &CompressConfig::default())?.bytes;
+/// let back = decompress_with(&file, &DecodeLimits::default())?;
+/// assert_eq!(back.meta, meta);
+/// assert!(back.grid.get(7, 7).is_nan());
+/// # Ok::<(), odetlap::Error>(())
+/// ```
 #[derive(Debug, Clone, PartialEq)]
 pub struct RasterMeta {
     /// Cell type of the original.

@@ -21,6 +21,15 @@ pub struct ErrorStats {
 /// A cell valid in the original but void in the reconstruction counts as an infinite
 /// error: the reconstruction lost data.
 ///
+/// ```
+/// use odetlap::{compare, Grid};
+///
+/// let a = Grid::from_fn(2, 2, |r, c| (r + c) as f64);
+/// let b = Grid::from_fn(2, 2, |r, c| (r + c) as f64 + if r == 1 && c == 1 { 2.0 } else { 0.0 });
+/// let s = compare(&a, &b);
+/// assert_eq!((s.max_abs, s.rms, s.cells), (2.0, 1.0, 4));
+/// ```
+///
 /// # Panics
 /// When the two grids differ in shape.
 #[track_caller]

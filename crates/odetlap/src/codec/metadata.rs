@@ -21,6 +21,18 @@ const KEY_TAG: u64 = 7;
 
 /// What a file's metadata section holds. Every field is optional; a decoder that meets a
 /// key it does not know skips it.
+///
+/// ```
+/// use odetlap::{compress, inspect, Config, Grid, Target};
+///
+/// let grid = Grid::from_fn(40, 40, |r, c| ((r * r + c) % 17) as f64);
+/// let file = compress(&grid, &Config::new(Target::MaxError(1.5))?)?;
+/// let m = inspect(&file)?.metadata;
+/// assert_eq!(m.max_error_asked, Some(1.5));
+/// assert!(m.max_error.unwrap() <= 1.5 && m.rms.unwrap() <= m.max_error.unwrap());
+/// assert!(m.encoder.is_some());
+/// # Ok::<(), odetlap::Error>(())
+/// ```
 #[non_exhaustive]
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Metadata {

@@ -268,10 +268,7 @@ fn open<'a>(bytes: &'a [u8], limits: &DecodeLimits) -> Result<(Header, Sections<
             return Err(Error::Truncated(format!("only {} bytes", bytes.len())));
         }
         if bytes.len() >= RESEARCH_MAGIC.len() && bytes[..8] == RESEARCH_MAGIC {
-            return Err(Error::UnsupportedVersion {
-                found: "a research container (the paper's or the fitted method's points)".into(),
-                supported: "1.0 (a build with the research feature reads research containers)",
-            });
+            return Err(Error::ResearchContainer);
         }
         return Err(Error::BadMagic);
     }
@@ -468,6 +465,34 @@ mod tests {
         let mut fields = container::Fields::of(&header);
         f(&mut fields, &mut owned);
         container::write(&fields, &owned).unwrap()
+    }
+
+    /// The format-1 decoder refuses a research container by name (the research feature's
+    /// `research::decompress` reads it), and its first bytes alone as truncated.
+    #[test]
+    fn a_research_container_is_refused_by_name() {
+        let mut research = RESEARCH_MAGIC.to_vec();
+        research.extend_from_slice(&[1, 0, 0, 0, 64, 0, 0, 0]);
+        let limits = DecodeLimits::default();
+        assert!(matches!(
+            crate::decompress_with(&research, &limits),
+            Err(Error::ResearchContainer)
+        ));
+        assert!(matches!(
+            crate::decompress(&research),
+            Err(Error::ResearchContainer)
+        ));
+        #[cfg(not(feature = "research"))]
+        assert!(matches!(
+            crate::read_header(&research, &limits),
+            Err(Error::ResearchContainer)
+        ));
+        assert!(matches!(
+            crate::decompress_with(&RESEARCH_MAGIC[..5], &DecodeLimits::default()),
+            Err(Error::Truncated(_))
+        ));
+        let message = Error::ResearchContainer.to_string();
+        assert!(message.contains("research feature"), "{message}");
     }
 
     #[test]
