@@ -68,7 +68,7 @@ fn tile(name: &str) {
     let input = data.join(format!("tiles400/{name}.tif"));
     bounds_hold(&input, &TILE_BOUNDS, &[]);
     budgets_hold(&input, &[1500, 2750, 20000]);
-    if name == "hill1" {
+    if name == "hill1" && cfg!(feature = "research") {
         fitted_bounds_hold(&input, &[5.0], "8");
     }
 }
@@ -136,6 +136,9 @@ fn max_error_on_the_void_dem() {
     // 1201x1201, the lattice method's tiles (its own test covers bounds 5 and 20).
     bounds_hold(&data.join("voids/N22W160.tif"), &[1.0, 2.0, 10.0], &[]);
     // The fitted method does not tile: refused, not replaced by the paper's points.
+    if !cfg!(feature = "research") {
+        return;
+    }
     let dir = Dir::new();
     fails(
         args![
@@ -164,6 +167,7 @@ fn max_error_on_the_float_lidar_dem() {
     budgets_hold(&input, &[2000, 20000]);
 }
 
+#[cfg(feature = "research")]
 #[test]
 fn byte_budgets_are_kept_on_a_real_tile_by_the_fitted_method() {
     let Some(data) = data_dir("byte_budgets_are_kept_on_a_real_tile_by_the_fitted_method") else {

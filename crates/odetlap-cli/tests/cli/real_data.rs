@@ -1,12 +1,22 @@
 //! The shared DEM corpus through the CLI (skipped without `ODETLAP_DATA`): round trips
 //! keep shape, georeferencing and nodata cells; figures are recomputed from the decoded
-//! file; the paper's default run on the six 400x400 tiles stays within 3,400 bytes, and
-//! the default run (no flags: the lattice method within 1% of the elevation range)
-//! holds its bound.
+//! file; the paper's default run (with the research methods) on the six 400x400 tiles
+//! stays within 3,400 bytes, and the default run (no flags: the lattice method within 1%
+//! of the elevation range) holds its bound.
 
 use crate::util::*;
 use odetlap::SampleType;
 use std::path::Path;
+
+/// `flags` (the paper's loop) in a build with the research methods, else none (the
+/// default run): the round trips below go through both.
+fn paper_or_default(flags: &'static [&'static str]) -> &'static [&'static str] {
+    if cfg!(feature = "research") {
+        flags
+    } else {
+        &[]
+    }
+}
 
 /// Compresses `input` with `flags`, decompresses to `ext`, and checks the round trip.
 /// Returns (bytes, RMS).
@@ -64,9 +74,11 @@ fn default_tile(tile: &str) {
         return;
     };
     let input = data.join(format!("tiles400/{tile}.tif"));
-    let (bytes, rms) = round_trip(&input, &["--method", "paper"], "tif");
-    assert!(bytes <= 3400, "{tile}: {bytes} bytes");
-    assert!(rms < 30.0, "{tile}: RMS {rms}");
+    if cfg!(feature = "research") {
+        let (bytes, rms) = round_trip(&input, &["--method", "paper"], "tif");
+        assert!(bytes <= 3400, "{tile}: {bytes} bytes");
+        assert!(rms < 30.0, "{tile}: RMS {rms}");
+    }
     let ((bytes, _), out, max) = round_trip_out(&input, &[], "tif");
     let original = read_raster(&input);
     let (lo, hi) = original.grid.range().unwrap();
@@ -110,11 +122,21 @@ fn srtm_hgt_native() {
         return;
     };
     let input = data.join("native/N44W072.hgt");
-    round_trip(&input, &["--points", "300", "--per-iter", "200"], "hgt");
+    round_trip(
+        &input,
+        paper_or_default(&["--points", "300", "--per-iter", "200"]),
+        "hgt",
+    );
     // A name that does not match the georeferencing is written, with a warning.
     let dir = Dir::new();
     let odtl = dir.path("n.odtl");
-    ok(args!["compress", input, "-o", odtl, "--iters", "0", "-q"]);
+    let mut a = args!["compress", input, "-o", odtl, "-q"];
+    a.extend(
+        paper_or_default(&["--iters", "0"])
+            .iter()
+            .map(std::ffi::OsString::from),
+    );
+    ok(a);
     let out = odetlap(args!["decompress", odtl, "-o", dir.path("tile.hgt")]);
     assert!(out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
@@ -128,7 +150,7 @@ fn esri_ascii_grid() {
     };
     round_trip(
         &data.join("native/srtmgl3_boulder_co.asc"),
-        &["--points", "400", "--per-iter", "300"],
+        paper_or_default(&["--points", "400", "--per-iter", "300"]),
         "asc",
     );
 }
@@ -232,7 +254,11 @@ fn voids_geotiff() {
         read_raster(&input).grid.valid_count() < 1201 * 1201,
         "the file has voids"
     );
-    round_trip(&input, &["--points", "300", "--per-iter", "200"], "tif");
+    round_trip(
+        &input,
+        paper_or_default(&["--points", "300", "--per-iter", "200"]),
+        "tif",
+    );
 }
 
 #[test]
@@ -242,7 +268,11 @@ fn float_lidar() {
     };
     let input = data.join("float/lidar_dem_1m.tif");
     assert_eq!(read_raster(&input).meta.sample_type, SampleType::F32);
-    let (_, rms) = round_trip(&input, &["--points", "600", "--per-iter", "50"], "tif");
+    let (_, rms) = round_trip(
+        &input,
+        paper_or_default(&["--points", "600", "--per-iter", "50"]),
+        "tif",
+    );
     assert!(rms < 0.5, "RMS {rms} m on a 31 m relief");
 }
 
