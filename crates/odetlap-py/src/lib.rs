@@ -199,11 +199,12 @@ fn config_for(
 /// fits (with `max_error`: the smallest RMS within that bound); `max_rms`: the smallest
 /// stream of at most that RMS error. `method`: 'lattice' (the default and only one: the
 /// `.odtl` format 1). `threads`: worker threads (default: one a core); the bytes are the
-/// same for any count.
+/// same for any count. `tags`: a dict of str to str kept in the stream's metadata
+/// (`info(data)["tags"]`; under `bytes` they count against the budget).
 ///
 /// Raises ValueError for arguments out of range, TypeError for arrays of another kind.
 #[pyfunction]
-#[pyo3(signature = (array, *, max_error=None, bytes=None, max_rms=None, method=None, nodata=None, threads=None))]
+#[pyo3(signature = (array, *, max_error=None, bytes=None, max_rms=None, method=None, nodata=None, threads=None, tags=None))]
 #[allow(clippy::too_many_arguments)]
 fn compress<'py>(
     py: Python<'py>,
@@ -214,9 +215,15 @@ fn compress<'py>(
     method: Option<&str>,
     nodata: Option<f64>,
     threads: Option<usize>,
+    tags: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<Bound<'py, PyBytes>> {
     let (grid, sample_type, nodata) = read_array(array, nodata)?;
-    let config = config_for(&grid, max_error, bytes, max_rms, method).map_err(compress_error)?;
+    let mut config =
+        config_for(&grid, max_error, bytes, max_rms, method).map_err(compress_error)?;
+    for (k, v) in tags.map(|d| d.iter()).into_iter().flatten() {
+        let (k, v): (String, String) = (k.extract()?, v.extract()?);
+        config = config.with_tag(k, v).map_err(compress_error)?;
+    }
     let meta = RasterMeta {
         nodata,
         ..RasterMeta::new(sample_type)
@@ -411,6 +418,11 @@ fn info<'py>(py: Python<'py>, data: &[u8]) -> PyResult<Bound<'py, PyDict>> {
     d.set_item("max_rms_asked", m.max_rms_asked)?;
     d.set_item("max_error", m.max_error)?;
     d.set_item("rms", m.rms)?;
+    let tags = PyDict::new(py);
+    for (k, v) in &m.tags {
+        tags.set_item(k, v)?;
+    }
+    d.set_item("tags", tags)?;
     Ok(d)
 }
 

@@ -188,3 +188,17 @@ def test_the_cell_limit_is_the_callers_and_an_unexpected_grid_is_refused():
         odetlap.decompress(data, shape=(70, 60))
     with pytest.raises(odetlap.DecodeError, match="int16 where float32"):
         odetlap.decompress(data, dtype="float32")
+
+
+def test_tags_are_kept_in_the_stream():
+    dem = terrain().astype(np.int16)
+    tags = {"source": "synthetic", "datum": "EGM96 ✓"}
+    data = odetlap.compress(dem, max_error=2, tags=tags)
+    i = odetlap.info(data)
+    assert i["tags"] == tags and list(i["tags"]) == list(tags)
+    assert odetlap.info(odetlap.compress(dem, max_error=2))["tags"] == {}
+    budget = odetlap.compress(dem, bytes=1500, tags=tags)
+    assert len(budget) <= 1500 and odetlap.info(budget)["tags"] == tags
+    for bad in [{"": "x"}, {"k": 3}]:
+        with pytest.raises((ValueError, TypeError)):
+            odetlap.compress(dem, tags=bad)

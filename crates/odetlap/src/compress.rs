@@ -83,9 +83,29 @@ fn compress_lattice(
     // The lattice method's rules on its settings: `CompressConfig::validate`.
     config.validate()?;
     let stop = config.stop;
+    // The caller's tags go into the metadata after the search: under a byte budget their
+    // bytes (and the up to 4 bytes the section's and the file's lengths may grow by) are
+    // kept out of the budget the search aims at.
+    let tags = crate::codec::Metadata {
+        tags: config.tags.clone(),
+        ..Default::default()
+    };
+    let reserve = if tags.is_empty() {
+        0
+    } else {
+        tags.encode().len() + 4
+    };
+    let budget = match config.bytes {
+        Some(n) if n <= reserve => {
+            return Err(Error::config(format!(
+                "the tags take {reserve} of the {n}-byte budget"
+            )))
+        }
+        n => n.map(|n| n - reserve),
+    };
     let goal = Goal {
         bound: config.max_error,
-        budget: config.bytes,
+        budget,
         rms: stop.max_rms,
     };
     // Under a byte budget the file of the smallest error is asked for: corrected cells
@@ -155,11 +175,20 @@ fn compress_lattice(
                 max_rms_asked: goal.rms,
                 max_error: Some(stats.max_abs),
                 rms: Some(stats.rms),
-                ..Default::default()
+                ..tags
             },
         )?
-    } else {
+    } else if tags.is_empty() {
         best.bytes
+    } else {
+        let bytes = crate::codec::with_metadata(&best.bytes, &tags)?;
+        if config.bytes.is_some_and(|n| bytes.len() > n) {
+            return Err(Error::Solver(format!(
+                "the file with its tags takes {} bytes, over the budget: not written",
+                bytes.len()
+            )));
+        }
+        bytes
     };
     Ok(Compressed {
         bytes,

@@ -59,6 +59,10 @@ pub struct ConfigOpt {
     /// leaves (grid units) [default: searched under --bytes or --max-rms, else none].
     #[arg(long, value_name = "STEP", allow_negative_numbers = true)]
     pub detail_step: Option<f64>,
+    /// A tag of your own, KEY=VALUE, kept in the file's metadata (`info` shows it);
+    /// repeat for more. Under --bytes the tags' bytes count against the budget.
+    #[arg(long = "tag", value_name = "KEY=VALUE", value_parser = parse_tag)]
+    pub tags: Vec<(String, String)>,
     /// The research methods' flags.
     #[cfg(feature = "research")]
     #[command(flatten)]
@@ -106,6 +110,13 @@ impl TilesArg {
                 Tiles::Always(Tiling::new(size, margin.unwrap_or(default))?)
             }
         })
+    }
+}
+
+fn parse_tag(s: &str) -> Result<(String, String), String> {
+    match s.split_once('=') {
+        Some((k, v)) if !k.is_empty() => Ok((k.to_string(), v.to_string())),
+        _ => Err(format!("expected KEY=VALUE, got {s:?}")),
     }
 }
 
@@ -201,6 +212,14 @@ impl ConfigOpt {
         }
         if let Some(n) = bytes {
             c = c.with_bytes(n)?;
+        }
+        self.with_tags(c)
+    }
+
+    /// `c` with the `--tag`s.
+    fn with_tags(&self, mut c: CompressConfig) -> odetlap::Result<CompressConfig> {
+        for (k, v) in &self.tags {
+            c = c.with_tag(k.clone(), v.clone())?;
         }
         Ok(c)
     }

@@ -291,6 +291,6 @@ impl ConfigOpt {
                 exact_every: self.research.exact_every,
             })?;
         }
-        Ok(c)
+        self.with_tags(c)
     }
 }

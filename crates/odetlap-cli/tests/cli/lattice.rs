@@ -156,3 +156,56 @@ fn an_rms_target_takes_the_lattice_method_unless_the_paper_is_asked_for() {
     // 60 x 70 cells every 7: 9 x 10 nodes (every 5: 12 x 14, over 100).
     assert_eq!(info["points"], 90);
 }
+
+/// `--tag KEY=VALUE` goes into the file's metadata and `info --json` shows it, under a
+/// bound and under a byte budget (within the budget); a tag without a key is refused in
+/// one line.
+#[test]
+fn tags_are_kept_in_the_file() {
+    let dir = Dir::new();
+    let input = dir.write_raster("in.tif", &synthetic_i16(40, 50));
+    let out = dir.path("t.odtl");
+    for extra in [vec![], vec!["--bytes", "700"]] {
+        let mut a = args![
+            "compress",
+            &input,
+            "-o",
+            &out,
+            "-q",
+            "--force",
+            "--tag",
+            "source=test",
+            "--tag",
+            "note=a = b"
+        ];
+        a.extend(extra.iter().map(std::ffi::OsString::from));
+        ok(a);
+        let info: serde_json::Value =
+            serde_json::from_str(&ok(args!["info", &out, "--json"])).unwrap();
+        assert_eq!(
+            info["metadata"]["tags"],
+            serde_json::json!([["source", "test"], ["note", "a = b"]]),
+            "{extra:?}"
+        );
+        if !extra.is_empty() {
+            assert!(std::fs::metadata(&out).unwrap().len() <= 700);
+        }
+    }
+    fails(
+        args!["compress", &input, "-o", dir.path("u.odtl"), "--tag", "=x"],
+        &["KEY=VALUE"],
+    );
+    fails(
+        args![
+            "compress",
+            &input,
+            "-o",
+            dir.path("v.odtl"),
+            "--tag",
+            "a=1",
+            "--tag",
+            "a=2"
+        ],
+        &["given twice"],
+    );
+}

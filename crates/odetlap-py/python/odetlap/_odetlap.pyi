@@ -1,4 +1,4 @@
-from typing import Any, Literal, Optional, Tuple, TypeVar
+from typing import Any, Dict, Literal, Optional, Tuple, TypeVar
 
 import numpy as np
 import numpy.typing as npt
@@ -19,6 +19,7 @@ def compress(
     method: Optional[Literal["lattice"]] = None,
     nodata: Optional[float] = None,
     threads: Optional[int] = None,
+    tags: Optional[Dict[str, str]] = None,
 ) -> bytes:
     """A 2-D int16, uint16, int32, float32 or float64 array as odetlap bytes."""
 

@@ -240,6 +240,8 @@ pub struct CompressConfig {
     /// The default target: every valid cell within this fraction of the elevation range
     /// (cleared by any other target or method).
     pub(crate) range_fraction: Option<f64>,
+    /// The caller's tags, written into the file's metadata.
+    pub(crate) tags: Vec<(String, String)>,
     /// The research methods' settings.
     #[cfg(feature = "research")]
     pub(crate) research: ResearchSettings,
@@ -287,6 +289,7 @@ impl Default for CompressConfig {
             max_error: None,
             bytes: None,
             range_fraction: Some(crate::Config::DEFAULT_RANGE_FRACTION),
+            tags: Vec::new(),
             #[cfg(feature = "research")]
             research: ResearchSettings::PAPER,
         }
@@ -440,6 +443,37 @@ impl CompressConfig {
         }
         self.checked()
     }
+    /// The caller's tags (key, value), in the order given: written into the file's
+    /// metadata (`Metadata::tags`), as GeoTIFF and zarr attributes carry a dataset's own
+    /// names and values. Default: none.
+    pub fn tags(&self) -> &[(String, String)] {
+        &self.tags
+    }
+    /// Adds a tag. Under a byte budget the tags' bytes count against the budget.
+    ///
+    /// ```
+    /// use odetlap::{compress_with, inspect, CompressConfig, Grid, RasterMeta, SampleType};
+    ///
+    /// let grid = Grid::from_fn(30, 30, |r, c| (r + c) as f64);
+    /// let config = CompressConfig::default().with_tag("source", "SRTM 1 arc-second")?;
+    /// let file = compress_with(&grid, &RasterMeta::new(SampleType::I16), &config)?.bytes;
+    /// let tags = inspect(&file)?.metadata.tags;
+    /// assert_eq!(tags, [("source".to_string(), "SRTM 1 arc-second".to_string())]);
+    /// # Ok::<(), odetlap::Error>(())
+    /// ```
+    ///
+    /// # Errors
+    /// [`Error::InvalidConfig`] for an empty key, a key given twice, a key or value over
+    /// [`Self::MAX_TAG_BYTES`] bytes, or tags over [`Self::MAX_TAGS_BYTES`] bytes in all.
+    pub fn with_tag(mut self, key: impl Into<String>, value: impl Into<String>) -> Result<Self> {
+        self.tags.push((key.into(), value.into()));
+        self.checked()
+    }
+    /// The largest key or value of a tag, in bytes.
+    pub const MAX_TAG_BYTES: usize = 1 << 16;
+    /// The largest tags in all (keys and values), in bytes.
+    pub const MAX_TAGS_BYTES: usize = 1 << 20;
+
     /// Drops the error bound.
     pub fn without_max_error(mut self) -> Self {
         self.max_error = None;
@@ -469,6 +503,7 @@ impl CompressConfig {
                 )));
             }
         }
+        self.validate_tags()?;
         if self.bytes == Some(0) {
             return Err(Error::config("the byte budget must be > 0"));
         }
@@ -517,6 +552,42 @@ impl CompressConfig {
                     t.margin
                 )));
             }
+        }
+        Ok(())
+    }
+}
+
+impl CompressConfig {
+    /// The rules on tags: non-empty keys, each once, within the sizes.
+    fn validate_tags(&self) -> Result<()> {
+        let mut total = 0usize;
+        for (i, (k, v)) in self.tags.iter().enumerate() {
+            if k.is_empty() {
+                return Err(Error::config("a tag's key must not be empty"));
+            }
+            if self.tags[..i].iter().any(|(seen, _)| seen == k) {
+                return Err(Error::config(format!("the tag {k:?} is given twice")));
+            }
+            if k.len().max(v.len()) > Self::MAX_TAG_BYTES {
+                return Err(Error::config(format!(
+                    "the tag {:?}: a key or value over {} bytes",
+                    k.chars().take(40).collect::<String>(),
+                    Self::MAX_TAG_BYTES
+                )));
+            }
+            total += k.len() + v.len();
+        }
+        if total > Self::MAX_TAGS_BYTES {
+            return Err(Error::config(format!(
+                "the tags take {total} bytes, over {}",
+                Self::MAX_TAGS_BYTES
+            )));
+        }
+        #[cfg(feature = "research")]
+        if !self.tags.is_empty() && !matches!(self.method, Method::Lattice(_)) {
+            return Err(Error::config(
+                "tags go into an .odtl file's metadata: the research methods' container has none",
+            ));
         }
         Ok(())
     }

@@ -223,3 +223,54 @@ fn the_detailed_default_is_the_simple_default() {
     let (lo, hi) = g.range().unwrap();
     assert!(max_error(&g, &decompress(&detailed).unwrap()) <= 0.01 * (hi - lo));
 }
+
+/// The caller's tags come back from the file in their order, under a bound and under a
+/// byte budget (whose bytes they count against); bad tags are refused when set.
+#[test]
+fn tags_come_back_and_count_against_a_budget() {
+    let grid = terrain();
+    let meta = RasterMeta::new(SampleType::I16);
+    let tagged = |c: CompressConfig| {
+        c.with_tag("source", "synthetic, seed 3")
+            .unwrap()
+            .with_tag("datum", "EGM96 ✓")
+            .unwrap()
+    };
+    let want = vec![
+        ("source".to_string(), "synthetic, seed 3".to_string()),
+        ("datum".to_string(), "EGM96 ✓".to_string()),
+    ];
+    let bound = CompressConfig::default().with_max_error(3.0).unwrap();
+    let plain = compress_with(&grid, &meta, &bound).unwrap();
+    let with = compress_with(&grid, &meta, &tagged(bound)).unwrap();
+    let m = inspect(&with.bytes).unwrap().metadata;
+    assert_eq!(m.tags, want);
+    assert_eq!(m.max_error_asked, Some(3.0));
+    // The same surface: the tags add their bytes and change nothing else.
+    assert_eq!(with.stats, plain.stats);
+    assert!(with.bytes.len() > plain.bytes.len());
+    for n in [900, 2_000] {
+        let budget = CompressConfig::default().with_bytes(n).unwrap();
+        let out = compress_with(&grid, &meta, &tagged(budget)).unwrap();
+        assert!(out.bytes.len() <= n, "{} bytes over {n}", out.bytes.len());
+        assert_eq!(inspect(&out.bytes).unwrap().metadata.tags, want);
+        let back = decompress_with(&out.bytes, &DecodeLimits::default()).unwrap();
+        assert_eq!(
+            compare(&grid, &represent(&back.grid, SampleType::I16)),
+            out.stats
+        );
+    }
+    let tiny = tagged(CompressConfig::default().with_bytes(30).unwrap());
+    let err = compress_with(&grid, &meta, &tiny).unwrap_err();
+    assert!(err.to_string().contains("tags take"), "{err}");
+    let c = CompressConfig::default();
+    assert!(c.clone().with_tag("", "x").is_err());
+    assert!(c
+        .clone()
+        .with_tag("a", "1")
+        .unwrap()
+        .with_tag("a", "2")
+        .is_err());
+    let long = "x".repeat(CompressConfig::MAX_TAG_BYTES + 1);
+    assert!(c.clone().with_tag("a", long).is_err());
+}
