@@ -165,12 +165,14 @@ pub fn run(opt: DecompressOpt) -> Result<()> {
 /// A decoder limit's error with the flag that raises it.
 fn limit_hint(e: odetlap::Error) -> anyhow::Error {
     match &e {
-        odetlap::Error::LimitExceeded(m) if m.contains("max_cells") => {
-            anyhow::anyhow!("{e}; raise the limit with --max-cells N")
-        }
-        odetlap::Error::LimitExceeded(m) if m.contains("max_memory") => {
-            anyhow::anyhow!("{e}; raise the limit with --max-memory BYTES")
-        }
+        odetlap::Error::LimitExceeded {
+            limit: odetlap::Limit::Cells,
+            ..
+        } => anyhow::anyhow!("{e}; raise the limit with --max-cells N"),
+        odetlap::Error::LimitExceeded {
+            limit: odetlap::Limit::Memory,
+            ..
+        } => anyhow::anyhow!("{e}; raise the limit with --max-memory BYTES"),
         _ => e.into(),
     }
 }

@@ -35,7 +35,10 @@ fn decode_error(e: Error) -> PyErr {
         Error::InvalidInput(_) | Error::InvalidConfig(_) => PyValueError::new_err(e.to_string()),
         // The cell limit is the caller's (`max_cells=`, which raises the memory limit
         // with it); the other limits' messages name their own fields.
-        Error::LimitExceeded(ref m) if m.contains("max_cells") => {
+        Error::LimitExceeded {
+            limit: odetlap::Limit::Cells,
+            ..
+        } => {
             DecodeError::new_err(format!("{e}; pass max_cells=N to decompress to raise it"))
         }
         e => DecodeError::new_err(e.to_string()),

@@ -49,9 +49,15 @@ pub enum Error {
     /// The file is structurally invalid.
     #[error("corrupt file: {0}")]
     Corrupt(String),
-    /// A limit from [`crate::DecodeLimits`] would be exceeded.
-    #[error("limit exceeded: {0}")]
-    LimitExceeded(String),
+    /// A limit from [`crate::DecodeLimits`] would be exceeded: which one, and a message
+    /// that names the field to raise.
+    #[error("limit exceeded: {message}")]
+    LimitExceeded {
+        /// The limit.
+        limit: Limit,
+        /// What the file asks for against the limit.
+        message: String,
+    },
     /// The linear solver failed.
     #[error("solver failed: {0}")]
     Solver(String),
@@ -66,5 +72,29 @@ impl Error {
     }
     pub(crate) fn corrupt(msg: impl fmt::Display) -> Self {
         Error::Corrupt(msg.to_string())
+    }
+}
+
+/// Which decoder limit a file is past ([`Error::LimitExceeded`]).
+#[non_exhaustive]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Limit {
+    /// [`crate::DecodeLimits::max_cells`].
+    Cells,
+    /// [`crate::DecodeLimits::max_memory`].
+    Memory,
+    /// [`crate::DecodeLimits::max_solve_cells`].
+    SolveCells,
+    /// The machine's address space (no limit raises it).
+    AddressSpace,
+}
+
+impl Error {
+    /// [`Error::LimitExceeded`] of `limit` with `message`.
+    pub(crate) fn limit(limit: Limit, message: impl Into<String>) -> Self {
+        Error::LimitExceeded {
+            limit,
+            message: message.into(),
+        }
     }
 }

@@ -103,7 +103,7 @@ pub use decompress::{
     decompress as decompress_with, decompress_window, decompress_with_progress,
     decompress_with_transforms, represent, Decompressed,
 };
-pub use error::{Error, Result};
+pub use error::{Error, Limit, Result};
 pub use file::{inspect, node_cells, read_header, FileInfo};
 pub use grid::Grid;
 pub use layout::{Rect, Tiling};

@@ -1,6 +1,6 @@
 //! Limits a caller sets on what a file may make the decoder allocate.
 
-use crate::error::{Error, Result};
+use crate::error::{Error, Limit, Result};
 
 /// Limits the decoder enforces before it allocates anything sized by the file, so that a
 /// small file cannot make it allocate gigabytes (a 5 KB file can claim a 9000x12000
@@ -78,11 +78,14 @@ impl DecodeLimits {
     pub(crate) fn check_cells(&self, rows: usize, cols: usize) -> Result<u64> {
         let cells = (rows as u64).saturating_mul(cols as u64);
         if cells > self.max_cells {
-            return Err(Error::LimitExceeded(format!(
-                "the file claims a {rows}x{cols} grid of {cells} cells, over the decoder's \
-                 limit of {} cells (raise DecodeLimits::max_cells to decode it)",
-                self.max_cells
-            )));
+            return Err(Error::limit(
+                Limit::Cells,
+                format!(
+                    "the file claims a {rows}x{cols} grid of {cells} cells, over the decoder's \
+                     limit of {} cells (raise DecodeLimits::max_cells to decode it)",
+                    self.max_cells
+                ),
+            ));
         }
         Ok(cells)
     }
@@ -92,11 +95,14 @@ impl DecodeLimits {
     pub(crate) fn check_memory(&self, rows: usize, cols: usize, tile_cells: usize) -> Result<()> {
         let need = Self::memory_for(rows as u64, cols as u64, tile_cells as u64);
         if need > self.max_memory {
-            return Err(Error::LimitExceeded(format!(
-                "decoding the {rows}x{cols} grid takes up to {need} bytes, over the decoder's \
-                 limit of {} bytes (raise DecodeLimits::max_memory to decode it)",
-                self.max_memory
-            )));
+            return Err(Error::limit(
+                Limit::Memory,
+                format!(
+                    "decoding the {rows}x{cols} grid takes up to {need} bytes, over the decoder's \
+                     limit of {} bytes (raise DecodeLimits::max_memory to decode it)",
+                    self.max_memory
+                ),
+            ));
         }
         Ok(())
     }
@@ -112,8 +118,9 @@ impl Default for DecodeLimits {
 /// address range (a header checked against no limits can claim any size).
 pub(crate) fn grid_cells(rows: usize, cols: usize) -> Result<usize> {
     rows.checked_mul(cols).ok_or_else(|| {
-        Error::LimitExceeded(format!(
-            "a {rows}x{cols} grid does not fit in this machine's memory"
-        ))
+        Error::limit(
+            Limit::AddressSpace,
+            format!("a {rows}x{cols} grid does not fit in this machine's memory"),
+        )
     })
 }

@@ -390,12 +390,12 @@ mod tests {
         assert!(forged.len() < 20_000, "{}", forged.len());
         let err = read(&forged, &DecodeLimits::default()).err().unwrap();
         assert!(
-            matches!(&err, Error::LimitExceeded(m) if m.contains("9000x12000") && m.contains("max_cells")),
+            matches!(&err, Error::LimitExceeded { limit: crate::Limit::Cells, message: m } if m.contains("9000x12000") && m.contains("max_cells")),
             "{err}"
         );
         assert!(matches!(
             read_header(&forged, &DecodeLimits::default()),
-            Err(Error::LimitExceeded(_))
+            Err(Error::LimitExceeded { .. })
         ));
         // Raised, the limits let the header through: the sections then disagree with it.
         // (The forged file is one tile: a tile of 1.08e8 cells is past the memory
@@ -403,7 +403,7 @@ mod tests {
         let raised = DecodeLimits::default().with_max_cells(200_000_000);
         let err = read(&forged, &raised).err().unwrap();
         assert!(
-            matches!(&err, Error::LimitExceeded(m) if m.contains("max_memory")),
+            matches!(&err, Error::LimitExceeded { limit: crate::Limit::Memory, message: m } if m.contains("max_memory")),
             "{err}"
         );
         let raised = DecodeLimits {
@@ -420,7 +420,7 @@ mod tests {
         let low = DecodeLimits::default().with_max_cells(60 * 70 - 1);
         assert!(matches!(
             crate::decompress_with(&file, &low),
-            Err(Error::LimitExceeded(_))
+            Err(Error::LimitExceeded { .. })
         ));
         let exact = DecodeLimits::default().with_max_cells(60 * 70);
         assert!(crate::decompress_with(&file, &exact).is_ok());
@@ -441,7 +441,7 @@ mod tests {
         };
         let err = crate::decompress_with(&file, &under).err().unwrap();
         assert!(
-            matches!(&err, Error::LimitExceeded(m) if m.contains("max_memory")),
+            matches!(&err, Error::LimitExceeded { limit: crate::Limit::Memory, message: m } if m.contains("max_memory")),
             "{err}"
         );
         // Raising the cells raises the memory with them, never lowers it.

@@ -112,11 +112,14 @@ pub(crate) fn decode(
         None => {
             let cells = h.rows as u64 * h.cols as u64;
             if cells > limits.max_solve_cells {
-                return Err(Error::LimitExceeded(format!(
-                    "the {}x{} grid is not tiled and would be solved in one piece of {cells} \
-                     cells; the limit for one piece is {}",
-                    h.rows, h.cols, limits.max_solve_cells
-                )));
+                return Err(Error::limit(
+                    crate::error::Limit::SolveCells,
+                    format!(
+                        "the {}x{} grid is not tiled and would be solved in one piece of \
+                         {cells} cells; the limit for one piece is {}",
+                        h.rows, h.cols, limits.max_solve_cells
+                    ),
+                ));
             }
             let mut solver = Solver::new(h.rows, h.cols, h.r)?;
             let all = solver.solve(&parts.points.solver_input())?;

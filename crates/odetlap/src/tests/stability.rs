@@ -347,7 +347,13 @@ fn grid_limit_is_enforced() {
             ..Default::default()
         },
     );
-    assert!(matches!(r, Err(Error::LimitExceeded(_))));
+    assert!(matches!(
+        r,
+        Err(Error::LimitExceeded {
+            limit: Limit::Cells,
+            ..
+        })
+    ));
     // 16x20 untiled: one piece of 320 cells.
     let one_piece = |n| DecodeLimits {
         max_solve_cells: n,
@@ -355,7 +361,7 @@ fn grid_limit_is_enforced() {
     };
     let r = crate::research::decompress(&bytes, &one_piece(319));
     assert!(
-        matches!(&r, Err(Error::LimitExceeded(m)) if m.contains("one piece of 320 cells")),
+        matches!(&r, Err(Error::LimitExceeded { limit: Limit::SolveCells, message: m }) if m.contains("one piece of 320 cells")),
         "{:?}",
         r.map(|d| d.grid.len())
     );
