@@ -38,9 +38,7 @@ fn decode_error(e: Error) -> PyErr {
         Error::LimitExceeded {
             limit: odetlap::Limit::Cells,
             ..
-        } => {
-            DecodeError::new_err(format!("{e}; pass max_cells=N to decompress to raise it"))
-        }
+        } => DecodeError::new_err(format!("{e}; pass max_cells=N to decompress to raise it")),
         e => DecodeError::new_err(e.to_string()),
     }
 }
