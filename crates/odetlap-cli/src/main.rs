@@ -2,8 +2,7 @@
 //!
 //! A thin layer: parse flags, read and write files, print. The work is in the `odetlap`
 //! and `odetlap-raster` crates.
-// The one unsafe call is glibc's mallopt (`keep_freed_memory`); nothing else may be.
-#![deny(unsafe_code)]
+#![forbid(unsafe_code)]
 
 #[cfg(feature = "research")]
 mod bench;
@@ -87,7 +86,7 @@ fn exit_on_parse_error(e: clap::Error) -> ! {
 }
 
 fn main() {
-    keep_freed_memory();
+    odetlap_malloc::keep_freed_memory();
     let cli = Cli::try_parse().unwrap_or_else(|e| exit_on_parse_error(e));
     let mut pool = rayon::ThreadPoolBuilder::new();
     if let Some(n) = cli.threads {
@@ -105,36 +104,6 @@ fn main() {
         )),
     };
     finish(result)
-}
-
-/// Tells glibc's allocator to keep freed blocks of up to 32 MiB for reuse instead of
-/// handing them back to the kernel at once: the searches free and allocate grid-sized
-/// buffers thousands of times, and fresh pages from the kernel (faulted and zeroed) made a
-/// fifth of the compression time (`N44W072.hgt` within 20 m, 2 threads: 5.2 s to 4.3 s,
-/// peak memory 78 to 75 MB). One arena for all threads, so that what one thread frees
-/// another reuses (with an arena each, a 1024x1024 grid under `--bytes 100000` peaked at
-/// 161 MiB instead of 139, for the same time). Other platforms' allocators are left as
-/// they are.
-fn keep_freed_memory() {
-    #[cfg(all(target_os = "linux", target_env = "gnu"))]
-    {
-        use std::ffi::c_int;
-        #[allow(unsafe_code)]
-        extern "C" {
-            fn mallopt(param: c_int, value: c_int) -> c_int;
-        }
-        const M_TRIM_THRESHOLD: c_int = -1;
-        const M_MMAP_THRESHOLD: c_int = -3;
-        const M_ARENA_MAX: c_int = -8;
-        // SAFETY: mallopt only sets three of glibc's allocator parameters; it is called
-        // before any other thread exists, and a refused value leaves the defaults.
-        #[allow(unsafe_code)]
-        unsafe {
-            mallopt(M_MMAP_THRESHOLD, 32 << 20);
-            mallopt(M_TRIM_THRESHOLD, 1 << 30);
-            mallopt(M_ARENA_MAX, 1);
-        }
-    }
 }
 
 fn run(command: Command) -> anyhow::Result<()> {
