@@ -62,7 +62,7 @@ pub fn run(opt: CompressOpt) -> Result<()> {
     );
     if let Some(e) = default {
         println!(
-            "target max error {e} (the default: {}% of the elevation range; set --max-error, --bytes or --method)",
+            "target max error {e} (the default: {}% of the elevation range; set --max-error, --bytes or --max-rms)",
             odetlap::Config::DEFAULT_RANGE_FRACTION * 100.0
         );
     }

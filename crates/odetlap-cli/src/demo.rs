@@ -34,7 +34,7 @@ pub fn run(opt: DemoOpt) -> Result<()> {
     if let Some(e) = default {
         println!(
             "target: every cell within {e} (the default, {}% of the elevation range; \
-             --method paper runs the paper's Table 2)",
+             set --max-error, --bytes or --max-rms)",
             odetlap::Config::DEFAULT_RANGE_FRACTION * 100.0
         );
     }
