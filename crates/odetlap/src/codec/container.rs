@@ -3,9 +3,24 @@
 //! CRC32.
 
 use super::bytes::{Reader, Writer};
-use super::{DecodeLimits, Header, Layers, StoredMethod, MAGIC};
+use super::header::{Header, Layers, StoredMethod};
+use super::limits::DecodeLimits;
 use crate::error::{Error, Result};
 use crate::meta::SampleType;
+
+/// The first 8 bytes of every `.odtl` file.
+pub const MAGIC: [u8; 8] = *b"\x89ODTL\r\n\x1a";
+/// The first 8 bytes of a research container (the paper's and the fitted method's
+/// points, with the `research` feature; not the `.odtl` format).
+pub const RESEARCH_MAGIC: [u8; 8] = *b"\x89ODTR\r\n\x1a";
+/// Format 1's curvature limit: a step code, finite and not negative.
+pub(crate) const TAG_CURVATURE: [u8; 4] = *b"CURV";
+/// Format 1's metadata ([`Metadata`]).
+pub(crate) const TAG_METADATA: [u8; 4] = *b"META";
+pub(crate) const TAG_GEOREF_COMPACT: [u8; 4] = *b"GEOZ";
+pub(crate) const TAG_MASK: [u8; 4] = *b"MASK";
+pub(crate) const TAG_TILE_DIR: [u8; 4] = *b"TDIR";
+pub(crate) const TAG_TILE_DATA: [u8; 4] = *b"TDAT";
 
 /// The format's major version: a decoder refuses any other.
 pub const FORMAT_MAJOR: u8 = 1;
@@ -30,12 +45,12 @@ const LAYER_CURVATURE: u8 = 8;
 /// The sections of format 1 by id (`id - 1` indexes it). Ids from 128 up are ancillary:
 /// a decoder skips one it does not know; any other unknown id is corrupt.
 pub(crate) const SECTION_TAGS: [[u8; 4]; 6] = [
-    super::TAG_GEOREF_COMPACT,
-    super::TAG_MASK,
-    super::TAG_TILE_DIR,
-    super::TAG_TILE_DATA,
-    super::TAG_CURVATURE,
-    super::TAG_METADATA,
+    TAG_GEOREF_COMPACT,
+    TAG_MASK,
+    TAG_TILE_DIR,
+    TAG_TILE_DATA,
+    TAG_CURVATURE,
+    TAG_METADATA,
 ];
 /// First ancillary section id.
 const ANCILLARY: u8 = 128;

@@ -11,8 +11,8 @@
 
 use super::bytes::{Reader, Writer};
 use super::corrections::{self, Model};
+use super::header::Header;
 use super::lattice::{self, LatticeValues};
-use super::Header;
 use crate::error::{Error, Result};
 use crate::layout::{Layout, Rect, Tiling};
 

@@ -14,6 +14,7 @@ pub(crate) mod detail;
 pub(crate) mod directory;
 pub(crate) mod entropy;
 pub(crate) mod georef;
+pub(crate) mod header;
 pub(crate) mod lattice;
 pub(crate) mod limits;
 pub(crate) mod mask;
@@ -21,6 +22,8 @@ mod metadata;
 pub(crate) mod mixing;
 pub(crate) mod rate;
 
+pub use container::{MAGIC, RESEARCH_MAGIC};
+pub use header::{Header, Layers, StoredMethod};
 pub use limits::DecodeLimits;
 #[cfg(test)]
 pub(crate) use metadata::this_release as metadata_release;
@@ -28,23 +31,12 @@ pub use metadata::Metadata;
 
 use crate::error::{Error, Result};
 use crate::layout::Layout;
-use crate::meta::{GeoTag, RasterMeta, SampleType};
+use crate::meta::{GeoTag, RasterMeta};
 use bytes::{Reader, Writer};
-use container::Sections;
-
-/// The first 8 bytes of every `.odtl` file.
-pub const MAGIC: [u8; 8] = *b"\x89ODTL\r\n\x1a";
-/// The first 8 bytes of a research container (the paper's and the fitted method's
-/// points, with the `research` feature; not the `.odtl` format).
-pub const RESEARCH_MAGIC: [u8; 8] = *b"\x89ODTR\r\n\x1a";
-/// Format 1's curvature limit: a step code, finite and not negative.
-const TAG_CURVATURE: [u8; 4] = *b"CURV";
-/// Format 1's metadata ([`Metadata`]).
-const TAG_METADATA: [u8; 4] = *b"META";
-const TAG_GEOREF_COMPACT: [u8; 4] = *b"GEOZ";
-const TAG_MASK: [u8; 4] = *b"MASK";
-const TAG_TILE_DIR: [u8; 4] = *b"TDIR";
-const TAG_TILE_DATA: [u8; 4] = *b"TDAT";
+use container::{
+    Sections, TAG_CURVATURE, TAG_GEOREF_COMPACT, TAG_MASK, TAG_METADATA, TAG_TILE_DATA,
+    TAG_TILE_DIR,
+};
 
 /// `file` (format 1) with `more` merged into its metadata (each field `more` holds
 /// replaces the file's; tags are added).
@@ -81,88 +73,6 @@ pub(crate) fn without_curvature(file: &[u8]) -> Result<Vec<u8>> {
         .collect();
     header.layers.curvature = false;
     container::write(&container::Fields::of(&header), &kept)
-}
-
-/// What a file holds, from its header.
-#[non_exhaustive]
-#[derive(Debug, Clone, PartialEq)]
-pub struct Header {
-    /// The format version, `(major, minor)`: `(1, 0)` for a file of this release's
-    /// format; `(0, v)` for a research container of version `v` (the paper's and the
-    /// fitted method's points).
-    pub format: (u8, u8),
-    /// The features the file needs a decoder to know (bits; none are defined in 1.0).
-    pub required: u64,
-    /// The method that wrote it.
-    pub method: StoredMethod,
-    /// The layers its tiles hold.
-    pub layers: Layers,
-    /// Grid rows.
-    pub rows: usize,
-    /// Grid columns.
-    pub cols: usize,
-    /// Smoothness weight R the decoder solves with.
-    pub r: f64,
-    /// Sample type of the original raster.
-    pub sample_type: SampleType,
-    /// Nodata value of the original raster.
-    pub nodata: Option<f64>,
-    /// Stored points: the lattice nodes over all tiles (0 from [`crate::read_header`],
-    /// which reads no tile).
-    pub points: usize,
-}
-
-/// The method a file was written by.
-#[non_exhaustive]
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum StoredMethod {
-    /// The lattice method (format 1).
-    Lattice,
-    /// The paper's points (a research container).
-    Paper,
-    /// The fitted method (a research container).
-    Fitted,
-}
-
-impl StoredMethod {
-    /// Its name: `lattice`, `paper` or `fitted`.
-    pub fn name(self) -> &'static str {
-        match self {
-            StoredMethod::Lattice => "lattice",
-            StoredMethod::Paper => "paper",
-            StoredMethod::Fitted => "fitted",
-        }
-    }
-}
-
-/// The layers a format-1 file's tiles hold beside their lattices, as its header says.
-#[non_exhaustive]
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
-pub struct Layers {
-    /// Some tile has a detail layer (wavelet coefficients of what the lattice misses).
-    pub detail: bool,
-    /// Some tile has a correction layer (a multiple of a step per cell: the bound).
-    pub correction: bool,
-    /// Some correction layer predicts its offsets from its decoded neighbours'.
-    pub predicted: bool,
-    /// The file has a curvature limit the decoder applies to each tile.
-    pub curvature: bool,
-}
-
-impl Layers {
-    /// The names of the layers it holds: `detail`, `correction`, `predicted`,
-    /// `curvature`, in that order.
-    pub fn names(&self) -> Vec<&'static str> {
-        [
-            (self.detail, "detail"),
-            (self.correction, "correction"),
-            (self.predicted, "predicted"),
-            (self.curvature, "curvature"),
-        ]
-        .into_iter()
-        .filter_map(|(on, name)| on.then_some(name))
-        .collect()
-    }
 }
 
 /// A format-1 file read (no solve).
@@ -364,7 +274,7 @@ mod tests {
         });
         let config = crate::Config::new(crate::Target::MaxError(2.0))
             .unwrap()
-            .with_sample_type(SampleType::I16)
+            .with_sample_type(crate::SampleType::I16)
             .unwrap()
             .with_nodata(Some(-32768.0))
             .unwrap();

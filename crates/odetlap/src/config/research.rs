@@ -1,7 +1,7 @@
 //! The research methods' settings (the `research` feature): the paper's initial
 //! selection, loop solves and point schemes, the fitted method's parameters.
 
-use crate::config::check_value_step;
+use super::values::check_value_step;
 use crate::error::{Error, Result};
 
 /// How the initial point set is chosen.

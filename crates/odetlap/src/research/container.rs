@@ -275,7 +275,8 @@ pub(crate) fn read(bytes: &[u8], limits: &DecodeLimits) -> Result<Parts> {
     let (points, tiles) = if research.version == VERSION_GROUPED {
         let dir = find(TAG_TILES).ok_or_else(|| Error::corrupt("no TILE section"))?;
         let data = find(TAG_TILE_GROUPS).ok_or_else(|| Error::corrupt("no TGRP section"))?;
-        let (layout, tiles) = decode_tile_groups(&header, &research, dir, data)?;
+        let (layout, tiles) =
+            decode_tile_groups(&header, (research.scheme, research.z_step), dir, data)?;
         let mut all: Vec<(usize, i64)> = tiles
             .iter()
             .flat_map(|t| t.cells().iter().copied().zip(t.quantised().iter().copied()))

@@ -8,11 +8,11 @@
 //! cells, 0 on voids), which conjugate gradients solves with two solves of the ODETLAP
 //! system per iteration, reusing one factorization.
 
+use crate::config::research::FitParams;
 use crate::error::Result;
 use crate::grid::Grid;
 use crate::research::codec::fitted::Lattice;
 use crate::research::refine::IterationStats;
-use crate::research::FitParams;
 use crate::solver::Solver;
 
 /// What [`fit_values`] found.

@@ -5,6 +5,7 @@
 use super::container::Content;
 use super::decode::verified;
 use super::fit;
+use crate::config::research::FitParams;
 use crate::config::CompressConfig;
 use crate::correction;
 use crate::error::{Error, Result};
@@ -13,7 +14,6 @@ use crate::meta::{RasterMeta, SampleType};
 use crate::metrics::ErrorStats;
 use crate::research::points::PointSet;
 use crate::research::refine::IterationStats;
-use crate::research::FitParams;
 use crate::solver::Solver;
 
 /// One encoding of the fitted method: its file and its error, as decoded and written.

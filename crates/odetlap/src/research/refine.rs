@@ -1,6 +1,7 @@
 //! The refinement loop (paper 3.2): solve, add the worst cells, solve again, until a
 //! stopping rule holds.
 
+use crate::config::research::LoopSolves;
 use crate::config::{CompressConfig, StopRules};
 use crate::error::{Error, Result};
 use crate::grid::Grid;
@@ -8,7 +9,6 @@ use crate::meta::SampleType;
 use crate::metrics::{compare_values, ErrorStats};
 use crate::research::points::PointSet;
 use crate::research::select;
-use crate::research::LoopSolves;
 use crate::solver::{IncrementalSolver, WindowedSolver};
 
 /// Error figures after one solve of the loop.

@@ -123,7 +123,7 @@ fn adaptive_shares(
                 return Ok(0.0);
             }
             let mut c = config.clone();
-            c.research.initial = crate::research::InitialSelection::Lattice;
+            c.research.initial = crate::config::research::InitialSelection::Lattice;
             c.research.initial_points = flat[t].max(1);
             c.stop = Default::default();
             c.stop.iterations = Some(0);

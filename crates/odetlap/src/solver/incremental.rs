@@ -26,8 +26,9 @@
 //! the limit at `8·√n`, 170 s at `16·√n` and 146 s at `26·√n`; 368 s with no point-space
 //! solves at all.
 
+use super::shape::check_points;
+use super::sparse::Solver;
 use super::spectral::Growing;
-use super::{check_points, Solver};
 use crate::error::{Error, Result};
 use faer::linalg::solvers::Solve;
 use faer::{Mat, Side};

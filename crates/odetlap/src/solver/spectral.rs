@@ -48,7 +48,7 @@ pub struct Spectral {
 }
 
 /// The transforms, the spectral weights and the kernel table of one grid shape and `R`,
-/// made once and shared by every solver of that shape (see [`super::ShapeCache`]).
+/// made once and shared by every solver of that shape (see [`super::shape::ShapeCache`]).
 struct Shape {
     along_rows: Arc<dyn TransformType2And3<f64>>,
     along_cols: Arc<dyn TransformType2And3<f64>>,
@@ -59,7 +59,7 @@ struct Shape {
     table: Vec<f64>,
 }
 
-static SHAPES: super::ShapeCache<Shape> = super::ShapeCache::new();
+static SHAPES: super::shape::ShapeCache<Shape> = super::shape::ShapeCache::new();
 
 impl Spectral {
     /// Prepares a `rows` x `cols` grid with smoothness `r` (the transforms and tables are
@@ -69,7 +69,7 @@ impl Spectral {
     /// [`Error::InvalidConfig`] when `r` is not finite and positive or the grid has fewer
     /// than 2 cells.
     pub fn new(rows: usize, cols: usize, r: f64) -> Result<Self> {
-        super::check_shape(rows, cols, r)?;
+        super::shape::check_shape(rows, cols, r)?;
         let shape = SHAPES.get((rows, cols, r), || Ok(Shape::new(rows, cols, r)))?;
         let scratch_len = shape
             .along_rows

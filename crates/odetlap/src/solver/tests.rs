@@ -1,6 +1,7 @@
 //! The solver against a dense least-squares solve of the original over-determined system.
 
 use super::*;
+use crate::error::Error;
 use faer::linalg::solvers::SolveLstsq;
 use faer::Mat;
 use rand::rngs::Xoshiro256PlusPlus;

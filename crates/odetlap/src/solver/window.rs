@@ -17,7 +17,8 @@
 //! does a global direct solve, which the refinement loop calls every few iterations and
 //! before it trusts a stopping rule; the decoder always solves globally.
 
-use super::{check_points, Solver};
+use super::shape::check_points;
+use super::sparse::Solver;
 use crate::error::{Error, Result};
 
 /// Offsets `(dr, dc)` of the 13-point stencil of `LᵀL`.

@@ -334,7 +334,7 @@ fn grouped_streams_hold_the_tiles_points() {
     let (h, rh, cols) = (&parts.header, &parts.research, parts.header.cols);
     use crate::research::codec::point_tiles::{decode_tile_groups, encode_tile_groups};
     let (dir, data) = encode_tile_groups(&layout, &tiles, cols, rh.scheme, rh.z_step).unwrap();
-    let (_, grouped) = decode_tile_groups(h, rh, &dir, &data).unwrap();
+    let (_, grouped) = decode_tile_groups(h, (rh.scheme, rh.z_step), &dir, &data).unwrap();
     assert_eq!(grouped, tiles);
 }
 

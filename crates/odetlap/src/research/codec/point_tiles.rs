@@ -7,7 +7,6 @@ use crate::codec::bytes::{self, Reader, Writer};
 use crate::codec::Header;
 use crate::error::{Error, Result};
 use crate::layout::{Layout, Tiling};
-use crate::research::container::ResearchHeader;
 use crate::research::points::PointSet;
 
 /// Version 4 puts the tiles of a square of about this many cells a side into one stream:
@@ -122,7 +121,7 @@ fn read_layout<'a>(header: &Header, dir: &'a [u8]) -> Result<(Reader<'a>, Layout
 /// Reads the version-4 directory and streams of [`encode_tile_groups`].
 pub(crate) fn decode_tile_groups(
     header: &Header,
-    research: &ResearchHeader,
+    (scheme, z_step): (PointScheme, f64),
     dir: &[u8],
     data: &[u8],
 ) -> Result<(Layout, Vec<PointSet>)> {
@@ -179,7 +178,7 @@ pub(crate) fn decode_tile_groups(
             let mut rd = Reader::new(&raw, "tile group");
             for &t in &members {
                 let set = if counts[t] == 0 {
-                    PointSet::new(Vec::new(), Vec::new(), research.z_step)?
+                    PointSet::new(Vec::new(), Vec::new(), z_step)?
                 } else {
                     let core = layout.core(t);
                     let local = scheme::parse_points(
@@ -187,11 +186,11 @@ pub(crate) fn decode_tile_groups(
                         counts[t],
                         core.rows(),
                         core.cols(),
-                        research.scheme,
-                        research.z_step,
+                        scheme,
+                        z_step,
                     )
                     .map_err(|e| Error::corrupt(format!("tile {t}: {e}")))?;
-                    from_core_local(&layout, t, &local, header.cols, research.z_step)?
+                    from_core_local(&layout, t, &local, header.cols, z_step)?
                 };
                 tiles[t] = Some(set);
             }

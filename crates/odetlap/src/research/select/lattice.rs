@@ -7,7 +7,7 @@
 //! lattice reaches all four borders. Nodes on void cells are dropped. The points the
 //! lattice leaves of the budget are drawn at random (seeded) from the other valid cells.
 
-use super::random_cells;
+use super::random::random_cells;
 use crate::grid::Grid;
 
 /// Rows and columns of the lattice for `count` points: the most nodes whose row and

@@ -11,8 +11,8 @@ pub(crate) use greedy::worst_cells;
 pub(crate) use random::random_cells;
 pub(crate) use tin::tin_cells;
 
+use crate::config::research::InitialSelection;
 use crate::grid::Grid;
-use crate::research::InitialSelection;
 
 /// Chooses `count` distinct valid cells of `grid` as the initial point set.
 pub(crate) fn initial(grid: &Grid, how: InitialSelection, count: usize, seed: u64) -> Vec<usize> {
