@@ -10,6 +10,18 @@ use crate::grid::Grid;
 use crate::meta::{RasterMeta, SampleType};
 
 /// What [`compress`] aims for.
+///
+/// ```
+/// use odetlap::{compress, Config, Grid, Target};
+///
+/// let grid = Grid::from_fn(64, 64, |r, c| ((r * 5 + c * 3) % 50) as f64);
+/// let bound = compress(&grid, &Config::new(Target::MaxError(2.0))?)?;
+/// let budget = compress(&grid, &Config::new(Target::Bytes(400))?)?;
+/// assert!(budget.len() <= 400);
+/// assert!(Config::new(Target::MaxError(-1.0)).is_err());
+/// # let _ = bound;
+/// # Ok::<(), odetlap::Error>(())
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[non_exhaustive]
 pub enum Target {
@@ -43,6 +55,18 @@ impl Target {
 
 /// Settings of [`compress`]: built by [`Config::new`] and the `with_*` setters, which
 /// refuse targets and nodata values out of range, so every `Config` is valid.
+///
+/// ```
+/// use odetlap::{Config, SampleType, Target};
+///
+/// let c = Config::new(Target::MaxError(0.5))?
+///     .with_sample_type(SampleType::I16)?
+///     .with_nodata(Some(-32768.0))?;
+/// assert_eq!((c.target(), c.nodata()), (Target::MaxError(0.5), Some(-32768.0)));
+/// assert!(Config::default().with_sample_type(SampleType::U16)?.with_nodata(Some(-1.0)).is_err());
+/// assert_eq!(Config::default().target(), Target::DEFAULT);
+/// # Ok::<(), odetlap::Error>(())
+/// ```
 #[derive(Debug, Clone, PartialEq)]
 #[non_exhaustive]
 pub struct Config {

@@ -76,6 +76,18 @@ impl Error {
 }
 
 /// Which decoder limit a file is past ([`Error::LimitExceeded`]).
+///
+/// ```
+/// use odetlap::{compress, decompress_with, Config, DecodeLimits, Error, Grid, Limit};
+///
+/// let file = compress(&Grid::from_fn(50, 50, |r, c| (r + c) as f64), &Config::default())?;
+/// let small = DecodeLimits { max_cells: 1000, ..DecodeLimits::default() };
+/// match decompress_with(&file, &small) {
+///     Err(Error::LimitExceeded { limit: Limit::Cells, message }) => assert!(message.contains("max_cells")),
+///     other => panic!("{other:?}"),
+/// }
+/// # Ok::<(), odetlap::Error>(())
+/// ```
 #[non_exhaustive]
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Limit {

@@ -115,6 +115,17 @@ pub fn inspect(bytes: &[u8]) -> Result<FileInfo> {
 /// its grid, over all tiles (no solve): for pictures of where the stored values are. A
 /// research container's stored points with the `research` feature.
 ///
+/// ```
+/// use odetlap::{compress, inspect, node_cells, Config, DecodeLimits, Grid, Target};
+///
+/// let grid = Grid::from_fn(40, 40, |r, c| ((r / 3) * (c / 4)) as f64);
+/// let file = compress(&grid, &Config::new(Target::MaxError(1.0))?)?;
+/// let cells = node_cells(&file, &DecodeLimits::default())?;
+/// assert_eq!(cells.len(), inspect(&file)?.nodes);
+/// assert!(cells.windows(2).all(|w| w[0] < w[1]) && cells.iter().all(|&i| i < 40 * 40));
+/// # Ok::<(), odetlap::Error>(())
+/// ```
+///
 /// # Errors
 /// As [`crate::decompress_with`] for a damaged file.
 pub fn node_cells(bytes: &[u8], limits: &DecodeLimits) -> Result<Vec<usize>> {

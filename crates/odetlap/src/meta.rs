@@ -5,6 +5,15 @@ use crate::error::{Error, Result};
 
 /// The numeric type of the cells of the original raster. Decompression writes this type
 /// unless told otherwise.
+///
+/// ```
+/// use odetlap::SampleType;
+///
+/// assert_eq!(SampleType::I16.represent(12.6), 13.0);
+/// assert_eq!(SampleType::U16.represent(-4.0), 0.0); // clamped to the type's range
+/// assert_eq!(SampleType::from_name("float32"), Some(SampleType::F32));
+/// assert!(SampleType::I32.is_integer() && !SampleType::F64.is_integer());
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 #[non_exhaustive]
 pub enum SampleType {

@@ -43,7 +43,7 @@ pub fn compare(original: &Grid, recon: &Grid) -> ErrorStats {
 
 /// [`compare`] on raw row-major slices of equal length.
 #[track_caller]
-pub fn compare_values(original: &[f64], recon: &[f64]) -> ErrorStats {
+pub(crate) fn compare_values(original: &[f64], recon: &[f64]) -> ErrorStats {
     assert_eq!(original.len(), recon.len(), "grids differ in size");
     let mut acc = StatsAccumulator::default();
     for (&o, &r) in original.iter().zip(recon) {
@@ -55,7 +55,7 @@ pub fn compare_values(original: &[f64], recon: &[f64]) -> ErrorStats {
 /// [`ErrorStats`] gathered cell by cell, in the order the cells are given (row-major for
 /// the same figures as [`compare`]).
 #[derive(Debug, Clone, Copy, Default)]
-pub struct StatsAccumulator {
+pub(crate) struct StatsAccumulator {
     sum_sq: f64,
     sum_abs: f64,
     max_abs: f64,
@@ -65,7 +65,7 @@ pub struct StatsAccumulator {
 impl StatsAccumulator {
     /// Adds one cell: `o` original (NaN: void, skipped), `r` reconstruction (NaN where
     /// the original is valid: an infinite error).
-    pub fn add(&mut self, o: f64, r: f64) {
+    pub(crate) fn add(&mut self, o: f64, r: f64) {
         if o.is_nan() {
             return;
         }
@@ -93,7 +93,7 @@ impl StatsAccumulator {
 
     /// Adds the cells of `other` (gathered apart, e.g. on another tile): the figures of
     /// both sets of cells, as if `other`'s had been added after these.
-    pub fn merge(&mut self, other: &StatsAccumulator) {
+    pub(crate) fn merge(&mut self, other: &StatsAccumulator) {
         self.sum_sq += other.sum_sq;
         self.sum_abs += other.sum_abs;
         self.max_abs = self.max_abs.max(other.max_abs);
@@ -101,7 +101,7 @@ impl StatsAccumulator {
     }
 
     /// The figures so far.
-    pub fn finish(&self) -> ErrorStats {
+    pub(crate) fn finish(&self) -> ErrorStats {
         if self.cells == 0 {
             return ErrorStats::default();
         }

@@ -10,7 +10,20 @@ use crate::grid::Grid;
 use crate::solver::Solver;
 
 /// Known elevations collected on a grid: every cell that receives one or more values
-/// keeps their mean.
+/// keeps their mean; [`KnownCells::approximate`] solves the ODETLAP system for the rest.
+///
+/// ```
+/// use odetlap::surface::KnownCells;
+///
+/// let mut known = KnownCells::new(20, 30)?;
+/// known.add_point(2.0, 3.0, 100.0)?;
+/// known.add_point(25.0, 15.0, 140.0)?;
+/// known.add_polyline(&[(0.0, 19.0, 120.0), (29.0, 19.0, 120.0)])?; // a contour line
+/// let grid = known.approximate(0.01)?;
+/// assert_eq!((grid.rows(), grid.cols()), (20, 30));
+/// assert!((grid.get(3, 2) - 100.0).abs() < 1.0);
+/// # Ok::<(), odetlap::Error>(())
+/// ```
 #[derive(Debug, Clone)]
 pub struct KnownCells {
     rows: usize,

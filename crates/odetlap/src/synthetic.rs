@@ -6,6 +6,13 @@ use crate::grid::Grid;
 /// A rugged terrain: a sum of octaves of smoothly interpolated value noise (fBm) plus a
 /// regional tilt, scaled to roughly `relief` metres above 200 m and rounded to whole
 /// metres like an integer DEM.
+///
+/// ```
+/// let dem = odetlap::synthetic::fractal_terrain(128, 128, 800.0, 7);
+/// let (lo, hi) = dem.range().unwrap();
+/// assert!(hi - lo > 100.0 && dem.values().iter().all(|v| v.fract() == 0.0));
+/// assert_eq!(dem, odetlap::synthetic::fractal_terrain(128, 128, 800.0, 7)); // seeded
+/// ```
 pub fn fractal_terrain(rows: usize, cols: usize, relief: f64, seed: u64) -> Grid {
     let hash = |x: i64, y: i64, o: u64| -> f64 {
         let mut h = (x as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15)

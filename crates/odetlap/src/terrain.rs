@@ -77,6 +77,16 @@ fn gradient(grid: &Grid, spacing: &Spacing, r: usize, c: usize) -> Option<(f64, 
 
 /// Slope in degrees of every cell (NaN where undefined).
 ///
+/// ```
+/// use odetlap::terrain::{slope_degrees, Spacing};
+/// use odetlap::Grid;
+///
+/// // A plane rising one metre a 1-metre cell eastwards: 45 degrees.
+/// let plane = Grid::from_fn(5, 5, |_, c| c as f64);
+/// let slope = slope_degrees(&plane, &Spacing::uniform(5, 1.0, 1.0));
+/// assert!((slope.get(2, 2) - 45.0).abs() < 1e-9);
+/// ```
+///
 /// # Panics
 /// When `spacing` does not have one column spacing per row.
 pub fn slope_degrees(grid: &Grid, spacing: &Spacing) -> Grid {

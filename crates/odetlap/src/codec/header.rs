@@ -4,6 +4,17 @@
 use crate::meta::SampleType;
 
 /// What a file holds, from its header.
+///
+/// ```
+/// use odetlap::{compress, read_header, Config, DecodeLimits, Grid, StoredMethod, Target};
+///
+/// let grid = Grid::from_fn(30, 20, |r, c| (r * c) as f64);
+/// let file = compress(&grid, &Config::new(Target::MaxError(1.0))?)?;
+/// let h = read_header(&file, &DecodeLimits::default())?;
+/// assert_eq!((h.format, h.method, h.rows, h.cols), ((1, 0), StoredMethod::Lattice, 30, 20));
+/// assert!(!h.layers.detail); // a detail layer only under a byte budget or an RMS target
+/// # Ok::<(), odetlap::Error>(())
+/// ```
 #[non_exhaustive]
 #[derive(Debug, Clone, PartialEq)]
 pub struct Header {

@@ -34,7 +34,19 @@ pub enum Method {
     Fitted(FitParams),
 }
 
-/// Settings of [`Method::Lattice`].
+/// Settings of [`Method::Lattice`]: fixed instead of searched.
+///
+/// ```
+/// use odetlap::{compress_with, inspect, CompressConfig, Grid, LatticeParams, Method, RasterMeta, SampleType};
+///
+/// let grid = Grid::from_fn(40, 45, |r, c| (r * c % 23) as f64);
+/// let params = LatticeParams::default().with_spacing(7)?.with_value_step(0.5)?;
+/// let config = CompressConfig::lattice().with_method(Method::Lattice(params))?;
+/// let file = compress_with(&grid, &RasterMeta::new(SampleType::F32), &config)?.bytes;
+/// assert_eq!(inspect(&file)?.lattice, [(7, 7, 0.5)]);
+/// assert!(LatticeParams::default().with_spacing(8).is_err()); // odd spacings only
+/// # Ok::<(), odetlap::Error>(())
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 #[non_exhaustive]
 pub struct LatticeParams {
@@ -117,6 +129,18 @@ impl LatticeParams {
 }
 
 /// Whether a grid is cut into tiles (see [`crate::layout`]).
+///
+/// ```
+/// use odetlap::{compress_with, inspect, CompressConfig, Grid, RasterMeta, SampleType, Tiles, Tiling};
+///
+/// let grid = Grid::from_fn(100, 90, |r, c| (r + 2 * c) as f64);
+/// let config = CompressConfig::default()
+///     .with_tiles(Tiles::Always(Tiling::new(32, 0)?))?;
+/// let file = compress_with(&grid, &RasterMeta::new(SampleType::I16), &config)?.bytes;
+/// // 100 x 90 cells in tiles of at most 32: 4 x 3 of them.
+/// assert_eq!(inspect(&file)?.tiles.map(|t| t.1), Some(12));
+/// # Ok::<(), odetlap::Error>(())
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[non_exhaustive]
 pub enum Tiles {

@@ -368,11 +368,6 @@ impl LatticeSolver {
     pub fn shape(&self) -> LatticeShape {
         self.shape
     }
-    /// The smoothness weight R.
-    pub fn r(&self) -> f64 {
-        self.r
-    }
-
     /// The surface the ODETLAP system gives node values `h` (row-major, `mr·mc`): one value
     /// per cell of the lattice's grid, row-major.
     ///

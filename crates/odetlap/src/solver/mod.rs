@@ -7,7 +7,7 @@
 //!
 //! through its normal equations `(R²·LᵀL + PᵀP) z = Pᵀh`, which are sparse and SPD once at
 //! least one point is stored. Two exact methods solve them (see [`Solver`](crate::solver::Solver)): for few
-//! points, the point-space solve of [`Spectral`](crate::solver::Spectral) through the discrete cosine transform;
+//! points, the point-space solve (`Spectral`) through the discrete cosine transform;
 //! otherwise a sparse Cholesky factorization, whose sparsity pattern depends only on the
 //! grid shape (PᵀP is diagonal and LᵀL has a full diagonal), so the symbolic analysis is
 //! done once per shape (and shared between threads) and each solve redoes only the
@@ -30,9 +30,14 @@ mod window;
 pub use dct::Transforms;
 #[cfg(feature = "research")]
 pub use incremental::IncrementalSolver;
+// The lattice's solver alone, for the benches (`benches/lattice.rs`); the crate's own
+// otherwise.
+#[cfg(feature = "bench")]
+#[doc(hidden)]
 pub use lattice::{LatticeShape, LatticeSolver};
+#[cfg(not(feature = "bench"))]
+pub(crate) use lattice::{LatticeShape, LatticeSolver};
 pub use sparse::Solver;
-pub use spectral::Spectral;
 #[cfg(feature = "research")]
 pub use window::WindowedSolver;
 

@@ -14,9 +14,20 @@ use std::sync::Arc;
 
 /// Reconstructs grids of one shape and smoothness from point sets.
 ///
+/// ```
+/// use odetlap::solver::Solver;
+///
+/// // A 10 x 12 grid from three known cells (row-major index, elevation).
+/// let mut solver = Solver::new(10, 12, 0.01)?;
+/// let z = solver.solve(&[(0, 100.0), (65, 130.0), (119, 110.0)])?;
+/// assert_eq!(z.len(), 120);
+/// assert!((z[65] - 130.0).abs() < 1.0); // a point keeps (nearly) its elevation
+/// # Ok::<(), odetlap::Error>(())
+/// ```
+///
 /// Two exact methods, chosen by the number of points `m` against the grid's `n` cells (a
 /// rule of the shape and `m` alone, so the encoder and every decoder take the same one):
-/// up to [`Solver::spectral_limit`] points the point-space solve of [`Spectral`] (cost
+/// up to [`Solver::spectral_limit`] points the point-space solve of `Spectral` (cost
 /// `m³/3` plus two transforms), beyond it the sparse Cholesky factorization of the normal
 /// matrix, whose symbolic analysis is done on first use and shared by every solver of the
 /// same shape and `R` (a process-wide cache of the last dozen shapes).

@@ -126,15 +126,6 @@ impl Shape {
 }
 
 impl Spectral {
-    /// Grid rows.
-    pub fn rows(&self) -> usize {
-        self.rows
-    }
-    /// Grid columns.
-    pub fn cols(&self) -> usize {
-        self.cols
-    }
-
     /// `G(a, b)/R²` for row-major cells `a` and `b`.
     pub(crate) fn kernel(&self, a: usize, b: usize) -> f64 {
         let (ra, ca) = (a / self.cols, a % self.cols);
