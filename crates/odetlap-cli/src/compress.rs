@@ -71,6 +71,15 @@ pub fn run(opt: CompressOpt) -> Result<()> {
     Ok(())
 }
 
+/// Where a progress bar draws: stderr, or nowhere under `-q`.
+fn draw_target(quiet: bool) -> ProgressDrawTarget {
+    if quiet {
+        ProgressDrawTarget::hidden()
+    } else {
+        ProgressDrawTarget::stderr()
+    }
+}
+
 /// Runs the library's compress with an indicatif spinner on a terminal.
 #[cfg(not(feature = "research"))]
 pub fn compress_with_progress(
@@ -80,11 +89,7 @@ pub fn compress_with_progress(
     quiet: bool,
 ) -> odetlap::Result<Compressed> {
     let bar = ProgressBar::new_spinner();
-    bar.set_draw_target(if quiet {
-        ProgressDrawTarget::hidden()
-    } else {
-        ProgressDrawTarget::stderr()
-    });
+    bar.set_draw_target(draw_target(quiet));
     bar.set_style(
         ProgressStyle::with_template("{spinner} [{elapsed_precise}] compressing")
             .expect("valid template"),
@@ -114,11 +119,7 @@ pub fn compress_with_progress(
         (None, None) => ProgressBar::new_spinner(),
     };
     let unit = if tiles.is_some() { "tiles" } else { "points" };
-    bar.set_draw_target(if quiet {
-        ProgressDrawTarget::hidden()
-    } else {
-        ProgressDrawTarget::stderr()
-    });
+    bar.set_draw_target(draw_target(quiet));
     bar.set_style(
         ProgressStyle::with_template(
             &format!("{{spinner}} [{{elapsed_precise}}] {{bar:30}} {{pos}}/{{len}} {unit}  {{msg}}  eta {{eta}}"),
