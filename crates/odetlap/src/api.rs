@@ -148,7 +148,18 @@ impl Config {
         }
     }
 
-    /// The detailed configuration this one stands for on `grid`.
+    /// The detailed configuration this one stands for on `grid`: what [`compress`] hands
+    /// to [`compress_with`](crate::compress_with), the default target resolved against
+    /// the grid's range.
+    ///
+    /// ```
+    /// use odetlap::{Config, Grid};
+    ///
+    /// let grid = Grid::from_fn(10, 10, |r, _| 100.0 + 50.0 * r as f64); // a 450 m range
+    /// let detailed = Config::default().detailed(&grid)?;
+    /// assert_eq!(detailed.max_error(), Some(4.5)); // 1% of it
+    /// # Ok::<(), odetlap::Error>(())
+    /// ```
     ///
     /// # Errors
     /// [`Error::InvalidInput`] for [`Target::MaxErrorOfRange`] on a grid without valid
@@ -217,6 +228,17 @@ pub fn compress(grid: &Grid, config: &Config) -> Result<Vec<u8>> {
 /// Decodes an `.odtl` file to its grid, every value as the original's sample type holds
 /// it (integers for integer rasters), voids NaN; with the default
 /// [`DecodeLimits`](crate::DecodeLimits).
+///
+/// ```
+/// use odetlap::{compress, decompress, Config, Grid, SampleType, Target};
+///
+/// let grid = Grid::from_fn(40, 50, |r, c| if r == 3 && c == 4 { f64::NAN } else { (r * c) as f64 });
+/// let config = Config::new(Target::MaxError(2.0))?.with_sample_type(SampleType::I16)?;
+/// let back = decompress(&compress(&grid, &config)?)?;
+/// assert!(back.get(3, 4).is_nan()); // the void comes back
+/// assert!(back.values().iter().all(|v| v.is_nan() || v.fract() == 0.0)); // int16 values
+/// # Ok::<(), odetlap::Error>(())
+/// ```
 ///
 /// # Errors
 /// What [`decompress_with`](crate::decompress_with) gives for damaged or hostile files.

@@ -269,8 +269,7 @@ const PRIOR_SPACING: usize = 27;
 /// 0.2-0.7% higher at 1,500 to 10,000 bytes than 48; 128 and more no lower than 48).
 const PRIOR_CAP: u16 = 48;
 
-/// The starting states of the detail layer's primed run coder (`codec/detail_priors.bin`,
-/// format version 11), learned again as the codec's table was: ten synthetic terrains
+/// The starting states of the detail layer's primed run coder (`codec/detail_priors.bin`), learned again as the codec's table was: ten synthetic terrains
 /// made in code (no DEM that a target is measured on, and the same table on any
 /// machine), each as a lattice every 27 cells and the detail layer of what it leaves at
 /// one base step, coded in turn by the run coder, each from the states the one before

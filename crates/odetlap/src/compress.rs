@@ -8,7 +8,18 @@ use crate::grid::Grid;
 use crate::meta::RasterMeta;
 use crate::metrics::ErrorStats;
 
-/// A compressed grid and what it cost.
+/// A compressed grid and what it cost: what [`compress_with`](crate::compress_with)
+/// returns.
+///
+/// ```
+/// use odetlap::{compress_with, CompressConfig, Grid, RasterMeta, SampleType};
+///
+/// let grid = Grid::from_fn(64, 64, |r, c| (200.0 + 30.0 * (r as f64 / 10.0).sin() + c as f64).round());
+/// let out = compress_with(&grid, &RasterMeta::new(SampleType::I16), &CompressConfig::lattice().with_max_error(1.0)?)?;
+/// assert!(out.stats.max_abs <= 1.0 && out.stats.cells == 64 * 64);
+/// assert!(out.points > 0 && out.bytes.len() < 64 * 64 * 2);
+/// # Ok::<(), odetlap::Error>(())
+/// ```
 #[non_exhaustive]
 #[derive(Debug, Clone)]
 pub struct Compressed {

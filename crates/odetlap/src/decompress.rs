@@ -13,13 +13,14 @@ use crate::metrics::{ErrorStats, StatsAccumulator};
 use crate::solver::Transforms;
 use rayon::prelude::*;
 
-/// A decompressed grid with the metadata of its original.
+/// A decompressed grid with the metadata of its original: what
+/// [`decompress_with`](crate::decompress_with) returns (an example there).
 #[non_exhaustive]
 #[derive(Debug, Clone)]
 pub struct Decompressed {
-    /// The reconstruction as solved, in `f64`; void cells are NaN. For a lattice file
-    /// holding a curvature limit (formats 8 to 12) the values are already as the raster's type
-    /// holds them, with no cell curved past the limit (`docs/format.md`, *Version 8*).
+    /// The reconstruction as solved, in `f64`; void cells are NaN. For a file holding a
+    /// curvature limit the values are already as the raster's type holds them, with no
+    /// cell curved past the limit (`docs/format.md`, *`CURV`: the curvature limit*).
     pub grid: Grid,
     /// Sample type, nodata and georeferencing of the original.
     pub meta: RasterMeta,
@@ -29,6 +30,14 @@ pub struct Decompressed {
 
 /// `grid` with every value as a raster of `sample_type` holds it (see
 /// [`SampleType::represent`]).
+///
+/// ```
+/// use odetlap::{represent, Grid, SampleType};
+///
+/// let g = Grid::new(1, 3, vec![2.5, 70000.0, f64::NAN])?;
+/// assert_eq!(represent(&g, SampleType::U16).values()[..2], [3.0, 65535.0]);
+/// # Ok::<(), odetlap::Error>(())
+/// ```
 pub fn represent(grid: &Grid, sample_type: SampleType) -> Grid {
     represented(grid.clone(), sample_type)
 }
@@ -245,6 +254,20 @@ pub fn decompress_with_transforms(
 
 /// [`decompress`] of the whole grid (`window` `None`) or of a window, calling
 /// `progress(tiles solved, tiles to solve)` as tile rows finish (tiled files only).
+///
+/// ```
+/// use odetlap::{compress, decompress_with_progress, Config, DecodeLimits, Grid, Target};
+///
+/// let grid = Grid::from_fn(1100, 60, |r, c| ((r / 3 + c) % 50) as f64); // 2 tiles
+/// let file = compress(&grid, &Config::new(Target::MaxError(2.0))?)?;
+/// let mut seen = Vec::new();
+/// let d = decompress_with_progress(&file, &DecodeLimits::default(), None, &mut |done, all| seen.push((done, all)))?;
+/// assert_eq!((d.grid.rows(), seen.last()), (1100, Some(&(2, 2))));
+/// # Ok::<(), odetlap::Error>(())
+/// ```
+///
+/// # Errors
+/// As [`decompress`].
 pub fn decompress_with_progress(
     bytes: &[u8],
     limits: &DecodeLimits,

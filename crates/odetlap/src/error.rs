@@ -2,10 +2,23 @@
 
 use std::fmt;
 
-/// Result alias of this crate.
+/// Result alias of this crate (an example at [`Error`]).
 pub type Result<T> = std::result::Result<T, Error>;
 
 /// Everything that can go wrong in the library.
+///
+/// ```
+/// use odetlap::{decompress, DecodeLimits, Error};
+///
+/// assert!(matches!(decompress(b"not a file"), Err(Error::BadMagic)));
+/// let file = odetlap::compress(&odetlap::Grid::from_fn(40, 40, |r, c| (r * c) as f64), &odetlap::Config::default())?;
+/// assert!(matches!(decompress(&file[..file.len() - 1]), Err(Error::Truncated(_))));
+/// let small = DecodeLimits::default().with_max_cells(100);
+/// let e = odetlap::decompress_with(&file, &small).unwrap_err();
+/// assert!(matches!(e, Error::LimitExceeded { .. }));
+/// println!("{e}"); // lowercase, with the value and how to raise the limit
+/// # Ok::<(), odetlap::Error>(())
+/// ```
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum Error {

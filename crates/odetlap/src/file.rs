@@ -5,7 +5,8 @@ use crate::codec::{self, DecodeLimits, Header, Metadata};
 use crate::error::Result;
 use crate::layout::Tiling;
 
-/// What `odetlap info` shows: the header and the size of every part.
+/// What `odetlap info` shows: the header and the size of every part, as [`inspect`]
+/// reads it (an example there).
 #[non_exhaustive]
 #[derive(Debug, Clone, PartialEq)]
 pub struct FileInfo {

@@ -13,8 +13,17 @@ use crate::error::{Error, Result};
 /// grid.values_mut()[5] = f64::NAN; // a void at row 1, column 1
 /// assert_eq!((grid.rows(), grid.cols(), grid.valid_count()), (3, 4, 11));
 /// assert_eq!(grid.get(2, 3), 23.0);
+/// assert_eq!(grid.range(), Some((0.0, 23.0)));
+/// assert!(!grid.is_valid(5) && grid.void_mask()[5]);
+/// assert_eq!((grid.len(), grid.is_empty()), (12, false));
+/// assert_eq!(grid.values()[4], 10.0);
+/// assert_eq!(grid.into_values().len(), 12);
 /// assert!(Grid::new(2, 2, vec![0.0; 3]).is_err()); // 4 values needed
+/// assert!(Grid::new(1, 2, vec![0.0, f64::INFINITY]).is_err()); // voids are NaN
 /// ```
+///
+/// The accessors each do what this example shows; [`Grid::from_fn`] and
+/// [`Grid::new`] are the two ways to make one.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Grid {
     rows: usize,

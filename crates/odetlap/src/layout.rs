@@ -13,6 +13,18 @@ use crate::error::{Error, Result};
 
 /// How a grid is cut into tiles: built by [`Tiling::new`], which refuses sizes no
 /// layout can have.
+///
+/// ```
+/// use odetlap::Tiling;
+///
+/// let t = Tiling::new(128, 16)?;
+/// assert_eq!((t.size(), t.margin()), (128, 16));
+/// assert_eq!(t.without_margin().margin(), 0);
+/// assert_eq!(Tiling::DEFAULT.size(), 256);
+/// assert!(Tiling::new(8, 0).is_err()); // cores under 16 cells
+/// assert!(Tiling::new(64, 40).is_err()); // a margin past half the core
+/// # Ok::<(), odetlap::Error>(())
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Tiling {
     pub(crate) size: usize,
@@ -70,7 +82,17 @@ impl Tiling {
     }
 }
 
-/// A half-open rectangle of cells.
+/// A half-open rectangle of cells: rows `r0..r1`, columns `c0..c1` (what
+/// [`decompress_window`](crate::decompress_window) takes).
+///
+/// ```
+/// use odetlap::Rect;
+///
+/// let w = Rect { r0: 10, r1: 14, c0: 20, c1: 25 };
+/// assert_eq!((w.rows(), w.cols()), (4, 5));
+/// assert!(w.holds(13, 24) && !w.holds(14, 24));
+/// assert!(w.meets(&Rect::whole(11, 21)) && !w.meets(&Rect::whole(10, 100)));
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Rect {
     /// First row.
@@ -119,7 +141,20 @@ impl Rect {
     }
 }
 
-/// The tiles of one grid.
+/// The tiles of one grid: a [`Tiling`] laid on a `rows` x `cols` grid, its cores cut
+/// evenly (the module's rule).
+///
+/// ```
+/// use odetlap::layout::Layout;
+/// use odetlap::{Rect, Tiling};
+///
+/// let layout = Layout::new(1000, 300, Tiling::new(256, 8)?)?;
+/// assert_eq!((layout.tile_grid(), layout.count()), ((4, 2), 8));
+/// assert_eq!(layout.tiling(), Tiling::new(256, 8)?);
+/// assert_eq!(layout.core(3), Rect { r0: 250, r1: 500, c0: 150, c1: 300 });
+/// assert_eq!(layout.domain(3), Rect { r0: 242, r1: 508, c0: 142, c1: 300 });
+/// # Ok::<(), odetlap::Error>(())
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Layout {
     rows: usize,

@@ -13,6 +13,15 @@ use crate::error::{Error, Result};
 /// assert_eq!(SampleType::U16.represent(-4.0), 0.0); // clamped to the type's range
 /// assert_eq!(SampleType::from_name("float32"), Some(SampleType::F32));
 /// assert!(SampleType::I32.is_integer() && !SampleType::F64.is_integer());
+/// assert_eq!(SampleType::I16.bounds(), (-32768.0, 32767.0));
+/// assert!(SampleType::F32.holds(0.5) && !SampleType::F32.holds(0.1));
+/// let mut cells = [1.5, -2.5, f64::NAN];
+/// SampleType::I16.represent_all(&mut cells); // halves away from zero, NaN kept
+/// assert_eq!(&cells[..2], &[2.0, -3.0]);
+/// for t in SampleType::ALL {
+///     assert_eq!(SampleType::from_code(t.code()), Some(t)); // the header's byte
+///     assert_eq!(SampleType::from_name(t.name()), Some(t));
+/// }
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 #[non_exhaustive]
@@ -129,6 +138,20 @@ impl SampleType {
 
 /// One GeoTIFF-style metadata tag. The raster crate maps `.hgt` and `.asc`
 /// georeferencing onto the same tags, so one model covers every input format.
+///
+/// ```
+/// use odetlap::meta::tags;
+/// use odetlap::{GeoTag, TagValue};
+///
+/// // A 1-arc-second grid whose top-left corner is 72 W, 45 N, on WGS 84 (EPSG 4326).
+/// let georef = vec![
+///     GeoTag { code: tags::MODEL_PIXEL_SCALE, value: TagValue::Doubles(vec![1.0 / 3600.0, 1.0 / 3600.0, 0.0]) },
+///     GeoTag { code: tags::MODEL_TIEPOINT, value: TagValue::Doubles(vec![0.0, 0.0, 0.0, -72.0, 45.0, 0.0]) },
+///     GeoTag { code: tags::GEO_KEY_DIRECTORY, value: TagValue::Shorts(vec![1, 1, 0, 2, 1024, 0, 1, 2, 2048, 0, 1, 4326]) },
+///     GeoTag { code: tags::GEO_ASCII_PARAMS, value: TagValue::Ascii("WGS 84|".into()) },
+/// ];
+/// assert!(matches!(&georef[1].value, TagValue::Doubles(v) if v[3] == -72.0));
+/// ```
 #[derive(Debug, Clone, PartialEq)]
 pub enum TagValue {
     /// A list of unsigned 16-bit values (GeoKeyDirectory).
@@ -139,7 +162,7 @@ pub enum TagValue {
     Ascii(String),
 }
 
-/// A georeferencing tag: TIFF tag number and value.
+/// A georeferencing tag: TIFF tag number and value (an example at [`TagValue`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct GeoTag {
     /// TIFF tag number, for example 33550 (ModelPixelScale).
@@ -182,6 +205,9 @@ pub mod tags {
 /// let back = decompress_with(&file, &DecodeLimits::default())?;
 /// assert_eq!(back.meta, meta);
 /// assert!(back.grid.get(7, 7).is_nan());
+/// assert_eq!(back.meta.tag(33550), Some(&TagValue::Doubles(vec![30.0, 30.0, 0.0])));
+/// let bad = RasterMeta { nodata: Some(-1.0), ..RasterMeta::new(SampleType::U16) };
+/// assert!(bad.validate().is_err()); // uint16 cannot hold -1
 /// # Ok::<(), odetlap::Error>(())
 /// ```
 #[derive(Debug, Clone, PartialEq)]
@@ -214,6 +240,9 @@ impl RasterMeta {
     }
 
     /// Checks that the nodata value fits the sample type.
+    ///
+    /// # Errors
+    /// [`Error::InvalidInput`] for a nodata value the sample type cannot hold.
     pub fn validate(&self) -> Result<()> {
         if let Some(nd) = self.nodata {
             if !nd.is_nan() && !self.sample_type.holds(nd) {

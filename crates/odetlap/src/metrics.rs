@@ -2,7 +2,19 @@
 
 use crate::grid::Grid;
 
-/// Vertical error of a reconstruction, in the grid's units (metres for DEMs).
+/// Vertical error of a reconstruction, in the grid's units (metres for DEMs): what
+/// [`compare`] measures and [`Compressed::stats`](crate::Compressed::stats) reports.
+///
+/// ```
+/// use odetlap::{compare, Grid};
+///
+/// let a = Grid::from_fn(1, 4, |_, c| c as f64);
+/// let b = Grid::new(1, 4, vec![0.0, 1.5, 2.0, 2.5])?;
+/// let s = compare(&a, &b);
+/// assert_eq!((s.max_abs, s.mean_abs, s.cells), (0.5, 0.25, 4));
+/// assert!((s.rms - 0.125_f64.sqrt()).abs() < 1e-15);
+/// # Ok::<(), odetlap::Error>(())
+/// ```
 #[non_exhaustive]
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct ErrorStats {

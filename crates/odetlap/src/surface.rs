@@ -22,6 +22,9 @@ use crate::solver::Solver;
 /// let grid = known.approximate(0.01)?;
 /// assert_eq!((grid.rows(), grid.cols()), (20, 30));
 /// assert!((grid.get(3, 2) - 100.0).abs() < 1.0);
+/// known.add_point(99.0, 5.0, 0.0)?; // outside: counted, not kept
+/// assert_eq!(known.outside(), 1);
+/// assert_eq!(known.cells()[0], (3 * 30 + 2, 100.0)); // row 3, column 2
 /// # Ok::<(), odetlap::Error>(())
 /// ```
 #[derive(Debug, Clone)]
@@ -162,6 +165,14 @@ impl KnownCells {
 
 /// The cells (row, column) higher than all eight neighbours (the neighbours that exist, at
 /// the border), ignoring voids.
+///
+/// ```
+/// use odetlap::surface::local_maxima;
+/// use odetlap::Grid;
+///
+/// let hill = Grid::from_fn(7, 9, |r, c| -((r as f64 - 2.0).powi(2) + (c as f64 - 6.0).powi(2)));
+/// assert_eq!(local_maxima(&hill), vec![(2, 6)]);
+/// ```
 pub fn local_maxima(grid: &Grid) -> Vec<(usize, usize)> {
     let (rows, cols) = (grid.rows(), grid.cols());
     let mut out = Vec::new();
@@ -190,6 +201,21 @@ pub fn local_maxima(grid: &Grid) -> Vec<(usize, usize)> {
 /// at elevations 1 to 4 from the outside in, as closed polylines in cell coordinates.
 /// Their half-widths are 0.4, 0.3, 0.2 and 0.1 of `n` plus half a cell, so that for even
 /// `n` the corners fall on cell centres.
+///
+/// ```
+/// use odetlap::surface::{nested_squares, KnownCells};
+///
+/// let squares = nested_squares(16);
+/// assert_eq!(squares.len(), 4);
+/// assert_eq!(squares[0].first(), squares[0].last()); // closed
+/// let mut known = KnownCells::new(16, 16)?;
+/// for s in &squares {
+///     known.add_polyline(s)?;
+/// }
+/// let surface = known.approximate(1.0)?; // the paper's Figure 2
+/// assert!(surface.get(8, 8) > surface.get(1, 1));
+/// # Ok::<(), odetlap::Error>(())
+/// ```
 pub fn nested_squares(n: usize) -> Vec<Vec<(f64, f64, f64)>> {
     let mid = (n as f64 - 1.0) / 2.0;
     (1..=4)

@@ -51,6 +51,14 @@ pub fn fractal_terrain(rows: usize, cols: usize, relief: f64, seed: u64) -> Grid
 /// A rough terrain its neighbours predict: each cell the mean of its west and north
 /// neighbours' (500 m past the edges) plus uniform noise of up to `noise` / 2 metres either
 /// way (a linear congruential sequence from `seed`), rounded to whole metres.
+///
+/// ```
+/// use odetlap::synthetic::rough_terrain;
+///
+/// let g = rough_terrain(30, 40, 8.0, 1);
+/// assert_eq!(g, rough_terrain(30, 40, 8.0, 1)); // the same grid from the same seed
+/// assert!(g.values().iter().all(|v| v.fract() == 0.0 && (v - 500.0).abs() < 400.0));
+/// ```
 pub fn rough_terrain(rows: usize, cols: usize, noise: f64, seed: u64) -> Grid {
     let mut x = seed;
     let mut v = vec![500.0f64; rows * cols];

@@ -15,6 +15,15 @@ use std::collections::BinaryHeap;
 ///
 /// Geographic grids have a column spacing that shrinks with latitude, so it is given per
 /// row.
+///
+/// ```
+/// use odetlap::terrain::Spacing;
+///
+/// // A projected grid of 30 m cells, and a 1-arc-second one at 45 N (columns narrower).
+/// assert_eq!(Spacing::uniform(2, 30.0, 30.0), Spacing { dx: vec![30.0, 30.0], dy: 30.0 });
+/// let geographic = Spacing { dx: (0..3).map(|r| 30.87 * (45.0 - r as f64 / 3600.0).to_radians().cos()).collect(), dy: 30.87 };
+/// assert!((geographic.dx[0] - 21.83).abs() < 0.01);
+/// ```
 #[derive(Debug, Clone, PartialEq)]
 pub struct Spacing {
     /// Distance between the centres of neighbouring columns, one value per row.
@@ -106,6 +115,15 @@ pub fn slope_degrees(grid: &Grid, spacing: &Spacing) -> Grid {
 /// north at `altitude` degrees above the horizon, elevations multiplied by `z_factor`.
 /// NaN where undefined.
 ///
+/// ```
+/// use odetlap::terrain::{hillshade, Spacing};
+/// use odetlap::Grid;
+///
+/// let flat = Grid::from_fn(4, 4, |_, _| 100.0);
+/// let shade = hillshade(&flat, &Spacing::uniform(4, 1.0, 1.0), 315.0, 45.0, 1.0);
+/// assert!((shade.get(1, 1) - 45f64.to_radians().sin()).abs() < 1e-12); // lit from 45 degrees up
+/// ```
+///
 /// # Panics
 /// When `spacing` does not have one column spacing per row.
 pub fn hillshade(
@@ -138,6 +156,16 @@ pub fn hillshade(
 /// defined in the original. A cell whose slope the reconstruction lost counts as an
 /// infinite error.
 ///
+/// ```
+/// use odetlap::terrain::{compare_slope, Spacing};
+/// use odetlap::Grid;
+///
+/// let plane = Grid::from_fn(5, 5, |_, c| c as f64); // 45 degrees everywhere
+/// let steeper = Grid::from_fn(5, 5, |_, c| 3f64.sqrt() * c as f64); // 60 degrees
+/// let s = compare_slope(&plane, &steeper, &Spacing::uniform(5, 1.0, 1.0));
+/// assert!((s.max_abs - 15.0).abs() < 1e-9 && s.cells == 25);
+/// ```
+///
 /// # Panics
 /// When the grids differ in shape or `spacing` does not fit them.
 #[track_caller]
@@ -152,7 +180,7 @@ pub fn compare_slope(original: &Grid, recon: &Grid, spacing: &Spacing) -> ErrorS
 }
 
 /// The spikes of a reconstruction ([`spikes`]): cells curved more sharply than any cell of
-/// the original.
+/// the original (an example at [`spikes`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Spikes {
     /// Cells whose discrete Laplacian in the reconstruction exceeds [`Self::threshold`]
@@ -192,6 +220,15 @@ fn neighbours_mean(values: &[f64], cols: usize, i: usize) -> f64 {
 /// The largest magnitude of the discrete Laplacian of [`spikes`] over the cells of
 /// `grid` off its border with no void in or beside them (0 where there is none): the
 /// curvature past which [`spikes`] counts a reconstructed cell.
+///
+/// ```
+/// use odetlap::terrain::largest_curvature;
+/// use odetlap::Grid;
+///
+/// assert_eq!(largest_curvature(&Grid::from_fn(5, 5, |r, c| (r + 2 * c) as f64)), 0.0); // a plane
+/// let pit = Grid::from_fn(5, 5, |r, c| if (r, c) == (2, 2) { -8.0 } else { 0.0 });
+/// assert_eq!(largest_curvature(&pit), 8.0); // its neighbours' mean 0, the cell -8
+/// ```
 pub fn largest_curvature(grid: &Grid) -> f64 {
     let mut largest = 0.0f64;
     for r in 1..grid.rows().saturating_sub(1) {
@@ -411,6 +448,18 @@ fn next_f32(v: f32, down: bool) -> f32 {
 /// spike is a cell whose magnitude in `recon` exceeds the largest in `original`.
 /// Wavelet codecs, which blur rather than dimple, leave none to ten on a 400x400 tile at
 /// 1,500 to 20,000 bytes (`docs/algorithm.md`).
+///
+/// ```
+/// use odetlap::terrain::spikes;
+/// use odetlap::Grid;
+///
+/// let original = Grid::from_fn(6, 6, |r, c| ((r * r + c) as f64)); // curved by 0.5 at most
+/// let mut recon = original.clone();
+/// recon.values_mut()[2 * 6 + 3] += 4.0; // a bump
+/// let s = spikes(&original, &recon);
+/// // The bump (curved by 3.5) and its four neighbours (by 1.5) pass the original's 0.5.
+/// assert_eq!((s.cells, s.threshold, s.largest), (5, 0.5, 3.5));
+/// ```
 ///
 /// # Panics
 /// When the grids differ in shape.

@@ -67,7 +67,7 @@ impl Writer {
             self.f64(x);
         }
     }
-    /// An f64 in version 7's coding, a superset of [`Self::number`]'s: an integer as
+    /// An f64 in the format's number coding, a superset of [`Self::number`]'s: an integer as
     /// there, else the shortest of a decimal `m / 10^k` (`k` 1 to 15), a ratio `p / q`
     /// (`q` 2 to 2²⁴) and the byte 1 with the value's 8 bytes, the first two only when the
     /// IEEE division gives back the value bit for bit (so every machine decodes it so).
@@ -101,7 +101,7 @@ impl Writer {
             }
         }
     }
-    /// A step (version 12): one LEB128 `u = zigzag(e)·2^12 + m` for `x = m · 2^e` with `m`
+    /// A step code: one LEB128 `u = zigzag(e)·2^12 + m` for `x = m · 2^e` with `m`
     /// from 1 to 4,095 (the smallest such `u`: an integer step below 128 takes a byte,
     /// one of [`short`] at most 3 at any magnitude), or `u = 0` and the value's 8 bytes
     /// for any other `x`. Bit-exact for every value.
@@ -157,7 +157,7 @@ const STEP_CUT: u32 = 52 - (STEP_BITS - 1);
 /// `down`, below 2⁻¹¹ and never up: a correction step that must not grow), a value
 /// [`Writer::step`] writes in at most 3 bytes at any magnitude from 2⁻²⁴⁴ to 2²⁵⁶ (a
 /// grid scaled by a power of two scales its steps exactly). `x` itself when it is not
-/// finite, positive and normal. What the encoders store as steps in version 12.
+/// finite, positive and normal. What the encoders store as step codes.
 pub(crate) fn short(x: f64, down: bool) -> f64 {
     if !(x.is_normal() && x > 0.0) {
         return x;

@@ -8,7 +8,17 @@ use super::limits::DecodeLimits;
 use crate::error::{Error, Result};
 use crate::meta::SampleType;
 
-/// The first 8 bytes of every `.odtl` file.
+/// The first 8 bytes of every `.odtl` file, then the major and minor version bytes.
+///
+/// ```
+/// use odetlap::codec::{FORMAT_MAJOR, FORMAT_MINOR, MAGIC};
+/// use odetlap::{compress, Config, Grid};
+///
+/// let file = compress(&Grid::from_fn(20, 20, |r, c| (r + c) as f64), &Config::default())?;
+/// assert_eq!(file[..8], MAGIC);
+/// assert_eq!((file[8], file[9]), (FORMAT_MAJOR, FORMAT_MINOR)); // 1.0
+/// # Ok::<(), odetlap::Error>(())
+/// ```
 pub const MAGIC: [u8; 8] = *b"\x89ODTL\r\n\x1a";
 /// The first 8 bytes of a research container (the paper's and the fitted method's
 /// points, with the `research` feature; not the `.odtl` format).

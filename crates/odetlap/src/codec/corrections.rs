@@ -1,4 +1,4 @@
-//! The correction layer of format version 5: the step and one multiple per valid cell,
+//! The correction layer: the step and one multiple per valid cell,
 //! range coded with contexts that the decoder knows before the cell.
 //!
 //! Payload: the step (f64), then one range-coded stream of the multiples in row-major
@@ -6,14 +6,14 @@
 //! - the decoded multiples west and north, each clipped to `−2..=2`, and north-west and
 //!   north-east, each clipped to `−1..=1` (0 past the grid's edge and on voids); the
 //!   corrections are spatially correlated in sign as well as in size, which a count of
-//!   non-zero neighbours (version 3's context) does not see;
+//!   non-zero neighbours (an earlier draft's context) does not see;
 //! - the sum of the multiples two cells west, two north, and one north and two east or
 //!   two west, clipped to `−2..=2`;
 //! - the steepness bucket of the cell's lattice block (see [`steepness`]), from the
 //!   stored integers alone, so every decoder computes the same context bit for bit.
 //!
 //! On the 2014x2199 GEBCO DEM within 20 m the near contexts code the layer 17% smaller
-//! than version 3's (measured as empirical conditional entropies, 748 KB to 618 KB); the
+//! than that draft's (measured as empirical conditional entropies, 748 KB to 618 KB); the
 //! farther sum took the file from 807,816 to 779,936 bytes (its sign alone: 784,528; a
 //! further bucket of the farther magnitudes: 777,800, but larger files on 400x400 tiles).
 
@@ -119,7 +119,7 @@ pub(crate) enum Model {
     /// correction and its cells are not coded (see [`Blocks`]).
     Blocks,
     /// [`Model::Blocks`]' multiples, each a multiple of the step away from a prediction
-    /// from the decoded neighbours (format version 9; see [`offsets`]).
+    /// from the decoded neighbours (models 4 to 6; see [`offsets`]).
     Predicted(Prediction),
 }
 

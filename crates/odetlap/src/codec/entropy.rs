@@ -1,4 +1,4 @@
-//! Context-adaptive binary range coding (format version 3).
+//! Context-adaptive binary range coding (`docs/format.md`, *Binary range coding*).
 //!
 //! Integers are binarised (a zero flag, a sign, an Exp-Golomb magnitude) and every binary
 //! decision is coded with an adaptive probability by constriction's range coder (and

@@ -20,7 +20,7 @@ use super::bytes::{Reader, Writer};
 use crate::error::{Error, Result};
 use crate::meta::{GeoTag, TagValue};
 
-/// Known tags of version 7's coding, with their kinds (1 shorts, 2 doubles, 3 ASCII): a
+/// Known tags of the keyed coding, with their kinds (1 shorts, 2 doubles, 3 ASCII): a
 /// tag of one of these codes and kinds is written as its index.
 const KNOWN: [(u16, u8); 6] = [
     (33550, 2),
@@ -244,7 +244,7 @@ pub(crate) fn encode_keyed(tags: &[GeoTag]) -> Vec<u8> {
     w.buf
 }
 
-/// Tags in a row that version 7 codes as one entry.
+/// Tags in a row that the keyed coding writes as one entry.
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Set {
     /// [`WGS84_SET`], with the raster type (GTRasterTypeGeoKey) of its directory.
@@ -401,7 +401,7 @@ fn set_at(tags: &[GeoTag]) -> Option<Set> {
     }
 }
 
-/// Decodes version 7's coding.
+/// Decodes the keyed coding.
 pub(crate) fn decode_keyed(data: &[u8]) -> Result<Vec<GeoTag>> {
     let mut r = Reader::new(data, "georeferencing");
     let count = r.varint()?;
@@ -689,7 +689,7 @@ mod tests {
         ]
     }
 
-    /// Bytes of [`gdal_geographic`] in version 7's coding: two sets (placement, WGS 84)
+    /// Bytes of [`gdal_geographic`] in the keyed coding: two sets (placement, WGS 84)
     /// of one entry each (44 bytes tag by tag).
     const KEYED_GDAL_GEOGRAPHIC: usize = 12;
 
@@ -769,7 +769,7 @@ mod tests {
         assert_eq!(decode_keyed(&[0]).unwrap(), vec![]);
     }
 
-    /// `tags` back from version 7's coding bit for bit, and the coding's size.
+    /// `tags` back from the keyed coding bit for bit, and the coding's size.
     fn round_trip(tags: &[GeoTag]) -> usize {
         let k = encode_keyed(tags);
         let back = decode_keyed(&k).unwrap();

@@ -13,6 +13,8 @@ use crate::meta::SampleType;
 /// let h = read_header(&file, &DecodeLimits::default())?;
 /// assert_eq!((h.format, h.method, h.rows, h.cols), ((1, 0), StoredMethod::Lattice, 30, 20));
 /// assert!(!h.layers.detail); // a detail layer only under a byte budget or an RMS target
+/// assert_eq!(h.method.name(), "lattice");
+/// assert!(h.layers.names().contains(&"curvature"));
 /// # Ok::<(), odetlap::Error>(())
 /// ```
 #[non_exhaustive]
@@ -43,7 +45,7 @@ pub struct Header {
     pub points: usize,
 }
 
-/// The method a file was written by.
+/// The method a file was written by (an example at [`Header`]).
 #[non_exhaustive]
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum StoredMethod {
@@ -67,6 +69,15 @@ impl StoredMethod {
 }
 
 /// The layers a format-1 file's tiles hold beside their lattices, as its header says.
+///
+/// ```
+/// use odetlap::Layers;
+///
+/// let mut layers = Layers::default();
+/// layers.correction = true;
+/// layers.curvature = true;
+/// assert_eq!(layers.names(), ["correction", "curvature"]); // what `odetlap info` lists
+/// ```
 #[non_exhaustive]
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct Layers {

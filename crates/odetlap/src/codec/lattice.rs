@@ -1,4 +1,4 @@
-//! The lattice payload (format version 5, payload kind 1): the spacings, the value step
+//! The lattice payload (`docs/format.md`, *The lattice*): the spacings, the value step
 //! and one quantised value per node of a block-centred lattice, range coded.
 //!
 //! Layout: `sr` and `sc` (LEB128 varints, odd, at most [`MAX_SPACING`]), the value step
@@ -37,7 +37,7 @@ const CONTEXTS: usize = 8;
 /// The context of node `(i, j)`: the bucket of `2(|r_W| + |r_N|) + |r_NE| + |r_NW|` over
 /// the residual magnitudes of the nodes already decoded (0 where there is none). On the
 /// GEBCO DEM within 20 m (a lattice every 3 cells) these 8 buckets code the lattice
-/// 3.1% smaller than 4 buckets of `|r_W| + |r_N|` (version 3's context), the file 0.7%.
+/// 3.1% smaller than 4 buckets of `|r_W| + |r_N|` (an earlier draft's context), the file 0.7%.
 fn context(residual: &[u64], mc: usize, i: usize, j: usize) -> usize {
     let w = if j > 0 { residual[i * mc + j - 1] } else { 0 };
     let n = if i > 0 { residual[(i - 1) * mc + j] } else { 0 };

@@ -14,6 +14,9 @@ use crate::error::{Error, Limit, Result};
 /// let limits = DecodeLimits::default().with_max_cells(400_000_000);
 /// assert_eq!(limits.max_cells, 400_000_000);
 /// assert!(limits.max_memory >= DecodeLimits::memory_for(20_000, 20_000, 1024 * 1024));
+/// assert_eq!(DecodeLimits::default(), DecodeLimits::DEFAULT);
+/// assert_eq!(DecodeLimits::memory_for(100, 100, 1024), 100 * 100 * 9 + 1024 * 128);
+/// assert_eq!(DecodeLimits::NONE.max_cells, u64::MAX); // for a file this process just wrote
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct DecodeLimits {

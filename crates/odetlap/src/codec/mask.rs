@@ -105,7 +105,7 @@ pub(crate) fn encode_contexts(void: &[bool], cols: usize) -> Vec<u8> {
     enc.finish()
 }
 
-/// Decodes version 6's mask of a `rows` x `cols` grid.
+/// Decodes the void mask of a `rows` x `cols` grid.
 pub(crate) fn decode_contexts(data: &[u8], rows: usize, cols: usize) -> Result<Vec<bool>> {
     let mut counts = vec![Counts::default(); 1 << CONTEXT_BITS];
     let mut dec = Decoder::new(data, "void mask")?;

@@ -30,7 +30,8 @@ const KEY_TAG: u64 = 7;
 /// let m = inspect(&file)?.metadata;
 /// assert_eq!(m.max_error_asked, Some(1.5));
 /// assert!(m.max_error.unwrap() <= 1.5 && m.rms.unwrap() <= m.max_error.unwrap());
-/// assert!(m.encoder.is_some());
+/// assert!(m.encoder.is_some() && !m.is_empty());
+/// assert!(odetlap::Metadata::default().is_empty());
 /// # Ok::<(), odetlap::Error>(())
 /// ```
 #[non_exhaustive]

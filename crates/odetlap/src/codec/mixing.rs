@@ -1,5 +1,5 @@
-//! Logistic mixing of several context models for one binary decision (format version 5,
-//! correction-layer model 2), in integer arithmetic so every machine codes the same bits.
+//! Logistic mixing of several context models for one binary decision (the
+//! correction layer's model 2 and up), in integer arithmetic so every machine codes the same bits.
 //!
 //! Each decision of an integer's binarisation has one adaptive model per *input* (each
 //! input selects its model by its own context). Their probabilities are taken to the

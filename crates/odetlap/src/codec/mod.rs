@@ -22,7 +22,7 @@ mod metadata;
 pub(crate) mod mixing;
 pub(crate) mod rate;
 
-pub use container::{MAGIC, RESEARCH_MAGIC};
+pub use container::{FORMAT_MAJOR, FORMAT_MINOR, KNOWN_FEATURES, MAGIC, RESEARCH_MAGIC};
 pub use header::{Header, Layers, StoredMethod};
 pub use limits::DecodeLimits;
 #[cfg(test)]

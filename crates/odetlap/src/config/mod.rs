@@ -13,6 +13,15 @@ mod values;
 use research::{FitParams, InitialSelection, LoopSolves, PointScheme};
 
 /// How the points and their values are chosen and stored.
+///
+/// ```
+/// use odetlap::{CompressConfig, LatticeParams, Method};
+///
+/// assert_eq!(CompressConfig::default().method(), Method::Lattice(LatticeParams::default()));
+/// let fixed = Method::Lattice(LatticeParams::default().with_spacing(9)?);
+/// assert_eq!(CompressConfig::lattice().with_method(fixed)?.method(), fixed);
+/// # Ok::<(), odetlap::Error>(())
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[non_exhaustive]
 pub enum Method {
@@ -45,6 +54,7 @@ pub enum Method {
 /// let file = compress_with(&grid, &RasterMeta::new(SampleType::F32), &config)?.bytes;
 /// assert_eq!(inspect(&file)?.lattice, [(7, 7, 0.5)]);
 /// assert!(LatticeParams::default().with_spacing(8).is_err()); // odd spacings only
+/// assert_eq!((params.spacing(), params.value_step(), params.detail_step()), (Some(7), Some(0.5), None));
 /// # Ok::<(), odetlap::Error>(())
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -160,6 +170,14 @@ impl Tiles {
     pub const AUTO_ABOVE: usize = 512;
 
     /// The tiling for a `rows` x `cols` grid, if any, when [`Tiles::Auto`] means `auto`.
+    ///
+    /// ```
+    /// use odetlap::{Tiles, Tiling};
+    ///
+    /// assert_eq!(Tiles::Auto.for_grid_with(400, 600, Tiling::DEFAULT), Some(Tiling::DEFAULT));
+    /// assert_eq!(Tiles::Auto.for_grid_with(400, 500, Tiling::DEFAULT), None); // 512 a side at most
+    /// assert_eq!(Tiles::Never.for_grid_with(9000, 9000, Tiling::DEFAULT), None);
+    /// ```
     pub fn for_grid_with(&self, rows: usize, cols: usize, auto: Tiling) -> Option<Tiling> {
         match *self {
             Tiles::Auto if rows.max(cols) > Self::AUTO_ABOVE => Some(auto),
@@ -172,6 +190,15 @@ impl Tiles {
 /// When compression stops short of its target: an RMS error to reach, a point count
 /// (the lattice's nodes), and for the research loop a relative RMS and an iteration
 /// count. Set through [`CompressConfig`]'s setters.
+///
+/// ```
+/// use odetlap::CompressConfig;
+///
+/// let stop = CompressConfig::lattice().with_max_rms(0.8)?.stop();
+/// assert_eq!((stop.max_rms(), stop.points()), (Some(0.8), None));
+/// assert_eq!(CompressConfig::lattice().with_points(500)?.stop().points(), Some(500));
+/// # Ok::<(), odetlap::Error>(())
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct StopRules {
     pub(crate) max_rms: Option<f64>,
@@ -242,6 +269,26 @@ impl StopRules {
 /// let config = CompressConfig::default().with_bytes(600)?;
 /// let out = compress_with(&grid, &RasterMeta::new(SampleType::I16), &config)?;
 /// assert!(out.bytes.len() <= 600);
+/// # Ok::<(), odetlap::Error>(())
+/// ```
+///
+/// The setters refuse values out of range; the getters give what is set:
+///
+/// ```
+/// use odetlap::{CompressConfig, Tiles};
+///
+/// let c = CompressConfig::default()
+///     .with_max_error(2.0)?
+///     .with_r(0.05)?
+///     .with_tiles(Tiles::Never)?
+///     .with_tag("source", "SRTM N44W072")?;
+/// assert_eq!((c.max_error(), c.bytes(), c.r(), c.tiles()), (Some(2.0), None, 0.05, Tiles::Never));
+/// assert_eq!(c.range_fraction(), None); // a bound replaces the default target
+/// assert_eq!(c.tags(), [("source".to_string(), "SRTM N44W072".to_string())]);
+/// assert_eq!(c.without_max_error().max_error(), None);
+/// assert!(CompressConfig::default().with_max_error(-1.0).is_err());
+/// assert!(CompressConfig::default().with_bytes(0).is_err());
+/// assert_eq!(CompressConfig::default().range_fraction(), Some(0.01));
 /// # Ok::<(), odetlap::Error>(())
 /// ```
 #[derive(Debug, Clone, PartialEq)]

@@ -630,7 +630,7 @@ pub(super) fn detail_base_step<C: Candidates>(job: &C, fit: &C::Fit) -> f64 {
 
 /// A step the searches try under a detail layer (the lattice's value step, the detail
 /// layer's base step), as the file stores it: to 12 significant bits (0.025%), 3 bytes
-/// in version 12's payload instead of 8 ([`crate::codec::bytes::short`]; a step given in
+/// as a step code instead of 8 ([`crate::codec::bytes::short`]; a step given in
 /// the parameters is kept as given).
 pub(super) fn stored(step: f64) -> f64 {
     crate::codec::bytes::short(step, false)

@@ -1,6 +1,6 @@
 //! The lattice method's numerics: a block-centred lattice whose values are fitted by least
 //! squares over every valid cell, quantised, and decoded exactly by
-//! [`LatticeSolver`](crate::solver::LatticeSolver) (format version 5).
+//! [`LatticeSolver`](crate::solver::LatticeSolver).
 //!
 //! The lattice's grid covers the raster and overhangs it by less than a block at the
 //! bottom and the right. The fit in the DCT domain is exact over every cell of that grid,

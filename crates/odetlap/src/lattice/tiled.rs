@@ -1,5 +1,5 @@
 //! The lattice method on a grid cut into tiles (an even grid of tiles without margins,
-//! each with its own lattice and correction layer, format version 5 layout kind 1).
+//! each with its own lattice and layers: `docs/format.md`, *`TDIR`*).
 //!
 //! Within an error bound every tile runs its own search (its spacing and value step are
 //! its own: the smallest tile within the bound makes the smallest file). Under a byte

@@ -21,7 +21,8 @@ const PARALLEL_ABOVE: usize = 1 << 16;
 /// differently in the last bits (their sums are ordered differently), so a file decodes
 /// to slightly different values on CPUs that take different paths: the max-error
 /// guarantee keeps a margin for that (see `PORTABLE_MARGIN` in `docs/format.md`, *Conformance*), and
-/// [`decompress_with_transforms`](crate::decompress_with_transforms) checks it.
+/// [`decompress_with_transforms`](crate::decompress_with_transforms) checks it (an
+/// example there).
 #[non_exhaustive]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Transforms {

@@ -22,6 +22,12 @@ use std::sync::Arc;
 /// let z = solver.solve(&[(0, 100.0), (65, 130.0), (119, 110.0)])?;
 /// assert_eq!(z.len(), 120);
 /// assert!((z[65] - 130.0).abs() < 1.0); // a point keeps (nearly) its elevation
+/// assert_eq!((solver.rows(), solver.cols(), solver.r()), (10, 12, 0.01));
+/// // Both exact methods give the same surface.
+/// let sparse = solver.solve_sparse(&[(0, 100.0), (65, 130.0), (119, 110.0)])?;
+/// let dense = solver.solve_point_space(&[(0, 100.0), (65, 130.0), (119, 110.0)])?;
+/// assert!(sparse.iter().zip(&dense).all(|(a, b)| (a - b).abs() < 1e-6));
+/// assert_eq!(Solver::spectral_limit(400, 400), 2800);
 /// # Ok::<(), odetlap::Error>(())
 /// ```
 ///

@@ -1,4 +1,4 @@
-//! Format version 5: the lattice method under error bounds and byte budgets, voids,
+//! The lattice method under error bounds and byte budgets, voids,
 //! floats, windows, thread counts, and the settings it refuses.
 
 use crate::*;
