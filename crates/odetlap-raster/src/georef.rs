@@ -303,6 +303,31 @@ pub fn ground_spacing(
     Some((spacing, source))
 }
 
+/// The EPSG code of the raster's CRS, as its GeoKeys name it: the projected CRS
+/// (ProjectedCSTypeGeoKey) of a projected raster, the geographic one
+/// (GeographicTypeGeoKey) of a geographic raster; `None` when the keys name none or a
+/// user-defined one (32767).
+///
+/// ```
+/// use odetlap::{GeoTag, RasterMeta, SampleType, TagValue};
+/// use odetlap_raster::epsg;
+///
+/// let mut meta = RasterMeta::new(SampleType::I16);
+/// assert_eq!(epsg(&meta), None);
+/// // GTModelTypeGeoKey 1 (projected), ProjectedCSTypeGeoKey 32611 (UTM 11 N).
+/// meta.georef.push(GeoTag { code: 34735, value: TagValue::Shorts(vec![1, 1, 0, 2, 1024, 0, 1, 1, 3072, 0, 1, 32611]) });
+/// assert_eq!(epsg(&meta), Some(32611));
+/// ```
+pub fn epsg(meta: &RasterMeta) -> Option<u16> {
+    let model = geo_key(meta, GT_MODEL_TYPE);
+    let code = match model {
+        Some(1) => geo_key(meta, PROJECTED_CS_TYPE),
+        Some(2) => geo_key(meta, GEOGRAPHIC_TYPE),
+        _ => geo_key(meta, PROJECTED_CS_TYPE).or_else(|| geo_key(meta, GEOGRAPHIC_TYPE)),
+    }?;
+    (code != 0 && code != 32767).then_some(code)
+}
+
 /// The georeferencing tags of `meta` for the window of the raster whose top-left cell is
 /// `(row, col)`: the tiepoint or transformation moved to that cell, every other tag kept.
 pub fn shift_georef(meta: &RasterMeta, row: usize, col: usize) -> Vec<GeoTag> {

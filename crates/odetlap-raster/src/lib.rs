@@ -24,7 +24,9 @@ mod samples;
 mod usgs_dem;
 
 pub use error::{RasterError, Result};
-pub use georef::{ground_spacing, metres_per_degree, shift_georef, GeoTransform, SpacingSource};
+pub use georef::{
+    epsg, ground_spacing, metres_per_degree, shift_georef, GeoTransform, SpacingSource,
+};
 pub use hgt::tile_name as hgt_tile_name;
 
 use odetlap::{Grid, RasterMeta};

@@ -140,7 +140,7 @@ fn lattice_stats(
 /// The values of tile `t` of a lattice file ([`tile_values`]); under the file's curvature
 /// limit, as its raster type holds them and limited within the tile
 /// ([`crate::terrain::limit_curvature`], voids NaN), as the encoder measured them.
-fn limited_tile_values(
+pub(crate) fn limited_tile_values(
     t: &LatticeTile,
     parts: &codec::Parts,
     void: Option<&[bool]>,

@@ -80,6 +80,8 @@ pub mod meta;
 pub mod metrics;
 /// The tiling layer: a per-tile encoder driven over a layout.
 mod pipeline;
+/// Files opened once, windows read through a cache of decoded tiles.
+mod reader;
 /// Research (the `research` feature): the paper's method, the fitted method, their
 /// container.
 #[cfg(feature = "research")]
@@ -109,6 +111,7 @@ pub use grid::Grid;
 pub use layout::{Rect, Tiling};
 pub use meta::{GeoTag, RasterMeta, SampleType, TagValue};
 pub use metrics::{compare, ErrorStats};
+pub use reader::Reader;
 pub use solver::Transforms;
 
 #[cfg(test)]

@@ -7,6 +7,7 @@ mod golden;
 mod lattice;
 mod modules;
 mod properties;
+mod reader;
 #[cfg(feature = "research")]
 mod roundtrip;
 #[cfg(feature = "research")]
