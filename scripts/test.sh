@@ -1,5 +1,8 @@
 #!/usr/bin/env bash
 # The tests, Rust and Python, in one command:
+#   0. where GDAL's development files are (gdal-config), the GDAL driver plugin
+#      (scripts/gdal-plugin.sh, dev build), which the CLI tests drive through GDAL's
+#      tools; without them those tests are skipped with a message;
 #   1. `cargo test` of the library and the CLI with the `research` feature (the paper's
 #      and the fitted method), then `cargo test --workspace --locked` (the library, the
 #      raster crate, the CLI as users get them: format 1 alone);
@@ -19,6 +22,14 @@ if [ -n "${ODETLAP_DATA:-}" ] && [ -d "$ODETLAP_DATA" ]; then
   export ODETLAP_DATA
 fi
 cd "$(dirname "$0")/.."
+
+if command -v gdal-config > /dev/null && command -v gdalinfo > /dev/null; then
+  echo "== the GDAL driver plugin (GDAL $(gdal-config --version))"
+  ODETLAP_PLUGIN_PROFILE=dev bash scripts/gdal-plugin.sh
+  export ODETLAP_GDAL_PLUGINS="$PWD/${CARGO_TARGET_DIR:-target}/gdal-plugins"
+else
+  echo "== GDAL driver tests skipped: no gdal-config/gdalinfo (Debian: apt-get install libgdal-dev gdal-bin python3-gdal)"
+fi
 
 echo "== cargo test, the library and the CLI with the research methods (--features odetlap-cli/research)"
 cargo test -p odetlap -p odetlap-cli --features odetlap-cli/research --locked "$@"

@@ -10,6 +10,7 @@ mod bad_input;
 mod experiment;
 mod flags;
 mod fuzz_regressions;
+mod gdal;
 mod grid;
 mod lattice;
 mod max_error;
