@@ -82,6 +82,9 @@ typedef struct OdtlInfo {
   uint64_t block_cols;
   // Lattice nodes over all tiles.
   uint64_t nodes;
+  // Overview levels (`odtl_reader_read_overview`): level `k` is the grid reduced
+  // `2^k` times on each side, down to 256 cells on the longer side.
+  uint32_t overview_count;
   // The error bound the encoder was asked to meet (NaN: none asked).
   double max_error_asked;
   // The RMS target the encoder was asked to meet (NaN: none asked).
@@ -199,6 +202,25 @@ enum OdtlStatus odtl_reader_read(const struct OdtlReader *reader,
                                  double void_value,
                                  void *buf,
                                  size_t buf_bytes);
+
+// `odtl_reader_read` of overview level `level` (`OdtlInfo::overview_count` of them;
+// level `k` is the grid reduced `2^k` times on each side, rounded up; 0 is the grid):
+// each cell the value at the centre of the square of cells it stands for, from the
+// lattice's nodes where the tile's lattice is as fine as the level (no tile solved),
+// else from the solved tile.
+//
+// # Safety
+// As `odtl_reader_read`.
+enum OdtlStatus odtl_reader_read_overview(const struct OdtlReader *reader,
+                                          uint32_t level,
+                                          uint64_t row,
+                                          uint64_t col,
+                                          uint64_t rows,
+                                          uint64_t cols,
+                                          uint32_t sample_type,
+                                          double void_value,
+                                          void *buf,
+                                          size_t buf_bytes);
 
 // Compresses the `rows` x `cols` grid of cells of `sample_type` at `cells` (row-major,
 // north row first) as `options` ask (null: the defaults), writing the `.odtl` file to

@@ -175,6 +175,7 @@ fn describe(r: &OdtlReader) -> OdtlInfo {
         block_rows: block_rows as u64,
         block_cols: block_cols as u64,
         nodes: h.points as u64,
+        overview_count: reader.overview_count() as u32,
         max_error_asked: m.max_error_asked.unwrap_or(nan),
         max_rms_asked: m.max_rms_asked.unwrap_or(nan),
         max_error: m.max_error.unwrap_or(nan),
@@ -341,6 +342,45 @@ pub unsafe extern "C" fn odtl_reader_read(
     buf: *mut c_void,
     buf_bytes: usize,
 ) -> OdtlStatus {
+    // SAFETY: the caller's contract, passed on.
+    unsafe {
+        odtl_reader_read_overview(
+            reader,
+            0,
+            row,
+            col,
+            rows,
+            cols,
+            sample_type,
+            void_value,
+            buf,
+            buf_bytes,
+        )
+    }
+}
+
+/// `odtl_reader_read` of overview level `level` (`OdtlInfo::overview_count` of them;
+/// level `k` is the grid reduced `2^k` times on each side, rounded up; 0 is the grid):
+/// each cell the value at the centre of the square of cells it stands for, from the
+/// lattice's nodes where the tile's lattice is as fine as the level (no tile solved),
+/// else from the solved tile.
+///
+/// # Safety
+/// As `odtl_reader_read`.
+#[no_mangle]
+#[allow(clippy::too_many_arguments)]
+pub unsafe extern "C" fn odtl_reader_read_overview(
+    reader: *const OdtlReader,
+    level: u32,
+    row: u64,
+    col: u64,
+    rows: u64,
+    cols: u64,
+    sample_type: u32,
+    void_value: f64,
+    buf: *mut c_void,
+    buf_bytes: usize,
+) -> OdtlStatus {
     guard(|| {
         // SAFETY: the caller's contract.
         let r = match unsafe { borrow(reader) } {
@@ -371,7 +411,7 @@ pub unsafe extern "C" fn odtl_reader_read(
             c0: size(col),
             c1: size(col).saturating_add(size(cols)),
         };
-        let grid = match r.reader.read(window) {
+        let grid = match r.reader.read_overview(level as usize, window) {
             Ok(g) => g,
             Err(e) => return from_error(&e),
         };

@@ -84,6 +84,9 @@ pub struct OdtlInfo {
     pub block_cols: u64,
     /// Lattice nodes over all tiles.
     pub nodes: u64,
+    /// Overview levels (`odtl_reader_read_overview`): level `k` is the grid reduced
+    /// `2^k` times on each side, down to 256 cells on the longer side.
+    pub overview_count: u32,
     /// The error bound the encoder was asked to meet (NaN: none asked).
     pub max_error_asked: f64,
     /// The RMS target the encoder was asked to meet (NaN: none asked).

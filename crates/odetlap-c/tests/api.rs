@@ -186,6 +186,50 @@ fn a_file_written_through_the_api_reads_back_as_the_library_decodes_it() {
         }
     }
     assert!(ints.contains(&-32768), "the window reaches the voids");
+
+    // Overviews: 1100 rows halve twice to 275, at most 256 once more.
+    assert_eq!(i.overview_count, 3);
+    let mut ov = vec![0i16; 138 * 9];
+    // SAFETY: a live reader; `ov` holds 138 x 9 int16 cells.
+    let s = unsafe {
+        odtl_reader_read_overview(
+            r,
+            3,
+            0,
+            0,
+            138,
+            9,
+            OdtlSampleType::Int16 as u32,
+            -32768.0,
+            ov.as_mut_ptr().cast(),
+            138 * 9 * 2,
+        )
+    };
+    assert_eq!(s, OdtlStatus::Ok, "{}", last_error());
+    for (k, &v) in ov.iter().enumerate() {
+        let want = all.get((k / 9 * 8 + 4).min(1099), k % 9 * 8 + 4);
+        assert_eq!(
+            f64::from(v),
+            if want.is_nan() { -32768.0 } else { want },
+            "{k}"
+        );
+    }
+    // SAFETY: as above, a level past the last.
+    let s = unsafe {
+        odtl_reader_read_overview(
+            r,
+            4,
+            0,
+            0,
+            1,
+            1,
+            OdtlSampleType::Int16 as u32,
+            -32768.0,
+            ov.as_mut_ptr().cast(),
+            2,
+        )
+    };
+    assert_eq!(s, OdtlStatus::InvalidInput);
     close(r);
 }
 

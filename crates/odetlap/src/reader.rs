@@ -247,6 +247,158 @@ impl Reader {
         Ok(z)
     }
 
+    /// Overview levels: level `k` (1 to this) is the grid reduced `2^k` times on each
+    /// side ([`Self::overview_size`]), down to the first level at most 256 cells on its
+    /// longer side (0 for grids of at most 256 cells a side).
+    pub fn overview_count(&self) -> usize {
+        let h = &self.parts.header;
+        let mut side = h.rows.max(h.cols);
+        let mut levels = 0;
+        while side > 256 && levels < 30 {
+            side = side.div_ceil(2);
+            levels += 1;
+        }
+        levels
+    }
+
+    /// Rows and columns of overview level `level` (0 the grid itself): the grid's,
+    /// divided by `2^level` and rounded up.
+    pub fn overview_size(&self, level: usize) -> (usize, usize) {
+        let h = &self.parts.header;
+        let f = 1usize << level.min(30);
+        (h.rows.div_ceil(f), h.cols.div_ceil(f))
+    }
+
+    /// The cells of `window` of overview level `level` (1 to [`Self::overview_count`];
+    /// 0 reads the grid as [`Self::read`] does): each cell, of the `2^level`-cell square
+    /// of the grid it stands for, the value at the square's centre, void where the
+    /// square's centre cell is. Where a tile's lattice is at least as fine as the
+    /// overview, the value is interpolated (bilinearly) from the tile's lattice nodes,
+    /// without solving the tile: the lattice's surface, without the detail and
+    /// correction layers, so it is off the grid by up to about what those layers add;
+    /// elsewhere it is the decoded cell at the centre (the tile solved, and cached).
+    /// Values are as the original's sample type holds them.
+    ///
+    /// ```
+    /// use odetlap::{compress, decompress, Config, DecodeLimits, Grid, Reader, Rect, Target};
+    ///
+    /// let grid = Grid::from_fn(1200, 300, |r, c| (400.0 * (r as f64 / 300.0).sin() + c as f64).round());
+    /// let file = compress(&grid, &Config::new(Target::MaxError(0.5))?)?;
+    /// let reader = Reader::new(&file, &DecodeLimits::default())?;
+    /// assert_eq!((reader.overview_count(), reader.overview_size(3)), (3, (150, 38)));
+    /// let small = reader.read_overview(3, Rect::whole(150, 38))?;
+    /// assert!((small.get(10, 10) - grid.get(84, 84)).abs() < 3.0); // the centre of its 8x8 cells
+    /// # Ok::<(), odetlap::Error>(())
+    /// ```
+    ///
+    /// # Errors
+    /// [`Error::InvalidInput`](crate::Error::InvalidInput) for a level past
+    /// [`Self::overview_count`] or a window that is empty or leaves the level;
+    /// [`Error::Corrupt`](crate::Error::Corrupt) as [`Self::read`].
+    pub fn read_overview(&self, level: usize, window: Rect) -> Result<Grid> {
+        if level == 0 {
+            return self.read(window);
+        }
+        if level > self.overview_count() {
+            return Err(crate::Error::InvalidInput(format!(
+                "overview level {level} of {}",
+                self.overview_count()
+            )));
+        }
+        let (rows, cols) = self.overview_size(level);
+        let fake = Header {
+            rows,
+            cols,
+            ..self.parts.header.clone()
+        };
+        let win = checked_window(Some(window), &fake)?;
+        let f = 1usize << level;
+        let h = &self.parts.header;
+        // The grid's cell at the centre of each overview row and column of the window.
+        let centre = |i: usize, n: usize| (i * f + f / 2).min(n - 1);
+        let tiles = &self.parts.lattice.tiles;
+        let (down, across) = self.tile_grid();
+        let row_bands: Vec<usize> = (0..down).map(|i| tiles[i * across].rect.r1).collect();
+        let col_bands: Vec<usize> = (0..across).map(|j| tiles[j].rect.c1).collect();
+        let band = |bands: &[usize], x: usize| bands.partition_point(|&end| end <= x);
+        let mut out = vec![0.0; win.rows() * win.cols()];
+        // The tiles the window's centres fall in, each read by nodes or solved once.
+        let mut by_tile: Vec<Vec<(usize, usize, usize)>> = vec![Vec::new(); tiles.len()];
+        for i in win.r0..win.r1 {
+            let r = centre(i, h.rows);
+            let tr = band(&row_bands, r);
+            for j in win.c0..win.c1 {
+                let c = centre(j, h.cols);
+                let t = tr * across + band(&col_bands, c);
+                by_tile[t].push(((i - win.r0) * win.cols() + (j - win.c0), r, c));
+            }
+        }
+        let solved: Vec<(usize, Vec<(usize, f64)>)> = by_tile
+            .into_par_iter()
+            .enumerate()
+            .filter(|(_, cells)| !cells.is_empty())
+            .map(|(t, cells)| self.overview_cells(t, f, &cells).map(|v| (t, v)))
+            .collect::<Result<_>>()?;
+        for (_, cells) in solved {
+            for (k, v) in cells {
+                out[k] = v;
+            }
+        }
+        Grid::new(win.rows(), win.cols(), out)
+    }
+
+    /// The overview values of `cells` (output index, grid row, grid column), all in
+    /// tile `t`, at factor `f`: from the tile's nodes where its lattice is as fine as
+    /// `f`, else from the solved tile.
+    fn overview_cells(
+        &self,
+        t: usize,
+        f: usize,
+        cells: &[(usize, usize, usize)],
+    ) -> Result<Vec<(usize, f64)>> {
+        let parts = &self.parts;
+        let tile = &parts.lattice.tiles[t];
+        let rect = tile.rect;
+        let cols = parts.header.cols;
+        let st = parts.header.sample_type;
+        let void = |r: usize, c: usize| parts.mask.as_ref().is_some_and(|m| m[r * cols + c]);
+        match &tile.values {
+            Some(v) if v.shape.sr <= f && v.shape.sc <= f => {
+                let s = v.shape;
+                let levels = v.levels();
+                let node = |i: usize, j: usize| levels[i * s.mc + j];
+                // Node (i, j) stands at cell (i·sr + (sr−1)/2, j·sc + (sc−1)/2).
+                let at = |x: usize, spacing: usize, n: usize| {
+                    let u = (x as f64 - (spacing - 1) as f64 / 2.0) / spacing as f64;
+                    let u = u.clamp(0.0, (n - 1) as f64);
+                    let i = (u.floor() as usize).min(n.saturating_sub(2));
+                    (i, u - i as f64)
+                };
+                Ok(cells
+                    .iter()
+                    .map(|&(k, r, c)| {
+                        if void(r, c) {
+                            return (k, f64::NAN);
+                        }
+                        let (i, a) = at(r - rect.r0, s.sr, s.mr);
+                        let (j, b) = at(c - rect.c0, s.sc, s.mc);
+                        let (i1, j1) = ((i + 1).min(s.mr - 1), (j + 1).min(s.mc - 1));
+                        let z = (1.0 - a) * ((1.0 - b) * node(i, j) + b * node(i, j1))
+                            + a * ((1.0 - b) * node(i1, j) + b * node(i1, j1));
+                        (k, st.represent(z))
+                    })
+                    .collect())
+            }
+            _ => {
+                let z = self.tile_values(t, false)?;
+                Ok(cells
+                    .iter()
+                    .map(|&(k, r, c)| (k, z[(r - rect.r0) * rect.cols() + (c - rect.c0)]))
+                    .collect())
+            }
+        }
+    }
+
     fn lock(&self) -> std::sync::MutexGuard<'_, Cache> {
         self.cache.lock().unwrap_or_else(PoisonError::into_inner)
     }

@@ -230,3 +230,66 @@ fn bad_windows_and_files_are_errors() {
         Err(Error::LimitExceeded { .. })
     ));
 }
+
+#[test]
+fn overviews_read_the_centre_of_their_squares() {
+    let g = represent(
+        &synthetic::fractal_terrain(1100, 300, 300.0, 6),
+        SampleType::I16,
+    );
+    let meta = RasterMeta::new(SampleType::I16);
+    for (spacing, exact) in [(9, true), (3, false)] {
+        let params = LatticeParams::default().with_spacing(spacing).unwrap();
+        let config = CompressConfig::lattice()
+            .with_method(Method::Lattice(params))
+            .unwrap();
+        let bytes = compress_with(&g, &meta, &config).unwrap().bytes;
+        let all = decompress(&bytes).unwrap();
+        let reader = Reader::new(&bytes, &DecodeLimits::default()).unwrap();
+        assert_eq!(reader.overview_count(), 3);
+        assert_eq!(
+            (1..=3).map(|l| reader.overview_size(l)).collect::<Vec<_>>(),
+            [(550, 150), (275, 75), (138, 38)]
+        );
+        let level = 2;
+        let (rows, cols) = reader.overview_size(level);
+        let ov = reader
+            .read_overview(level, Rect::whole(rows, cols))
+            .unwrap();
+        let mut worst = 0.0f64;
+        for i in 0..rows {
+            for j in 0..cols {
+                let want = all.get((i * 4 + 2).min(1099), (j * 4 + 2).min(299));
+                worst = worst.max((ov.get(i, j) - want).abs());
+            }
+        }
+        if exact {
+            // A lattice coarser than the level: the solved tile's centre cells.
+            assert_eq!(worst, 0.0);
+            assert_eq!(reader.tiles_solved(), 2);
+        } else {
+            // As fine: the nodes, no tile solved, near the decoded surface.
+            assert!(worst > 0.0 && worst < 15.0, "{worst}");
+            assert_eq!(reader.tiles_solved(), 0);
+        }
+        // A window of the level is the same cells of the whole level.
+        let part = reader
+            .read_overview(
+                level,
+                Rect {
+                    r0: 100,
+                    r1: 180,
+                    c0: 30,
+                    c1: 75,
+                },
+            )
+            .unwrap();
+        assert_eq!(part.get(5, 7).to_bits(), ov.get(105, 37).to_bits());
+        assert!(reader.read_overview(4, Rect::whole(69, 19)).is_err());
+        assert!(reader.read_overview(2, Rect::whole(276, 75)).is_err());
+        assert_eq!(
+            reader.read_overview(0, Rect::whole(1100, 300)).unwrap(),
+            all
+        );
+    }
+}
