@@ -325,3 +325,86 @@ fn damaged_files_are_gdal_errors_not_crashes() {
     }
     assert!(refused > 0, "{refused} refused, {read} read");
 }
+
+/// QGIS (Debian's python3-qgis, headless) renders an `.odtl` layer as it renders the
+/// GeoTIFF the file decodes to (`gdal/qgis_render.py`).
+#[test]
+fn qgis_renders_an_odtl_layer_like_its_geotiff() {
+    let Some(p) = plugins("qgis_renders_an_odtl_layer_like_its_geotiff") else {
+        return;
+    };
+    let python = "/usr/bin/python3";
+    let has = Command::new(python)
+        .args(["-c", "import qgis.core"])
+        .output();
+    if !has.is_ok_and(|o| o.status.success()) {
+        eprintln!("SKIPPED qgis_renders_an_odtl_layer_like_its_geotiff: no python3-qgis for {python} (apt-get install python3-qgis)");
+        return;
+    }
+    let dir = Dir::new();
+    let mut grid = odetlap::represent(
+        &odetlap::synthetic::fractal_terrain(1100, 500, 900.0, 12),
+        odetlap::SampleType::I16,
+    );
+    for v in &mut grid.values_mut()[200_000..203_000] {
+        *v = f64::NAN;
+    }
+    let gt = odetlap_raster::GeoTransform {
+        x0: 500_000.0,
+        dx: 30.0,
+        rx: 0.0,
+        y0: 4_200_000.0,
+        ry: 0.0,
+        dy: -30.0,
+    };
+    let raster = odetlap_raster::Raster {
+        grid,
+        meta: odetlap::RasterMeta {
+            nodata: Some(-32768.0),
+            georef: gt.to_plain_tags(),
+            ..odetlap::RasterMeta::new(odetlap::SampleType::I16)
+        },
+    };
+    let src = dir.write_raster("src.tif", &raster);
+    let (file, decoded) = (dir.path("x.odtl"), dir.path("x.tif"));
+    ok(args!["compress", src, "-o", file, "--max-error", "4", "-q"]);
+    ok(args!["decompress", file, "-o", decoded, "-q"]);
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../gdal/qgis_render.py");
+    let out = Command::new(python)
+        .arg(&script)
+        .args([
+            file.as_os_str(),
+            decoded.as_os_str(),
+            dir.path("").as_os_str(),
+        ])
+        .env("GDAL_DRIVER_PATH", &p)
+        .env("QT_QPA_PLATFORM", "offscreen")
+        .env("GDAL_PAM_ENABLED", "NO")
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let line = stdout
+        .lines()
+        .rev()
+        .find(|l| l.starts_with('{'))
+        .expect("a JSON line");
+    let r = json(line);
+    assert_eq!(
+        (r["odtl_valid"].as_bool(), r["tif_valid"].as_bool()),
+        (Some(true), Some(true)),
+        "{r}"
+    );
+    assert_eq!(r["odtl_driver"], "ODTL");
+    // The map is drawn (the grid's 500 x 1100 cells fill 600 x 273 of the 600 x 600
+    // pixels, less its voids) and the two images agree.
+    assert!(r["pixels_painted"].as_u64().unwrap() > 150_000, "{r}");
+    assert!(
+        r["max_diff"].as_u64().unwrap() <= 2 && r["mean_diff"].as_f64().unwrap() < 0.05,
+        "{r}"
+    );
+}
