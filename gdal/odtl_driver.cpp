@@ -59,9 +59,30 @@ CPLErr fail(const char *what) {
 }
 
 class ODTLRasterBand;
+class ODTLOverviewBand;
+
+// One overview level of a file (odtl_reader_read_overview): a dataset of one band,
+// owned by the file's dataset, reading through its reader.
+class ODTLOverviewDataset final : public GDALDataset {
+  public:
+    ODTLOverviewDataset(const OdtlReader *reader, const OdtlInfo &info, unsigned level);
+};
+
+class ODTLOverviewBand final : public GDALRasterBand {
+    const OdtlReader *reader;
+    OdtlInfo info;
+    unsigned level;
+
+  public:
+    ODTLOverviewBand(ODTLOverviewDataset *ds, const OdtlReader *reader, const OdtlInfo &info,
+                     unsigned level);
+    CPLErr IReadBlock(int block_x, int block_y, void *image) override;
+    double GetNoDataValue(int *has) override;
+};
 
 class ODTLDataset final : public GDALPamDataset {
     friend class ODTLRasterBand;
+    std::vector<std::unique_ptr<ODTLOverviewDataset>> overviews;
 
     OdtlReader *reader = nullptr;
     OdtlInfo info{};
@@ -90,10 +111,13 @@ class ODTLRasterBand final : public GDALPamRasterBand {
     ODTLRasterBand(ODTLDataset *ds);
     CPLErr IReadBlock(int block_x, int block_y, void *image) override;
     double GetNoDataValue(int *has) override;
+    int GetOverviewCount() override;
+    GDALRasterBand *GetOverview(int i) override;
 };
 
 ODTLDataset::~ODTLDataset() {
     FlushCache(true);
+    overviews.clear();
     odtl_reader_close(reader);
 }
 
@@ -187,6 +211,8 @@ GDALDataset *ODTLDataset::Open(GDALOpenInfo *open_info) {
             ds->GDALDataset::SetMetadataItem(key, value);
     }
     ds->SetBand(1, new ODTLRasterBand(ds.get()));
+    for (unsigned level = 1; level <= ds->info.overview_count; ++level)
+        ds->overviews.emplace_back(new ODTLOverviewDataset(ds->reader, ds->info, level));
     ds->SetDescription(open_info->pszFilename);
     ds->TryLoadXML();
     ds->oOvManager.Initialize(ds.get(), open_info->pszFilename);
@@ -236,6 +262,66 @@ CPLErr ODTLRasterBand::IReadBlock(int block_x, int block_y, void *image) {
     if (odtl_reader_read(ds->reader, y0, x0, rows, cols, ds->info.sample_type, void_value,
                          part.data(), part.size()) != ODTL_STATUS_OK)
         return fail("reading a block");
+    std::memset(image, 0, static_cast<size_t>(nBlockXSize) * nBlockYSize * size);
+    for (int r = 0; r < rows; ++r)
+        std::memcpy(static_cast<uint8_t *>(image) + static_cast<size_t>(r) * nBlockXSize * size,
+                    part.data() + static_cast<size_t>(r) * cols * size,
+                    static_cast<size_t>(cols) * size);
+    return CE_None;
+}
+
+int ODTLRasterBand::GetOverviewCount() {
+    ODTLDataset *ds = static_cast<ODTLDataset *>(poDS);
+    const int internal = static_cast<int>(ds->overviews.size());
+    return internal > 0 ? internal : GDALPamRasterBand::GetOverviewCount();
+}
+
+GDALRasterBand *ODTLRasterBand::GetOverview(int i) {
+    ODTLDataset *ds = static_cast<ODTLDataset *>(poDS);
+    if (ds->overviews.empty())
+        return GDALPamRasterBand::GetOverview(i);
+    if (i < 0 || i >= static_cast<int>(ds->overviews.size()))
+        return nullptr;
+    return ds->overviews[i]->GetRasterBand(1);
+}
+
+ODTLOverviewDataset::ODTLOverviewDataset(const OdtlReader *reader, const OdtlInfo &info,
+                                         unsigned level) {
+    nRasterYSize = static_cast<int>((info.rows + (1ull << level) - 1) >> level);
+    nRasterXSize = static_cast<int>((info.cols + (1ull << level) - 1) >> level);
+    eAccess = GA_ReadOnly;
+    SetBand(1, new ODTLOverviewBand(this, reader, info, level));
+}
+
+ODTLOverviewBand::ODTLOverviewBand(ODTLOverviewDataset *ds, const OdtlReader *reader_,
+                                   const OdtlInfo &info_, unsigned level_)
+    : reader(reader_), info(info_), level(level_) {
+    poDS = ds;
+    nBand = 1;
+    nRasterXSize = ds->GetRasterXSize();
+    nRasterYSize = ds->GetRasterYSize();
+    eDataType = gdal_type(info.sample_type);
+    nBlockXSize = std::min(256, nRasterXSize);
+    nBlockYSize = std::min(256, nRasterYSize);
+}
+
+double ODTLOverviewBand::GetNoDataValue(int *has) {
+    if (has != nullptr)
+        *has = info.has_nodata ? TRUE : FALSE;
+    return info.has_nodata ? info.nodata : 0.0;
+}
+
+CPLErr ODTLOverviewBand::IReadBlock(int block_x, int block_y, void *image) {
+    const int x0 = block_x * nBlockXSize;
+    const int y0 = block_y * nBlockYSize;
+    const int cols = std::min(nBlockXSize, nRasterXSize - x0);
+    const int rows = std::min(nBlockYSize, nRasterYSize - y0);
+    const int size = GDALGetDataTypeSizeBytes(eDataType);
+    const double void_value = info.has_nodata ? info.nodata : std::nan("");
+    std::vector<uint8_t> part(static_cast<size_t>(rows) * cols * size);
+    if (odtl_reader_read_overview(reader, level, y0, x0, rows, cols, info.sample_type,
+                                  void_value, part.data(), part.size()) != ODTL_STATUS_OK)
+        return fail("reading an overview block");
     std::memset(image, 0, static_cast<size_t>(nBlockXSize) * nBlockYSize * size);
     for (int r = 0; r < rows; ++r)
         std::memcpy(static_cast<uint8_t *>(image) + static_cast<size_t>(r) * nBlockXSize * size,

@@ -361,9 +361,10 @@ pub unsafe extern "C" fn odtl_reader_read(
 
 /// `odtl_reader_read` of overview level `level` (`OdtlInfo::overview_count` of them;
 /// level `k` is the grid reduced `2^k` times on each side, rounded up; 0 is the grid):
-/// each cell the value at the centre of the square of cells it stands for, from the
-/// lattice's nodes where the tile's lattice is as fine as the level (no tile solved),
-/// else from the solved tile.
+/// each cell the value at the centre of the square of cells it stands for, at a
+/// fraction of the tiles' decode (from the lattice's nodes, or the lattice's surface
+/// and the detail layer's coarse levels; `Reader::read_overview`), without the
+/// correction layer.
 ///
 /// # Safety
 /// As `odtl_reader_read`.

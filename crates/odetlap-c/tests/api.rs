@@ -206,13 +206,14 @@ fn a_file_written_through_the_api_reads_back_as_the_library_decodes_it() {
         )
     };
     assert_eq!(s, OdtlStatus::Ok, "{}", last_error());
+    // The library's overview, voids where the squares' centre cells are void.
+    let lib = odetlap::Reader::new(&bytes, &odetlap::DecodeLimits::default()).unwrap();
+    let want = lib.read_overview(3, odetlap::Rect::whole(138, 9)).unwrap();
     for (k, &v) in ov.iter().enumerate() {
-        let want = all.get((k / 9 * 8 + 4).min(1099), k % 9 * 8 + 4);
-        assert_eq!(
-            f64::from(v),
-            if want.is_nan() { -32768.0 } else { want },
-            "{k}"
-        );
+        let centre = all.get((k / 9 * 8 + 4).min(1099), k % 9 * 8 + 4);
+        let w = want.values()[k];
+        assert_eq!(w.is_nan(), centre.is_nan(), "{k}");
+        assert_eq!(f64::from(v), if w.is_nan() { -32768.0 } else { w }, "{k}");
     }
     // SAFETY: as above, a level past the last.
     let s = unsafe {

@@ -43,8 +43,14 @@ pub struct Reader {
     parts: codec::Parts,
     meta: RasterMeta,
     cache: Mutex<Cache>,
+    /// Each tile's cells of an overview level, once read (a sixty-fourth of the tile
+    /// at level 3: kept for the reader's life).
+    overviews: Mutex<OverviewTiles>,
     solved: AtomicUsize,
 }
+
+/// Each (level, tile)'s cells of an overview level.
+type OverviewTiles = HashMap<(usize, usize), Arc<Vec<f64>>>;
 
 /// Decoded tiles, the least recently used dropped first once they pass `capacity`
 /// bytes.
@@ -110,6 +116,7 @@ impl Reader {
                 clock: 0,
                 tiles: HashMap::new(),
             }),
+            overviews: Mutex::new(HashMap::new()),
             solved: AtomicUsize::new(0),
         })
     }
@@ -272,12 +279,15 @@ impl Reader {
     /// The cells of `window` of overview level `level` (1 to [`Self::overview_count`];
     /// 0 reads the grid as [`Self::read`] does): each cell, of the `2^level`-cell square
     /// of the grid it stands for, the value at the square's centre, void where the
-    /// square's centre cell is. Where a tile's lattice is at least as fine as the
-    /// overview, the value is interpolated (bilinearly) from the tile's lattice nodes,
-    /// without solving the tile: the lattice's surface, without the detail and
-    /// correction layers, so it is off the grid by up to about what those layers add;
-    /// elsewhere it is the decoded cell at the centre (the tile solved, and cached).
-    /// Values are as the original's sample type holds them.
+    /// square's centre cell is, computed at a fraction of a tile's decode: where the
+    /// tile's lattice is at least as fine as the overview, interpolated (bilinearly)
+    /// from its nodes; where the tile has a detail layer, its lattice's surface at the
+    /// centre plus the detail layer low-passed over the square (the layer's finest
+    /// levels neither decoded nor inverted); else the decoded cell at the centre (the
+    /// tile solved). No correction layer or curvature limit is applied, so a value is
+    /// off the square's cells by what those add and by the terrain within the square.
+    /// Each tile's cells of a level are kept once read. Values are as the original's
+    /// sample type holds them.
     ///
     /// ```
     /// use odetlap::{compress, decompress, Config, DecodeLimits, Grid, Reader, Rect, Target};
@@ -312,39 +322,99 @@ impl Reader {
             ..self.parts.header.clone()
         };
         let win = checked_window(Some(window), &fake)?;
-        let f = 1usize << level;
-        let h = &self.parts.header;
-        // The grid's cell at the centre of each overview row and column of the window.
-        let centre = |i: usize, n: usize| (i * f + f / 2).min(n - 1);
-        let tiles = &self.parts.lattice.tiles;
-        let (down, across) = self.tile_grid();
-        let row_bands: Vec<usize> = (0..down).map(|i| tiles[i * across].rect.r1).collect();
-        let col_bands: Vec<usize> = (0..across).map(|j| tiles[j].rect.c1).collect();
-        let band = |bands: &[usize], x: usize| bands.partition_point(|&end| end <= x);
-        let mut out = vec![0.0; win.rows() * win.cols()];
-        // The tiles the window's centres fall in, each read by nodes or solved once.
-        let mut by_tile: Vec<Vec<(usize, usize, usize)>> = vec![Vec::new(); tiles.len()];
-        for i in win.r0..win.r1 {
-            let r = centre(i, h.rows);
-            let tr = band(&row_bands, r);
-            for j in win.c0..win.c1 {
-                let c = centre(j, h.cols);
-                let t = tr * across + band(&col_bands, c);
-                by_tile[t].push(((i - win.r0) * win.cols() + (j - win.c0), r, c));
-            }
-        }
-        let solved: Vec<(usize, Vec<(usize, f64)>)> = by_tile
-            .into_par_iter()
-            .enumerate()
-            .filter(|(_, cells)| !cells.is_empty())
-            .map(|(t, cells)| self.overview_cells(t, f, &cells).map(|v| (t, v)))
+        let ranges = self.overview_ranges(level);
+        let wanted: Vec<usize> = (0..ranges.len())
+            .filter(|&t| {
+                let (ri, rj) = &ranges[t];
+                ri.start < win.r1 && win.r0 < ri.end && rj.start < win.c1 && win.c0 < rj.end
+            })
+            .collect();
+        let parts: Vec<Arc<Vec<f64>>> = wanted
+            .par_iter()
+            .map(|&t| self.overview_tile(level, t, &ranges[t]))
             .collect::<Result<_>>()?;
-        for (_, cells) in solved {
-            for (k, v) in cells {
-                out[k] = v;
-            }
+        let mut out = vec![0.0; win.rows() * win.cols()];
+        for (&t, values) in wanted.iter().zip(&parts) {
+            let (ri, rj) = &ranges[t];
+            let rect = Rect {
+                r0: ri.start,
+                r1: ri.end,
+                c0: rj.start,
+                c1: rj.end,
+            };
+            copy_cells(values, rect, &mut out, win);
         }
         Grid::new(win.rows(), win.cols(), out)
+    }
+
+    /// For each tile, the rows and columns of overview level `level` whose cells have
+    /// their centre (the grid's cell [`Self::read_overview`] takes) in the tile.
+    fn overview_ranges(
+        &self,
+        level: usize,
+    ) -> Vec<(std::ops::Range<usize>, std::ops::Range<usize>)> {
+        let f = 1usize << level;
+        let h = &self.parts.header;
+        let (rows, cols) = self.overview_size(level);
+        let centre = |i: usize, n: usize| (i * f + f / 2).min(n - 1);
+        // The overview indices whose centres lie in `a..b` of an axis of `n` cells.
+        let span = |a: usize, b: usize, len: usize, n: usize| {
+            let lo = (0..len).position(|i| centre(i, n) >= a).unwrap_or(len);
+            let hi = (lo..len).find(|&i| centre(i, n) >= b).unwrap_or(len);
+            lo..hi
+        };
+        self.parts
+            .lattice
+            .tiles
+            .iter()
+            .map(|t| {
+                (
+                    span(t.rect.r0, t.rect.r1, rows, h.rows),
+                    span(t.rect.c0, t.rect.c1, cols, h.cols),
+                )
+            })
+            .collect()
+    }
+
+    /// Tile `t`'s cells of overview level `level` (`range`, row-major), from the cache
+    /// of overview tiles or computed (then cached).
+    fn overview_tile(
+        &self,
+        level: usize,
+        t: usize,
+        (ri, rj): &(std::ops::Range<usize>, std::ops::Range<usize>),
+    ) -> Result<Arc<Vec<f64>>> {
+        let key = (level, t);
+        if let Some(v) = self
+            .overviews
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .get(&key)
+        {
+            return Ok(Arc::clone(v));
+        }
+        let f = 1usize << level;
+        let h = &self.parts.header;
+        let centre = |i: usize, n: usize| (i * f + f / 2).min(n - 1);
+        let w = rj.len();
+        let cells: Vec<(usize, usize, usize)> = ri
+            .clone()
+            .flat_map(|i| {
+                rj.clone()
+                    .map(move |j| ((i - ri.start) * w + (j - rj.start), i, j))
+            })
+            .map(|(k, i, j)| (k, centre(i, h.rows), centre(j, h.cols)))
+            .collect();
+        let mut values = vec![0.0; ri.len() * w];
+        for (k, v) in self.overview_cells(t, f, &cells)? {
+            values[k] = v;
+        }
+        let values = Arc::new(values);
+        self.overviews
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .insert(key, Arc::clone(&values));
+        Ok(values)
     }
 
     /// The overview values of `cells` (output index, grid row, grid column), all in
@@ -386,6 +456,23 @@ impl Reader {
                         let z = (1.0 - a) * ((1.0 - b) * node(i, j) + b * node(i, j1))
                             + a * ((1.0 - b) * node(i1, j) + b * node(i1, j1));
                         (k, st.represent(z))
+                    })
+                    .collect())
+            }
+            _ if tile.detail.is_some() => {
+                let skip = f.trailing_zeros() as usize;
+                let z = crate::lattice::tile_overview(tile, parts.header.r, skip)?.ok_or_else(
+                    || crate::Error::corrupt("a tile's detail layer without a lattice"),
+                )?;
+                Ok(cells
+                    .iter()
+                    .map(|&(k, r, c)| {
+                        let v = if void(r, c) {
+                            f64::NAN
+                        } else {
+                            st.represent(z(r - rect.r0, c - rect.c0))
+                        };
+                        (k, v)
                     })
                     .collect())
             }

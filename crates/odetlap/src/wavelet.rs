@@ -277,6 +277,34 @@ pub(crate) fn inverse(x: &mut [f64], rows: usize, cols: usize, levels: usize) {
     }
 }
 
+/// [`inverse`] of the levels above `down_to` alone: the top-left
+/// `sides(rows)[down_to]` x `sides(cols)[down_to]` cells of `x` are then the low band
+/// after `down_to` levels (the grid low-passed and halved `down_to` times, each value
+/// [`low_gain`]`^(2·down_to)` times the local mean). `x` need hold only the first
+/// `sides(rows)[down_to]` rows of the grid.
+pub(crate) fn inverse_above(
+    x: &mut [f64],
+    rows: usize,
+    cols: usize,
+    levels: usize,
+    down_to: usize,
+) {
+    let (rs, cs) = (sides(rows, levels), sides(cols, levels));
+    debug_assert!(x.len() >= rs[down_to.min(levels)] * cols);
+    for l in (down_to.min(levels)..levels).rev() {
+        inverse_level(x, cols, (rs[l], cs[l]));
+    }
+}
+
+/// What one level of the forward transform multiplies a constant line's low samples by
+/// (the low-pass filter's gain at zero frequency), away from the ends.
+pub(crate) fn low_gain() -> f64 {
+    let mut x = [1.0; 64];
+    let mut tmp = [0.0; 64];
+    forward_line(&mut x, &mut tmp);
+    x[16]
+}
+
 /// The levels of the transform of a `rows` x `cols` grid: halvings while the low band
 /// stays at least 8 cells on its shorter side, at most [`MAX_LEVELS`].
 pub(crate) fn levels_for(rows: usize, cols: usize) -> usize {
@@ -466,6 +494,32 @@ mod tests {
         forward_line(&mut c, &mut tmp);
         assert!(c[..n / 2].iter().all(|v| (v - 7.0).abs() < 1e-12), "{c:?}");
         assert!(c[n / 2..].iter().all(|v| v.abs() < 1e-12), "{c:?}");
+    }
+
+    #[test]
+    fn inverting_the_levels_above_one_gives_that_levels_low_band() {
+        let (rows, cols) = (70, 45);
+        let g = crate::synthetic::fractal_terrain(rows, cols, 90.0, 3);
+        let mut three = g.values().to_vec();
+        forward(&mut three, rows, cols, 3);
+        inverse_above(&mut three, rows, cols, 3, 1);
+        let mut one = g.values().to_vec();
+        forward(&mut one, rows, cols, 1);
+        let worst = three
+            .iter()
+            .zip(&one)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(worst < 1e-9, "{worst}");
+        // A constant grid's low band is the constant times the gain, twice a level.
+        let mut flat = vec![5.0; 64 * 64];
+        forward(&mut flat, 64, 64, 2);
+        let want = 5.0 * low_gain().powi(4);
+        assert!(
+            (flat[2 * 64 + 3] - want).abs() < 1e-9,
+            "{} {want}",
+            flat[2 * 64 + 3]
+        );
     }
 
     #[test]

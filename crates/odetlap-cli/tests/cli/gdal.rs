@@ -191,9 +191,34 @@ fn corpus_dems_through_gdal() {
             os!["hillshade", "-q", by_cli, dir.path("shade.tif")],
         );
     }
-    // A tiled file's block is its tile.
+    // A tiled file's block is its tile; its overviews halve it down to 256 cells.
     let info = json(&gdal_ok(&p, "gdalinfo", os!["-json", dir.path("cli.odtl")]));
     assert_eq!(info["bands"][0]["block"], serde_json::json!([733, 1007]));
+    let sizes: Vec<_> = info["bands"][0]["overviews"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|o| o["size"].clone())
+        .collect();
+    assert_eq!(
+        sizes,
+        [[1100, 1007], [550, 504], [275, 252], [138, 126]].map(|s| serde_json::json!(s))
+    );
+    // A map a tenth of the size reads the overview; its cells stay near the grid's.
+    let small = dir.path("small.tif");
+    gdal_ok(
+        &p,
+        "gdal_translate",
+        os!["-q", "-outsize", "10%", "10%", dir.path("cli.odtl"), small],
+    );
+    let (small, whole) = (read_raster(&small), read_raster(&dir.path("cli.tif")));
+    assert_eq!((small.grid.rows(), small.grid.cols()), (201, 219));
+    let (lo, hi) = whole.grid.range().unwrap();
+    let (slo, shi) = small.grid.range().unwrap();
+    assert!(
+        slo >= lo - 300.0 && shi <= hi + 300.0,
+        "{slo}..{shi} against {lo}..{hi}"
+    );
 }
 
 /// `osgeo.gdal` (Debian's python3-gdal) reads a file as the CLI decodes it.

@@ -322,11 +322,29 @@ fn walk_mixed<C: FnMut(Site<'_>, usize, i64) -> Result<i64>>(
     cols: usize,
     levels: usize,
     models: &mut WalkModels,
+    code: C,
+) -> Result<()> {
+    walk_mixed_above(q, rows, cols, levels, 0, models, code)
+}
+
+/// [`walk_mixed`] of the bands above level `skip` alone (the `LL` band and the detail
+/// bands of levels `levels` down to `skip + 1`): bands are coded coarse to fine, so the
+/// walk stops where the bands of level `skip` begin, their coefficients left 0.
+fn walk_mixed_above<C: FnMut(Site<'_>, usize, i64) -> Result<i64>>(
+    q: &mut [i64],
+    rows: usize,
+    cols: usize,
+    levels: usize,
+    skip: usize,
+    models: &mut WalkModels,
     mut code: C,
 ) -> Result<()> {
     let all = bands(rows, cols, levels);
     let WalkModels { mixed: m, flags: f } = models;
     for (bi, b) in all.iter().enumerate() {
+        if !b.ll && b.level <= skip {
+            break;
+        }
         if b.ll {
             ll_band(q, cols, b, &mut m.ll, |model, pred, held| {
                 code(Site::Ll(model, pred), usize::MAX, held)
@@ -524,11 +542,41 @@ fn rebuild(
     delta: f64,
     theta: u8,
 ) -> Vec<f64> {
+    let mut x = dequantise(q, rows, cols, levels, delta, theta);
+    wavelet::inverse(&mut x, rows, cols, levels);
+    x
+}
+
+/// The wavelet coefficients that the multiples `q` stand for (before the inverse).
+fn dequantise(
+    q: Vec<i64>,
+    rows: usize,
+    cols: usize,
+    levels: usize,
+    delta: f64,
+    theta: u8,
+) -> Vec<f64> {
+    dequantise_above(q, rows, cols, levels, 0, delta, theta)
+}
+
+/// [`dequantise`] of the bands above level `skip` (`q` may hold only the rows they lie in).
+fn dequantise_above(
+    q: Vec<i64>,
+    rows: usize,
+    cols: usize,
+    levels: usize,
+    skip: usize,
+    delta: f64,
+    theta: u8,
+) -> Vec<f64> {
     // Every |q| is at most MAX_MAGNITUDE < 2^53: exact as f64, so the values below are
     // those of the integers.
     let mut x: Vec<f64> = q.into_iter().map(|v| v as f64).collect();
     let off = f64::from(theta) / 64.0;
     for b in bands(rows, cols, levels) {
+        if !b.ll && b.level <= skip {
+            break;
+        }
         let step = delta / b.norm;
         for i in 0..b.h {
             let k = (b.r0 + i) * cols + b.c0;
@@ -544,7 +592,6 @@ fn rebuild(
             }
         }
     }
-    wavelet::inverse(&mut x, rows, cols, levels);
     x
 }
 
@@ -715,6 +762,36 @@ pub(crate) fn decode(payload: &[u8], rows: usize, cols: usize) -> Result<Vec<f64
     decode_from(payload, rows, cols, &mut WalkModels::primed())
 }
 
+/// The detail layer seen through a low-pass of `2^skip` cells, at a fraction of
+/// [`decode`]'s cost (the bands of the `skip` finest levels, three quarters of the
+/// coefficients each, are neither decoded nor inverted): `(values, cols, skip)` where
+/// the cell `(r, c)` of the tile has the value `values[(r >> s) * cols + (c >> s)]`
+/// for the `s` (at most `skip`: the layer's levels) returned.
+pub(crate) fn decode_coarse(
+    payload: &[u8],
+    rows: usize,
+    cols: usize,
+    skip: usize,
+) -> Result<(Vec<f64>, usize, usize)> {
+    let (q, levels, delta, theta) =
+        walk_above(payload, rows, cols, skip, &mut WalkModels::primed())?;
+    let s = skip.min(levels);
+    let mut x = dequantise_above(q, rows, cols, levels, s, delta, theta);
+    wavelet::inverse_above(&mut x, rows, cols, levels, s);
+    let (rs, cs) = (wavelet::sides(rows, s)[s], wavelet::sides(cols, s)[s]);
+    let scale = wavelet::low_gain().powi(2 * s as i32);
+    let mut low = Vec::with_capacity(rs * cs);
+    for i in 0..rs {
+        low.extend(x[i * cols..i * cols + cs].iter().map(|v| v / scale));
+    }
+    if low.iter().any(|v| !v.is_finite()) {
+        return Err(Error::corrupt(format!(
+            "detail layer: step {delta} rebuilds values past the range of f64"
+        )));
+    }
+    Ok((low, cs, s))
+}
+
 /// [`decode`] with the models starting from `models`.
 fn decode_from(
     payload: &[u8],
@@ -722,6 +799,18 @@ fn decode_from(
     cols: usize,
     models: &mut WalkModels,
 ) -> Result<Vec<f64>> {
+    decode_above(payload, rows, cols, 0, models)
+}
+
+/// The quantised coefficients of the bands above level `skip` ([`walk_mixed_above`]),
+/// with the layer's levels, base step and reconstruction offset.
+fn walk_above(
+    payload: &[u8],
+    rows: usize,
+    cols: usize,
+    skip: usize,
+    models: &mut WalkModels,
+) -> Result<(Vec<i64>, usize, f64, u8)> {
     let mut r = Reader::new(payload, "detail layer");
     let delta = r.f64()?;
     let levels = usize::from(r.u8()?);
@@ -737,12 +826,19 @@ fn decode_from(
         )));
     }
     let mut dec = Decoder::new(r.take(r.remaining())?, "detail layer")?;
-    let mut q = vec![0i64; rows * cols];
-    walk_mixed(
+    // The bands above level `skip` lie in the first `sides(rows)[skip]` rows.
+    let reach = if skip == 0 {
+        rows
+    } else {
+        wavelet::sides(rows, levels)[skip.min(levels)]
+    };
+    let mut q = vec![0i64; reach * cols];
+    walk_mixed_above(
         &mut q,
         rows,
         cols,
         levels,
+        skip,
         models,
         |site, _, _| match site {
             Site::Ll(model, pred) => Ok(pred.saturating_add(dec.int(model)?)),
@@ -754,6 +850,18 @@ fn decode_from(
             }
         },
     )?;
+    Ok((q, levels, delta, theta))
+}
+
+/// [`decode_from`] of the bands above level `skip` ([`walk_mixed_above`]).
+fn decode_above(
+    payload: &[u8],
+    rows: usize,
+    cols: usize,
+    skip: usize,
+    models: &mut WalkModels,
+) -> Result<Vec<f64>> {
+    let (q, levels, delta, theta) = walk_above(payload, rows, cols, skip, models)?;
     let x = rebuild(q, rows, cols, levels, delta, theta);
     if x.iter().any(|v| !v.is_finite()) {
         return Err(Error::corrupt(format!(

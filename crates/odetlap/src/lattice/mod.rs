@@ -267,6 +267,34 @@ pub(crate) fn tile_values(
     Ok(z)
 }
 
+/// The value an overview of `2^skip` cells a side gives each cell of `tile`, as a
+/// function of the cell: its lattice's surface there plus its detail layer seen through
+/// a low-pass of `2^skip` cells ([`detail::decode_coarse`](crate::codec::detail::decode_coarse):
+/// the finest levels neither decoded nor inverted), without the correction layer
+/// (cell-sized offsets, within the file's bound); `None` for a tile without a detail
+/// layer (or of voids), which an overview reads whole.
+pub(crate) fn tile_overview(
+    tile: &LatticeTile,
+    r: f64,
+    skip: usize,
+) -> Result<Option<impl Fn(usize, usize) -> f64>> {
+    let (Some(values), Some(detail)) = (&tile.values, &tile.detail) else {
+        return Ok(None);
+    };
+    let (rows, cols) = (tile.rect.rows(), tile.rect.cols());
+    let (z, x) = rayon::join(
+        || -> Result<Vec<f64>> {
+            let solver = LatticeSolver::with_transforms(values.shape, r, Transforms::Fastest)?;
+            Ok(surface(&solver, values, rows, cols))
+        },
+        || crate::codec::detail::decode_coarse(detail, rows, cols, skip),
+    );
+    let (z, (low, low_cols, s)) = (z?, x?);
+    Ok(Some(move |i: usize, j: usize| {
+        z[i * cols + j] + low[(i >> s) * low_cols + (j >> s)]
+    }))
+}
+
 /// The fitted values of `fitted` as multiples of `step`.
 ///
 /// # Errors
