@@ -1,11 +1,15 @@
 #!/usr/bin/env python3
 """Renders an .odtl file and a GeoTIFF as QGIS raster layers, headless, the same way
-(one grey band stretched over the GeoTIFF's range, the GeoTIFF's extent, 600 x 600
-pixels), and compares the two images. Prints one JSON line: whether QGIS opened each,
-the driver it opened the .odtl file with, and the per-pixel differences.
+(one grey band stretched over the GeoTIFF's range, 600 x 600 pixels), and compares the
+two images. Prints one JSON line: whether QGIS opened each, the driver it opened the
+.odtl file with, and the per-pixel differences.
 
     QT_QPA_PLATFORM=offscreen GDAL_DRIVER_PATH=target/gdal-plugins \\
-        /usr/bin/python3 gdal/qgis_render.py x.odtl x.tif out_dir
+        /usr/bin/python3 gdal/qgis_render.py x.odtl x.tif out_dir [whole|zoom]
+
+`whole` (the default) draws the GeoTIFF's extent: a grid larger than the image is drawn
+from the .odtl file's overviews (the GeoTIFF has none); `zoom` draws the middle quarter
+of it, a pixel or more a cell, from the full grid.
 
 Needs python3-qgis (Debian); the CLI tests run it (crates/odetlap-cli/tests/cli/gdal.rs).
 """
@@ -50,6 +54,7 @@ def render(layer, extent, lo, hi, path):
 
 def main():
     odtl, tif, out = sys.argv[1:4]
+    zoom = len(sys.argv) > 4 and sys.argv[4] == "zoom"
     app = QgsApplication([], False)
     app.initQgis()
     a = QgsRasterLayer(odtl, "odtl", "gdal")
@@ -61,8 +66,12 @@ def main():
         result["odtl_driver"] = gdal.Open(odtl).GetDriver().ShortName
         stats = b.dataProvider().bandStatistics(1)
         lo, hi = stats.minimumValue, stats.maximumValue
-        ia = render(a, b.extent(), lo, hi, os.path.join(out, "odtl.png"))
-        ib = render(b, b.extent(), lo, hi, os.path.join(out, "tif.png"))
+        extent = b.extent()
+        if zoom:
+            extent = extent.buffered(0)
+            extent.scale(0.5)
+        ia = render(a, extent, lo, hi, os.path.join(out, "odtl.png"))
+        ib = render(b, extent, lo, hi, os.path.join(out, "tif.png"))
         worst, total, differ, painted = 0, 0, 0, 0
         for y in range(ia.height()):
             for x in range(ia.width()):

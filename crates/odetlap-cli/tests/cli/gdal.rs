@@ -395,41 +395,58 @@ fn qgis_renders_an_odtl_layer_like_its_geotiff() {
     ok(args!["compress", src, "-o", file, "--max-error", "4", "-q"]);
     ok(args!["decompress", file, "-o", decoded, "-q"]);
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../gdal/qgis_render.py");
-    let out = Command::new(python)
-        .arg(&script)
-        .args([
-            file.as_os_str(),
-            decoded.as_os_str(),
-            dir.path("").as_os_str(),
-        ])
-        .env("GDAL_DRIVER_PATH", &p)
-        .env("QT_QPA_PLATFORM", "offscreen")
-        .env("GDAL_PAM_ENABLED", "NO")
-        .output()
-        .unwrap();
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "{stdout}{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let line = stdout
-        .lines()
-        .rev()
-        .find(|l| l.starts_with('{'))
-        .expect("a JSON line");
-    let r = json(line);
+    let render = |mode: &str| {
+        let out = Command::new(python)
+            .arg(&script)
+            .args([
+                file.as_os_str(),
+                decoded.as_os_str(),
+                dir.path("").as_os_str(),
+                mode.as_ref(),
+            ])
+            .env("GDAL_DRIVER_PATH", &p)
+            .env("QT_QPA_PLATFORM", "offscreen")
+            .env("GDAL_PAM_ENABLED", "NO")
+            .output()
+            .unwrap();
+        let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+        assert!(
+            out.status.success(),
+            "{stdout}{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let line = stdout
+            .lines()
+            .rev()
+            .find(|l| l.starts_with('{'))
+            .expect("a JSON line");
+        let r = json(line);
+        assert_eq!(
+            (r["odtl_valid"].as_bool(), r["tif_valid"].as_bool()),
+            (Some(true), Some(true)),
+            "{r}"
+        );
+        assert_eq!(r["odtl_driver"], "ODTL");
+        r
+    };
+    // A pixel or more a cell: drawn from the full grid, the same image.
+    let zoom = render("zoom");
+    assert!(zoom["pixels_painted"].as_u64().unwrap() > 300_000, "{zoom}");
     assert_eq!(
-        (r["odtl_valid"].as_bool(), r["tif_valid"].as_bool()),
-        (Some(true), Some(true)),
-        "{r}"
+        (zoom["max_diff"].as_u64(), zoom["pixels_differing"].as_u64()),
+        (Some(0), Some(0)),
+        "{zoom}"
     );
-    assert_eq!(r["odtl_driver"], "ODTL");
-    // The map is drawn (the grid's 500 x 1100 cells fill 600 x 273 of the 600 x 600
-    // pixels, less its voids) and the two images agree.
-    assert!(r["pixels_painted"].as_u64().unwrap() > 150_000, "{r}");
+    // The whole grid (500 x 1100 cells in 273 x 600 pixels, less its voids): drawn from
+    // the .odtl file's overview against the GeoTIFF's cells (measured: grey levels of
+    // 3.5 m, at most 8 apart, 0.64 on average).
+    let whole = render("whole");
     assert!(
-        r["max_diff"].as_u64().unwrap() <= 2 && r["mean_diff"].as_f64().unwrap() < 0.05,
-        "{r}"
+        whole["pixels_painted"].as_u64().unwrap() > 150_000,
+        "{whole}"
+    );
+    assert!(
+        whole["max_diff"].as_u64().unwrap() <= 16 && whole["mean_diff"].as_f64().unwrap() < 1.0,
+        "{whole}"
     );
 }
