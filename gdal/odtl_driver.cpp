@@ -58,6 +58,29 @@ CPLErr fail(const char *what) {
     return CE_Failure;
 }
 
+// Reads a block's `rows` x `cols` cells with `read(buffer, bytes)` (an odtl_reader_read*
+// call) into `image`, a block of `block_cols` x `block_rows` cells of `size` bytes: in
+// place when the block is whole in width, else into a buffer laid out at the block's
+// stride (the rest of the block zeroed).
+template <typename Read>
+CPLErr read_block(Read read, int rows, int cols, int block_cols, int block_rows, int size,
+                  void *image, const char *what) {
+    if (cols == block_cols) {
+        if (read(image, static_cast<size_t>(rows) * cols * size) != ODTL_STATUS_OK)
+            return fail(what);
+        return CE_None;
+    }
+    std::vector<uint8_t> part(static_cast<size_t>(rows) * cols * size);
+    if (read(part.data(), part.size()) != ODTL_STATUS_OK)
+        return fail(what);
+    std::memset(image, 0, static_cast<size_t>(block_cols) * block_rows * size);
+    for (int r = 0; r < rows; ++r)
+        std::memcpy(static_cast<uint8_t *>(image) + static_cast<size_t>(r) * block_cols * size,
+                    part.data() + static_cast<size_t>(r) * cols * size,
+                    static_cast<size_t>(cols) * size);
+    return CE_None;
+}
+
 class ODTLRasterBand;
 class ODTLOverviewBand;
 
@@ -251,23 +274,12 @@ CPLErr ODTLRasterBand::IReadBlock(int block_x, int block_y, void *image) {
     const int rows = std::min(nBlockYSize, nRasterYSize - y0);
     const int size = GDALGetDataTypeSizeBytes(eDataType);
     const double void_value = ds->info.has_nodata ? ds->info.nodata : std::nan("");
-    if (cols == nBlockXSize) {
-        if (odtl_reader_read(ds->reader, y0, x0, rows, cols, ds->info.sample_type, void_value,
-                             image, static_cast<size_t>(rows) * cols * size) != ODTL_STATUS_OK)
-            return fail("reading a block");
-        return CE_None;
-    }
-    // A block at the right edge: the cells read, then laid out at the block's stride.
-    std::vector<uint8_t> part(static_cast<size_t>(rows) * cols * size);
-    if (odtl_reader_read(ds->reader, y0, x0, rows, cols, ds->info.sample_type, void_value,
-                         part.data(), part.size()) != ODTL_STATUS_OK)
-        return fail("reading a block");
-    std::memset(image, 0, static_cast<size_t>(nBlockXSize) * nBlockYSize * size);
-    for (int r = 0; r < rows; ++r)
-        std::memcpy(static_cast<uint8_t *>(image) + static_cast<size_t>(r) * nBlockXSize * size,
-                    part.data() + static_cast<size_t>(r) * cols * size,
-                    static_cast<size_t>(cols) * size);
-    return CE_None;
+    return read_block(
+        [&](void *buf, size_t bytes) {
+            return odtl_reader_read(ds->reader, y0, x0, rows, cols, ds->info.sample_type,
+                                    void_value, buf, bytes);
+        },
+        rows, cols, nBlockXSize, nBlockYSize, size, image, "reading a block");
 }
 
 int ODTLRasterBand::GetOverviewCount() {
@@ -318,16 +330,12 @@ CPLErr ODTLOverviewBand::IReadBlock(int block_x, int block_y, void *image) {
     const int rows = std::min(nBlockYSize, nRasterYSize - y0);
     const int size = GDALGetDataTypeSizeBytes(eDataType);
     const double void_value = info.has_nodata ? info.nodata : std::nan("");
-    std::vector<uint8_t> part(static_cast<size_t>(rows) * cols * size);
-    if (odtl_reader_read_overview(reader, level, y0, x0, rows, cols, info.sample_type,
-                                  void_value, part.data(), part.size()) != ODTL_STATUS_OK)
-        return fail("reading an overview block");
-    std::memset(image, 0, static_cast<size_t>(nBlockXSize) * nBlockYSize * size);
-    for (int r = 0; r < rows; ++r)
-        std::memcpy(static_cast<uint8_t *>(image) + static_cast<size_t>(r) * nBlockXSize * size,
-                    part.data() + static_cast<size_t>(r) * cols * size,
-                    static_cast<size_t>(cols) * size);
-    return CE_None;
+    return read_block(
+        [&](void *buf, size_t bytes) {
+            return odtl_reader_read_overview(reader, level, y0, x0, rows, cols, info.sample_type,
+                                             void_value, buf, bytes);
+        },
+        rows, cols, nBlockXSize, nBlockYSize, size, image, "reading an overview block");
 }
 
 // A one-cell GeoTIFF in memory with `source`'s geotransform, CRS and AREA_OR_POINT, as

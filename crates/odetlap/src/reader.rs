@@ -356,7 +356,7 @@ impl Reader {
         let f = 1usize << level;
         let h = &self.parts.header;
         let (rows, cols) = self.overview_size(level);
-        let centre = |i: usize, n: usize| (i * f + f / 2).min(n - 1);
+        let centre = |i: usize, n: usize| overview_centre(i, f, n);
         // The overview indices whose centres lie in `a..b` of an axis of `n` cells.
         let span = |a: usize, b: usize, len: usize, n: usize| {
             let lo = (0..len).position(|i| centre(i, n) >= a).unwrap_or(len);
@@ -395,7 +395,7 @@ impl Reader {
         }
         let f = 1usize << level;
         let h = &self.parts.header;
-        let centre = |i: usize, n: usize| (i * f + f / 2).min(n - 1);
+        let centre = |i: usize, n: usize| overview_centre(i, f, n);
         let w = rj.len();
         let cells: Vec<(usize, usize, usize)> = ri
             .clone()
@@ -499,6 +499,12 @@ impl std::fmt::Debug for Reader {
             .field("tiles_solved", &self.tiles_solved())
             .finish_non_exhaustive()
     }
+}
+
+/// The grid's cell, of an axis of `n` cells, at the centre of overview index `i` at
+/// factor `f` (the last cell for a square that passes the edge).
+fn overview_centre(i: usize, f: usize, n: usize) -> usize {
+    (i * f + f / 2).min(n - 1)
 }
 
 /// The cells of `tile` (its values `values`, row-major) that lie in `win` copied into

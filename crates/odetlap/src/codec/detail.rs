@@ -542,24 +542,14 @@ fn rebuild(
     delta: f64,
     theta: u8,
 ) -> Vec<f64> {
-    let mut x = dequantise(q, rows, cols, levels, delta, theta);
+    let mut x = dequantise_above(q, rows, cols, levels, 0, delta, theta);
     wavelet::inverse(&mut x, rows, cols, levels);
     x
 }
 
-/// The wavelet coefficients that the multiples `q` stand for (before the inverse).
-fn dequantise(
-    q: Vec<i64>,
-    rows: usize,
-    cols: usize,
-    levels: usize,
-    delta: f64,
-    theta: u8,
-) -> Vec<f64> {
-    dequantise_above(q, rows, cols, levels, 0, delta, theta)
-}
-
-/// [`dequantise`] of the bands above level `skip` (`q` may hold only the rows they lie in).
+/// The wavelet coefficients that the multiples `q` stand for (before the inverse), in
+/// the bands above level `skip` (all of them for 0; `q` may hold only the rows those
+/// bands lie in).
 fn dequantise_above(
     q: Vec<i64>,
     rows: usize,
@@ -784,11 +774,7 @@ pub(crate) fn decode_coarse(
     for i in 0..rs {
         low.extend(x[i * cols..i * cols + cs].iter().map(|v| v / scale));
     }
-    if low.iter().any(|v| !v.is_finite()) {
-        return Err(Error::corrupt(format!(
-            "detail layer: step {delta} rebuilds values past the range of f64"
-        )));
-    }
+    finite(&low, delta)?;
     Ok((low, cs, s))
 }
 
@@ -853,6 +839,16 @@ fn walk_above(
     Ok((q, levels, delta, theta))
 }
 
+/// Refuses rebuilt values past the range of `f64` (a damaged step `delta`).
+fn finite(x: &[f64], delta: f64) -> Result<()> {
+    if x.iter().any(|v| !v.is_finite()) {
+        return Err(Error::corrupt(format!(
+            "detail layer: step {delta} rebuilds values past the range of f64"
+        )));
+    }
+    Ok(())
+}
+
 /// [`decode_from`] of the bands above level `skip` ([`walk_mixed_above`]).
 fn decode_above(
     payload: &[u8],
@@ -863,11 +859,7 @@ fn decode_above(
 ) -> Result<Vec<f64>> {
     let (q, levels, delta, theta) = walk_above(payload, rows, cols, skip, models)?;
     let x = rebuild(q, rows, cols, levels, delta, theta);
-    if x.iter().any(|v| !v.is_finite()) {
-        return Err(Error::corrupt(format!(
-            "detail layer: step {delta} rebuilds values past the range of f64"
-        )));
-    }
+    finite(&x, delta)?;
     Ok(x)
 }
 
