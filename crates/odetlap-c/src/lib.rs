@@ -294,21 +294,11 @@ pub unsafe extern "C" fn odtl_reader_georef_geotiff(
             *out = std::ptr::null_mut();
             *len = 0;
         }
-        let meta = r.reader.meta();
-        if meta.georef.is_empty() {
-            return OdtlStatus::Ok;
-        }
-        let raster = odetlap_raster::Raster {
-            grid: odetlap::Grid::from_fn(1, 1, |_, _| 0.0),
-            meta: odetlap::RasterMeta {
-                nodata: None,
-                ..meta.clone()
-            },
+        let tiff = match odetlap_raster::georef_geotiff(r.reader.meta()) {
+            Ok(Some(tiff)) => tiff,
+            Ok(None) => return OdtlStatus::Ok,
+            Err(e) => return fail(OdtlStatus::Failed, format!("georeferencing GeoTIFF: {e}")),
         };
-        let mut tiff = Vec::new();
-        if let Err(e) = odetlap_raster::write(&raster, odetlap_raster::Format::GeoTiff, &mut tiff) {
-            return fail(OdtlStatus::Failed, format!("georeferencing GeoTIFF: {e}"));
-        }
         let (p, n) = cells::hand_out(tiff);
         // SAFETY: as above.
         unsafe {

@@ -1,6 +1,7 @@
 //! The `odetlap._odetlap` extension module: numpy arrays in and out of the odetlap
-//! library. The Python package (`python/odetlap`) re-exports these functions and adds
-//! the numcodecs and zarr codecs.
+//! library, and `Reader` (windows of a file opened once). The Python package
+//! (`python/odetlap`) re-exports them and adds the numcodecs and zarr codecs and the
+//! xarray backend.
 //!
 //! Arguments are checked here and by the library's setters (a `ValueError` with the
 //! library's message); damaged data raises `odetlap.DecodeError`. The GIL is released
@@ -12,6 +13,8 @@ use pyo3::create_exception;
 use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict};
+
+mod reader;
 
 create_exception!(
     _odetlap,
@@ -30,7 +33,7 @@ fn compress_error(e: Error) -> PyErr {
     }
 }
 
-fn decode_error(e: Error) -> PyErr {
+pub(crate) fn decode_error(e: Error) -> PyErr {
     match e {
         Error::InvalidInput(_) | Error::InvalidConfig(_) => PyValueError::new_err(e.to_string()),
         // The cell limit is the caller's (`max_cells=`, which raises the memory limit
@@ -44,7 +47,10 @@ fn decode_error(e: Error) -> PyErr {
 }
 
 /// `f` on a pool of `threads` threads (`None`: rayon's global pool, one a core).
-fn on_threads<T: Send>(threads: Option<usize>, f: impl FnOnce() -> T + Send) -> PyResult<T> {
+pub(crate) fn on_threads<T: Send>(
+    threads: Option<usize>,
+    f: impl FnOnce() -> T + Send,
+) -> PyResult<T> {
     match threads {
         None => Ok(f()),
         Some(0) => Err(PyValueError::new_err("threads must be >= 1 (was 0)")),
@@ -356,12 +362,23 @@ fn decompress<'py>(
     })?;
     let d = decoded.map_err(decode_error)?;
     let shape = (d.grid.rows(), d.grid.cols());
-    let nodata = d.meta.nodata;
-    let st = d.meta.sample_type;
     // As the raster's type holds them, in the decoded grid's own memory (no copy).
     let mut values = d.grid.into_values();
-    st.represent_all(&mut values);
-    match st {
+    d.meta.sample_type.represent_all(&mut values);
+    write_decoded(py, values, shape, &d.meta, out)
+}
+
+/// Decoded `values` (voids NaN, each as `meta`'s sample type holds it) as a numpy array
+/// of that type, voids `meta`'s nodata value, written into `out` or a new array.
+pub(crate) fn write_decoded<'py>(
+    py: Python<'py>,
+    values: Vec<f64>,
+    shape: (usize, usize),
+    meta: &RasterMeta,
+    out: Option<&Bound<'py, PyAny>>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let nodata = meta.nodata;
+    match meta.sample_type {
         SampleType::I16 => write_out::<i16>(py, values, shape, nodata, out),
         SampleType::U16 => write_out::<u16>(py, values, shape, nodata, out),
         SampleType::I32 => write_out::<i32>(py, values, shape, nodata, out),
@@ -411,14 +428,7 @@ fn info<'py>(py: Python<'py>, data: &[u8]) -> PyResult<Bound<'py, PyDict>> {
     // The bound asked and the errors the encoder measured, when the stream holds them
     // (written under max_error or max_rms without a byte budget; None otherwise).
     let m = &i.metadata;
-    d.set_item(
-        "encoder",
-        m.encoder.map(|(a, b, c)| format!("odetlap {a}.{b}.{c}")),
-    )?;
-    d.set_item("max_error_asked", m.max_error_asked)?;
-    d.set_item("max_rms_asked", m.max_rms_asked)?;
-    d.set_item("max_error", m.max_error)?;
-    d.set_item("rms", m.rms)?;
+    set_figures(&d, m)?;
     let tags = PyDict::new(py);
     for (k, v) in &m.tags {
         tags.set_item(k, v)?;
@@ -427,7 +437,21 @@ fn info<'py>(py: Python<'py>, data: &[u8]) -> PyResult<Bound<'py, PyDict>> {
     Ok(d)
 }
 
-fn numpy_name(t: SampleType) -> &'static str {
+/// The encoder's release and the bound asked and errors measured of `m` into `d`
+/// (None where the stream holds none).
+pub(crate) fn set_figures(d: &Bound<'_, PyDict>, m: &odetlap::codec::Metadata) -> PyResult<()> {
+    d.set_item(
+        "encoder",
+        m.encoder.map(|(a, b, c)| format!("odetlap {a}.{b}.{c}")),
+    )?;
+    d.set_item("max_error_asked", m.max_error_asked)?;
+    d.set_item("max_rms_asked", m.max_rms_asked)?;
+    d.set_item("max_error", m.max_error)?;
+    d.set_item("rms", m.rms)?;
+    Ok(())
+}
+
+pub(crate) fn numpy_name(t: SampleType) -> &'static str {
     match t {
         SampleType::I16 => "int16",
         SampleType::U16 => "uint16",
@@ -443,6 +467,7 @@ fn _odetlap(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(compress, m)?)?;
     m.add_function(wrap_pyfunction!(decompress, m)?)?;
     m.add_function(wrap_pyfunction!(info, m)?)?;
+    m.add_class::<reader::Reader>()?;
     m.add("DecodeError", m.py().get_type::<DecodeError>())?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())

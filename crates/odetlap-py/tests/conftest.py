@@ -20,3 +20,14 @@ def data_dir():
     if not d or not pathlib.Path(d).is_dir():
         pytest.skip("SKIPPED: ODETLAP_DATA does not name the shared DEM corpus")
     return pathlib.Path(d)
+
+
+@pytest.fixture
+def cli():
+    """The CLI binary (ODETLAP_CLI, or target/debug/odetlap, which `cargo test --workspace`
+    builds); the test is skipped, and says so, without it."""
+    root = pathlib.Path(__file__).resolve().parents[3]
+    exe = pathlib.Path(os.environ.get("ODETLAP_CLI", root / "target" / "debug" / "odetlap"))
+    if not exe.is_file():
+        pytest.skip(f"SKIPPED: no odetlap binary at {exe} (build it, or set ODETLAP_CLI)")
+    return exe

@@ -4,8 +4,6 @@ does not write come back as GeoTIFFs with the source's CRS, geotransform and nod
 corpus (ODETLAP_DATA) and the CLI binary (ODETLAP_CLI, or target/debug/odetlap, which
 `cargo test --workspace` builds); skipped, and says so, without them."""
 
-import os
-import pathlib
 import subprocess
 
 import numpy as np
@@ -13,15 +11,6 @@ import pytest
 
 rasterio = pytest.importorskip("rasterio")
 
-ROOT = pathlib.Path(__file__).resolve().parents[3]
-
-
-@pytest.fixture
-def cli():
-    exe = pathlib.Path(os.environ.get("ODETLAP_CLI", ROOT / "target" / "debug" / "odetlap"))
-    if not exe.is_file():
-        pytest.skip(f"SKIPPED: no odetlap binary at {exe} (build it, or set ODETLAP_CLI)")
-    return exe
 
 
 def run(cli, *args):

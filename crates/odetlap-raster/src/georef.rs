@@ -176,6 +176,23 @@ impl Datum {
     }
 }
 
+/// True when the raster's GeoKeys say PixelIsPoint (GTRasterTypeGeoKey 2: values
+/// stand at the cells' centres, GDAL's `AREA_OR_POINT=Point`, as SRTM is written); false
+/// for PixelIsArea or no key. [`GeoTransform::from_meta`] has already moved such a
+/// raster's transform to the cells' corners.
+///
+/// ```
+/// use odetlap::{GeoTag, RasterMeta, SampleType, TagValue};
+///
+/// let mut meta = RasterMeta::new(SampleType::I16);
+/// assert!(!odetlap_raster::pixel_is_point(&meta));
+/// meta.georef.push(GeoTag { code: 34735, value: TagValue::Shorts(vec![1, 1, 0, 1, 1025, 0, 1, 2]) });
+/// assert!(odetlap_raster::pixel_is_point(&meta));
+/// ```
+pub fn pixel_is_point(meta: &RasterMeta) -> bool {
+    raster_type(meta) == Some(2)
+}
+
 /// The GTRasterTypeGeoKey value (1 = PixelIsArea, 2 = PixelIsPoint), if present.
 fn raster_type(meta: &RasterMeta) -> Option<u16> {
     geo_key(meta, GT_RASTER_TYPE)

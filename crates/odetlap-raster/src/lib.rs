@@ -25,7 +25,8 @@ mod usgs_dem;
 
 pub use error::{RasterError, Result};
 pub use georef::{
-    epsg, ground_spacing, metres_per_degree, shift_georef, GeoTransform, SpacingSource,
+    epsg, ground_spacing, metres_per_degree, pixel_is_point, shift_georef, GeoTransform,
+    SpacingSource,
 };
 pub use hgt::tile_name as hgt_tile_name;
 
@@ -178,6 +179,43 @@ pub fn write(raster: &Raster, format: Format, out: &mut Vec<u8>) -> Result<()> {
 /// [`RasterError::Unsupported`] for a file past 4 GiB (BigTIFF is not written).
 pub fn write_cog(raster: &Raster, out: &mut Vec<u8>) -> Result<()> {
     cog::write(raster, out)
+}
+
+/// A GeoTIFF of one cell carrying `meta`'s georeferencing tags as the source raster had
+/// them (tiepoint or transformation, pixel scale, GeoKeys with their double and ASCII
+/// parameters): what a GIS reads to find the CRS exactly as it found the source's.
+/// `None` when `meta` has no georeferencing.
+///
+/// ```
+/// use odetlap::{RasterMeta, SampleType};
+/// use odetlap_raster::{georef_geotiff, GeoTransform};
+///
+/// let mut meta = RasterMeta::new(SampleType::I16);
+/// assert!(georef_geotiff(&meta)?.is_none());
+/// let gt = GeoTransform { x0: 500.0, dx: 30.0, rx: 0.0, y0: 4000.0, ry: 0.0, dy: -30.0 };
+/// meta.georef = gt.to_plain_tags();
+/// let tiff = georef_geotiff(&meta)?.expect("georeferenced");
+/// let back = odetlap_raster::read(&tiff, "carrier.tif")?;
+/// assert_eq!(GeoTransform::from_meta(&back.meta), Some(gt));
+/// # Ok::<(), odetlap_raster::RasterError>(())
+/// ```
+///
+/// # Errors
+/// What [`write()`] gives (nothing for tags a GeoTIFF holds).
+pub fn georef_geotiff(meta: &RasterMeta) -> Result<Option<Vec<u8>>> {
+    if meta.georef.is_empty() {
+        return Ok(None);
+    }
+    let raster = Raster {
+        grid: Grid::from_fn(1, 1, |_, _| 0.0),
+        meta: RasterMeta {
+            nodata: None,
+            ..meta.clone()
+        },
+    };
+    let mut tiff = Vec::new();
+    write(&raster, Format::GeoTiff, &mut tiff)?;
+    Ok(Some(tiff))
 }
 
 #[cfg(test)]

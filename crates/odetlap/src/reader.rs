@@ -277,17 +277,17 @@ impl Reader {
     }
 
     /// The cells of `window` of overview level `level` (1 to [`Self::overview_count`];
-    /// 0 reads the grid as [`Self::read`] does): each cell, of the `2^level`-cell square
-    /// of the grid it stands for, the value at the square's centre, void where the
-    /// square's centre cell is, computed at a fraction of a tile's decode: where the
-    /// tile's lattice is at least as fine as the overview, interpolated (bilinearly)
-    /// from its nodes; where the tile has a detail layer, its lattice's surface at the
-    /// centre plus the detail layer low-passed over the square (the layer's finest
-    /// levels neither decoded nor inverted); else the decoded cell at the centre (the
-    /// tile solved). No correction layer or curvature limit is applied, so a value is
-    /// off the square's cells by what those add and by the terrain within the square.
-    /// Each tile's cells of a level are kept once read. Values are as the original's
-    /// sample type holds them.
+    /// 0 reads the grid as [`Self::read`] does): each cell stands for the `2^level`-cell
+    /// square of the grid it covers, void where the square's centre cell is. A tile with
+    /// a detail layer, or a lattice at least as fine as the level, gives its lattice's
+    /// surface low-passed to the level's frequencies at the square's centre, plus the
+    /// detail layer low-passed over the square (the layer's finest levels neither
+    /// decoded nor inverted), without the correction layer or the curvature limit: a
+    /// fraction of a tile's decode, nearer the square's mean than its centre cell is on
+    /// smooth terrain. Any other tile (a coarse lattice whose correction layer carries
+    /// the terrain) is solved, and gives the decoded cell at the square's centre. Each
+    /// tile's cells of a level are kept once read. Values are as the original's sample
+    /// type holds them.
     ///
     /// ```
     /// use odetlap::{compress, decompress, Config, DecodeLimits, Grid, Reader, Rect, Target};
@@ -297,7 +297,7 @@ impl Reader {
     /// let reader = Reader::new(&file, &DecodeLimits::default())?;
     /// assert_eq!((reader.overview_count(), reader.overview_size(3)), (3, (150, 38)));
     /// let small = reader.read_overview(3, Rect::whole(150, 38))?;
-    /// assert!((small.get(10, 10) - grid.get(84, 84)).abs() < 3.0); // the centre of its 8x8 cells
+    /// assert!((small.get(10, 10) - grid.get(84, 84)).abs() < 3.0); // about its 8x8 cells' middle
     /// # Ok::<(), odetlap::Error>(())
     /// ```
     ///
@@ -393,23 +393,7 @@ impl Reader {
         {
             return Ok(Arc::clone(v));
         }
-        let f = 1usize << level;
-        let h = &self.parts.header;
-        let centre = |i: usize, n: usize| overview_centre(i, f, n);
-        let w = rj.len();
-        let cells: Vec<(usize, usize, usize)> = ri
-            .clone()
-            .flat_map(|i| {
-                rj.clone()
-                    .map(move |j| ((i - ri.start) * w + (j - rj.start), i, j))
-            })
-            .map(|(k, i, j)| (k, centre(i, h.rows), centre(j, h.cols)))
-            .collect();
-        let mut values = vec![0.0; ri.len() * w];
-        for (k, v) in self.overview_cells(t, f, &cells)? {
-            values[k] = v;
-        }
-        let values = Arc::new(values);
+        let values = Arc::new(self.overview_cells(t, level, ri, rj)?);
         self.overviews
             .lock()
             .unwrap_or_else(PoisonError::into_inner)
@@ -417,73 +401,59 @@ impl Reader {
         Ok(values)
     }
 
-    /// The overview values of `cells` (output index, grid row, grid column), all in
-    /// tile `t`, at factor `f`: from the tile's nodes where its lattice is as fine as
-    /// `f`, else from the solved tile.
+    /// Tile `t`'s cells of overview level `level` (rows `ri`, columns `rj` of the level,
+    /// row-major): from its lattice and detail layer
+    /// ([`tile_overview`](crate::lattice::tile_overview)) at each square's centre, void
+    /// where the square's centre cell is; a tile of voids from the solved tile.
     fn overview_cells(
         &self,
         t: usize,
-        f: usize,
-        cells: &[(usize, usize, usize)],
-    ) -> Result<Vec<(usize, f64)>> {
+        level: usize,
+        ri: &std::ops::Range<usize>,
+        rj: &std::ops::Range<usize>,
+    ) -> Result<Vec<f64>> {
+        let f = 1usize << level;
         let parts = &self.parts;
+        let h = &parts.header;
         let tile = &parts.lattice.tiles[t];
         let rect = tile.rect;
-        let cols = parts.header.cols;
-        let st = parts.header.sample_type;
-        let void = |r: usize, c: usize| parts.mask.as_ref().is_some_and(|m| m[r * cols + c]);
-        match &tile.values {
-            Some(v) if v.shape.sr <= f && v.shape.sc <= f => {
-                let s = v.shape;
-                let levels = v.levels();
-                let node = |i: usize, j: usize| levels[i * s.mc + j];
-                // Node (i, j) stands at cell (i·sr + (sr−1)/2, j·sc + (sc−1)/2).
-                let at = |x: usize, spacing: usize, n: usize| {
-                    let u = (x as f64 - (spacing - 1) as f64 / 2.0) / spacing as f64;
-                    let u = u.clamp(0.0, (n - 1) as f64);
-                    let i = (u.floor() as usize).min(n.saturating_sub(2));
-                    (i, u - i as f64)
-                };
-                Ok(cells
-                    .iter()
-                    .map(|&(k, r, c)| {
-                        if void(r, c) {
-                            return (k, f64::NAN);
-                        }
-                        let (i, a) = at(r - rect.r0, s.sr, s.mr);
-                        let (j, b) = at(c - rect.c0, s.sc, s.mc);
-                        let (i1, j1) = ((i + 1).min(s.mr - 1), (j + 1).min(s.mc - 1));
-                        let z = (1.0 - a) * ((1.0 - b) * node(i, j) + b * node(i, j1))
-                            + a * ((1.0 - b) * node(i1, j) + b * node(i1, j1));
-                        (k, st.represent(z))
-                    })
-                    .collect())
-            }
-            _ if tile.detail.is_some() => {
-                let skip = f.trailing_zeros() as usize;
-                let z = crate::lattice::tile_overview(tile, parts.header.r, skip)?.ok_or_else(
-                    || crate::Error::corrupt("a tile's detail layer without a lattice"),
-                )?;
-                Ok(cells
-                    .iter()
-                    .map(|&(k, r, c)| {
-                        let v = if void(r, c) {
+        let st = h.sample_type;
+        // The centre of overview cell i's square, in the tile (the last square of an
+        // axis may be cut short by the grid's edge).
+        let middle = |i: usize, n: usize, start: usize| {
+            let first = i * f;
+            first as f64 + (f.min(n - first) - 1) as f64 / 2.0 - start as f64
+        };
+        let xs: Vec<f64> = ri.clone().map(|i| middle(i, h.rows, rect.r0)).collect();
+        let ys: Vec<f64> = rj.clone().map(|j| middle(j, h.cols, rect.c0)).collect();
+        let centres = |range: &std::ops::Range<usize>, n: usize| -> Vec<usize> {
+            range.clone().map(|i| overview_centre(i, f, n)).collect()
+        };
+        let (rows, cols) = (centres(ri, h.rows), centres(rj, h.cols));
+        let void = |r: usize, c: usize| parts.mask.as_ref().is_some_and(|m| m[r * h.cols + c]);
+        let mut out = Vec::with_capacity(rows.len() * cols.len());
+        match crate::lattice::tile_overview(tile, h.r, level, &xs, &ys)? {
+            Some(z) => {
+                for (&r, line) in rows.iter().zip(z.chunks_exact(cols.len().max(1))) {
+                    for (&c, &v) in cols.iter().zip(line) {
+                        out.push(if void(r, c) {
                             f64::NAN
                         } else {
-                            st.represent(z(r - rect.r0, c - rect.c0))
-                        };
-                        (k, v)
-                    })
-                    .collect())
+                            st.represent(v)
+                        });
+                    }
+                }
             }
-            _ => {
+            None => {
                 let z = self.tile_values(t, false)?;
-                Ok(cells
-                    .iter()
-                    .map(|&(k, r, c)| (k, z[(r - rect.r0) * rect.cols() + (c - rect.c0)]))
-                    .collect())
+                for &r in &rows {
+                    for &c in &cols {
+                        out.push(z[(r - rect.r0) * rect.cols() + (c - rect.c0)]);
+                    }
+                }
             }
         }
+        Ok(out)
     }
 
     fn lock(&self) -> std::sync::MutexGuard<'_, Cache> {

@@ -3,8 +3,10 @@
 ``compress`` takes a 2-D numpy array (int16, uint16, int32, float32 or float64) and a
 target, and returns bytes; ``decompress`` gives the array back, same dtype and shape,
 voids (NaN, or the nodata value) as they went in; ``info`` tells what bytes hold.
-``odetlap.numcodecs.Odetlap`` and ``odetlap.zarr.OdetlapCodec`` are the numcodecs and
-zarr 3 codecs.
+``Reader`` opens bytes once and reads windows and overview levels, decoding only the
+tiles they reach. ``odetlap.numcodecs.Odetlap`` and ``odetlap.zarr.OdetlapCodec`` are the
+numcodecs and zarr 3 codecs; ``xr.open_dataset("dem.odtl", engine="odetlap")`` opens a
+file in xarray (``odetlap.xarray``).
 
 >>> import numpy as np, odetlap
 >>> y, x = np.mgrid[0:120, 0:150]
@@ -15,6 +17,6 @@ zarr 3 codecs.
 (True, True)
 """
 
-from ._odetlap import DecodeError, __version__, compress, decompress, info
+from ._odetlap import DecodeError, Reader, __version__, compress, decompress, info
 
-__all__ = ["DecodeError", "__version__", "compress", "decompress", "info"]
+__all__ = ["DecodeError", "Reader", "__version__", "compress", "decompress", "info"]

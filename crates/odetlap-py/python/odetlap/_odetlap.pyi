@@ -1,4 +1,4 @@
-from typing import Any, Dict, Literal, Optional, Tuple, TypeVar
+from typing import Any, Dict, List, Literal, Optional, Tuple, TypeVar
 
 import numpy as np
 import numpy.typing as npt
@@ -41,3 +41,46 @@ def info(data: bytes) -> dict[str, Any]:
     """What odetlap bytes hold, without decoding them: shape, dtype, nodata, method,
     format_version, layers, points, bytes, sections, tiles, lattice, encoder, and max_error_asked,
     max_rms_asked, max_error and rms (None for a stream written under a byte budget)."""
+
+_Window = Tuple[int, int, int, int]
+
+class Reader:
+    """odetlap bytes opened once: windows and overview levels decode only the tiles
+    they reach, through a cache of decoded tiles (`cache_bytes`, default 256 MiB)."""
+
+    def __init__(
+        self, data: bytes, max_cells: Optional[int] = None, cache_bytes: Optional[int] = None
+    ) -> None: ...
+    @property
+    def shape(self) -> Tuple[int, int]: ...
+    @property
+    def dtype(self) -> str: ...
+    @property
+    def nodata(self) -> Optional[float]: ...
+    @property
+    def geotransform(self) -> Optional[Tuple[float, float, float, float, float, float]]: ...
+    @property
+    def epsg(self) -> Optional[int]: ...
+    @property
+    def area_or_point(self) -> Literal["Area", "Point"]: ...
+    @property
+    def figures(self) -> Dict[str, Any]: ...
+    @property
+    def tiles(self) -> List[_Window]: ...
+    @property
+    def tiles_solved(self) -> int: ...
+    @property
+    def overview_count(self) -> int: ...
+    def georef_geotiff(self) -> Optional[bytes]: ...
+    def tiles_meeting(self, window: _Window) -> List[int]: ...
+    def overview_size(self, level: int) -> Tuple[int, int]: ...
+    def read(
+        self,
+        window: Optional[_Window] = None,
+        *,
+        level: int = 0,
+        out: Optional[_A] = None,
+        threads: Optional[int] = None,
+    ) -> np.ndarray:
+        """The cells of `window` (row, col, rows, cols) of the grid or of overview
+        level `level`, voids as `decompress` gives them."""

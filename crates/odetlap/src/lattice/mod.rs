@@ -267,32 +267,71 @@ pub(crate) fn tile_values(
     Ok(z)
 }
 
-/// The value an overview of `2^skip` cells a side gives each cell of `tile`, as a
-/// function of the cell: its lattice's surface there plus its detail layer seen through
-/// a low-pass of `2^skip` cells ([`detail::decode_coarse`](crate::codec::detail::decode_coarse):
-/// the finest levels neither decoded nor inverted), without the correction layer
-/// (cell-sized offsets, within the file's bound); `None` for a tile without a detail
-/// layer (or of voids), which an overview reads whole.
+/// The values an overview of `2^skip` cells a side gives `tile` at rows `xs` and columns
+/// `ys` of the tile (cell positions, fractional allowed; row-major): its lattice's
+/// surface low-passed to the overview's frequencies ([`LatticeSolver::decode_low_at`]:
+/// no transform of every cell) plus, where the tile has one, its detail layer seen
+/// through a low-pass of `2^skip` cells
+/// ([`detail::decode_coarse`](crate::codec::detail::decode_coarse): the finest levels
+/// neither decoded nor inverted), without the correction layer (cell-sized offsets
+/// within the file's bound beside a detail layer or a lattice as fine as the overview).
+/// `None` for a tile of voids, or with neither a detail layer nor such a lattice (its
+/// correction layer then carries what a coarse lattice leaves, or, predicted over one
+/// node, the whole terrain): an overview reads those whole.
 pub(crate) fn tile_overview(
     tile: &LatticeTile,
     r: f64,
     skip: usize,
-) -> Result<Option<impl Fn(usize, usize) -> f64>> {
-    let (Some(values), Some(detail)) = (&tile.values, &tile.detail) else {
+    xs: &[f64],
+    ys: &[f64],
+) -> Result<Option<Vec<f64>>> {
+    let f = 1usize << skip;
+    let Some(values) = &tile.values else {
         return Ok(None);
     };
+    let fine = values.shape.sr <= f && values.shape.sc <= f;
+    if tile.detail.is_none() && !fine {
+        return Ok(None);
+    }
     let (rows, cols) = (tile.rect.rows(), tile.rect.cols());
-    let (z, x) = rayon::join(
+    let (z, low) = rayon::join(
         || -> Result<Vec<f64>> {
             let solver = LatticeSolver::with_transforms(values.shape, r, Transforms::Fastest)?;
-            Ok(surface(&solver, values, rows, cols))
+            let s = values.shape;
+            let kept = (s.rows().div_ceil(f), s.cols().div_ceil(f));
+            Ok(solver.decode_low_at(&values.levels(), kept, xs, ys))
         },
-        || crate::codec::detail::decode_coarse(detail, rows, cols, skip),
+        || {
+            tile.detail
+                .as_ref()
+                .map(|d| crate::codec::detail::decode_coarse(d, rows, cols, skip))
+                .transpose()
+        },
     );
-    let (z, (low, low_cols, s)) = (z?, x?);
-    Ok(Some(move |i: usize, j: usize| {
-        z[i * cols + j] + low[(i >> s) * low_cols + (j >> s)]
-    }))
+    let mut z = z?;
+    let Some((low, low_cols, s)) = low? else {
+        return Ok(Some(z));
+    };
+    let low_rows = low.len() / low_cols.max(1);
+    // The low band's sample k stands at cell k·2^s (each the centre of its filter, the
+    // even samples at every level): a position's value is interpolated between the two
+    // samples on each side of it.
+    let step = (1usize << s) as f64;
+    let at = |x: f64, n: usize| {
+        let u = (x / step).clamp(0.0, n.saturating_sub(1) as f64);
+        let k = (u.floor() as usize).min(n.saturating_sub(2));
+        (k, (k + 1).min(n - 1), u - k as f64)
+    };
+    let l = |r: usize, c: usize| low[r * low_cols + c];
+    let columns: Vec<_> = ys.iter().map(|&y| at(y, low_cols)).collect();
+    for (row, &x) in z.chunks_exact_mut(ys.len().max(1)).zip(xs) {
+        let (r0, r1, a) = at(x, low_rows);
+        for (v, &(c0, c1, b)) in row.iter_mut().zip(&columns) {
+            *v += (1.0 - a) * ((1.0 - b) * l(r0, c0) + b * l(r0, c1))
+                + a * ((1.0 - b) * l(r1, c0) + b * l(r1, c1));
+        }
+    }
+    Ok(Some(z))
 }
 
 /// The fitted values of `fitted` as multiples of `step`.

@@ -368,6 +368,20 @@ impl LatticeSolver {
     pub fn shape(&self) -> LatticeShape {
         self.shape
     }
+    /// The mean `c` of node values `h` and the lattice DCT-II of `K⁻¹·(h − c)/R²`
+    /// (transposed layout): what [`Self::decode`] unfolds onto the grid's frequencies.
+    #[track_caller]
+    fn node_coefficients(&self, h: &[f64]) -> (f64, Vec<f64>) {
+        assert_eq!(h.len(), self.shape.nodes(), "one value per lattice node");
+        let c = h.iter().sum::<f64>() / h.len() as f64;
+        let mut w: Vec<f64> = h.iter().map(|v| v - c).collect();
+        let mut wc = vec![0.0; w.len()];
+        self.lattice.forward(&mut w, &mut wc);
+        drop(w);
+        wc.iter_mut().zip(&self.decode).for_each(|(x, d)| *x *= d);
+        (c, wc)
+    }
+
     /// The surface the ODETLAP system gives node values `h` (row-major, `mr·mc`): one value
     /// per cell of the lattice's grid, row-major.
     ///
@@ -376,13 +390,7 @@ impl LatticeSolver {
     #[track_caller]
     pub fn decode(&self, h: &[f64]) -> Vec<f64> {
         let s = self.shape;
-        assert_eq!(h.len(), s.nodes(), "one value per lattice node");
-        let c = h.iter().sum::<f64>() / h.len() as f64;
-        let mut w: Vec<f64> = h.iter().map(|v| v - c).collect();
-        let mut wc = vec![0.0; w.len()];
-        self.lattice.forward(&mut w, &mut wc);
-        drop(w);
-        wc.iter_mut().zip(&self.decode).for_each(|(x, d)| *x *= d);
+        let (c, wc) = self.node_coefficients(h);
         // The grid DCT-II of the zero-stuffed Pᵀ·w: the lattice's coefficients unfolded.
         let (nr, nc, mr) = (s.rows(), s.cols(), s.mr);
         // Each column's weights from the table when a fit made it, else made in place.
@@ -405,6 +413,68 @@ impl LatticeSolver {
         }
         let mut z = self.grid.inverse_owned(coef);
         z.iter_mut().for_each(|v| *v += c);
+        z
+    }
+
+    /// The surface [`Self::decode`] gives node values `h`, low-passed to its first
+    /// `k_max` x `l_max` frequencies (row and column; the grid's, capped) and evaluated at
+    /// rows `xs` and columns `ys` (cell positions, fractional allowed; the values at
+    /// `xs[i]`, `ys[j]` row-major): what an overview of the grid takes, at a cost of
+    /// `O(nodes·log nodes + k_max·l_max + (xs + ys)·k_max·l_max)` instead of a
+    /// transform of every cell. With every frequency kept, at whole cells, the values
+    /// are [`Self::decode`]'s (to rounding).
+    ///
+    /// # Panics
+    /// When `h` does not hold one value per node.
+    #[track_caller]
+    pub(crate) fn decode_low_at(
+        &self,
+        h: &[f64],
+        (k_max, l_max): (usize, usize),
+        xs: &[f64],
+        ys: &[f64],
+    ) -> Vec<f64> {
+        let s = self.shape;
+        let (nr, nc, mr) = (s.rows(), s.cols(), s.mr);
+        let (kk, ll) = (k_max.clamp(1, nr), l_max.clamp(1, nc));
+        let (c, wc) = self.node_coefficients(h);
+        // The kept coefficients (transposed: `l·kk + k`), as `decode` makes them, with
+        // the frequency-0 terms halved as the DCT-III halves them.
+        let mut coef = vec![0.0; kk * ll];
+        for (l, line) in coef.chunks_exact_mut(kk).enumerate() {
+            let (p, b) = self.fold_c[l];
+            if b == 0.0 {
+                continue;
+            }
+            self.weights(l, line);
+            let lattice = &wc[p * mr..(p + 1) * mr];
+            for (x, &(q, a)) in line.iter_mut().zip(&self.fold_r) {
+                *x *= a * b;
+                *x *= lattice[q];
+            }
+            line[0] *= 0.5;
+            if l == 0 {
+                line.iter_mut().for_each(|x| *x *= 0.5);
+            }
+        }
+        let cosines = |at: &[f64], n: usize, m: usize| -> Vec<f64> {
+            let pi = std::f64::consts::PI;
+            at.iter()
+                .flat_map(|&x| (0..m).map(move |k| (pi * k as f64 * (x + 0.5) / n as f64).cos()))
+                .collect()
+        };
+        let (a, b) = (cosines(xs, nr, kk), cosines(ys, nc, ll));
+        // t[i][l] = Σ_k a[i][k]·coef[l][k]; z[i][j] = c + Σ_l t[i][l]·b[j][l].
+        let mut z = Vec::with_capacity(xs.len() * ys.len());
+        let mut t = vec![0.0; ll];
+        for ai in a.chunks_exact(kk) {
+            for (tl, line) in t.iter_mut().zip(coef.chunks_exact(kk)) {
+                *tl = ai.iter().zip(line).map(|(x, y)| x * y).sum::<f64>();
+            }
+            for bj in b.chunks_exact(ll) {
+                z.push(c + t.iter().zip(bj).map(|(x, y)| x * y).sum::<f64>());
+            }
+        }
         z
     }
 
@@ -497,6 +567,40 @@ mod tests {
             }
         }
         pts
+    }
+
+    #[test]
+    fn decode_low_at_every_frequency_is_decode() {
+        let shape = LatticeShape::covering(40, 33, 5, 3).unwrap();
+        let solver = LatticeSolver::new(shape, 0.7).unwrap();
+        let h: Vec<f64> = (0..shape.nodes())
+            .map(|i| 100.0 + 30.0 * ((i as f64) / 7.0).sin() + (i % 5) as f64)
+            .collect();
+        let full = solver.decode(&h);
+        let (nr, nc) = (shape.rows(), shape.cols());
+        let xs: Vec<f64> = (0..nr).map(|i| i as f64).collect();
+        let ys: Vec<f64> = (0..nc).map(|j| j as f64).collect();
+        let at = solver.decode_low_at(&h, (nr, nc), &xs, &ys);
+        let worst = full
+            .iter()
+            .zip(&at)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(worst < 1e-9, "{worst}");
+        // Low-passed to a quarter of the frequencies, at every fourth cell: close to the
+        // surface there (it is smooth between nodes 5 and 3 cells apart).
+        let xs: Vec<f64> = (0..nr / 4).map(|i| (4 * i + 2) as f64).collect();
+        let ys: Vec<f64> = (0..nc / 4).map(|j| (4 * j + 2) as f64).collect();
+        let low = solver.decode_low_at(&h, (nr / 4, nc / 4), &xs, &ys);
+        let mut rms = 0.0;
+        for (i, &x) in xs.iter().enumerate() {
+            for (j, &y) in ys.iter().enumerate() {
+                let d = low[i * ys.len() + j] - full[x as usize * nc + y as usize];
+                rms += d * d;
+            }
+        }
+        let rms = (rms / low.len() as f64).sqrt();
+        assert!(rms > 0.0 && rms < 3.0, "{rms}");
     }
 
     #[test]

@@ -231,48 +231,98 @@ fn bad_windows_and_files_are_errors() {
     ));
 }
 
+/// RMS over the whole squares of `level` of (what `cell(i, j)` gives) − (the mean of
+/// the decoded grid over the square).
+fn rms_from_means(all: &Grid, level: usize, cell: impl Fn(usize, usize) -> f64) -> f64 {
+    let f = 1 << level;
+    let (n, m) = (all.rows() / f, all.cols() / f);
+    let mut sum = 0.0;
+    for i in 0..n {
+        for j in 0..m {
+            let mut mean = 0.0;
+            for r in i * f..(i + 1) * f {
+                for c in j * f..(j + 1) * f {
+                    mean += all.get(r, c);
+                }
+            }
+            let d = cell(i, j) - mean / (f * f) as f64;
+            sum += d * d;
+        }
+    }
+    (sum / (n * m) as f64).sqrt()
+}
+
 #[test]
-fn overviews_read_the_centre_of_their_squares() {
+fn overviews_stand_for_their_squares_without_solving_the_tiles() {
     let g = represent(
         &synthetic::fractal_terrain(1100, 300, 300.0, 6),
         SampleType::I16,
     );
     let meta = RasterMeta::new(SampleType::I16);
-    for (spacing, exact) in [(9, true), (3, false)] {
-        let params = LatticeParams::default().with_spacing(spacing).unwrap();
-        let config = CompressConfig::lattice()
-            .with_method(Method::Lattice(params))
-            .unwrap();
+    let spacing = |s| {
+        CompressConfig::lattice()
+            .with_method(Method::Lattice(
+                LatticeParams::default().with_spacing(s).unwrap(),
+            ))
+            .unwrap()
+    };
+    // A lattice coarser than level 2 without a detail layer (its tiles are solved), one
+    // as fine (read from the lattice), and the default's detail layer.
+    let default = CompressConfig::lattice().with_max_error(2.0).unwrap();
+    for (name, config, solved) in [
+        ("coarse", spacing(9), 2),
+        ("fine", spacing(3), 0),
+        ("detail", default, 0),
+    ] {
         let bytes = compress_with(&g, &meta, &config).unwrap().bytes;
         let all = decompress(&bytes).unwrap();
         let reader = Reader::new(&bytes, &DecodeLimits::default()).unwrap();
+        let with_detail = crate::inspect(&bytes)
+            .unwrap()
+            .header
+            .layers
+            .names()
+            .contains(&"detail");
+        assert_eq!(with_detail, name == "detail", "{name}");
         assert_eq!(reader.overview_count(), 3);
         assert_eq!(
             (1..=3).map(|l| reader.overview_size(l)).collect::<Vec<_>>(),
             [(550, 150), (275, 75), (138, 38)]
         );
-        let level = 2;
-        let (rows, cols) = reader.overview_size(level);
-        let ov = reader
-            .read_overview(level, Rect::whole(rows, cols))
-            .unwrap();
-        let mut worst = 0.0f64;
-        for i in 0..rows {
-            for j in 0..cols {
-                let want = all.get((i * 4 + 2).min(1099), (j * 4 + 2).min(299));
-                worst = worst.max((ov.get(i, j) - want).abs());
+        // Level 1 last: a lattice of spacing 3 is coarser than it (its tiles solved).
+        for level in [3, 2, 1] {
+            if level == 1 {
+                assert_eq!(reader.tiles_solved(), solved, "{name}");
+            }
+            let solved = if name == "fine" && level == 1 {
+                2
+            } else {
+                solved
+            };
+            let (rows, cols) = reader.overview_size(level);
+            let ov = reader
+                .read_overview(level, Rect::whole(rows, cols))
+                .unwrap();
+            let f = 1 << level;
+            let centre = |i: usize, j: usize| all.get(i * f + f / 2, j * f + f / 2);
+            let centres = rms_from_means(&all, level, centre);
+            let ours = rms_from_means(&all, level, |i, j| ov.get(i, j));
+            if solved > 0 {
+                // From the solved tiles: the cells at the squares' centres.
+                assert_eq!(ours, centres, "{name} {level}");
+            } else {
+                // From the lattice (and the detail layer's coarse levels), low-passed:
+                // nearer the squares' means than their centre cells are (measured: 0.40
+                // to 0.75 of their distance).
+                assert!(
+                    ours <= 0.85 * centres,
+                    "{name} level {level}: {ours} against {centres}"
+                );
             }
         }
-        if exact {
-            // A lattice coarser than the level: the solved tile's centre cells.
-            assert_eq!(worst, 0.0);
-            assert_eq!(reader.tiles_solved(), 2);
-        } else {
-            // As fine: the nodes, no tile solved, near the decoded surface.
-            assert!(worst > 0.0 && worst < 15.0, "{worst}");
-            assert_eq!(reader.tiles_solved(), 0);
-        }
-        // A window of the level is the same cells of the whole level.
+        // A window of a level is the same cells of the whole level.
+        let level = 2;
+        let ov = reader.read_overview(level, Rect::whole(275, 75)).unwrap();
         let part = reader
             .read_overview(
                 level,
