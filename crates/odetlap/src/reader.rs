@@ -230,7 +230,8 @@ impl Reader {
     }
 
     /// Tile `t`'s values (voids NaN, as the raster's type holds them), from the cache or
-    /// solved (then cached).
+    /// solved (then cached): with `split`, its layers decoded at once (see
+    /// `lattice::tile_values`).
     fn tile_values(&self, t: usize, split: bool) -> Result<Arc<Vec<f64>>> {
         if let Some(v) = self.lock().get(t) {
             return Ok(v);
@@ -329,9 +330,16 @@ impl Reader {
                 ri.start < win.r1 && win.r0 < ri.end && rj.start < win.c1 && win.c0 < rj.end
             })
             .collect();
+        // Tiles read whole take every thread the cheap ones leave when they are fewer
+        // than the threads (the values do not depend on it).
+        let whole = wanted
+            .iter()
+            .filter(|&&t| crate::lattice::overview_reads_whole(&self.parts.lattice.tiles[t], level))
+            .count();
+        let split = whole < rayon::current_num_threads();
         let parts: Vec<Arc<Vec<f64>>> = wanted
             .par_iter()
-            .map(|&t| self.overview_tile(level, t, &ranges[t]))
+            .map(|&t| self.overview_tile(level, t, &ranges[t], split))
             .collect::<Result<_>>()?;
         let mut out = vec![0.0; win.rows() * win.cols()];
         for (&t, values) in wanted.iter().zip(&parts) {
@@ -377,12 +385,13 @@ impl Reader {
     }
 
     /// Tile `t`'s cells of overview level `level` (`range`, row-major), from the cache
-    /// of overview tiles or computed (then cached).
+    /// of overview tiles or computed (then cached); `split` as [`Self::tile_values`]'s.
     fn overview_tile(
         &self,
         level: usize,
         t: usize,
         (ri, rj): &(std::ops::Range<usize>, std::ops::Range<usize>),
+        split: bool,
     ) -> Result<Arc<Vec<f64>>> {
         let key = (level, t);
         if let Some(v) = self
@@ -393,7 +402,7 @@ impl Reader {
         {
             return Ok(Arc::clone(v));
         }
-        let values = Arc::new(self.overview_cells(t, level, ri, rj)?);
+        let values = Arc::new(self.overview_cells(t, level, (ri, rj), split)?);
         self.overviews
             .lock()
             .unwrap_or_else(PoisonError::into_inner)
@@ -409,8 +418,8 @@ impl Reader {
         &self,
         t: usize,
         level: usize,
-        ri: &std::ops::Range<usize>,
-        rj: &std::ops::Range<usize>,
+        (ri, rj): (&std::ops::Range<usize>, &std::ops::Range<usize>),
+        split: bool,
     ) -> Result<Vec<f64>> {
         let f = 1usize << level;
         let parts = &self.parts;
@@ -445,7 +454,7 @@ impl Reader {
                 }
             }
             None => {
-                let z = self.tile_values(t, false)?;
+                let z = self.tile_values(t, split)?;
                 for &r in &rows {
                     for &c in &cols {
                         out.push(z[(r - rect.r0) * rect.cols() + (c - rect.c0)]);

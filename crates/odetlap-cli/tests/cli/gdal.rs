@@ -439,7 +439,7 @@ fn qgis_renders_an_odtl_layer_like_its_geotiff() {
     );
     // The whole grid (500 x 1100 cells in 273 x 600 pixels, less its voids): drawn from
     // the .odtl file's overview against the GeoTIFF's cells (measured: grey levels of
-    // 3.5 m, at most 8 apart, 0.64 on average).
+    // 3.5 m, at most 8 apart, 0.47 on average).
     let whole = render("whole");
     assert!(
         whole["pixels_painted"].as_u64().unwrap() > 150_000,

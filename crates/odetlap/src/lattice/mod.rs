@@ -286,13 +286,13 @@ pub(crate) fn tile_overview(
     ys: &[f64],
 ) -> Result<Option<Vec<f64>>> {
     let f = 1usize << skip;
-    let Some(values) = &tile.values else {
+    let Some(values) = tile
+        .values
+        .as_ref()
+        .filter(|_| !overview_reads_whole(tile, skip))
+    else {
         return Ok(None);
     };
-    let fine = values.shape.sr <= f && values.shape.sc <= f;
-    if tile.detail.is_none() && !fine {
-        return Ok(None);
-    }
     let (rows, cols) = (tile.rect.rows(), tile.rect.cols());
     let (z, low) = rayon::join(
         || -> Result<Vec<f64>> {
@@ -332,6 +332,16 @@ pub(crate) fn tile_overview(
         }
     }
     Ok(Some(z))
+}
+
+/// True when [`tile_overview`] gives `None` for `tile` at `skip`: a tile of voids, or
+/// one with neither a detail layer nor a lattice of spacing at most `2^skip`.
+pub(crate) fn overview_reads_whole(tile: &LatticeTile, skip: usize) -> bool {
+    let f = 1usize << skip;
+    match &tile.values {
+        None => true,
+        Some(v) => tile.detail.is_none() && !(v.shape.sr <= f && v.shape.sc <= f),
+    }
 }
 
 /// The fitted values of `fitted` as multiples of `step`.
