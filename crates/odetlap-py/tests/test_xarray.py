@@ -75,6 +75,10 @@ def test_values_equal_decompress_lazily_a_tile_a_chunk(tmp_path, readers):
     assert reader.tiles_solved == 1  # the second tile alone
     assert np.array_equal(da.values, whole)
     assert reader.tiles_solved == 2
+    # The dask graph pickles (as the file's bytes): a process or distributed worker
+    # computes it on its own reader.
+    again = pickle.loads(pickle.dumps(da.data[600:700, :]))
+    assert np.array_equal(again.compute(), whole[600:700, :])
     # No coordinates without georeferencing; the encoder's figures as attributes.
     assert "x" not in ds.coords and "spatial_ref" not in ds.coords
     assert da.attrs["odetlap_max_error_asked"] == 2.0 and da.attrs["odetlap_max_error"] <= 2.0
