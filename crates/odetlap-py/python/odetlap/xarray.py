@@ -86,8 +86,9 @@ class OdetlapArray(BackendArray):
         return block[tuple(sel)]
 
 
-def _crs(reader: Any) -> tuple[Optional[str], dict]:
-    """The CRS as WKT (as rioxarray writes it) and its CF grid-mapping attributes."""
+def _crs(reader: Any) -> tuple[Optional[str], dict, Any]:
+    """The CRS as WKT (as rioxarray writes it), its CF grid-mapping attributes and the
+    pyproj CRS (None without pyproj, or where pyproj cannot read it)."""
     wkt = None
     tiff = reader.georef_geotiff()
     if tiff is not None:
@@ -106,17 +107,19 @@ def _crs(reader: Any) -> tuple[Optional[str], dict]:
         pyproj = None
     if wkt is None and reader.epsg is not None:
         if pyproj is None:
-            return None, {"epsg": int(reader.epsg)}
+            return None, {"epsg": int(reader.epsg)}, None
         wkt = pyproj.CRS.from_epsg(reader.epsg).to_wkt("WKT1_GDAL")
-    if wkt is None:
-        return None, {}
-    attrs: dict = {}
-    if pyproj is not None:
-        try:
-            attrs = pyproj.CRS.from_user_input(wkt).to_cf()
-        except (KeyError, pyproj.exceptions.CRSError):
-            attrs = {}
-    return wkt, attrs
+    if wkt is None or pyproj is None:
+        return wkt, {}, None
+    try:
+        crs = pyproj.CRS.from_user_input(wkt)
+    except pyproj.exceptions.CRSError:
+        return wkt, {}, None
+    try:
+        attrs = crs.to_cf()
+    except KeyError:
+        attrs = {}
+    return wkt, attrs, crs
 
 
 def _axes(
@@ -142,15 +145,10 @@ def _axes(
     return xr.Variable("x", x, xa), xr.Variable("y", y, ya)
 
 
-def _kind(wkt: Optional[str]) -> tuple[Optional[bool], Optional[str]]:
-    """(geographic?, linear units) of the CRS, when pyproj can tell."""
-    if wkt is None:
+def _kind(crs: Any) -> tuple[Optional[bool], Optional[str]]:
+    """(geographic?, linear units) of a pyproj CRS; (None, None) without one."""
+    if crs is None:
         return None, None
-    try:
-        import pyproj
-    except ImportError:
-        return None, None
-    crs = pyproj.CRS.from_user_input(wkt)
     if crs.is_geographic:
         return True, None
     units = None
@@ -219,7 +217,7 @@ def open_odetlap_dataset(
             attrs[f"odetlap_{key}"] = value
     coords: dict = {}
     gt = reader.geotransform
-    wkt, cf = _crs(reader)
+    wkt, cf, crs = _crs(reader)
     if gt is not None and level > 0:
         # An overview's cells are larger by the grid's size over the level's, as GDAL
         # gives an overview's transform.
@@ -227,7 +225,7 @@ def open_odetlap_dataset(
         sx, sy = full_cols / cols, full_rows / rows
         gt = (gt[0], gt[1] * sx, gt[2] * sy, gt[3], gt[4] * sx, gt[5] * sy)
     if gt is not None and gt[2] == 0 and gt[4] == 0:
-        geographic, units = _kind(wkt)
+        geographic, units = _kind(crs)
         coords["x"], coords["y"] = _axes(gt, rows, cols, geographic, units)
     if wkt is not None or gt is not None:
         ref = dict(cf)

@@ -382,6 +382,28 @@ impl LatticeSolver {
         (c, wc)
     }
 
+    /// Column frequency `l` of the grid DCT-II of the zero-stuffed `Pᵀ·w` (its first
+    /// `line.len()` row frequencies) into `line` (zeros): the lattice's coefficients `wc`
+    /// ([`Self::node_coefficients`]) unfolded with their signs, times `G`'s weights (from
+    /// the table when a fit made it, else made in place: the same values). A frequency
+    /// that folds onto none leaves `line` zero.
+    fn unfold(&self, l: usize, wc: &[f64], line: &mut [f64]) {
+        let (p, b) = self.fold_c[l];
+        if b == 0.0 {
+            return;
+        }
+        let (nr, mr) = (self.shape.rows(), self.shape.mr);
+        match self.g_weight.get() {
+            Some(g) => line.copy_from_slice(&g[l * nr..l * nr + line.len()]),
+            None => self.weights(l, line),
+        }
+        let lattice = &wc[p * mr..(p + 1) * mr];
+        for (x, &(q, a)) in line.iter_mut().zip(&self.fold_r) {
+            *x *= a * b;
+            *x *= lattice[q];
+        }
+    }
+
     /// The surface the ODETLAP system gives node values `h` (row-major, `mr·mc`): one value
     /// per cell of the lattice's grid, row-major.
     ///
@@ -392,24 +414,10 @@ impl LatticeSolver {
         let s = self.shape;
         let (c, wc) = self.node_coefficients(h);
         // The grid DCT-II of the zero-stuffed Pᵀ·w: the lattice's coefficients unfolded.
-        let (nr, nc, mr) = (s.rows(), s.cols(), s.mr);
-        // Each column's weights from the table when a fit made it, else made in place.
-        let table = self.g_weight.get();
+        let (nr, nc) = (s.rows(), s.cols());
         let mut coef = vec![0.0; nr * nc];
         for (l, line) in coef.chunks_exact_mut(nr).enumerate() {
-            let (p, b) = self.fold_c[l];
-            if b == 0.0 {
-                continue;
-            }
-            match table {
-                Some(g) => line.copy_from_slice(&g[l * nr..(l + 1) * nr]),
-                None => self.weights(l, line),
-            }
-            let lattice = &wc[p * mr..(p + 1) * mr];
-            for (x, &(q, a)) in line.iter_mut().zip(&self.fold_r) {
-                *x *= a * b;
-                *x *= lattice[q];
-            }
+            self.unfold(l, &wc, line);
         }
         let mut z = self.grid.inverse_owned(coef);
         z.iter_mut().for_each(|v| *v += c);
@@ -435,23 +443,14 @@ impl LatticeSolver {
         ys: &[f64],
     ) -> Vec<f64> {
         let s = self.shape;
-        let (nr, nc, mr) = (s.rows(), s.cols(), s.mr);
+        let (nr, nc) = (s.rows(), s.cols());
         let (kk, ll) = (k_max.clamp(1, nr), l_max.clamp(1, nc));
         let (c, wc) = self.node_coefficients(h);
         // The kept coefficients (transposed: `l·kk + k`), as `decode` makes them, with
         // the frequency-0 terms halved as the DCT-III halves them.
         let mut coef = vec![0.0; kk * ll];
         for (l, line) in coef.chunks_exact_mut(kk).enumerate() {
-            let (p, b) = self.fold_c[l];
-            if b == 0.0 {
-                continue;
-            }
-            self.weights(l, line);
-            let lattice = &wc[p * mr..(p + 1) * mr];
-            for (x, &(q, a)) in line.iter_mut().zip(&self.fold_r) {
-                *x *= a * b;
-                *x *= lattice[q];
-            }
+            self.unfold(l, &wc, line);
             line[0] *= 0.5;
             if l == 0 {
                 line.iter_mut().for_each(|x| *x *= 0.5);
