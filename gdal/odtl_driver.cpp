@@ -7,7 +7,7 @@
 // tiles. Georeferencing and CRS are read by GDAL's own GeoTIFF driver from the
 // one-cell GeoTIFF that carries the file's tags (odtl_reader_georef_geotiff), so they
 // are what GDAL reports for the source GeoTIFF. Writing: CreateCopy with MAX_ERROR,
-// MAX_RMS, BYTES, METHOD and THREADS.
+// MAX_RMS, BYTES, METHOD, EFFORT and THREADS.
 
 #include "gdal_pam.h"
 #include "gdal_priv.h"
@@ -403,6 +403,15 @@ GDALDataset *ODTLDataset::CreateCopy(const char *filename, GDALDataset *source, 
         opts.max_rms = CPLAtof(v);
     if (const char *v = CSLFetchNameValue(options, "BYTES"))
         opts.bytes = std::strtoull(v, nullptr, 10);
+    if (const char *v = CSLFetchNameValue(options, "EFFORT")) {
+        char *end = nullptr;
+        const long effort = std::strtol(v, &end, 10);
+        if (end == v || *end != '\0' || effort < 1 || effort > 9) {
+            CPLError(CE_Failure, CPLE_IllegalArg, "ODTL: EFFORT=%s: a level from 1 to 9", v);
+            return nullptr;
+        }
+        opts.effort = static_cast<uint32_t>(effort);
+    }
     const char *threads = CSLFetchNameValueDef(options, "THREADS", "ALL_CPUS");
     opts.threads = EQUAL(threads, "ALL_CPUS") ? 0 : static_cast<uint32_t>(atoi(threads));
     int has_nodata = FALSE;
@@ -485,6 +494,8 @@ extern "C" void GDALRegister_ODTL() {
         "compression method'>"
         "    <Value>LATTICE</Value>"
         "  </Option>"
+        "  <Option name='EFFORT' type='int' min='1' max='9' default='5' description='How hard "
+        "the search tries: 1 (fastest) to 9 (smallest files); every level meets the bound'/>"
         "  <Option name='THREADS' type='string' default='ALL_CPUS' description='Threads to "
         "compress with: a number or ALL_CPUS (the file does not depend on it)'/>"
         "</CreationOptionList>");

@@ -71,10 +71,14 @@ fn read(input: &[u8], t: SampleType, nodata: Option<f64>) -> Vec<f64> {
 /// target, else the lattice method with the targets set.
 fn config(options: &OdtlCompressOptions) -> odetlap::Result<CompressConfig> {
     let (e, m, b) = (options.max_error, options.max_rms, options.bytes);
+    let effort = match options.effort {
+        0 => CompressConfig::DEFAULT_EFFORT,
+        n => u8::try_from(n).unwrap_or(u8::MAX),
+    };
     if e.is_nan() && m.is_nan() && b == 0 {
-        return Ok(CompressConfig::default());
+        return CompressConfig::default().with_effort(effort);
     }
-    let mut c = CompressConfig::lattice();
+    let mut c = CompressConfig::lattice().with_effort(effort)?;
     if !e.is_nan() {
         c = c.with_max_error(e)?;
     }

@@ -122,6 +122,9 @@ pub struct OdtlCompressOptions {
     pub georef_geotiff: *const u8,
     /// Bytes of `georef_geotiff`.
     pub georef_geotiff_len: usize,
+    /// How hard the search tries within an error bound, 1 (fastest) to 9 (smallest
+    /// files); 0: the default (5). Every level meets the bound and decodes alike.
+    pub effort: u32,
 }
 
 impl Default for OdtlCompressOptions {
@@ -135,6 +138,7 @@ impl Default for OdtlCompressOptions {
             threads: 0,
             georef_geotiff: std::ptr::null(),
             georef_geotiff_len: 0,
+            effort: 0,
         }
     }
 }

@@ -115,6 +115,9 @@ pub fn run(opt: InfoOpt) -> Result<()> {
         if let Some(e) = &encoder {
             println!("encoder     {e}");
         }
+        if let Some(e) = m.effort {
+            println!("effort      {e} (of 1-9)");
+        }
         let asked: Vec<String> = [
             m.max_error_asked.map(|e| format!("every cell within {e}")),
             m.max_rms_asked.map(|r| format!("RMS at most {r}")),

@@ -193,7 +193,7 @@ fn config_for(
     Ok(c)
 }
 
-/// compress(array, *, max_error=None, bytes=None, max_rms=None, method=None, nodata=None, threads=None)
+/// compress(array, *, max_error=None, bytes=None, max_rms=None, method=None, nodata=None, threads=None, tags=None, effort=None)
 /// --
 ///
 /// Compresses a 2-D numpy array (int16, uint16, int32, float32 or float64) to odetlap
@@ -207,11 +207,13 @@ fn config_for(
 /// stream of at most that RMS error. `method`: 'lattice' (the default and only one: the
 /// `.odtl` format 1). `threads`: worker threads (default: one a core); the bytes are the
 /// same for any count. `tags`: a dict of str to str kept in the stream's metadata
-/// (`info(data)["tags"]`; under `bytes` they count against the budget).
+/// (`info(data)["tags"]`; under `bytes` they count against the budget). `effort`: how
+/// hard the search tries within an error bound, 1 (fastest) to 9 (smallest streams;
+/// default 5); every level meets the bound, and decoding does not depend on it.
 ///
 /// Raises ValueError for arguments out of range, TypeError for arrays of another kind.
 #[pyfunction]
-#[pyo3(signature = (array, *, max_error=None, bytes=None, max_rms=None, method=None, nodata=None, threads=None, tags=None))]
+#[pyo3(signature = (array, *, max_error=None, bytes=None, max_rms=None, method=None, nodata=None, threads=None, tags=None, effort=None))]
 #[allow(clippy::too_many_arguments)]
 fn compress<'py>(
     py: Python<'py>,
@@ -223,10 +225,14 @@ fn compress<'py>(
     nodata: Option<f64>,
     threads: Option<usize>,
     tags: Option<&Bound<'py, PyDict>>,
+    effort: Option<u8>,
 ) -> PyResult<Bound<'py, PyBytes>> {
     let (grid, sample_type, nodata) = read_array(array, nodata)?;
     let mut config =
         config_for(&grid, max_error, bytes, max_rms, method).map_err(compress_error)?;
+    if let Some(e) = effort {
+        config = config.with_effort(e).map_err(compress_error)?;
+    }
     for (k, v) in tags.map(|d| d.iter()).into_iter().flatten() {
         let (k, v): (String, String) = (k.extract()?, v.extract()?);
         config = config.with_tag(k, v).map_err(compress_error)?;
@@ -394,7 +400,8 @@ pub(crate) fn write_decoded<'py>(
 /// `format_version` ('1.0'), `layers` (the tiles' layers beside their lattices), points
 /// (lattice nodes), total bytes and bytes per section, the tiles (count, core size,
 /// margin) and the lattices (row and column spacing and value step, per tile), the
-/// encoder ('odetlap X.Y.Z') and the errors asked and measured: `max_error_asked` and
+/// encoder ('odetlap X.Y.Z'), the `effort` level it searched at (None when every
+/// setting was given), and the errors asked and measured: `max_error_asked` and
 /// `max_rms_asked` (what compress was given) and `max_error` and `rms` (what the encoder
 /// measured on every valid cell of the decoded array, as float32, the largest error
 /// rounded up). A stream written under a byte budget holds none of them (its size is
@@ -444,6 +451,7 @@ pub(crate) fn set_figures(d: &Bound<'_, PyDict>, m: &odetlap::codec::Metadata) -
         "encoder",
         m.encoder.map(|(a, b, c)| format!("odetlap {a}.{b}.{c}")),
     )?;
+    d.set_item("effort", m.effort)?;
     d.set_item("max_error_asked", m.max_error_asked)?;
     d.set_item("max_rms_asked", m.max_rms_asked)?;
     d.set_item("max_error", m.max_error)?;

@@ -202,3 +202,17 @@ def test_tags_are_kept_in_the_stream():
     for bad in [{"": "x"}, {"k": 3}]:
         with pytest.raises((ValueError, TypeError)):
             odetlap.compress(dem, tags=bad)
+
+
+def test_effort_levels_meet_the_bound_and_are_recorded():
+    dem = terrain().astype(np.int16)
+    for level in (1, 3, 9):
+        data = odetlap.compress(dem, max_error=2, effort=level)
+        assert odetlap.info(data)["effort"] == level
+        back = odetlap.decompress(data, threads=1)
+        assert np.abs(back.astype(int) - dem).max() <= 2
+        assert np.array_equal(back, odetlap.decompress(data, threads=2))
+    assert odetlap.info(odetlap.compress(dem, max_error=2))["effort"] == 3
+    for bad in (0, 10):
+        with pytest.raises(ValueError, match="effort"):
+            odetlap.compress(dem, max_error=2, effort=bad)

@@ -45,6 +45,12 @@ def test_the_codecs_pickle_and_rebuild_from_their_config():
     z = odetlap.zarr.OdetlapCodec(max_error=0.25, nodata=-32768)
     assert pickle.loads(pickle.dumps(z)) == z
     assert odetlap.zarr.OdetlapCodec.from_dict(z.to_dict()) == z
+    # The effort level goes into the config and reaches each chunk's stream.
+    fast = numcodecs.get_codec({"id": "odetlap", "max_error": 1.0, "effort": 1})
+    assert fast.get_config() == {"id": "odetlap", "max_error": 1.0, "effort": 1}
+    assert odetlap.info(fast.encode(terrain().astype(np.int16)))["effort"] == 1
+    zf = odetlap.zarr.OdetlapCodec(max_error=1.0, effort=9)
+    assert odetlap.zarr.OdetlapCodec.from_dict(zf.to_dict()).effort == 9
 
 
 def test_a_zarr3_array_chunked_512_round_trips_within_the_bound(tmp_path):

@@ -73,6 +73,7 @@ pub struct Config {
     target: Target,
     sample_type: SampleType,
     nodata: Option<f64>,
+    effort: u8,
 }
 
 impl Default for Config {
@@ -81,6 +82,7 @@ impl Default for Config {
             target: Target::DEFAULT,
             sample_type: SampleType::F64,
             nodata: None,
+            effort: CompressConfig::DEFAULT_EFFORT,
         }
     }
 }
@@ -118,6 +120,34 @@ impl Config {
     /// The raster's nodata value, kept in the file. Default: none.
     pub fn nodata(&self) -> Option<f64> {
         self.nodata
+    }
+
+    /// How hard the search tries, 1 (fastest) to 9 (smallest files): see
+    /// [`CompressConfig::effort`]. Default: [`CompressConfig::DEFAULT_EFFORT`].
+    pub fn effort(&self) -> u8 {
+        self.effort
+    }
+
+    /// Sets the effort level.
+    ///
+    /// ```
+    /// use odetlap::{compress, decompress, Config, Grid, Target};
+    ///
+    /// let grid = Grid::from_fn(64, 64, |r, c| ((r * 5 + c * 3) % 50) as f64);
+    /// let fast = Config::new(Target::MaxError(2.0))?.with_effort(1)?;
+    /// let back = decompress(&compress(&grid, &fast)?)?;
+    /// assert!(grid.values().iter().zip(back.values()).all(|(a, b)| (a - b).abs() <= 2.0));
+    /// assert!(Config::default().with_effort(0).is_err());
+    /// # Ok::<(), odetlap::Error>(())
+    /// ```
+    ///
+    /// # Errors
+    /// [`Error::InvalidConfig`] unless `level` is from [`CompressConfig::MIN_EFFORT`] to
+    /// [`CompressConfig::MAX_EFFORT`].
+    pub fn with_effort(mut self, level: u8) -> Result<Self> {
+        self.effort = level;
+        self.detailed_with(None)?;
+        Ok(self)
     }
 
     /// Sets the sample type.
@@ -171,7 +201,7 @@ impl Config {
     /// [`Self::detailed`]; without a grid, a range of 1 stands for the grid's (the
     /// target's check in [`Self::new`]).
     fn detailed_with(&self, grid: Option<&Grid>) -> Result<CompressConfig> {
-        let lattice = CompressConfig::lattice();
+        let lattice = CompressConfig::lattice().with_effort(self.effort)?;
         Ok(match self.target {
             Target::MaxError(e) => lattice.with_max_error(e)?,
             Target::MaxErrorOfRange(f) => {

@@ -94,11 +94,19 @@ fn compress_lattice(
     // The lattice method's rules on its settings: `CompressConfig::validate`.
     config.validate()?;
     let stop = config.stop;
-    // The caller's tags go into the metadata after the search: under a byte budget their
-    // bytes (and the up to 4 bytes the section's and the file's lengths may grow by) are
-    // kept out of the budget the search aims at.
+    // The effort level is recorded when the search chose anything (not with the spacing
+    // and the value step both given and no budget or RMS target: every level writes that
+    // file alike).
+    let fixed = params.spacing.is_some()
+        && params.value_step.is_some()
+        && config.bytes.is_none()
+        && stop.max_rms.is_none();
+    // The caller's tags and the effort go into the metadata after the search: under a
+    // byte budget their bytes (and the up to 4 bytes the section's and the file's lengths
+    // may grow by) are kept out of the budget the search aims at.
     let tags = crate::codec::Metadata {
         tags: config.tags.clone(),
+        effort: (!fixed).then_some(config.effort),
         ..Default::default()
     };
     let reserve = if tags.is_empty() {
@@ -109,15 +117,17 @@ fn compress_lattice(
     let budget = match config.bytes {
         Some(n) if n <= reserve => {
             return Err(Error::config(format!(
-                "the tags take {reserve} of the {n}-byte budget"
-            )))
+            "the metadata (the effort level and the tags) takes {reserve} of the {n}-byte budget"
+        )))
         }
         n => n.map(|n| n - reserve),
     };
     let goal = Goal {
         bound: config.max_error,
         budget,
+        reserved: reserve,
         rms: stop.max_rms,
+        breadth: crate::lattice::effort::Breadth::of(config.effort),
     };
     // Under a byte budget the file of the smallest error is asked for: corrected cells
     // then move no farther than they must (no pits and bumps of twice the bound, at the
@@ -168,7 +178,7 @@ fn compress_lattice(
             // Within a bound alone each tile is its own search; a budget or an RMS
             // target is the whole file's.
             if goal.budget.is_none() && goal.rms.is_none() {
-                tiled.each_its_own(&params, goal.bound)?
+                tiled.each_its_own(&params, &goal)?
             } else {
                 tiled.run(&params, &goal)?
             }

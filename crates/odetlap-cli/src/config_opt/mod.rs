@@ -63,6 +63,11 @@ pub struct ConfigOpt {
     /// repeat for more. Under --bytes the tags' bytes count against the budget.
     #[arg(long = "tag", value_name = "KEY=VALUE", value_parser = parse_tag)]
     pub tags: Vec<(String, String)>,
+    /// How hard the search tries within an error bound: 1 (fastest) to 9 (smallest
+    /// files); every level meets the bound and decodes alike.
+    #[arg(long, value_name = "1-9", default_value_t = odetlap::CompressConfig::DEFAULT_EFFORT,
+          value_parser = clap::value_parser!(u8).range(1..=9))]
+    pub effort: u8,
     /// The research methods' flags.
     #[cfg(feature = "research")]
     #[command(flatten)]
@@ -213,7 +218,7 @@ impl ConfigOpt {
         if let Some(n) = bytes {
             c = c.with_bytes(n)?;
         }
-        self.with_tags(c)
+        self.with_tags(c.with_effort(self.effort)?)
     }
 
     /// `c` with the `--tag`s.

@@ -89,7 +89,14 @@ fn gdal_lists_the_driver_and_its_creation_options() {
         "{formats}"
     );
     let details = gdal_ok(&p, "gdalinfo", os!["--format", "ODTL"]);
-    for option in ["MAX_ERROR", "MAX_RMS", "BYTES", "METHOD", "THREADS"] {
+    for option in [
+        "MAX_ERROR",
+        "MAX_RMS",
+        "BYTES",
+        "METHOD",
+        "EFFORT",
+        "THREADS",
+    ] {
         assert!(details.contains(&format!("name=\"{option}\"")), "{details}");
     }
 }
@@ -116,25 +123,46 @@ fn corpus_dems_through_gdal() {
     ] {
         let src = data.join(name);
         let (by_gdal, by_cli) = (dir.path("gdal.odtl"), dir.path("cli.odtl"));
-        gdal_ok(
-            &p,
-            "gdal_translate",
-            os!["-q", "-of", "ODTL", "-co", "MAX_ERROR=20", src, by_gdal],
-        );
-        ok(args![
-            "compress",
-            src,
-            "-o",
-            by_cli,
-            "--max-error",
-            "20",
-            "-q",
-            "--force"
-        ]);
-        assert!(
-            std::fs::read(&by_gdal).unwrap() == std::fs::read(&by_cli).unwrap(),
-            "{name}: other bytes"
-        );
+        // The default level, and EFFORT as `--effort` (on the first DEM).
+        let levels: &[&str] = if name.starts_with("voids") {
+            &["3", "1"]
+        } else {
+            &["3"]
+        };
+        for level in levels {
+            let effort = format!("EFFORT={level}");
+            gdal_ok(
+                &p,
+                "gdal_translate",
+                os![
+                    "-q",
+                    "-of",
+                    "ODTL",
+                    "-co",
+                    "MAX_ERROR=20",
+                    "-co",
+                    effort,
+                    src,
+                    by_gdal
+                ],
+            );
+            ok(args![
+                "compress",
+                src,
+                "-o",
+                by_cli,
+                "--max-error",
+                "20",
+                "--effort",
+                level,
+                "-q",
+                "--force"
+            ]);
+            assert!(
+                std::fs::read(&by_gdal).unwrap() == std::fs::read(&by_cli).unwrap(),
+                "{name}: other bytes at EFFORT={level}"
+            );
+        }
 
         let (a, b) = (
             json(&gdal_ok(&p, "gdalinfo", os!["-json", src])),

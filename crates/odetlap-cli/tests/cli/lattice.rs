@@ -157,6 +157,19 @@ fn an_rms_target_takes_the_lattice_method_unless_the_paper_is_asked_for() {
     assert_eq!(info["points"], 90);
 }
 
+/// The metadata (`info --json`) of the file `compress INPUT -o OUT` writes with `flags`.
+fn metadata_after(
+    input: &std::path::Path,
+    out: &std::path::Path,
+    flags: &[&str],
+) -> serde_json::Value {
+    let mut a = args!["compress", input, "-o", out, "-q", "--force"];
+    a.extend(flags.iter().map(std::ffi::OsString::from));
+    ok(a);
+    let info: serde_json::Value = serde_json::from_str(&ok(args!["info", out, "--json"])).unwrap();
+    info["metadata"].clone()
+}
+
 /// `--tag KEY=VALUE` goes into the file's metadata and `info --json` shows it, under a
 /// bound and under a byte budget (within the budget); a tag without a key is refused in
 /// one line.
@@ -166,24 +179,11 @@ fn tags_are_kept_in_the_file() {
     let input = dir.write_raster("in.tif", &synthetic_i16(40, 50));
     let out = dir.path("t.odtl");
     for extra in [vec![], vec!["--bytes", "700"]] {
-        let mut a = args![
-            "compress",
-            &input,
-            "-o",
-            &out,
-            "-q",
-            "--force",
-            "--tag",
-            "source=test",
-            "--tag",
-            "note=a = b"
-        ];
-        a.extend(extra.iter().map(std::ffi::OsString::from));
-        ok(a);
-        let info: serde_json::Value =
-            serde_json::from_str(&ok(args!["info", &out, "--json"])).unwrap();
+        let mut flags = vec!["--tag", "source=test", "--tag", "note=a = b"];
+        flags.extend(&extra);
+        let m = metadata_after(&input, &out, &flags);
         assert_eq!(
-            info["metadata"]["tags"],
+            m["tags"],
             serde_json::json!([["source", "test"], ["note", "a = b"]]),
             "{extra:?}"
         );
@@ -208,4 +208,42 @@ fn tags_are_kept_in_the_file() {
         ],
         &["given twice"],
     );
+}
+
+/// `--effort` reaches the file (`info` shows the level, as text and JSON), every level
+/// meets the bound, and a level out of 1-9 is refused in one line.
+#[test]
+fn effort_levels_are_recorded_and_checked() {
+    let dir = Dir::new();
+    let input = dir.write_raster("in.tif", &synthetic_i16(60, 70));
+    let out = dir.path("e.odtl");
+    let compressed = |extra: &[&str]| {
+        let mut flags = vec!["--max-error", "2"];
+        flags.extend(extra);
+        metadata_after(&input, &out, &flags)
+    };
+    for level in ["1", "3", "9"] {
+        let m = compressed(&["--effort", level]);
+        assert_eq!(m["effort"], level.parse::<u64>().unwrap());
+        assert!(m["max_error"].as_f64().unwrap() <= 2.0);
+        assert!(ok(args!["info", &out]).contains(&format!("effort      {level} (of 1-9)")));
+    }
+    // The default level when none is given.
+    assert_eq!(
+        compressed(&[])["effort"],
+        u64::from(odetlap::CompressConfig::DEFAULT_EFFORT)
+    );
+    for bad in ["0", "10", "fast"] {
+        fails(
+            args![
+                "compress",
+                &input,
+                "-o",
+                dir.path("x.odtl"),
+                "--effort",
+                bad
+            ],
+            &["--effort"],
+        );
+    }
 }

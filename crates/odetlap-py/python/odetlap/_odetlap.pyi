@@ -20,6 +20,7 @@ def compress(
     nodata: Optional[float] = None,
     threads: Optional[int] = None,
     tags: Optional[Dict[str, str]] = None,
+    effort: Optional[int] = None,
 ) -> bytes:
     """A 2-D int16, uint16, int32, float32 or float64 array as odetlap bytes."""
 

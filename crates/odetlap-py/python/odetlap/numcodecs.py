@@ -25,7 +25,8 @@ class Odetlap(Codec):
     units): every valid cell within it; ``bytes``: at most this many bytes a chunk;
     ``max_rms``; ``method``: 'lattice'; ``nodata``: the value of
     void cells (NaN cells of float arrays are voids too); ``threads``: worker threads a
-    chunk (default: one a core; give 1 when the chunks themselves run in parallel).
+    chunk (default: one a core; give 1 when the chunks themselves run in parallel);
+    ``effort``: 1 (fastest) to 9 (smallest chunks), default 5.
     """
 
     codec_id = "odetlap"
@@ -38,6 +39,7 @@ class Odetlap(Codec):
         method: Optional[str] = None,
         nodata: Optional[float] = None,
         threads: Optional[int] = None,
+        effort: Optional[int] = None,
     ) -> None:
         self.max_error = None if max_error is None else float(max_error)
         self.bytes = None if bytes is None else int(bytes)
@@ -45,6 +47,7 @@ class Odetlap(Codec):
         self.method = method
         self.nodata = None if nodata is None else float(nodata)
         self.threads = None if threads is None else int(threads)
+        self.effort = None if effort is None else int(effort)
 
     def _settings(self) -> dict[str, Any]:
         return {
@@ -54,6 +57,7 @@ class Odetlap(Codec):
             "method": self.method,
             "nodata": self.nodata,
             "threads": self.threads,
+            "effort": self.effort,
         }
 
     def encode(self, buf: Any) -> bytes:

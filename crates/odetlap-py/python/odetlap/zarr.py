@@ -41,6 +41,7 @@ class OdetlapCodec(ArrayBytesCodec):
     method: Optional[str] = None
     nodata: Optional[float] = None
     threads: Optional[int] = None
+    effort: Optional[int] = None
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> "OdetlapCodec":

@@ -62,6 +62,26 @@ pub(crate) fn with_metadata(file: &[u8], more: &Metadata) -> Result<Vec<u8>> {
     container::write(&container::Fields::of(&header), &owned)
 }
 
+/// `file` (format 1) without the effort level in its metadata.
+#[cfg(test)]
+pub(crate) fn without_effort(file: &[u8]) -> Result<Vec<u8>> {
+    let (header, sections) = open(file, &DecodeLimits::NONE)?;
+    let owned: Vec<([u8; 4], Vec<u8>)> = sections
+        .iter()
+        .map(|(t, p)| {
+            if *t != TAG_METADATA {
+                return Ok((*t, p.to_vec()));
+            }
+            let m = Metadata {
+                effort: None,
+                ..Metadata::decode(p)?
+            };
+            Ok((*t, m.encode()))
+        })
+        .collect::<Result<_>>()?;
+    container::write(&container::Fields::of(&header), &owned)
+}
+
 /// `file` (format 1) without its curvature limit: what the decoder gives without one.
 #[cfg(test)]
 pub(crate) fn without_curvature(file: &[u8]) -> Result<Vec<u8>> {

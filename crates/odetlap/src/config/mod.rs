@@ -305,6 +305,8 @@ pub struct CompressConfig {
     pub(crate) range_fraction: Option<f64>,
     /// The caller's tags, written into the file's metadata.
     pub(crate) tags: Vec<(String, String)>,
+    /// How hard the lattice method searches (1 to 9).
+    pub(crate) effort: u8,
     /// The research methods' settings.
     #[cfg(feature = "research")]
     pub(crate) research: ResearchSettings,
@@ -353,6 +355,7 @@ impl Default for CompressConfig {
             bytes: None,
             range_fraction: Some(crate::Config::DEFAULT_RANGE_FRACTION),
             tags: Vec::new(),
+            effort: Self::DEFAULT_EFFORT,
             #[cfg(feature = "research")]
             research: ResearchSettings::PAPER,
         }
@@ -537,6 +540,44 @@ impl CompressConfig {
     /// The largest tags in all (keys and values), in bytes.
     pub const MAX_TAGS_BYTES: usize = 1 << 20;
 
+    /// The lowest effort level: the fastest search.
+    pub const MIN_EFFORT: u8 = crate::lattice::effort::MIN;
+    /// The highest effort level: the widest search.
+    pub const MAX_EFFORT: u8 = crate::lattice::effort::MAX;
+    /// The effort level when none is given.
+    pub const DEFAULT_EFFORT: u8 = crate::lattice::effort::DEFAULT;
+
+    /// How hard the lattice method searches within an error bound, from
+    /// [`Self::MIN_EFFORT`] (one lattice under a detail layer, its step walked on
+    /// predicted sizes) to [`Self::MAX_EFFORT`] (plain lattices, five detail spacings,
+    /// longer walks). Every level meets the bound exactly; the file's decoding does not
+    /// depend on it; the file records it when the search chose anything. Default:
+    /// [`Self::DEFAULT_EFFORT`]. See `docs/results.md` for each level's sizes and times.
+    ///
+    /// ```
+    /// use odetlap::{compress_with, inspect, CompressConfig, Grid, RasterMeta, SampleType};
+    ///
+    /// let grid = Grid::from_fn(90, 80, |r, c| (300.0 + 30.0 * (r as f64 / 7.0).sin() * (c as f64 / 9.0).cos()).round());
+    /// let config = CompressConfig::lattice().with_max_error(1.0)?.with_effort(1)?;
+    /// let file = compress_with(&grid, &RasterMeta::new(SampleType::I16), &config)?;
+    /// assert!(file.stats.max_abs <= 1.0);
+    /// assert_eq!(inspect(&file.bytes)?.metadata.effort, Some(1));
+    /// assert!(CompressConfig::default().with_effort(10).is_err());
+    /// # Ok::<(), odetlap::Error>(())
+    /// ```
+    pub fn effort(&self) -> u8 {
+        self.effort
+    }
+    /// Sets the effort level.
+    ///
+    /// # Errors
+    /// [`Error::InvalidConfig`] unless `level` is from [`Self::MIN_EFFORT`] to
+    /// [`Self::MAX_EFFORT`].
+    pub fn with_effort(mut self, level: u8) -> Result<Self> {
+        self.effort = level;
+        self.checked()
+    }
+
     /// Drops the error bound.
     pub fn without_max_error(mut self) -> Self {
         self.max_error = None;
@@ -567,6 +608,14 @@ impl CompressConfig {
             }
         }
         self.validate_tags()?;
+        if !(Self::MIN_EFFORT..=Self::MAX_EFFORT).contains(&self.effort) {
+            return Err(Error::config(format!(
+                "the effort level must be from {} to {} (was {})",
+                Self::MIN_EFFORT,
+                Self::MAX_EFFORT,
+                self.effort
+            )));
+        }
         if self.bytes == Some(0) {
             return Err(Error::config("the byte budget must be > 0"));
         }

@@ -11,6 +11,7 @@
 //! over the valid cells (it is the EM iteration of the least-squares fit with missing
 //! data), and it costs four transforms of the grid.
 
+pub(crate) mod effort;
 pub(crate) mod estimates;
 pub(crate) mod job;
 pub(crate) mod search;

@@ -7,6 +7,7 @@
 //! the search compares what users get. The searches run on any
 //! [`Candidates`](super::job::Candidates).
 
+use super::effort::Breadth;
 use super::estimates::{bisect_log, side, step_floor, Bracket, Detailing, Guide, Probed, Sizes};
 use super::job::{default_step, detail_base_step, stored, Candidates, Encoded};
 use crate::config::LatticeParams;
@@ -41,7 +42,7 @@ impl Walk {
 
 /// The best candidate so far (lowest score) and the walk that found it.
 #[derive(Default)]
-struct Best {
+pub(crate) struct Best {
     best: Option<Encoded>,
     walk: Walk,
 }
@@ -162,11 +163,17 @@ pub(crate) struct Goal {
     pub bound: Option<f64>,
     /// At most this many bytes, of the smallest error.
     pub budget: Option<usize>,
+    /// Bytes of the caller's budget kept for the metadata added after the search (not in
+    /// `budget`; errors name the caller's).
+    pub reserved: usize,
     /// An RMS error of at most this, in the smallest file.
     pub rms: Option<f64>,
+    /// The searches within a bound alone (the effort level's).
+    pub breadth: Breadth,
 }
 
-/// Spacings of the lattices under a detail layer tried under a byte budget.
+/// Spacings of the lattices under a detail layer tried under a byte budget and an RMS
+/// target (within a bound alone, the effort level's: [`Breadth`]).
 const DETAIL_SPACINGS: [usize; 2] = [15, 27];
 /// Correction bounds tried under a detail layer, as fractions of the largest error of the
 /// finest detail layer that fits without one (the base step then bisected again). 0.85
@@ -205,7 +212,7 @@ pub(crate) trait Search: Candidates + Sized {
     fn run(&self, params: &LatticeParams, goal: &Goal) -> Result<Encoded> {
         let e = goal.bound;
         if let Some(budget) = goal.budget {
-            return self.within_bytes(params, e, budget);
+            return self.within_bytes(params, e, budget, goal.reserved);
         }
         if let Some(m) = goal.rms {
             return self.within_rms(params, e, m);
@@ -229,144 +236,174 @@ pub(crate) trait Search: Candidates + Sized {
                     (None, None) => self.encode(&fitted, default_step(self, &fitted), None),
                 }
             }
-            (None, Some(e)) => {
-                // The spacings are ranked with quick fits (no refills of the overhang and
-                // the voids, no Huber rounds: on `N44W072.hgt` within 20 m 5.6 s instead
-                // of 10.2 on one thread) on the sizes [`Self::predicted_step`] predicts
-                // (none coded: the same files on the shared DEMs, 10-20% faster than
-                // ranking on coded ones); the full fits are made for the two best (the
-                // best alone: the LIDAR DEM within 0.5 m 1,093 bytes instead of 1,073)
-                // and the best quick fit coded too, and the smallest file is kept.
-                // The file of `fitted` within `e` walking the step from `start`, and
-                // that step.
-                let within = |fitted: &Self::Fit, start: f64| match params.value_step {
-                    Some(q) => Ok((q, self.encode(fitted, q, Some(e))?)),
-                    None => self.ranked_step_from(fitted, e, start),
-                };
-                // The size of the quick fit at `s` within `e`, and its step.
-                // (Its walk entered at the step where the best spacing so far found its
-                // smallest: the steps that suit neighbouring spacings are near; on
-                // `N44W072.hgt` within 20 m 4.4 surfaces a spacing against 3.2.)
-                type Ranked<F> = (f64, usize, f64, isize, F);
-                let rank = |s: usize, entry: isize| -> Result<Ranked<Self::Fit>> {
-                    let fitted = self.quick_fit(s)?;
-                    let (n, q, k) = match params.value_step {
-                        Some(q) => (self.encode(&fitted, q, Some(e))?.bytes.len() as f64, q, 0),
-                        None => self.predicted_step(&fitted, e, entry)?,
+            (None, Some(e)) => self.within_bound(params, e, &goal.breadth),
+        }
+    }
+
+    /// The smallest file within `e` over the candidates `breadth` asks for (the spacing
+    /// and the value steps searched, [`LatticeParams::value_step`] when given).
+    fn within_bound(&self, params: &LatticeParams, e: f64, breadth: &Breadth) -> Result<Encoded> {
+        let mut best = Best::default();
+        // Plain lattices first (the order of offers settles ties).
+        let plain = breadth.plain || params.value_step.is_some();
+        if plain {
+            self.plain_within(params, e, &mut best)?;
+        }
+        // Coarse lattices under a detail layer (when no step is given): for each
+        // of the breadth's spacings, the smallest file over base steps walked from
+        // `e` by factors of 1.25 (a bound of 0 leaves nothing to a detail layer).
+        if params.value_step.is_none() && e > 0.0 {
+            // The spacings' walks are independent: on the pool, offered in order.
+            let spacings: Vec<usize> = breadth
+                .detail_spacings
+                .iter()
+                .copied()
+                .filter(|&s| s <= side(self))
+                .collect();
+            let found: Vec<Result<(Encoded, f64, Self::Surface)>> = spacings
+                .par_iter()
+                .map(|&s| {
+                    let fitted = if breadth.detail_full_fit {
+                        self.fit(s, Some(e))?
+                    } else {
+                        self.quick_fit(s)?
                     };
-                    Ok((n, s, q, k, fitted))
-                };
-                // (size, spacing, step, its k, quick fit) of the two smallest quick files.
-                let mut ranked: Vec<Ranked<Self::Fit>> = Vec::new();
-                let mut walk = Walk::default();
-                // Two spacings at a time on the pool, taken in order (the walk may stop
-                // at the first of a pair: the second is then dropped unseen), so the file
-                // is the one walking them one by one would give.
-                let spacings: Vec<usize> = SPACINGS
-                    .into_iter()
-                    .filter(|&s| s <= 2 * side(self))
-                    .collect();
-                'walk: for pair in spacings.chunks(2) {
-                    let entry = ranked.first().map_or(0, |r| r.3);
-                    let sizes: Vec<Result<Ranked<Self::Fit>>> =
-                        pair.par_iter().map(|&s| rank(s, entry)).collect();
-                    for size in sizes {
-                        let r = size?;
-                        let n = r.0;
-                        ranked.push(r);
-                        ranked.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-                        ranked.truncate(2);
-                        walk.beats(n);
-                        if walk.done() {
-                            break 'walk;
-                        }
+                    let surface = self.surface(&fitted, detail_base_step(self, &fitted))?;
+                    let (d, c) = if breadth.detail_coded {
+                        crate::correction::walk_smallest_from(
+                            e,
+                            1.25,
+                            breadth.detail_steps,
+                            DETAIL_ENTRY,
+                            0.0,
+                            |d| self.encode_surface(&self.detailed(&surface, stored(d))?, Some(e)),
+                            |c| c.bytes.len(),
+                        )?
+                    } else {
+                        // The walk's entry made as the coded walk makes it.
+                        let entry = (0..DETAIL_ENTRY).fold(e, |x, _| x * 1.25);
+                        self.guided_smallest(e, entry, |d| self.detailed(&surface, stored(d)))?
+                    };
+                    Ok((c, d, surface))
+                })
+                .collect();
+            // The smallest walk's surface (the walk's step) under a predicted layer
+            // instead: smaller wherever the layer is dense (GEBCO within 50 m:
+            // 376,357 bytes without, 373,951 with; on every surface of the walks
+            // 372,441, in 1.5 times the time; on the smaller walk's alone, the
+            // same as on both walks' on the shared DEMs).
+            // (With `predicted_each`, every walk's smallest surface.)
+            let mut smallest: Vec<(usize, f64, Self::Surface)> = Vec::new();
+            for f in found {
+                let (c, d, surface) = f?;
+                let n = c.bytes.len();
+                if breadth.predicted_each || smallest.first().is_none_or(|w| n < w.0) {
+                    if !breadth.predicted_each {
+                        smallest.clear();
+                    }
+                    smallest.push((n, d, surface));
+                }
+                best.offer(n as f64, c);
+            }
+            if breadth.predicted_on {
+                for (_, d, surface) in smallest {
+                    if let Some(p) = self.predicted_on(&self.detailed(&surface, stored(d))?, e)? {
+                        best.offer(p.bytes.len() as f64, p);
                     }
                 }
-                // The best quick fit's file, then the full fits' (their walks start at
-                // the quick fits' steps; on the pool, offered in this order).
-                let jobs: Vec<(usize, f64, Option<&Self::Fit>)> = ranked
-                    .first()
-                    .map(|r| (r.1, r.2, Some(&r.4)))
-                    .into_iter()
-                    .chain(ranked.iter().map(|r| (r.1, r.2, None)))
-                    .collect();
-                let files: Vec<Result<(f64, Encoded)>> = jobs
-                    .par_iter()
-                    .map(|&(s, q, quick)| match quick {
-                        Some(fitted) => within(fitted, q),
-                        None => within(&self.fit(s, Some(e))?, q),
-                    })
-                    .collect();
-                let mut best = Best::default();
-                for c in files {
-                    let (_, c) = c?;
-                    best.offer(c.bytes.len() as f64, c);
-                }
-                // Coarse lattices under a detail layer (when no step is given): for each
-                // of [`DETAIL_SPACINGS`], the smallest file over base steps walked from
-                // `e` by factors of 1.25 (a bound of 0 leaves nothing to a detail layer).
-                if params.value_step.is_none() && e > 0.0 {
-                    // The spacings' walks are independent: on the pool, offered in order.
-                    let spacings: Vec<usize> = DETAIL_SPACINGS
-                        .into_iter()
-                        .filter(|&s| s <= side(self))
-                        .collect();
-                    let found: Vec<Result<(Encoded, f64, Self::Surface)>> = spacings
-                        .par_iter()
-                        .map(|&s| {
-                            let fitted = self.fit(s, Some(e))?;
-                            let surface = self.surface(&fitted, detail_base_step(self, &fitted))?;
-                            let (d, c) = crate::correction::walk_smallest_from(
-                                e,
-                                1.25,
-                                8,
-                                DETAIL_ENTRY,
-                                0.0,
-                                |d| {
-                                    self.encode_surface(
-                                        &self.detailed(&surface, stored(d))?,
-                                        Some(e),
-                                    )
-                                },
-                                |c| c.bytes.len(),
-                            )?;
-                            Ok((c, d, surface))
-                        })
-                        .collect();
-                    // The smallest walk's surface (the walk's step) under a predicted layer
-                    // instead: smaller wherever the layer is dense (GEBCO within 50 m:
-                    // 376,357 bytes without, 373,951 with; on every surface of the walks
-                    // 372,441, in 1.5 times the time; on the smaller walk's alone, the
-                    // same as on both walks' on the shared DEMs).
-                    let mut smallest: Option<(usize, f64, Self::Surface)> = None;
-                    for f in found {
-                        let (c, d, surface) = f?;
-                        let n = c.bytes.len();
-                        if smallest.as_ref().is_none_or(|w| n < w.0) {
-                            smallest = Some((n, d, surface));
-                        }
-                        best.offer(n as f64, c);
-                    }
-                    if let Some((_, d, surface)) = smallest {
-                        if let Some(p) =
-                            self.predicted_on(&self.detailed(&surface, stored(d))?, e)?
-                        {
-                            best.offer(p.bytes.len() as f64, p);
-                        }
-                    }
-                }
-                // The neighbours' prediction over the coarsest lattice (when no step is
-                // given): smaller where the piece is rough at the bound's scale.
-                if params.value_step.is_none() {
-                    let beat = best.best.as_ref().map(|b| b.bytes.len());
-                    for c in self.predicted_files(e, beat)? {
-                        best.offer(c.bytes.len() as f64, c);
-                    }
-                }
-                best.best
-                    .ok_or_else(|| Error::config("no lattice fits the grid"))
             }
         }
+        // The neighbours' prediction over the coarsest lattice (when no step is
+        // given): smaller where the piece is rough at the bound's scale.
+        if params.value_step.is_none() && breadth.predicted_coarsest {
+            let beat = best.best.as_ref().map(|b| b.bytes.len());
+            for c in self.predicted_files(e, beat)? {
+                best.offer(c.bytes.len() as f64, c);
+            }
+        }
+        // A piece too small for the detail layers' lattices, without plain lattices in
+        // the breadth: the plain lattices after all.
+        if best.best.is_none() && !plain {
+            self.plain_within(params, e, &mut best)?;
+        }
+        best.best
+            .ok_or_else(|| Error::config("no lattice fits the grid"))
+    }
+
+    /// Offers to `best` the plain lattices' files within `e`: the spacings ranked on
+    /// quick fits, the two best fitted in full.
+    fn plain_within(&self, params: &LatticeParams, e: f64, best: &mut Best) -> Result<()> {
+        // The spacings are ranked with quick fits (no refills of the overhang and
+        // the voids, no Huber rounds: on `N44W072.hgt` within 20 m 5.6 s instead
+        // of 10.2 on one thread) on the sizes [`Self::predicted_step`] predicts
+        // (none coded: the same files on the shared DEMs, 10-20% faster than
+        // ranking on coded ones); the full fits are made for the two best (the
+        // best alone: the LIDAR DEM within 0.5 m 1,093 bytes instead of 1,073)
+        // and the best quick fit coded too, and the smallest file is kept.
+        // The file of `fitted` within `e` walking the step from `start`, and that step.
+        let within = |fitted: &Self::Fit, start: f64| match params.value_step {
+            Some(q) => Ok((q, self.encode(fitted, q, Some(e))?)),
+            None => self.ranked_step_from(fitted, e, start),
+        };
+        // The size of the quick fit at `s` within `e`, and its step.
+        // (Its walk entered at the step where the best spacing so far found its
+        // smallest: the steps that suit neighbouring spacings are near; on
+        // `N44W072.hgt` within 20 m 4.4 surfaces a spacing against 3.2.)
+        type Ranked<F> = (f64, usize, f64, isize, F);
+        let rank = |s: usize, entry: isize| -> Result<Ranked<Self::Fit>> {
+            let fitted = self.quick_fit(s)?;
+            let (n, q, k) = match params.value_step {
+                Some(q) => (self.encode(&fitted, q, Some(e))?.bytes.len() as f64, q, 0),
+                None => self.predicted_step(&fitted, e, entry)?,
+            };
+            Ok((n, s, q, k, fitted))
+        };
+        // (size, spacing, step, its k, quick fit) of the two smallest quick files.
+        let mut ranked: Vec<Ranked<Self::Fit>> = Vec::new();
+        let mut walk = Walk::default();
+        // Two spacings at a time on the pool, taken in order (the walk may stop
+        // at the first of a pair: the second is then dropped unseen), so the file
+        // is the one walking them one by one would give.
+        let spacings: Vec<usize> = SPACINGS
+            .into_iter()
+            .filter(|&s| s <= 2 * side(self))
+            .collect();
+        'walk: for pair in spacings.chunks(2) {
+            let entry = ranked.first().map_or(0, |r| r.3);
+            let sizes: Vec<Result<Ranked<Self::Fit>>> =
+                pair.par_iter().map(|&s| rank(s, entry)).collect();
+            for size in sizes {
+                let r = size?;
+                let n = r.0;
+                ranked.push(r);
+                ranked.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+                ranked.truncate(2);
+                walk.beats(n);
+                if walk.done() {
+                    break 'walk;
+                }
+            }
+        }
+        // The best quick fit's file, then the full fits' (their walks start at
+        // the quick fits' steps; on the pool, offered in this order).
+        let jobs: Vec<(usize, f64, Option<&Self::Fit>)> = ranked
+            .first()
+            .map(|r| (r.1, r.2, Some(&r.4)))
+            .into_iter()
+            .chain(ranked.iter().map(|r| (r.1, r.2, None)))
+            .collect();
+        let files: Vec<Result<(f64, Encoded)>> = jobs
+            .par_iter()
+            .map(|&(s, q, quick)| match quick {
+                Some(fitted) => within(fitted, q),
+                None => within(&self.fit(s, Some(e))?, q),
+            })
+            .collect();
+        for c in files {
+            let (_, c) = c?;
+            best.offer(c.bytes.len() as f64, c);
+        }
+        Ok(())
     }
 
     /// The smallest file whose RMS error is at most `m` (and every valid cell within `e`
@@ -693,6 +730,7 @@ pub(crate) trait Search: Candidates + Sized {
         params: &LatticeParams,
         e: Option<f64>,
         budget: usize,
+        reserved: usize,
     ) -> Result<Encoded> {
         let side = side(self);
         // At about two bytes a node (values and their share of the layer) the budget buys
@@ -914,8 +952,10 @@ pub(crate) trait Search: Candidates + Sized {
         };
         front.pick(slack).ok_or_else(|| {
             Error::config(format!(
-                "no file fits in {budget} bytes{}: the smallest tried takes {smallest}",
-                e.map_or(String::new(), |e| format!(" within error {e}"))
+                "no file fits in {} bytes{}: the smallest tried takes {}",
+                budget + reserved,
+                e.map_or(String::new(), |e| format!(" within error {e}")),
+                smallest + reserved
             ))
         })
     }

@@ -200,14 +200,10 @@ impl Tiled<'_> {
         Ok(self.assemble(tiles)?.bytes.len())
     }
 
-    /// The file in which every tile is its own search's choice for `params` within `e`
-    /// (or its default step without a bound).
-    pub(crate) fn each_its_own(&self, params: &LatticeParams, e: Option<f64>) -> Result<Encoded> {
-        let goal = Goal {
-            bound: e,
-            ..Goal::default()
-        };
-        let tiles = self.each(|_, job| job.run(params, &goal))?;
+    /// The file in which every tile is its own search's choice for `params` within
+    /// `goal`'s bound, with its breadth (or its default step without a bound).
+    pub(crate) fn each_its_own(&self, params: &LatticeParams, goal: &Goal) -> Result<Encoded> {
+        let tiles = self.each(|_, job| job.run(params, goal))?;
         self.assemble(tiles)
     }
 }

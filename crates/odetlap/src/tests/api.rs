@@ -262,7 +262,11 @@ fn tags_come_back_and_count_against_a_budget() {
     }
     let tiny = tagged(CompressConfig::default().with_bytes(30).unwrap());
     let err = compress_with(&grid, &meta, &tiny).unwrap_err();
-    assert!(err.to_string().contains("tags take"), "{err}");
+    assert!(
+        err.to_string()
+            .contains("the metadata (the effort level and the tags) takes"),
+        "{err}"
+    );
     let c = CompressConfig::default();
     assert!(c.clone().with_tag("", "x").is_err());
     assert!(c

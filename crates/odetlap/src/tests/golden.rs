@@ -15,6 +15,9 @@ use std::path::PathBuf;
 /// The encoder release golden files name.
 const GOLDEN_RELEASE: (u64, u64, u64) = (0, 1, 0);
 
+/// The effort level whose searches are those that wrote the golden files (before levels).
+const SEARCH_BEFORE_LEVELS: u8 = 6;
+
 fn dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/golden")
 }
@@ -50,10 +53,11 @@ fn lattice(spacing: usize, step: f64, detail: Option<f64>) -> CompressConfig {
         .unwrap()
 }
 
-/// `bytes` with its metadata's encoder pinned to [`GOLDEN_RELEASE`].
+/// `bytes` with its metadata's encoder pinned to [`GOLDEN_RELEASE`] and without the
+/// effort level (the golden files predate its entry).
 fn pinned(bytes: &[u8]) -> Vec<u8> {
     codec::with_metadata(
-        bytes,
+        &codec::without_effort(bytes).unwrap(),
         &Metadata {
             encoder: Some(GOLDEN_RELEASE),
             ..Metadata::default()
@@ -63,13 +67,16 @@ fn pinned(bytes: &[u8]) -> Vec<u8> {
 }
 
 /// The golden file `name`: decoded to its values and re-encoded by `make` byte for
-/// byte. Returns its bytes.
-fn check(name: &str, make: impl FnOnce() -> Vec<u8>) -> Vec<u8> {
+/// byte, the file `make` writes recording the effort level `effort` (`None`: a recipe
+/// that gives every setting, so no search ran). Returns its bytes.
+fn check(name: &str, effort: Option<u8>, make: impl FnOnce() -> Vec<u8>) -> Vec<u8> {
     let (file, expected) = (
         dir().join(format!("{name}.odtl")),
         dir().join(format!("{name}.txt")),
     );
-    let made = pinned(&make());
+    let made = make();
+    assert_eq!(inspect(&made).unwrap().metadata.effort, effort, "{name}");
+    let made = pinned(&made);
     if std::env::var_os("ODETLAP_BLESS").is_some() && !file.exists() {
         let d = decompress_with(&made, &DecodeLimits::default()).unwrap();
         let grid = represent(&d.grid, d.meta.sample_type);
@@ -125,7 +132,7 @@ fn kinds(bytes: &[u8]) -> Vec<u8> {
 #[test]
 fn a_lattice_alone_int16() {
     // One tile of kind 1: 6 x 7 blocks of 5 cells at value step 4, no bound.
-    let b = check("f1-lattice-i16", || {
+    let b = check("f1-lattice-i16", None, || {
         compress_with(
             &grid(29, 33),
             &meta(SampleType::I16, Some(-32768.0)),
@@ -145,7 +152,7 @@ fn a_lattice_alone_int16() {
 #[test]
 fn a_corrected_lattice_uint16_with_voids() {
     // One tile of kind 2: a uint16 grid with a block of voids, every valid cell within 2.
-    let b = check("f1-corrected-u16", || {
+    let b = check("f1-corrected-u16", None, || {
         let mut g = grid(40, 44);
         for (i, v) in g.values_mut().iter_mut().enumerate() {
             let (r, c) = (i / 44, i % 44);
@@ -176,7 +183,7 @@ fn a_corrected_lattice_uint16_with_voids() {
 fn a_detail_layer_int16() {
     // One tile of kind 3: a lattice every 9 cells, a detail layer (3 levels on 70 x 75)
     // and a correction layer within 3.
-    let b = check("f1-detail-i16", || {
+    let b = check("f1-detail-i16", None, || {
         compress_with(
             &grid(70, 75),
             &meta(SampleType::I16, Some(-32768.0)),
@@ -193,7 +200,7 @@ fn a_detail_layer_int16() {
 #[test]
 fn a_predicted_correction_layer_int32() {
     // A rough int32 grid its neighbours predict: within 5 the predicted layer.
-    let b = check("f1-predicted-i32", || {
+    let b = check("f1-predicted-i32", Some(SEARCH_BEFORE_LEVELS), || {
         compress_with(
             &synthetic::rough_terrain(40, 44, 80.0, 99),
             &meta(SampleType::I32, None),
@@ -201,6 +208,8 @@ fn a_predicted_correction_layer_int32() {
                 .with_method(Method::Lattice(LatticeParams::default()))
                 .unwrap()
                 .with_max_error(5.0)
+                .unwrap()
+                .with_effort(SEARCH_BEFORE_LEVELS)
                 .unwrap(),
         )
         .unwrap()
@@ -214,7 +223,7 @@ fn a_predicted_correction_layer_int32() {
 fn tiles_with_a_void_tile_float32() {
     // 3 x 4 tiles of 16 cells (margin 0), the first all voids (kind 0), the others
     // lattices with detail layers (kind 3), float32 values.
-    let b = check("f1-tiles-f32", || {
+    let b = check("f1-tiles-f32", None, || {
         let mut g = synthetic::fractal_terrain(40, 50, 120.0, 7);
         for r in 0..13 {
             for c in 0..12 {
@@ -304,7 +313,7 @@ fn srtm_tags() -> Vec<GeoTag> {
 fn georeferencing_under_a_byte_budget_float64() {
     // A float64 grid with UTM georeferencing under a budget of 900 bytes: the search's
     // file, its curvature limit written exactly.
-    let b = check("f1-georef-f64", || {
+    let b = check("f1-georef-f64", Some(SEARCH_BEFORE_LEVELS), || {
         let g = synthetic::fractal_terrain(60, 64, 200.0, 11);
         let m = RasterMeta {
             georef: utm_tags(),
@@ -313,7 +322,11 @@ fn georeferencing_under_a_byte_budget_float64() {
         let config = CompressConfig::lattice()
             .with_method(Method::Lattice(LatticeParams::default()))
             .unwrap()
-            .with_bytes(900)
+            // 900 for the search: the effort level's entry (3 bytes) and the 4 its
+            // section's and the file's lengths may grow by are kept out of the budget.
+            .with_bytes(907)
+            .unwrap()
+            .with_effort(SEARCH_BEFORE_LEVELS)
             .unwrap();
         compress_with(&g, &m, &config).unwrap().bytes
     });
@@ -325,7 +338,7 @@ fn georeferencing_under_a_byte_budget_float64() {
 
 #[test]
 fn gdal_srtm_georeferencing_int16() {
-    let b = check("f1-georef-sets-i16", || {
+    let b = check("f1-georef-sets-i16", None, || {
         let m = RasterMeta {
             georef: srtm_tags(),
             ..meta(SampleType::I16, Some(-32768.0))

@@ -254,16 +254,7 @@ fn a_byte_budget_is_kept_and_a_larger_one_buys_accuracy() {
             .with_max_error(4.0)
             .unwrap(),
     ] {
-        let files: Vec<Vec<u8>> = [1, 3]
-            .iter()
-            .map(|&threads| {
-                let pool = rayon::ThreadPoolBuilder::new()
-                    .num_threads(threads)
-                    .build()
-                    .unwrap();
-                pool.install(|| compress_with(&g, &meta, &config).unwrap().bytes)
-            })
-            .collect();
+        let files = super::on_1_and_3_threads(|| compress_with(&g, &meta, &config).unwrap().bytes);
         assert_eq!(files[0], files[1]);
     }
     let err = compress_with(

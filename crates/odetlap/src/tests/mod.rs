@@ -1,6 +1,7 @@
 //! Cross-module scenarios: round trips through the container, truncation and corruption.
 
 mod api;
+mod effort;
 #[cfg(feature = "research")]
 mod fitted;
 mod golden;
@@ -14,6 +15,17 @@ mod roundtrip;
 mod stability;
 #[cfg(feature = "research")]
 mod tiles;
+
+/// `f`'s result on a pool of 1 thread and on one of 3.
+fn on_1_and_3_threads<T: Send>(f: impl Fn() -> T + Sync) -> [T; 2] {
+    [1, 3].map(|threads| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(&f)
+    })
+}
 
 /// The largest error of `b` against `a` over `a`'s valid cells.
 fn max_error(a: &crate::Grid, b: &crate::Grid) -> f64 {
