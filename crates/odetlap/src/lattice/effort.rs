@@ -22,13 +22,18 @@ pub(crate) struct Breadth {
     pub detail_coded: bool,
     /// Steps of the detail walk either way from its entry.
     pub detail_steps: usize,
+    /// The factor between the steps of the walk on predicted sizes.
+    pub guided_factor: f64,
     /// The neighbours' prediction on the smallest detail surface.
     pub predicted_on: bool,
     /// ... on the smallest surface of every detail walk (else of the smallest walk only).
     pub predicted_each: bool,
     /// The neighbours' prediction over the coarsest lattice (one node): the smallest
-    /// file where a piece is rough at the bound's scale.
+    /// file where a piece is rough at the bound's scale ...
     pub predicted_coarsest: bool,
+    /// ... tried only where the best file so far spends at least this many bits a valid
+    /// cell (0: always).
+    pub coarsest_bits: f64,
 }
 
 /// The lowest effort level.
@@ -50,13 +55,15 @@ impl Breadth {
             detail_full_fit: false,
             detail_coded: false,
             detail_steps: 8,
+            guided_factor: 1.5625,
             predicted_on: false,
             predicted_each: false,
             predicted_coarsest: true,
+            coarsest_bits: 1.0,
         };
         let level = level.clamp(MIN, MAX);
         if level >= 2 {
-            b.predicted_on = true;
+            (b.predicted_on, b.guided_factor, b.coarsest_bits) = (true, 1.25, 0.0);
         }
         if level >= 3 {
             b.detail_coded = true;

@@ -249,6 +249,8 @@ pub(crate) trait Search: Candidates + Sized {
         if plain {
             self.plain_within(params, e, &mut best)?;
         }
+        // The detail surfaces the neighbours' prediction goes on.
+        let mut predicted_on: Vec<(usize, f64, Self::Surface)> = Vec::new();
         // Coarse lattices under a detail layer (when no step is given): for each
         // of the breadth's spacings, the smallest file over base steps walked from
         // `e` by factors of 1.25 (a bound of 0 leaves nothing to a detail layer).
@@ -282,7 +284,9 @@ pub(crate) trait Search: Candidates + Sized {
                     } else {
                         // The walk's entry made as the coded walk makes it.
                         let entry = (0..DETAIL_ENTRY).fold(e, |x, _| x * 1.25);
-                        self.guided_smallest(e, entry, |d| self.detailed(&surface, stored(d)))?
+                        self.guided_smallest(e, entry, breadth.guided_factor, |d| {
+                            self.detailed(&surface, stored(d))
+                        })?
                     };
                     Ok((c, d, surface))
                 })
@@ -306,20 +310,35 @@ pub(crate) trait Search: Candidates + Sized {
                 best.offer(n as f64, c);
             }
             if breadth.predicted_on {
-                for (_, d, surface) in smallest {
-                    if let Some(p) = self.predicted_on(&self.detailed(&surface, stored(d))?, e)? {
-                        best.offer(p.bytes.len() as f64, p);
-                    }
-                }
+                predicted_on = smallest;
             }
         }
         // The neighbours' prediction over the coarsest lattice (when no step is
-        // given): smaller where the piece is rough at the bound's scale.
-        if params.value_step.is_none() && breadth.predicted_coarsest {
-            let beat = best.best.as_ref().map(|b| b.bytes.len());
-            for c in self.predicted_files(e, beat)? {
-                best.offer(c.bytes.len() as f64, c);
-            }
+        // given): smaller where the piece is rough at the bound's scale. Its size is
+        // weighed against the best file before the predicted layers on the detail
+        // surfaces, so the two run at once (a pure layer is skipped only when its
+        // order-0 bound is far past that file: `PURE_SKIP`).
+        let beat = best.best.as_ref().map(|b| b.bytes.len());
+        // (Where the best file so far spends fewer bits a valid cell than the breadth's
+        // threshold, not tried: a layer that carries all the terrain is then larger.)
+        let dense = beat
+            .is_none_or(|b| b as f64 * 8.0 >= breadth.coarsest_bits * self.valid_count() as f64);
+        let coarsest = params.value_step.is_none() && breadth.predicted_coarsest && dense;
+        let (on, coarse) = rayon::join(
+            || -> Result<Vec<Encoded>> {
+                let mut out = Vec::new();
+                for (_, d, surface) in &predicted_on {
+                    out.extend(self.predicted_on(&self.detailed(surface, stored(*d))?, e)?);
+                }
+                Ok(out)
+            },
+            || match coarsest {
+                true => self.predicted_files(e, beat),
+                false => Ok(Vec::new()),
+            },
+        );
+        for c in on?.into_iter().chain(coarse?) {
+            best.offer(c.bytes.len() as f64, c);
         }
         // A piece too small for the detail layers' lattices, without plain lattices in
         // the breadth: the plain lattices after all.
@@ -664,10 +683,12 @@ pub(crate) trait Search: Candidates + Sized {
     /// [`Self::best_step_from`] walking from `start` on predicted sizes:
     /// [`Self::guided_smallest`] over the value step.
     fn ranked_step_from(&self, fitted: &Self::Fit, e: f64, start: f64) -> Result<(f64, Encoded)> {
-        self.guided_smallest(e, start.max(step_floor(self)), |q| self.surface(fitted, q))
+        self.guided_smallest(e, start.max(step_floor(self)), 1.25, |q| {
+            self.surface(fitted, q)
+        })
     }
 
-    /// The smallest candidate within `e` along a walk from `start` by factors of 1.25
+    /// The smallest candidate within `e` along a walk from `start` by factors of `factor`
     /// (as [`crate::correction::walk_smallest`]) over the surfaces `surface(x)`, the walk taken
     /// on sizes [`Guide`] predicts from the first candidate, coded, and only the one it
     /// settles on coded: the smaller of the two, and its `x`.
@@ -675,6 +696,7 @@ pub(crate) trait Search: Candidates + Sized {
         &self,
         e: f64,
         start: f64,
+        factor: f64,
         surface: impl Fn(f64) -> Result<Self::Surface>,
     ) -> Result<(f64, Encoded)> {
         let mut guide = Guide::default();
@@ -682,7 +704,7 @@ pub(crate) trait Search: Candidates + Sized {
         // The walk keeps the smallest's surface (to code it without making it again).
         let (x, (_, kept)) = crate::correction::walk_smallest(
             start,
-            1.25,
+            factor,
             8,
             0.0,
             |x| {
