@@ -98,8 +98,12 @@ fn lattice_stats(
 ) -> Result<(ErrorStats, ErrorStats)> {
     let cols = parts.header.cols;
     let (mut rows, mut tiles) = (StatsAccumulator::default(), StatsAccumulator::default());
-    for band in tile_bands(&parts.lattice) {
-        let split = band.len() < rayon::current_num_threads();
+    let threads = rayon::current_num_threads();
+    // One band at a time (the encoder's check runs at its peak of memory: bands taken
+    // together would raise GEBCO's from 166 to 173 MB).
+    for group in band_groups(tile_bands(&parts.lattice), |b| b.len(), 1) {
+        let band: Vec<&LatticeTile> = group.iter().flat_map(|b| b.iter()).collect();
+        let split = band.len() < threads;
         let written: Vec<Vec<f64>> = band
             .par_iter()
             .map(|t| {
@@ -124,12 +128,18 @@ fn lattice_stats(
             }
             tiles.merge(&acc);
         }
-        let band_rows = band[0].rect;
-        for r in band_rows.r0..band_rows.r1 {
-            for (t, w) in band.iter().zip(&written) {
-                let row = &w[(r - t.rect.r0) * t.rect.cols()..][..t.rect.cols()];
-                for (c, &v) in row.iter().enumerate() {
-                    rows.add(grid.values()[r * cols + t.rect.c0 + c], v);
+        // Row by row within each band of the group.
+        let mut first = 0;
+        for b in &group {
+            let written = &written[first..first + b.len()];
+            first += b.len();
+            let band_rows = b[0].rect;
+            for r in band_rows.r0..band_rows.r1 {
+                for (t, w) in b.iter().zip(written) {
+                    let row = &w[(r - t.rect.r0) * t.rect.cols()..][..t.rect.cols()];
+                    for (c, &v) in row.iter().enumerate() {
+                        rows.add(grid.values()[r * cols + t.rect.c0 + c], v);
+                    }
                 }
             }
         }
@@ -168,8 +178,26 @@ fn tile_bands(lattice: &LatticeParts) -> Vec<&[LatticeTile]> {
     lattice.tiles.chunks(per_row).collect()
 }
 
+/// Consecutive `bands` taken together until a group holds at least `min` tiles (`len`
+/// of a band): bands of few tiles leave threads idle, GEBCO's rows of 3 tiles on 2
+/// threads one thread in three passes; a group holds fewer than `min` tiles and a band.
+fn band_groups<B>(bands: Vec<B>, len: impl Fn(&B) -> usize, min: usize) -> Vec<Vec<B>> {
+    let mut groups: Vec<Vec<B>> = Vec::new();
+    let mut held = min;
+    for b in bands {
+        if held >= min {
+            groups.push(Vec::new());
+            held = 0;
+        }
+        held += len(&b);
+        groups.last_mut().expect("a group was started").push(b);
+    }
+    groups
+}
+
 /// The cells of `win` of a version-5 file: each tile that reaches the window solved
-/// (a band of tiles at a time, in parallel), its cells in the window copied.
+/// (a band of tiles at a time, or a few bands when they hold few tiles, in parallel), its
+/// cells in the window copied.
 fn lattice_window(
     parts: &codec::Parts,
     win: Rect,
@@ -185,8 +213,10 @@ fn lattice_window(
     let total: usize = bands.iter().map(Vec::len).sum();
     let mut out = vec![0.0; win.rows() * win.cols()];
     let mut done = 0;
-    for band in bands {
-        let split = band.len() < rayon::current_num_threads();
+    let threads = rayon::current_num_threads();
+    for group in band_groups(bands, Vec::len, 2 * threads) {
+        let band: Vec<&LatticeTile> = group.into_iter().flatten().collect();
+        let split = band.len() < threads;
         let solved: Vec<Vec<f64>> = band
             .par_iter()
             .map(|t| {

@@ -46,6 +46,12 @@ pub(crate) trait TileEncoder: Sync {
 
     /// The report of a finished tile.
     fn report(&self, out: &Self::Out) -> Self::Report;
+
+    /// How long tile `t` is expected to take, relative to the others (any scale): under
+    /// [`Order::Independent`] the costliest start first. Default: all alike.
+    fn cost(&self, _t: usize) -> f64 {
+        0.0
+    }
 }
 
 /// The phases of `order` on `layout`: tile indices, each phase in tile order.
@@ -85,11 +91,19 @@ pub(crate) fn drive<E: TileEncoder>(
     let n = layout.count();
     if encoder.order() == Order::Independent {
         let none: Vec<Option<E::Out>> = (0..n).map(|_| None).collect();
-        let outs: Vec<Result<E::Out>> = (0..n)
-            .into_par_iter()
-            .map(|t| encoder.encode(t, &none))
+        // The costliest first, each taken by the next thread free (the longest first
+        // is within 4/3 of the best schedule: a tile rough at the bound's scale takes
+        // 2-3 times a smooth one), the outputs put back in tile order.
+        let costs: Vec<f64> = (0..n).map(|t| encoder.cost(t)).collect();
+        let mut order: Vec<usize> = (0..n).collect();
+        order.sort_by(|&a, &b| costs[b].total_cmp(&costs[a]).then(a.cmp(&b)));
+        let mut ran: Vec<(usize, Result<E::Out>)> = order
+            .into_iter()
+            .par_bridge()
+            .map(|t| (t, encoder.encode(t, &none)))
             .collect();
-        let outs: Vec<E::Out> = outs.into_iter().collect::<Result<_>>()?;
+        ran.sort_by_key(|r| r.0);
+        let outs: Vec<E::Out> = ran.into_iter().map(|r| r.1).collect::<Result<_>>()?;
         for (i, out) in outs.iter().enumerate() {
             progress(i + 1, encoder.report(out));
         }

@@ -64,7 +64,8 @@ pub struct ConfigOpt {
     #[arg(long = "tag", value_name = "KEY=VALUE", value_parser = parse_tag)]
     pub tags: Vec<(String, String)>,
     /// How hard the search tries within an error bound: 1 (fastest) to 9 (smallest
-    /// files); every level meets the bound and decodes alike.
+    /// files); every level meets the bound and decodes alike (under --bytes or
+    /// --max-rms every level runs the same search, for now).
     #[arg(long, value_name = "1-9", default_value_t = odetlap::CompressConfig::DEFAULT_EFFORT,
           value_parser = clap::value_parser!(u8).range(1..=9))]
     pub effort: u8,

@@ -551,7 +551,8 @@ impl CompressConfig {
     /// [`Self::MIN_EFFORT`] (one lattice under a detail layer, its step walked on
     /// predicted sizes) to [`Self::MAX_EFFORT`] (plain lattices, five detail spacings,
     /// longer walks). Every level meets the bound exactly; the file's decoding does not
-    /// depend on it; the file records it when the search chose anything. Default:
+    /// depend on it; the file records it when the search chose anything. Under a byte
+    /// budget or an RMS target every level runs the same search (for now). Default:
     /// [`Self::DEFAULT_EFFORT`]. See `docs/results.md` for each level's sizes and times.
     ///
     /// ```

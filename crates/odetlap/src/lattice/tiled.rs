@@ -106,6 +106,24 @@ where
         Order::Independent
     }
 
+    /// The tile's roughness: the sum of its cells' discrete Laplacians' magnitudes, on
+    /// every fourth row and column (a rough tile's layers take longer to search and code).
+    fn cost(&self, t: usize) -> f64 {
+        let rect = self.tiled.layout.core(t);
+        let (v, cols) = (self.tiled.grid.values(), self.tiled.grid.cols());
+        let mut sum = 0.0;
+        for r in (rect.r0 + 1..rect.r1.saturating_sub(1)).step_by(4) {
+            for c in (rect.c0 + 1..rect.c1.saturating_sub(1)).step_by(4) {
+                let i = r * cols + c;
+                let lap = 4.0 * v[i] - v[i - 1] - v[i + 1] - v[i - cols] - v[i + cols];
+                if lap.is_finite() {
+                    sum += lap.abs();
+                }
+            }
+        }
+        sum
+    }
+
     fn encode(&self, t: usize, _: &[Option<Option<T>>]) -> Result<Option<T>> {
         let tiled = self.tiled;
         let (g, void) = tile_input(tiled.grid, tiled.mask, tiled.layout.core(t))?;
