@@ -494,7 +494,7 @@ extern "C" void GDALRegister_ODTL() {
         "compression method'>"
         "    <Value>LATTICE</Value>"
         "  </Option>"
-        "  <Option name='EFFORT' type='int' min='1' max='9' default='5' description='How hard "
+        "  <Option name='EFFORT' type='int' min='1' max='9' default='3' description='How hard "
         "the search tries: 1 (fastest) to 9 (smallest files); every level meets the bound'/>"
         "  <Option name='THREADS' type='string' default='ALL_CPUS' description='Threads to "
         "compress with: a number or ALL_CPUS (the file does not depend on it)'/>"

@@ -119,7 +119,7 @@ typedef struct OdtlCompressOptions {
   // Bytes of `georef_geotiff`.
   size_t georef_geotiff_len;
   // How hard the search tries within an error bound, 1 (fastest) to 9 (smallest
-  // files); 0: the default (5). Every level meets the bound and decodes alike.
+  // files); 0: the default (3). Every level meets the bound and decodes alike.
   uint32_t effort;
 } OdtlCompressOptions;
 

@@ -123,7 +123,7 @@ pub struct OdtlCompressOptions {
     /// Bytes of `georef_geotiff`.
     pub georef_geotiff_len: usize,
     /// How hard the search tries within an error bound, 1 (fastest) to 9 (smallest
-    /// files); 0: the default (5). Every level meets the bound and decodes alike.
+    /// files); 0: the default (3). Every level meets the bound and decodes alike.
     pub effort: u32,
 }
 

@@ -209,7 +209,7 @@ fn config_for(
 /// same for any count. `tags`: a dict of str to str kept in the stream's metadata
 /// (`info(data)["tags"]`; under `bytes` they count against the budget). `effort`: how
 /// hard the search tries within an error bound, 1 (fastest) to 9 (smallest streams;
-/// default 5); every level meets the bound, and decoding does not depend on it.
+/// default 3); every level meets the bound, and decoding does not depend on it.
 ///
 /// Raises ValueError for arguments out of range, TypeError for arrays of another kind.
 #[pyfunction]

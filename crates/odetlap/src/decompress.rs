@@ -98,12 +98,10 @@ fn lattice_stats(
 ) -> Result<(ErrorStats, ErrorStats)> {
     let cols = parts.header.cols;
     let (mut rows, mut tiles) = (StatsAccumulator::default(), StatsAccumulator::default());
-    let threads = rayon::current_num_threads();
     // One band at a time (the encoder's check runs at its peak of memory: bands taken
-    // together would raise GEBCO's from 166 to 173 MB).
-    for group in band_groups(tile_bands(&parts.lattice), |b| b.len(), 1) {
-        let band: Vec<&LatticeTile> = group.iter().flat_map(|b| b.iter()).collect();
-        let split = band.len() < threads;
+    // together, as `lattice_window` takes them, would raise GEBCO's from 166 to 173 MB).
+    for band in tile_bands(&parts.lattice) {
+        let split = band.len() < rayon::current_num_threads();
         let written: Vec<Vec<f64>> = band
             .par_iter()
             .map(|t| {
@@ -128,18 +126,12 @@ fn lattice_stats(
             }
             tiles.merge(&acc);
         }
-        // Row by row within each band of the group.
-        let mut first = 0;
-        for b in &group {
-            let written = &written[first..first + b.len()];
-            first += b.len();
-            let band_rows = b[0].rect;
-            for r in band_rows.r0..band_rows.r1 {
-                for (t, w) in b.iter().zip(written) {
-                    let row = &w[(r - t.rect.r0) * t.rect.cols()..][..t.rect.cols()];
-                    for (c, &v) in row.iter().enumerate() {
-                        rows.add(grid.values()[r * cols + t.rect.c0 + c], v);
-                    }
+        let band_rows = band[0].rect;
+        for r in band_rows.r0..band_rows.r1 {
+            for (t, w) in band.iter().zip(&written) {
+                let row = &w[(r - t.rect.r0) * t.rect.cols()..][..t.rect.cols()];
+                for (c, &v) in row.iter().enumerate() {
+                    rows.add(grid.values()[r * cols + t.rect.c0 + c], v);
                 }
             }
         }

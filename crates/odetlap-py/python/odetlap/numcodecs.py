@@ -26,7 +26,7 @@ class Odetlap(Codec):
     ``max_rms``; ``method``: 'lattice'; ``nodata``: the value of
     void cells (NaN cells of float arrays are voids too); ``threads``: worker threads a
     chunk (default: one a core; give 1 when the chunks themselves run in parallel);
-    ``effort``: 1 (fastest) to 9 (smallest chunks), default 5.
+    ``effort``: 1 (fastest) to 9 (smallest chunks), default 3.
     """
 
     codec_id = "odetlap"

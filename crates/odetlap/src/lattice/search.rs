@@ -297,20 +297,18 @@ pub(crate) trait Search: Candidates + Sized {
             // 372,441, in 1.5 times the time; on the smaller walk's alone, the
             // same as on both walks' on the shared DEMs).
             // (With `predicted_each`, every walk's smallest surface.)
-            let mut smallest: Vec<(usize, f64, Self::Surface)> = Vec::new();
+            // (Kept only when the breadth puts that layer on them.)
             for f in found {
                 let (c, d, surface) = f?;
                 let n = c.bytes.len();
-                if breadth.predicted_each || smallest.first().is_none_or(|w| n < w.0) {
+                let kept = breadth.predicted_each || predicted_on.first().is_none_or(|w| n < w.0);
+                if breadth.predicted_on && kept {
                     if !breadth.predicted_each {
-                        smallest.clear();
+                        predicted_on.clear();
                     }
-                    smallest.push((n, d, surface));
+                    predicted_on.push((n, d, surface));
                 }
                 best.offer(n as f64, c);
-            }
-            if breadth.predicted_on {
-                predicted_on = smallest;
             }
         }
         // The neighbours' prediction over the coarsest lattice (when no step is
